@@ -1,0 +1,49 @@
+# bumptool — two commands do everything: `make view` and `make test`.
+PYTHON ?= python3
+VENV := .venv
+PY := $(VENV)/bin/python
+PIP := $(VENV)/bin/pip
+BUMPTOOL := $(VENV)/bin/bumptool
+PYTEST_ARGS ?=
+
+.PHONY: setup system-packages view test bench clean textures
+
+setup: system-packages $(VENV)/.installed node_modules/.installed textures
+
+# Debian packages the viewer and the tests need: Mesa (EGL + llvmpipe) and Xvfb for window tests.
+SYSTEM_PACKAGES := xvfb xauth libegl1 libegl-mesa0 libgl1-mesa-dri libgl1 libglx-mesa0
+system-packages:
+	@missing=""; for p in $(SYSTEM_PACKAGES); do \
+	  dpkg-query -W -f='$${Status}' $$p 2>/dev/null | grep -q "install ok installed" || missing="$$missing $$p"; \
+	done; \
+	if [ -n "$$missing" ]; then \
+	  echo "installing Debian packages:$$missing"; \
+	  SUDO=""; [ "$$(id -u)" = 0 ] || SUDO=sudo; \
+	  $$SUDO apt-get update -qq && DEBIAN_FRONTEND=noninteractive $$SUDO apt-get install -y -qq $$missing; \
+	fi
+
+$(VENV)/.installed: pyproject.toml
+	test -x $(PY) || $(PYTHON) -m venv $(VENV)
+	$(PIP) install -q --upgrade pip
+	$(PIP) install -q -e '.[dev]'
+	touch $@
+
+node_modules/.installed: package.json package-lock.json
+	npm ci --silent --no-audit --no-fund
+	touch $@
+
+# Procedural, deterministic texture sets (diffuse, height, normal) for the default scene.
+textures: $(VENV)/.installed
+	@$(PY) -m bumptool.preprocess.textures --quiet
+
+view: setup
+	$(BUMPTOOL) view
+
+test: setup
+	$(PY) -m pytest $(PYTEST_ARGS)
+
+bench: setup
+	@for b in benchmarks/bench_*.py; do echo "== $$b"; $(PY) $$b || exit 1; done
+
+clean:
+	rm -rf $(VENV) node_modules build dist *.egg-info assets/textures

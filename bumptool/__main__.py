@@ -1,0 +1,3 @@
+from bumptool.cli import main
+
+main()

@@ -1,0 +1,64 @@
+"""Safe file output: write to a temporary file beside the target, then rename over it."""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import tempfile
+from collections.abc import Iterator
+from pathlib import Path
+
+from bumptool.errors import InputError, OutputError
+
+
+@contextlib.contextmanager
+def atomic_output(path: str | Path) -> Iterator[Path]:
+    """Yield a temporary path in ``path``'s folder; on success rename it to ``path``.
+
+    On any exception (including KeyboardInterrupt) the temporary file is removed, so an
+    interrupted write never leaves a partial file at ``path``.
+    """
+    path = Path(path)
+    folder = path.parent if str(path.parent) else Path(".")
+    if not folder.is_dir():
+        raise OutputError("the output folder does not exist", folder)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".part", dir=folder)
+    os.close(fd)
+    tmp_path = Path(tmp)
+    try:
+        yield tmp_path
+        os.replace(tmp_path, path)
+    except BaseException:
+        with contextlib.suppress(FileNotFoundError):
+            tmp_path.unlink()
+        raise
+
+
+def check_input_file(path: str | Path) -> Path:
+    """Return ``path`` if it is a readable, non-empty regular file, else raise InputError."""
+    path = Path(path)
+    if not path.exists():
+        raise InputError("no such file", path)
+    if path.is_dir():
+        raise InputError("is a directory, not a file", path)
+    if not os.access(path, os.R_OK):
+        raise InputError("is not readable", path)
+    if path.stat().st_size == 0:
+        raise InputError("is empty (0 bytes)", path)
+    return path
+
+
+def check_output_path(output: str | Path, inputs: list[str | Path], force: bool) -> Path:
+    """Validate an output path: not one of the inputs, and not existing unless ``force``."""
+    output = Path(output)
+    for item in inputs:
+        item = Path(item)
+        if item.exists() and output.exists() and os.path.samefile(item, output):
+            raise OutputError("the output path is the input file; choose another output", output)
+        if output.resolve() == item.resolve():
+            raise OutputError("the output path is the input file; choose another output", output)
+    if output.is_dir():
+        raise OutputError("the output path is a directory", output)
+    if output.exists() and not force:
+        raise OutputError("already exists (use --force to overwrite)", output)
+    return output
