@@ -156,6 +156,96 @@ def bake_mesh(
         typer.echo(bake.format_report(report))
 
 
+VIEW_HELP = """Open the interactive viewer on SCENE_OR_MESH (default: the plane, sphere and teapot scene).
+
+move_mode (default): the mouse looks around, W/A/S/D/Q/E move, the scroll wheel zooms, the arrow keys and PAGE_UP/PAGE_DOWN move the selected light, R resets the camera.
+
+Hold SPACE for GUI_mode: the cursor is free and drives the panels. F1 key help, F12 screenshot PNG, ESCAPE quits.
+
+Needs a display; without one, use `bumptool render`.
+"""
+
+
+def _view_size(text: str) -> tuple[int, int]:
+    try:
+        width, height = (int(part) for part in text.lower().split("x"))
+    except ValueError:
+        raise typer.BadParameter(f"expected WIDTHxHEIGHT such as 1280x720, got {text!r}") from None
+    if not (1 <= width <= 16384 and 1 <= height <= 16384):
+        raise typer.BadParameter(f"size out of range: {text!r}")
+    return width, height
+
+
+@app.command("view", help=VIEW_HELP)
+def view(
+    scene: Annotated[
+        Optional[Path], typer.Argument(help="Scene TOML or mesh file (OBJ, PLY, GLB, glTF).")
+    ] = None,
+    size: Annotated[str, typer.Option(help="Window size WIDTHxHEIGHT.")] = "1280x720",
+    fps_cap: Annotated[int, typer.Option(help="Frame rate cap (0 = uncapped).", min=0)] = 480,
+    vsync: Annotated[bool, typer.Option("--vsync/--no-vsync", help="Wait for vertical sync.")] = False,
+    technique: Annotated[
+        Optional[str], typer.Option(help="Draw every object with this technique.")
+    ] = None,
+    compare: Annotated[
+        bool, typer.Option("--compare", help="Start in compare mode (2-6 viewports, one camera).")
+    ] = False,
+    compare_techniques: Annotated[
+        Optional[str],
+        typer.Option(help="Comma-separated techniques for the compare viewports (2-6).", show_default=False),
+    ] = None,
+    exit_after: Annotated[
+        Optional[int], typer.Option(help="Quit after N frames.", min=1, show_default=False)
+    ] = None,
+    screenshot: Annotated[
+        Optional[Path], typer.Option(help="Save the last frame (GUI included) to this PNG.")
+    ] = None,
+    screenshot_dir: Annotated[Path, typer.Option(help="Folder for F12 screenshots.")] = Path("."),
+    input_script: Annotated[
+        Optional[Path],
+        typer.Option(help="JSON lines of input events, each applied at its frame (see the docs)."),
+    ] = None,
+    fixed_dt: Annotated[
+        Optional[float],
+        typer.Option(
+            help="Seconds of simulated time per frame (default 1/60 with --input-script, else real time).",
+            min=0.0,
+            show_default=False,
+        ),
+    ] = None,
+    dump_state: Annotated[
+        Optional[Path], typer.Option(help="Write the final viewer state as JSON (panels, camera, lights).")
+    ] = None,
+    show_help: Annotated[bool, typer.Option("--show-help", help="Start with the F1 key help shown.")] = False,
+) -> None:
+    from bumptool.viewer import ViewerOptions, run_viewer
+
+    width, height = _view_size(size)
+    names = [n.strip() for n in compare_techniques.split(",") if n.strip()] if compare_techniques else None
+    if names is not None and not 2 <= len(names) <= 6:
+        raise typer.BadParameter("give 2 to 6 techniques", param_hint="--compare-techniques")
+    if fixed_dt is None and input_script is not None:
+        fixed_dt = 1.0 / 60.0
+    run_viewer(
+        ViewerOptions(
+            scene=scene,
+            width=width,
+            height=height,
+            fps_cap=fps_cap,
+            vsync=vsync,
+            exit_after=exit_after,
+            screenshot=screenshot,
+            input_script=input_script,
+            dump_state=dump_state,
+            screenshot_dir=screenshot_dir,
+            technique=technique,
+            compare=names if names is not None else ([] if compare else None),
+            fixed_dt=fixed_dt,
+            show_help=show_help,
+        )
+    )
+
+
 def main() -> None:
     """Console entry point: run the app, mapping errors to exit codes 2 (user) and 1 (internal).
 

@@ -1,0 +1,511 @@
+"""The interactive viewer: window, main loop, move_mode / GUI_mode event routing, screenshots, state dumps.
+
+Every input — a real glfw callback or a scripted event from ``--input-script`` — goes through the
+``on_*`` handlers of :class:`Viewer`, which route it either to the camera and lights (move_mode,
+the default) or to Dear ImGui (GUI_mode, while SPACE is held). The two never both get an event.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from bumptool.viewer import events as ev
+from bumptool.viewer.controls import FlyCamera, light_step
+
+MOVE_MODE = "move_mode"
+GUI_MODE = "GUI_mode"
+TITLE = "bumptool"
+
+KEY_HELP = (
+    ("SPACE (hold)", "GUI_mode: the mouse drives the panels"),
+    ("mouse", "look around (move_mode)"),
+    ("W / S", "move forward / back"),
+    ("A / D", "move left / right"),
+    ("Q / E", "move down / up"),
+    ("scroll", "zoom (field of view)"),
+    ("arrows", "move the selected light (camera-relative)"),
+    ("PAGE_UP / PAGE_DOWN", "move the selected light up / down"),
+    ("R", "reset the camera"),
+    ("F1", "show / hide this help"),
+    ("F12", "save a screenshot PNG"),
+    ("ESCAPE", "quit"),
+)
+
+
+@dataclass
+class ViewerOptions:
+    """What ``bumptool view`` was asked to do; see the CLI help for each option."""
+
+    scene: Path | None = None
+    width: int = 1280
+    height: int = 720
+    fps_cap: int = 480
+    vsync: bool = False
+    exit_after: int | None = None
+    screenshot: Path | None = None
+    input_script: Path | None = None
+    dump_state: Path | None = None
+    screenshot_dir: Path = field(default_factory=lambda: Path("."))
+    technique: str | None = None
+    compare: list[str] | None = None
+    fixed_dt: float | None = None
+    show_help: bool = False
+
+
+def _rss_bytes() -> int | None:
+    """Resident set size of this process, from /proc (None where there is no /proc)."""
+    try:
+        with open("/proc/self/statm", encoding="ascii") as handle:
+            return int(handle.read().split()[1]) * os.sysconf("SC_PAGE_SIZE")
+    except (OSError, ValueError, IndexError):
+        return None
+
+
+class Viewer:
+    """One viewer session; :meth:`run` drives the loop until Esc, close or ``exit_after`` frames."""
+
+    def __init__(self, options: ViewerOptions):
+        from imgui_bundle import imgui
+
+        from bumptool.viewer.window import open_window
+
+        self.options = options
+        self.script = ev.load_script(options.input_script) if options.input_script else None
+        self.window = open_window(options.width, options.height, TITLE, vsync=options.vsync)
+        self.ctx = self.window.ctx
+        self.handle = self.window.handle
+        self.imgui = imgui
+        self._imgui_ctx = imgui.create_context()
+        io = imgui.get_io()
+        io.set_ini_filename(None)  # a layout file would make runs depend on the previous one
+        from imgui_bundle.python_backends.glfw_backend import GlfwRenderer
+
+        self.backend = GlfwRenderer(self.handle, attach_callbacks=False)
+        self.window_size = self.window.window_size()
+        self.fb_size = self.window.framebuffer_size()
+        self.mode = MOVE_MODE
+        self.frame_index = 0
+        self.should_close = False
+        self.show_help = options.show_help
+        self.held: set[int] = set()
+        self.cursor: tuple[float, float] | None = None
+        self.look_ref: tuple[float, float] | None = None
+        self.gui_keys_down: set[int] = set()
+        self.screenshot_requests: list[Path | None] = []
+        self.screenshots_written: list[str] = []
+        self.gl_errors: list[dict] = []
+        self.rss_samples: list[tuple[int, int]] = []
+        self.fps = 0.0
+        self.title = TITLE
+        self.cpu_ms = 0.0
+        self.frame_times: list[float] = []
+        self._fps_window_start = time.perf_counter()
+        self._fps_window_frames = 0
+        self._next_deadline: float | None = None
+        self._last_time: float | None = None
+        self.panel_rects: dict[str, list[float]] = {}
+        self.widget_rects: dict[str, list[float]] = {}
+        self.scene = self._make_scene()
+        self.gui = self._make_gui()
+        self._install_callbacks()
+        self._set_cursor_mode()
+
+    # ---------------------------------------------------------------- scene / gui
+    def _make_scene(self):
+        from bumptool.viewer.scene_view import SceneView
+
+        return SceneView(self.ctx, self.options, self.window.gl_version)
+
+    def _make_gui(self):
+        from bumptool.viewer.gui import Gui
+
+        return Gui(self)
+
+    # ---------------------------------------------------------------- callbacks
+    def _install_callbacks(self) -> None:
+        import glfw
+
+        scripted = self.script is not None
+
+        # With an input script, the script is the only input (real pointer/keyboard events, such
+        # as the warp glfw makes when it hides the cursor, would make a replay non-deterministic).
+        def real(handler):
+            return (lambda *args: None) if scripted else handler
+
+        glfw.set_key_callback(self.handle, real(lambda w, key, sc, action, mods: self.on_key(key, action, mods)))
+        glfw.set_char_callback(self.handle, real(lambda w, code: self.on_char(code)))
+        glfw.set_cursor_pos_callback(self.handle, real(lambda w, x, y: self.on_cursor_pos(x, y)))
+        glfw.set_mouse_button_callback(
+            self.handle, real(lambda w, button, action, mods: self.on_mouse_button(button, action, mods))
+        )
+        glfw.set_scroll_callback(self.handle, real(lambda w, dx, dy: self.on_scroll(dx, dy)))
+        glfw.set_window_size_callback(self.handle, lambda w, width, height: self.on_window_size(width, height))
+        glfw.set_framebuffer_size_callback(
+            self.handle, lambda w, width, height: self.on_framebuffer_size(width, height)
+        )
+        glfw.set_window_close_callback(self.handle, lambda w: self.request_close())
+
+    def apply_event(self, event: ev.InputEvent) -> None:
+        """Feed one scripted event through the same handlers the glfw callbacks call."""
+        if event.type in ("key_down", "key_up"):
+            self.on_key(event.key, ev.PRESS if event.press else ev.RELEASE, 0)
+        elif event.type == "mouse_move":
+            self.on_cursor_pos(event.x, event.y)
+        elif event.type == "mouse_button":
+            self.on_mouse_button(event.button, ev.PRESS if event.press else ev.RELEASE, 0)
+        elif event.type == "scroll":
+            self.on_scroll(event.x, event.y)
+        elif event.type == "char":
+            self.on_char(ord(event.char))
+        elif event.type == "resize":
+            self.resize(int(event.x), int(event.y))
+
+    # ---------------------------------------------------------------- handlers
+    def on_key(self, key: int, action: int, mods: int = 0) -> None:
+        """A key event: SPACE switches mode; Esc/F1/F12 act in both modes; others go to one side only."""
+        if key == ev.KEY_CODES["SPACE"]:
+            if action == ev.PRESS:
+                self.set_mode(GUI_MODE)
+            elif action == ev.RELEASE:
+                self.set_mode(MOVE_MODE)
+            return
+        if action == ev.PRESS and key == ev.KEY_CODES["ESCAPE"]:
+            self.request_close()
+            return
+        if action == ev.PRESS and key == ev.KEY_CODES["F1"]:
+            self.show_help = not self.show_help
+            return
+        if action == ev.PRESS and key == ev.KEY_CODES["F12"]:
+            self.screenshot_requests.append(None)
+            return
+        if action == ev.RELEASE:
+            self.held.discard(key)
+        if self.mode == GUI_MODE:
+            if action == ev.PRESS:
+                self.gui_keys_down.add(key)
+            elif action == ev.RELEASE:
+                self.gui_keys_down.discard(key)
+            self.backend.keyboard_callback(self.handle, key, 0, action, mods)
+            return
+        if action == ev.PRESS:
+            self.held.add(key)
+            if key == ev.KEY_CODES["R"]:
+                self.scene.reset_camera()
+
+    def on_char(self, codepoint: int) -> None:
+        if self.mode == GUI_MODE and codepoint != 32:
+            self.backend.char_callback(self.handle, codepoint)
+
+    def on_cursor_pos(self, x: float, y: float) -> None:
+        """Mouse look in move_mode (delta from the previous position); the GUI's pointer in GUI_mode."""
+        self.cursor = (float(x), float(y))
+        if self.mode == GUI_MODE:
+            self.imgui.get_io().add_mouse_pos_event(float(x), float(y))
+            return
+        if self.look_ref is not None:
+            dx, dy = x - self.look_ref[0], y - self.look_ref[1]
+            if dx or dy:
+                self.scene.camera.look(dx, dy)
+        self.look_ref = (float(x), float(y))
+
+    def on_mouse_button(self, button: int, action: int, mods: int = 0) -> None:
+        if self.mode == GUI_MODE and 0 <= button < 5:
+            self.imgui.get_io().add_mouse_button_event(button, action == ev.PRESS)
+
+    def on_scroll(self, dx: float, dy: float) -> None:
+        if self.mode == GUI_MODE:
+            self.imgui.get_io().add_mouse_wheel_event(float(dx), float(dy))
+        else:
+            self.scene.camera.zoom(float(dy))
+
+    def on_window_size(self, width: int, height: int) -> None:
+        self.window_size = (max(0, int(width)), max(0, int(height)))
+
+    def on_framebuffer_size(self, width: int, height: int) -> None:
+        self.fb_size = (max(0, int(width)), max(0, int(height)))
+
+    def resize(self, width: int, height: int) -> None:
+        """A scripted resize: 0 in either dimension minimises (the framebuffer becomes 0 x 0)."""
+        import glfw
+
+        if width == 0 or height == 0:
+            glfw.iconify_window(self.handle)
+            # A window manager may not honour iconify (Xvfb has none); report what a minimised
+            # window reports, through the same handlers glfw calls.
+            self.on_window_size(0, 0)
+            self.on_framebuffer_size(0, 0)
+            return
+        if glfw.get_window_attrib(self.handle, glfw.ICONIFIED):
+            glfw.restore_window(self.handle)
+        glfw.set_window_size(self.handle, int(width), int(height))
+        self.on_window_size(*glfw.get_window_size(self.handle))
+        self.on_framebuffer_size(*glfw.get_framebuffer_size(self.handle))
+
+    def set_mode(self, mode: str) -> None:
+        """Switch between move_mode and GUI_mode; the side that loses the input gets a clean release."""
+        if mode == self.mode:
+            return
+        io = self.imgui.get_io()
+        if mode == GUI_MODE:
+            self.held.clear()
+            if self.cursor is not None:
+                io.add_mouse_pos_event(*self.cursor)
+        else:
+            for key in list(self.gui_keys_down):
+                self.backend.keyboard_callback(self.handle, key, 0, ev.RELEASE, 0)
+            self.gui_keys_down.clear()
+            for button in range(5):
+                io.add_mouse_button_event(button, False)
+            io.add_mouse_pos_event(-math.inf, -math.inf)
+            self.look_ref = self.cursor
+        self.mode = mode
+        self._set_cursor_mode()
+
+    def _set_cursor_mode(self) -> None:
+        import glfw
+
+        hidden = self.mode == MOVE_MODE
+        glfw.set_input_mode(self.handle, glfw.CURSOR, glfw.CURSOR_DISABLED if hidden else glfw.CURSOR_NORMAL)
+        if hidden and glfw.raw_mouse_motion_supported():
+            glfw.set_input_mode(self.handle, glfw.RAW_MOUSE_MOTION, True)
+
+    def request_close(self) -> None:
+        self.should_close = True
+
+    # ---------------------------------------------------------------- per frame
+    def _apply_held_keys(self, dt: float) -> None:
+        if self.mode != MOVE_MODE or not self.held:
+            return
+        k = ev.KEY_CODES
+        held = self.held
+
+        def axis(positive: str, negative: str) -> float:
+            return float(k[positive] in held) - float(k[negative] in held)
+
+        forward, strafe, up = axis("W", "S"), axis("D", "A"), axis("E", "Q")
+        if forward or strafe or up:
+            self.scene.camera.move(forward, strafe, up, dt)
+        lr, fb, ud = axis("RIGHT", "LEFT"), axis("UP", "DOWN"), axis("PAGE_UP", "PAGE_DOWN")
+        if lr or fb or ud:
+            self.scene.move_selected_light(light_step(self.scene.camera, lr, fb, ud, self.scene.light_speed * dt))
+
+    def _dt(self) -> float:
+        now = time.perf_counter()
+        if self.options.fixed_dt is not None:
+            dt = self.options.fixed_dt
+        else:
+            dt = 0.0 if self._last_time is None else min(0.1, now - self._last_time)
+        self._last_time = now
+        return dt
+
+    def _imgui_inputs(self, dt: float) -> None:
+        from imgui_bundle import imgui
+
+        io = imgui.get_io()
+        ww, wh = self.window_size
+        fw, fh = self.fb_size
+        io.display_size = imgui.ImVec2(float(ww), float(wh))
+        scale = (fw / ww, fh / wh) if ww and wh else (1.0, 1.0)
+        io.display_framebuffer_scale = imgui.ImVec2(*scale)
+        io.delta_time = dt if dt > 0 else 1.0 / 1000.0
+
+    def frame(self) -> None:
+        """One frame: events, controls, GUI, scene, GUI drawing, screenshots, error check, swap."""
+        import glfw
+        from imgui_bundle import imgui
+
+        glfw.poll_events()
+        if self.script is not None:
+            for event in self.script.pop(self.frame_index):
+                self.apply_event(event)
+        if glfw.window_should_close(self.handle):
+            self.should_close = True
+        dt = self._dt()
+        start = time.perf_counter()
+        self._apply_held_keys(dt)
+        last = self.should_close or (
+            self.options.exit_after is not None and self.frame_index + 1 >= self.options.exit_after
+        )
+        self._imgui_inputs(dt)
+        imgui.new_frame()
+        self.panel_rects.clear()
+        self.widget_rects.clear()
+        self.gui.draw()
+        imgui.render()
+        fw, fh = self.fb_size
+        if fw > 0 and fh > 0:
+            self.scene.draw(fw, fh, self.gui.compare_layout(fw, fh))
+            self.ctx.screen.use()
+            self.ctx.viewport = (0, 0, fw, fh)
+            self.backend.render(imgui.get_draw_data())
+            self.gui.after_render()
+            requests = list(self.screenshot_requests)
+            self.screenshot_requests.clear()
+            if last and self.options.screenshot is not None:
+                requests.append(self.options.screenshot)
+            for target in requests:
+                self._write_screenshot(target)
+        else:
+            # Minimised: imgui still runs its frame (so the GUI state keeps ticking), nothing is drawn.
+            self.backend._update_textures()
+            if last and self.options.screenshot is not None:
+                self.screenshot_requests.append(self.options.screenshot)
+        self._check_gl_error()
+        self.cpu_ms = (time.perf_counter() - start) * 1000.0
+        glfw.swap_buffers(self.handle)
+        if self.frame_index % 100 == 0:
+            rss = _rss_bytes()
+            if rss is not None:
+                self.rss_samples.append((self.frame_index, rss))
+        self.frame_index += 1
+        self._update_title()
+        if last:
+            self.should_close = True
+        self._cap_fps(minimised=not (fw > 0 and fh > 0))
+
+    def _check_gl_error(self) -> None:
+        error = self.ctx.error
+        if error != "GL_NO_ERROR":
+            if len(self.gl_errors) < 20:
+                self.gl_errors.append({"frame": self.frame_index, "error": error})
+
+    def _update_title(self) -> None:
+        import glfw
+
+        self._fps_window_frames += 1
+        now = time.perf_counter()
+        elapsed = now - self._fps_window_start
+        if elapsed >= 0.5:
+            self.fps = self._fps_window_frames / elapsed
+            self._fps_window_frames = 0
+            self._fps_window_start = now
+            self.title = f"{TITLE} — {self.fps:.0f} FPS"
+            glfw.set_window_title(self.handle, self.title)
+
+    def _cap_fps(self, minimised: bool) -> None:
+        cap = self.options.fps_cap
+        if minimised and self.script is None and self.options.exit_after is None:
+            import glfw
+
+            glfw.wait_events_timeout(0.05)  # nothing to draw: sleep until something happens
+            return
+        if cap <= 0:
+            return
+        now = time.perf_counter()
+        period = 1.0 / cap
+        if self._next_deadline is None or now - self._next_deadline > period:
+            self._next_deadline = now
+        self._next_deadline += period
+        remaining = self._next_deadline - time.perf_counter()
+        if remaining > 0.002:
+            time.sleep(remaining - 0.001)
+        while time.perf_counter() < self._next_deadline:
+            pass
+
+    # ---------------------------------------------------------------- outputs
+    def _default_screenshot_path(self) -> Path:
+        stamp = time.strftime("%Y%m%d-%H%M%S")
+        folder = Path(self.options.screenshot_dir)
+        n = 0
+        while True:
+            path = folder / f"bumptool-{stamp}-{n:03d}.png"
+            if not path.exists():
+                return path
+            n += 1
+
+    def read_frame(self):
+        """(H, W, 3) uint8 of the default framebuffer's back buffer, top row first."""
+        import numpy as np
+
+        from OpenGL import GL
+
+        fw, fh = self.fb_size
+        self.ctx.screen.use()
+        # moderngl's screen.read() selects a colour attachment, which the default framebuffer
+        # lacks (GL_INVALID_OPERATION); read the back buffer directly instead.
+        GL.glReadBuffer(GL.GL_BACK)
+        GL.glPixelStorei(GL.GL_PACK_ALIGNMENT, 1)
+        data = GL.glReadPixels(0, 0, fw, fh, GL.GL_RGB, GL.GL_UNSIGNED_BYTE)
+        return np.frombuffer(data, dtype=np.uint8).reshape(fh, fw, 3)[::-1]
+
+    def _write_screenshot(self, target: Path | None) -> None:
+        from PIL import Image
+
+        from bumptool.errors import OutputError
+        from bumptool.fileio import atomic_output
+
+        path = Path(target) if target is not None else self._default_screenshot_path()
+        image = Image.fromarray(self.read_frame().copy())
+        try:
+            with atomic_output(path) as tmp:
+                image.save(tmp, format="PNG", compress_level=1)
+        except OutputError:
+            if target is not None:
+                raise
+            return  # F12 into an unusable folder: skip, keep running
+        self.screenshots_written.append(str(path))
+
+    def state(self) -> dict[str, Any]:
+        """A JSON-ready snapshot: mode, panels and widget rectangles, camera, lights, objects, timings."""
+        return {
+            "frames": self.frame_index,
+            "mode": self.mode,
+            "title": self.title,
+            "fps": round(self.fps, 2),
+            "cpu_ms": round(self.cpu_ms, 3),
+            "window_size": list(self.window_size),
+            "framebuffer_size": list(self.fb_size),
+            "gl_version": list(self.window.gl_version),
+            "gl_renderer": self.ctx.info.get("GL_RENDERER", ""),
+            "show_help": self.show_help,
+            "panels": {name: rect for name, rect in self.panel_rects.items()},
+            "widgets": dict(self.widget_rects),
+            "screenshots": list(self.screenshots_written),
+            "gl_errors": list(self.gl_errors),
+            "rss_samples": [list(s) for s in self.rss_samples],
+            **self.scene.state(),
+            **self.gui.state(),
+        }
+
+    def write_state(self, path: Path) -> None:
+        from bumptool.fileio import atomic_output
+
+        with atomic_output(path) as tmp:
+            tmp.write_text(json.dumps(self.state(), indent=1), encoding="utf-8")
+
+    # ---------------------------------------------------------------- loop
+    def run(self) -> dict[str, Any]:
+        try:
+            while not self.should_close:
+                self.frame()
+            if self.options.screenshot is not None and self.screenshot_requests:
+                # The last frame was minimised: nothing was drawn, so there is no image to save.
+                pass
+            state = self.state()
+            if self.options.dump_state is not None:
+                self.write_state(self.options.dump_state)
+            return state
+        finally:
+            self.close()
+
+    def close(self) -> None:
+        if self.handle is None:
+            return
+        try:
+            self.scene.release()
+            self.backend.shutdown()
+            self.imgui.destroy_context(self._imgui_ctx)
+        finally:
+            self.window.close()
+            self.handle = None
+
+
+def run_viewer(options: ViewerOptions) -> dict[str, Any]:
+    """Open the viewer, run it until Esc / close / ``exit_after`` frames, return the final state."""
+    return Viewer(options).run()
