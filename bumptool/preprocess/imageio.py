@@ -1,0 +1,442 @@
+"""Read height maps safely (Pillow, with clear errors) and write 8/16-bit PNGs fast (own encoder).
+
+Reading goes through Pillow: any format it opens is accepted, with a decompression-bomb guard that
+refuses oversized headers before any pixel memory is allocated, and with one-line
+:class:`~bumptool.errors.InputError` messages for every way a file can be bad.
+
+Writing uses a small PNG encoder in this module, because Pillow cannot write 16-bit RGB/RGBA PNGs
+and its default settings (zlib level 6, adaptive filtering) are slow: 5-9 s for one 4096x4096
+RGB image here. The encoder is numpy + the standard library's ``zlib``:
+
+* every row uses PNG filter type 2 ("Up": each byte minus the byte above it), computed with one
+  vectorised subtraction;
+* the filtered rows are cut into bands that are compressed in parallel threads (``zlib`` releases
+  the GIL) as raw deflate with strategy ``Z_RLE`` (``deflate_rle``: run-length matches only, about
+  as fast as Huffman-only coding, yet flat areas still shrink to almost nothing);
+* each band but the last ends with ``Z_SYNC_FLUSH`` (byte-aligned, no final-block bit), so the
+  bands concatenate into one valid zlib stream; their Adler-32 checksums are combined
+  arithmetically (``adler32_combine``) and the stream is written as one IDAT chunk per band.
+
+Files are written through :func:`bumptool.fileio.atomic_output`, so a failed or interrupted write
+never leaves a partial file at the target path.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import struct
+import warnings
+import zlib
+from collections.abc import Callable, Iterable
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+import numpy as np
+
+from bumptool.errors import InputError, OutputError
+from bumptool.fileio import atomic_output, check_input_file
+
+#: Rec. 709 luma weights used to turn RGB(A) height maps into one channel (applied to the stored,
+#: gamma-encoded values, as image editors do for "desaturate (luminance)").
+LUMA_WEIGHTS = (0.2126, 0.7152, 0.0722)
+
+#: Raw bytes per compressed band (before filtering); bands are the unit of parallel work.
+BAND_BYTES = 1 << 20
+
+_PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
+_COLOR_TYPES = {1: 0, 2: 4, 3: 2, 4: 6}  # channels -> PNG colour type (gray, gray+alpha, RGB, RGBA)
+
+
+# --------------------------------------------------------------------------------------------
+# reading
+
+
+def max_pixels() -> int:
+    """The largest image (width*height) that :func:`read_height` decodes: Pillow's bomb limit."""
+    from PIL import Image
+
+    limit = Image.MAX_IMAGE_PIXELS
+    return 2 * int(limit) if limit else 1 << 62
+
+
+def _bomb_message(path: Path, pillow_message: str) -> str:
+    size = _png_header_size(path)
+    claims = f"{size[0]}x{size[1]} = {size[0] * size[1]} pixels" if size else None
+    numbers = re.findall(r"\d+", pillow_message)
+    if claims is None and numbers:
+        claims = f"{numbers[0]} pixels"
+    limit = numbers[1] if len(numbers) > 1 else str(max_pixels())
+    return (
+        f"image header claims {claims or 'too many pixels'}, over the limit of {limit} pixels "
+        "(possible decompression bomb); refusing to decode it"
+    )
+
+
+def _png_header_size(path: Path) -> tuple[int, int] | None:
+    """Width and height from a PNG's IHDR, or None if ``path`` does not start like a PNG."""
+    try:
+        with open(path, "rb") as handle:
+            head = handle.read(24)
+    except OSError:
+        return None
+    if len(head) == 24 and head[:8] == _PNG_SIGNATURE and head[12:16] == b"IHDR":
+        return struct.unpack(">II", head[16:24])
+    return None
+
+
+def _unidentified_message(path: Path) -> str:
+    try:
+        with open(path, "rb") as handle:
+            head = handle.read(512)
+    except OSError:
+        head = b""
+    if head.startswith(_PNG_SIGNATURE):
+        return "starts like a PNG but is truncated or corrupt (no valid image header)"
+    hint = ""
+    try:
+        text = head.decode("utf-8")
+    except UnicodeDecodeError:
+        text = None
+    if text is not None and all(ch.isprintable() or ch in "\r\n\t" for ch in text[:-4]):
+        hint = "; it looks like a text file"
+    return f"is not an image file bumptool can read (Pillow does not recognise its contents{hint})"
+
+
+def open_image(path: str | Path):
+    """Open ``path`` with Pillow and decode its first frame; every failure becomes InputError.
+
+    Checks that the file exists and is a non-empty regular file, refuses images larger than
+    :func:`max_pixels` from the header alone (nothing is allocated for a 60000x60000 PNG), and
+    turns unrecognised, truncated or corrupt files into one-line errors naming the file.
+    Returns the loaded ``PIL.Image.Image``.
+    """
+    from PIL import Image, UnidentifiedImageError
+
+    path = check_input_file(path)
+    try:
+        with warnings.catch_warnings():
+            # Sizes between Pillow's warning and error thresholds are allowed (and not printed).
+            warnings.simplefilter("ignore", Image.DecompressionBombWarning)
+            image = Image.open(path)
+            try:
+                if image.width <= 0 or image.height <= 0:
+                    raise InputError(f"image has no pixels ({image.width}x{image.height})", path)
+                image.load()
+            except BaseException:
+                image.close()
+                raise
+    except Image.DecompressionBombError as error:
+        raise InputError(_bomb_message(path, str(error)), path) from None
+    except UnidentifiedImageError:
+        raise InputError(_unidentified_message(path), path) from None
+    except InputError:
+        raise
+    except MemoryError:
+        raise InputError("is too large to decode in the available memory", path) from None
+    except (OSError, SyntaxError, ValueError, EOFError, zlib.error, struct.error,
+            IndexError, TypeError) as error:
+        detail = str(error) or type(error).__name__
+        raise InputError(f"is truncated or corrupt and cannot be decoded ({detail})", path) from None
+    return image
+
+
+def _luminance(rgb: np.ndarray) -> np.ndarray:
+    r, g, b = LUMA_WEIGHTS
+    out = rgb[..., 0].astype(np.float32) * np.float32(r)
+    out += rgb[..., 1].astype(np.float32) * np.float32(g)
+    out += rgb[..., 2].astype(np.float32) * np.float32(b)
+    return out
+
+
+def _is_16bit_color_png(image) -> bool:
+    tile = getattr(image, "tile", None) or []
+    return any(";16" in str(getattr(t, "args", t)) for t in tile)
+
+
+def read_height(path: str | Path) -> tuple[np.ndarray, list[str]]:
+    """Read a height map: returns ``(height, notices)``, height (H, W) float32 in [0, 1].
+
+    * 8-bit grayscale (``L``, ``1``) and 16-bit grayscale (``I;16``) are scaled by 255 / 65535.
+    * RGB / RGBA / palette / other colour modes are converted to luminance with the Rec. 709 weights
+      (:data:`LUMA_WEIGHTS`), alpha is ignored; each such conversion adds a notice.
+    * 32-bit integer images must hold values in 0..65535 (16-bit data); they are scaled by 65535.
+    * Float images (32-bit float TIFF): NaN or infinite values are an InputError naming the file;
+      values already inside [0, 1] are kept as they are, others are rescaled min..max -> 0..1
+      with a notice.
+
+    ``notices`` are short human sentences (no file name), e.g. ``"converted RGB to luminance ..."``.
+    Bad files raise :class:`~bumptool.errors.InputError` (see :func:`open_image`).
+    """
+    path = Path(path)
+    image = open_image(path)
+    notices: list[str] = []
+    try:
+        if getattr(image, "n_frames", 1) > 1:
+            notices.append(f"the file has {image.n_frames} frames; using the first")
+        mode = image.mode
+        if mode in ("I;16", "I;16B", "I;16L", "I;16N"):
+            height = np.asarray(image).astype(np.float32) * np.float32(1.0 / 65535.0)
+        elif mode == "L":
+            height = np.asarray(image).astype(np.float32) * np.float32(1.0 / 255.0)
+        elif mode == "1":
+            height = np.asarray(image).astype(np.float32)
+        elif mode == "I":
+            data = np.asarray(image)
+            low, high = int(data.min()), int(data.max())
+            if low < 0 or high > 65535:
+                raise InputError(
+                    f"32-bit integer image has values {low}..{high}, outside 0..65535; save it "
+                    "as 8/16-bit grayscale or 32-bit float",
+                    path,
+                )
+            height = data.astype(np.float32) * np.float32(1.0 / 65535.0)
+        elif mode == "F":
+            height = np.array(image, dtype=np.float32)
+            bad = ~np.isfinite(height)
+            if bad.any():
+                rows, cols = np.nonzero(bad)
+                nans = int(np.isnan(height).sum())
+                infs = int(bad.sum()) - nans
+                what = " and ".join(
+                    f"{count} {name}" for count, name in ((nans, "NaN"), (infs, "infinite"))
+                    if count
+                )
+                raise InputError(
+                    f"float height map contains {what} value(s) (first at row {int(rows[0])}, "
+                    f"column {int(cols[0])}); heights must be finite numbers",
+                    path,
+                )
+            low, high = float(height.min()), float(height.max())
+            if low < 0.0 or high > 1.0:
+                span = high - low
+                if span > 0:
+                    height = (height - np.float32(low)) * np.float32(1.0 / span)
+                else:
+                    height = np.zeros_like(height)
+                notices.append(
+                    f"float heights span [{low:g}, {high:g}]; rescaled to [0, 1] "
+                    f"(slopes scale by {1.0 / span if span > 0 else 0.0:g})"
+                )
+        elif mode in ("LA", "La"):
+            height = np.asarray(image.getchannel(0)).astype(np.float32) * np.float32(1.0 / 255.0)
+            notices.append(f"ignored the alpha channel of the {mode} image")
+        else:
+            sixteen = mode in ("RGB", "RGBA") and _is_16bit_color_png(image)
+            if mode not in ("RGB", "RGBA", "RGBX"):
+                rgb_image = image.convert("RGBA" if "A" in mode else "RGB")
+            else:
+                rgb_image = image
+            rgb = np.asarray(rgb_image)
+            channels = rgb[..., :3]
+            if np.array_equal(channels[..., 0], channels[..., 1]) and np.array_equal(
+                channels[..., 1], channels[..., 2]
+            ):
+                height = channels[..., 0].astype(np.float32) * np.float32(1.0 / 255.0)
+                how = "all three channels are equal, so this is exact"
+            else:
+                height = _luminance(channels) * np.float32(1.0 / 255.0)
+                how = "Rec. 709 weights"
+            note = f"converted {mode} to luminance ({how})"
+            if "A" in mode:
+                note += "; alpha ignored"
+            if sixteen:
+                note += "; Pillow reads 16-bit colour PNGs at 8-bit precision, save 16-bit grayscale"
+            notices.append(note)
+    finally:
+        image.close()
+    height = np.ascontiguousarray(height, dtype=np.float32)
+    np.clip(height, 0.0, 1.0, out=height)
+    return height, notices
+
+
+# --------------------------------------------------------------------------------------------
+# writing
+
+
+def _umask() -> int:
+    try:
+        with open("/proc/self/status") as status:
+            for line in status:
+                if line.startswith("Umask:"):
+                    return int(line.split()[1], 8)
+    except (OSError, ValueError):
+        pass
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
+
+
+def adler32_combine(adler1: int, adler2: int, len2: int) -> int:
+    """Adler-32 of ``A + B`` from adler32(A), adler32(B) and len(B) (zlib's adler32_combine)."""
+    base = 65521
+    rem = len2 % base
+    sum1 = adler1 & 0xFFFF
+    sum2 = (rem * sum1) % base
+    sum1 = (sum1 + (adler2 & 0xFFFF) + base - 1) % base
+    sum2 = (sum2 + ((adler1 >> 16) & 0xFFFF) + ((adler2 >> 16) & 0xFFFF) + base - rem) % base
+    return sum1 | (sum2 << 16)
+
+
+def _chunk(kind: bytes, data: bytes) -> bytes:
+    return struct.pack(">I", len(data)) + kind + data + struct.pack(">I", zlib.crc32(data, zlib.crc32(kind)))
+
+
+def _check_array(array: np.ndarray) -> tuple[int, int, int, int]:
+    if array.ndim == 2:
+        array = array[:, :, None]
+    if array.ndim != 3 or array.shape[2] not in _COLOR_TYPES:
+        raise ValueError(f"write_png takes (H, W), (H, W, 3) or (H, W, 4) arrays, not {array.shape}")
+    if array.dtype not in (np.uint8, np.uint16):
+        raise ValueError(f"write_png takes uint8 or uint16 arrays, not {array.dtype}")
+    height, width, channels = array.shape
+    if height < 1 or width < 1 or height > 2**31 - 1 or width > 2**31 - 1:
+        raise ValueError(f"PNG sizes must be 1..2^31-1, not {width}x{height}")
+    return height, width, channels, 8 * array.dtype.itemsize
+
+
+def _raw_rows(rows: np.ndarray) -> np.ndarray:
+    """(n, W, C) uint8/uint16 -> (n, W*C*bytes) uint8 in PNG byte order (big-endian samples)."""
+    n = rows.shape[0]
+    if rows.dtype == np.uint16:
+        rows = rows.astype(">u2", copy=False)
+    return np.ascontiguousarray(rows).view(np.uint8).reshape(n, -1)
+
+
+def _compress_band(
+    rows: np.ndarray, previous: np.ndarray | None, last: bool, level: int, strategy: int
+) -> tuple[bytes, int, int]:
+    """Up-filter ``rows`` (given the raw row above them, or None) and deflate them.
+
+    Returns (raw deflate bytes, adler32 of the filtered bytes, their length).
+    """
+    raw = _raw_rows(rows)
+    n, stride = raw.shape
+    filtered = np.empty((n, stride + 1), dtype=np.uint8)
+    filtered[:, 0] = 2  # filter type Up
+    if previous is None:
+        filtered[0, 1:] = raw[0]  # Up with the (virtual) zero row above the image
+    else:
+        np.subtract(raw[0], _raw_rows(previous[None])[0], out=filtered[0, 1:])
+    np.subtract(raw[1:], raw[:-1], out=filtered[1:, 1:])
+    data = filtered.data
+    compressor = zlib.compressobj(level, zlib.DEFLATED, -15, 9, strategy)
+    body = compressor.compress(data) + compressor.flush(zlib.Z_FINISH if last else zlib.Z_SYNC_FLUSH)
+    return body, zlib.adler32(data), filtered.nbytes
+
+
+def _band_rows(height: int, row_bytes: int) -> int:
+    return max(1, min(height, BAND_BYTES // max(1, row_bytes)))
+
+
+def _threads(threads: int | None) -> int:
+    return max(1, threads if threads else (os.cpu_count() or 1))
+
+
+def iter_png_chunks(
+    shape: tuple[int, int, int],
+    dtype: np.dtype | type,
+    rows: Callable[[int, int], np.ndarray],
+    *,
+    level: int = 1,
+    strategy: int = zlib.Z_RLE,
+    threads: int | None = None,
+    text: dict[str, str] | None = None,
+) -> Iterable[bytes]:
+    """Yield the bytes of a PNG whose rows come from ``rows(r0, r1)`` (an (r1-r0, W, C) array).
+
+    ``shape`` is (H, W, C) with C in 1..4 and ``dtype`` uint8 or uint16. Bands of rows are
+    requested, filtered and compressed in up to ``threads`` worker threads (default: every
+    core); ``rows`` must therefore be safe to call from several threads at once. Each band is
+    asked for one extra row above it (the "Up" filter's reference row), except the first.
+    """
+    height, width, channels = shape
+    dtype = np.dtype(dtype)
+    _check_array(np.empty((1, 1, channels), dtype))
+    bits = 8 * dtype.itemsize
+    row_bytes = width * channels * dtype.itemsize
+    step = _band_rows(height, row_bytes)
+    starts = list(range(0, height, step))
+
+    def work(index: int) -> tuple[bytes, int, int]:
+        r0 = starts[index]
+        r1 = min(height, r0 + step)
+        block = rows(max(0, r0 - 1), r1)
+        expected = (r1 - max(0, r0 - 1), width, channels)
+        if block.ndim == 2:
+            block = block[:, :, None]
+        if block.shape != expected or block.dtype != dtype:
+            raise ValueError(f"rows() gave {block.shape} {block.dtype}, expected {expected} {dtype}")
+        previous = block[0] if r0 > 0 else None
+        return _compress_band(block[1:] if r0 > 0 else block, previous, index == len(starts) - 1,
+                              level, strategy)
+
+    yield _PNG_SIGNATURE
+    yield _chunk(b"IHDR", struct.pack(">IIBBBBB", width, height, bits, _COLOR_TYPES[channels], 0, 0, 0))
+    for key, value in (text or {}).items():
+        yield _chunk(b"tEXt", key.encode("latin-1")[:79] + b"\x00" + value.encode("latin-1", "replace"))
+    adler = 1
+    workers = min(_threads(threads), len(starts))
+    header = b"\x78\x01"  # zlib stream header: deflate, 32 KiB window, "fastest" level hint
+    if workers == 1:
+        results = map(work, range(len(starts)))
+        executor = None
+    else:
+        executor = ThreadPoolExecutor(max_workers=workers, thread_name_prefix="png")
+        results = executor.map(work, range(len(starts)))
+    try:
+        for index, (body, band_adler, length) in enumerate(results):
+            adler = adler32_combine(adler, band_adler, length)
+            if index == 0:
+                body = header + body
+            if index == len(starts) - 1:
+                body = body + struct.pack(">I", adler)
+            yield _chunk(b"IDAT", body)
+    finally:
+        if executor is not None:
+            executor.shutdown(wait=True, cancel_futures=True)
+    yield _chunk(b"IEND", b"")
+
+
+def encode_png(array: np.ndarray, **options) -> bytes:
+    """The PNG file bytes for ``array`` (see :func:`write_png` for shapes and ``options``)."""
+    array = np.asarray(array)
+    height, width, channels, _ = _check_array(array)
+    view = array.reshape(height, width, channels)
+    return b"".join(iter_png_chunks(view.shape, view.dtype, lambda r0, r1: view[r0:r1], **options))
+
+
+def write_png(path: str | Path, array: np.ndarray, **options) -> Path:
+    """Write ``array`` as a PNG file at ``path``, atomically (temporary file, then rename).
+
+    ``array``: (H, W) grayscale, (H, W, 3) RGB or (H, W, 4) RGBA, dtype uint8 or uint16 (16-bit
+    samples are stored big-endian as PNG requires). ``options``: ``level`` (zlib level, default
+    1), ``strategy`` (default ``zlib.Z_RLE``), ``threads`` (default: every core), ``text``
+    (tEXt key/value pairs). Returns ``path``. Raises OutputError if it cannot be written.
+    """
+    array = np.asarray(array)
+    height, width, channels, _ = _check_array(array)
+    view = array.reshape(height, width, channels)
+    return write_png_rows(path, view.shape, view.dtype, lambda r0, r1: view[r0:r1], **options)
+
+
+def write_png_rows(
+    path: str | Path,
+    shape: tuple[int, int, int],
+    dtype: np.dtype | type,
+    rows: Callable[[int, int], np.ndarray],
+    **options,
+) -> Path:
+    """Like :func:`write_png`, but rows are produced on demand by ``rows(r0, r1)`` in worker
+    threads (see :func:`iter_png_chunks`), so a large image never exists whole in memory."""
+    path = Path(path)
+    with atomic_output(path) as tmp:
+        try:
+            with open(tmp, "wb") as handle:
+                for piece in iter_png_chunks(shape, dtype, rows, **options):
+                    handle.write(piece)
+            # mkstemp creates 0600 files; give the output the permissions a plain open() would.
+            os.chmod(tmp, 0o666 & ~_umask())
+        except OSError as error:
+            raise OutputError(f"cannot be written ({error.strerror or error})", path) from None
+    return path
