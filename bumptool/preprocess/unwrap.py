@@ -1,0 +1,461 @@
+"""UV unwrapping with xatlas, in a subprocess, with closed components cut into open pieces first.
+
+xatlas (through its Python binding) segfaults on some closed meshes (an 82k-face icosphere:
+jpcy/xatlas#146) and is slow on others. Its planar-region pass grows a chart while each new face
+deviates only a little from its neighbour, so on a finely tessellated closed surface one
+"planar" chart can swallow the whole surface, and projecting a closed surface onto a plane
+breaks the packer. Two measures keep bumptool safe and make such meshes unwrap:
+
+1. Before charting, every closed component is cut into open pieces by the class of its
+   (smoothed) face normals: the dominant axis and the signs of the other two components, 24
+   classes. Within one class any two normals are at most 60° apart, so whichever face's plane
+   xatlas projects a "planar" chart onto, no face of the piece folds over (with only the six
+   cube-map classes, normals 109° apart share a piece and about 1 % of the 82k icosphere's UV
+   triangles came out flipped). Each piece is added to xatlas as its own mesh, so xatlas cannot
+   weld the cut back together; the 82k icosphere then unwraps in about half a second.
+2. xatlas runs in a worker process (``bumptool.preprocess._xatlas_worker``), batch by batch. A
+   crash (signal) or a batch that runs past the timeout only ends the worker: that batch is cut
+   finer (level 1: the normal classes on open components too; level 2: also pieces of at most
+   2 000 faces) and the worker restarts from it. When the finest level fails too,
+   ``UnwrapError`` says what happened.
+
+The batches also give the progress callback real fractions. Every batch is packed by xatlas
+at one shared texel density; the batch atlases are then shelf-packed into the unit square, so
+texel density is the same across the whole mesh and UVs keep their aspect ratio.
+
+Environment: ``BUMPTOOL_UNWRAP_TIMEOUT`` (seconds per batch, default 120).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import queue
+import signal
+import subprocess
+import sys
+import tempfile
+import threading
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+
+from bumptool.errors import InputError
+
+#: progress(done_faces, total_faces, message)
+ProgressCallback = Callable[[int, int, str], None]
+
+MAX_LEVEL = 2
+BATCH_FACES = 12_000
+FINEST_PIECE_FACES = 2_000
+DEFAULT_TIMEOUT = 120.0
+ATLAS_TEXELS = 1024
+
+
+class UnwrapError(InputError):
+    """xatlas could not unwrap the mesh, even after cutting it into smaller pieces."""
+
+
+# --------------------------------------------------------------------------------------------
+# Topology helpers (pure numpy / scipy)
+
+
+def _weld(positions: np.ndarray, faces: np.ndarray) -> np.ndarray:
+    """(M, 3) int64 faces over vertices welded by exact position (UV/normal seams closed)."""
+    _, inverse = np.unique(positions, axis=0, return_inverse=True)
+    return inverse.reshape(-1)[faces.astype(np.int64)]
+
+
+def _edges(welded: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(3M,) int64 undirected edge keys and the (3M,) face each edge-use belongs to."""
+    a = welded[:, [0, 1, 2]].reshape(-1)
+    b = welded[:, [1, 2, 0]].reshape(-1)
+    n = int(welded.max()) + 1 if welded.size else 1
+    keys = np.minimum(a, b) * n + np.maximum(a, b)
+    face_of = np.repeat(np.arange(len(welded), dtype=np.int64), 3)
+    return keys, face_of
+
+
+def face_adjacency(welded: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Faces sharing an edge and the faces with a boundary edge.
+
+    Returns ``pairs`` (P, 2) int64 (consecutive uses of one edge; a non-manifold edge gives a
+    chain) and ``boundary`` (M,) bool, True where a face has an edge used only once.
+    """
+    keys, face_of = _edges(welded)
+    order = np.argsort(keys, kind="stable")
+    sk = keys[order]
+    same = sk[1:] == sk[:-1]
+    pairs = np.stack([face_of[order[:-1][same]], face_of[order[1:][same]]], axis=1)
+    single = np.ones(len(sk), dtype=bool)
+    single[1:][same] = False
+    single[:-1][same] = False
+    boundary = np.zeros(len(welded), dtype=bool)
+    boundary[face_of[order[single]]] = True
+    return pairs, boundary
+
+
+def _components(n: int, pairs: np.ndarray) -> np.ndarray:
+    """(n,) int64 connected-component labels of a graph given by edge pairs."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    graph = coo_matrix(
+        (np.ones(len(pairs), dtype=np.int8), (pairs[:, 0], pairs[:, 1])), shape=(n, n)
+    )
+    _, labels = connected_components(graph, directed=False)
+    return labels.astype(np.int64)
+
+
+def _face_normals(positions: np.ndarray, faces: np.ndarray) -> np.ndarray:
+    p = positions.astype(np.float64)
+    f = faces.astype(np.int64)
+    return np.cross(p[f[:, 1]] - p[f[:, 0]], p[f[:, 2]] - p[f[:, 0]])
+
+
+def _smoothed_normals(welded: np.ndarray, normals: np.ndarray, rounds: int = 3) -> np.ndarray:
+    """Face normals averaged over the one-ring a few times (so noise makes fewer islands)."""
+    n_vertices = int(welded.max()) + 1
+    flat = welded.reshape(-1)
+    current = normals / np.maximum(np.linalg.norm(normals, axis=1, keepdims=True), 1e-30)
+    for _ in range(rounds):
+        vertex = np.stack(
+            [np.bincount(flat, np.repeat(current[:, k], 3), n_vertices) for k in range(3)], axis=1
+        )
+        current = vertex[welded].sum(axis=1) + current
+        current /= np.maximum(np.linalg.norm(current, axis=1, keepdims=True), 1e-30)
+    return current
+
+
+def _axis_labels(normals: np.ndarray, fine: bool) -> np.ndarray:
+    """Dominant-axis class of each normal: 6 classes, or 24 (also the signs of the others)."""
+    axis = np.abs(normals).argmax(axis=1)
+    rows = np.arange(len(normals))
+    label = axis * 2 + (normals[rows, axis] > 0)
+    if fine:
+        other1 = normals[rows, (axis + 1) % 3] > 0
+        other2 = normals[rows, (axis + 2) % 3] > 0
+        label = label * 4 + other1 * 2 + other2
+    return label.astype(np.int64)
+
+
+def _kd_split(centroids: np.ndarray, labels: np.ndarray, limit: int) -> np.ndarray:
+    """Split every piece larger than ``limit`` faces at its median along its longest extent."""
+    labels = np.unique(labels, return_inverse=True)[1].reshape(-1)
+    while True:
+        sizes = np.bincount(labels)
+        if sizes.max() <= limit:
+            return labels
+        order = np.argsort(labels, kind="stable")
+        starts = np.concatenate([[0], np.cumsum(sizes)])
+        sorted_c = centroids[order]
+        lo = np.minimum.reduceat(sorted_c, starts[:-1], axis=0)
+        hi = np.maximum.reduceat(sorted_c, starts[:-1], axis=0)
+        axis = (hi - lo).argmax(axis=1)
+        key = centroids[np.arange(len(labels)), axis[labels]]
+        order = np.lexsort((key, labels))
+        rank = np.empty(len(labels), dtype=np.int64)
+        rank[order] = np.arange(len(labels)) - starts[labels[order]]
+        upper = (rank >= sizes[labels] // 2) & (sizes[labels] > limit)
+        labels = np.unique(labels * 2 + upper, return_inverse=True)[1].reshape(-1)
+
+
+def cut_into_pieces(
+    positions: np.ndarray, faces: np.ndarray, level: int = 0
+) -> tuple[np.ndarray, int]:
+    """Label every face with the piece xatlas will chart it in.
+
+    ``level`` 0 cuts closed components into the 24 classes of their smoothed normals and
+    leaves open components whole; level 1 cuts every component; level 2 also splits pieces to
+    at most ``FINEST_PIECE_FACES`` faces. Returns ``labels`` (M,)
+    int64 (pieces numbered 0..P-1, each edge-connected) and the number of closed components.
+    """
+    positions = np.asarray(positions, dtype=np.float32)
+    faces = np.asarray(faces, dtype=np.int64)
+    m = len(faces)
+    if m == 0:
+        return np.zeros(0, dtype=np.int64), 0
+    welded = _weld(positions, faces)
+    pairs, boundary = face_adjacency(welded)
+    component = _components(m, pairs)
+    open_component = np.zeros(component.max() + 1, dtype=bool)
+    open_component[component[boundary]] = True
+    closed_count = int((~open_component).sum())
+
+    normals = _face_normals(positions, faces)
+    classes = _axis_labels(_smoothed_normals(welded, normals), fine=True)
+    if level == 0:
+        classes = np.where(open_component[component], -1, classes)
+    keep = classes[pairs[:, 0]] == classes[pairs[:, 1]]
+    labels = _components(m, pairs[keep])
+    if level >= 2:
+        centroids = positions[faces].astype(np.float64).mean(axis=1)
+        labels = _kd_split(centroids, labels, FINEST_PIECE_FACES)
+    return np.unique(labels, return_inverse=True)[1].reshape(-1).astype(np.int64), closed_count
+
+
+def _make_batches(labels: np.ndarray, face_ids: np.ndarray, level: int) -> list[dict]:
+    """Group pieces (sorted by label) into batches of about ``BATCH_FACES`` faces."""
+    order = np.argsort(labels, kind="stable")
+    sorted_labels = labels[order]
+    starts = np.flatnonzero(np.r_[True, sorted_labels[1:] != sorted_labels[:-1]])
+    ends = np.r_[starts[1:], len(order)]
+    batches: list[dict] = []
+    current: list[np.ndarray] = []
+    count = 0
+    for s, e in zip(starts, ends):
+        current.append(face_ids[order[s:e]])
+        count += e - s
+        if count >= BATCH_FACES:
+            batches.append({"pieces": current, "level": level})
+            current, count = [], 0
+    if current:
+        batches.append({"pieces": current, "level": level})
+    return batches
+
+
+# --------------------------------------------------------------------------------------------
+# Running the worker
+
+
+def _timeout() -> float:
+    try:
+        return float(os.environ.get("BUMPTOOL_UNWRAP_TIMEOUT", DEFAULT_TIMEOUT))
+    except ValueError:
+        return DEFAULT_TIMEOUT
+
+
+def _describe_exit(returncode: int | None, timed_out: bool, stderr: str) -> str:
+    if timed_out:
+        return f"xatlas ran longer than {_timeout():g} s on one batch"
+    if returncode is not None and returncode < 0:
+        try:
+            name = signal.Signals(-returncode).name
+        except ValueError:
+            name = f"signal {-returncode}"
+        return f"xatlas crashed ({name})"
+    last = stderr.strip().splitlines()[-1] if stderr.strip() else f"exit code {returncode}"
+    return f"xatlas failed ({last})"
+
+
+def _run_worker(
+    job: Path, out_dir: Path, total_faces: int, done_faces: int,
+    progress: ProgressCallback | None,
+) -> tuple[int, str | None, int]:
+    """Run the worker on a job. Returns (first unfinished batch, failure or None, faces done).
+
+    The worker's stdout lines are read by a thread, so the timeout works on any platform.
+    """
+    timeout = _timeout()
+    lines: queue.Queue = queue.Queue()
+    with open(out_dir / "worker.stderr", "w+b") as stderr_file:
+        proc = subprocess.Popen(
+            [sys.executable, "-m", "bumptool.preprocess._xatlas_worker", str(job), str(out_dir),
+             "0"],
+            stdout=subprocess.PIPE,
+            stderr=stderr_file,
+            stdin=subprocess.DEVNULL,
+        )
+
+        def read() -> None:
+            for raw in proc.stdout:
+                lines.put(raw)
+            lines.put(None)
+
+        reader = threading.Thread(target=read, daemon=True)
+        reader.start()
+        next_batch = 0
+        timed_out = False
+        try:
+            while True:
+                try:
+                    raw = lines.get(timeout=timeout)
+                except queue.Empty:
+                    timed_out = True
+                    proc.kill()
+                    break
+                if raw is None:
+                    break
+                try:
+                    message = json.loads(raw)
+                except ValueError:
+                    continue
+                next_batch = int(message["batch"]) + 1
+                done_faces += int(message["faces"])
+                if progress is not None:
+                    progress(done_faces, total_faces, "unwrapping (xatlas)")
+        except BaseException:
+            proc.kill()
+            raise
+        finally:
+            returncode = proc.wait()
+            reader.join(timeout=5)
+            proc.stdout.close()
+        stderr_file.seek(0)
+        stderr = stderr_file.read().decode("utf-8", "replace")
+    if returncode == 0 and not timed_out:
+        return next_batch, None, done_faces
+    return next_batch, _describe_exit(returncode, timed_out, stderr), done_faces
+
+
+def _write_job(job: Path, positions, faces, batches: list[dict], tpu: float) -> None:
+    pieces = [p for b in batches for p in b["pieces"]]
+    piece_start = np.concatenate([[0], np.cumsum([len(p) for p in pieces])]).astype(np.int64)
+    batch_start = np.concatenate([[0], np.cumsum([len(b["pieces"]) for b in batches])]).astype(
+        np.int64
+    )
+    np.savez(
+        job,
+        positions=positions,
+        faces=faces,
+        piece_faces=np.concatenate(pieces).astype(np.int64),
+        piece_start=piece_start,
+        batch_start=batch_start,
+        batch_level=np.array([b["level"] for b in batches], dtype=np.int64),
+        texels_per_unit=np.float64(tpu),
+    )
+
+
+def _shelf_pack(sizes: np.ndarray, gap: int = 4) -> tuple[np.ndarray, int]:
+    """Place (B, 2) rectangles (width, height) on shelves; returns (B, 2) offsets and the side."""
+    sizes = np.asarray(sizes, dtype=np.int64) + gap
+    area = float((sizes[:, 0] * sizes[:, 1]).sum())
+    shelf_width = max(int(sizes[:, 0].max()), int(np.ceil(np.sqrt(area) * 1.1)))
+    offsets = np.zeros((len(sizes), 2), dtype=np.int64)
+    x = y = shelf_height = 0
+    for i in np.argsort(-sizes[:, 1], kind="stable"):  # a loop over batches, not vertices
+        w, h = sizes[i]
+        if x + w > shelf_width and x > 0:
+            x, y, shelf_height = 0, y + shelf_height, 0
+        offsets[i] = (x, y)
+        x += w
+        shelf_height = max(shelf_height, h)
+    side = max(shelf_width, y + shelf_height)
+    return offsets, int(side)
+
+
+def unwrap(
+    positions: np.ndarray,
+    faces: np.ndarray,
+    *,
+    progress: ProgressCallback | None = None,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
+    """Unwrap a triangle mesh into one UV atlas with xatlas, safely and with progress.
+
+    ``positions`` (N, 3) float, ``faces`` (M, 3) int. Returns ``vmapping`` (K,) int64 (the
+    input vertex of each output vertex), ``faces`` (M, 3) uint32 over the output vertices, in
+    the input face order, ``uvs`` (K, 2) float32 in [0, 1] (v up, aspect kept: charts fill the
+    square [0, 1]² only partly) and the number of charts. ``progress(done, total, message)``
+    is called with faces charted so far.
+
+    Raises ``UnwrapError`` when xatlas crashes or times out even on the finest cut.
+    """
+    positions = np.ascontiguousarray(positions, dtype=np.float32).reshape(-1, 3)
+    faces = np.ascontiguousarray(faces, dtype=np.uint32).reshape(-1, 3)
+    m = len(faces)
+    if m == 0:
+        raise UnwrapError("has no faces to unwrap")
+    if not np.isfinite(positions).all():
+        raise UnwrapError("has non-finite vertex positions; cannot unwrap")
+
+    if progress is not None:
+        progress(0, m, "cutting closed components")
+    labels, _ = cut_into_pieces(positions, faces, level=0)
+    batches = _make_batches(labels, np.arange(m, dtype=np.int64), level=0)
+    area = 0.5 * np.linalg.norm(_face_normals(positions, faces), axis=1).sum()
+    tpu = ATLAS_TEXELS * 0.75 / np.sqrt(area) if area > 0 else 1.0
+
+    results: list[dict] = []
+    done_faces = 0
+    with tempfile.TemporaryDirectory(prefix="bumptool-xatlas-") as tmp:
+        tmp_dir = Path(tmp)
+        attempt = 0
+        while batches:
+            attempt += 1
+            out_dir = tmp_dir / f"attempt{attempt}"
+            out_dir.mkdir()
+            job = out_dir / "job.npz"
+            _write_job(job, positions, faces, batches, tpu)
+            next_batch, failure, done_faces = _run_worker(job, out_dir, m, done_faces, progress)
+            for b in range(next_batch):
+                with np.load(out_dir / f"batch_{b:05d}.npz") as data:
+                    results.append({k: data[k] for k in data.files} | {
+                        "face_ids": np.concatenate(batches[b]["pieces"])
+                    })
+            if failure is None:
+                break
+            failed = batches[next_batch]
+            if failed["level"] >= MAX_LEVEL:
+                raise UnwrapError(
+                    f"{failure}, even after cutting the mesh into pieces of at most "
+                    f"{FINEST_PIECE_FACES} faces; give the mesh UVs and use --unwrap never"
+                )
+            level = failed["level"] + 1
+            fids = np.concatenate(failed["pieces"])
+            if progress is not None:
+                progress(done_faces, m, f"{failure}; retrying with a finer cut")
+            sub_labels, _ = cut_into_pieces(positions, faces[fids], level=level)
+            batches = _make_batches(sub_labels, fids, level) + batches[next_batch + 1 :]
+
+    return _assemble(results, m)
+
+
+def _assemble(results: list[dict], m: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
+    sizes = np.array([[max(int(r["width"]), 1), max(int(r["height"]), 1)] for r in results])
+    offsets, side = _shelf_pack(sizes)
+    vmaps, uvs = [], []
+    out_faces = np.zeros((m, 3), dtype=np.int64)
+    base = 0
+    charts = 0
+    for r, offset in zip(results, offsets):
+        vmaps.append(r["vmapping"].astype(np.int64))
+        uvs.append((r["uv_px"] + offset) / side)
+        out_faces[r["face_ids"]] = r["faces"] + base
+        base += len(r["vmapping"])
+        charts += int(r["charts"])
+    vmapping = np.concatenate(vmaps)
+    uv = _unmirror_charts(np.concatenate(uvs), out_faces)
+    uv = np.clip(uv, 0.0, 1.0).astype(np.float32)
+    return vmapping, out_faces.astype(np.uint32), uv, charts
+
+
+def _signed_uv_area(uv: np.ndarray, faces: np.ndarray) -> np.ndarray:
+    tri = uv[faces]
+    return (tri[:, 1, 0] - tri[:, 0, 0]) * (tri[:, 2, 1] - tri[:, 0, 1]) - (
+        tri[:, 2, 0] - tri[:, 0, 0]
+    ) * (tri[:, 1, 1] - tri[:, 0, 1])
+
+
+def _unmirror_charts(uv: np.ndarray, faces: np.ndarray) -> np.ndarray:
+    """Mirror (in u, inside its own bounding box) every chart whose UVs wind clockwise.
+
+    xatlas picks each chart's 2D basis freely, so about half its charts come out mirrored in
+    the v-up convention. A mirrored chart is valid (tangent w = -1) but flips tiled textures;
+    flipping it in place keeps the packing and makes every chart wind like its faces.
+    Charts are the connected components of the output faces (xatlas splits vertices at chart
+    boundaries).
+    """
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    m, k = len(faces), len(uv)
+    rows = np.repeat(np.arange(m), 3)
+    graph = coo_matrix((np.ones(3 * m, dtype=np.int8), (rows, m + faces.reshape(-1))),
+                       shape=(m + k, m + k))
+    _, labels = connected_components(graph, directed=False)
+    face_chart = labels[:m]
+    vertex_chart = labels[m:]
+    n = int(labels.max()) + 1
+    area = np.bincount(face_chart, _signed_uv_area(uv, faces), n)
+    mirrored = area < 0
+    if not mirrored.any():
+        return uv
+    umin = np.full(n, np.inf)
+    umax = np.full(n, -np.inf)
+    np.minimum.at(umin, vertex_chart, uv[:, 0])
+    np.maximum.at(umax, vertex_chart, uv[:, 0])
+    flip = mirrored[vertex_chart]
+    uv = uv.copy()
+    uv[flip, 0] = umin[vertex_chart[flip]] + umax[vertex_chart[flip]] - uv[flip, 0]
+    return uv
