@@ -325,8 +325,8 @@ def _compress_band(
     return body, zlib.adler32(data), filtered.nbytes
 
 
-def _band_rows(height: int, row_bytes: int) -> int:
-    return max(1, min(height, BAND_BYTES // max(1, row_bytes)))
+def _band_rows(height: int, row_bytes: int, band_bytes: int | None) -> int:
+    return max(1, min(height, (band_bytes or BAND_BYTES) // max(1, row_bytes)))
 
 
 def _threads(threads: int | None) -> int:
@@ -342,6 +342,7 @@ def iter_png_chunks(
     strategy: int = zlib.Z_RLE,
     threads: int | None = None,
     text: dict[str, str] | None = None,
+    band_bytes: int | None = None,
 ) -> Iterable[bytes]:
     """Yield the bytes of a PNG whose rows come from ``rows(r0, r1)`` (an (r1-r0, W, C) array).
 
@@ -349,13 +350,14 @@ def iter_png_chunks(
     requested, filtered and compressed in up to ``threads`` worker threads (default: every
     core); ``rows`` must therefore be safe to call from several threads at once. Each band is
     asked for one extra row above it (the "Up" filter's reference row), except the first.
+    ``band_bytes``: raw bytes per band (default :data:`BAND_BYTES`).
     """
     height, width, channels = shape
     dtype = np.dtype(dtype)
     _check_array(np.empty((1, 1, channels), dtype))
     bits = 8 * dtype.itemsize
     row_bytes = width * channels * dtype.itemsize
-    step = _band_rows(height, row_bytes)
+    step = _band_rows(height, row_bytes, band_bytes)
     starts = list(range(0, height, step))
 
     def work(index: int) -> tuple[bytes, int, int]:
@@ -412,7 +414,8 @@ def write_png(path: str | Path, array: np.ndarray, **options) -> Path:
     ``array``: (H, W) grayscale, (H, W, 3) RGB or (H, W, 4) RGBA, dtype uint8 or uint16 (16-bit
     samples are stored big-endian as PNG requires). ``options``: ``level`` (zlib level, default
     1), ``strategy`` (default ``zlib.Z_RLE``), ``threads`` (default: every core), ``text``
-    (tEXt key/value pairs). Returns ``path``. Raises OutputError if it cannot be written.
+    (tEXt key/value pairs), ``band_bytes`` (raw bytes per parallel band). Returns ``path``;
+    raises OutputError if it cannot be written.
     """
     array = np.asarray(array)
     height, width, channels, _ = _check_array(array)
