@@ -91,6 +91,7 @@ class Viewer:
         self.fb_size = self.window.framebuffer_size()
         self.mode = MOVE_MODE
         self.frame_index = 0
+        self.mode_history: list[tuple[int, str]] = [(0, MOVE_MODE)]
         self.should_close = False
         self.show_help = options.show_help
         self.held: set[int] = set()
@@ -102,6 +103,7 @@ class Viewer:
         self.gl_errors: list[dict] = []
         self.rss_samples: list[tuple[int, int]] = []
         self.fps = 0.0
+        self.minimised_frames = 0
         self.title = TITLE
         self.cpu_ms = 0.0
         self.frame_times: list[float] = []
@@ -110,6 +112,7 @@ class Viewer:
         self._next_deadline: float | None = None
         self._last_time: float | None = None
         self.panel_rects: dict[str, list[float]] = {}
+        self.last_panel_rects: dict[str, list[float]] = {}
         self.widget_rects: dict[str, list[float]] = {}
         self.scene = self._make_scene()
         self.gui = self._make_gui()
@@ -225,7 +228,10 @@ class Viewer:
             self.scene.camera.zoom(float(dy))
 
     def on_window_size(self, width: int, height: int) -> None:
-        self.window_size = (max(0, int(width)), max(0, int(height)))
+        size = (max(0, int(width)), max(0, int(height)))
+        if size != self.window_size and size[0] > 0 and size[1] > 0:
+            self.gui.relayout()
+        self.window_size = size
 
     def on_framebuffer_size(self, width: int, height: int) -> None:
         self.fb_size = (max(0, int(width)), max(0, int(height)))
@@ -265,6 +271,8 @@ class Viewer:
             io.add_mouse_pos_event(-math.inf, -math.inf)
             self.look_ref = self.cursor
         self.mode = mode
+        self.mode_history.append((self.frame_index, mode))
+        del self.mode_history[:-50]
         self._set_cursor_mode()
 
     def _set_cursor_mode(self) -> None:
@@ -334,7 +342,8 @@ class Viewer:
         )
         self._imgui_inputs(dt)
         imgui.new_frame()
-        self.panel_rects.clear()
+        self.last_panel_rects = self.panel_rects
+        self.panel_rects = {}
         self.widget_rects.clear()
         self.gui.draw()
         imgui.render()
@@ -345,17 +354,15 @@ class Viewer:
             self.ctx.viewport = (0, 0, fw, fh)
             self.backend.render(imgui.get_draw_data())
             self.gui.after_render()
-            requests = list(self.screenshot_requests)
+            for target in self.screenshot_requests:
+                self._write_screenshot(target)
             self.screenshot_requests.clear()
             if last and self.options.screenshot is not None:
-                requests.append(self.options.screenshot)
-            for target in requests:
-                self._write_screenshot(target)
+                self._write_screenshot(self.options.screenshot)
         else:
             # Minimised: imgui still runs its frame (so the GUI state keeps ticking), nothing is drawn.
+            self.minimised_frames += 1
             self.backend._update_textures()
-            if last and self.options.screenshot is not None:
-                self.screenshot_requests.append(self.options.screenshot)
         self._check_gl_error()
         self.cpu_ms = (time.perf_counter() - start) * 1000.0
         glfw.swap_buffers(self.handle)
@@ -449,13 +456,15 @@ class Viewer:
             if target is not None:
                 raise
             return  # F12 into an unusable folder: skip, keep running
-        self.screenshots_written.append(str(path))
+        if target is None:
+            self.screenshots_written.append(str(path))
 
     def state(self) -> dict[str, Any]:
         """A JSON-ready snapshot: mode, panels and widget rectangles, camera, lights, objects, timings."""
         return {
             "frames": self.frame_index,
             "mode": self.mode,
+            "mode_history": [list(m) for m in self.mode_history],
             "title": self.title,
             "fps": round(self.fps, 2),
             "cpu_ms": round(self.cpu_ms, 3),
@@ -467,6 +476,7 @@ class Viewer:
             "panels": {name: rect for name, rect in self.panel_rects.items()},
             "widgets": dict(self.widget_rects),
             "screenshots": list(self.screenshots_written),
+            "minimised_frames": self.minimised_frames,
             "gl_errors": list(self.gl_errors),
             "rss_samples": [list(s) for s in self.rss_samples],
             **self.scene.state(),
@@ -484,9 +494,6 @@ class Viewer:
         try:
             while not self.should_close:
                 self.frame()
-            if self.options.screenshot is not None and self.screenshot_requests:
-                # The last frame was minimised: nothing was drawn, so there is no image to save.
-                pass
             state = self.state()
             if self.options.dump_state is not None:
                 self.write_state(self.options.dump_state)

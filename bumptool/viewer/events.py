@@ -172,14 +172,18 @@ def parse_script(text: str, source: str = "script") -> InputScript:
 
 
 def load_script(path: str | Path) -> InputScript:
-    """Read and parse an input script file; InputError naming the file and the line."""
-    from bumptool.fileio import check_input_file
-
-    path = check_input_file(path)
+    """Read and parse an input script file (an empty one is fine); InputError names the file and line."""
+    path = Path(path)
+    if not path.exists():
+        raise InputError("no such file", path)
+    if path.is_dir():
+        raise InputError("is a directory, not a file", path)
     try:
         text = path.read_text(encoding="utf-8")
     except UnicodeDecodeError:
         raise InputError("is not UTF-8 text (expected JSON lines of input events)", path) from None
+    except OSError as error:
+        raise InputError(f"cannot be read ({error.strerror})", path) from None
     try:
         return parse_script(text, source="line")
     except ValueError as error:

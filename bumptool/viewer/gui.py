@@ -1,52 +1,422 @@
-"""The viewer's Dear ImGui panels (phase 1 skeleton)."""
+"""The viewer's Dear ImGui panels: Blinn-Phong parameters, Object appearance, Lights, Compare, the stats overlay and key help.
+
+Everything technique-specific comes from declarations: technique parameters and lighting
+constants are drawn by :mod:`bumptool.viewer.widgets` from their ``Param`` records, technique
+availability from the registry's status, overlay facts from the renderer's stats and the
+technique's ``describe``. The panels talk to the scene only through :class:`SceneView`'s methods.
+"""
 
 from __future__ import annotations
 
 from typing import Any
 
-PANELS = ("Blinn-Phong parameters", "Object appearance", "Lights")
+from bumptool.viewer.widgets import param_block, param_widget
+
+BLINN_PHONG = "Blinn-Phong parameters"
+APPEARANCE = "Object appearance"
+LIGHTS = "Lights"
+COMPARE = "Compare"
+STATS = "Stats"
+HELP = "Key help"
+PANELS = (BLINN_PHONG, APPEARANCE, LIGHTS)
+
+MIN_VIEWPORTS, MAX_VIEWPORTS = 2, 6
+PANEL_WIDTH = 330
+
+
+def compare_grid(count: int, width: int, height: int) -> list[tuple[int, int, int, int]]:
+    """``count`` viewports (x, y, w, h) in GL pixels (origin bottom-left), row-major from the top-left.
+
+    2 and 3 side by side; 4 as 2 x 2; 5 and 6 as 3 x 2. Sizes differ by at most one pixel.
+    """
+    count = max(1, count)
+    cols = count if count <= 3 else (2 if count == 4 else 3)
+    rows = (count + cols - 1) // cols
+    xs = [round(i * width / cols) for i in range(cols + 1)]
+    ys = [round(j * height / rows) for j in range(rows + 1)]
+    cells = []
+    for index in range(count):
+        row, col = divmod(index, cols)
+        top, bottom = ys[row], ys[row + 1]
+        cells.append((xs[col], height - bottom, xs[col + 1] - xs[col], bottom - top))
+    return cells
 
 
 class Gui:
+    """Builds the panels each frame and keeps the GUI-only state (compare setup, open panels)."""
+
     def __init__(self, viewer):
         self.viewer = viewer
-        self.compare = False
+        self.scene = viewer.scene
+        options = viewer.options
+        self.compare = options.compare is not None
+        names = self.scene.runnable_techniques()
+        chosen = list(options.compare or []) or names[:MAX_VIEWPORTS]
+        if len(chosen) < MIN_VIEWPORTS:
+            chosen = (chosen + names + names)[:MIN_VIEWPORTS]
+        self.compare_techniques = chosen[:MAX_VIEWPORTS]
+        self.compare_count = max(MIN_VIEWPORTS, min(MAX_VIEWPORTS, len(self.compare_techniques)))
+        self.selected_object = 0
+        self.texture_paths: dict[tuple[int, str], str] = {}
+        self.messages: dict[str, str] = {}
+        self._layout_frames = 0
+        self.relayout()
 
-    def _begin(self, name: str, pos, width: float) -> bool:
+    # ------------------------------------------------------------------ helpers
+    def _begin(self, name: str, pos, width: float, flags: int = 0) -> bool:
         from imgui_bundle import imgui
 
-        imgui.set_next_window_pos(imgui.ImVec2(*pos), imgui.Cond_.first_use_ever)
-        imgui.set_next_window_size(imgui.ImVec2(width, 0), imgui.Cond_.first_use_ever)
-        expanded, _ = imgui.begin(name, None, imgui.WindowFlags_.always_auto_resize)
-        p, s = imgui.get_window_pos(), imgui.get_window_size()
-        self.viewer.panel_rects[name] = [p.x, p.y, s.x, s.y, bool(expanded)]
+        cond = imgui.Cond_.always if self._layout_frames > 0 else imgui.Cond_.first_use_ever
+        imgui.set_next_window_pos(imgui.ImVec2(*pos), cond)
+        imgui.set_next_window_size_constraints(imgui.ImVec2(width, 0), imgui.ImVec2(width, 10_000))
+        expanded, _ = imgui.begin(name, None, flags | imgui.WindowFlags_.always_auto_resize)
         return expanded
+
+    def _end(self, name: str) -> None:
+        from imgui_bundle import imgui
+
+        p, s = imgui.get_window_pos(), imgui.get_window_size()
+        self.viewer.panel_rects[name] = [p.x, p.y, s.x, s.y, not imgui.is_window_collapsed()]
+        imgui.end()
 
     def _track(self, panel: str, label: str) -> None:
         from imgui_bundle import imgui
 
         lo, hi = imgui.get_item_rect_min(), imgui.get_item_rect_max()
-        self.viewer.widget_rects[f"{panel}/{label}"] = [lo.x, lo.y, hi.x - lo.x, hi.y - lo.y]
+        # x, y, w, h of the whole item (label included), then the width of its frame (the slider
+        # or box without the label), for scripted clicks at a given fraction of a slider
+        frame = min(hi.x - lo.x, imgui.calc_item_width())
+        self.viewer.widget_rects[f"{panel}/{label}"] = [lo.x, lo.y, hi.x - lo.x, hi.y - lo.y, frame]
+
+    # ------------------------------------------------------------------ frame
+    def relayout(self) -> None:
+        """Put the panels back in their default places (at start and after a window resize)."""
+        self._layout_frames = 3  # auto-sized windows settle their size over the first frames
 
     def draw(self) -> None:
+        width, height = self.viewer.window_size
+        rects = self.viewer.last_panel_rects
+        right = max(8, width - PANEL_WIDTH - 8)
+
+        def below(name: str, default: float) -> float:
+            rect = rects.get(name)
+            return rect[1] + rect[3] + 8 if rect else default
+
+        self._blinn_phong_panel((8, 8))
+        self._lights_panel((8, below(BLINN_PHONG, 220)))
+        self._appearance_panel((right, 8))
+        self._compare_panel((right, below(APPEARANCE, 420)))
+        self._stats_overlay((PANEL_WIDTH + 24, 8))
+        if self.viewer.show_help:
+            self._help_window(width, height)
+        self._viewport_labels()
+        self._layout_frames = max(0, self._layout_frames - 1)
+
+    def _blinn_phong_panel(self, pos) -> None:
         from imgui_bundle import imgui
 
-        width = self.viewer.window_size[0]
-        if self._begin(PANELS[0], (8, 8), 300):
-            imgui.text("placeholder")
-        imgui.end()
-        if self._begin(PANELS[1], (max(8, width - 348), 8), 340):
-            imgui.text("placeholder")
-        imgui.end()
-        if self._begin(PANELS[2], (8, 300), 300):
-            imgui.text("placeholder")
-        imgui.end()
+        if self._begin(BLINN_PHONG, pos, PANEL_WIDTH):
+            imgui.push_item_width(150)
+            changes = param_block(
+                self.scene.lighting_params(), self.scene.lighting_values(),
+                track=lambda name: self._track(BLINN_PHONG, name),
+            )
+            imgui.pop_item_width()
+            for name, value in changes.items():
+                self.scene.set_lighting(name, value)
+            if imgui.button("Defaults##lighting"):
+                self.scene.reset_lighting()
+            self._track(BLINN_PHONG, "Defaults")
+        self._end(BLINN_PHONG)
 
+    def _technique_combo(self, label: str, current: str, track_key: str, panel: str) -> str | None:
+        """A combo of every registered technique; those the context cannot run are greyed out with the reason."""
+        from imgui_bundle import imgui
+
+        chosen = None
+        preview = self.scene.technique_label(current)
+        if imgui.begin_combo(label, preview):
+            for name in self.scene.technique_names():
+                ok, reason = self.scene.technique_status(name)
+                flags = 0 if ok else imgui.SelectableFlags_.disabled
+                text = self.scene.technique_label(name) + ("" if ok else f"  ({reason})")
+                clicked, _ = imgui.selectable(f"{text}##{name}", name == current, flags)
+                self._track(panel, f"{track_key}:{name}")
+                if not ok:
+                    imgui.set_item_tooltip(reason)
+                if clicked and ok:
+                    chosen = name
+            imgui.end_combo()
+        self._track(panel, track_key)
+        return chosen
+
+    def _appearance_panel(self, pos) -> None:
+        from imgui_bundle import imgui
+
+        scene = self.scene
+        if self._begin(APPEARANCE, pos, PANEL_WIDTH):
+            objects = scene.object_names()
+            if not objects:
+                imgui.text("(no objects)")
+            else:
+                self.selected_object = min(self.selected_object, len(objects) - 1)
+                imgui.push_item_width(170)
+                changed, index = imgui.combo("object", self.selected_object, objects)
+                self._track(APPEARANCE, "object")
+                if changed:
+                    self.selected_object = index
+                self._object_widgets(self.selected_object)
+                imgui.pop_item_width()
+        self._end(APPEARANCE)
+
+    def _object_widgets(self, index: int) -> None:
+        from imgui_bundle import imgui
+
+        scene = self.scene
+        obj = scene.object_settings(index)
+        imgui.push_id(f"object{index}")
+        chosen = self._technique_combo("technique", obj["technique"], "technique", APPEARANCE)
+        if chosen is not None:
+            scene.set_technique(index, chosen)
+            obj = scene.object_settings(index)
+        ok, reason = scene.technique_status(obj["technique"])
+        if not ok:
+            imgui.text_colored(imgui.ImVec4(1.0, 0.45, 0.35, 1.0), f"cannot run: {reason}")
+        views = scene.debug_views(index)
+        current = views.index(obj["debug_view"]) if obj["debug_view"] in views else 0
+        changed, current = imgui.combo("debug view", current, views)
+        self._track(APPEARANCE, "debug view")
+        if changed:
+            scene.set_debug_view(index, views[current])
+        imgui.separator_text("textures")
+        for role in scene.texture_roles():
+            self._texture_row(index, role, obj["textures"].get(role))
+        imgui.separator_text("mapping")
+        changed, reps = imgui.drag_float2("repetitions", list(obj["repetitions"]), 0.05, 0.01, 1000.0, "%.2f")
+        self._track(APPEARANCE, "repetitions")
+        if changed:
+            scene.set_repetitions(index, (max(0.01, reps[0]), max(0.01, reps[1])))
+        height = scene.height_scale_param(index)
+        if height is not None:
+            param, value = height
+            changed, value = param_widget(param, value, label="height scale")
+            self._track(APPEARANCE, "height scale")
+            if changed:
+                scene.set_param(index, param.name, value)
+        params = [p for p in scene.technique_params(index) if height is None or p.name != height[0].name]
+        if params:
+            imgui.separator_text(scene.technique_label(obj["technique"]))
+            changes = param_block(params, obj["params"], track=lambda name: self._track(APPEARANCE, name))
+            for name, value in changes.items():
+                scene.set_param(index, name, value)
+            if imgui.button("Defaults##params"):
+                scene.reset_params(index)
+            self._track(APPEARANCE, "Defaults")
+        facts = scene.describe(index)
+        for key, value in facts.items():
+            imgui.text_disabled(f"{key}: {value}")
+        message = self.messages.get(f"object{index}")
+        if message:
+            imgui.text_colored(imgui.ImVec4(1.0, 0.45, 0.35, 1.0), message)
+        imgui.pop_id()
+
+    def _texture_row(self, index: int, role: str, current: str | None) -> None:
+        from imgui_bundle import imgui
+
+        scene = self.scene
+        choices = scene.texture_choices(role)
+        labels = ["(none)"] + choices
+        if current and current not in choices:
+            labels.append(current)
+        position = labels.index(current) if current in labels else 0
+        changed, position = imgui.combo(role, position, labels)
+        self._track(APPEARANCE, f"texture:{role}")
+        if changed:
+            self._set_texture(index, role, None if position == 0 else labels[position])
+        key = (index, role)
+        path = self.texture_paths.get(key, "")
+        imgui.push_id(role)
+        imgui.set_next_item_width(170)
+        _, path = imgui.input_text_with_hint("##path", f"{role} map file", path)
+        self.texture_paths[key] = path
+        imgui.same_line()
+        if imgui.button("load") and path.strip():
+            self._set_texture(index, role, path.strip())
+        imgui.pop_id()
+
+    def _set_texture(self, index: int, role: str, value: str | None) -> None:
+        from bumptool.errors import BumptoolError
+
+        try:
+            self.scene.set_texture(index, role, value)
+            self.messages.pop(f"object{index}", None)
+        except BumptoolError as error:
+            self.messages[f"object{index}"] = str(error)
+
+    def _lights_panel(self, pos) -> None:
+        from imgui_bundle import imgui
+
+        scene = self.scene
+        if self._begin(LIGHTS, pos, PANEL_WIDTH):
+            if imgui.button("Add light"):
+                scene.add_light()
+            self._track(LIGHTS, "Add light")
+            imgui.same_line()
+            imgui.begin_disabled(not scene.lights())
+            if imgui.button("Remove light"):
+                scene.remove_light(scene.selected_light)
+            imgui.end_disabled()
+            self._track(LIGHTS, "Remove light")
+            imgui.same_line()
+            _, scene.show_gizmos = imgui.checkbox("gizmos", scene.show_gizmos)
+            self._track(LIGHTS, "gizmos")
+            lights = scene.lights()
+            imgui.text_disabled(f"{len(lights)} light(s); arrows move the selected one")
+            for i, light in enumerate(lights):
+                colour = imgui.ImVec4(*light["color"], 1.0)
+                imgui.color_button(f"##swatch{i}", colour, imgui.ColorEditFlags_.no_tooltip, imgui.ImVec2(14, 14))
+                imgui.same_line()
+                clicked, _ = imgui.selectable(f"light {i + 1}##light{i}", i == scene.selected_light)
+                self._track(LIGHTS, f"light {i + 1}")
+                if clicked:
+                    scene.selected_light = i
+            if 0 <= scene.selected_light < len(lights):
+                i = scene.selected_light
+                light = lights[i]
+                imgui.separator_text(f"light {i + 1}")
+                imgui.push_item_width(190)
+                changed, color = imgui.color_edit3("colour", list(light["color"]))
+                self._track(LIGHTS, "colour")
+                if changed:
+                    scene.set_light(i, color=tuple(min(1.0, max(0.0, c)) for c in color))
+                changed, value = imgui.slider_float("intensity", float(light["intensity"]), 0.0, 10.0, "%.2f")
+                self._track(LIGHTS, "intensity")
+                if changed:
+                    scene.set_light(i, intensity=max(0.0, value))
+                changed, position = imgui.drag_float3("position", list(light["position"]), 0.02, 0.0, 0.0, "%.2f")
+                self._track(LIGHTS, "position")
+                if changed:
+                    scene.set_light(i, position=tuple(position))
+                changed, att = imgui.drag_float3(
+                    "attenuation", list(light["attenuation"]), 0.001, 0.0, 10.0, "%.3f"
+                )
+                imgui.set_item_tooltip("constant, linear, quadratic: 1 / (c + l d + q d^2)")
+                self._track(LIGHTS, "attenuation")
+                if changed:
+                    scene.set_light(i, attenuation=tuple(max(0.0, a) for a in att))
+                imgui.pop_item_width()
+        self._end(LIGHTS)
+
+    def _compare_panel(self, pos) -> None:
+        from imgui_bundle import imgui
+
+        if self._begin(COMPARE, pos, PANEL_WIDTH):
+            changed, self.compare = imgui.checkbox("compare mode", self.compare)
+            self._track(COMPARE, "compare mode")
+            if self.compare:
+                imgui.push_item_width(170)
+                changed, count = imgui.slider_int("viewports", self.compare_count, MIN_VIEWPORTS, MAX_VIEWPORTS)
+                self._track(COMPARE, "viewports")
+                if changed:
+                    self.compare_count = count
+                names = self.scene.runnable_techniques() or self.scene.technique_names()
+                while len(self.compare_techniques) < self.compare_count:
+                    self.compare_techniques.append(names[len(self.compare_techniques) % len(names)])
+                for slot in range(self.compare_count):
+                    chosen = self._technique_combo(
+                        f"view {slot + 1}", self.compare_techniques[slot], f"view {slot + 1}", COMPARE
+                    )
+                    if chosen is not None:
+                        self.compare_techniques[slot] = chosen
+                imgui.pop_item_width()
+        self._end(COMPARE)
+
+    def _stats_overlay(self, pos) -> None:
+        from imgui_bundle import imgui
+
+        flags = (
+            imgui.WindowFlags_.no_decoration
+            | imgui.WindowFlags_.no_saved_settings
+            | imgui.WindowFlags_.no_focus_on_appearing
+            | imgui.WindowFlags_.no_nav
+        )
+        imgui.set_next_window_bg_alpha(0.55)
+        cond = imgui.Cond_.always if self._layout_frames > 0 else imgui.Cond_.first_use_ever
+        imgui.set_next_window_pos(imgui.ImVec2(*pos), cond)
+        imgui.begin(STATS, None, flags | imgui.WindowFlags_.always_auto_resize)
+        viewer = self.viewer
+        frame = self.scene.frame_stats()
+        imgui.text(f"{viewer.fps:6.1f} FPS   CPU {viewer.cpu_ms:6.2f} ms   GPU {frame['gpu_ms']:6.2f} ms")
+        imgui.text(f"primitives drawn: {frame['primitives']:,}")
+        for line in frame["facts"]:
+            imgui.text(line)
+        imgui.text_disabled(f"{viewer.mode} (hold SPACE for the GUI)   F1 help")
+        self._end(STATS)
+
+    def _help_window(self, width: int, height: int) -> None:
+        from imgui_bundle import imgui
+
+        imgui.set_next_window_pos(
+            imgui.ImVec2(width / 2, height / 2), imgui.Cond_.always, imgui.ImVec2(0.5, 0.5)
+        )
+        imgui.set_next_window_bg_alpha(0.85)
+        flags = imgui.WindowFlags_.no_collapse | imgui.WindowFlags_.no_saved_settings | imgui.WindowFlags_.no_nav
+        imgui.begin(HELP, None, flags | imgui.WindowFlags_.always_auto_resize)
+        from bumptool.viewer.app import KEY_HELP
+
+        if imgui.begin_table("keys", 2):
+            for keys, action in KEY_HELP:
+                imgui.table_next_row()
+                imgui.table_next_column()
+                imgui.text(keys)
+                imgui.table_next_column()
+                imgui.text(action)
+            imgui.end_table()
+        self._end(HELP)
+
+    def _viewport_labels(self) -> None:
+        """Technique name and GPU ms in the top-left corner of each compare viewport."""
+        from imgui_bundle import imgui
+
+        if not self.compare:
+            return
+        draw = imgui.get_background_draw_list()
+        window_h = self.viewer.window_size[1]
+        fb_w, fb_h = self.viewer.fb_size
+        sx = self.viewer.window_size[0] / fb_w if fb_w else 1.0
+        sy = window_h / fb_h if fb_h else 1.0
+        stats = self.scene.viewport_stats()
+        for slot, ((x, y, w, h), name) in enumerate(self.compare_layout(fb_w, fb_h) or []):
+            gpu = stats[slot]["gpu_ms"] if slot < len(stats) else float("nan")
+            text = f"{self.scene.technique_label(name)}  {gpu:.2f} ms GPU"
+            size = imgui.calc_text_size(text)
+            # bottom centre of the viewport: the panels sit along the top and the sides
+            left, top = (x + w / 2) * sx - size.x / 2, (fb_h - y) * sy - size.y - 8
+            draw.add_rect_filled(
+                imgui.ImVec2(left - 3, top - 2), imgui.ImVec2(left + size.x + 3, top + size.y + 2),
+                imgui.get_color_u32(imgui.ImVec4(0, 0, 0, 0.6)),
+            )
+            draw.add_text(imgui.ImVec2(left, top), imgui.get_color_u32(imgui.ImVec4(1, 1, 1, 1)), text)
+            if slot:
+                draw.add_line(
+                    imgui.ImVec2(x * sx, (fb_h - (y + h)) * sy), imgui.ImVec2(x * sx, (fb_h - y) * sy),
+                    imgui.get_color_u32(imgui.ImVec4(0, 0, 0, 1)), 2.0,
+                )
+
+    # ------------------------------------------------------------------ queries
     def compare_layout(self, width: int, height: int):
-        return None
+        """The compare viewports with their techniques, or None when compare mode is off."""
+        if not self.compare:
+            return None
+        cells = compare_grid(self.compare_count, width, height)
+        return [(cell, self.compare_techniques[i]) for i, cell in enumerate(cells)]
 
     def after_render(self) -> None:
         pass
 
     def state(self) -> dict[str, Any]:
-        return {"compare": self.compare}
+        return {
+            "compare": self.compare,
+            "compare_techniques": list(self.compare_techniques[: self.compare_count]) if self.compare else [],
+            "selected_object": self.selected_object,
+        }

@@ -1,0 +1,257 @@
+"""`bumptool view` in a real glfw window under Xvfb, driven by --input-script, --screenshot, --dump-state."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from PIL import Image
+
+pytestmark = pytest.mark.window
+
+SIZE = (960, 600)
+
+
+def run_view(tmp_path: Path, env: dict, events=(), frames: int = 8, args=(), name: str = "run", timeout=120):
+    """Run the viewer in a subprocess; return (state dict, screenshot as (H, W, 3) uint8)."""
+    script = tmp_path / f"{name}.jsonl"
+    script.write_text("".join(json.dumps(e) + "\n" for e in events))
+    shot, state = tmp_path / f"{name}.png", tmp_path / f"{name}.json"
+    command = [
+        sys.executable, "-m", "bumptool", "view",
+        "--size", f"{SIZE[0]}x{SIZE[1]}", "--fps-cap", "0",
+        "--exit-after", str(frames), "--input-script", str(script),
+        "--screenshot", str(shot), "--dump-state", str(state),
+        "--screenshot-dir", str(tmp_path), *args,
+    ]
+    result = subprocess.run(command, env=env, capture_output=True, text=True, timeout=timeout, cwd=tmp_path)
+    assert result.returncode == 0, result.stderr[-3000:]
+    data = json.loads(state.read_text())
+    assert data["gl_errors"] == [], data["gl_errors"]
+    return data, np.asarray(Image.open(shot).convert("RGB"))
+
+
+def key(frame, name, down=True):
+    return {"frame": frame, "type": "key_down" if down else "key_up", "key": name}
+
+
+def move(frame, x, y):
+    return {"frame": frame, "type": "mouse_move", "x": x, "y": y}
+
+
+def click(frame, button="left", press=True):
+    return {"frame": frame, "type": "mouse_button", "button": button, "action": "press" if press else "release"}
+
+
+def region(image, rect):
+    x, y, w, h = (int(round(v)) for v in rect[:4])
+    return image[y : y + h, x : x + w].astype(np.float64)
+
+
+def scene_area(image, state):
+    """The image with every GUI panel blacked out: what the scene alone contributes."""
+    out = image.astype(np.float64).copy()
+    for rect in state["panels"].values():
+        x, y, w, h = (int(round(v)) for v in rect[:4])
+        out[max(0, y - 2) : y + h + 2, max(0, x - 2) : x + w + 2] = 0
+    return out
+
+
+def test_no_display_is_one_clear_error(tmp_path):
+    env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
+    result = subprocess.run(
+        [sys.executable, "-m", "bumptool", "view", "--exit-after", "1"],
+        env=env, capture_output=True, text=True, timeout=60,
+    )
+    assert result.returncode == 2
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1 and "no display" in lines[0] and "bumptool render" in lines[0]
+    assert "Traceback" not in result.stderr
+
+
+def test_window_opens_with_the_three_panels(tmp_path, xvfb_env):
+    state, image = run_view(tmp_path, xvfb_env, frames=6)
+    assert state["frames"] == 6
+    assert state["window_size"] == list(SIZE)
+    assert state["gl_version"] >= [4, 1]
+    assert image.shape == (SIZE[1], SIZE[0], 3)
+    names = ("Blinn-Phong parameters", "Object appearance", "Lights")
+    assert set(names) <= set(state["panels"])
+    background = np.median(scene_area(image, state)[image.shape[0] // 2 :, :], axis=(0, 1))
+    for name in names:
+        x, y, w, h, expanded = state["panels"][name]
+        assert expanded and w > 100 and h > 40, (name, state["panels"][name])
+        assert 0 <= x and x + w <= SIZE[0] + 1 and 0 <= y
+        # the panel is drawn: its pixels differ from the scene around it
+        pixels = region(image, (x, y, w, min(h, SIZE[1] - y)))
+        assert np.abs(pixels.mean(axis=(0, 1)) - background).max() > 10, name
+    # panels do not overlap each other
+    rects = [state["panels"][n] for n in names]
+    for i in range(3):
+        for j in range(i + 1, 3):
+            a, b = rects[i], rects[j]
+            overlap_x = min(a[0] + a[2], b[0] + b[2]) - max(a[0], b[0])
+            overlap_y = min(a[1] + a[3], b[1] + b[3]) - max(a[1], b[1])
+            assert overlap_x <= 0 or overlap_y <= 0, (names[i], names[j])
+
+
+def test_holding_space_switches_mode(tmp_path, xvfb_env):
+    state, _ = run_view(tmp_path, xvfb_env, [key(2, "SPACE"), key(5, "SPACE", down=False), key(7, "SPACE")], frames=9)
+    assert state["mode_history"] == [[0, "move_mode"], [2, "GUI_mode"], [5, "move_mode"], [7, "GUI_mode"]]
+    assert state["mode"] == "GUI_mode"
+
+
+def test_mouse_turns_the_camera_in_move_mode_only(tmp_path, xvfb_env):
+    still, still_image = run_view(tmp_path, xvfb_env, [move(2, 480, 300), move(3, 480, 300)], name="still")
+    turned, turned_image = run_view(tmp_path, xvfb_env, [move(2, 480, 300), move(3, 640, 360)], name="turned")
+    gui = [key(1, "SPACE"), move(2, 480, 300), move(3, 640, 360)]
+    gui_state, gui_image = run_view(tmp_path, xvfb_env, gui, name="gui")
+    assert turned["camera"]["yaw"] != pytest.approx(still["camera"]["yaw"])
+    assert turned["camera"]["pitch"] < still["camera"]["pitch"]  # mouse down looks down
+    assert gui_state["camera"] == still["camera"]
+    moved = np.abs(scene_area(turned_image, turned) - scene_area(still_image, still)).mean()
+    unmoved = np.abs(scene_area(gui_image, gui_state) - scene_area(still_image, still)).mean()
+    assert moved > 2.0 and unmoved < 0.05, (moved, unmoved)
+
+
+def test_keys_move_the_camera_and_r_resets_it(tmp_path, xvfb_env):
+    state, _ = run_view(tmp_path, xvfb_env, [key(1, "W"), key(4, "W", down=False)], name="w")
+    home, _ = run_view(tmp_path, xvfb_env, [], name="home", frames=2)
+    moved = np.asarray(state["camera"]["position"]) - np.asarray(home["camera"]["position"])
+    front = np.asarray(home["camera"]["target"]) - np.asarray(home["camera"]["position"])
+    assert float(moved @ front) > 0 and np.linalg.norm(np.cross(moved, front)) < 1e-4 * np.linalg.norm(moved)
+    reset, _ = run_view(tmp_path, xvfb_env, [key(1, "W"), key(4, "W", down=False), key(5, "R")], name="r")
+    assert reset["camera"] == home["camera"]
+
+
+def test_f12_writes_a_png_and_f1_shows_help(tmp_path, xvfb_env):
+    state, image = run_view(tmp_path, xvfb_env, [key(2, "F12"), key(3, "F1")], frames=5)
+    (written,) = state["screenshots"]
+    shot = Image.open(written)
+    assert shot.format == "PNG" and shot.size == SIZE
+    assert Path(written).parent == tmp_path
+    assert state["show_help"] is True
+    assert "Key help" in state["panels"]
+
+
+def gui_click(frame, rect, fx=0.5, fy=0.5, drag_to=None):
+    """Events: hold SPACE, move onto a widget (fractions fx, fy of its frame), press, (drag,) release, let go of SPACE."""
+    x, y = rect[0] + fx * rect[4], rect[1] + fy * rect[3]
+    out = [key(frame, "SPACE"), move(frame + 1, x, y), click(frame + 2)]
+    if drag_to is not None:
+        out.append(move(frame + 3, rect[0] + drag_to * rect[4], y))
+    out += [click(frame + 4, press=False), key(frame + 5, "SPACE", down=False)]
+    return out
+
+
+def layout(tmp_path, env, args=()):
+    """Panel and widget rectangles of the default layout (a short first run)."""
+    state, _ = run_view(tmp_path, env, frames=4, args=args, name="layout")
+    return state
+
+
+def test_a_gui_slider_changes_the_image(tmp_path, xvfb_env):
+    widgets = layout(tmp_path, xvfb_env)["widgets"]
+    rect = widgets["Blinn-Phong parameters/ambient"]
+    before, before_image = run_view(tmp_path, xvfb_env, frames=10, name="before")
+    after, after_image = run_view(tmp_path, xvfb_env, gui_click(1, rect, fx=0.95), frames=10, name="after")
+    assert after["lighting"]["ambient"] > before["lighting"]["ambient"] + 0.3
+    assert after["camera"] == before["camera"]  # the click did not reach the camera
+    a, b = scene_area(after_image, after), scene_area(before_image, before)
+    assert a.mean() > b.mean() + 3.0, (a.mean(), b.mean())
+
+
+def test_adding_a_light_adds_a_gizmo_and_brightens_the_scene(tmp_path, xvfb_env):
+    widgets = layout(tmp_path, xvfb_env)["widgets"]
+    before, before_image = run_view(tmp_path, xvfb_env, frames=10, name="before")
+    after, after_image = run_view(
+        tmp_path, xvfb_env, gui_click(1, widgets["Lights/Add light"]), frames=10, name="after"
+    )
+    assert len(after["lights"]) == len(before["lights"]) + 1
+    assert after["selected_light"] == len(after["lights"]) - 1
+    assert after["gizmos_drawn"] == before["gizmos_drawn"] + 1
+    a, b = scene_area(after_image, after), scene_area(before_image, before)
+    assert a.mean() > b.mean() + 1.0, (a.mean(), b.mean())
+
+
+def test_compare_mode_shows_distinct_viewports(tmp_path, xvfb_env):
+    state, image = run_view(tmp_path, xvfb_env, frames=6, args=["--compare"], name="compare")
+    assert state["compare"] is True
+    techniques = state["compare_techniques"]
+    assert 2 <= len(techniques) <= 6 and len(set(techniques)) == len(techniques)
+    stats = state["viewports"]
+    assert [v["technique"] for v in stats] == techniques
+    assert all(v["gpu_ms"] > 0 for v in stats)
+    # each viewport shows the scene, and no two look the same
+    height, width = image.shape[:2]
+    cells = []
+    for v in stats:
+        x, y, w, h = v["rect"]  # GL pixels, origin bottom-left
+        cells.append(image[height - (y + h) : height - y, x : x + w].astype(np.float64))
+    for i in range(len(cells)):
+        assert cells[i].std() > 5
+        for j in range(i + 1, len(cells)):
+            h = min(cells[i].shape[0], cells[j].shape[0])
+            w = min(cells[i].shape[1], cells[j].shape[1])
+            assert np.abs(cells[i][:h, :w] - cells[j][:h, :w]).mean() > 1.0, (techniques[i], techniques[j])
+
+
+def test_resizing_and_minimising_never_error(tmp_path, xvfb_env):
+    events = [
+        {"frame": 2, "type": "resize", "width": 400, "height": 300},
+        {"frame": 4, "type": "resize", "width": 0, "height": 0},
+        {"frame": 5, "type": "mouse_move", "x": 10, "y": 10},
+        {"frame": 7, "type": "resize", "width": 640, "height": 400},
+    ]
+    state, image = run_view(tmp_path, xvfb_env, events, frames=10, args=["--compare"])
+    assert state["window_size"] == [640, 400]
+    assert image.shape == (400, 640, 3)
+    assert state["minimised_frames"] == 3  # frames 4, 5 and 6 drew nothing
+
+
+def soak_events(frames: int, seed: int = 7):
+    """Random input for every frame: keys held and released, mouse moves, clicks, scrolls, resizes."""
+    rng = np.random.default_rng(seed)
+    keys = ["W", "A", "S", "D", "Q", "E", "LEFT", "RIGHT", "UP", "DOWN", "PAGE_UP", "PAGE_DOWN", "R", "F1"]
+    held: set[str] = set()
+    out = []
+    size = (480, 320)
+    for frame in range(1, frames):
+        roll = rng.random()
+        if roll < 0.15:
+            name = str(rng.choice(keys + ["SPACE"]))
+            out.append(key(frame, name, down=name not in held))
+            held ^= {name}
+        elif roll < 0.55:
+            out.append(move(frame, float(rng.uniform(0, size[0])), float(rng.uniform(0, size[1]))))
+        elif roll < 0.65:
+            out.append(click(frame, str(rng.choice(["left", "right"])), press=bool(rng.random() < 0.5)))
+        elif roll < 0.72:
+            out.append({"frame": frame, "type": "scroll", "dy": float(rng.choice([-1, 1]))})
+        elif roll < 0.735:
+            if rng.random() < 0.2:
+                out.append({"frame": frame, "type": "resize", "width": 0, "height": 0})
+            else:
+                size = (int(rng.integers(160, 640)), int(rng.integers(120, 480)))
+                out.append({"frame": frame, "type": "resize", "width": size[0], "height": size[1]})
+    out.append({"frame": frames - 50, "type": "resize", "width": 480, "height": 320})
+    return out
+
+
+@pytest.mark.slow
+def test_soak_random_input_leaks_nothing(tmp_path, xvfb_env):
+    frames = 3000
+    state, image = run_view(
+        tmp_path, xvfb_env, soak_events(frames), frames=frames, args=["--size", "480x320"], name="soak", timeout=600
+    )
+    assert state["frames"] == frames and state["gl_errors"] == []
+    samples = dict((f, rss) for f, rss in state["rss_samples"])
+    warm = samples[1000]
+    final = samples[max(samples)]
+    assert max(samples) >= frames - 100
+    assert final < warm * 1.05, (warm, final, state["rss_samples"])

@@ -1,0 +1,109 @@
+"""The viewer's input-script parser and move-mode controls: pure Python, no window."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from bumptool.errors import InputError
+from bumptool.viewer import events as ev
+from bumptool.viewer.controls import FlyCamera, light_step
+
+
+def test_key_codes_match_glfw():
+    import glfw
+
+    for name, code in ev.KEY_CODES.items():
+        assert getattr(glfw, "KEY_" + name) == code, name
+    assert ev.key_code("page_up") == glfw.KEY_PAGE_UP
+    assert ev.key_code("KEY_F12") == glfw.KEY_F12
+
+
+def test_parse_script_orders_by_frame_and_keeps_file_order_within_a_frame():
+    text = "\n".join(
+        [
+            '{"frame": 12, "type": "mouse_button", "button": "left", "action": "press"}',
+            "# a comment",
+            "",
+            '{"frame": 10, "type": "key_down", "key": "SPACE"}',
+            '{"frame": 12, "type": "mouse_move", "x": 400, "y": 300}',
+            '{"frame": 13, "type": "scroll", "dy": -2}',
+            '{"frame": 14, "type": "resize", "width": 0, "height": 0}',
+            '{"frame": 15, "type": "key_up", "key": "SPACE"}',
+        ]
+    )
+    script = ev.parse_script(text)
+    assert len(script) == 6
+    assert script.last_frame == 15
+    assert script.pop(11) == []
+    (space,) = script.pop(10)
+    assert space.type == "key_down" and space.key == 32 and space.press
+    press, move = script.pop(12)
+    assert press.type == "mouse_button" and press.button == 0 and press.press
+    assert (move.x, move.y) == (400.0, 300.0)
+    assert script.pop(12) == []  # each event is handed out once
+    (scroll,) = script.pop(13)
+    assert (scroll.x, scroll.y) == (0.0, -2.0)
+    (resize,) = script.pop(14)
+    assert (resize.x, resize.y) == (0.0, 0.0)
+
+
+@pytest.mark.parametrize(
+    "line, problem",
+    [
+        ('{"frame": -1, "type": "key_down", "key": "W"}', "'frame'"),
+        ('{"frame": 1.5, "type": "key_down", "key": "W"}', "'frame'"),
+        ('{"frame": 1, "type": "jump"}', "'type'"),
+        ('{"frame": 1, "type": "key_down", "key": "KEY_NOPE"}', "unknown key"),
+        ('{"frame": 1, "type": "mouse_move", "x": "a", "y": 1}', "'x'"),
+        ('{"frame": 1, "type": "mouse_button", "button": "left", "action": "hold"}', "'action'"),
+        ('{"frame": 1, "type": "resize", "width": -3, "height": 2}', "'width'"),
+        ('[1, 2]', "JSON object"),
+        ('{"frame": 1,', "not valid JSON"),
+    ],
+)
+def test_bad_script_lines_name_the_line(tmp_path, line, problem):
+    path = tmp_path / "bad.jsonl"
+    path.write_text('{"frame": 0, "type": "key_down", "key": "W"}\n' + line + "\n")
+    with pytest.raises(InputError) as info:
+        ev.load_script(path)
+    assert "line 2" in str(info.value) and problem in str(info.value)
+    assert info.value.path == path
+
+
+def test_missing_script_is_an_input_error(tmp_path):
+    with pytest.raises(InputError, match="no such file"):
+        ev.load_script(tmp_path / "nope.jsonl")
+
+
+def test_fly_camera_look_at_and_look():
+    camera = FlyCamera.look_at((0.0, 0.0, 5.0), (0.0, 0.0, 0.0))
+    np.testing.assert_allclose(camera.front(), [0.0, 0.0, -1.0], atol=1e-12)
+    camera = FlyCamera.look_at((0.0, 0.0, 0.0), (1.0, 1.0, 0.0))
+    assert camera.yaw == pytest.approx(90.0) and camera.pitch == pytest.approx(45.0)
+    np.testing.assert_allclose(camera.front(), [math.sqrt(0.5), math.sqrt(0.5), 0.0], atol=1e-12)
+    camera.look(100.0, 0.0)  # mouse right turns right
+    assert camera.yaw == pytest.approx(90.0 + 100 * camera.sensitivity)
+    camera.look(0.0, 10_000.0)  # mouse down looks down, clamped short of the pole
+    assert camera.pitch == -89.0
+
+
+def test_fly_camera_moves_and_zooms():
+    camera = FlyCamera.look_at((0.0, 0.0, 5.0), (0.0, 0.0, 0.0), speed=2.0)
+    camera.move(1.0, 0.0, 0.0, 0.5)  # W for half a second
+    np.testing.assert_allclose(camera.position, [0.0, 0.0, 4.0], atol=1e-12)
+    camera.move(0.0, 1.0, 1.0, 1.0)  # D + E
+    np.testing.assert_allclose(camera.position, [2.0, 2.0, 4.0], atol=1e-12)
+    camera.zoom(1.0)
+    assert camera.fov == pytest.approx(45.0 - camera.zoom_step)
+    camera.zoom(-1000.0)
+    assert camera.fov == 90.0
+
+
+def test_light_step_is_camera_relative_and_horizontal():
+    camera = FlyCamera.look_at((0.0, 3.0, 5.0), (0.0, 0.0, 0.0))  # looking down and along -Z
+    np.testing.assert_allclose(light_step(camera, 1.0, 0.0, 0.0, 2.0), [2.0, 0.0, 0.0], atol=1e-12)
+    np.testing.assert_allclose(light_step(camera, 0.0, 1.0, 0.0, 2.0), [0.0, 0.0, -2.0], atol=1e-12)
+    np.testing.assert_allclose(light_step(camera, 0.0, 0.0, -1.0, 2.0), [0.0, -2.0, 0.0], atol=1e-12)
