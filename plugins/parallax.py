@@ -1,0 +1,59 @@
+"""parallax: parallax occlusion mapping with a view-angle-dependent layer count (built-in plugin)."""
+
+from __future__ import annotations
+
+from bumptool import hookimpl
+from bumptool.render.technique import Param, Technique
+from bumptool.resources import shaders_dir
+
+
+def describe(params, face_count):
+    return {"POM layers": f"{params['min_layers']}-{params['max_layers']}"}
+
+
+@hookimpl
+def register_techniques(register):
+    register(
+        Technique(
+            name="parallax",
+            label="Parallax occlusion",
+            description=(
+                "Parallax occlusion mapping: the view ray is marched through the height field in "
+                "min_layers (face-on) to max_layers (grazing) layers, the UV interpolated between "
+                "the last two; diffuse and normal maps are sampled at the displaced UV."
+            ),
+            shader_dir=shaders_dir() / "techniques" / "parallax",
+            vertex="parallax.vert",
+            fragment="parallax.frag",
+            params=(
+                Param(
+                    "height_scale",
+                    "float",
+                    0.04,
+                    min=0.0,
+                    max=0.5,
+                    step=0.001,
+                    label="Height scale (world units)",
+                    group="Relief",
+                    help="Relief depth in world units; the same meaning as in displacement.",
+                ),
+                Param("min_layers", "int", 8, min=1, max=256, step=1, label="Min layers", group="Parallax"),
+                Param("max_layers", "int", 32, min=1, max=256, step=1, label="Max layers", group="Parallax"),
+                Param(
+                    "strength",
+                    "float",
+                    1.0,
+                    min=0.0,
+                    max=10.0,
+                    step=0.05,
+                    label="Normal strength",
+                    group="Normal map",
+                ),
+            ),
+            needs=frozenset({"uvs", "tangents", "diffuse", "height", "normal"}),
+            min_gl=410,
+            order=40,
+            debug_views=("pom_layers",),
+            describe=describe,
+        )
+    )

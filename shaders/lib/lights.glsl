@@ -1,0 +1,59 @@
+// Point lights and the Blinn-Phong model for up to MAX_LIGHTS lights, written once for every
+// technique. Directions may be in any space (world or tangent) as long as all are in the same.
+#include "common.glsl"
+
+uniform int u_light_count;
+uniform vec3 u_light_position[MAX_LIGHTS];     // world space
+uniform vec3 u_light_color[MAX_LIGHTS];
+uniform float u_light_intensity[MAX_LIGHTS];
+uniform vec3 u_light_attenuation[MAX_LIGHTS];  // constant, linear, quadratic
+
+// Global Blinn-Phong constants (the scene's "Blinn-Phong parameters").
+uniform float u_ambient;
+uniform vec3 u_ambient_color;
+uniform float u_diffuse;
+uniform float u_specular;
+uniform vec3 u_specular_color;
+uniform float u_shininess;
+
+float light_falloff(int i, float d) {
+    vec3 k = u_light_attenuation[i];
+    return 1.0 / max(k.x + k.y * d + k.z * d * d, 1e-4);
+}
+
+vec3 blinn_phong_ambient(vec3 albedo) {
+    return u_ambient * u_ambient_color * albedo;
+}
+
+// One light. n: shading normal, v: unit vector to the eye, n_geom: the unperturbed normal (a
+// light below the geometric surface does not light a perturbed normal), to_light: unnormalised.
+vec3 blinn_phong_light(int i, vec3 n, vec3 v, vec3 n_geom, vec3 to_light, vec3 albedo) {
+    float d = length(to_light);
+    vec3 l = to_light / max(d, 1e-6);
+    float ndl = max(dot(n, l), 0.0) * step(0.0, dot(n_geom, l));
+    vec3 h = normalize(l + v);
+    float spec = ndl > 0.0 ? pow(max(dot(n, h), 0.0), max(u_shininess, 1.0)) : 0.0;
+    vec3 radiance = u_light_color[i] * (u_light_intensity[i] * light_falloff(i, d));
+    return radiance * (u_diffuse * ndl * albedo + u_specular * spec * u_specular_color);
+}
+
+// All lights, world space: p is the world position.
+vec3 shade_world(vec3 n, vec3 n_geom, vec3 p, vec3 albedo) {
+    vec3 v = normalize(u_camera_pos - p);
+    vec3 color = blinn_phong_ambient(albedo);
+    for (int i = 0; i < MAX_LIGHTS; ++i) {
+        if (i >= u_light_count) break;
+        color += blinn_phong_light(i, n, v, n_geom, u_light_position[i] - p, albedo);
+    }
+    return color;
+}
+
+// All lights, tangent space: to_light[i] and v already in tangent space (geometric normal +Z).
+vec3 shade_tangent(vec3 n, vec3 v, vec3 to_light[MAX_LIGHTS], vec3 albedo) {
+    vec3 color = blinn_phong_ambient(albedo);
+    for (int i = 0; i < MAX_LIGHTS; ++i) {
+        if (i >= u_light_count) break;
+        color += blinn_phong_light(i, n, v, vec3(0.0, 0.0, 1.0), to_light[i], albedo);
+    }
+    return color;
+}

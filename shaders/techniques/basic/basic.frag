@@ -1,0 +1,13 @@
+#version 410 core
+// basic: Blinn-Phong with N point lights and a diffuse texture (repetitions applied in the vertex stage).
+#include "lib/fragment.glsl"
+#include "lib/lights.glsl"
+#include "lib/material.glsl"
+#include "lib/debug.glsl"
+
+void main() {
+    vec3 n = normalize(v_normal);
+    vec3 albedo = sample_diffuse(v_uv);
+    vec3 color = shade_world(n, n, v_world_pos, albedo);
+    f_color = surface_output(color, n, v_tangent, n, v_uv);
+}

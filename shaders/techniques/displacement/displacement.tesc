@@ -1,0 +1,50 @@
+#version 410 core
+// displacement: patches of 3. Outer levels come from each edge alone (its midpoint's distance to
+// the eye), so the two patches sharing an edge pick the same level and no crack opens; the inner
+// level is the largest outer level. The level range comes from the mesh's face count and the
+// triangle budget (levels.glsl).
+#include "lib/common.glsl"
+#include "lib/surface.glsl"
+#include "levels.glsl"
+
+layout(vertices = 3) out;
+
+in vec3 v_world_pos[];
+in vec3 v_normal[];
+in vec4 v_tangent[];
+in vec2 v_uv[];
+
+out vec3 tc_world_pos[];
+out vec3 tc_normal[];
+out vec4 tc_tangent[];
+out vec2 tc_uv[];
+patch out vec2 tc_world_per_uv;
+patch out float tc_level;
+
+uniform int u_face_count;
+uniform float u_min_triangles;
+uniform float u_max_triangles;
+uniform float u_lod_near;
+uniform float u_lod_far;
+
+void main() {
+    tc_world_pos[gl_InvocationID] = v_world_pos[gl_InvocationID];
+    tc_normal[gl_InvocationID] = v_normal[gl_InvocationID];
+    tc_tangent[gl_InvocationID] = v_tangent[gl_InvocationID];
+    tc_uv[gl_InvocationID] = v_uv[gl_InvocationID];
+    if (gl_InvocationID == 0) {
+        vec2 range = tess_level_range(float(u_face_count), u_min_triangles, u_max_triangles,
+                                      float(gl_MaxTessGenLevel));
+        float inner = 1.0;
+        for (int e = 0; e < 3; ++e) {
+            vec3 mid = 0.5 * (v_world_pos[(e + 1) % 3] + v_world_pos[(e + 2) % 3]);
+            float level = tess_level_at(distance(mid, u_camera_pos), range, u_lod_near, u_lod_far);
+            gl_TessLevelOuter[e] = level;
+            inner = max(inner, level);
+        }
+        gl_TessLevelInner[0] = inner;
+        tc_level = inner;
+        tc_world_per_uv = world_per_uv_edges(v_world_pos[1] - v_world_pos[0], v_world_pos[2] - v_world_pos[0],
+                                             v_uv[1] - v_uv[0], v_uv[2] - v_uv[0]);
+    }
+}
