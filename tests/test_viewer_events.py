@@ -2,14 +2,13 @@
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 import pytest
 
 from bumptool.errors import InputError
 from bumptool.viewer import events as ev
-from bumptool.viewer.controls import FlyCamera, light_step
+from bumptool.render.camera import Camera
+from bumptool.viewer.controls import FlyControls, camera_state, light_step
 
 
 def test_key_codes_match_glfw():
@@ -78,32 +77,33 @@ def test_missing_script_is_an_input_error(tmp_path):
         ev.load_script(tmp_path / "nope.jsonl")
 
 
-def test_fly_camera_look_at_and_look():
-    camera = FlyCamera.look_at((0.0, 0.0, 5.0), (0.0, 0.0, 0.0))
-    np.testing.assert_allclose(camera.front(), [0.0, 0.0, -1.0], atol=1e-12)
-    camera = FlyCamera.look_at((0.0, 0.0, 0.0), (1.0, 1.0, 0.0))
+def test_fly_controls_look():
+    camera = Camera.looking_at((0.0, 0.0, 0.0), (1.0, 1.0, 0.0))
     assert camera.yaw == pytest.approx(90.0) and camera.pitch == pytest.approx(45.0)
-    np.testing.assert_allclose(camera.front(), [math.sqrt(0.5), math.sqrt(0.5), 0.0], atol=1e-12)
-    camera.look(100.0, 0.0)  # mouse right turns right
-    assert camera.yaw == pytest.approx(90.0 + 100 * camera.sensitivity)
-    camera.look(0.0, 10_000.0)  # mouse down looks down, clamped short of the pole
+    controls = FlyControls(sensitivity=0.1)
+    controls.look(camera, 100.0, 0.0)  # mouse right turns right
+    assert camera.yaw == pytest.approx(100.0)
+    controls.look(camera, 0.0, 10_000.0)  # mouse down looks down, clamped short of the pole
     assert camera.pitch == -89.0
 
 
-def test_fly_camera_moves_and_zooms():
-    camera = FlyCamera.look_at((0.0, 0.0, 5.0), (0.0, 0.0, 0.0), speed=2.0)
-    camera.move(1.0, 0.0, 0.0, 0.5)  # W for half a second
+def test_fly_controls_move_and_zoom():
+    camera = Camera.looking_at((0.0, 0.0, 5.0), (0.0, 0.0, 0.0))
+    controls = FlyControls(speed=2.0, zoom_step=2.0)
+    controls.fly(camera, 1.0, 0.0, 0.0, 0.5)  # W for half a second
     np.testing.assert_allclose(camera.position, [0.0, 0.0, 4.0], atol=1e-12)
-    camera.move(0.0, 1.0, 1.0, 1.0)  # D + E
+    controls.fly(camera, 0.0, 1.0, 1.0, 1.0)  # D + E
     np.testing.assert_allclose(camera.position, [2.0, 2.0, 4.0], atol=1e-12)
-    camera.zoom(1.0)
-    assert camera.fov == pytest.approx(45.0 - camera.zoom_step)
-    camera.zoom(-1000.0)
+    controls.zoom(camera, 1.0)
+    assert camera.fov == pytest.approx(43.0)
+    controls.zoom(camera, -1000.0)
     assert camera.fov == 90.0
+    state = camera_state(camera)
+    np.testing.assert_allclose(state["target"], [2.0, 2.0, 3.0], atol=1e-6)
 
 
 def test_light_step_is_camera_relative_and_horizontal():
-    camera = FlyCamera.look_at((0.0, 3.0, 5.0), (0.0, 0.0, 0.0))  # looking down and along -Z
+    camera = Camera.looking_at((0.0, 3.0, 5.0), (0.0, 0.0, 0.0))  # looking down and along -Z
     np.testing.assert_allclose(light_step(camera, 1.0, 0.0, 0.0, 2.0), [2.0, 0.0, 0.0], atol=1e-12)
     np.testing.assert_allclose(light_step(camera, 0.0, 1.0, 0.0, 2.0), [0.0, 0.0, -2.0], atol=1e-12)
     np.testing.assert_allclose(light_step(camera, 0.0, 0.0, -1.0, 2.0), [0.0, -2.0, 0.0], atol=1e-12)

@@ -16,7 +16,7 @@ from pathlib import Path
 from typing import Any
 
 from bumptool.viewer import events as ev
-from bumptool.viewer.controls import FlyCamera, light_step
+from bumptool.viewer.controls import light_step
 
 MOVE_MODE = "move_mode"
 GUI_MODE = "GUI_mode"
@@ -103,6 +103,7 @@ class Viewer:
         self.gl_errors: list[dict] = []
         self.rss_samples: list[tuple[int, int]] = []
         self.fps = 0.0
+        self.fps_history: list[float] = []
         self.minimised_frames = 0
         self.title = TITLE
         self.cpu_ms = 0.0
@@ -214,7 +215,7 @@ class Viewer:
         if self.look_ref is not None:
             dx, dy = x - self.look_ref[0], y - self.look_ref[1]
             if dx or dy:
-                self.scene.camera.look(dx, dy)
+                self.scene.look(dx, dy)
         self.look_ref = (float(x), float(y))
 
     def on_mouse_button(self, button: int, action: int, mods: int = 0) -> None:
@@ -225,7 +226,7 @@ class Viewer:
         if self.mode == GUI_MODE:
             self.imgui.get_io().add_mouse_wheel_event(float(dx), float(dy))
         else:
-            self.scene.camera.zoom(float(dy))
+            self.scene.zoom(float(dy))
 
     def on_window_size(self, width: int, height: int) -> None:
         size = (max(0, int(width)), max(0, int(height)))
@@ -298,7 +299,7 @@ class Viewer:
 
         forward, strafe, up = axis("W", "S"), axis("D", "A"), axis("E", "Q")
         if forward or strafe or up:
-            self.scene.camera.move(forward, strafe, up, dt)
+            self.scene.fly(forward, strafe, up, dt)
         lr, fb, ud = axis("RIGHT", "LEFT"), axis("UP", "DOWN"), axis("PAGE_UP", "PAGE_DOWN")
         if lr or fb or ud:
             self.scene.move_selected_light(light_step(self.scene.camera, lr, fb, ud, self.scene.light_speed * dt))
@@ -390,6 +391,8 @@ class Viewer:
         elapsed = now - self._fps_window_start
         if elapsed >= 0.5:
             self.fps = self._fps_window_frames / elapsed
+            self.fps_history.append(round(self.fps, 2))
+            del self.fps_history[:-200]
             self._fps_window_frames = 0
             self._fps_window_start = now
             self.title = f"{TITLE} — {self.fps:.0f} FPS"
@@ -467,6 +470,7 @@ class Viewer:
             "mode_history": [list(m) for m in self.mode_history],
             "title": self.title,
             "fps": round(self.fps, 2),
+            "fps_history": list(self.fps_history),
             "cpu_ms": round(self.cpu_ms, 3),
             "window_size": list(self.window_size),
             "framebuffer_size": list(self.fb_size),

@@ -7,7 +7,8 @@ from typing import Any
 import numpy as np
 
 from bumptool.render.technique import Param
-from bumptool.viewer.controls import FlyCamera
+from bumptool.render.camera import Camera
+from bumptool.viewer.controls import FlyControls, camera_state
 
 LIGHTING = (
     Param("ambient", "float", 0.15, 0.0, 1.0, 0.01, "ambient"),
@@ -25,7 +26,8 @@ class SceneView:
     def __init__(self, ctx, options, gl_version: tuple[int, int]):
         self.ctx = ctx
         self.gl_version = gl_version
-        self.home = FlyCamera.look_at((0.0, 2.0, 8.0), (0.0, 0.0, 0.0))
+        self.home = Camera.looking_at((0.0, 2.0, 8.0), (0.0, 0.0, 0.0))
+        self.controls = FlyControls()
         self.camera = self.home.copy()
         self._lights: list[dict[str, Any]] = []
         self.add_light()
@@ -134,17 +136,26 @@ class SceneView:
     def viewport_stats(self):
         return []
 
+    def look(self, dx, dy):
+        self.controls.look(self.camera, dx, dy)
+
+    def fly(self, f, s, u, dt):
+        self.controls.fly(self.camera, f, s, u, dt)
+
+    def zoom(self, n):
+        self.controls.zoom(self.camera, n)
+
     def reset_camera(self) -> None:
         self.camera = self.home.copy()
 
     def draw(self, width: int, height: int, layout) -> None:
-        front = self.camera.front()
+        front = self.camera.forward
         self.ctx.screen.use()
         self.ctx.viewport = (0, 0, width, height)
         self.ctx.clear(*(0.5 * self.lighting["ambient"] + 0.4 * front), 1.0)
 
     def state(self) -> dict[str, Any]:
-        return {"camera": self.camera.as_dict(), "lights": self._lights, "selected_light": self.selected_light, "lighting": self.lighting}
+        return {"camera": camera_state(self.camera), "lights": self._lights, "selected_light": self.selected_light, "lighting": self.lighting}
 
     def release(self) -> None:
         pass
