@@ -365,7 +365,7 @@ def test_force_and_overwrite_rules(tmp_path):
     assert out.read_bytes() == b"keep me"
     with pytest.raises(OutputError, match="is the input"):
         normalmap.bake_normal_file(source, source, force=True)
-    with pytest.raises(OutputError, match="folder does not exist"):
+    with pytest.raises(OutputError, match="output folder .*missing does not exist"):
         normalmap.bake_normal_file(source, tmp_path / "missing" / "n.png")
     report = normalmap.bake_normal_file(source, out, force=True)
     assert (report["width"], report["height"], report["bits"]) == (16, 16, 8)

@@ -85,22 +85,61 @@ def _png_header_size(path: Path) -> tuple[int, int] | None:
     return None
 
 
-def _unidentified_message(path: Path) -> str:
+def _head(path: Path, count: int = 512) -> bytes:
     try:
         with open(path, "rb") as handle:
-            head = handle.read(512)
+            return handle.read(count)
     except OSError:
-        head = b""
-    if head.startswith(_PNG_SIGNATURE):
-        return "starts like a PNG but is truncated or corrupt (no valid image header)"
-    hint = ""
+        return b""
+
+
+def _looks_like_text(head: bytes) -> bool:
     try:
         text = head.decode("utf-8")
     except UnicodeDecodeError:
-        text = None
-    if text is not None and all(ch.isprintable() or ch in "\r\n\t" for ch in text[:-4]):
-        hint = "; it looks like a text file"
+        try:  # the 512-byte sample may end inside a multi-byte character
+            text = head[:-3].decode("utf-8")
+        except UnicodeDecodeError:
+            return False
+    return bool(text) and all(ch.isprintable() or ch in "\r\n\t\f" for ch in text)
+
+
+def _unidentified_message(path: Path) -> str:
+    head = _head(path)
+    if head.startswith(_PNG_SIGNATURE):
+        return "is truncated or corrupt: it starts like a PNG but has no valid image header"
+    hint = "; it looks like a text file" if _looks_like_text(head) else ""
     return f"is not an image file bumptool can read (Pillow does not recognise its contents{hint})"
+
+
+def check_png_structure(path: str | Path) -> None:
+    """If ``path`` starts with the PNG signature, walk its chunk list (seeking over the chunk
+    data, so this reads a few bytes per chunk) and raise InputError unless every chunk fits in
+    the file and the list ends with IEND. Pillow decodes PNGs that lost their end (even their
+    last pixel rows) without complaint; this catches such truncated files."""
+    path = Path(path)
+    size = path.stat().st_size
+    with open(path, "rb") as handle:
+        if handle.read(8) != _PNG_SIGNATURE:
+            return
+        position = 8
+        while True:
+            head = handle.read(8)
+            if len(head) < 8:
+                raise InputError(
+                    f"is truncated or corrupt: the PNG ends at byte {size}, without the IEND "
+                    "chunk that ends every PNG", path)
+            length, kind = struct.unpack(">I4s", head)
+            name = kind.decode("latin-1") if kind.isalpha() else repr(kind)
+            end = position + 12 + length
+            if length > 2**31 - 1 or end > size:
+                raise InputError(
+                    f"is truncated or corrupt: its {name} chunk at byte {position} needs "
+                    f"{end} bytes, the file has {size}", path)
+            if kind == b"IEND":
+                return
+            handle.seek(end)
+            position = end
 
 
 def open_image(path: str | Path):
@@ -114,30 +153,43 @@ def open_image(path: str | Path):
     from PIL import Image, UnidentifiedImageError
 
     path = check_input_file(path)
-    try:
-        with warnings.catch_warnings():
-            # Sizes between Pillow's warning and error thresholds are allowed (and not printed).
-            warnings.simplefilter("ignore", Image.DecompressionBombWarning)
+    check_png_structure(path)
+    with warnings.catch_warnings():
+        # Sizes between Pillow's warning and error thresholds are allowed (and not printed).
+        warnings.simplefilter("ignore", Image.DecompressionBombWarning)
+        try:
             image = Image.open(path)
-            try:
-                if image.width <= 0 or image.height <= 0:
-                    raise InputError(f"image has no pixels ({image.width}x{image.height})", path)
-                image.load()
-            except BaseException:
-                image.close()
-                raise
-    except Image.DecompressionBombError as error:
-        raise InputError(_bomb_message(path, str(error)), path) from None
-    except UnidentifiedImageError:
-        raise InputError(_unidentified_message(path), path) from None
-    except InputError:
-        raise
-    except MemoryError:
-        raise InputError("is too large to decode in the available memory", path) from None
-    except (OSError, SyntaxError, ValueError, EOFError, zlib.error, struct.error,
-            IndexError, TypeError) as error:
-        detail = str(error) or type(error).__name__
-        raise InputError(f"is truncated or corrupt and cannot be decoded ({detail})", path) from None
+        except Image.DecompressionBombError as error:
+            raise InputError(_bomb_message(path, str(error)), path) from None
+        except UnidentifiedImageError:
+            raise InputError(_unidentified_message(path), path) from None
+        except MemoryError:
+            raise InputError("is too large to decode in the available memory", path) from None
+        except Exception as error:  # noqa: BLE001 - Pillow's plugins raise all kinds of errors
+            if _looks_like_text(_head(path)):
+                raise InputError(_unidentified_message(path), path) from None
+            detail = str(error) or type(error).__name__
+            raise InputError(f"is truncated or corrupt: its header cannot be read ({detail})",
+                             path) from None
+        try:
+            if image.width <= 0 or image.height <= 0:
+                raise InputError(f"image has no pixels ({image.width}x{image.height})", path)
+            image.load()
+        except InputError:
+            image.close()
+            raise
+        except MemoryError:
+            image.close()
+            raise InputError("is too large to decode in the available memory", path) from None
+        except (OSError, SyntaxError, ValueError, EOFError, zlib.error, struct.error,
+                IndexError, TypeError, KeyError) as error:
+            image.close()
+            detail = str(error) or type(error).__name__
+            raise InputError(f"is truncated or corrupt and cannot be decoded ({detail})",
+                             path) from None
+        except BaseException:
+            image.close()
+            raise
     return image
 
 

@@ -339,7 +339,7 @@ def bake_normal_file(
     target = check_output_path(out, [source], force)
     folder = target.parent if str(target.parent) else Path(".")
     if not folder.is_dir():
-        raise OutputError("the output folder does not exist", folder)
+        raise OutputError(f"the output folder {folder} does not exist", target)
 
     field, notices = imageio.read_height(source)
     for message in notices:

@@ -1,0 +1,232 @@
+"""Bad height-map inputs through the real CLI (`python -m bumptool bake normal ...` in a subprocess).
+
+Every case must exit with code 2, print exactly one line on stderr that names the file and the
+problem, show no traceback, leave nothing at the output path (and no temporary file beside it),
+and leave the input's bytes untouched.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import resource
+import struct
+import subprocess
+import sys
+import zlib
+from pathlib import Path
+
+import numpy as np
+import pytest
+from PIL import Image
+
+from bumptool.preprocess import imageio
+
+PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
+
+
+def chunk(kind: bytes, data: bytes) -> bytes:
+    return struct.pack(">I", len(data)) + kind + data + struct.pack(">I", zlib.crc32(kind + data))
+
+
+def good_png_bytes() -> bytes:
+    rng = np.random.default_rng(0)
+    return imageio.encode_png((rng.random((64, 48)) * 65535).astype(np.uint16))
+
+
+def bomb_header_png(width: int = 60000, height: int = 60000) -> bytes:
+    """A PNG whose header claims width x height 8-bit gray pixels, with a token IDAT."""
+    ihdr = struct.pack(">IIBBBBB", width, height, 8, 0, 0, 0, 0)
+    return PNG_SIGNATURE + chunk(b"IHDR", ihdr) + chunk(b"IDAT", zlib.compress(b"\0" * 1024)) + chunk(b"IEND", b"")
+
+
+def bomb_full_png(width: int = 60000, height: int = 60000) -> bytes:
+    """A real decompression bomb: a valid ~3.6 MB PNG that inflates to width*height bytes of zeros.
+
+    One band of zero rows is deflated once and repeated (each repetition is a self-contained
+    run of deflate blocks ending in a sync flush), the Adler-32 is combined arithmetically.
+    """
+    rows_per_band = 1000
+    assert height % rows_per_band == 0
+    band = b"\0" * ((width + 1) * rows_per_band)
+    compressor = zlib.compressobj(9, zlib.DEFLATED, -15)
+    piece = compressor.compress(band) + compressor.flush(zlib.Z_SYNC_FLUSH)
+    count = height // rows_per_band
+    adler, band_adler = 1, zlib.adler32(band)
+    for _ in range(count):
+        adler = imageio.adler32_combine(adler, band_adler, len(band))
+    stream = b"\x78\x01" + piece * count + b"\x03\x00" + struct.pack(">I", adler)  # \x03\x00: final empty block
+    ihdr = struct.pack(">IIBBBBB", width, height, 8, 0, 0, 0, 0)
+    return PNG_SIGNATURE + chunk(b"IHDR", ihdr) + chunk(b"IDAT", stream) + chunk(b"IEND", b"")
+
+
+def float_tiff(path: Path, bad_value: float) -> None:
+    h = np.random.default_rng(1).random((24, 32)).astype(np.float32)
+    h[5, 7] = bad_value
+    h[9, 2] = bad_value
+    Image.fromarray(h).save(path)
+
+
+def run_cli(args: list[str], cwd: Path, address_space: int | None = None):
+    """Run the CLI (optionally under an address-space limit); returns (code, stdout, stderr)."""
+
+    def limit() -> None:
+        if address_space:
+            resource.setrlimit(resource.RLIMIT_AS, (address_space, address_space))
+
+    env = dict(os.environ, PYTHONWARNINGS="default", COLUMNS="200")
+    process = subprocess.Popen(
+        [sys.executable, "-m", "bumptool", *args],
+        cwd=cwd,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        stdin=subprocess.DEVNULL,
+        env=env,
+        preexec_fn=limit,
+    )
+    stdout, stderr = process.communicate(timeout=120)
+    return process.returncode, stdout.decode(), stderr.decode()
+
+
+def listing(folder: Path) -> dict[str, str]:
+    out = {}
+    for path in sorted(folder.rglob("*")):
+        out[str(path.relative_to(folder))] = (
+            hashlib.sha256(path.read_bytes()).hexdigest() if path.is_file() else "dir"
+        )
+    return out
+
+
+def check_refused(tmp_path: Path, name: str, problem: str, *, out: str = "normal.png",
+                  extra: tuple[str, ...] = (), output_preexists: bool = False,
+                  address_space: int | None = None) -> str:
+    before = listing(tmp_path)
+    code, stdout, stderr = run_cli(["bake", "normal", name, "-o", out, *extra], tmp_path,
+                                      address_space)
+    lines = stderr.strip().splitlines()
+    assert code == 2, (code, stdout, stderr)
+    assert len(lines) == 1, stderr
+    assert "Traceback" not in stderr + stdout
+    assert lines[0].startswith("error: ")
+    assert name in lines[0] or out in lines[0], lines[0]
+    assert problem in lines[0], lines[0]
+    # nothing new in the folder (no output, no temporary file), every existing file unchanged
+    assert listing(tmp_path) == before
+    if not output_preexists:
+        assert not (tmp_path / out).exists()
+    return lines[0]
+
+
+# ------------------------------------------------------------------------------------ cases
+
+
+def test_missing_file(tmp_path):
+    check_refused(tmp_path, "missing.png", "no such file")
+
+
+def test_directory(tmp_path):
+    (tmp_path / "folder.png").mkdir()
+    check_refused(tmp_path, "folder.png", "is a directory")
+
+
+def test_zero_byte_file(tmp_path):
+    (tmp_path / "empty.png").write_bytes(b"")
+    check_refused(tmp_path, "empty.png", "is empty (0 bytes)")
+
+
+@pytest.mark.parametrize("name", ["notes.png", "notes.tif"])
+def test_text_with_an_image_extension(tmp_path, name):
+    (tmp_path / name).write_text("height map: todo\nthis is not an image\n")
+    line = check_refused(tmp_path, name, "is not an image file")
+    assert "looks like a text file" in line
+
+
+@pytest.mark.parametrize("name", ["noise.png", "noise.tif"])
+def test_random_bytes_with_an_image_extension(tmp_path, name):
+    (tmp_path / name).write_bytes(np.random.default_rng(2).bytes(4096))
+    check_refused(tmp_path, name, "is not an image file")
+
+
+@pytest.mark.parametrize("keep", ["signature", "half-header", "header", "first-idat-bytes", "half", "all-but-20"])
+def test_truncated_png(tmp_path, keep):
+    data = good_png_bytes()
+    cut = {"signature": 8, "half-header": 20, "header": 33, "first-idat-bytes": 60,
+           "half": len(data) // 2, "all-but-20": len(data) - 20}[keep]
+    (tmp_path / "cut.png").write_bytes(data[:cut])
+    check_refused(tmp_path, "cut.png", "truncated or corrupt")
+
+
+def test_corrupt_png_data(tmp_path):
+    data = bytearray(good_png_bytes())
+    data[200:260] = bytes(60)  # zeroed bytes inside the compressed data: the chunk CRC breaks
+    (tmp_path / "corrupt.png").write_bytes(bytes(data))
+    check_refused(tmp_path, "corrupt.png", "truncated or corrupt")
+
+
+@pytest.mark.parametrize("variant", ["header-only", "real-bomb"])
+def test_decompression_bomb_is_refused_without_allocating(tmp_path, variant):
+    data = bomb_header_png() if variant == "header-only" else bomb_full_png()
+    (tmp_path / "bomb.png").write_bytes(data)
+    # 2 GiB of address space: decoding 60000x60000 (3.6 GB of pixels) cannot even be allocated,
+    # so this only passes if the header is refused before Pillow allocates the image.
+    line = check_refused(tmp_path, "bomb.png", "decompression bomb", address_space=2 << 30)
+    assert "60000x60000" in line
+
+
+def test_bomb_guard_memory_stays_small(tmp_path):
+    (tmp_path / "bomb.png").write_bytes(bomb_full_png())
+    process = subprocess.Popen(
+        [sys.executable, "-m", "bumptool", "bake", "normal", "bomb.png", "-o", "n.png"],
+        cwd=tmp_path, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+    )
+    _, status, usage = os.wait4(process.pid, 0)
+    process.returncode = os.waitstatus_to_exitcode(status)
+    peak_mib = usage.ru_maxrss / 1024
+    print(f"\npeak RSS refusing a 60000x60000 bomb: {peak_mib:.0f} MiB")
+    assert process.returncode == 2
+    assert peak_mib < 300  # the interpreter with numpy + Pillow is ~50 MiB; the image is 3433 MiB
+
+
+@pytest.mark.parametrize(("value", "word"), [(float("nan"), "2 NaN"), (float("inf"), "2 infinite"),
+                                             (float("-inf"), "2 infinite")])
+def test_nan_or_inf_in_a_float_tiff(tmp_path, value, word):
+    float_tiff(tmp_path / "height.tif", value)
+    line = check_refused(tmp_path, "height.tif", word)
+    assert "first at row 5, column 7" in line
+
+
+def test_output_is_the_input(tmp_path):
+    (tmp_path / "h.png").write_bytes(good_png_bytes())
+    check_refused(tmp_path, "h.png", "is the input", out="h.png", output_preexists=True)
+    (tmp_path / "sub").mkdir()
+    check_refused(tmp_path, "h.png", "is the input", out="sub/../h.png", output_preexists=True,
+                  extra=("--force",))
+    os.link(tmp_path / "h.png", tmp_path / "sub" / "same.png")  # another name, the same file
+    check_refused(tmp_path, "h.png", "is the input", out="sub/same.png", output_preexists=True,
+                  extra=("--force",))
+
+
+def test_output_exists_without_force(tmp_path):
+    (tmp_path / "h.png").write_bytes(good_png_bytes())
+    (tmp_path / "normal.png").write_bytes(b"an older bake")
+    check_refused(tmp_path, "h.png", "already exists (use --force", output_preexists=True)
+    assert (tmp_path / "normal.png").read_bytes() == b"an older bake"
+    # ... and --force replaces it with a real PNG
+    code, _, stderr = run_cli(["bake", "normal", "h.png", "-o", "normal.png", "--force"], tmp_path)
+    assert code == 0, stderr
+    with Image.open(tmp_path / "normal.png") as image:
+        assert image.size == (48, 64) and image.mode == "RGB"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["h.png", "normal.png"]
+
+
+def test_output_folder_missing(tmp_path):
+    (tmp_path / "h.png").write_bytes(good_png_bytes())
+    check_refused(tmp_path, "h.png", "the output folder nowhere does not exist",
+                  out="nowhere/normal.png")
+
+
+def test_good_input_still_works_and_reports(tmp_path):
+    (tmp_path / "h.png").write_bytes(good_png_bytes())
+    code, stdout, stderr = run_cli(["bake", "normal", "h.png", "-o", "n16.png", "--bits", "16"], tmp_path)
+    assert code == 0 and stderr == ""
+    assert "48x64" in stdout and "16-bit" in stdout
