@@ -6,6 +6,7 @@ them, so ``bumptool --help`` and ``bumptool --version`` start instantly.
 
 from __future__ import annotations
 
+import contextlib
 import enum
 import json
 import sys
@@ -135,6 +136,33 @@ def bake_normal(
     typer.echo(f"wrote {out} ({result['width']}x{result['height']}, {result['bits']}-bit)")
 
 
+@contextlib.contextmanager
+def _stderr_progress():
+    """Yield a ``progress(done, total, message)`` callback drawing a rich bar on stderr.
+
+    The bar appears only when stderr is a terminal (never in pipes, logs or ``--json``
+    captures), and is removed when the work is done.
+    """
+    from rich.console import Console
+
+    console = Console(stderr=True)
+    if not console.is_terminal:
+        yield None
+        return
+    from rich.progress import BarColumn, Progress, TaskProgressColumn, TextColumn, TimeElapsedColumn
+
+    with Progress(
+        TextColumn("{task.description}"), BarColumn(), TaskProgressColumn(), TimeElapsedColumn(),
+        console=console, transient=True,
+    ) as bar:
+        task = bar.add_task("working", total=None)
+
+        def update(done: int, total: int, message: str) -> None:
+            bar.update(task, completed=done, total=total, description=message)
+
+        yield update
+
+
 @bake_app.command("mesh")
 def bake_mesh(
     mesh: Annotated[Path, typer.Argument(help="Input mesh: OBJ, PLY, STL, OFF, GLB or glTF.")],
@@ -149,7 +177,8 @@ def bake_mesh(
     """Unwrap UVs (xatlas) where needed, compute MikkTSpace tangents and write a glTF 2.0 GLB."""
     from bumptool.preprocess import bake
 
-    report = bake.bake_mesh_file(mesh, out, unwrap=unwrap.value, force=force, progress=not as_json)
+    with _stderr_progress() as progress:
+        report = bake.bake_mesh_file(mesh, out, unwrap=unwrap.value, force=force, progress=progress)
     if as_json:
         typer.echo(json.dumps(report))
     else:

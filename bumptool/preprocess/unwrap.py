@@ -340,6 +340,7 @@ def unwrap(
     faces: np.ndarray,
     *,
     progress: ProgressCallback | None = None,
+    info: dict | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
     """Unwrap a triangle mesh into one UV atlas with xatlas, safely and with progress.
 
@@ -347,7 +348,8 @@ def unwrap(
     input vertex of each output vertex), ``faces`` (M, 3) uint32 over the output vertices, in
     the input face order, ``uvs`` (K, 2) float32 in [0, 1] (v up, aspect kept: charts fill the
     square [0, 1]² only partly) and the number of charts. ``progress(done, total, message)``
-    is called with faces charted so far.
+    is called with faces charted so far. ``info``, when given, is filled with ``pieces``,
+    ``closed_components``, ``attempts`` (worker runs) and ``failures`` (what each retry was for).
 
     Raises ``UnwrapError`` when xatlas crashes or times out even on the finest cut.
     """
@@ -361,7 +363,11 @@ def unwrap(
 
     if progress is not None:
         progress(0, m, "cutting closed components")
-    labels, _ = cut_into_pieces(positions, faces, level=0)
+    labels, closed = cut_into_pieces(positions, faces, level=0)
+    failures: list[str] = []
+    if info is not None:
+        info.update(pieces=int(labels.max()) + 1, closed_components=closed, attempts=0,
+                    failures=failures)
     batches = _make_batches(labels, np.arange(m, dtype=np.int64), level=0)
     area = 0.5 * np.linalg.norm(_face_normals(positions, faces), axis=1).sum()
     tpu = ATLAS_TEXELS * 0.75 / np.sqrt(area) if area > 0 else 1.0
@@ -378,6 +384,8 @@ def unwrap(
             job = out_dir / "job.npz"
             _write_job(job, positions, faces, batches, tpu)
             next_batch, failure, done_faces = _run_worker(job, out_dir, m, done_faces, progress)
+            if info is not None:
+                info["attempts"] = attempt
             for b in range(next_batch):
                 with np.load(out_dir / f"batch_{b:05d}.npz") as data:
                     results.append({k: data[k] for k in data.files} | {
@@ -385,6 +393,7 @@ def unwrap(
                     })
             if failure is None:
                 break
+            failures.append(failure)
             failed = batches[next_batch]
             if failed["level"] >= MAX_LEVEL:
                 raise UnwrapError(

@@ -1,0 +1,259 @@
+"""`bake mesh`: load a mesh file, unwrap UVs where needed, add MikkTSpace tangents, write a GLB.
+
+Per mesh of the file (a scene's meshes stay separate):
+
+- UVs: ``unwrap="auto"`` unwraps (xatlas, see ``unwrap.py``) only when the UVs are missing or
+  unusable (see :func:`uv_problem`); ``"always"`` unwraps every mesh; ``"never"`` keeps the
+  file's UVs and raises ``InputError`` for a mesh without usable UVs.
+- Normals: the file's when present, else angle-weighted (``meshio.angle_weighted_normals``).
+- Tangents: MikkTSpace (``tangents.generate_tangents``), fed the v-up UVs, i.e. (u, 1 - v) of
+  a glTF file. Degenerate UV triangles are counted in the report, not fatal.
+
+The report (a JSON-ready dict) has ``faces``, ``vertices_in``, ``vertices_out``, ``uv_charts``,
+``unwrapped``, ``mirrored_triangles``, ``degenerate_uv_triangles``, ``seconds`` (totals over
+the meshes), ``meshes`` (the same per mesh, with more detail), ``input``, ``output`` and
+``notes``.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+
+from bumptool.errors import InputError, OutputError
+from bumptool.fileio import check_input_file, check_output_path
+from bumptool.preprocess.mesh import MeshData
+
+#: progress(done, total, message); ``done``/``total`` in faces of the current mesh's unwrap.
+ProgressCallback = Callable[[int, int, str], None]
+
+UNWRAP_MODES = ("auto", "always", "never")
+#: UVs are unusable when at least this fraction of the surface lies on zero-area UV triangles.
+DEGENERATE_AREA_LIMIT = 0.10
+#: a UV triangle is "zero-area" below this fraction of the UV bounding box's area.
+ZERO_UV_AREA = 1e-10
+
+
+def _areas(points: np.ndarray, faces: np.ndarray) -> np.ndarray:
+    tri = points.astype(np.float64)[faces.astype(np.int64)]
+    e1, e2 = tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]
+    if points.shape[1] == 2:
+        return 0.5 * np.abs(e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0])
+    return 0.5 * np.linalg.norm(np.cross(e1, e2), axis=1)
+
+
+def uv_problem(mesh: MeshData) -> str | None:
+    """Why ``mesh``'s UVs cannot be used (a short phrase), or None when they can.
+
+    Unusable: no UVs; NaN or infinite UVs; all UVs (of the vertices faces use) equal; or at
+    least ``DEGENERATE_AREA_LIMIT`` of the surface area on UV triangles with zero area (below
+    ``ZERO_UV_AREA`` of the UV bounding box). A few degenerate UV triangles are fine: they are
+    counted in the report.
+    """
+    if mesh.uvs is None:
+        return "the file has no UVs"
+    used = mesh.uvs[np.unique(mesh.faces)]
+    if not np.isfinite(used).all():
+        return "some UVs are NaN or infinite"
+    extent = np.ptp(used.astype(np.float64), axis=0)
+    if extent.max() <= 0:
+        return "all UVs are equal"
+    uv_area = _areas(mesh.uvs, mesh.faces)
+    area = _areas(mesh.positions, mesh.faces)
+    total = area.sum()
+    zero = uv_area <= ZERO_UV_AREA * max(extent[0] * extent[1], extent.max() ** 2 * 1e-6)
+    fraction = float(area[zero].sum() / total) if total > 0 else float(zero.mean())
+    if fraction >= DEGENERATE_AREA_LIMIT:
+        return f"{fraction:.0%} of the surface has zero-area UV triangles"
+    return None
+
+
+def count_uv_charts(mesh: MeshData) -> int:
+    """The number of UV islands: faces connected through corners with equal position and UV."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    if mesh.uvs is None or mesh.face_count == 0:
+        return 0
+    keys = np.concatenate([mesh.positions, mesh.uvs], axis=1)
+    _, weld = np.unique(keys, axis=0, return_inverse=True)
+    weld = weld.reshape(-1)
+    m = mesh.face_count
+    corner_vertex = weld[mesh.faces.reshape(-1).astype(np.int64)]
+    n = m + int(weld.max()) + 1
+    rows = np.repeat(np.arange(m), 3)
+    graph = coo_matrix((np.ones(3 * m, dtype=np.int8), (rows, m + corner_vertex)), shape=(n, n))
+    _, labels = connected_components(graph, directed=False)
+    return int(len(np.unique(labels[:m])))
+
+
+def _has_textures(material) -> bool:
+    return any(
+        getattr(material, attr, None) is not None
+        for attr in ("base_color_texture", "normal_texture", "metallic_roughness_texture",
+                     "occlusion_texture", "emissive_texture")
+    )
+
+
+def bake_mesh(
+    mesh: MeshData,
+    *,
+    unwrap: str = "auto",
+    progress: ProgressCallback | None = None,
+    path: str | Path | None = None,
+) -> tuple[MeshData, dict]:
+    """Bake one mesh: UVs (kept or unwrapped), normals, MikkTSpace tangents.
+
+    Returns the output mesh and its report entry. ``path`` names the file in errors.
+    """
+    from bumptool.preprocess import tangents as tangent_module
+    from bumptool.preprocess import unwrap as unwrap_module
+
+    if unwrap not in UNWRAP_MODES:
+        raise ValueError(f"unwrap must be one of {UNWRAP_MODES}, got {unwrap!r}")
+    notes: list[str] = []
+    entry: dict = {
+        "name": mesh.name,
+        "faces": mesh.face_count,
+        "vertices_in": mesh.vertex_count,
+        "normals": "file" if mesh.extras.get("normals_from_file", mesh.normals is not None)
+        else "computed (angle-weighted)",
+    }
+    if mesh.normals is None:
+        from bumptool.preprocess.meshio import angle_weighted_normals
+
+        mesh = mesh.copy(normals=angle_weighted_normals(mesh.positions, mesh.faces))
+    problem = uv_problem(mesh)
+    if unwrap == "never" and problem is not None:
+        raise InputError(
+            f"mesh '{mesh.name}': {problem}, and --unwrap never was given "
+            "(use --unwrap auto to unwrap it with xatlas)",
+            path,
+        )
+    do_unwrap = unwrap == "always" or (unwrap == "auto" and problem is not None)
+    entry["unwrapped"] = do_unwrap
+    if do_unwrap:
+        entry["unwrap_reason"] = "--unwrap always" if unwrap == "always" else problem
+        if _has_textures(mesh.material):
+            notes.append(
+                f"mesh '{mesh.name}': its material's textures were made for the old UVs and "
+                "will not line up with the new ones"
+            )
+
+        def report_progress(done: int, total: int, message: str) -> None:
+            if progress is not None:
+                progress(done, total, f"{mesh.name}: {message}")
+
+        info: dict = {}
+        start = time.perf_counter()
+        try:
+            vmap, faces, uvs, charts = unwrap_module.unwrap(
+                mesh.positions, mesh.faces, progress=report_progress, info=info
+            )
+        except unwrap_module.UnwrapError as error:
+            raise unwrap_module.UnwrapError(
+                f"mesh '{mesh.name}' could not be unwrapped: {error.problem}", path
+            ) from None
+        entry["unwrap_seconds"] = round(time.perf_counter() - start, 3)
+        entry["unwrap_pieces"] = info.get("pieces")
+        entry["unwrap_retries"] = info.get("failures", [])
+        mesh = mesh.copy(
+            positions=mesh.positions[vmap],
+            faces=faces,
+            normals=mesh.normals[vmap],
+            uvs=uvs,
+            tangents=None,
+        )
+        entry["uv_charts"] = int(charts)
+    else:
+        entry["uv_charts"] = count_uv_charts(mesh)
+
+    out, stats = tangent_module.generate_tangents(mesh)
+    entry.update(
+        vertices_out=out.vertex_count,
+        mirrored_triangles=int(stats.get("mirrored_triangles", 0)),
+        degenerate_uv_triangles=int(stats.get("degenerate_uv_triangles", 0)),
+        degenerate_triangles=int(stats.get("degenerate_triangles", 0)),
+        notes=notes,
+    )
+    return out, entry
+
+
+def bake_mesh_file(
+    mesh: str | Path,
+    out: str | Path,
+    *,
+    unwrap: str = "auto",
+    force: bool = False,
+    progress: ProgressCallback | bool | None = None,
+) -> dict:
+    """Bake every mesh of the file ``mesh`` into the GLB ``out``; return the report dict.
+
+    The output is checked first (a .glb path, not the input, not existing unless ``force``)
+    and written atomically, so a failure leaves no file at ``out``. ``progress`` is a callback
+    ``(done, total, message)``; ``True``/``False`` mean no callback (the library never prints).
+    """
+    from bumptool.preprocess import meshio
+
+    start = time.perf_counter()
+    callback = progress if callable(progress) else None
+    src = check_input_file(mesh)
+    dst = Path(out)
+    if dst.suffix.lower() != ".glb":
+        raise OutputError("the output must be a .glb file", dst)
+    check_output_path(dst, [src], force)
+    if unwrap not in UNWRAP_MODES:
+        raise ValueError(f"unwrap must be one of {UNWRAP_MODES}, got {unwrap!r}")
+
+    meshes = meshio.load_meshes(src)
+    results, entries = [], []
+    for item in meshes:
+        baked, entry = bake_mesh(item, unwrap=unwrap, progress=callback, path=src)
+        results.append(baked)
+        entries.append(entry)
+    meshio.write_glb(dst, results)
+
+    notes = [note for entry in entries for note in entry["notes"]]
+    return {
+        "input": str(src),
+        "output": str(dst),
+        "faces": sum(e["faces"] for e in entries),
+        "vertices_in": sum(e["vertices_in"] for e in entries),
+        "vertices_out": sum(e["vertices_out"] for e in entries),
+        "uv_charts": sum(e["uv_charts"] for e in entries),
+        "unwrapped": any(e["unwrapped"] for e in entries),
+        "mirrored_triangles": sum(e["mirrored_triangles"] for e in entries),
+        "degenerate_uv_triangles": sum(e["degenerate_uv_triangles"] for e in entries),
+        "seconds": round(time.perf_counter() - start, 3),
+        "meshes": entries,
+        "notes": notes,
+    }
+
+
+def format_report(report: dict) -> str:
+    """A short human summary of a ``bake_mesh_file`` report."""
+    meshes = report["meshes"]
+    lines = [
+        f"wrote {report['output']}: {len(meshes)} mesh{'es' if len(meshes) != 1 else ''}, "
+        f"{report['faces']:,} faces, {report['vertices_in']:,} -> {report['vertices_out']:,} "
+        f"vertices, {report['seconds']:.2f} s"
+    ]
+    for entry in meshes:
+        if entry["unwrapped"]:
+            uv = f"UVs unwrapped by xatlas ({entry['unwrap_reason']}): {entry['uv_charts']} charts"
+            if entry.get("unwrap_retries"):
+                uv += f" after {len(entry['unwrap_retries'])} retr" + (
+                    "y" if len(entry["unwrap_retries"]) == 1 else "ies"
+                ) + f" ({'; '.join(entry['unwrap_retries'])})"
+        else:
+            uv = f"UVs from the file: {entry['uv_charts']} charts"
+        lines.append(
+            f"  {entry['name']}: {entry['faces']:,} faces; {uv}; normals {entry['normals']}; "
+            f"tangents: {entry['mirrored_triangles']:,} mirrored, "
+            f"{entry['degenerate_uv_triangles']:,} degenerate-UV triangles"
+        )
+    lines.extend(f"note: {note}" for note in report.get("notes", []))
+    return "\n".join(lines)

@@ -1,0 +1,879 @@
+"""Mesh files in and out: OBJ/PLY/STL/OFF through trimesh, glTF/GLB with our own reader and writer.
+
+``load_meshes(path)`` returns one ``MeshData`` per mesh of the file (a scene's meshes stay
+separate, each with its node's transform applied and a name), with normals (from the file, else
+angle-weighted), UVs (v up), TANGENT when the file has it, and a ``Material``.
+
+Why our own glTF code: trimesh 5.2.5's glTF loader drops TANGENT, reads TEXCOORD_0 only on
+primitives that have a material, and its exporter prefixes custom attributes with "_" and can
+emit a bufferView shared by several accessors without ``byteStride``. glTF stores v down (the
+image's first row at v = 0); trimesh flips it on load (``uv[:, 1] = 1 - uv[:, 1]``), and so do
+we: ``MeshData.uvs`` are always v-up, and ``write_glb`` writes glTF v = 1 - v. (The tests check
+both readers agree on this.)
+
+Every problem with an input file raises ``InputError(problem, path)``.
+"""
+
+from __future__ import annotations
+
+import base64
+import io
+import json
+import struct
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from bumptool import __version__
+from bumptool.errors import InputError
+from bumptool.fileio import atomic_output, check_input_file
+from bumptool.preprocess.mesh import MeshData
+
+MESH_SUFFIXES = {".obj", ".ply", ".stl", ".off", ".glb", ".gltf"}
+
+
+@dataclass
+class Texture:
+    """An image used by a material. ``image`` is a PIL image; ``sampler`` the glTF sampler dict."""
+
+    image: Any
+    sampler: dict | None = None
+    name: str | None = None
+
+
+@dataclass
+class Material:
+    """The glTF metallic-roughness material fields bumptool carries from input to output."""
+
+    name: str | None = None
+    base_color_factor: tuple[float, float, float, float] = (1.0, 1.0, 1.0, 1.0)
+    base_color_texture: Texture | None = None
+    metallic_factor: float = 1.0
+    roughness_factor: float = 1.0
+    metallic_roughness_texture: Texture | None = None
+    normal_texture: Texture | None = None
+    normal_scale: float = 1.0
+    occlusion_texture: Texture | None = None
+    emissive_texture: Texture | None = None
+    emissive_factor: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    alpha_mode: str = "OPAQUE"
+    alpha_cutoff: float | None = None
+    double_sided: bool = False
+    extras: dict = field(default_factory=dict)
+
+
+# --------------------------------------------------------------------------------------------
+# Geometry helpers
+
+
+def angle_weighted_normals(positions: np.ndarray, faces: np.ndarray) -> np.ndarray:
+    """(N, 3) float32 unit vertex normals: face normals weighted by the corner angles.
+
+    Vertices at the same position (UV seams) are accumulated together, so shading stays smooth
+    across seams. A vertex without any non-degenerate face gets (0, 0, 1).
+    """
+    p = np.asarray(positions, dtype=np.float64)
+    f = np.asarray(faces, dtype=np.int64)
+    _, weld = np.unique(p, axis=0, return_inverse=True)
+    weld = weld.reshape(-1)
+    tri = p[f]
+    fn = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    fn /= np.maximum(np.linalg.norm(fn, axis=1, keepdims=True), 1e-300)
+    angles = np.empty((len(f), 3))
+    for corner in range(3):  # three corners, vectorised over faces
+        a = tri[:, (corner + 1) % 3] - tri[:, corner]
+        b = tri[:, (corner + 2) % 3] - tri[:, corner]
+        cos = np.einsum("ij,ij->i", a, b) / np.maximum(
+            np.linalg.norm(a, axis=1) * np.linalg.norm(b, axis=1), 1e-300
+        )
+        angles[:, corner] = np.arccos(np.clip(cos, -1.0, 1.0))
+    welded_corner = weld[f].reshape(-1)
+    n_weld = int(weld.max()) + 1 if len(weld) else 0
+    acc = np.stack(
+        [np.bincount(welded_corner, (angles * fn[:, k : k + 1]).reshape(-1), n_weld)
+         for k in range(3)],
+        axis=1,
+    )
+    normals = acc[weld]
+    return _unit_or_default(normals, (0.0, 0.0, 1.0))
+
+
+def _unit_or_default(vectors: np.ndarray, default: tuple[float, ...]) -> np.ndarray:
+    vectors = np.asarray(vectors, dtype=np.float64)
+    length = np.linalg.norm(vectors, axis=1, keepdims=True)
+    bad = ~np.isfinite(length[:, 0]) | (length[:, 0] < 1e-12)
+    out = vectors / np.where(bad[:, None], 1.0, length)
+    out[bad] = default
+    return out.astype(np.float32)
+
+
+def _transform_mesh(mesh: MeshData, matrix: np.ndarray) -> MeshData:
+    """Apply a 4x4 node transform: positions, normals (inverse transpose), tangents, winding."""
+    matrix = np.asarray(matrix, dtype=np.float64)
+    if np.allclose(matrix, np.eye(4)):
+        return mesh
+    linear = matrix[:3, :3]
+    positions = mesh.positions.astype(np.float64) @ linear.T + matrix[:3, 3]
+    det = np.linalg.det(linear)
+    normals = tangents = None
+    if mesh.normals is not None:
+        inv_t = np.linalg.inv(linear).T if abs(det) > 1e-300 else linear
+        normals = _unit_or_default(mesh.normals.astype(np.float64) @ inv_t.T, (0.0, 0.0, 1.0))
+    if mesh.tangents is not None:
+        xyz = _unit_or_default(mesh.tangents[:, :3].astype(np.float64) @ linear.T, (1.0, 0, 0))
+        w = mesh.tangents[:, 3:4] * (1.0 if det >= 0 else -1.0)
+        tangents = np.concatenate([xyz, w], axis=1)
+    faces = mesh.faces if det >= 0 else mesh.faces[:, ::-1]
+    return mesh.copy(positions=positions, normals=normals, tangents=tangents, faces=faces)
+
+
+def _check_mesh(mesh: MeshData, path: Path) -> None:
+    label = f"mesh '{mesh.name}'"
+    if mesh.face_count == 0:
+        raise InputError(f"{label} has no faces", path)
+    if mesh.faces.max() >= mesh.vertex_count:
+        raise InputError(f"{label} has face indices past its {mesh.vertex_count} vertices", path)
+    if not np.isfinite(mesh.positions).all():
+        bad = int((~np.isfinite(mesh.positions)).any(axis=1).sum())
+        raise InputError(f"{label} has {bad} vertices with NaN or infinite coordinates", path)
+
+
+def _finish(mesh: MeshData, path: Path, had_normals: bool) -> MeshData:
+    """Check a loaded mesh, fill in normals, record what came from the file."""
+    _check_mesh(mesh, path)
+    normals = mesh.normals
+    if normals is not None and (len(normals) != mesh.vertex_count or not np.isfinite(normals).all()):
+        normals, had_normals = None, False
+    if normals is None:
+        normals = angle_weighted_normals(mesh.positions, mesh.faces)
+        had_normals = False
+    else:
+        normals = _unit_or_default(normals, (0.0, 0.0, 1.0))
+    uvs = mesh.uvs if mesh.uvs is not None and len(mesh.uvs) == mesh.vertex_count else None
+    tangents = mesh.tangents
+    if tangents is not None and len(tangents) != mesh.vertex_count:
+        tangents = None
+    extras = dict(mesh.extras)
+    extras.update(
+        source=str(path),
+        normals_from_file=had_normals,
+        uvs_from_file=uvs is not None,
+        tangents_from_file=tangents is not None,
+    )
+    return mesh.copy(normals=normals, uvs=uvs, tangents=tangents, extras=extras)
+
+
+def _unique_names(meshes: list[MeshData]) -> list[MeshData]:
+    seen: dict[str, int] = {}
+    out = []
+    for mesh in meshes:
+        name = mesh.name or "mesh"
+        if name in seen:
+            seen[name] += 1
+            name = f"{name}.{seen[name]}"
+        else:
+            seen[name] = 0
+        out.append(mesh if name == mesh.name else mesh.copy(name=name))
+    return out
+
+
+# --------------------------------------------------------------------------------------------
+# Loading
+
+
+def load_meshes(path: str | Path) -> list[MeshData]:
+    """Load every triangle mesh of a mesh file as separate ``MeshData`` records.
+
+    Formats: OBJ, PLY, STL, OFF (through trimesh) and glTF 2.0 / GLB (our reader). Each mesh
+    has its node transform applied, a unique name, normals, v-up UVs where the file has them,
+    tangents where the file has TANGENT, and a ``Material`` (or None).
+    ``extras`` records ``normals_from_file``, ``uvs_from_file`` and ``tangents_from_file``.
+    """
+    path = check_input_file(path)
+    suffix = path.suffix.lower()
+    if suffix not in MESH_SUFFIXES:
+        raise InputError(
+            f"unsupported mesh format '{path.suffix}' (use OBJ, PLY, STL, OFF, GLB or glTF)", path
+        )
+    if suffix in (".glb", ".gltf"):
+        loaded = _load_gltf(path)
+    else:
+        loaded = _load_trimesh(path, suffix[1:])
+    meshes = [_finish(mesh, path, had) for mesh, had in loaded]
+    return _unique_names(meshes)
+
+
+def _decode_text(data: bytes, path: Path, kind: str) -> str:
+    if b"\0" in data[:65536]:
+        raise InputError(f"is not a valid {kind} file (binary data in a text format)", path)
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError:
+        return data.decode("latin-1")
+
+
+def _load_trimesh(path: Path, kind: str) -> list[tuple[MeshData, bool]]:
+    import trimesh
+
+    data = path.read_bytes()
+    label = kind.upper()
+    file_obj: Any
+    # trimesh gives UV'd meshes a placeholder material (a grey 2x2 image) when the file names
+    # none; carry a material only when the file has one.
+    has_material = False
+    if kind in ("obj", "off"):
+        text = _decode_text(data, path, label)
+        has_material = kind == "obj" and "usemtl" in text
+        file_obj = io.StringIO(text)
+    elif kind == "stl":
+        binary = len(data) >= 84 and len(data) == 84 + 50 * struct.unpack("<I", data[80:84])[0]
+        if not binary:
+            text = _decode_text(data, path, label)
+            if not text.lstrip().lower().startswith("solid"):
+                raise InputError("is not a valid STL file (neither binary nor ASCII STL)", path)
+        file_obj = io.BytesIO(data)
+    else:
+        if not data.startswith(b"ply"):
+            raise InputError("is not a valid PLY file (no 'ply' header)", path)
+        has_material = b"TextureFile" in data[: data.find(b"end_header")]
+        file_obj = io.BytesIO(data)
+    try:
+        loaded = trimesh.load(
+            file_obj,
+            file_type=kind,
+            resolver=trimesh.resolvers.FilePathResolver(str(path)),
+            # STL is a triangle soup: merge its vertices. Elsewhere keep the file's vertices
+            # (UV and normal seams).
+            process=kind == "stl",
+            maintain_order=True,
+        )
+    except InputError:
+        raise
+    except Exception as error:  # noqa: BLE001 - any parser failure is a bad input file
+        raise InputError(f"could not be read as {label} ({type(error).__name__}: {error})", path)
+
+    items: list[tuple[str, Any, np.ndarray]] = []
+    if isinstance(loaded, trimesh.Scene):
+        for node in loaded.graph.nodes_geometry:
+            matrix, geometry_name = loaded.graph[node]
+            geometry = loaded.geometry.get(geometry_name)
+            if geometry is not None:
+                name = node if isinstance(node, str) else str(geometry_name)
+                items.append((name, geometry, matrix))
+    else:
+        items.append((path.stem, loaded, np.eye(4)))
+
+    meshes: list[tuple[MeshData, bool]] = []
+    points = 0
+    for name, geometry, matrix in items:
+        if isinstance(geometry, trimesh.PointCloud):
+            points += len(geometry.vertices)
+            continue
+        if not isinstance(geometry, trimesh.Trimesh):
+            continue  # lines, paths
+        if len(geometry.faces) == 0:
+            points += len(geometry.vertices)
+            continue
+        had_normals = "vertex_normals" in geometry._cache  # the loader put the file's normals there
+        normals = np.asarray(geometry.vertex_normals) if had_normals else None
+        uvs = material = None
+        visual = geometry.visual
+        if getattr(visual, "kind", None) == "texture":
+            if getattr(visual, "uv", None) is not None:
+                uvs = np.asarray(visual.uv, dtype=np.float64)
+            if has_material:
+                material = _from_trimesh_material(getattr(visual, "material", None))
+        mesh = MeshData(
+            positions=np.asarray(geometry.vertices, dtype=np.float64),
+            faces=np.asarray(geometry.faces, dtype=np.int64),
+            normals=normals,
+            uvs=uvs,
+            name=name,
+            material=material,
+        )
+        meshes.append((_transform_mesh(mesh, matrix), had_normals))
+    if not meshes:
+        if points:
+            raise InputError(
+                f"is a point cloud ({points} vertices, no faces); bake mesh needs triangles", path
+            )
+        raise InputError(f"contains no mesh (no triangles found in the {label} data)", path)
+    return meshes
+
+
+def _from_trimesh_material(material: Any) -> Material | None:
+    if material is None:
+        return None
+    from trimesh.visual import material as tm
+
+    metallic_default = 1.0
+    if isinstance(material, tm.SimpleMaterial):
+        material = material.to_pbr()
+        metallic_default = 0.0  # an OBJ/MTL material is a dielectric
+    if not isinstance(material, tm.PBRMaterial):
+        return None
+
+    def tex(image: Any) -> Texture | None:
+        return Texture(image=image) if image is not None else None
+
+    factor = material.baseColorFactor
+    if factor is None:
+        base = (1.0, 1.0, 1.0, 1.0)
+    else:
+        factor = np.asarray(factor, dtype=np.float64).reshape(-1)
+        if factor.max() > 1.0 or np.asarray(material.baseColorFactor).dtype == np.uint8:
+            factor = factor / 255.0
+        base = tuple(float(x) for x in np.r_[factor, [1.0] * 4][:4])
+    return Material(
+        name=material.name,
+        base_color_factor=base,
+        base_color_texture=tex(material.baseColorTexture),
+        metallic_factor=(
+            float(material.metallicFactor) if material.metallicFactor is not None
+            else metallic_default
+        ),
+        roughness_factor=(
+            float(material.roughnessFactor) if material.roughnessFactor is not None else 1.0
+        ),
+        metallic_roughness_texture=tex(material.metallicRoughnessTexture),
+        normal_texture=tex(material.normalTexture),
+        occlusion_texture=tex(material.occlusionTexture),
+        emissive_texture=tex(material.emissiveTexture),
+        double_sided=bool(material.doubleSided),
+    )
+
+
+# --------------------------------------------------------------------------------------------
+# glTF 2.0 / GLB reader
+
+_GLB_MAGIC = b"glTF"
+_CHUNK_JSON = 0x4E4F534A
+_CHUNK_BIN = 0x004E4942
+_COMPONENT = {
+    5120: np.int8, 5121: np.uint8, 5122: np.int16, 5123: np.uint16, 5125: np.uint32,
+    5126: np.float32,
+}
+_NCOMP = {"SCALAR": 1, "VEC2": 2, "VEC3": 3, "VEC4": 4, "MAT2": 4, "MAT3": 9, "MAT4": 16}
+_SUPPORTED_REQUIRED = {"KHR_mesh_quantization", "KHR_materials_emissive_strength"}
+
+
+class _Gltf:
+    """Parsed glTF JSON plus its binary buffers; every problem raises InputError(path)."""
+
+    def __init__(self, path: Path):
+        self.path = path
+        data = path.read_bytes()
+        bin_chunk: bytes | None = None
+        if path.suffix.lower() == ".glb" or data[:4] == _GLB_MAGIC:
+            doc_bytes, bin_chunk = self._split_glb(data)
+        else:
+            doc_bytes = data
+        try:
+            self.doc = json.loads(doc_bytes.decode("utf-8"))
+        except (UnicodeDecodeError, ValueError) as error:
+            kind = "GLB JSON chunk" if bin_chunk is not None or data[:4] == _GLB_MAGIC else "glTF"
+            raise InputError(f"is not valid {kind} JSON ({error})", path) from None
+        if not isinstance(self.doc, dict) or "asset" not in self.doc:
+            raise InputError("is not a glTF file (no 'asset' in its JSON)", path)
+        version = str(self.doc.get("asset", {}).get("version", ""))
+        if not version.startswith("2"):
+            raise InputError(f"is glTF version '{version}', only 2.x is supported", path)
+        unsupported = set(self.doc.get("extensionsRequired", [])) - _SUPPORTED_REQUIRED
+        if unsupported:
+            raise InputError(
+                f"requires unsupported glTF extensions: {', '.join(sorted(unsupported))}", path
+            )
+        self.bin_chunk = bin_chunk
+        self._buffers: dict[int, bytes] = {}
+        self._images: dict[int, Any] = {}
+        self._materials: dict[int, Material] = {}
+
+    def _split_glb(self, data: bytes) -> tuple[bytes, bytes | None]:
+        path = self.path
+        if len(data) < 12 or data[:4] != _GLB_MAGIC:
+            raise InputError("is not a GLB file (no 'glTF' magic at its start)", path)
+        version, length = struct.unpack("<II", data[4:12])
+        if version != 2:
+            raise InputError(f"is GLB version {version}, only version 2 is supported", path)
+        if length > len(data):
+            raise InputError(
+                f"is truncated: its GLB header says {length} bytes, the file has {len(data)}",
+                path,
+            )
+        offset = 12
+        doc = binary = None
+        while offset + 8 <= length:
+            chunk_length, chunk_type = struct.unpack("<II", data[offset : offset + 8])
+            start, end = offset + 8, offset + 8 + chunk_length
+            if end > length:
+                raise InputError("is truncated: a GLB chunk runs past the end of the file", path)
+            if chunk_type == _CHUNK_JSON and doc is None:
+                doc = data[start:end]
+            elif chunk_type == _CHUNK_BIN and binary is None:
+                binary = data[start:end]
+            offset = end
+        if doc is None:
+            raise InputError("is not a valid GLB file (no JSON chunk)", path)
+        return doc, binary
+
+    def _get(self, kind: str, index: int) -> dict:
+        items = self.doc.get(kind, [])
+        if not isinstance(index, int) or not 0 <= index < len(items):
+            raise InputError(f"refers to {kind}[{index}], which does not exist", self.path)
+        return items[index]
+
+    def _read_uri(self, uri: str, what: str) -> bytes:
+        if uri.startswith("data:"):
+            try:
+                return base64.b64decode(uri.split(",", 1)[1], validate=False)
+            except (IndexError, ValueError) as error:
+                raise InputError(f"has an invalid data URI in {what} ({error})", self.path) from None
+        from urllib.parse import unquote
+
+        file = self.path.parent / unquote(uri)
+        if not file.is_file():
+            raise InputError(f"refers to {what} file '{uri}', which does not exist", self.path)
+        return file.read_bytes()
+
+    def buffer(self, index: int) -> bytes:
+        if index not in self._buffers:
+            info = self._get("buffers", index)
+            if "uri" in info:
+                data = self._read_uri(info["uri"], f"buffer {index}")
+            elif index == 0 and self.bin_chunk is not None:
+                data = self.bin_chunk
+            else:
+                raise InputError(f"buffer {index} has no data (no uri, no GLB BIN chunk)", self.path)
+            if len(data) < int(info.get("byteLength", 0)):
+                raise InputError(
+                    f"is truncated: buffer {index} has {len(data)} of its "
+                    f"{info.get('byteLength')} bytes",
+                    self.path,
+                )
+            self._buffers[index] = data
+        return self._buffers[index]
+
+    def buffer_view(self, index: int) -> tuple[bytes, int, int, int | None]:
+        view = self._get("bufferViews", index)
+        data = self.buffer(view.get("buffer", -1))
+        offset = int(view.get("byteOffset", 0))
+        length = int(view.get("byteLength", 0))
+        if offset + length > len(data):
+            raise InputError(f"is truncated: bufferView {index} runs past its buffer", self.path)
+        return data, offset, length, view.get("byteStride")
+
+    def accessor(self, index: int) -> np.ndarray:
+        """The accessor's values as a (count, components) float64 array (or int64 if integral)."""
+        acc = self._get("accessors", index)
+        try:
+            dtype = np.dtype(_COMPONENT[acc["componentType"]]).newbyteorder("<")
+            ncomp = _NCOMP[acc["type"]]
+            count = int(acc["count"])
+        except KeyError as error:
+            raise InputError(f"accessor {index} is malformed (bad {error})", self.path) from None
+        if "bufferView" in acc:
+            data, view_offset, view_length, stride = self.buffer_view(acc["bufferView"])
+            offset = view_offset + int(acc.get("byteOffset", 0))
+            element = dtype.itemsize * ncomp
+            stride = int(stride or element)
+            needed = (count - 1) * stride + element if count else 0
+            if int(acc.get("byteOffset", 0)) + needed > view_length:
+                raise InputError(
+                    f"accessor {index} reads past the end of its bufferView (truncated?)", self.path
+                )
+            values = np.ndarray(
+                shape=(count, ncomp), dtype=dtype, buffer=data, offset=offset,
+                strides=(stride, dtype.itemsize),
+            ).copy()
+        else:
+            values = np.zeros((count, ncomp), dtype=dtype)
+        sparse = acc.get("sparse")
+        if sparse:
+            n = int(sparse["count"])
+            idx_info, val_info = sparse["indices"], sparse["values"]
+            idx_dtype = np.dtype(_COMPONENT[idx_info["componentType"]]).newbyteorder("<")
+            data, off, length, _ = self.buffer_view(idx_info["bufferView"])
+            off += int(idx_info.get("byteOffset", 0))
+            idx = np.frombuffer(data, dtype=idx_dtype, count=n, offset=off).astype(np.int64)
+            data, off, length, _ = self.buffer_view(val_info["bufferView"])
+            off += int(val_info.get("byteOffset", 0))
+            vals = np.frombuffer(data, dtype=dtype, count=n * ncomp, offset=off).reshape(n, ncomp)
+            if idx.size and (idx.min() < 0 or idx.max() >= count):
+                raise InputError(f"accessor {index} has sparse indices out of range", self.path)
+            values = values.copy()
+            values[idx] = vals
+        if acc.get("normalized") and dtype.kind in "iu":
+            scale = float(np.iinfo(dtype).max)
+            return np.maximum(values.astype(np.float64) / scale, -1.0)
+        if dtype.kind == "f":
+            return values.astype(np.float64)
+        return values.astype(np.int64)
+
+    def image(self, index: int) -> Any:
+        if index not in self._images:
+            from PIL import Image
+
+            info = self._get("images", index)
+            if "bufferView" in info:
+                data, offset, length, _ = self.buffer_view(info["bufferView"])
+                raw = data[offset : offset + length]
+            elif "uri" in info:
+                raw = self._read_uri(info["uri"], f"image {index}")
+            else:
+                raise InputError(f"image {index} has no data", self.path)
+            try:
+                image = Image.open(io.BytesIO(raw))
+                image.load()
+            except Exception as error:  # noqa: BLE001 - Pillow raises many types
+                raise InputError(
+                    f"image {index} could not be decoded ({type(error).__name__}: {error})",
+                    self.path,
+                ) from None
+            self._images[index] = image
+        return self._images[index]
+
+    def texture(self, ref: dict | None) -> Texture | None:
+        if not ref or "index" not in ref:
+            return None
+        info = self._get("textures", ref["index"])
+        source = info.get("source")
+        if source is None:
+            return None  # an extension-only image source we cannot read (e.g. KTX2)
+        sampler = None
+        if "sampler" in info:
+            sampler = {
+                k: v for k, v in self._get("samplers", info["sampler"]).items()
+                if k in ("magFilter", "minFilter", "wrapS", "wrapT")
+            }
+        return Texture(image=self.image(source), sampler=sampler, name=info.get("name"))
+
+    def material(self, index: int) -> Material:
+        if index not in self._materials:
+            info = self._get("materials", index)
+            pbr = info.get("pbrMetallicRoughness", {})
+            normal = info.get("normalTexture")
+            self._materials[index] = Material(
+                name=info.get("name"),
+                base_color_factor=tuple(float(x) for x in pbr.get("baseColorFactor", [1] * 4)),
+                base_color_texture=self.texture(pbr.get("baseColorTexture")),
+                metallic_factor=float(pbr.get("metallicFactor", 1.0)),
+                roughness_factor=float(pbr.get("roughnessFactor", 1.0)),
+                metallic_roughness_texture=self.texture(pbr.get("metallicRoughnessTexture")),
+                normal_texture=self.texture(normal),
+                normal_scale=float(normal.get("scale", 1.0)) if normal else 1.0,
+                occlusion_texture=self.texture(info.get("occlusionTexture")),
+                emissive_texture=self.texture(info.get("emissiveTexture")),
+                emissive_factor=tuple(float(x) for x in info.get("emissiveFactor", [0, 0, 0])),
+                alpha_mode=str(info.get("alphaMode", "OPAQUE")),
+                alpha_cutoff=info.get("alphaCutoff"),
+                double_sided=bool(info.get("doubleSided", False)),
+            )
+        return self._materials[index]
+
+
+def _node_matrix(node: dict) -> np.ndarray:
+    if "matrix" in node:
+        return np.asarray(node["matrix"], dtype=np.float64).reshape(4, 4).T  # column-major
+    t = np.asarray(node.get("translation", [0, 0, 0]), dtype=np.float64)
+    x, y, z, w = np.asarray(node.get("rotation", [0, 0, 0, 1]), dtype=np.float64)
+    s = np.asarray(node.get("scale", [1, 1, 1]), dtype=np.float64)
+    r = np.array([
+        [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+        [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+        [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+    ])
+    m = np.eye(4)
+    m[:3, :3] = r * s
+    m[:3, 3] = t
+    return m
+
+
+def _primitive_faces(gltf: _Gltf, prim: dict, count: int) -> np.ndarray | None:
+    mode = prim.get("mode", 4)
+    if "indices" in prim:
+        idx = gltf.accessor(prim["indices"]).reshape(-1).astype(np.int64)
+    else:
+        idx = np.arange(count, dtype=np.int64)
+    if mode == 4:
+        return idx[: len(idx) // 3 * 3].reshape(-1, 3)
+    if mode == 5:  # strip: alternate winding
+        if len(idx) < 3:
+            return np.zeros((0, 3), dtype=np.int64)
+        i = np.arange(len(idx) - 2)
+        even = (i % 2) == 0
+        a, b, c = idx[i], idx[i + 1], idx[i + 2]
+        return np.stack([a, np.where(even, b, c), np.where(even, c, b)], axis=1)
+    if mode == 6:  # fan
+        if len(idx) < 3:
+            return np.zeros((0, 3), dtype=np.int64)
+        return np.stack([np.full(len(idx) - 2, idx[0]), idx[1:-1], idx[2:]], axis=1)
+    return None  # points (0) or lines (1, 2, 3)
+
+
+def _load_gltf(path: Path) -> list[tuple[MeshData, bool]]:
+    gltf = _Gltf(path)
+    doc = gltf.doc
+    nodes = doc.get("nodes", [])
+    scenes = doc.get("scenes", [])
+    if scenes:
+        roots = scenes[int(doc.get("scene", 0)) if int(doc.get("scene", 0)) < len(scenes) else 0]
+        roots = list(roots.get("nodes", []))
+    else:
+        children = {c for n in nodes for c in n.get("children", [])}
+        roots = [i for i in range(len(nodes)) if i not in children]
+    meshes: list[tuple[MeshData, bool]] = []
+    points = 0
+    stack = [(int(r), np.eye(4)) for r in reversed(roots)]
+    visited: set[int] = set()
+    while stack:  # a loop over scene nodes, not vertices
+        index, parent = stack.pop()
+        if index in visited:
+            raise InputError(f"has a cycle in its node hierarchy (node {index})", path)
+        visited.add(index)
+        node = gltf._get("nodes", index)
+        world = parent @ _node_matrix(node)
+        for child in reversed(node.get("children", [])):
+            stack.append((int(child), world))
+        if "mesh" not in node:
+            continue
+        mesh_info = gltf._get("meshes", node["mesh"])
+        base = node.get("name") or mesh_info.get("name") or f"mesh{node['mesh']}"
+        prims = mesh_info.get("primitives", [])
+        for p_index, prim in enumerate(prims):
+            attrs = prim.get("attributes", {})
+            if "POSITION" not in attrs:
+                continue
+            positions = gltf.accessor(attrs["POSITION"])
+            faces = _primitive_faces(gltf, prim, len(positions))
+            if faces is None:
+                points += len(positions)
+                continue
+            normals = gltf.accessor(attrs["NORMAL"]) if "NORMAL" in attrs else None
+            uvs = None
+            if "TEXCOORD_0" in attrs:
+                uvs = gltf.accessor(attrs["TEXCOORD_0"])[:, :2].copy()
+                uvs[:, 1] = 1.0 - uvs[:, 1]  # glTF v runs down; MeshData v runs up
+            tangents = gltf.accessor(attrs["TANGENT"]) if "TANGENT" in attrs else None
+            material = gltf.material(prim["material"]) if "material" in prim else None
+            name = base if len(prims) == 1 else f"{base}.{p_index}"
+            mesh = MeshData(
+                positions=positions, faces=faces, normals=normals, uvs=uvs, tangents=tangents,
+                name=name, material=material,
+            )
+            meshes.append((_transform_mesh(mesh, world), normals is not None))
+    if not meshes:
+        if points:
+            raise InputError(
+                f"is a point cloud ({points} vertices, no faces); bake mesh needs triangles", path
+            )
+        raise InputError("contains no triangle mesh", path)
+    return meshes
+
+
+# --------------------------------------------------------------------------------------------
+# GLB writer
+
+_ARRAY_BUFFER = 34962
+_ELEMENT_ARRAY_BUFFER = 34963
+_DEFAULT_SAMPLER = {"magFilter": 9729, "minFilter": 9987, "wrapS": 10497, "wrapT": 10497}
+
+
+class _GlbBuilder:
+    def __init__(self) -> None:
+        self.chunks: list[bytes] = []
+        self.size = 0
+        self.views: list[dict] = []
+        self.accessors: list[dict] = []
+        self.images: list[dict] = []
+        self.textures: list[dict] = []
+        self.samplers: list[dict] = []
+        self.materials: list[dict] = []
+        self._image_ids: dict[int, int] = {}
+        self._sampler_ids: dict[str, int] = {}
+        self._material_ids: dict[int, int] = {}
+
+    def view(self, data: bytes, target: int | None) -> int:
+        pad = (-self.size) % 4
+        if pad:
+            self.chunks.append(b"\0" * pad)
+            self.size += pad
+        view = {"buffer": 0, "byteOffset": self.size, "byteLength": len(data)}
+        if target is not None:
+            view["target"] = target
+        self.chunks.append(data)
+        self.size += len(data)
+        self.views.append(view)
+        return len(self.views) - 1
+
+    def accessor(self, array: np.ndarray, kind: str, target: int, minmax: bool = False) -> int:
+        array = np.ascontiguousarray(array)
+        component = {np.dtype(np.float32): 5126, np.dtype(np.uint32): 5125,
+                     np.dtype(np.uint16): 5123}[array.dtype]
+        acc = {
+            "bufferView": self.view(array.astype(array.dtype.newbyteorder("<")).tobytes(), target),
+            "componentType": component,
+            "count": int(len(array) if kind != "SCALAR" else array.size),
+            "type": kind,
+        }
+        if minmax:
+            acc["min"] = [float(x) for x in array.min(axis=0)]
+            acc["max"] = [float(x) for x in array.max(axis=0)]
+        self.accessors.append(acc)
+        return len(self.accessors) - 1
+
+    def texture(self, tex: Texture) -> int:
+        key = id(tex.image)
+        if key not in self._image_ids:
+            image = tex.image
+            if image.mode not in ("L", "LA", "RGB", "RGBA"):
+                image = image.convert("RGBA" if "A" in image.getbands() else "RGB")
+            buf = io.BytesIO()
+            image.save(buf, format="PNG")
+            self.images.append({"bufferView": self.view(buf.getvalue(), None),
+                                "mimeType": "image/png"})
+            self._image_ids[key] = len(self.images) - 1
+        sampler = dict(_DEFAULT_SAMPLER, **(tex.sampler or {}))
+        skey = json.dumps(sampler, sort_keys=True)
+        if skey not in self._sampler_ids:
+            self.samplers.append(sampler)
+            self._sampler_ids[skey] = len(self.samplers) - 1
+        self.textures.append({"source": self._image_ids[key], "sampler": self._sampler_ids[skey]})
+        return len(self.textures) - 1
+
+    def material(self, mat: Material) -> int:
+        if id(mat) in self._material_ids:
+            return self._material_ids[id(mat)]
+        pbr: dict[str, Any] = {
+            "baseColorFactor": [float(x) for x in mat.base_color_factor],
+            "metallicFactor": float(mat.metallic_factor),
+            "roughnessFactor": float(mat.roughness_factor),
+        }
+        if mat.base_color_texture is not None:
+            pbr["baseColorTexture"] = {"index": self.texture(mat.base_color_texture)}
+        if mat.metallic_roughness_texture is not None:
+            pbr["metallicRoughnessTexture"] = {"index": self.texture(mat.metallic_roughness_texture)}
+        out: dict[str, Any] = {"pbrMetallicRoughness": pbr}
+        if mat.name:
+            out["name"] = str(mat.name)
+        if mat.normal_texture is not None:
+            out["normalTexture"] = {"index": self.texture(mat.normal_texture)}
+            if mat.normal_scale != 1.0:
+                out["normalTexture"]["scale"] = float(mat.normal_scale)
+        if mat.occlusion_texture is not None:
+            out["occlusionTexture"] = {"index": self.texture(mat.occlusion_texture)}
+        if mat.emissive_texture is not None:
+            out["emissiveTexture"] = {"index": self.texture(mat.emissive_texture)}
+        if any(mat.emissive_factor):
+            out["emissiveFactor"] = [float(x) for x in mat.emissive_factor]
+        if mat.alpha_mode and mat.alpha_mode != "OPAQUE":
+            out["alphaMode"] = mat.alpha_mode
+            if mat.alpha_mode == "MASK" and mat.alpha_cutoff is not None:
+                out["alphaCutoff"] = float(mat.alpha_cutoff)
+        if mat.double_sided:
+            out["doubleSided"] = True
+        self.materials.append(out)
+        self._material_ids[id(mat)] = len(self.materials) - 1
+        return len(self.materials) - 1
+
+
+def _tangents_for_file(tangents: np.ndarray, normals: np.ndarray | None) -> np.ndarray:
+    """Unit xyz and w exactly ±1, as the glTF spec (and its validator) requires."""
+    xyz = tangents[:, :3].astype(np.float64)
+    length = np.linalg.norm(xyz, axis=1)
+    bad = ~np.isfinite(length) | (length < 1e-12)
+    if bad.any():
+        # Any unit vector orthogonal to the normal keeps the file valid for such vertices.
+        n = normals[bad].astype(np.float64) if normals is not None else np.tile([0, 0, 1.0], (
+            int(bad.sum()), 1))
+        helper = np.where(np.abs(n[:, :1]) < 0.9, [[1.0, 0, 0]], [[0, 1.0, 0]])
+        xyz[bad] = np.cross(n, helper)
+    w = np.where(tangents[:, 3] < 0, -1.0, 1.0)
+    return np.concatenate([_unit_or_default(xyz, (1.0, 0.0, 0.0)), w[:, None]], axis=1).astype(
+        np.float32
+    )
+
+
+def glb_bytes(meshes: list[MeshData]) -> bytes:
+    """The GLB file for ``meshes``: one mesh and one node each, one binary buffer."""
+    if not meshes:
+        raise ValueError("write_glb needs at least one mesh")
+    builder = _GlbBuilder()
+    gltf_meshes, nodes = [], []
+    for mesh in meshes:
+        if mesh.face_count == 0:
+            raise ValueError(f"mesh '{mesh.name}' has no faces")
+        attributes = {
+            "POSITION": builder.accessor(mesh.positions.astype(np.float32), "VEC3", _ARRAY_BUFFER,
+                                         minmax=True),
+        }
+        normals = None
+        if mesh.normals is not None:
+            normals = _unit_or_default(mesh.normals, (0.0, 0.0, 1.0))
+            attributes["NORMAL"] = builder.accessor(normals, "VEC3", _ARRAY_BUFFER)
+        if mesh.uvs is not None:
+            uv = mesh.uvs.astype(np.float32).copy()
+            uv[:, 1] = 1.0 - uv[:, 1]  # MeshData v runs up; glTF v runs down
+            attributes["TEXCOORD_0"] = builder.accessor(uv, "VEC2", _ARRAY_BUFFER)
+        if mesh.tangents is not None:
+            attributes["TANGENT"] = builder.accessor(
+                _tangents_for_file(mesh.tangents, normals), "VEC4", _ARRAY_BUFFER
+            )
+        # uint16 indices while every index stays below 65535 (the primitive-restart value).
+        index_type = np.uint16 if mesh.vertex_count <= 65535 else np.uint32
+        primitive: dict[str, Any] = {
+            "attributes": attributes,
+            "indices": builder.accessor(mesh.faces.reshape(-1).astype(index_type), "SCALAR",
+                                        _ELEMENT_ARRAY_BUFFER),
+            "mode": 4,
+        }
+        if isinstance(mesh.material, Material):
+            primitive["material"] = builder.material(mesh.material)
+        gltf_meshes.append({"name": mesh.name, "primitives": [primitive]})
+        nodes.append({"name": mesh.name, "mesh": len(gltf_meshes) - 1})
+
+    doc: dict[str, Any] = {
+        "asset": {"version": "2.0", "generator": f"bumptool {__version__}"},
+        "scene": 0,
+        "scenes": [{"nodes": list(range(len(nodes)))}],
+        "nodes": nodes,
+        "meshes": gltf_meshes,
+        "accessors": builder.accessors,
+        "bufferViews": builder.views,
+        "buffers": [{"byteLength": builder.size}],
+    }
+    for key, items in (("materials", builder.materials), ("textures", builder.textures),
+                       ("images", builder.images), ("samplers", builder.samplers)):
+        if items:
+            doc[key] = items
+    binary = b"".join(builder.chunks)
+    binary += b"\0" * ((-len(binary)) % 4)
+    json_bytes = json.dumps(doc, separators=(",", ":")).encode("utf-8")
+    json_bytes += b" " * ((-len(json_bytes)) % 4)
+    total = 12 + 8 + len(json_bytes) + 8 + len(binary)
+    return b"".join([
+        struct.pack("<4sII", _GLB_MAGIC, 2, total),
+        struct.pack("<II", len(json_bytes), _CHUNK_JSON), json_bytes,
+        struct.pack("<II", len(binary), _CHUNK_BIN), binary,
+    ])
+
+
+def write_glb(path: str | Path, meshes: list[MeshData]) -> Path:
+    """Write ``meshes`` as a glTF 2.0 GLB, atomically (temporary file, then rename).
+
+    Per mesh: POSITION (with min/max), NORMAL, TEXCOORD_0 (glTF v = 1 - v), TANGENT (float
+    VEC4, w = ±1) where present, uint16/uint32 indices; materials, textures (embedded PNG),
+    samplers carried over from ``MeshData.material`` (a ``Material``).
+    """
+    data = glb_bytes(meshes)
+    path = Path(path)
+    with atomic_output(path) as tmp:
+        tmp.write_bytes(data)
+    return path
+
+
+__all__ = [
+    "Material", "Texture", "load_meshes", "write_glb", "glb_bytes", "angle_weighted_normals",
+    "MESH_SUFFIXES",
+]
