@@ -338,7 +338,7 @@ def test_bake_file_equals_the_library_functions(tmp_path, options):
     Image.fromarray(h16).save(source)
     height, notes = imageio.read_height(source)
     assert notes == []
-    np.testing.assert_array_equal(height, h16.astype(np.float32) * np.float32(1 / 65535))
+    np.testing.assert_array_equal(height, h16.astype(np.float32) / np.float32(65535))
     options = dict(options)
     bits = options.pop("bits", 8)
     convention = options.pop("convention", "opengl")
@@ -401,7 +401,7 @@ def test_rgb_input_is_converted_with_a_notice(tmp_path):
     gray = np.repeat(rgb[..., :1], 3, axis=2)
     Image.fromarray(gray).save(tmp_path / "gray_rgb.png")
     height_g, notes_g = imageio.read_height(tmp_path / "gray_rgb.png")
-    np.testing.assert_array_equal(height_g, rgb[..., 0].astype(np.float32) * np.float32(1 / 255))
+    np.testing.assert_array_equal(height_g, rgb[..., 0].astype(np.float32) / np.float32(255))
     assert "exact" in notes_g[0]
 
 

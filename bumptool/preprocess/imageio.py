@@ -193,6 +193,11 @@ def open_image(path: str | Path):
     return image
 
 
+def _scaled(data: np.ndarray, top: int) -> np.ndarray:
+    """Integer samples 0..top -> float32 0..1 in one pass (division: exactly 1.0 at top)."""
+    return np.divide(data, np.float32(top), dtype=np.float32)
+
+
 def _luminance(rgb: np.ndarray) -> np.ndarray:
     r, g, b = LUMA_WEIGHTS
     out = rgb[..., 0].astype(np.float32) * np.float32(r)
@@ -228,9 +233,9 @@ def read_height(path: str | Path) -> tuple[np.ndarray, list[str]]:
             notices.append(f"the file has {image.n_frames} frames; using the first")
         mode = image.mode
         if mode in ("I;16", "I;16B", "I;16L", "I;16N"):
-            height = np.asarray(image).astype(np.float32) * np.float32(1.0 / 65535.0)
+            height = _scaled(np.asarray(image), 65535)
         elif mode == "L":
-            height = np.asarray(image).astype(np.float32) * np.float32(1.0 / 255.0)
+            height = _scaled(np.asarray(image), 255)
         elif mode == "1":
             height = np.asarray(image).astype(np.float32)
         elif mode == "I":
@@ -242,7 +247,7 @@ def read_height(path: str | Path) -> tuple[np.ndarray, list[str]]:
                     "as 8/16-bit grayscale or 32-bit float",
                     path,
                 )
-            height = data.astype(np.float32) * np.float32(1.0 / 65535.0)
+            height = _scaled(data, 65535)
         elif mode == "F":
             height = np.array(image, dtype=np.float32)
             bad = ~np.isfinite(height)
@@ -263,7 +268,8 @@ def read_height(path: str | Path) -> tuple[np.ndarray, list[str]]:
             if low < 0.0 or high > 1.0:
                 span = high - low
                 if span > 0:
-                    height = (height - np.float32(low)) * np.float32(1.0 / span)
+                    height = (height - np.float32(low)) / np.float32(span)
+                    np.clip(height, 0.0, 1.0, out=height)
                 else:
                     height = np.zeros_like(height)
                 notices.append(
@@ -271,7 +277,7 @@ def read_height(path: str | Path) -> tuple[np.ndarray, list[str]]:
                     f"(slopes scale by {1.0 / span if span > 0 else 0.0:g})"
                 )
         elif mode in ("LA", "La"):
-            height = np.asarray(image.getchannel(0)).astype(np.float32) * np.float32(1.0 / 255.0)
+            height = _scaled(np.asarray(image.getchannel(0)), 255)
             notices.append(f"ignored the alpha channel of the {mode} image")
         else:
             sixteen = mode in ("RGB", "RGBA") and _is_16bit_color_png(image)
@@ -284,10 +290,11 @@ def read_height(path: str | Path) -> tuple[np.ndarray, list[str]]:
             if np.array_equal(channels[..., 0], channels[..., 1]) and np.array_equal(
                 channels[..., 1], channels[..., 2]
             ):
-                height = channels[..., 0].astype(np.float32) * np.float32(1.0 / 255.0)
+                height = _scaled(channels[..., 0], 255)
                 how = "all three channels are equal, so this is exact"
             else:
-                height = _luminance(channels) * np.float32(1.0 / 255.0)
+                height = _luminance(channels) / np.float32(255.0)
+                np.clip(height, 0.0, 1.0, out=height)  # the weights may sum to 1 + 1 ulp
                 how = "Rec. 709 weights"
             note = f"converted {mode} to luminance ({how})"
             if "A" in mode:
@@ -297,9 +304,7 @@ def read_height(path: str | Path) -> tuple[np.ndarray, list[str]]:
             notices.append(note)
     finally:
         image.close()
-    height = np.ascontiguousarray(height, dtype=np.float32)
-    np.clip(height, 0.0, 1.0, out=height)
-    return height, notices
+    return np.ascontiguousarray(height, dtype=np.float32), notices
 
 
 # --------------------------------------------------------------------------------------------
