@@ -104,7 +104,10 @@ def bake_normal(
         FilterName, typer.Option(help="Derivative filter, each scaled to the same slope on a ramp.")
     ] = FilterName.central,
     clamp: Annotated[
-        bool, typer.Option("--clamp", help="Clamp at the edges instead of wrapping (not tileable).")
+        bool,
+        typer.Option(
+            "--clamp", help="Clamp samples to the edge texel instead of wrapping (maps that do not tile)."
+        ),
     ] = False,
     convention: Annotated[
         Convention, typer.Option(help="opengl: green = +Y up; directx: green flipped.")
@@ -114,7 +117,11 @@ def bake_normal(
     ] = False,
     bits: Annotated[Bits, typer.Option(help="Bits per channel of the output PNG.")] = Bits.b8,
     blur: Annotated[
-        float, typer.Option(help="Gaussian pre-filter sigma in texels (0 = off).", min=0.0)
+        float,
+        typer.Option(
+            help="Gaussian pre-filter sigma in texels, applied to the height (wraps when tiling; 0 = off).",
+            min=0.0,
+        ),
     ] = 0.0,
     force: Annotated[bool, typer.Option("--force", help="Overwrite an existing output.")] = False,
 ) -> None:
