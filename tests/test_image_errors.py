@@ -113,7 +113,7 @@ def check_refused(tmp_path: Path, name: str, problem: str, *, out: str = "normal
     # nothing new in the folder (no output, no temporary file), every existing file unchanged
     assert listing(tmp_path) == before
     if not output_preexists:
-        assert not (tmp_path / out).exists()
+        assert not os.path.exists(tmp_path / out)
     return lines[0]
 
 
@@ -223,6 +223,26 @@ def test_output_folder_missing(tmp_path):
     (tmp_path / "h.png").write_bytes(good_png_bytes())
     check_refused(tmp_path, "h.png", "the output folder nowhere does not exist",
                   out="nowhere/normal.png")
+
+
+def test_output_not_a_png_name(tmp_path):
+    (tmp_path / "h.png").write_bytes(good_png_bytes())
+    check_refused(tmp_path, "h.png", "must be a .png file", out="normal.jpg")
+
+
+def test_output_folder_is_a_file(tmp_path):
+    (tmp_path / "h.png").write_bytes(good_png_bytes())
+    (tmp_path / "file").write_bytes(b"")
+    check_refused(tmp_path, "h.png", "the output folder file does not exist", out="file/normal.png")
+
+
+def test_output_name_too_long(tmp_path):
+    (tmp_path / "h.png").write_bytes(good_png_bytes())
+    check_refused(tmp_path, "h.png", "cannot be written (File name too long)", out="n" * 300 + ".png")
+
+
+def test_input_name_too_long(tmp_path):
+    check_refused(tmp_path, "h" * 300 + ".png", "cannot be read (File name too long)")
 
 
 def test_good_input_still_works_and_reports(tmp_path):

@@ -152,8 +152,11 @@ def open_image(path: str | Path):
     """
     from PIL import Image, UnidentifiedImageError
 
-    path = check_input_file(path)
-    check_png_structure(path)
+    try:
+        path = check_input_file(path)
+        check_png_structure(path)
+    except OSError as error:  # e.g. a name too long to stat, an I/O error
+        raise InputError(f"cannot be read ({error.strerror or error})", path) from None
     with warnings.catch_warnings():
         # Sizes between Pillow's warning and error thresholds are allowed (and not printed).
         warnings.simplefilter("ignore", Image.DecompressionBombWarning)
@@ -490,13 +493,13 @@ def write_png_rows(
     """Like :func:`write_png`, but rows are produced on demand by ``rows(r0, r1)`` in worker
     threads (see :func:`iter_png_chunks`), so a large image never exists whole in memory."""
     path = Path(path)
-    with atomic_output(path) as tmp:
-        try:
+    try:
+        with atomic_output(path) as tmp:
             with open(tmp, "wb") as handle:
                 for piece in iter_png_chunks(shape, dtype, rows, **options):
                     handle.write(piece)
             # mkstemp creates 0600 files; give the output the permissions a plain open() would.
             os.chmod(tmp, 0o666 & ~_umask())
-        except OSError as error:
-            raise OutputError(f"cannot be written ({error.strerror or error})", path) from None
+    except OSError as error:
+        raise OutputError(f"cannot be written ({error.strerror or error})", path) from None
     return path

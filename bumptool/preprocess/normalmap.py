@@ -316,8 +316,8 @@ def bake_normal_file(
 ) -> dict:
     """Read the height map ``height``, bake its normal map and write it to the PNG ``out``.
 
-    Validates first (the input is a readable non-empty file; ``out`` is not the input, its
-    folder exists, and it does not exist unless ``force``), then reads (see
+    Validates first (the input is a readable non-empty file; ``out`` ends in .png, is not the
+    input, its folder exists, and it does not exist unless ``force``), then reads (see
     :func:`bumptool.preprocess.imageio.read_height`; its notices go to ``notice``), computes
     (see :func:`height_to_normal`) and writes the PNG atomically, band by band over threads.
     Returns a report: ``width``, ``height``, ``bits``, ``filter``, ``strength``, ``wrap``,
@@ -335,8 +335,16 @@ def bake_normal_file(
         raise InputError(f"--strength must be a finite number, not {strength}")
     if not math.isfinite(blur) or blur < 0:
         raise InputError(f"--blur must be a finite number >= 0, not {blur}")
-    source = check_input_file(height)
-    target = check_output_path(out, [source], force)
+    try:
+        source = check_input_file(height)
+    except OSError as error:  # e.g. a name too long to stat
+        raise InputError(f"cannot be read ({error.strerror or error})", height) from None
+    try:
+        target = check_output_path(out, [source], force)
+    except OSError as error:
+        raise OutputError(f"cannot be written ({error.strerror or error})", out) from None
+    if target.suffix.lower() != ".png":
+        raise OutputError("the output must be a .png file (bake normal writes PNG)", target)
     folder = target.parent if str(target.parent) else Path(".")
     if not folder.is_dir():
         raise OutputError(f"the output folder {folder} does not exist", target)
