@@ -6,22 +6,25 @@ deviates only a little from its neighbour, so on a finely tessellated closed sur
 "planar" chart can swallow the whole surface, and projecting a closed surface onto a plane
 breaks the packer. Two measures keep bumptool safe and make such meshes unwrap:
 
-1. Before charting, every closed component is cut into open pieces by the class of its
-   (smoothed) face normals: the dominant axis and the signs of the other two components, 24
-   classes. Within one class any two normals are at most 60° apart, so whichever face's plane
-   xatlas projects a "planar" chart onto, no face of the piece folds over (with only the six
-   cube-map classes, normals 109° apart share a piece and about 1 % of the 82k icosphere's UV
-   triangles came out flipped). Each piece is added to xatlas as its own mesh, so xatlas cannot
-   weld the cut back together; the 82k icosphere then unwraps in about half a second.
+1. Before charting, every closed component is cut into open pieces by the direction of its
+   face normals: each face goes to the nearest of the 26 directions of a cube's faces, edges and
+   corners (after smoothing the normals over neighbours within 30°, so noise makes fewer
+   islands and hard creases stay put). Within one class any two normals are at most about 55°
+   apart (each class lies within 28° of its direction), so whichever face's plane xatlas projects a "planar" chart onto, no face of the piece
+   folds over (with the six cube-map classes, normals 109° apart share a piece and about 1 % of
+   the 82k icosphere's UV triangles came out flipped). Each piece is added to xatlas as its own
+   mesh, so xatlas cannot weld the cut back together; the 82k icosphere then unwraps in about
+   half a second.
 2. xatlas runs in a worker process (``bumptool.preprocess._xatlas_worker``), batch by batch. A
    crash (signal) or a batch that runs past the timeout only ends the worker: that batch is cut
    finer (level 1: the normal classes on open components too; level 2: also pieces of at most
    2 000 faces) and the worker restarts from it. When the finest level fails too,
    ``UnwrapError`` says what happened.
 
-The batches also give the progress callback real fractions. Every batch is packed by xatlas
-at one shared texel density; the batch atlases are then shelf-packed into the unit square, so
-texel density is the same across the whole mesh and UVs keep their aspect ratio.
+The batches also give the progress callback real fractions. xatlas charts every batch at one
+shared texel density; ``repack_charts`` then un-mirrors the charts xatlas laid out mirrored and
+shelf-packs all of them into the unit square, so texel density is the same across the whole
+mesh, UVs keep their aspect ratio and every chart winds like its faces (tangent w = +1).
 
 Environment: ``BUMPTOOL_UNWRAP_TIMEOUT`` (seconds per batch, default 120).
 """
@@ -114,30 +117,39 @@ def _face_normals(positions: np.ndarray, faces: np.ndarray) -> np.ndarray:
     return np.cross(p[f[:, 1]] - p[f[:, 0]], p[f[:, 2]] - p[f[:, 0]])
 
 
-def _smoothed_normals(welded: np.ndarray, normals: np.ndarray, rounds: int = 3) -> np.ndarray:
-    """Face normals averaged over the one-ring a few times (so noise makes fewer islands)."""
-    n_vertices = int(welded.max()) + 1
-    flat = welded.reshape(-1)
-    current = normals / np.maximum(np.linalg.norm(normals, axis=1, keepdims=True), 1e-30)
+def _smoothed_normals(
+    normals: np.ndarray, pairs: np.ndarray, rounds: int = 3, max_angle: float = 30.0
+) -> np.ndarray:
+    """Unit face normals averaged with their edge neighbours within ``max_angle`` degrees.
+
+    Noise then makes fewer tiny islands when faces are classified by normal, while creases
+    sharper than ``max_angle`` (a cube's edges) stay exact.
+    """
+    current = normals / np.maximum(np.linalg.norm(normals, axis=1, keepdims=True), 1e-300)
+    unit = current.copy()
+    m = len(normals)
+    limit = np.cos(np.radians(max_angle))
+    near = np.einsum("ij,ij->i", unit[pairs[:, 0]], unit[pairs[:, 1]]) > limit
+    a, b = pairs[near, 0], pairs[near, 1]
     for _ in range(rounds):
-        vertex = np.stack(
-            [np.bincount(flat, np.repeat(current[:, k], 3), n_vertices) for k in range(3)], axis=1
-        )
-        current = vertex[welded].sum(axis=1) + current
-        current /= np.maximum(np.linalg.norm(current, axis=1, keepdims=True), 1e-30)
+        total = current.copy()
+        for k in range(3):
+            total[:, k] += np.bincount(a, current[b, k], m) + np.bincount(b, current[a, k], m)
+        current = total / np.maximum(np.linalg.norm(total, axis=1, keepdims=True), 1e-300)
     return current
 
 
-def _axis_labels(normals: np.ndarray, fine: bool) -> np.ndarray:
-    """Dominant-axis class of each normal: 6 classes, or 24 (also the signs of the others)."""
-    axis = np.abs(normals).argmax(axis=1)
-    rows = np.arange(len(normals))
-    label = axis * 2 + (normals[rows, axis] > 0)
-    if fine:
-        other1 = normals[rows, (axis + 1) % 3] > 0
-        other2 = normals[rows, (axis + 2) % 3] > 0
-        label = label * 4 + other1 * 2 + other2
-    return label.astype(np.int64)
+#: The 26 directions of a cube's faces, edges and corners.
+_DIRECTIONS = np.array(
+    [(x, y, z) for x in (-1, 0, 1) for y in (-1, 0, 1) for z in (-1, 0, 1) if (x, y, z) != (0, 0, 0)],
+    dtype=np.float64,
+)
+_DIRECTIONS /= np.linalg.norm(_DIRECTIONS, axis=1, keepdims=True)
+
+
+def _direction_labels(normals: np.ndarray) -> np.ndarray:
+    """Index of the nearest of the 26 cube directions to each normal."""
+    return np.argmax(normals @ _DIRECTIONS.T, axis=1).astype(np.int64)
 
 
 def _kd_split(centroids: np.ndarray, labels: np.ndarray, limit: int) -> np.ndarray:
@@ -166,7 +178,7 @@ def cut_into_pieces(
 ) -> tuple[np.ndarray, int]:
     """Label every face with the piece xatlas will chart it in.
 
-    ``level`` 0 cuts closed components into the 24 classes of their smoothed normals and
+    ``level`` 0 cuts closed components into the 26 direction classes of their normals and
     leaves open components whole; level 1 cuts every component; level 2 also splits pieces to
     at most ``FINEST_PIECE_FACES`` faces. Returns ``labels`` (M,)
     int64 (pieces numbered 0..P-1, each edge-connected) and the number of closed components.
@@ -183,8 +195,7 @@ def cut_into_pieces(
     open_component[component[boundary]] = True
     closed_count = int((~open_component).sum())
 
-    normals = _face_normals(positions, faces)
-    classes = _axis_labels(_smoothed_normals(welded, normals), fine=True)
+    classes = _direction_labels(_smoothed_normals(_face_normals(positions, faces), pairs))
     if level == 0:
         classes = np.where(open_component[component], -1, classes)
     keep = classes[pairs[:, 0]] == classes[pairs[:, 1]]
@@ -317,24 +328,6 @@ def _write_job(job: Path, positions, faces, batches: list[dict], tpu: float) -> 
     )
 
 
-def _shelf_pack(sizes: np.ndarray, gap: int = 4) -> tuple[np.ndarray, int]:
-    """Place (B, 2) rectangles (width, height) on shelves; returns (B, 2) offsets and the side."""
-    sizes = np.asarray(sizes, dtype=np.int64) + gap
-    area = float((sizes[:, 0] * sizes[:, 1]).sum())
-    shelf_width = max(int(sizes[:, 0].max()), int(np.ceil(np.sqrt(area) * 1.1)))
-    offsets = np.zeros((len(sizes), 2), dtype=np.int64)
-    x = y = shelf_height = 0
-    for i in np.argsort(-sizes[:, 1], kind="stable"):  # a loop over batches, not vertices
-        w, h = sizes[i]
-        if x + w > shelf_width and x > 0:
-            x, y, shelf_height = 0, y + shelf_height, 0
-        offsets[i] = (x, y)
-        x += w
-        shelf_height = max(shelf_height, h)
-    side = max(shelf_width, y + shelf_height)
-    return offsets, int(side)
-
-
 def unwrap(
     positions: np.ndarray,
     faces: np.ndarray,
@@ -411,22 +404,16 @@ def unwrap(
 
 
 def _assemble(results: list[dict], m: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
-    sizes = np.array([[max(int(r["width"]), 1), max(int(r["height"]), 1)] for r in results])
-    offsets, side = _shelf_pack(sizes)
     vmaps, uvs = [], []
     out_faces = np.zeros((m, 3), dtype=np.int64)
     base = 0
-    charts = 0
-    for r, offset in zip(results, offsets):
+    for r in results:
         vmaps.append(r["vmapping"].astype(np.int64))
-        uvs.append((r["uv_px"] + offset) / side)
+        uvs.append(r["uv_px"])
         out_faces[r["face_ids"]] = r["faces"] + base
         base += len(r["vmapping"])
-        charts += int(r["charts"])
-    vmapping = np.concatenate(vmaps)
-    uv = _unmirror_charts(np.concatenate(uvs), out_faces)
-    uv = np.clip(uv, 0.0, 1.0).astype(np.float32)
-    return vmapping, out_faces.astype(np.uint32), uv, charts
+    uv, charts = repack_charts(np.concatenate(uvs), out_faces)
+    return np.concatenate(vmaps), out_faces.astype(np.uint32), uv, charts
 
 
 def _signed_uv_area(uv: np.ndarray, faces: np.ndarray) -> np.ndarray:
@@ -436,35 +423,68 @@ def _signed_uv_area(uv: np.ndarray, faces: np.ndarray) -> np.ndarray:
     ) * (tri[:, 1, 1] - tri[:, 0, 1])
 
 
-def _unmirror_charts(uv: np.ndarray, faces: np.ndarray) -> np.ndarray:
-    """Mirror (in u, inside its own bounding box) every chart whose UVs wind clockwise.
-
-    xatlas picks each chart's 2D basis freely, so about half its charts come out mirrored in
-    the v-up convention. A mirrored chart is valid (tangent w = -1) but flips tiled textures;
-    flipping it in place keeps the packing and makes every chart wind like its faces.
-    Charts are the connected components of the output faces (xatlas splits vertices at chart
-    boundaries).
-    """
+def chart_labels(faces: np.ndarray, vertex_count: int) -> tuple[np.ndarray, np.ndarray]:
+    """Charts as connected components of faces through shared vertices: (face, vertex) labels."""
     from scipy.sparse import coo_matrix
     from scipy.sparse.csgraph import connected_components
 
-    m, k = len(faces), len(uv)
+    m = len(faces)
+    n = m + vertex_count
     rows = np.repeat(np.arange(m), 3)
-    graph = coo_matrix((np.ones(3 * m, dtype=np.int8), (rows, m + faces.reshape(-1))),
-                       shape=(m + k, m + k))
+    graph = coo_matrix(
+        (np.ones(3 * m, dtype=np.int8), (rows, m + faces.reshape(-1).astype(np.int64))),
+        shape=(n, n),
+    )
     _, labels = connected_components(graph, directed=False)
-    face_chart = labels[:m]
-    vertex_chart = labels[m:]
-    n = int(labels.max()) + 1
+    _, labels = np.unique(labels, return_inverse=True)
+    labels = labels.reshape(-1)
+    return labels[:m], labels[m:]
+
+
+def repack_charts(uv_px: np.ndarray, faces: np.ndarray, padding: float = 2.0
+                  ) -> tuple[np.ndarray, int]:
+    """Un-mirror every chart and pack all charts into the unit square, keeping their scale.
+
+    ``uv_px`` (K, 2) are chart UVs at one texel density (xatlas's output in texels), ``faces``
+    (M, 3) index them; a chart is a connected set of faces (xatlas splits vertices at chart
+    boundaries). xatlas picks each chart's 2D basis freely, so about half its charts come out
+    mirrored in the v-up convention (its ``fix_winding`` does not change that). Mirroring a chart
+    in place would make it overlap its neighbours (the packer nests charts), so each mirrored
+    chart is flipped in u, every chart is turned upright (wider than tall, by a 90° rotation
+    that keeps its winding), and the bounding boxes are shelf-packed, ``padding`` texels apart.
+    Returns (K, 2) float32 UVs in [0, 1] and the number of charts.
+    """
+    uv = np.asarray(uv_px, dtype=np.float64).copy()
+    face_chart, vertex_chart = chart_labels(faces, len(uv))
+    n = int(face_chart.max()) + 1 if len(face_chart) else 0
+    if n == 0:
+        return uv.astype(np.float32), 0
     area = np.bincount(face_chart, _signed_uv_area(uv, faces), n)
-    mirrored = area < 0
-    if not mirrored.any():
-        return uv
-    umin = np.full(n, np.inf)
-    umax = np.full(n, -np.inf)
-    np.minimum.at(umin, vertex_chart, uv[:, 0])
-    np.maximum.at(umax, vertex_chart, uv[:, 0])
-    flip = mirrored[vertex_chart]
-    uv = uv.copy()
-    uv[flip, 0] = umin[vertex_chart[flip]] + umax[vertex_chart[flip]] - uv[flip, 0]
-    return uv
+    flip = (area < 0)[vertex_chart]
+    uv[flip, 0] = -uv[flip, 0]
+
+    def bounds(values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        lo = np.full((n, 2), np.inf)
+        hi = np.full((n, 2), -np.inf)
+        np.minimum.at(lo, vertex_chart, values)
+        np.maximum.at(hi, vertex_chart, values)
+        return lo, hi
+
+    lo, hi = bounds(uv)
+    tall = ((hi - lo)[:, 1] > (hi - lo)[:, 0])[vertex_chart]
+    uv[tall] = np.stack([-uv[tall, 1], uv[tall, 0]], axis=1)  # +90°: winding kept
+    lo, hi = bounds(uv)
+    size = (hi - lo) + padding
+    offsets = np.zeros((n, 2))
+    shelf_width = max(float(size[:, 0].max()), float(np.sqrt((size[:, 0] * size[:, 1]).sum())))
+    x = y = shelf_height = 0.0
+    for i in np.argsort(-size[:, 1], kind="stable"):  # a loop over charts, not vertices
+        w, h = size[i]
+        if x + w > shelf_width and x > 0:
+            x, y, shelf_height = 0.0, y + shelf_height, 0.0
+        offsets[i] = (x, y)
+        x += w
+        shelf_height = max(shelf_height, h)
+    side = max(shelf_width, y + shelf_height)
+    uv = (uv - lo[vertex_chart] + offsets[vertex_chart] + padding / 2) / side
+    return np.clip(uv, 0.0, 1.0).astype(np.float32), n
