@@ -156,6 +156,21 @@ def test_truncated_png(tmp_path, keep):
     check_refused(tmp_path, "cut.png", "truncated or corrupt")
 
 
+@pytest.mark.parametrize("variant", ["float-raw", "uint16-lzw"])
+@pytest.mark.parametrize("keep", ["100-bytes", "half", "all-but-10"])
+def test_truncated_tiff(tmp_path, variant, keep):
+    h = np.random.default_rng(3).random((64, 64)).astype(np.float32)
+    if variant == "float-raw":
+        Image.fromarray(h).save(tmp_path / "full.tif")
+    else:
+        Image.fromarray((h * 65535).astype(np.uint16)).save(tmp_path / "full.tif", compression="tiff_lzw")
+    data = (tmp_path / "full.tif").read_bytes()
+    (tmp_path / "full.tif").unlink()
+    cut = {"100-bytes": 100, "half": len(data) // 2, "all-but-10": len(data) - 10}[keep]
+    (tmp_path / "cut.tif").write_bytes(data[:cut])
+    check_refused(tmp_path, "cut.tif", "truncated or corrupt")
+
+
 def test_corrupt_png_data(tmp_path):
     data = bytearray(good_png_bytes())
     data[200:260] = bytes(60)  # zeroed bytes inside the compressed data: the chunk CRC breaks
@@ -170,6 +185,27 @@ def test_decompression_bomb_is_refused_without_allocating(tmp_path, variant):
     # 2 GiB of address space: decoding 60000x60000 (3.6 GB of pixels) cannot even be allocated,
     # so this only passes if the header is refused before Pillow allocates the image.
     line = check_refused(tmp_path, "bomb.png", "decompression bomb", address_space=2 << 30)
+    assert "60000x60000" in line
+
+
+def bomb_tiff(path: Path, size: int = 60000) -> None:
+    """An 8x8 uncompressed TIFF whose ImageWidth/ImageLength tags are patched to claim size^2."""
+    Image.fromarray(np.zeros((8, 8), np.uint8)).save(path, compression="raw")
+    data = bytearray(path.read_bytes())
+    assert data[:4] == b"II*\x00"
+    (ifd,) = struct.unpack("<I", data[4:8])
+    (count,) = struct.unpack("<H", data[ifd : ifd + 2])
+    for index in range(count):
+        entry = ifd + 2 + 12 * index
+        tag, kind = struct.unpack("<HH", data[entry : entry + 4])
+        if tag in (256, 257):  # ImageWidth, ImageLength (SHORT or LONG)
+            data[entry + 2 : entry + 12] = struct.pack("<HII", 4, 1, size)
+    path.write_bytes(bytes(data))
+
+
+def test_tiff_bomb_header(tmp_path):
+    bomb_tiff(tmp_path / "bomb.tif")
+    line = check_refused(tmp_path, "bomb.tif", "decompression bomb", address_space=2 << 30)
     assert "60000x60000" in line
 
 

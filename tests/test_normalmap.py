@@ -435,6 +435,22 @@ def test_float_tiff_heights(tmp_path):
         imageio.read_height(save_float_tiff(tmp_path / "bad.tif", bad))
 
 
+def test_tiffs_beyond_pillow_are_read_with_tifffile(tmp_path):
+    tifffile = pytest.importorskip("tifffile")
+    rng = np.random.default_rng(10)
+    f64 = rng.random((12, 10))
+    tifffile.imwrite(tmp_path / "f64.tif", f64)
+    h, notes = imageio.read_height(tmp_path / "f64.tif")
+    assert notes == []
+    np.testing.assert_array_equal(h, f64.astype(np.float32))
+    rgb16 = (rng.random((12, 10, 3)) * 65535).astype(np.uint16)
+    tifffile.imwrite(tmp_path / "rgb16.tif", rgb16)
+    h, notes = imageio.read_height(tmp_path / "rgb16.tif")
+    luma = (rgb16.astype(np.float64) @ np.array(imageio.LUMA_WEIGHTS)) / 65535
+    np.testing.assert_allclose(h, luma, atol=1e-6)  # all 16 bits kept (8 bits would be 2e-3 off)
+    assert notes == ["converted RGB TIFF to luminance (Rec. 709 weights)"]
+
+
 # ---------------------------------------------------------------------------------- PNG writer
 
 

@@ -5,8 +5,8 @@ refuses oversized headers before any pixel memory is allocated, and with one-lin
 :class:`~bumptool.errors.InputError` messages for every way a file can be bad.
 
 Writing uses a small PNG encoder in this module, because Pillow cannot write 16-bit RGB/RGBA PNGs
-and its default settings (zlib level 6, adaptive filtering) are slow: 5-9 s for one 4096x4096
-RGB image here. The encoder is numpy + the standard library's ``zlib``:
+and its default settings (zlib level 6, adaptive filtering) are slow: several seconds for one
+4096x4096 RGB image on a 2-core machine, against well under half a second here. The encoder is numpy + the standard library's ``zlib``:
 
 * every row uses PNG filter type 2 ("Up": each byte minus the byte above it), computed with one
   vectorised subtraction;
@@ -23,12 +23,15 @@ never leaves a partial file at the target path.
 
 from __future__ import annotations
 
+import contextlib
+import logging
 import os
 import re
 import struct
+import sys
 import warnings
 import zlib
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Iterator
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
@@ -104,10 +107,23 @@ def _looks_like_text(head: bytes) -> bool:
     return bool(text) and all(ch.isprintable() or ch in "\r\n\t\f" for ch in text)
 
 
+_MAGIC = {  # leading bytes -> format name, to explain files Pillow cannot identify
+    _PNG_SIGNATURE: "PNG",
+    b"II*\x00": "TIFF",
+    b"MM\x00*": "TIFF",
+    b"\xff\xd8\xff": "JPEG",
+    b"GIF8": "GIF",
+    b"BM": "BMP",
+}
+
+
 def _unidentified_message(path: Path) -> str:
     head = _head(path)
-    if head.startswith(_PNG_SIGNATURE):
-        return "is truncated or corrupt: it starts like a PNG but has no valid image header"
+    for magic, name in _MAGIC.items():
+        if head.startswith(magic):
+            return f"is truncated or corrupt: it starts like a {name} file but its header cannot be read"
+    if head[:4] == b"RIFF" and head[8:12] == b"WEBP":
+        return "is truncated or corrupt: it starts like a WebP file but its header cannot be read"
     hint = "; it looks like a text file" if _looks_like_text(head) else ""
     return f"is not an image file bumptool can read (Pillow does not recognise its contents{hint})"
 
@@ -115,8 +131,8 @@ def _unidentified_message(path: Path) -> str:
 def check_png_structure(path: str | Path) -> None:
     """If ``path`` starts with the PNG signature, walk its chunk list (seeking over the chunk
     data, so this reads a few bytes per chunk) and raise InputError unless every chunk fits in
-    the file and the list ends with IEND. Pillow decodes PNGs that lost their end (even their
-    last pixel rows) without complaint; this catches such truncated files."""
+    the file and the list ends with IEND. Pillow decodes a PNG that lost its last bytes (the
+    final checksums and IEND) without complaint; this catches such truncated files too."""
     path = Path(path)
     size = path.stat().st_size
     with open(path, "rb") as handle:
@@ -142,6 +158,26 @@ def check_png_structure(path: str | Path) -> None:
             position = end
 
 
+@contextlib.contextmanager
+def _quiet_stderr() -> Iterator[None]:
+    """Silence file descriptor 2 for the duration (libtiff prints its complaints there from C;
+    bumptool reports the problem itself, as one line). Used only around TIFF decoding."""
+    try:
+        sys.stderr.flush()
+        saved = os.dup(2)
+    except (OSError, ValueError, AttributeError):
+        yield
+        return
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    try:
+        os.dup2(devnull, 2)
+        yield
+    finally:
+        os.dup2(saved, 2)
+        os.close(saved)
+        os.close(devnull)
+
+
 def open_image(path: str | Path):
     """Open ``path`` with Pillow and decode its first frame; every failure becomes InputError.
 
@@ -157,9 +193,11 @@ def open_image(path: str | Path):
         check_png_structure(path)
     except OSError as error:  # e.g. a name too long to stat, an I/O error
         raise InputError(f"cannot be read ({error.strerror or error})", path) from None
-    with warnings.catch_warnings():
-        # Sizes between Pillow's warning and error thresholds are allowed (and not printed).
-        warnings.simplefilter("ignore", Image.DecompressionBombWarning)
+    quiet = _quiet_stderr() if _head(path, 4) in (b"II*\x00", b"MM\x00*") else contextlib.nullcontext()
+    with warnings.catch_warnings(), quiet:
+        # Pillow warns about odd files (and about sizes between its warning and error bomb
+        # thresholds, which are allowed): the library never prints, errors are raised instead.
+        warnings.simplefilter("ignore")
         try:
             image = Image.open(path)
         except Image.DecompressionBombError as error:
@@ -209,104 +247,173 @@ def _luminance(rgb: np.ndarray) -> np.ndarray:
     return out
 
 
-def _is_16bit_color_png(image) -> bool:
-    tile = getattr(image, "tile", None) or []
-    return any(";16" in str(getattr(t, "args", t)) for t in tile)
+def _png_ihdr(path: Path) -> tuple[int, int, int, int] | None:
+    """(width, height, bit depth, colour type) from a PNG's IHDR, or None if not a PNG."""
+    with open(path, "rb") as handle:
+        head = handle.read(26)
+    if len(head) == 26 and head[:8] == _PNG_SIGNATURE and head[12:16] == b"IHDR":
+        width, height, depth, colour = struct.unpack(">IIBB", head[16:26])
+        return width, height, depth, colour
+    return None
+
+
+def _pillow_array(image) -> np.ndarray:
+    """The pixels of a loaded Pillow image as (H, W) or (H, W, C) numpy data, keeping depth."""
+    mode = image.mode
+    if mode in ("1", "L", "I", "F", "LA", "RGB", "RGBA"):
+        return np.asarray(image)
+    if mode.startswith("I;16"):
+        return np.asarray(image).astype(np.uint16, copy=False)
+    if mode == "La":  # premultiplied: the luminance channel is what we want anyway
+        return np.asarray(image.convert("LA"))
+    return np.asarray(image.convert("RGBA" if "A" in mode or mode == "P" and
+                                    "transparency" in image.info else "RGB"))
+
+
+def _tiff_array(path: Path) -> np.ndarray | None:
+    """Read a TIFF's first page with tifffile (float16/64, 16-bit RGB: beyond Pillow), or None
+    if tifffile cannot read it (the Pillow path then reports the problem)."""
+    try:
+        import tifffile
+    except ImportError:  # pragma: no cover - tifffile comes with scikit-image
+        return None
+    logger = logging.getLogger("tifffile")  # it logs format complaints; the library never prints
+    level = logger.level
+    logger.setLevel(logging.CRITICAL + 1)
+    try:
+        with tifffile.TiffFile(path) as tiff:
+            page = tiff.pages[0]
+            shape, axes = tuple(page.shape), page.axes
+            width = int(getattr(page, "imagewidth", 0)) or 1
+            length = int(getattr(page, "imagelength", 0)) or 1
+            if width * length > max_pixels():
+                raise InputError(
+                    f"image header claims {width}x{length} = {width * length} pixels, over the "
+                    f"limit of {max_pixels()} pixels (possible decompression bomb); refusing to "
+                    "decode it", path)
+            data = page.asarray()
+    except InputError:
+        raise
+    except Exception:  # noqa: BLE001 - any failure: let Pillow try and explain
+        return None
+    finally:
+        logger.setLevel(level)
+    if axes.startswith("S") and data.ndim == 3:
+        data = np.moveaxis(data, 0, -1)
+    data = np.squeeze(data)
+    if data.ndim == 3 and data.shape[-1] > 4:
+        data = data[..., :4]
+    return data if data.ndim in (2, 3) and data.size else None
+
+
+def _height_from_array(data: np.ndarray, path: Path, notices: list[str], source: str) -> np.ndarray:
+    """(H, W[, C]) samples of any supported dtype -> (H, W) float32 heights in [0, 1]."""
+    channels = 1 if data.ndim == 2 else data.shape[2]
+    if channels == 2:
+        notices.insert(0, f"ignored the alpha channel of the {source} image")
+        data = data[..., 0]
+    elif channels >= 3:
+        rgb = data[..., :3]
+        same = np.array_equal(rgb[..., 0], rgb[..., 1]) and np.array_equal(rgb[..., 1], rgb[..., 2])
+        how = "all three channels are equal, so this is exact" if same else "Rec. 709 weights"
+        alpha = "; alpha ignored" if channels == 4 else ""
+        notices.insert(0, f"converted {source} to luminance ({how}){alpha}")
+        if not same:
+            luma = _luminance(_unit(rgb, path))
+            np.clip(luma, 0.0, 1.0, out=luma)  # the weights may sum to 1 + 1 ulp
+            return luma
+        data = rgb[..., 0]
+    return _unit(data, path, notices)
+
+
+def _unit(data: np.ndarray, path: Path, notices: list[str] | None = None) -> np.ndarray:
+    """Samples -> float32 in [0, 1]: integers by their full range, floats checked and kept."""
+    kind = data.dtype.kind
+    if kind == "b":
+        return data.astype(np.float32)
+    if kind in "ui":
+        if data.dtype.itemsize == 1:
+            return _scaled(data, 255)
+        if data.dtype == np.uint16:
+            return _scaled(data, 65535)
+        low, high = int(data.min()), int(data.max())
+        if low < 0 or high > 65535:
+            raise InputError(
+                f"{8 * data.dtype.itemsize}-bit integer image has values {low}..{high}, outside "
+                "0..65535; save it as 8/16-bit grayscale or as floats", path)
+        return _scaled(data, 65535)
+    if kind != "f":
+        raise InputError(f"has samples of type {data.dtype}, which bumptool cannot use", path)
+    height = np.asarray(data, dtype=np.float32)
+    bad = ~np.isfinite(height)
+    if bad.any():
+        rows, cols = np.nonzero(bad if bad.ndim == 2 else bad.any(axis=-1))
+        nans = int(np.isnan(height).sum())
+        infs = int(bad.sum()) - nans
+        what = " and ".join(
+            f"{count} {name}" for count, name in ((nans, "NaN"), (infs, "infinite")) if count
+        )
+        raise InputError(
+            f"float height map contains {what} value(s) (first at row {int(rows[0])}, "
+            f"column {int(cols[0])}); heights must be finite numbers", path)
+    low, high = float(height.min()), float(height.max())
+    if low < 0.0 or high > 1.0:
+        if notices is None:  # colour floats: clip rather than rescale each channel
+            return np.clip(height, 0.0, 1.0)
+        if high > low:
+            height = (height - np.float32(low)) / np.float32(high - low)
+            np.clip(height, 0.0, 1.0, out=height)
+            notices.append(f"float heights span [{low:g}, {high:g}]; rescaled to [0, 1] "
+                           f"(slopes scale by {1.0 / (high - low):g})")
+        else:
+            height = np.zeros_like(height)
+            notices.append(f"float heights are all {low:g}, outside [0, 1]; using 0 (flat)")
+    return height
 
 
 def read_height(path: str | Path) -> tuple[np.ndarray, list[str]]:
     """Read a height map: returns ``(height, notices)``, height (H, W) float32 in [0, 1].
 
-    * 8-bit grayscale (``L``, ``1``) and 16-bit grayscale (``I;16``) are scaled by 255 / 65535.
-    * RGB / RGBA / palette / other colour modes are converted to luminance with the Rec. 709 weights
-      (:data:`LUMA_WEIGHTS`), alpha is ignored; each such conversion adds a notice.
-    * 32-bit integer images must hold values in 0..65535 (16-bit data); they are scaled by 65535.
-    * Float images (32-bit float TIFF): NaN or infinite values are an InputError naming the file;
-      values already inside [0, 1] are kept as they are, others are rescaled min..max -> 0..1
+    * 8-bit and 16-bit grayscale are divided by 255 / 65535 (exactly 0 and 1 at the ends);
+      32-bit integers must hold 16-bit data (0..65535).
+    * RGB / RGBA / palette / other colour images are converted to luminance with the Rec. 709
+      weights (:data:`LUMA_WEIGHTS`) and alpha is ignored; each such change adds a notice.
+    * Float images (e.g. a 32-bit float TIFF): NaN or infinite values are an InputError naming
+      the file; values inside [0, 1] are kept as they are, others are rescaled min..max -> 0..1
       with a notice.
+    * TIFFs are read with tifffile when it can (float16/float64 and 16-bit RGB, which Pillow
+      cannot read or reads at 8 bits), everything else with Pillow (see :func:`open_image` for
+      the checks and error messages).
 
     ``notices`` are short human sentences (no file name), e.g. ``"converted RGB to luminance ..."``.
-    Bad files raise :class:`~bumptool.errors.InputError` (see :func:`open_image`).
+    Bad files raise :class:`~bumptool.errors.InputError`.
     """
     path = Path(path)
-    image = open_image(path)
     notices: list[str] = []
+    data = None
     try:
-        if getattr(image, "n_frames", 1) > 1:
-            notices.append(f"the file has {image.n_frames} frames; using the first")
-        mode = image.mode
-        if mode in ("I;16", "I;16B", "I;16L", "I;16N"):
-            height = _scaled(np.asarray(image), 65535)
-        elif mode == "L":
-            height = _scaled(np.asarray(image), 255)
-        elif mode == "1":
-            height = np.asarray(image).astype(np.float32)
-        elif mode == "I":
-            data = np.asarray(image)
-            low, high = int(data.min()), int(data.max())
-            if low < 0 or high > 65535:
-                raise InputError(
-                    f"32-bit integer image has values {low}..{high}, outside 0..65535; save it "
-                    "as 8/16-bit grayscale or 32-bit float",
-                    path,
-                )
-            height = _scaled(data, 65535)
-        elif mode == "F":
-            height = np.array(image, dtype=np.float32)
-            bad = ~np.isfinite(height)
-            if bad.any():
-                rows, cols = np.nonzero(bad)
-                nans = int(np.isnan(height).sum())
-                infs = int(bad.sum()) - nans
-                what = " and ".join(
-                    f"{count} {name}" for count, name in ((nans, "NaN"), (infs, "infinite"))
-                    if count
-                )
-                raise InputError(
-                    f"float height map contains {what} value(s) (first at row {int(rows[0])}, "
-                    f"column {int(cols[0])}); heights must be finite numbers",
-                    path,
-                )
-            low, high = float(height.min()), float(height.max())
-            if low < 0.0 or high > 1.0:
-                span = high - low
-                if span > 0:
-                    height = (height - np.float32(low)) / np.float32(span)
-                    np.clip(height, 0.0, 1.0, out=height)
-                else:
-                    height = np.zeros_like(height)
-                notices.append(
-                    f"float heights span [{low:g}, {high:g}]; rescaled to [0, 1] "
-                    f"(slopes scale by {1.0 / span if span > 0 else 0.0:g})"
-                )
-        elif mode in ("LA", "La"):
-            height = _scaled(np.asarray(image.getchannel(0)), 255)
-            notices.append(f"ignored the alpha channel of the {mode} image")
-        else:
-            sixteen = mode in ("RGB", "RGBA") and _is_16bit_color_png(image)
-            if mode not in ("RGB", "RGBA", "RGBX"):
-                rgb_image = image.convert("RGBA" if "A" in mode else "RGB")
-            else:
-                rgb_image = image
-            rgb = np.asarray(rgb_image)
-            channels = rgb[..., :3]
-            if np.array_equal(channels[..., 0], channels[..., 1]) and np.array_equal(
-                channels[..., 1], channels[..., 2]
-            ):
-                height = _scaled(channels[..., 0], 255)
-                how = "all three channels are equal, so this is exact"
-            else:
-                height = _luminance(channels) / np.float32(255.0)
-                np.clip(height, 0.0, 1.0, out=height)  # the weights may sum to 1 + 1 ulp
-                how = "Rec. 709 weights"
-            note = f"converted {mode} to luminance ({how})"
-            if "A" in mode:
-                note += "; alpha ignored"
-            if sixteen:
-                note += "; Pillow reads 16-bit colour PNGs at 8-bit precision, save 16-bit grayscale"
-            notices.append(note)
-    finally:
-        image.close()
+        path = check_input_file(path)
+        if _head(path, 4) in (b"II*\x00", b"MM\x00*"):
+            data = _tiff_array(path)
+            source = "TIFF"
+        ihdr = _png_ihdr(path)
+    except OSError as error:
+        raise InputError(f"cannot be read ({error.strerror or error})", path) from None
+    if data is None:
+        image = open_image(path)
+        try:
+            if getattr(image, "n_frames", 1) > 1:
+                notices.append(f"the file has {image.n_frames} frames; using the first")
+            source = image.mode
+            data = _pillow_array(image)
+        finally:
+            image.close()
+        if ihdr is not None and ihdr[2] == 16 and ihdr[3] in (2, 6):
+            notices.append("Pillow reads 16-bit colour PNGs at 8-bit precision; save the height "
+                           "map as 16-bit grayscale to keep all 16 bits")
+    elif data.ndim == 3:
+        source = {2: "gray+alpha TIFF", 3: "RGB TIFF", 4: "RGBA TIFF"}.get(data.shape[2], "TIFF")
+    height = _height_from_array(data, path, notices, source)
     return np.ascontiguousarray(height, dtype=np.float32), notices
 
 
