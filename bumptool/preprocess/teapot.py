@@ -170,14 +170,15 @@ def _chart_uvs(
     v = np.zeros((n_patch, len(t)))
     sign = np.zeros(n_patch)
     part = np.zeros(n_patch, dtype=np.uint8)
-    fine = np.linspace(0.0, 1.0, 257)
+    fine = np.linspace(0.0, 1.0, 257)  # row parameters for arc lengths
+    across = np.linspace(0.0, 1.0, 33)  # column parameters for ring circumferences
     for code, name in enumerate(PARTS):
         rings = _PARTS_LAYOUT[name]
         # Arc length along the profile (mean over the ring's columns) and ring circumference,
         # on a fine grid of row parameters, stacked over the part's rings in v order.
         lengths, circumferences, offsets = [], [], [0.0]
         for ring, rows_up in rings:
-            pos, _, _ = evaluate_patches(patches[[p for p, _ in ring]], fine, fine)
+            pos, _, _ = evaluate_patches(patches[[p for p, _ in ring]], fine, across)
             if not rows_up:
                 pos = pos[:, ::-1]
             step = np.linalg.norm(np.diff(pos, axis=1), axis=-1).mean(axis=(0, 2))
@@ -207,15 +208,16 @@ def _chart_uvs(
                 v[p][0 if up_b else -1] = end
             for p, _ in ring_a:
                 v[p][-1 if up_a else 0] = end
-    # Bitwise-equal u where neighbouring patches of a ring meet (k/n from both sides).
+    # (u is bitwise equal where neighbouring patches of a ring meet: (k + 1) / n from both sides.)
     return u, v, sign, part
 
 
 def _weld(
-    positions: np.ndarray, normals: np.ndarray, uvs: np.ndarray, faces: np.ndarray
+    positions: np.ndarray, normals: np.ndarray, uvs: np.ndarray, candidates: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray]:
     """Merge vertices whose position, UV and normal agree within a tolerance.
 
+    Only the vertices listed in ``candidates`` (those on a patch's border) are compared.
     Returns (keep, remap): the indices of the kept vertices (first of each group, in order) and
     the (N,) map from old to new index.
     """
@@ -223,8 +225,10 @@ def _weld(
     from scipy.sparse.csgraph import connected_components
     from scipy.spatial import cKDTree
 
-    features = np.hstack([positions / 1e-5, uvs / 1e-5, normals / 1e-3])
-    pairs = cKDTree(features).query_pairs(r=1.0, p=np.inf, output_type="ndarray")
+    features = np.hstack(
+        [positions[candidates] / 1e-5, uvs[candidates] / 1e-5, normals[candidates] / 1e-3]
+    )
+    pairs = candidates[cKDTree(features).query_pairs(r=1.0, p=np.inf, output_type="ndarray")]
     n = len(positions)
     graph = coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(n, n))
     _, labels = connected_components(graph, directed=False)
@@ -293,7 +297,10 @@ def teapot(resolution: int = 16) -> MeshData:
     positions = positions @ rot.T * SCALE
     normals = normals @ rot.T
 
-    keep, remap = _weld(positions, normals, uv, faces)
+    border = np.zeros((n_patch, g, g), dtype=bool)
+    border[:, [0, -1], :] = True
+    border[:, :, [0, -1]] = True
+    keep, remap = _weld(positions, normals, uv, np.flatnonzero(border.reshape(-1)))
     faces = remap[faces]
     positions, normals, uv = positions[keep], normals[keep], uv[keep]
     normals /= np.linalg.norm(normals, axis=1, keepdims=True)

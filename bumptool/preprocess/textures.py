@@ -34,7 +34,7 @@ import numpy as np
 from bumptool.errors import InputError, OutputError
 
 #: Bump this when a generator changes: existing sets with another version are regenerated.
-GENERATOR_VERSION = 1
+GENERATOR_VERSION = 2
 DEFAULT_SIZE = 1024
 
 #: Relief depth of each set as a fraction of the texture's width (normal-map strength / size).
@@ -78,8 +78,10 @@ def perlin(size: int, period: int, rng: np.random.Generator) -> np.ndarray:
     sampled at the texel centres; about [-1, 1]. The lattice wraps every ``period`` cells.
 
     On a regular grid the lattice column (and its weights) depends only on the texel column and
-    the lattice row only on the texel row, so the bilinear blend of the four corner terms is done
-    as one column gather on the (period, size) lattice and one row gather per term.
+    the lattice row only on the texel row, so the blend of the four corner terms separates: the
+    x part is blended on the (period, size) lattice, then the rows are blended by a product with
+    a (size, 2 period) weight matrix with two non-zeros per row (a matrix product for coarse
+    lattices, a row gather for fine ones).
     """
     angle = rng.random((period, period)) * (2 * np.pi)
     gx = np.cos(angle).astype(np.float32)
@@ -91,31 +93,45 @@ def perlin(size: int, period: int, rng: np.random.Generator) -> np.ndarray:
     i1 = (i0 + 1) % period
     w1 = _fade(f)
     w0 = np.float32(1) - w1
-    a0 = f * w0  # (f - 0) * w0: the offset-weighted blend, corner 0
-    a1 = (f - np.float32(1)) * w1  # corner 1
-    # x-part of the dot product: sum over x corners of gx * (fx - dx) * wx, then blend rows by wy.
+    a0 = f * w0  # offset-weighted blend weight of corner 0: (f - 0) * w0
+    a1 = (f - np.float32(1)) * w1  # corner 1: (f - 1) * w1
+    # x part of the dot products: gx * (fx - dx) * wx and gy * wx summed over the x corners.
     tx = gx[:, i0] * a0 + gx[:, i1] * a1  # (period, size)
     ty = gy[:, i0] * w0 + gy[:, i1] * w1
-    col = lambda v: v[:, None]  # noqa: E731
-    out = tx[i0] * col(w0)
-    out += tx[i1] * col(w1)
-    out += ty[i0] * col(a0)
-    out += ty[i1] * col(a1)
+    if period <= 64:
+        rows = np.arange(size)
+        weights = np.zeros((size, 2 * period), dtype=np.float32)
+        weights[rows, i0] += w0
+        weights[rows, i1] += w1  # (i1 == i0 only for period 1, where it must add)
+        weights[rows, period + i0] += a0
+        weights[rows, period + i1] += a1
+        out = weights @ np.concatenate([tx, ty])
+    else:
+        col = lambda v: v[:, None]  # noqa: E731
+        out = tx[i0] * col(w0)
+        out += tx[i1] * col(w1)
+        out += ty[i0] * col(a0)
+        out += ty[i1] * col(a1)
     out *= np.float32(1.41)
     return out
 
 
 def fbm(size: int, period: int, octaves: int, rng: np.random.Generator, gain: float = 0.5) -> np.ndarray:
-    """Tileable fractal (fBm) noise: ``octaves`` of :func:`perlin`, the lattice doubling each
-    time (capped at one cell per texel), amplitudes ``gain**k``; normalised to about [-1, 1]."""
+    """Tileable fractal (fBm) noise: up to ``octaves`` of :func:`perlin`, the lattice doubling
+    each time, amplitudes ``gain**k``; octaves finer than 4 texels per cell are left out (they
+    would only alias). Normalised to about [-1, 1]."""
+    # One seed per octave, drawn whether or not the octave is used, so the pattern does not
+    # depend on ``size`` (a smaller map is the same texture with less fine detail).
+    seeds = rng.integers(0, 2**32, size=octaves)
     total = np.zeros((size, size), dtype=np.float32)
     norm = 0.0
-    amplitude = 1.0
     for k in range(octaves):
-        p = min(period * 2**k, size)
-        total += np.float32(amplitude) * perlin(size, p, rng)
+        p = period * 2**k
+        if k > 0 and p > size // 4:
+            break
+        amplitude = gain**k
+        total += np.float32(amplitude) * perlin(size, p, np.random.default_rng(seeds[k]))
         norm += amplitude
-        amplitude *= gain
     return total / np.float32(norm)
 
 
