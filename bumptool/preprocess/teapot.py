@@ -259,7 +259,6 @@ def teapot(resolution: int = 16) -> MeshData:
     patches = load_patches()
     n_patch = len(patches)
     t = np.linspace(0.0, 1.0, resolution + 1)
-    t[-1] = 1.0
     pos, _, _ = evaluate_patches(patches, t, t)  # (P, R, S, 3), R = rows (r), S = columns (s)
     u, v, sign, part = _chart_uvs(patches, t)
     normals = _patch_normals(patches, t, sign)
