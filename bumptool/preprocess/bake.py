@@ -4,7 +4,8 @@ Per mesh of the file (a scene's meshes stay separate):
 
 - UVs: ``unwrap="auto"`` unwraps (xatlas, see ``unwrap.py``) only when the UVs are missing or
   unusable (see :func:`uv_problem`); ``"always"`` unwraps every mesh; ``"never"`` keeps the
-  file's UVs and raises ``InputError`` for a mesh without usable UVs.
+  file's UVs and raises ``InputError`` for a mesh without UVs (or with NaN/Inf UVs, which no
+  valid file can carry); other UV problems become a note in the report.
 - Normals: the file's when present, else angle-weighted (``meshio.angle_weighted_normals``).
 - Tangents: MikkTSpace (``tangents.generate_tangents``), fed the v-up UVs, i.e. (u, 1 - v) of
   a glTF file. Degenerate UV triangles are counted in the report, not fatal.
@@ -128,11 +129,13 @@ def bake_mesh(
         mesh = mesh.copy(normals=angle_weighted_normals(mesh.positions, mesh.faces))
     problem = uv_problem(mesh)
     if unwrap == "never" and problem is not None:
-        raise InputError(
-            f"mesh '{mesh.name}': {problem}, and --unwrap never was given "
-            "(use --unwrap auto to unwrap it with xatlas)",
-            path,
-        )
+        if mesh.uvs is None or not np.isfinite(mesh.uvs).all():
+            raise InputError(
+                f"mesh '{mesh.name}': {problem}, and --unwrap never was given "
+                "(use --unwrap auto to unwrap it with xatlas)",
+                path,
+            )
+        notes.append(f"mesh '{mesh.name}': UVs kept as --unwrap never asks, although {problem}")
     do_unwrap = unwrap == "always" or (unwrap == "auto" and problem is not None)
     entry["unwrapped"] = do_unwrap
     if do_unwrap:
