@@ -21,7 +21,7 @@ def xvfb_display():
         stop_xvfb(process)
 
 
-@pytest.fixture
+@pytest.fixture(scope="session")
 def xvfb_env(xvfb_display):
     """os.environ for a subprocess that should open its windows on the private Xvfb server."""
     env = dict(os.environ)

@@ -17,7 +17,7 @@ pytestmark = pytest.mark.window
 SIZE = (960, 600)
 
 
-def run_view(tmp_path: Path, env: dict, events=(), frames: int = 8, args=(), name: str = "run", timeout=120):
+def run_view(tmp_path: Path, env: dict, events=(), frames: int = 8, args=(), name: str = "run", timeout=300):
     """Run the viewer in a subprocess; return (state dict, screenshot as (H, W, 3) uint8)."""
     script = tmp_path / f"{name}.jsonl"
     script.write_text("".join(json.dumps(e) + "\n" for e in events))
@@ -53,13 +53,44 @@ def region(image, rect):
     return image[y : y + h, x : x + w].astype(np.float64)
 
 
-def scene_area(image, state):
-    """The image with every GUI panel blacked out: what the scene alone contributes."""
+def scene_diff(a, b, *states):
+    """Mean absolute difference of two screenshots over the pixels no panel of ``states`` covers."""
+    keep = scene_area(np.ones(a.shape[:2] + (1,)), *states)[..., 0] > 0
+    return float(np.abs(a.astype(np.float64) - b.astype(np.float64))[keep].mean())
+
+
+def scene_area(image, *states):
+    """The image with every GUI panel of every given state blacked out: what the scene contributes.
+
+    Pass all the states whose images will be compared, so the same pixels are masked in each.
+    """
     out = image.astype(np.float64).copy()
-    for rect in state["panels"].values():
-        x, y, w, h = (int(round(v)) for v in rect[:4])
-        out[max(0, y - 2) : y + h + 2, max(0, x - 2) : x + w + 2] = 0
+    for state in states:
+        for rect in state["panels"].values():
+            x, y, w, h = (int(round(v)) for v in rect[:4])
+            out[max(0, y - 2) : y + h + 2, max(0, x - 2) : x + w + 2] = 0
     return out
+
+
+@pytest.fixture(scope="module")
+def run_dir(tmp_path_factory):
+    return tmp_path_factory.mktemp("viewer")
+
+
+@pytest.fixture(scope="module")
+def baseline(run_dir, xvfb_env):
+    """The default scene, no input, 8 frames: the reference state, layout and image."""
+    return run_view(run_dir, xvfb_env, [], name="baseline")
+
+
+@pytest.fixture(scope="module")
+def gui_run(run_dir, xvfb_env):
+    """SPACE held from frame 1 (released at 6, held again at 7), the mouse moved in GUI_mode, F12."""
+    events = [
+        key(1, "SPACE"), move(2, 480, 300), move(3, 560, 360), key(4, "F12"),
+        key(6, "SPACE", down=False), key(7, "SPACE"),
+    ]
+    return run_view(run_dir, xvfb_env, events, frames=9, name="gui")
 
 
 def test_no_display_is_one_clear_error(tmp_path):
@@ -74,9 +105,9 @@ def test_no_display_is_one_clear_error(tmp_path):
     assert "Traceback" not in result.stderr
 
 
-def test_window_opens_with_the_three_panels(tmp_path, xvfb_env):
-    state, image = run_view(tmp_path, xvfb_env, frames=6)
-    assert state["frames"] == 6
+def test_window_opens_with_the_three_panels(baseline):
+    state, image = baseline
+    assert state["frames"] == 8 and state["mode"] == "move_mode"
     assert state["window_size"] == list(SIZE)
     assert state["gl_version"] >= [4, 1]
     assert image.shape == (SIZE[1], SIZE[0], 3)
@@ -85,12 +116,11 @@ def test_window_opens_with_the_three_panels(tmp_path, xvfb_env):
     background = np.median(scene_area(image, state)[image.shape[0] // 2 :, :], axis=(0, 1))
     for name in names:
         x, y, w, h, expanded = state["panels"][name]
-        assert expanded and w > 100 and h > 40, (name, state["panels"][name])
+        assert expanded and w > 200 and h > 100, (name, state["panels"][name])
         assert 0 <= x and x + w <= SIZE[0] + 1 and 0 <= y
         # the panel is drawn: its pixels differ from the scene around it
         pixels = region(image, (x, y, w, min(h, SIZE[1] - y)))
         assert np.abs(pixels.mean(axis=(0, 1)) - background).max() > 10, name
-    # panels do not overlap each other
     rects = [state["panels"][n] for n in names]
     for i in range(3):
         for j in range(i + 1, 3):
@@ -98,45 +128,63 @@ def test_window_opens_with_the_three_panels(tmp_path, xvfb_env):
             overlap_x = min(a[0] + a[2], b[0] + b[2]) - max(a[0], b[0])
             overlap_y = min(a[1] + a[3], b[1] + b[3]) - max(a[1], b[1])
             assert overlap_x <= 0 or overlap_y <= 0, (names[i], names[j])
+    # what the panels hold comes from the declarations: lighting constants, technique params, lights
+    widgets = state["widgets"]
+    for name in ("ambient", "diffuse", "specular", "shininess"):
+        assert f"Blinn-Phong parameters/{name}" in widgets
+    technique = state["objects"][0]["technique"]
+    assert technique in state["techniques"]
+    for param in state["objects"][0]["params"]:
+        assert f"Object appearance/{param}" in widgets
+    for label in ("Add light", "Remove light", "colour", "intensity", "position", "attenuation"):
+        assert f"Lights/{label}" in widgets
+    # the scene is drawn (not just the background) and its draw is timed
+    assert scene_area(image, state).std() > 10
+    assert state["primitives"] > 1000 and state["gpu_ms"] > 0
+    assert len(state["overlay_facts"]) == len(state["objects"])
 
 
-def test_holding_space_switches_mode(tmp_path, xvfb_env):
-    state, _ = run_view(tmp_path, xvfb_env, [key(2, "SPACE"), key(5, "SPACE", down=False), key(7, "SPACE")], frames=9)
-    assert state["mode_history"] == [[0, "move_mode"], [2, "GUI_mode"], [5, "move_mode"], [7, "GUI_mode"]]
+def test_holding_space_switches_mode(gui_run):
+    state, _ = gui_run
+    assert state["mode_history"] == [[0, "move_mode"], [1, "GUI_mode"], [6, "move_mode"], [7, "GUI_mode"]]
     assert state["mode"] == "GUI_mode"
 
 
-def test_mouse_turns_the_camera_in_move_mode_only(tmp_path, xvfb_env):
-    still, still_image = run_view(tmp_path, xvfb_env, [move(2, 480, 300), move(3, 480, 300)], name="still")
-    turned, turned_image = run_view(tmp_path, xvfb_env, [move(2, 480, 300), move(3, 640, 360)], name="turned")
-    gui = [key(1, "SPACE"), move(2, 480, 300), move(3, 640, 360)]
-    gui_state, gui_image = run_view(tmp_path, xvfb_env, gui, name="gui")
+def test_mouse_turns_the_camera_in_move_mode_only(run_dir, xvfb_env, baseline, gui_run):
+    still, still_image = baseline
+    turned, turned_image = run_view(run_dir, xvfb_env, [move(2, 480, 300), move(3, 640, 360)], name="turned")
+    gui_state, gui_image = gui_run
     assert turned["camera"]["yaw"] != pytest.approx(still["camera"]["yaw"])
     assert turned["camera"]["pitch"] < still["camera"]["pitch"]  # mouse down looks down
     assert gui_state["camera"] == still["camera"]
-    moved = np.abs(scene_area(turned_image, turned) - scene_area(still_image, still)).mean()
-    unmoved = np.abs(scene_area(gui_image, gui_state) - scene_area(still_image, still)).mean()
+    states = (still, turned, gui_state)
+    moved = scene_diff(turned_image, still_image, *states)
+    unmoved = scene_diff(gui_image, still_image, *states)
     assert moved > 2.0 and unmoved < 0.05, (moved, unmoved)
 
 
-def test_keys_move_the_camera_and_r_resets_it(tmp_path, xvfb_env):
-    state, _ = run_view(tmp_path, xvfb_env, [key(1, "W"), key(4, "W", down=False)], name="w")
-    home, _ = run_view(tmp_path, xvfb_env, [], name="home", frames=2)
-    moved = np.asarray(state["camera"]["position"]) - np.asarray(home["camera"]["position"])
-    front = np.asarray(home["camera"]["target"]) - np.asarray(home["camera"]["position"])
-    assert float(moved @ front) > 0 and np.linalg.norm(np.cross(moved, front)) < 1e-4 * np.linalg.norm(moved)
-    reset, _ = run_view(tmp_path, xvfb_env, [key(1, "W"), key(4, "W", down=False), key(5, "R")], name="r")
-    assert reset["camera"] == home["camera"]
-
-
-def test_f12_writes_a_png_and_f1_shows_help(tmp_path, xvfb_env):
-    state, image = run_view(tmp_path, xvfb_env, [key(2, "F12"), key(3, "F1")], frames=5)
+def test_f12_writes_a_png(run_dir, gui_run):
+    state, _ = gui_run
     (written,) = state["screenshots"]
     shot = Image.open(written)
     assert shot.format == "PNG" and shot.size == SIZE
-    assert Path(written).parent == tmp_path
-    assert state["show_help"] is True
-    assert "Key help" in state["panels"]
+    assert Path(written).parent == run_dir
+    assert np.asarray(shot.convert("RGB")).std() > 10
+
+
+def test_keys_move_the_camera_r_resets_it_f1_shows_help(run_dir, xvfb_env, baseline):
+    home = baseline[0]["camera"]
+    events = [key(1, "W"), key(4, "W", down=False), key(6, "R"), key(6, "F1")]
+    state, _ = run_view(run_dir, xvfb_env, events, name="wr")
+    assert state["show_help"] is True and "Key help" not in baseline[0]["panels"]
+    x, y, w, h, _ = state["panels"]["Key help"]
+    assert w > 200 and h > 150
+    trace = dict((f, np.asarray(p)) for f, p in state["camera_trace"])
+    moved = trace[5] - np.asarray(home["position"])
+    front = np.asarray(home["target"]) - np.asarray(home["position"])
+    assert float(moved @ front) > 0.05  # forward, along the view direction
+    assert np.linalg.norm(np.cross(moved, front)) < 1e-4 * np.linalg.norm(moved)
+    assert state["camera"] == home
 
 
 def gui_click(frame, rect, fx=0.5, fy=0.5, drag_to=None):
@@ -149,45 +197,39 @@ def gui_click(frame, rect, fx=0.5, fy=0.5, drag_to=None):
     return out
 
 
-def layout(tmp_path, env, args=()):
-    """Panel and widget rectangles of the default layout (a short first run)."""
-    state, _ = run_view(tmp_path, env, frames=4, args=args, name="layout")
-    return state
-
-
-def test_a_gui_slider_changes_the_image(tmp_path, xvfb_env):
-    widgets = layout(tmp_path, xvfb_env)["widgets"]
-    rect = widgets["Blinn-Phong parameters/ambient"]
-    before, before_image = run_view(tmp_path, xvfb_env, frames=10, name="before")
-    after, after_image = run_view(tmp_path, xvfb_env, gui_click(1, rect, fx=0.95), frames=10, name="after")
+def test_a_gui_slider_changes_the_image(run_dir, xvfb_env, baseline):
+    before, before_image = baseline
+    rect = before["widgets"]["Blinn-Phong parameters/ambient"]
+    after, after_image = run_view(run_dir, xvfb_env, gui_click(1, rect, fx=0.95), name="slider")
     assert after["lighting"]["ambient"] > before["lighting"]["ambient"] + 0.3
     assert after["camera"] == before["camera"]  # the click did not reach the camera
-    a, b = scene_area(after_image, after), scene_area(before_image, before)
+    a, b = scene_area(after_image, after, before), scene_area(before_image, after, before)
     assert a.mean() > b.mean() + 3.0, (a.mean(), b.mean())
 
 
-def test_adding_a_light_adds_a_gizmo_and_brightens_the_scene(tmp_path, xvfb_env):
-    widgets = layout(tmp_path, xvfb_env)["widgets"]
-    before, before_image = run_view(tmp_path, xvfb_env, frames=10, name="before")
-    after, after_image = run_view(
-        tmp_path, xvfb_env, gui_click(1, widgets["Lights/Add light"]), frames=10, name="after"
-    )
+def test_adding_a_light_adds_a_gizmo_and_brightens_the_scene(run_dir, xvfb_env, baseline):
+    before, before_image = baseline
+    after, after_image = run_view(run_dir, xvfb_env, gui_click(1, before["widgets"]["Lights/Add light"]), name="light")
     assert len(after["lights"]) == len(before["lights"]) + 1
     assert after["selected_light"] == len(after["lights"]) - 1
     assert after["gizmos_drawn"] == before["gizmos_drawn"] + 1
-    a, b = scene_area(after_image, after), scene_area(before_image, before)
+    a, b = scene_area(after_image, after, before), scene_area(before_image, after, before)
     assert a.mean() > b.mean() + 1.0, (a.mean(), b.mean())
+    # the new light's gizmo: a small disc in the light's colour where the light projects
+    x, y = after["light_screen"][-1]
+    patch = after_image[int(y) - 2 : int(y) + 3, int(x) - 2 : int(x) + 3].astype(float)
+    old_patch = before_image[int(y) - 2 : int(y) + 3, int(x) - 2 : int(x) + 3].astype(float)
+    assert patch.mean() > 200 and np.abs(patch - old_patch).mean() > 20
 
 
-def test_compare_mode_shows_distinct_viewports(tmp_path, xvfb_env):
-    state, image = run_view(tmp_path, xvfb_env, frames=6, args=["--compare"], name="compare")
+def test_compare_mode_shows_distinct_viewports(run_dir, xvfb_env):
+    state, image = run_view(run_dir, xvfb_env, frames=4, args=["--compare"], name="compare")
     assert state["compare"] is True
     techniques = state["compare_techniques"]
     assert 2 <= len(techniques) <= 6 and len(set(techniques)) == len(techniques)
     stats = state["viewports"]
     assert [v["technique"] for v in stats] == techniques
-    assert all(v["gpu_ms"] > 0 for v in stats)
-    # each viewport shows the scene, and no two look the same
+    assert all(v["primitives"] > 0 and not v["errors"] for v in stats)
     height, width = image.shape[:2]
     cells = []
     for v in stats:
@@ -201,14 +243,14 @@ def test_compare_mode_shows_distinct_viewports(tmp_path, xvfb_env):
             assert np.abs(cells[i][:h, :w] - cells[j][:h, :w]).mean() > 1.0, (techniques[i], techniques[j])
 
 
-def test_resizing_and_minimising_never_error(tmp_path, xvfb_env):
+def test_resizing_and_minimising_never_error(run_dir, xvfb_env):
     events = [
         {"frame": 2, "type": "resize", "width": 400, "height": 300},
         {"frame": 4, "type": "resize", "width": 0, "height": 0},
         {"frame": 5, "type": "mouse_move", "x": 10, "y": 10},
         {"frame": 7, "type": "resize", "width": 640, "height": 400},
     ]
-    state, image = run_view(tmp_path, xvfb_env, events, frames=10, args=["--compare"])
+    state, image = run_view(run_dir, xvfb_env, events, frames=9, args=["--compare"], name="resize")
     assert state["window_size"] == [640, 400]
     assert image.shape == (400, 640, 3)
     assert state["minimised_frames"] == 3  # frames 4, 5 and 6 drew nothing

@@ -10,6 +10,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import statistics
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -84,6 +85,8 @@ class Viewer:
         self._imgui_ctx = imgui.create_context()
         io = imgui.get_io()
         io.set_ini_filename(None)  # a layout file would make runs depend on the previous one
+        style = imgui.get_style()
+        style.set_color_(imgui.Col_.window_bg, imgui.ImVec4(0.06, 0.06, 0.07, 0.82))
         from imgui_bundle.python_backends.glfw_backend import GlfwRenderer
 
         self.backend = GlfwRenderer(self.handle, attach_callbacks=False)
@@ -104,6 +107,9 @@ class Viewer:
         self.rss_samples: list[tuple[int, int]] = []
         self.fps = 0.0
         self.fps_history: list[float] = []
+        self.camera_trace: list[tuple[int, list[float]]] = []
+        self.cpu_history: list[float] = []
+        self.gpu_history: list[float] = []
         self.minimised_frames = 0
         self.title = TITLE
         self.cpu_ms = 0.0
@@ -366,11 +372,17 @@ class Viewer:
             self.backend._update_textures()
         self._check_gl_error()
         self.cpu_ms = (time.perf_counter() - start) * 1000.0
+        if fw > 0 and fh > 0:
+            self.cpu_history.append(self.cpu_ms)
+            self.gpu_history.append(self.scene.frame_stats()["gpu_ms"])
+            del self.cpu_history[:-300], self.gpu_history[:-300]
         glfw.swap_buffers(self.handle)
         if self.frame_index % 100 == 0:
             rss = _rss_bytes()
             if rss is not None:
                 self.rss_samples.append((self.frame_index, rss))
+        self.camera_trace.append((self.frame_index, list(self.scene.camera.position)))
+        del self.camera_trace[:-100]
         self.frame_index += 1
         self._update_title()
         if last:
@@ -471,7 +483,10 @@ class Viewer:
             "title": self.title,
             "fps": round(self.fps, 2),
             "fps_history": list(self.fps_history),
+            "camera_trace": [[f, [round(float(c), 6) for c in p]] for f, p in self.camera_trace],
             "cpu_ms": round(self.cpu_ms, 3),
+            "cpu_ms_median": round(statistics.median(self.cpu_history), 3) if self.cpu_history else None,
+            "gpu_ms_median": round(statistics.median(self.gpu_history), 3) if self.gpu_history else None,
             "window_size": list(self.window_size),
             "framebuffer_size": list(self.fb_size),
             "gl_version": list(self.window.gl_version),

@@ -10,7 +10,9 @@ from __future__ import annotations
 
 from typing import Any
 
-from bumptool.viewer.widgets import param_block, param_widget
+from pathlib import Path
+
+from bumptool.viewer.widgets import param_block
 
 BLINN_PHONG = "Blinn-Phong parameters"
 APPEARANCE = "Object appearance"
@@ -49,25 +51,44 @@ class Gui:
         self.viewer = viewer
         self.scene = viewer.scene
         options = viewer.options
-        self.compare = options.compare is not None
-        names = self.scene.runnable_techniques()
-        chosen = list(options.compare or []) or names[:MAX_VIEWPORTS]
-        if len(chosen) < MIN_VIEWPORTS:
-            chosen = (chosen + names + names)[:MIN_VIEWPORTS]
-        self.compare_techniques = chosen[:MAX_VIEWPORTS]
-        self.compare_count = max(MIN_VIEWPORTS, min(MAX_VIEWPORTS, len(self.compare_techniques)))
+        self.compare = False
+        self.compare_techniques: list[str] = list(options.compare or [])[:MAX_VIEWPORTS]
+        self.compare_count = MIN_VIEWPORTS
         self.selected_object = 0
-        self.texture_paths: dict[tuple[int, str], str] = {}
+        self.texture_paths: dict[int, str] = {}
+        self.file_roles: dict[int, int] = {}
         self.messages: dict[str, str] = {}
         self._layout_frames = 0
+        self._collapse: dict[str, bool] = {}
         self.relayout()
+        if options.compare is not None:
+            self.set_compare(True)
+
+    def set_compare(self, on: bool) -> None:
+        """Compare mode on/off; the first time, the viewports get every technique that can run (up to 6)."""
+        if on and len(self.compare_techniques) < MIN_VIEWPORTS:
+            names = self.scene.runnable_techniques() or self.scene.technique_names()
+            chosen = self.compare_techniques + [n for n in names if n not in self.compare_techniques]
+            while len(chosen) < MIN_VIEWPORTS:
+                chosen.append(names[0])
+            self.compare_techniques = chosen[:MAX_VIEWPORTS]
+            self.compare_count = len(self.compare_techniques)
+        elif on:
+            self.compare_count = max(MIN_VIEWPORTS, min(MAX_VIEWPORTS, len(self.compare_techniques)))
+        if on != self.compare:
+            # the viewports need the room: fold the three panels away (and back out after)
+            self._collapse = {name: on for name in PANELS}
+            self.relayout()
+        self.compare = on
 
     # ------------------------------------------------------------------ helpers
-    def _begin(self, name: str, pos, width: float, flags: int = 0) -> bool:
+    def _begin(self, name: str, pos, width: float, flags: int = 0, pivot=(0.0, 0.0)) -> bool:
         from imgui_bundle import imgui
 
         cond = imgui.Cond_.always if self._layout_frames > 0 else imgui.Cond_.first_use_ever
-        imgui.set_next_window_pos(imgui.ImVec2(*pos), cond)
+        imgui.set_next_window_pos(imgui.ImVec2(*pos), cond, imgui.ImVec2(*pivot))
+        if name in self._collapse:
+            imgui.set_next_window_collapsed(self._collapse.pop(name), imgui.Cond_.always)
         imgui.set_next_window_size_constraints(imgui.ImVec2(width, 0), imgui.ImVec2(width, 10_000))
         expanded, _ = imgui.begin(name, None, flags | imgui.WindowFlags_.always_auto_resize)
         return expanded
@@ -102,14 +123,17 @@ class Gui:
             rect = rects.get(name)
             return rect[1] + rect[3] + 8 if rect else default
 
+        # left column: Blinn-Phong above Lights; right: Object appearance, and Compare in the
+        # bottom-right corner; the stats overlay at the top between the columns.
         self._blinn_phong_panel((8, 8))
         self._lights_panel((8, below(BLINN_PHONG, 220)))
         self._appearance_panel((right, 8))
-        self._compare_panel((right, below(APPEARANCE, 420)))
-        self._stats_overlay((PANEL_WIDTH + 24, 8))
+        self._compare_panel((max(8, width - 8), max(8, height - 8)))
+        self._stats_overlay((width / 2, 8), max(200.0, width - 2 * (PANEL_WIDTH + 24)))
         if self.viewer.show_help:
             self._help_window(width, height)
         self._viewport_labels()
+        self._light_markers()
         self._layout_frames = max(0, self._layout_frames - 1)
 
     def _blinn_phong_panel(self, pos) -> None:
@@ -177,7 +201,7 @@ class Gui:
         imgui.push_id(f"object{index}")
         chosen = self._technique_combo("technique", obj["technique"], "technique", APPEARANCE)
         if chosen is not None:
-            scene.set_technique(index, chosen)
+            self._guarded(index, scene.set_technique, index, chosen)
             obj = scene.object_settings(index)
         ok, reason = scene.technique_status(obj["technique"])
         if not ok:
@@ -189,21 +213,21 @@ class Gui:
         if changed:
             scene.set_debug_view(index, views[current])
         imgui.separator_text("textures")
+        sets = ["(none)"] + scene.texture_sets()
+        current = sets.index(obj["texture_set"]) if obj["texture_set"] in sets else 0
+        changed, current = imgui.combo("texture set", current, sets)
+        self._track(APPEARANCE, "texture set")
+        if changed:
+            self._guarded(index, scene.set_texture_set, index, None if current == 0 else sets[current])
         for role in scene.texture_roles():
             self._texture_row(index, role, obj["textures"].get(role))
+        self._file_row(index)
         imgui.separator_text("mapping")
         changed, reps = imgui.drag_float2("repetitions", list(obj["repetitions"]), 0.05, 0.01, 1000.0, "%.2f")
         self._track(APPEARANCE, "repetitions")
         if changed:
             scene.set_repetitions(index, (max(0.01, reps[0]), max(0.01, reps[1])))
-        height = scene.height_scale_param(index)
-        if height is not None:
-            param, value = height
-            changed, value = param_widget(param, value, label="height scale")
-            self._track(APPEARANCE, "height scale")
-            if changed:
-                scene.set_param(index, param.name, value)
-        params = [p for p in scene.technique_params(index) if height is None or p.name != height[0].name]
+        params = list(scene.technique_params(index))
         if params:
             imgui.separator_text(scene.technique_label(obj["technique"]))
             changes = param_block(params, obj["params"], track=lambda name: self._track(APPEARANCE, name))
@@ -221,34 +245,56 @@ class Gui:
         imgui.pop_id()
 
     def _texture_row(self, index: int, role: str, current: str | None) -> None:
+        """One map: "(from set)", another set's map of this role, or a file typed in and loaded."""
         from imgui_bundle import imgui
 
         scene = self.scene
         choices = scene.texture_choices(role)
-        labels = ["(none)"] + choices
-        if current and current not in choices:
-            labels.append(current)
-        position = labels.index(current) if current in labels else 0
-        changed, position = imgui.combo(role, position, labels)
+        labels = ["(from set)"] + [f"{name} {role}" for name in choices]
+        values: list[str | None] = [None] + list(choices)
+        position = 0
+        if current:
+            match = [i for i, name in enumerate(choices) if Path(current).parent.name.startswith(name)]
+            if match and Path(current).stem == role:
+                position = match[0] + 1
+            else:
+                labels.append(Path(current).name)
+                values.append(current)
+                position = len(labels) - 1
+        changed, position = imgui.combo(f"{role} map", position, labels)
         self._track(APPEARANCE, f"texture:{role}")
         if changed:
-            self._set_texture(index, role, None if position == 0 else labels[position])
-        key = (index, role)
-        path = self.texture_paths.get(key, "")
-        imgui.push_id(role)
-        imgui.set_next_item_width(170)
-        _, path = imgui.input_text_with_hint("##path", f"{role} map file", path)
-        self.texture_paths[key] = path
+            self._set_texture(index, role, values[position])
+
+    def _file_row(self, index: int) -> None:
+        """Load an image file as one of the maps: role, path, load."""
+        from imgui_bundle import imgui
+
+        roles = list(self.scene.texture_roles())
+        role_index = self.file_roles.get(index, 0)
+        imgui.set_next_item_width(80)
+        changed, role_index = imgui.combo("##filerole", role_index, roles)
+        self.file_roles[index] = role_index
+        imgui.same_line()
+        path = self.texture_paths.get(index, "")
+        imgui.set_next_item_width(150)
+        _, path = imgui.input_text_with_hint("##path", "image file", path)
+        self._track(APPEARANCE, "file path")
+        self.texture_paths[index] = path
         imgui.same_line()
         if imgui.button("load") and path.strip():
-            self._set_texture(index, role, path.strip())
-        imgui.pop_id()
+            self._set_texture(index, roles[role_index], path.strip())
+        self._track(APPEARANCE, "load")
 
     def _set_texture(self, index: int, role: str, value: str | None) -> None:
+        self._guarded(index, self.scene.set_texture, index, role, value)
+
+    def _guarded(self, index: int, action, *args) -> None:
+        """Run a scene edit; a user error (bad file, technique that cannot run) is shown in the panel."""
         from bumptool.errors import BumptoolError
 
         try:
-            self.scene.set_texture(index, role, value)
+            action(*args)
             self.messages.pop(f"object{index}", None)
         except BumptoolError as error:
             self.messages[f"object{index}"] = str(error)
@@ -258,8 +304,10 @@ class Gui:
 
         scene = self.scene
         if self._begin(LIGHTS, pos, PANEL_WIDTH):
+            imgui.begin_disabled(len(scene.lights()) >= scene.max_lights())
             if imgui.button("Add light"):
                 scene.add_light()
+            imgui.end_disabled()
             self._track(LIGHTS, "Add light")
             imgui.same_line()
             imgui.begin_disabled(not scene.lights())
@@ -273,7 +321,7 @@ class Gui:
             lights = scene.lights()
             imgui.text_disabled(f"{len(lights)} light(s); arrows move the selected one")
             for i, light in enumerate(lights):
-                colour = imgui.ImVec4(*light["color"], 1.0)
+                colour = imgui.ImVec4(*light.colour, 1.0)
                 imgui.color_button(f"##swatch{i}", colour, imgui.ColorEditFlags_.no_tooltip, imgui.ImVec2(14, 14))
                 imgui.same_line()
                 clicked, _ = imgui.selectable(f"light {i + 1}##light{i}", i == scene.selected_light)
@@ -285,20 +333,20 @@ class Gui:
                 light = lights[i]
                 imgui.separator_text(f"light {i + 1}")
                 imgui.push_item_width(190)
-                changed, color = imgui.color_edit3("colour", list(light["color"]))
+                changed, color = imgui.color_edit3("colour", list(light.colour))
                 self._track(LIGHTS, "colour")
                 if changed:
-                    scene.set_light(i, color=tuple(min(1.0, max(0.0, c)) for c in color))
-                changed, value = imgui.slider_float("intensity", float(light["intensity"]), 0.0, 10.0, "%.2f")
+                    scene.set_light(i, colour=tuple(min(1.0, max(0.0, c)) for c in color))
+                changed, value = imgui.slider_float("intensity", float(light.intensity), 0.0, 10.0, "%.2f")
                 self._track(LIGHTS, "intensity")
                 if changed:
                     scene.set_light(i, intensity=max(0.0, value))
-                changed, position = imgui.drag_float3("position", list(light["position"]), 0.02, 0.0, 0.0, "%.2f")
+                changed, position = imgui.drag_float3("position", list(light.position), 0.02, 0.0, 0.0, "%.2f")
                 self._track(LIGHTS, "position")
                 if changed:
                     scene.set_light(i, position=tuple(position))
                 changed, att = imgui.drag_float3(
-                    "attenuation", list(light["attenuation"]), 0.001, 0.0, 10.0, "%.3f"
+                    "attenuation", list(light.attenuation), 0.001, 0.0, 10.0, "%.3f"
                 )
                 imgui.set_item_tooltip("constant, linear, quadratic: 1 / (c + l d + q d^2)")
                 self._track(LIGHTS, "attenuation")
@@ -310,11 +358,13 @@ class Gui:
     def _compare_panel(self, pos) -> None:
         from imgui_bundle import imgui
 
-        if self._begin(COMPARE, pos, PANEL_WIDTH):
-            changed, self.compare = imgui.checkbox("compare mode", self.compare)
+        if self._begin(COMPARE, pos, PANEL_WIDTH, pivot=(1.0, 1.0)):
+            changed, on = imgui.checkbox("compare mode", self.compare)
             self._track(COMPARE, "compare mode")
+            if changed:
+                self.set_compare(on)
             if self.compare:
-                imgui.push_item_width(170)
+                imgui.push_item_width(220)
                 changed, count = imgui.slider_int("viewports", self.compare_count, MIN_VIEWPORTS, MAX_VIEWPORTS)
                 self._track(COMPARE, "viewports")
                 if changed:
@@ -331,7 +381,7 @@ class Gui:
                 imgui.pop_item_width()
         self._end(COMPARE)
 
-    def _stats_overlay(self, pos) -> None:
+    def _stats_overlay(self, pos, width: float) -> None:
         from imgui_bundle import imgui
 
         flags = (
@@ -342,15 +392,18 @@ class Gui:
         )
         imgui.set_next_window_bg_alpha(0.55)
         cond = imgui.Cond_.always if self._layout_frames > 0 else imgui.Cond_.first_use_ever
-        imgui.set_next_window_pos(imgui.ImVec2(*pos), cond)
+        imgui.set_next_window_pos(imgui.ImVec2(*pos), cond, imgui.ImVec2(0.5, 0.0))
+        imgui.set_next_window_size_constraints(imgui.ImVec2(0, 0), imgui.ImVec2(width, 10_000))
         imgui.begin(STATS, None, flags | imgui.WindowFlags_.always_auto_resize)
         viewer = self.viewer
         frame = self.scene.frame_stats()
-        imgui.text(f"{viewer.fps:6.1f} FPS   CPU {viewer.cpu_ms:6.2f} ms   GPU {frame['gpu_ms']:6.2f} ms")
+        imgui.push_text_wrap_pos(imgui.get_cursor_pos_x() + width - 16)
+        imgui.text(f"{viewer.fps:.1f} FPS  CPU {viewer.cpu_ms:.1f} ms  GPU {frame['gpu_ms']:.1f} ms")
         imgui.text(f"primitives drawn: {frame['primitives']:,}")
         for line in frame["facts"]:
-            imgui.text(line)
-        imgui.text_disabled(f"{viewer.mode} (hold SPACE for the GUI)   F1 help")
+            imgui.text_wrapped(line)
+        imgui.text_disabled(f"{viewer.mode}: hold SPACE for the GUI, F1 help")
+        imgui.pop_text_wrap_pos()
         self._end(STATS)
 
     def _help_window(self, width: int, height: int) -> None:
@@ -375,33 +428,66 @@ class Gui:
         self._end(HELP)
 
     def _viewport_labels(self) -> None:
-        """Technique name and GPU ms in the top-left corner of each compare viewport."""
+        """An outline round each compare viewport and, at its bottom centre, its technique and GPU ms."""
         from imgui_bundle import imgui
 
         if not self.compare:
             return
-        draw = imgui.get_background_draw_list()
-        window_h = self.viewer.window_size[1]
+        draw = imgui.get_foreground_draw_list()
         fb_w, fb_h = self.viewer.fb_size
         sx = self.viewer.window_size[0] / fb_w if fb_w else 1.0
-        sy = window_h / fb_h if fb_h else 1.0
+        sy = self.viewer.window_size[1] / fb_h if fb_h else 1.0
         stats = self.scene.viewport_stats()
+        white = imgui.get_color_u32(imgui.ImVec4(1, 1, 1, 1))
         for slot, ((x, y, w, h), name) in enumerate(self.compare_layout(fb_w, fb_h) or []):
-            gpu = stats[slot]["gpu_ms"] if slot < len(stats) else float("nan")
-            text = f"{self.scene.technique_label(name)}  {gpu:.2f} ms GPU"
+            top_left = imgui.ImVec2(x * sx, (fb_h - y - h) * sy)
+            bottom_right = imgui.ImVec2((x + w) * sx, (fb_h - y) * sy)
+            draw.add_rect(top_left, bottom_right, imgui.get_color_u32(imgui.ImVec4(0, 0, 0, 1)), 0.0, 2.0)
+            entry = stats[slot] if slot < len(stats) else None
+            ok, reason = self.scene.technique_status(name)
+            if not ok:
+                text = f"{self.scene.technique_label(name)}: cannot run ({reason.splitlines()[0][:60]})"
+            elif entry is None:
+                text = self.scene.technique_label(name)
+            else:
+                text = f"{self.scene.technique_label(name)}  {entry['gpu_ms']:.2f} ms GPU"
             size = imgui.calc_text_size(text)
-            # bottom centre of the viewport: the panels sit along the top and the sides
-            left, top = (x + w / 2) * sx - size.x / 2, (fb_h - y) * sy - size.y - 8
+            left = (top_left.x + bottom_right.x) / 2 - size.x / 2
+            top = bottom_right.y - size.y - 8
             draw.add_rect_filled(
-                imgui.ImVec2(left - 3, top - 2), imgui.ImVec2(left + size.x + 3, top + size.y + 2),
-                imgui.get_color_u32(imgui.ImVec4(0, 0, 0, 0.6)),
+                imgui.ImVec2(left - 4, top - 2), imgui.ImVec2(left + size.x + 4, top + size.y + 2),
+                imgui.get_color_u32(imgui.ImVec4(0, 0, 0, 0.7)),
             )
-            draw.add_text(imgui.ImVec2(left, top), imgui.get_color_u32(imgui.ImVec4(1, 1, 1, 1)), text)
-            if slot:
-                draw.add_line(
-                    imgui.ImVec2(x * sx, (fb_h - (y + h)) * sy), imgui.ImVec2(x * sx, (fb_h - y) * sy),
-                    imgui.get_color_u32(imgui.ImVec4(0, 0, 0, 1)), 2.0,
-                )
+            draw.add_text(imgui.ImVec2(left, top), white, text)
+
+    def _light_markers(self) -> None:
+        """A ring and number beside each light's gizmo; the selected light's ring is bright."""
+        from imgui_bundle import imgui
+
+        scene = self.scene
+        if not scene.show_gizmos:
+            return
+        fb_w, fb_h = self.viewer.fb_size
+        win_w, win_h = self.viewer.window_size
+        if not (fb_w and fb_h and win_w and win_h):
+            return
+        sx, sy = win_w / fb_w, win_h / fb_h
+        cells = [cell for cell, _ in self.compare_layout(fb_w, fb_h) or [((0, 0, fb_w, fb_h), None)]]
+        draw = imgui.get_background_draw_list()
+        for x, y, w, h in cells:
+            for i, light in enumerate(scene.lights()):
+                hit = scene.project(light.position, w, h)
+                if hit is None or not -1.0 <= hit[2] <= 1.0:
+                    continue
+                px, py = (x + hit[0]) * sx, (fb_h - y - h + hit[1]) * sy
+                if not (x * sx <= px <= (x + w) * sx and (fb_h - y - h) * sy <= py <= (fb_h - y) * sy):
+                    continue
+                selected = i == scene.selected_light
+                edge = scene.project(scene.gizmo_edge(light.position), w, h)
+                radius = (abs(edge[1] - hit[1]) * sy if edge is not None else 0.0) + (6.0 if selected else 4.0)
+                colour = imgui.ImVec4(1.0, 0.85, 0.2, 1.0) if selected else imgui.ImVec4(0.8, 0.8, 0.8, 0.6)
+                draw.add_circle(imgui.ImVec2(px, py), radius, imgui.get_color_u32(colour), 0, 2.0)
+                draw.add_text(imgui.ImVec2(px + radius * 0.8, py - radius - 12), imgui.get_color_u32(colour), str(i + 1))
 
     # ------------------------------------------------------------------ queries
     def compare_layout(self, width: int, height: int):

@@ -1,161 +1,417 @@
-"""The viewer's side of the scene: its camera, light selection and drawing (placeholder until the renderer lands)."""
+"""The viewer's handle on the shared renderer: the scene it edits, its camera, light selection, drawing.
+
+:class:`SceneView` owns a :class:`bumptool.render.renderer.Renderer` on the window's context and
+the :class:`bumptool.render.scene.Scene` the panels edit in place; everything it draws goes
+through ``Renderer.draw`` (one call per compare viewport). The panels call only the methods
+here, which stay generic: technique names, labels, parameters, debug views and overlay facts all
+come from the technique registry and the renderer's per-draw stats.
+"""
 
 from __future__ import annotations
 
+from dataclasses import replace
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from bumptool.render.technique import Param
-from bumptool.render.camera import Camera
+from bumptool.errors import InputError
 from bumptool.viewer.controls import FlyControls, camera_state
 
-LIGHTING = (
-    Param("ambient", "float", 0.15, 0.0, 1.0, 0.01, "ambient"),
-    Param("diffuse", "float", 0.8, 0.0, 2.0, 0.01, "diffuse"),
-    Param("specular", "float", 0.5, 0.0, 2.0, 0.01, "specular"),
-    Param("shininess", "float", 32.0, 1.0, 512.0, 1.0, "shininess"),
-)
+SEAMS_VIEW = "uv_seams"  # the viewer's own debug view: the renderer's UV checker + seam lines
 
 
 class SceneView:
-    """Placeholder: clears each viewport to a colour that follows the camera (phase 1 only)."""
-
-    light_speed = 2.0
+    """The scene, camera and lights the viewer shows, drawn with the shared renderer."""
 
     def __init__(self, ctx, options, gl_version: tuple[int, int]):
+        from bumptool.render.assets import scene_bounds
+        from bumptool.render.renderer import Renderer
+        from bumptool.render.scene import load_scene_or_mesh
+
         self.ctx = ctx
         self.gl_version = gl_version
-        self.home = Camera.looking_at((0.0, 2.0, 8.0), (0.0, 0.0, 0.0))
-        self.controls = FlyControls()
+        self.renderer = Renderer(ctx)
+        self.registry = self.renderer.registry
+        self.software_gl = any(n in self.renderer.gl_renderer.lower() for n in ("llvmpipe", "softpipe", "swrast"))
+        if self.software_gl and hasattr(self.renderer, "_anisotropy"):
+            # Workaround (see /work/notes/viewer_needs.md): 16x anisotropic filtering makes
+            # llvmpipe 4-6x slower on parallax and displacement; the renderer has no switch yet.
+            self.renderer._anisotropy = 0.0
+        self.scene = load_scene_or_mesh(options.scene, self.registry)
+        if options.technique is not None:
+            self.registry.get(options.technique)  # InputError naming the known techniques
+            for obj in self.scene.objects:
+                obj.technique = options.technique
+        for name in options.compare or []:
+            self.registry.get(name)
+        self._initial = self.scene.copy()
+        self.notices = self.renderer.prepare(self.scene)
+        lo, hi = scene_bounds(self.scene, self.renderer.assets)
+        self.center = (lo + hi) / 2.0
+        self.radius = max(float(np.linalg.norm(hi - lo)) / 2.0, 1e-3)
+        self.light_speed = self.radius * 0.5
+        self.controls = FlyControls(speed=self.radius * 0.6)
+        self.home = self._home_camera(options.width / max(options.height, 1), lo, hi)
         self.camera = self.home.copy()
-        self._lights: list[dict[str, Any]] = []
-        self.add_light()
-        self.selected_light = 0
+        self.selected_light = 0 if self.scene.lights else -1
         self.show_gizmos = True
-        self.lighting = {p.name: p.default for p in LIGHTING}
-        self.objects = [
-            {"name": n, "technique": "basic", "params": {}, "textures": {}, "repetitions": (1.0, 1.0), "debug_view": "none"}
-            for n in ("plane", "sphere", "teapot")
-        ]
+        self.seams: set[int] = set()
+        self._seam_overlay = None
+        self.last_stats: list[Any] = []  # DrawStats of the last frame, one per viewport
+        self.last_techniques: list[str | None] = []
+        self.gizmos_drawn = 0
+        self.last_size = (0, 0)
 
-    # techniques
-    def technique_names(self):
-        return ["basic", "displacement"]
+    def _home_camera(self, aspect: float, lo, hi):
+        from bumptool.render.camera import as_camera
+        from bumptool.render.renderer import frame_bounds
 
-    def runnable_techniques(self):
-        return ["basic"]
+        if self.scene.camera is not None:
+            return as_camera(self.scene.camera).copy()
+        return frame_bounds(lo, hi, aspect).camera()
 
-    def technique_label(self, name):
-        return name
-
-    def technique_status(self, name):
-        return (True, "") if name == "basic" else (False, "placeholder")
-
-    # lighting
-    def lighting_params(self):
-        return LIGHTING
-
-    def lighting_values(self):
-        return self.lighting
-
-    def set_lighting(self, name, value):
-        self.lighting[name] = value
-
-    def reset_lighting(self):
-        self.lighting = {p.name: p.default for p in LIGHTING}
-
-    # objects
-    def object_names(self):
-        return [o["name"] for o in self.objects]
-
-    def object_settings(self, i):
-        return self.objects[i]
-
-    def set_technique(self, i, name):
-        self.objects[i]["technique"] = name
-
-    def debug_views(self, i):
-        return ["none", "normal"]
-
-    def set_debug_view(self, i, view):
-        self.objects[i]["debug_view"] = view
-
-    def texture_roles(self):
-        return ["diffuse", "height", "normal"]
-
-    def texture_choices(self, role):
-        return ["bricks"]
-
-    def set_texture(self, i, role, value):
-        self.objects[i]["textures"][role] = value
-
-    def set_repetitions(self, i, reps):
-        self.objects[i]["repetitions"] = tuple(reps)
-
-    def height_scale_param(self, i):
-        return None
-
-    def technique_params(self, i):
-        return []
-
-    def set_param(self, i, name, value):
-        self.objects[i]["params"][name] = value
-
-    def reset_params(self, i):
-        self.objects[i]["params"] = {}
-
-    def describe(self, i):
-        return {}
-
-    # lights
-    def lights(self):
-        return self._lights
-
-    def add_light(self):
-        self._lights.append({"position": (3.0, 4.0, 3.0), "color": (1.0, 1.0, 1.0), "intensity": 1.0, "attenuation": (1.0, 0.0, 0.0)})
-        self.selected_light = len(self._lights) - 1
-
-    def remove_light(self, i):
-        if 0 <= i < len(self._lights):
-            del self._lights[i]
-        self.selected_light = min(self.selected_light, len(self._lights) - 1)
-
-    def set_light(self, i, **fields):
-        self._lights[i].update(fields)
-
-    def move_selected_light(self, delta: np.ndarray) -> None:
-        if 0 <= self.selected_light < len(self._lights):
-            light = self._lights[self.selected_light]
-            light["position"] = tuple(float(a + b) for a, b in zip(light["position"], delta))
-
-    # stats
-    def frame_stats(self):
-        return {"gpu_ms": 0.0, "primitives": 0, "facts": []}
-
-    def viewport_stats(self):
-        return []
-
-    def look(self, dx, dy):
+    # ------------------------------------------------------------------ camera and lights
+    def look(self, dx: float, dy: float) -> None:
         self.controls.look(self.camera, dx, dy)
 
-    def fly(self, f, s, u, dt):
-        self.controls.fly(self.camera, f, s, u, dt)
+    def fly(self, forward: float, strafe: float, up: float, dt: float) -> None:
+        self.controls.fly(self.camera, forward, strafe, up, dt)
 
-    def zoom(self, n):
-        self.controls.zoom(self.camera, n)
+    def zoom(self, notches: float) -> None:
+        self.controls.zoom(self.camera, notches)
 
     def reset_camera(self) -> None:
         self.camera = self.home.copy()
 
+    def lights(self) -> list:
+        return self.scene.lights
+
+    def max_lights(self) -> int:
+        from bumptool.render.scene import MAX_LIGHTS
+
+        return MAX_LIGHTS
+
+    def add_light(self) -> None:
+        """A white light half-way along the view towards the scene's centre, a little above the
+        line of sight (so it is in view and lights what is seen); it becomes the selected light."""
+        from bumptool.render.scene import Light
+
+        if len(self.scene.lights) >= self.max_lights():
+            return
+        eye = np.asarray(self.camera.position, float)
+        distance = max(float(np.linalg.norm(self.center - eye)), self.radius)
+        position = eye + 0.5 * distance * self.camera.forward + 0.1 * self.radius * self.camera.up
+        self.scene.lights.append(Light(position=tuple(float(c) for c in position)))
+        self.selected_light = len(self.scene.lights) - 1
+
+    def remove_light(self, index: int) -> None:
+        lights = self.scene.lights
+        if 0 <= index < len(lights):
+            del lights[index]
+        self.selected_light = min(self.selected_light, len(lights) - 1)
+
+    def set_light(self, index: int, **fields: Any) -> None:
+        light = self.scene.lights[index]
+        for name, value in fields.items():
+            setattr(light, name, tuple(float(v) for v in value) if isinstance(value, (list, tuple)) else float(value))
+
+    def move_selected_light(self, delta) -> None:
+        if 0 <= self.selected_light < len(self.scene.lights):
+            light = self.scene.lights[self.selected_light]
+            light.position = tuple(float(a + b) for a, b in zip(light.position, delta))
+
+    # ------------------------------------------------------------------ lighting constants
+    def lighting_params(self):
+        from bumptool.render.scene import LIGHTING_PARAMS
+
+        return LIGHTING_PARAMS
+
+    def lighting_values(self) -> dict[str, Any]:
+        return {p.name: getattr(self.scene.lighting, p.name) for p in self.lighting_params()}
+
+    def set_lighting(self, name: str, value: Any) -> None:
+        param = next(p for p in self.lighting_params() if p.name == name)
+        setattr(self.scene.lighting, name, param.coerce(value))
+
+    def reset_lighting(self) -> None:
+        self.scene.lighting = replace(self._initial.lighting)
+
+    # ------------------------------------------------------------------ techniques
+    def technique_names(self) -> list[str]:
+        return self.renderer.technique_names()
+
+    def technique_label(self, name: str) -> str:
+        return self.registry.get(name).label if name in self.registry else name
+
+    def technique_status(self, name: str) -> tuple[bool, str]:
+        """(usable, reason) — GL version too low or shaders failed to compile; compiled on first ask."""
+        if name not in self.registry:
+            return False, "not registered (its plugin failed to load)"
+        return self.renderer.technique_status(name)
+
+    def runnable_techniques(self) -> list[str]:
+        return [name for name in self.technique_names() if self.technique_status(name)[0]]
+
+    # ------------------------------------------------------------------ objects
+    def object_names(self) -> list[str]:
+        return [obj.name for obj in self.scene.objects]
+
+    def _technique(self, index: int):
+        name = self.scene.objects[index].technique
+        return self.registry.get(name) if name in self.registry else None
+
+    def technique_params(self, index: int):
+        technique = self._technique(index)
+        return technique.params if technique is not None else ()
+
+    def object_settings(self, index: int) -> dict[str, Any]:
+        obj = self.scene.objects[index]
+        technique = self._technique(index)
+        params = dict(technique.defaults()) if technique is not None else {}
+        params.update({k: v for k, v in obj.params.items() if k in params})
+        textures = {}
+        for role in self.texture_roles():
+            value = obj.textures.get(role)
+            if value is None:
+                textures[role] = None
+            elif isinstance(value, (str, Path)):
+                textures[role] = str(value)
+            else:
+                textures[role] = "(embedded image)"
+        view = SEAMS_VIEW if index in self.seams else obj.debug_view
+        return {
+            "name": obj.name,
+            "technique": obj.technique,
+            "params": params,
+            "texture_set": obj.texture_set,
+            "textures": textures,
+            "repetitions": tuple(obj.repetitions),
+            "debug_view": view,
+        }
+
+    def set_technique(self, index: int, name: str) -> None:
+        ok, reason = self.technique_status(name)
+        if not ok:
+            raise InputError(f"technique {name!r} cannot run here: {reason}")
+        obj = self.scene.objects[index]
+        obj.technique = name
+        technique = self.registry.get(name)
+        if obj.debug_view not in technique.all_debug_views:
+            obj.debug_view = "none"
+
+    def debug_views(self, index: int) -> list[str]:
+        technique = self._technique(index)
+        views = list(technique.all_debug_views) if technique is not None else ["none"]
+        return views + [SEAMS_VIEW]
+
+    def set_debug_view(self, index: int, view: str) -> None:
+        obj = self.scene.objects[index]
+        if view == SEAMS_VIEW:
+            self.seams.add(index)
+            obj.debug_view = "uv_checker" if "uv_checker" in self.debug_views(index) else "none"
+        else:
+            self.seams.discard(index)
+            obj.debug_view = view
+
+    def set_param(self, index: int, name: str, value: Any) -> None:
+        technique = self._technique(index)
+        if technique is None:
+            return
+        self.scene.objects[index].params[name] = technique.param(name).coerce(value)
+
+    def reset_params(self, index: int) -> None:
+        obj = self.scene.objects[index]
+        for param in self.technique_params(index):
+            obj.params.pop(param.name, None)
+
+    def set_repetitions(self, index: int, repetitions) -> None:
+        self.scene.objects[index].repetitions = tuple(float(r) for r in repetitions)
+
+    def texture_roles(self) -> tuple[str, ...]:
+        from bumptool.render.scene import TEXTURE_ROLES
+
+        return TEXTURE_ROLES
+
+    def texture_sets(self) -> list[str]:
+        from bumptool.preprocess.textures import TEXTURE_SETS
+
+        return list(TEXTURE_SETS)
+
+    def texture_choices(self, role: str) -> list[str]:
+        """The texture sets whose ``role`` map can be picked on its own."""
+        return self.texture_sets()
+
+    def set_texture_set(self, index: int, name: str | None) -> None:
+        """All three maps from one set (None: no set); per-map overrides are cleared."""
+        obj = self.scene.objects[index]
+        if name is not None and name not in self.texture_sets():
+            raise InputError(f"unknown texture set {name!r} (known: {', '.join(self.texture_sets())})")
+        obj.texture_set = name
+        obj.textures.clear()
+
+    def set_texture(self, index: int, role: str, value: str | None) -> None:
+        """One map: a texture set's map of that role, an image file path, or None (the set's own).
+
+        The file is opened and decoded first, so a bad file is an InputError here (shown in the
+        panel) and never reaches a frame.
+        """
+        from bumptool.render.assets import file_source, load_colour, load_height
+
+        obj = self.scene.objects[index]
+        if value is None:
+            obj.textures.pop(role, None)
+            return
+        if value in self.texture_sets():
+            from bumptool.preprocess.textures import texture_set
+
+            path = Path(getattr(texture_set(value), role))
+        else:
+            path = Path(value).expanduser()
+        source = file_source(path)
+        (load_height if role == "height" else load_colour)(source)
+        obj.textures[role] = path
+
+    def describe(self, index: int) -> dict[str, str]:
+        """The technique's overlay facts for this object, from the last draw (e.g. POM layers, tess levels)."""
+        name = self.scene.objects[index].name
+        for stats in self.last_stats[:1]:
+            for entry in stats.objects:
+                if entry.name == name:
+                    facts = dict(entry.info)
+                    if entry.error:
+                        facts["error"] = entry.error.splitlines()[0]
+                    return facts
+        return {}
+
+    # ------------------------------------------------------------------ drawing
     def draw(self, width: int, height: int, layout) -> None:
-        front = self.camera.forward
-        self.ctx.screen.use()
-        self.ctx.viewport = (0, 0, width, height)
-        self.ctx.clear(*(0.5 * self.lighting["ambient"] + 0.4 * front), 1.0)
+        """Draw the scene into the window's framebuffer: whole, or one compare viewport per cell."""
+        screen = self.ctx.screen
+        cells = [((0, 0, width, height), None)] if not layout else layout
+        if layout:  # cells the grid leaves empty get the background too
+            screen.use()
+            self.ctx.viewport = (0, 0, width, height)
+            self.ctx.scissor = None
+            screen.clear(*self.scene.background, 1.0, depth=1.0, viewport=(0, 0, width, height))
+        stats, techniques = [], []
+        for rect, technique in cells:
+            stats.append(
+                self.renderer.draw(
+                    self.scene, self.camera, framebuffer=screen, viewport=rect, technique=technique,
+                    gizmos=self.show_gizmos,
+                )
+            )
+            techniques.append(technique)
+            if self.seams:
+                self._draw_seams(rect)
+        self.last_stats, self.last_techniques = stats, techniques
+        self.last_size = (width, height)
+        self.gizmos_drawn = min(len(self.scene.lights), self.max_lights()) if self.show_gizmos else 0
+
+    def _draw_seams(self, rect) -> None:
+        from bumptool.viewer.seams import SeamOverlay
+
+        if self._seam_overlay is None:
+            self._seam_overlay = SeamOverlay(self.ctx)
+        x, y, w, h = rect
+        if w <= 0 or h <= 0:
+            return
+        view, projection, _ = self.renderer.camera_matrices(self.scene, self.camera, w / h)
+        for index in sorted(self.seams):
+            if index >= len(self.scene.objects) or not self.scene.objects[index].visible:
+                continue
+            obj = self.scene.objects[index]
+            mesh = self.renderer.assets.mesh(obj)
+            self._seam_overlay.draw(
+                self.renderer.assets.mesh_key(obj), mesh, obj.transform.matrix(), view, projection, rect
+            )
+
+    def project(self, point, width: int, height: int) -> tuple[float, float, float] | None:
+        """Window pixel (x, y from the top-left) and depth of a world point in the full view; None behind the camera."""
+        if width <= 0 or height <= 0:
+            return None
+        view, projection, _ = self.renderer.camera_matrices(self.scene, self.camera, width / height)
+        clip = projection.astype(float) @ view.astype(float) @ np.array([*point, 1.0])
+        if clip[3] <= 1e-9:
+            return None
+        ndc = clip[:3] / clip[3]
+        return (ndc[0] * 0.5 + 0.5) * width, (0.5 - ndc[1] * 0.5) * height, ndc[2]
+
+    def gizmo_edge(self, position) -> np.ndarray:
+        """A point on the rim of a light's gizmo (the renderer draws spheres of 2.5 % of the scene radius)."""
+        return np.asarray(position, float) + 0.025 * self.radius * np.asarray(self.camera.up, float)
+
+    def frame_stats(self) -> dict[str, Any]:
+        """GPU ms and primitives summed over the last frame's draws, and overlay facts: one line
+        per object (single view) or per viewport (compare mode), from the technique's ``describe``."""
+        gpu = sum(s.gpu_ms for s in self.last_stats)
+        primitives = sum(s.primitives for s in self.last_stats)
+        facts = []
+        if len(self.last_stats) > 1:
+            for slot, (stats, technique) in enumerate(zip(self.last_stats, self.last_techniques)):
+                info: dict[str, str] = {}
+                for entry in stats.objects:
+                    for key, value in entry.info.items():
+                        info.setdefault(key, value)
+                extra = "".join(f", {k} {v}" for k, v in info.items() if k != "triangles")
+                facts.append(f"{slot + 1} {technique}: {stats.primitives:,} prims{extra}")
+        elif self.last_stats:
+            for entry in self.last_stats[0].objects:
+                info = ", ".join(f"{k} {v}" for k, v in entry.info.items())
+                line = f"{entry.name}: {self.technique_label(entry.technique)}"
+                if entry.error:
+                    line += "  (not drawn: " + entry.error.splitlines()[0][:60] + ")"
+                elif info:
+                    line += f"  [{info}]"
+                facts.append(line)
+        return {"gpu_ms": gpu, "primitives": primitives, "facts": facts}
+
+    def viewport_stats(self) -> list[dict[str, Any]]:
+        out = []
+        for stats, technique in zip(self.last_stats, self.last_techniques):
+            errors = [o.error for o in stats.objects if o.error]
+            out.append(
+                {
+                    "technique": technique,
+                    "rect": list(stats.viewport),
+                    "gpu_ms": stats.gpu_ms,
+                    "cpu_ms": stats.cpu_ms,
+                    "primitives": stats.primitives,
+                    "errors": errors,
+                }
+            )
+        return out
 
     def state(self) -> dict[str, Any]:
-        return {"camera": camera_state(self.camera), "lights": self._lights, "selected_light": self.selected_light, "lighting": self.lighting}
+        frame = self.frame_stats()
+        return {
+            "camera": camera_state(self.camera),
+            "lights": [light.to_dict() for light in self.scene.lights],
+            "selected_light": self.selected_light,
+            "lighting": self.scene.lighting.to_dict(),
+            "objects": [
+                {k: (list(v) if isinstance(v, tuple) else v) for k, v in self.object_settings(i).items()}
+                for i in range(len(self.scene.objects))
+            ],
+            "gizmos_drawn": self.gizmos_drawn,
+            "light_screen": [
+                (lambda hit: [round(hit[0], 2), round(hit[1], 2)] if hit else None)(
+                    self.project(light.position, *self.last_size)
+                )
+                for light in self.scene.lights
+            ],
+            "gpu_ms": frame["gpu_ms"],
+            "primitives": frame["primitives"],
+            "overlay_facts": frame["facts"],
+            "viewports": self.viewport_stats(),
+            "notices": list(self.notices),
+            "techniques": {
+                name: {"label": self.technique_label(name)} for name in self.technique_names()
+            },
+        }
 
     def release(self) -> None:
-        pass
+        if self._seam_overlay is not None:
+            self._seam_overlay.release()
+        self.renderer.release()
