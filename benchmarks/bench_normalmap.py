@@ -64,10 +64,19 @@ def bumptool_command() -> list[str]:
     return [str(script)] if script.exists() else [sys.executable, "-m", "bumptool"]
 
 
+CPU_SECONDS: list[float] = []
+
+
 def timed(command: list[str]) -> float:
+    """Wall seconds of one run; its CPU seconds (user + system) go to CPU_SECONDS."""
     start = time.perf_counter()
-    subprocess.run(command, check=True, stdout=subprocess.DEVNULL)
-    return time.perf_counter() - start
+    process = subprocess.Popen(command, stdout=subprocess.DEVNULL)
+    _, status, usage = os.wait4(process.pid, 0)
+    wall = time.perf_counter() - start
+    if os.waitstatus_to_exitcode(status) != 0:
+        raise SystemExit(f"{command[0]} failed")
+    CPU_SECONDS.append(usage.ru_utime + usage.ru_stime)
+    return wall
 
 
 def main() -> None:
@@ -91,7 +100,8 @@ def main() -> None:
         Image.fromarray(np.round(h * 65535).astype(np.uint16)).save(height_png)
         print(f"input: {args.size}x{args.size} 16-bit grayscale PNG, {height_png.stat().st_size / 2**20:.1f} MiB "
               f"({args.noise} noise, seed 0); strength {args.strength:g}")
-        print(f"machine: {os.cpu_count()} cores, load average {os.getloadavg()[0]:.2f} at start")
+        print(f"machine: {os.cpu_count()} cores, load average {os.getloadavg()[0]:.2f} at start "
+              "(other work on the machine inflates the wall times)")
 
         # In-process breakdown (one run each).
         start = time.perf_counter()
@@ -117,11 +127,13 @@ def main() -> None:
         command = bumptool_command() + ["bake", "normal", str(height_png), "-o", str(out),
                                         "--strength", repr(args.strength), "--force"]
         runs = [timed(command) for _ in range(args.repeat)]
+        cpu = CPU_SECONDS[-len(runs):]
         with Image.open(out) as image:
             ours = np.asarray(image)
         print(f"bumptool bake normal (CLI, end to end): best {min(runs):.2f} s, median "
               f"{statistics.median(runs):.2f} s over {len(runs)} runs "
-              f"[{', '.join(f'{r:.2f}' for r in runs)}]; output {out.stat().st_size / 2**20:.1f} MiB")
+              f"[{', '.join(f'{r:.2f}' for r in runs)}]; CPU {min(cpu):.2f} s; "
+              f"output {out.stat().st_size / 2**20:.1f} MiB")
         assert np.array_equal(ours, rgb), "CLI output differs from the library functions"
 
         if not args.skip_naive:
@@ -130,10 +142,11 @@ def main() -> None:
             with Image.open(naive_out) as image:
                 theirs = np.asarray(image)
             diff = np.abs(theirs.astype(np.int16) - ours.astype(np.int16))
-            print(f"naive numpy + Pillow (default PNG settings): {naive:.2f} s; output "
+            print(f"naive numpy + Pillow (default PNG settings): {naive:.2f} s "
+                  f"(CPU {CPU_SECONDS[-1]:.2f} s); output "
                   f"{naive_out.stat().st_size / 2**20:.1f} MiB; pixels differ by <= {diff.max()} "
                   f"(float64 vs float32 rounding), {100 * (diff > 0).mean():.3f} % of samples")
-            print(f"speed-up: {naive / min(runs):.1f}x")
+            print(f"speed-up: {naive / min(runs):.1f}x; load average {os.getloadavg()[0]:.2f} at the end")
     finally:
         shutil.rmtree(folder, ignore_errors=True)
 
