@@ -283,7 +283,7 @@ def _tiff_array(path: Path) -> np.ndarray | None:
     try:
         with tifffile.TiffFile(path) as tiff:
             page = tiff.pages[0]
-            shape, axes = tuple(page.shape), page.axes
+            axes = page.axes
             width = int(getattr(page, "imagewidth", 0)) or 1
             length = int(getattr(page, "imagelength", 0)) or 1
             if width * length > max_pixels():
