@@ -208,6 +208,8 @@ def bake_mesh_file(
     if dst.suffix.lower() != ".glb":
         raise OutputError("the output must be a .glb file", dst)
     check_output_path(dst, [src], force)
+    if not (dst.parent if str(dst.parent) else Path(".")).is_dir():
+        raise OutputError("the output folder does not exist", dst.parent)
     if unwrap not in UNWRAP_MODES:
         raise ValueError(f"unwrap must be one of {UNWRAP_MODES}, got {unwrap!r}")
 

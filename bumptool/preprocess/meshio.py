@@ -137,7 +137,8 @@ def _check_mesh(mesh: MeshData, path: Path) -> None:
         raise InputError(f"{label} has face indices past its {mesh.vertex_count} vertices", path)
     if not np.isfinite(mesh.positions).all():
         bad = int((~np.isfinite(mesh.positions)).any(axis=1).sum())
-        raise InputError(f"{label} has {bad} vertices with NaN or infinite coordinates", path)
+        noun = "vertex" if bad == 1 else "vertices"
+        raise InputError(f"{label} has {bad} {noun} with NaN or infinite coordinates", path)
 
 
 def _finish(mesh: MeshData, path: Path, had_normals: bool) -> MeshData:
@@ -215,8 +216,6 @@ def _decode_text(data: bytes, path: Path, kind: str) -> str:
 
 
 def _load_trimesh(path: Path, kind: str) -> list[tuple[MeshData, bool]]:
-    import trimesh
-
     data = path.read_bytes()
     label = kind.upper()
     file_obj: Any
@@ -239,6 +238,8 @@ def _load_trimesh(path: Path, kind: str) -> list[tuple[MeshData, bool]]:
             raise InputError("is not a valid PLY file (no 'ply' header)", path)
         has_material = b"TextureFile" in data[: data.find(b"end_header")]
         file_obj = io.BytesIO(data)
+    import trimesh  # after the cheap checks: importing trimesh takes about a second
+
     try:
         loaded = trimesh.load(
             file_obj,
@@ -266,15 +267,16 @@ def _load_trimesh(path: Path, kind: str) -> list[tuple[MeshData, bool]]:
         items.append((path.stem, loaded, np.eye(4)))
 
     meshes: list[tuple[MeshData, bool]] = []
-    points = 0
+    points = faceless = 0
     for name, geometry, matrix in items:
         if isinstance(geometry, trimesh.PointCloud):
             points += len(geometry.vertices)
             continue
         if not isinstance(geometry, trimesh.Trimesh):
-            continue  # lines, paths
+            faceless += 1  # lines, paths
+            continue
         if len(geometry.faces) == 0:
-            points += len(geometry.vertices)
+            faceless += len(geometry.vertices)
             continue
         had_normals = "vertex_normals" in geometry._cache  # the loader put the file's normals there
         normals = np.asarray(geometry.vertex_normals) if had_normals else None
@@ -295,12 +297,21 @@ def _load_trimesh(path: Path, kind: str) -> list[tuple[MeshData, bool]]:
         )
         meshes.append((_transform_mesh(mesh, matrix), had_normals))
     if not meshes:
-        if points:
-            raise InputError(
-                f"is a point cloud ({points} vertices, no faces); bake mesh needs triangles", path
-            )
-        raise InputError(f"contains no mesh (no triangles found in the {label} data)", path)
+        _no_mesh(path, points, faceless, f"no triangles found in the {label} data")
     return meshes
+
+
+def _no_mesh(path: Path, points: int, faceless: int, otherwise: str) -> None:
+    """Raise the InputError for a file without any triangle mesh."""
+    if points:
+        raise InputError(
+            f"is a point cloud ({points} {'vertex' if points == 1 else 'vertices'}, no faces); "
+            "bake mesh needs triangles",
+            path,
+        )
+    if faceless:
+        raise InputError("has no faces (vertices or lines only); bake mesh needs triangles", path)
+    raise InputError(f"contains no mesh ({otherwise})", path)
 
 
 def _from_trimesh_material(material: Any) -> Material | None:
@@ -624,7 +635,7 @@ def _load_gltf(path: Path) -> list[tuple[MeshData, bool]]:
         children = {c for n in nodes for c in n.get("children", [])}
         roots = [i for i in range(len(nodes)) if i not in children]
     meshes: list[tuple[MeshData, bool]] = []
-    points = 0
+    points = faceless = 0
     stack = [(int(r), np.eye(4)) for r in reversed(roots)]
     visited: set[int] = set()
     while stack:  # a loop over scene nodes, not vertices
@@ -648,7 +659,10 @@ def _load_gltf(path: Path) -> list[tuple[MeshData, bool]]:
             positions = gltf.accessor(attrs["POSITION"])
             faces = _primitive_faces(gltf, prim, len(positions))
             if faces is None:
-                points += len(positions)
+                if prim.get("mode", 4) == 0:
+                    points += len(positions)
+                else:
+                    faceless += 1
                 continue
             normals = gltf.accessor(attrs["NORMAL"]) if "NORMAL" in attrs else None
             uvs = None
@@ -664,11 +678,7 @@ def _load_gltf(path: Path) -> list[tuple[MeshData, bool]]:
             )
             meshes.append((_transform_mesh(mesh, world), normals is not None))
     if not meshes:
-        if points:
-            raise InputError(
-                f"is a point cloud ({points} vertices, no faces); bake mesh needs triangles", path
-            )
-        raise InputError("contains no triangle mesh", path)
+        _no_mesh(path, points, faceless, "no node of its scene has a triangle mesh")
     return meshes
 
 
