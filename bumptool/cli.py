@@ -165,7 +165,8 @@ def _stderr_progress():
         task = bar.add_task("working", total=None)
 
         def update(done: int, total: int, message: str) -> None:
-            bar.update(task, completed=done, total=total, description=message)
+            # Updates come per stage or xatlas batch (a handful): draw each one.
+            bar.update(task, completed=done, total=total, description=message, refresh=True)
 
         yield update
 

@@ -286,3 +286,31 @@ def test_human_report_and_force(tmp_path):
     assert again.returncode == 2 and "already exists (use --force to overwrite)" in again.stderr
     forced = bumptool("bake", "mesh", str(src), "-o", str(out), "--force", "--json")
     assert forced.returncode == 0 and json.loads(forced.stdout)["faces"] == 242
+
+
+def test_progress_bar_on_a_terminal(tmp_path):
+    """On a terminal (a pty here), stderr shows a rich progress bar with the unwrap stage."""
+    pty = pytest.importorskip("pty")
+    src = sphere_glb(tmp_path / "ball_in.glb", subdivisions=3)
+    out = tmp_path / "ball.glb"
+    master, slave = pty.openpty()
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "bumptool", "bake", "mesh", str(src), "-o", str(out)],
+        stdin=slave, stdout=slave, stderr=slave, env={**os.environ, "COLUMNS": "120", "TERM": "xterm"},
+    )
+    os.close(slave)
+    captured = b""
+    while True:
+        try:
+            chunk = os.read(master, 65536)
+        except OSError:  # EIO once the child has closed the pty
+            break
+        if not chunk:
+            break
+        captured += chunk
+    os.close(master)
+    assert proc.wait(timeout=120) == 0
+    text = captured.decode("utf-8", "replace")
+    assert "ball: unwrapping (xatlas)" in text and "100%" in text
+    assert "\x1b[2K" in text  # the bar is redrawn in place (and erased at the end)
+    assert f"wrote {out}" in text

@@ -174,6 +174,8 @@ def bake_mesh(
     else:
         entry["uv_charts"] = count_uv_charts(mesh)
 
+    if progress is not None:
+        progress(0, 1, f"{mesh.name}: MikkTSpace tangents")
     out, stats = tangent_module.generate_tangents(mesh)
     entry.update(
         vertices_out=out.vertex_count,
@@ -213,12 +215,16 @@ def bake_mesh_file(
     if unwrap not in UNWRAP_MODES:
         raise ValueError(f"unwrap must be one of {UNWRAP_MODES}, got {unwrap!r}")
 
+    if callback is not None:
+        callback(0, 1, f"reading {src.name}")
     meshes = meshio.load_meshes(src)
     results, entries = [], []
     for item in meshes:
         baked, entry = bake_mesh(item, unwrap=unwrap, progress=callback, path=src)
         results.append(baked)
         entries.append(entry)
+    if callback is not None:
+        callback(1, 1, f"writing {dst.name}")
     meshio.write_glb(dst, results)
 
     notes = [note for entry in entries for note in entry["notes"]]
