@@ -218,3 +218,32 @@ def test_computed_normals_are_angle_weighted_and_smooth_across_seams():
     n2 = meshio.angle_weighted_normals(p, f)
     np.testing.assert_allclose(n2[-1], n2[0], atol=1e-6)
     np.testing.assert_allclose(n2[0], n[0], atol=1e-6)
+
+
+def test_gltf_with_external_buffer_and_image(tmp_path):
+    """A .gltf whose buffer and texture are separate files next to it."""
+    import base64
+
+    base = gradient_image()
+    mesh = sphere_with_uvs(1).copy(material=meshio.Material(base_color_texture=meshio.Texture(base)))
+    glb = meshio.glb_bytes([mesh])
+    json_len = struct.unpack("<I", glb[12:16])[0]
+    doc = json.loads(glb[20 : 20 + json_len])
+    binary = glb[20 + json_len + 8 :]
+    image_view = doc["bufferViews"][doc["images"][0]["bufferView"]]
+    png = binary[image_view["byteOffset"] : image_view["byteOffset"] + image_view["byteLength"]]
+    (tmp_path / "tex.png").write_bytes(png)
+    doc["images"] = [{"uri": "tex.png"}]
+    (tmp_path / "data file.bin").write_bytes(binary)
+    doc["buffers"] = [{"uri": "data%20file.bin", "byteLength": len(binary)}]
+    (tmp_path / "ball.gltf").write_text(json.dumps(doc))
+    assert_valid(tmp_path / "ball.gltf")
+    (loaded,) = meshio.load_meshes(tmp_path / "ball.gltf")
+    np.testing.assert_allclose(loaded.uvs, mesh.uvs, atol=1e-6)
+    np.testing.assert_array_equal(np.asarray(loaded.material.base_color_texture.image), np.asarray(base))
+    # the same buffer as a base64 data URI
+    doc["buffers"] = [{"uri": "data:application/octet-stream;base64," + base64.b64encode(binary).decode(),
+                       "byteLength": len(binary)}]
+    (tmp_path / "inline.gltf").write_text(json.dumps(doc))
+    (inline,) = meshio.load_meshes(tmp_path / "inline.gltf")
+    np.testing.assert_array_equal(inline.faces, mesh.faces)

@@ -412,7 +412,9 @@ def _assemble(results: list[dict], m: int) -> tuple[np.ndarray, np.ndarray, np.n
         uvs.append(r["uv_px"])
         out_faces[r["face_ids"]] = r["faces"] + base
         base += len(r["vmapping"])
-    uv, charts = repack_charts(np.concatenate(uvs), out_faces)
+    # xatlas leaves NaN UVs on meshes without any area: put such corners at their chart's origin
+    uv_px = np.nan_to_num(np.concatenate(uvs), nan=0.0, posinf=0.0, neginf=0.0)
+    uv, charts = repack_charts(uv_px, out_faces)
     return np.concatenate(vmaps), out_faces.astype(np.uint32), uv, charts
 
 
