@@ -53,8 +53,16 @@ def run(cmd, cwd, env=None, timeout=600):
 
 def source_copy(dest: Path) -> Path:
     """The working tree's tracked and untracked-but-not-ignored files, copied (builds stay out of it)."""
-    listing = run(["git", "ls-files", "-z", "--cached", "--others", "--exclude-standard"], ROOT).stdout
-    for name in filter(None, listing.split("\0")):
+    listing = subprocess.run(
+        ["git", "ls-files", "-z", "--cached", "--others", "--exclude-standard"], cwd=ROOT,
+        capture_output=True, text=True,
+    )
+    if listing.returncode != 0:  # not a git checkout (an unpacked sdist): copy the tree
+        skip = shutil.ignore_patterns(".git", ".venv", "node_modules", "build", "dist", "*.egg-info",
+                                      "__pycache__", ".pytest_cache")
+        shutil.copytree(ROOT, dest, ignore=skip)
+        return dest
+    for name in filter(None, listing.stdout.split("\0")):
         src = ROOT / name
         if src.is_file():
             target = dest / name
