@@ -148,6 +148,9 @@ CASES = [
                  "meshes": [{"primitives": [{"attributes": {"POSITION": 0}}]}],
                  "nodes": [{"mesh": 0}], "scenes": [{"nodes": [0]}]}).encode(),
      "refers to buffer 0 file 'gone.bin', which does not exist"),
+    ("malformed-gltf", "odd.gltf",
+     b'{"asset": {"version": "2.0"}, "scene": "zero", "scenes": [{"nodes": [0]}], "nodes": [{"mesh": 0}]}',
+     "is a malformed glTF file"),
     ("unsupported-suffix", "mesh.xyz", b"0 0 0\n1 0 0\n0 1 0\n", "unsupported mesh format"),
 ]
 

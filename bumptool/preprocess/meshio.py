@@ -624,7 +624,18 @@ def _primitive_faces(gltf: _Gltf, prim: dict, count: int) -> np.ndarray | None:
 
 
 def _load_gltf(path: Path) -> list[tuple[MeshData, bool]]:
-    gltf = _Gltf(path)
+    try:
+        return _read_gltf_meshes(_Gltf(path))
+    except InputError:
+        raise
+    except (KeyError, TypeError, ValueError, IndexError, AttributeError, struct.error) as error:
+        raise InputError(
+            f"is a malformed glTF file ({type(error).__name__}: {error})", path
+        ) from None
+
+
+def _read_gltf_meshes(gltf: _Gltf) -> list[tuple[MeshData, bool]]:
+    path = gltf.path
     doc = gltf.doc
     nodes = doc.get("nodes", [])
     scenes = doc.get("scenes", [])
