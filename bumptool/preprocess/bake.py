@@ -56,7 +56,9 @@ def uv_problem(mesh: MeshData) -> str | None:
     """
     if mesh.uvs is None:
         return "the file has no UVs"
-    used = mesh.uvs[np.unique(mesh.faces)]
+    in_use = np.zeros(mesh.vertex_count, dtype=bool)
+    in_use[mesh.faces.reshape(-1)] = True
+    used = mesh.uvs[in_use]
     if not np.isfinite(used).all():
         return "some UVs are NaN or infinite"
     extent = np.ptp(used.astype(np.float64), axis=0)
@@ -79,9 +81,9 @@ def count_uv_charts(mesh: MeshData) -> int:
 
     if mesh.uvs is None or mesh.face_count == 0:
         return 0
-    keys = np.concatenate([mesh.positions, mesh.uvs], axis=1)
-    _, weld = np.unique(keys, axis=0, return_inverse=True)
-    weld = weld.reshape(-1)
+    from bumptool.preprocess.meshio import weld_rows
+
+    weld = weld_rows(np.concatenate([mesh.positions, mesh.uvs], axis=1))
     m = mesh.face_count
     corner_vertex = weld[mesh.faces.reshape(-1).astype(np.int64)]
     n = m + int(weld.max()) + 1

@@ -68,6 +68,25 @@ class Material:
 # Geometry helpers
 
 
+def weld_rows(values: np.ndarray) -> np.ndarray:
+    """(N,) int64 ids, equal for bit-equal rows of ``values`` (N, C) (-0.0 equals 0.0).
+
+    A lexsort and a comparison of neighbours: much faster than ``np.unique(axis=0)``.
+    """
+    values = np.asarray(values)
+    n = len(values)
+    if n == 0:
+        return np.zeros(0, dtype=np.int64)
+    order = np.lexsort(values.T[::-1])
+    ordered = values[order]
+    new = np.empty(n, dtype=bool)
+    new[0] = True
+    new[1:] = np.any(ordered[1:] != ordered[:-1], axis=1)
+    ids = np.empty(n, dtype=np.int64)
+    ids[order] = np.cumsum(new) - 1
+    return ids
+
+
 def angle_weighted_normals(positions: np.ndarray, faces: np.ndarray) -> np.ndarray:
     """(N, 3) float32 unit vertex normals: face normals weighted by the corner angles.
 
@@ -76,8 +95,7 @@ def angle_weighted_normals(positions: np.ndarray, faces: np.ndarray) -> np.ndarr
     """
     p = np.asarray(positions, dtype=np.float64)
     f = np.asarray(faces, dtype=np.int64)
-    _, weld = np.unique(p, axis=0, return_inverse=True)
-    weld = weld.reshape(-1)
+    weld = weld_rows(p)
     tri = p[f]
     fn = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
     fn /= np.maximum(np.linalg.norm(fn, axis=1, keepdims=True), 1e-300)

@@ -66,8 +66,9 @@ class UnwrapError(InputError):
 
 def _weld(positions: np.ndarray, faces: np.ndarray) -> np.ndarray:
     """(M, 3) int64 faces over vertices welded by exact position (UV/normal seams closed)."""
-    _, inverse = np.unique(positions, axis=0, return_inverse=True)
-    return inverse.reshape(-1)[faces.astype(np.int64)]
+    from bumptool.preprocess.meshio import weld_rows
+
+    return weld_rows(positions)[faces.astype(np.int64)]
 
 
 def _edges(welded: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
