@@ -444,6 +444,34 @@ def chart_labels(faces: np.ndarray, vertex_count: int) -> tuple[np.ndarray, np.n
     return labels[:m], labels[m:]
 
 
+def _shelf_pack(size: np.ndarray) -> tuple[np.ndarray, float]:
+    """Shelf-pack (n, 2) rectangles, tallest first; returns offsets and the square's side.
+
+    Several shelf widths around the square root of the total area are tried; the one giving
+    the smallest enclosing square wins.
+    """
+    order = np.argsort(-size[:, 1], kind="stable")
+    base = float(np.sqrt((size[:, 0] * size[:, 1]).sum()))
+    widest = float(size[:, 0].max())
+    factors = np.linspace(1.0, 1.6, 13 if len(size) <= 2000 else 4)
+    best: tuple[float, np.ndarray] | None = None
+    for width in np.maximum(widest, base * factors):
+        offsets = np.zeros((len(size), 2))
+        x = y = shelf_height = used_width = 0.0
+        for i in order:  # a loop over charts, not vertices
+            w, h = size[i]
+            if x + w > width and x > 0:
+                x, y, shelf_height = 0.0, y + shelf_height, 0.0
+            offsets[i] = (x, y)
+            x += w
+            used_width = max(used_width, x)
+            shelf_height = max(shelf_height, h)
+        side = max(used_width, y + shelf_height)
+        if best is None or side < best[0]:
+            best = (side, offsets)
+    return best[1], best[0]
+
+
 def repack_charts(uv_px: np.ndarray, faces: np.ndarray, padding: float = 2.0
                   ) -> tuple[np.ndarray, int]:
     """Un-mirror every chart and pack all charts into the unit square, keeping their scale.
@@ -478,16 +506,6 @@ def repack_charts(uv_px: np.ndarray, faces: np.ndarray, padding: float = 2.0
     uv[tall] = np.stack([-uv[tall, 1], uv[tall, 0]], axis=1)  # +90°: winding kept
     lo, hi = bounds(uv)
     size = (hi - lo) + padding
-    offsets = np.zeros((n, 2))
-    shelf_width = max(float(size[:, 0].max()), float(np.sqrt((size[:, 0] * size[:, 1]).sum())))
-    x = y = shelf_height = 0.0
-    for i in np.argsort(-size[:, 1], kind="stable"):  # a loop over charts, not vertices
-        w, h = size[i]
-        if x + w > shelf_width and x > 0:
-            x, y, shelf_height = 0.0, y + shelf_height, 0.0
-        offsets[i] = (x, y)
-        x += w
-        shelf_height = max(shelf_height, h)
-    side = max(shelf_width, y + shelf_height)
+    offsets, side = _shelf_pack(size)
     uv = (uv - lo[vertex_chart] + offsets[vertex_chart] + padding / 2) / side
     return np.clip(uv, 0.0, 1.0).astype(np.float32), n
