@@ -171,7 +171,20 @@ def _stderr_progress():
         yield update
 
 
-@bake_app.command("mesh")
+MESH_HELP = (
+    "Unwrap UVs (xatlas) where needed, compute MikkTSpace tangents and write a glTF 2.0 GLB."
+    "\n\n"
+    "Each mesh of a scene stays a separate mesh, with its node transform applied. UVs are "
+    "unusable when they are NaN/Inf, all equal, or when 10 % or more of the surface lies on "
+    "zero-area UV triangles; fewer degenerate UV triangles are only counted. Normals are kept, "
+    "else computed (angle-weighted). Materials and textures are carried over."
+    "\n\n"
+    "xatlas runs in a worker process: a crash, or a batch slower than BUMPTOOL_UNWRAP_TIMEOUT "
+    "seconds (default 120), is retried on a finer cut of the mesh."
+)
+
+
+@bake_app.command("mesh", help=MESH_HELP)
 def bake_mesh(
     mesh: Annotated[Path, typer.Argument(help="Input mesh: OBJ, PLY, STL, OFF, GLB or glTF.")],
     out: Annotated[Path, typer.Option("-o", "--out", help="Output GLB file.")],
@@ -182,7 +195,6 @@ def bake_mesh(
     force: Annotated[bool, typer.Option("--force", help="Overwrite an existing output.")] = False,
     as_json: Annotated[bool, typer.Option("--json", help="Print the report as one JSON object.")] = False,
 ) -> None:
-    """Unwrap UVs (xatlas) where needed, compute MikkTSpace tangents and write a glTF 2.0 GLB."""
     from bumptool.preprocess import bake
 
     with _stderr_progress() as progress:
