@@ -202,259 +202,253 @@ def corner_frames(
 
 
 class _Solver:
-    """One evaluation of MikkTSpace; attributes hold the intermediate arrays."""
+    """One evaluation of MikkTSpace.
+
+    Internally corners are numbered ``k * mg + f`` (corner k of healthy face f, mg healthy faces):
+    per-corner arrays are (3, mg), so face-level arrays broadcast over them without copies.
+    """
 
     def __init__(self, P, Nrm, UV, F):
         self.P, self.N, self.UV, self.F = P, Nrm, UV, F
 
-    # -- driver -----------------------------------------------------------------------------
     def run(self) -> CornerFrames:
-        P, F = self.P, self.F
-        m = len(F)
-        wid = _weld(P, self.N, self.UV)
-        W = wid[F]  # (M, 3) welded vertex per corner
-
-        cols = [F[:, k].copy() for k in range(3)]
-        pos = [[np.take(P[:, c].copy(), cols[k]) for c in range(3)] for k in range(3)]  # pos[k][c]
+        F = self.F
+        m, nv = len(F), len(self.P)
+        if m == 0:
+            return _all_default(0, 0)
+        V = np.concatenate([self.P, self.N, self.UV], axis=1) + np.float32(0.0)  # -0.0 -> 0.0
+        wid = _weld(V)
+        A = np.ascontiguousarray(np.take(V, F, axis=0).transpose(2, 1, 0))  # (8, 3, m)
+        Wt = np.ascontiguousarray(wid[F].T)  # (3, m) welded vertex per corner
         degenerate = np.zeros(m, bool)
         for a, b in ((0, 1), (0, 2), (1, 2)):
-            degenerate |= (
-                (pos[a][0] == pos[b][0]) & (pos[a][1] == pos[b][1]) & (pos[a][2] == pos[b][2])
-            )
+            degenerate |= (A[0, a] == A[0, b]) & (A[1, a] == A[1, b]) & (A[2, a] == A[2, b])
         good = np.flatnonzero(~degenerate)
-        all_good = len(good) == m
-        if not all_good:
-            pos = [[x[good] for x in p] for p in pos]
-            cols = [c[good] for c in cols]
-        Wg = W if all_good else W[good]
         mg = len(good)
         if mg == 0:
-            return _all_default(m, int(m - mg))
-
-        uvc = [[np.take(self.UV[:, c].copy(), cols[k]) for c in range(2)] for k in range(3)]
-        face = _face_derivatives(pos, uvc)
-        gwa = face["gwa"]
-        orient = face["orient"]
+            return _all_default(m, m)
+        all_good = mg == m
+        if not all_good:
+            A = np.ascontiguousarray(A[:, :, good])
+            Wt_all, Wt = Wt, np.ascontiguousarray(Wt[:, good])
         nc = 3 * mg
 
-        # per-corner normal (welded corners share it)
-        nrm = np.empty((3, mg, 3), np.float32)  # [component, face, corner]
-        for c in range(3):
-            col = self.N[:, c].copy()
-            for k in range(3):
-                nrm[c, :, k] = np.take(col, cols[k])
+        face = _face_derivatives(A)
+        gwa, orient = face["gwa"], face["orient"]
+        any_gwa = bool(gwa.any())
+        out = _pair_edges(Wt, nv)  # corner -> corner across its outgoing edge (or -1)
+        wflat = Wt.reshape(-1)
+        fan = np.bincount(wflat, minlength=nv)[wflat]  # corners at each corner's welded vertex
 
-        # neighbours: out_link[c] = corner linked to corner c through c's outgoing edge
-        out_link = _pair_edges(Wg, nv=len(P))
-
-        # groups
-        if gwa.any():
-            orient, active = _resolve_group_with_any(out_link, gwa, orient)
+        if any_gwa:
+            orient, active = _resolve_group_with_any(out, gwa, orient, fan, mg)
         else:
             active = None
-        labels, ncomp = _groups(out_link, orient, active)
+        lab, roots = _groups(out, orient, active, fan, mg)
+        ncomp = len(roots)
 
-        # tangent of each group: angle-weighted sum of projected vOs
-        angle = _corner_angles(pos, nrm)  # (mg, 3) float32
-        vos = face["vos"]  # (3, mg) float32
-        # Sum of angle * normalize(vOs - (n.vOs) n) over a group equals the projection of
-        # sum(angle / |vOs - (n.vOs) n| * vOs), since the group's corners share n: accumulate
-        # the latter and project once per group.
-        d = nrm[0] * vos[0][:, None] + nrm[1] * vos[1][:, None] + nrm[2] * vos[2][:, None]
+        # Group tangent. Summing angle * normalize(vOs - (n.vOs) n) over a group equals the
+        # projection of sum(angle / |vOs - (n.vOs) n| * vOs), as the group's corners share n:
+        # accumulate the latter and project once per group.
+        nrm = A[3:6]  # (3 components, 3 corners, mg)
+        vos = face["vos"]  # (3 components, mg)
+        angle = _corner_angles(A)  # (3, mg)
+        d = nrm[0] * vos[0]
+        d += nrm[1] * vos[1]
+        d += nrm[2] * vos[2]
         plen2 = np.float32(1.0) - d * d
+        steep = np.flatnonzero(plen2.reshape(-1) < _STEEP)
         with np.errstate(divide="ignore", invalid="ignore"):
-            weight = np.where(plen2 > 0, angle / np.sqrt(plen2), np.float32(0.0))
-        # vOs (nearly) along the normal: ill-conditioned, evaluated per corner as the reference does
-        steep = np.flatnonzero((plen2 < _STEEP).reshape(-1))
-        weight = weight.reshape(-1)
-        weight[steep] = 0.0
-        if gwa.any():
-            weight[np.repeat(gwa, 3)] = 0.0
-        weight = weight.reshape(mg, 3)
-        lab = labels.reshape(mg, 3)
-        flat = lab.reshape(-1)
+            weight = angle / np.sqrt(plen2)
+        wflat_w = weight.reshape(-1)
+        wflat_w[steep] = 0.0  # vOs (nearly) along n: done per corner below, as the reference does
+        if any_gwa:
+            weight[:, gwa] = 0.0
+        labf = lab.reshape(-1)
         S = np.empty((ncomp, 3))
         for c in range(3):
-            S[:, c] = np.bincount(flat, (weight * vos[c][:, None]).reshape(-1), minlength=ncomp)
+            S[:, c] = np.bincount(labf, (weight * vos[c]).reshape(-1), minlength=ncomp)
         if len(steep):
-            sf, sk = steep // 3, steep % 3
-            healthy = ~gwa[sf]
-            sf, sk, sc = sf[healthy], sk[healthy], steep[healthy]
-            s_hat = _project_normalize(vos[:, sf].T, nrm[:, sf, sk].T)
-            contrib = s_hat.astype(np.float64) * angle[sf, sk][:, None]
+            sf = steep % mg
+            keep = ~gwa[sf]
+            steep, sf = steep[keep], sf[keep]
+            n_s = nrm.reshape(3, nc)[:, steep].T
+            s_hat = _project_normalize(vos[:, sf].T, n_s).astype(np.float64)
+            s_hat *= angle.reshape(-1)[steep][:, None]
             for c in range(3):
-                S[:, c] += np.bincount(flat[sc], contrib[:, c], minlength=ncomp)
-        rep = np.empty(ncomp, np.intp)
-        rep[flat] = np.arange(nc)
-        gn = nrm.reshape(3, -1)[:, rep].T.astype(np.float64)  # group normal
+                S[:, c] += np.bincount(labf[steep], s_hat[:, c], minlength=ncomp)
+        gn = nrm.reshape(3, nc)[:, roots].T.astype(np.float64)  # group normal
         S -= np.sum(S * gn, axis=1, keepdims=True) * gn
         length = np.sqrt(np.sum(S * S, axis=1))
         nz = length > 0
         S[nz] /= length[nz, None]
-        tangents = S.astype(np.float32)
-        signs = np.where(orient[rep // 3], np.float32(1.0), np.float32(-1.0))
+        table_t = S.astype(np.float32)
+        table_s = np.where(orient[roots % mg], np.float32(1.0), np.float32(-1.0))
+        if any_gwa:  # groups with no healthy member get the reference's default frame
+            member = np.zeros(ncomp, bool)
+            member[lab[:, ~gwa].reshape(-1)] = True
+            table_t[~member] = _DEFAULT_TANGENT
+            table_s[~member] = -1.0
 
-        # groups with no healthy member get no frame: the reference's default
-        member = np.zeros(ncomp, bool)
-        member[flat[np.repeat(~gwa, 3)]] = True
-        tangents[~member] = _DEFAULT_TANGENT
-        signs[~member] = -1.0
-
-        # sub-groups: only when two members' projected vOs may be exactly opposite
-        extra = self._split_subgroups(
-            lab, tangents, signs, gn, vos, nrm, angle, gwa, orient, face
+        # sub-groups, for the few groups where two members may point exactly opposite
+        extra = _split_subgroups(
+            lab, table_t, table_s, gn, vos, face["vot"], nrm, angle, gwa, orient
         )
         if extra is not None:
             corners, ext_t, ext_s = extra
-            flat[corners] = ncomp + np.arange(len(corners))
-            tangents = np.concatenate([tangents, ext_t])
-            signs = np.concatenate([signs, ext_s])
+            labf[corners] = ncomp + np.arange(len(corners))
+            table_t = np.concatenate([table_t, ext_t])
+            table_s = np.concatenate([table_s, ext_s])
 
-        # default frame row, and degenerate triangles copy from healthy corners
-        default = len(tangents)
-        tangents = np.concatenate([tangents, _DEFAULT_TANGENT[None]])
-        signs = np.concatenate([signs, np.float32([-1.0])])
-        full = np.full((m, 3), default, np.intp)
-        full[good] = lab
-        if not all_good:
-            first = np.full(len(P), -1, np.intp)
-            gcorner = Wg.reshape(-1)
-            first[gcorner[::-1]] = np.arange(nc)[::-1]  # first healthy corner per welded vertex
-            src = first[W[degenerate]]
-            full[degenerate] = np.where(src >= 0, flat[np.maximum(src, 0)], default)
+        # the default frame row; degenerate triangles copy from healthy corners
+        default = len(table_t)
+        table_t = np.concatenate([table_t, _DEFAULT_TANGENT[None]])
+        table_s = np.concatenate([table_s, np.float32([-1.0])])
+        if all_good:
+            full = np.ascontiguousarray(lab.T)
+        else:
+            full = np.full((m, 3), default, np.intp)
+            full[good] = lab.T
+            first = np.full(nv, -1, np.intp)
+            # first healthy corner (in the reference's face order) of each welded vertex
+            order = np.arange(nc).reshape(3, mg).T.reshape(-1)  # face-major order of corners
+            first[wflat[order][::-1]] = order[::-1]
+            src = first[Wt_all[:, degenerate].T]
+            full[degenerate] = np.where(src >= 0, labf[np.maximum(src, 0)], default)
 
-        area = face["area"]
+        flat_uv = _flat_uv(A)
         stats = dict(
             faces=int(m),
             degenerate_triangles=int(m - mg),
-            degenerate_uv_triangles=int(np.count_nonzero(~(np.abs(area) > _FLT_MIN))),
-            mirrored_triangles=int(np.count_nonzero(~gwa & ~face["orient"])),
+            degenerate_uv_triangles=int(np.count_nonzero(flat_uv)),
+            mirrored_triangles=int(np.count_nonzero(~flat_uv & ~face["orient"])),
+            group_with_any_triangles=int(np.count_nonzero(gwa)),
             subgroup_corners=0 if extra is None else int(len(extra[0])),
         )
-        return CornerFrames(full, tangents, signs, stats)
+        return CornerFrames(full, table_t, table_s, stats)
 
-    # -- exact sub-groups for the few groups that may need them ------------------------------
-    def _split_subgroups(self, lab, tangents, signs, gn, vos, nrm, angle, gwa, orient, face):
-        mg = lab.shape[0]
-        flat = lab.reshape(-1)
-        # Cheap test. With the 180-degree threshold two members split only when their projected
-        # vOs (or vOt) point exactly opposite. If every healthy member's vOs lies strictly on the
-        # side of the group tangent m, and every vOt strictly on the side of sign * (n x m), no
-        # two can be opposite; groups with a member that fails either test are done pairwise.
-        m = tangents.astype(np.float32)
-        b = (np.cross(gn, m) * signs[:, None]).astype(np.float32)
-        vot = face["vot"]
-        dot_s = np.zeros((mg, 3), np.float32)
-        dot_t = np.zeros((mg, 3), np.float32)
-        for c in range(3):
-            dot_s += np.take(m[:, c], lab) * vos[c][:, None]
-            dot_t += np.take(b[:, c], lab) * vot[c][:, None]
-        suspect = ((dot_s < _SPLIT_TEST) | (dot_t < _SPLIT_TEST)) & ~gwa[:, None]
-        if not suspect.any():
-            return None
-        groups = np.unique(flat[suspect.reshape(-1)])
-        in_flagged = np.zeros(len(tangents), bool)
-        in_flagged[groups] = True
-        corners = np.flatnonzero(in_flagged[flat])  # every corner (healthy or not) of those groups
-        # keep groups with at least two healthy members (otherwise nothing can split)
-        healthy = ~np.repeat(gwa, 3)[corners]
-        count = np.bincount(flat[corners][healthy], minlength=len(tangents))
-        corners = corners[count[flat[corners]] >= 2]
-        if len(corners) == 0:
-            return None
-        corners = corners[np.argsort(flat[corners], kind="stable")]
-        g = flat[corners]
-        f = corners // 3
-        k = corners % 3
-        n = nrm[:, f, k].T  # (C, 3) float32
-        vot = face["vot"][:, f].T
-        s_hat = _project_normalize(vos[:, f].T, n)
-        t_hat = _project_normalize(vot, n)
-        # all ordered pairs (i, j) inside each group
-        start = np.flatnonzero(np.r_[True, g[1:] != g[:-1]])
-        size = np.diff(np.r_[start, len(g)])
-        gsize = np.repeat(size, size)
-        gstart = np.repeat(start, size)
-        i = np.repeat(np.arange(len(g)), gsize)
-        j = np.repeat(gstart, gsize) + _ranges(gsize)
-        # the pair's projections use the normal of corner i (the group's vertex)
-        ni = n[i]
-        sj = _project_normalize(vos[:, f[j]].T, ni)
-        tj = _project_normalize(vot[j], ni)
-        cos_s = np.sum(s_hat[i] * sj, axis=1, dtype=np.float32)
-        cos_t = np.sum(t_hat[i] * tj, axis=1, dtype=np.float32)
-        anyg = gwa[f[i]] | gwa[f[j]]
-        inside = anyg | (i == j) | ((cos_s > -1.0) & (cos_t > -1.0))
-        use = inside & ~gwa[f[j]]
-        w = np.where(use, angle[f[j], k[j]], 0.0).astype(np.float64)
-        acc = np.zeros((len(g), 3))
-        for c in range(3):
-            acc[:, c] = np.bincount(i, w * sj[:, c], minlength=len(g))
-        length = np.sqrt(np.sum(acc * acc, axis=1))
-        nz = length > 0
-        acc[nz] /= length[nz, None]
-        sign = np.where(orient[f], np.float32(1.0), np.float32(-1.0))
-        return corners, acc.astype(np.float32), sign
+
+def _split_subgroups(lab, table_t, table_s, gn, vos, vot, nrm, angle, gwa, orient):
+    """Exact sub-groups for groups where two members' projected vOs or vOt may be opposite.
+
+    With the 180-degree threshold a member leaves another's sub-group only when their projected
+    derivatives point exactly opposite. If every healthy member's vOs lies strictly on the side
+    of the group tangent m, and every vOt strictly on the side of sign * (n x m), no two can be
+    opposite: only groups with a member failing either test are evaluated pairwise. Returns
+    (corners, tangents, signs) for the corners that get their own frame, or None.
+    """
+    mg = lab.shape[1]
+    m = table_t
+    b = (np.cross(gn, m) * table_s[:, None]).astype(np.float32)
+    dot_s = np.take(m[:, 0], lab) * vos[0]
+    dot_t = np.take(b[:, 0], lab) * vot[0]
+    for c in (1, 2):
+        dot_s += np.take(m[:, c], lab) * vos[c]
+        dot_t += np.take(b[:, c], lab) * vot[c]
+    suspect = (dot_s < _SPLIT_TEST) | (dot_t < _SPLIT_TEST)
+    suspect[:, gwa] = False
+    if not suspect.any():
+        return None
+    labf = lab.reshape(-1)
+    flagged = np.zeros(len(m), bool)
+    flagged[labf[suspect.reshape(-1)]] = True
+    corners = np.flatnonzero(flagged[labf])  # every corner (healthy or not) of those groups
+    fc = corners % mg
+    healthy = ~gwa[fc]
+    count = np.bincount(labf[corners[healthy]], minlength=len(m))
+    keep = count[labf[corners]] >= 2  # a lone healthy member cannot split
+    corners, fc = corners[keep], fc[keep]
+    if len(corners) == 0:
+        return None
+    o = np.argsort(labf[corners], kind="stable")
+    corners, fc = corners[o], fc[o]
+    g = labf[corners]
+    n = nrm.reshape(3, -1)[:, corners].T
+    s_hat = _project_normalize(vos[:, fc].T, n)
+    t_hat = _project_normalize(vot[:, fc].T, n)
+    # all ordered pairs (i, j) inside each group
+    start = np.flatnonzero(np.r_[True, g[1:] != g[:-1]])
+    size = np.diff(np.r_[start, len(g)])
+    gsize = np.repeat(size, size)
+    i = np.repeat(np.arange(len(g)), gsize)
+    j = np.repeat(np.repeat(start, size), gsize) + _ranges(gsize)
+    cos_s = np.sum(s_hat[i] * s_hat[j], axis=1, dtype=np.float32)
+    cos_t = np.sum(t_hat[i] * t_hat[j], axis=1, dtype=np.float32)
+    gwa_i, gwa_j = gwa[fc[i]], gwa[fc[j]]
+    inside = gwa_i | gwa_j | (i == j) | ((cos_s > -1.0) & (cos_t > -1.0))
+    w = np.where(inside & ~gwa_j, angle.reshape(-1)[corners[j]], 0.0).astype(np.float64)
+    acc = np.zeros((len(g), 3))
+    for c in range(3):
+        acc[:, c] = np.bincount(i, w * s_hat[j, c], minlength=len(g))
+    length = np.sqrt(np.sum(acc * acc, axis=1))
+    nz = length > 0
+    acc[nz] /= length[nz, None]
+    sign = np.where(orient[fc], np.float32(1.0), np.float32(-1.0))
+    return corners, acc.astype(np.float32), sign
 
 
 # --------------------------------------------------------------------------------------------
-# building blocks (module-level so tests can reach them)
+# building blocks
 
 
-def _weld(P, Nrm, UV) -> np.ndarray:
-    """(N,) welded vertex id per vertex: the smallest index with bit-equal attributes."""
-    n = len(P)
+def _weld(V: np.ndarray) -> np.ndarray:
+    """(N,) welded vertex id per row of V (N, 8): the smallest index with bit-equal attributes."""
+    n = len(V)
     if n == 0:
         return np.zeros(0, np.intp)
-    data = np.concatenate([P, Nrm, UV], axis=1) + np.float32(0.0)  # -0.0 -> +0.0
-    bits = data.view(np.uint32)
-    h = np.zeros(n, np.uint64)
+    bits = np.ascontiguousarray(V).view(np.uint64)  # (N, 4): two float32 per word
     with np.errstate(over="ignore"):
-        for c in range(bits.shape[1]):
-            h ^= bits[:, c].astype(np.uint64)
-            h *= np.uint64(0x100000001B3)
-            h ^= h >> np.uint64(29)
-    order = np.argsort(h, kind="stable")
+        h = bits[:, 0] * np.uint64(0x9E3779B97F4A7C15)
+        for c, k in ((1, 0xC2B2AE3D27D4EB4F), (2, 0x165667B19E3779F9), (3, 0xD6E8FEB86659FD93)):
+            h ^= bits[:, c] * np.uint64(k)
+        h ^= h >> np.uint64(31)
+        h *= np.uint64(0x94D049BB133111EB)
+        h ^= h >> np.uint64(29)
+    order = np.argsort(h)
     hs = h[order]
     new = np.empty(n, bool)
     new[0] = True
     np.not_equal(hs[1:], hs[:-1], out=new[1:])
     if new.all():
         return np.arange(n)
-    first = order[np.maximum.accumulate(np.where(new, np.arange(n), 0))]
-    same = np.all(bits[order] == bits[first], axis=1)
-    if not same.all():  # a hash collision: do it exactly
-        rows = np.ascontiguousarray(bits).view(np.dtype((np.void, bits.shape[1] * 4))).ravel()
+    starts = np.flatnonzero(new)
+    rep_of_run = np.minimum.reduceat(order, starts)  # smallest index in each equal-hash run
+    rep = rep_of_run[np.cumsum(new) - 1]
+    if not np.array_equal(bits[order], bits[rep]):  # a hash collision: do it exactly
+        rows = np.ascontiguousarray(bits).view(np.dtype((np.void, 32))).ravel()
         _, idx, inv = np.unique(rows, return_index=True, return_inverse=True)
         return idx[inv.ravel()]
     wid = np.empty(n, np.intp)
-    wid[order] = first
+    wid[order] = rep
     return wid
 
 
-def _face_derivatives(pos, uvc) -> dict:
-    """Face-level MikkTSpace quantities in float32 with the reference's operation order."""
-    (x0, y0, z0), (x1, y1, z1), (x2, y2, z2) = pos
-    (u0, v0), (u1, v1), (u2, v2) = uvc
+def _face_derivatives(A: np.ndarray) -> dict:
+    """Face-level MikkTSpace quantities in float32, with the reference's operation order."""
+    x0, x1, x2 = A[0]
+    y0, y1, y2 = A[1]
+    z0, z1, z2 = A[2]
+    u0, u1, u2 = A[6]
+    v0, v1, v2 = A[7]
     t21x, t21y = u1 - u0, v1 - v0
     t31x, t31y = u2 - u0, v2 - v0
     d1 = (x1 - x0, y1 - y0, z1 - z0)
     d2 = (x2 - x0, y2 - y0, z2 - z0)
     area = t21x * t31y - t21y * t31x
     os_ = [t31y * a - t21y * b for a, b in zip(d1, d2)]
+    nt31x = -t31x
+    ot_ = [nt31x * a + t21x * b for a, b in zip(d1, d2)]
     len_os = np.sqrt(os_[0] * os_[0] + os_[1] * os_[1] + os_[2] * os_[2])
+    len_ot = np.sqrt(ot_[0] * ot_[0] + ot_[1] * ot_[1] + ot_[2] * ot_[2])
     orient = area > 0
-    nz_area = np.abs(area) > _FLT_MIN
     abs_area = np.abs(area)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        sgn = np.where(orient, np.float32(1.0), np.float32(-1.0))
+    nz_area = abs_area > _FLT_MIN
+    sgn = np.where(orient, np.float32(1.0), np.float32(-1.0))
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         scale_s = np.where(nz_area & (len_os > _FLT_MIN), sgn / len_os, np.float32(0.0))
-        mag_s = np.where(nz_area, len_os / abs_area, np.float32(0.0))
-        # vOt's magnitude decides "group with any" too
-        ot_ = [-t31x * a + t21x * b for a, b in zip(d1, d2)]
-        len_ot = np.sqrt(ot_[0] * ot_[0] + ot_[1] * ot_[1] + ot_[2] * ot_[2])
-        mag_t = np.where(nz_area, len_ot / abs_area, np.float32(0.0))
         scale_t = np.where(nz_area & (len_ot > _FLT_MIN), sgn / len_ot, np.float32(0.0))
+        mag_s = len_os / abs_area
+        mag_t = len_ot / abs_area
     gwa = ~(nz_area & (np.abs(mag_s) > _FLT_MIN) & (np.abs(mag_t) > _FLT_MIN))
     vos = np.empty((3, len(area)), np.float32)
     vot = np.empty((3, len(area)), np.float32)
@@ -462,6 +456,19 @@ def _face_derivatives(pos, uvc) -> dict:
         np.multiply(scale_s, os_[c], out=vos[c])
         np.multiply(scale_t, ot_[c], out=vot[c])
     return dict(area=area, orient=orient, gwa=gwa, vos=vos, vot=vot)
+
+
+def _flat_uv(A: np.ndarray) -> np.ndarray:
+    """(mg,) bool, for the report: UV triangles whose area is zero up to the rounding of float32
+    coordinates, |2 area| <= 4 * 2^-23 * max|uv| * (|t21| + |t31|). (MikkTSpace itself only
+    treats an exactly zero area as degenerate; faces flat up to rounding keep a noisy frame.)"""
+    u, v = A[6], A[7]
+    t21x, t21y = u[1] - u[0], v[1] - v[0]
+    t31x, t31y = u[2] - u[0], v[2] - v[0]
+    area = np.abs(t21x * t31y - t21y * t31x)
+    big = np.maximum(np.abs(u).max(axis=0), np.abs(v).max(axis=0))
+    size = np.sqrt(t21x * t21x + t21y * t21y) + np.sqrt(t31x * t31x + t31y * t31y)
+    return ~(area > np.float32(4 * 2.0**-23) * big * size)
 
 
 def _project_normalize(v: np.ndarray, n: np.ndarray) -> np.ndarray:
@@ -476,23 +483,22 @@ def _project_normalize(v: np.ndarray, n: np.ndarray) -> np.ndarray:
     return p
 
 
-def _corner_angles(pos, nrm) -> np.ndarray:
-    """(M, 3) float32 angle at each corner between its two edges projected on the normal plane."""
-    # edge e_k runs from vertex k to vertex k+1
-    e = []
-    for a, b in ((0, 1), (1, 2), (2, 0)):
-        e.append([pos[b][c] - pos[a][c] for c in range(3)])
+def _corner_angles(A: np.ndarray) -> np.ndarray:
+    """(3, mg) float32 angle at each corner between its two edges projected on the normal plane."""
+    # edge e[k] runs from corner k to corner k+1; at corner k, v1 = -e[k-1] and v2 = e[k]
+    e = [[A[c, (k + 1) % 3] - A[c, k] for c in range(3)] for k in range(3)]
     ee = [e[k][0] * e[k][0] + e[k][1] * e[k][1] + e[k][2] * e[k][2] for k in range(3)]
-    out = np.empty((len(ee[0]), 3), np.float32)
+    out = np.empty((3, A.shape[2]), np.float32)
     for k in range(3):
         prev, this = e[(k + 2) % 3], e[k]
-        n0, n1, n2 = nrm[0][:, k], nrm[1][:, k], nrm[2][:, k]
-        a = n0 * prev[0] + n1 * prev[1] + n2 * prev[2]  # n . e_prev   (v1 = -e_prev)
-        b = n0 * this[0] + n1 * this[1] + n2 * this[2]  # n . e_this   (v2 = e_this)
-        dot = -(prev[0] * this[0] + prev[1] * this[1] + prev[2] * this[2]) + a * b
+        n0, n1, n2 = A[3, k], A[4, k], A[5, k]
+        a = n0 * prev[0] + n1 * prev[1] + n2 * prev[2]
+        b = n0 * this[0] + n1 * this[1] + n2 * this[2]
+        dot = a * b - (prev[0] * this[0] + prev[1] * this[1] + prev[2] * this[2])
         den = (ee[(k + 2) % 3] - a * a) * (ee[k] - b * b)
         with np.errstate(divide="ignore", invalid="ignore"):
-            cos = np.where(den > 0, dot / np.sqrt(den), np.float32(0.0))
+            cos = dot / np.sqrt(den)
+        cos[~(den > 0)] = 0.0  # a projected edge of length zero: the reference's cos = 0
         np.clip(cos, -1.0, 1.0, out=cos)
         # near 0 or 180 degrees the closed form loses the reference's exact 0 / pi: redo those
         # corners with the reference's own steps
@@ -505,70 +511,80 @@ def _corner_angles(pos, nrm) -> np.ndarray:
             p2 = _project_normalize(v2, n)
             exact = p1[:, 0] * p2[:, 0] + p1[:, 1] * p2[:, 1] + p1[:, 2] * p2[:, 2]
             cos[flat] = np.clip(exact, -1.0, 1.0)
-        out[:, k] = np.arccos(cos)
+        out[k] = np.arccos(cos)
     return out
 
 
-def _pair_edges(W: np.ndarray, nv: int) -> np.ndarray:
-    """Pair triangle edges like the reference; returns out_link (3M,) intp, -1 where unpaired.
+def _pair_edges(Wt: np.ndarray, nv: int) -> np.ndarray:
+    """Pair triangle edges like the reference; (3 * mg,) intp corner links, -1 where unpaired.
 
-    Edge ``3f + k`` runs from corner ``3f + k`` to the next corner of face f. Edges pair when
-    they join the same two welded vertices in opposite directions; on edges shared by more than
-    two triangles, the i-th edge running low->high pairs with the i-th running high->low, in
-    face order (what the reference's sort-and-claim loop produces). ``out_link[c]`` is the corner,
-    at the same vertex, of the triangle across corner c's outgoing edge.
+    ``Wt`` is (3, mg): the welded vertex of corner k of face f. Edge ``k * mg + f`` runs from
+    corner k of face f to its next corner. Edges pair when they join the same two welded
+    vertices in opposite directions; on edges shared by more than two triangles, the i-th edge
+    running high->low pairs with the i-th running low->high, in face order (what the
+    reference's sort-and-claim loop produces). Returns ``out_link``: for corner c, the corner at
+    the same vertex of the triangle across c's outgoing edge.
     """
-    mg = len(W)
+    mg = Wt.shape[1]
     ne = 3 * mg
-    out_link = np.full(ne, -1, np.intp)
-    if mg == 0:
-        return out_link
-    a = W.reshape(-1).astype(np.int64)
-    b = W[:, [1, 2, 0]].reshape(-1).astype(np.int64)
-    up = a < b  # direction: low -> high
-    lo = np.minimum(a, b)
-    hi = np.maximum(a, b)
-    key = lo * nv + hi
-    ebits = max(1, int(ne - 1).bit_length())
-    kbits = max(1, int(nv * nv * 2).bit_length())
-    eid = np.arange(ne, dtype=np.int64)
+    out = np.full(ne, -1, np.intp)
+    a = Wt.reshape(-1).astype(np.int64)
+    b = Wt[[1, 2, 0]].reshape(-1).astype(np.int64)
+    up = a < b
+    key = np.minimum(a, b)
+    key *= nv
+    key += np.maximum(a, b)
+    key <<= 1
+    key |= up  # undirected key, then the direction: high->low edges sort first
+    # ties are broken by face, then corner: the reference's order (edge ids are k-major)
+    fbits = max(1, int(mg - 1).bit_length())
+    ebits = fbits + 2
+    kbits = max(1, int(2 * nv * nv).bit_length())
     if kbits + ebits <= 63:
-        packed = ((key * 2 + up) << ebits) | eid
-        packed.sort()
-        order = packed & ((1 << ebits) - 1)
-        skey = packed >> (ebits + 1)
+        key <<= ebits
+        tie = np.arange(mg, dtype=np.int64) << 2
+        key |= np.concatenate([tie, tie | 1, tie | 2])
+        key.sort()
+        order = (key & 3) * mg + ((key >> 2) & ((1 << fbits) - 1))
+        key >>= ebits
     else:
-        order = np.lexsort((eid, up, key))
-        skey = key[order]
-    sup = up[order]
-    # runs of equal undirected key; inside a run the high->low edges come first, each in face order
-    start_flag = np.empty(ne, bool)
-    start_flag[0] = True
-    np.not_equal(skey[1:], skey[:-1], out=start_flag[1:])
-    starts = np.flatnonzero(start_flag)
-    sizes = np.diff(np.append(starts, ne))
-    n_down = np.add.reduceat((~sup).astype(np.int64), starts)
-    n_pair = np.minimum(n_down, sizes - n_down)
-    has = n_pair > 0
-    if not has.any():
-        return out_link
-    starts, n_down, n_pair = starts[has], n_down[has], n_pair[has]
-    # pair j-th down edge (starts + j) with j-th up edge (starts + n_down + j)
-    j = _ranges(n_pair)
-    pos_down = np.repeat(starts, n_pair) + j
-    pos_up = pos_down + np.repeat(n_down, n_pair)
-    ea = order[pos_down]
-    eb = order[pos_up]
-    # corner at the edge's start has it as outgoing edge; the partner's corner at that vertex is
-    # the end of the partner's edge (the next corner of its face)
-    out_link[ea] = _next_corner(eb)
-    out_link[eb] = _next_corner(ea)
-    return out_link
+        eid = np.arange(ne)
+        order = np.lexsort((eid // mg, eid % mg, key))
+        key = key[order]
+    sup = (key & 1).astype(bool)
+    key >>= 1
+    same = key[1:] == key[:-1]  # position i and i+1 share an undirected edge
+    if not same.any():
+        return out
+    before = np.r_[False, same[:-1]]
+    after = np.r_[same[1:], False]
+    # the common case: exactly two edges, one each way
+    i = np.flatnonzero(same & ~before & ~after & (sup[1:] != sup[:-1]))
+    ea, eb = order[i], order[i + 1]
+    many = same & (before | after)
+    if many.any():  # three or more edges on one pair of vertices
+        mark = np.zeros(ne, bool)
+        mark[:-1] |= many
+        mark[1:] |= many
+        pos = np.flatnonzero(mark)
+        k2, s2 = key[pos], sup[pos]
+        starts = np.flatnonzero(np.r_[True, k2[1:] != k2[:-1]])
+        sizes = np.diff(np.r_[starts, len(pos)])
+        n_down = np.add.reduceat((~s2).astype(np.int64), starts)
+        n_pair = np.minimum(n_down, sizes - n_down)
+        has = n_pair > 0
+        starts, n_down, n_pair = starts[has], n_down[has], n_pair[has]
+        j = np.repeat(starts, n_pair) + _ranges(n_pair)
+        ea = np.concatenate([ea, order[pos[j]]])
+        eb = np.concatenate([eb, order[pos[j + np.repeat(n_down, n_pair)]]])
+    out[ea] = _next_corner(eb, mg)
+    out[eb] = _next_corner(ea, mg)
+    return out
 
 
-def _next_corner(c: np.ndarray) -> np.ndarray:
-    r = c % 3
-    return c - r + (r + 1) % 3
+def _next_corner(c: np.ndarray, mg: int) -> np.ndarray:
+    """The next corner of the same face, corners numbered k * mg + f."""
+    return np.where(c >= 2 * mg, c - 2 * mg, c + mg)
 
 
 def _ranges(counts: np.ndarray) -> np.ndarray:
@@ -577,106 +593,119 @@ def _ranges(counts: np.ndarray) -> np.ndarray:
     total = int(counts.sum())
     if total == 0:
         return np.zeros(0, np.int64)
-    ends = np.cumsum(counts)
+    nzc = counts[counts > 0]
     out = np.ones(total, np.int64)
     out[0] = 0
-    nzc = counts[counts > 0]
-    nz_ends = ends[counts > 0]
-    out[nz_ends[:-1]] = 1 - nzc[:-1]
+    out[np.cumsum(nzc)[:-1]] = 1 - nzc[:-1]
     return np.cumsum(out)
 
 
-def _components(out_link: np.ndarray, keep: np.ndarray | None) -> tuple[np.ndarray, int]:
-    """Connected components of corners joined by ``out_link`` (where ``keep``)."""
-    from scipy.sparse import csr_matrix
-    from scipy.sparse.csgraph import connected_components
+def _chains(out: np.ndarray, fan: np.ndarray) -> np.ndarray:
+    """Label corners by the chain (path or cycle) of links they sit on.
 
-    n = len(out_link)
-    has = out_link >= 0
-    if keep is not None:
-        has &= keep
-    indptr = np.zeros(n + 1, np.int64)
-    np.cumsum(has, out=indptr[1:])
-    g = csr_matrix(
-        (np.ones(int(indptr[-1]), np.int8), out_link[has], indptr), shape=(n, n)
-    )
-    ncomp, labels = connected_components(g, directed=False)
-    return labels.astype(np.intp), int(ncomp)
+    Every corner has at most one outgoing and one incoming link and links never leave a welded
+    vertex, so the components are paths and cycles of at most ``fan`` corners (the corners at
+    that vertex). Pointer doubling: after ceil(log2(fan)) rounds a path corner points at the
+    path's last corner and a cycle corner has seen the whole cycle; the label is that last
+    corner, or the smallest corner id on the cycle. Both belong to the component, so labels of
+    different components differ.
+    """
+    n = len(out)
+    ids = np.arange(n)
+    end = out < 0
+    jump = np.where(end, ids, out)
+    low = ids.copy()
+    span = 1
+    kmax = int(fan.max()) if n else 0
+    active = None
+    while span < kmax:
+        if active is None and span >= 8:  # only the few big fans need more rounds
+            active = np.flatnonzero(fan > span)
+        if active is None:
+            np.minimum(low, low[jump], out=low)
+            jump = jump[jump]
+        else:
+            ja = jump[active]
+            low[active] = np.minimum(low[active], low[ja])
+            jump[active] = jump[ja]
+            active = active[fan[active] > 2 * span]
+        span *= 2
+    return np.where(end[jump], jump, low)
 
 
-def _link_keep(out_link, orient, active):
-    """Links between triangles of equal orientation (and both active)."""
-    c = np.flatnonzero(out_link >= 0)
-    fa = c // 3
-    fb = out_link[c] // 3
-    ok = orient[fa] == orient[fb]
+def _groups(out, orient, active, fan, mg):
+    """Groups: corners at one vertex joined by links between triangles of equal orientation.
+
+    Returns (labels (3, mg) intp in [0, G), roots (G,) the corner each group is named after).
+    """
+    c_or = np.tile(orient, 3)
+    has = out >= 0
+    tgt = np.where(has, out, 0)
+    keep = has & (c_or[tgt] == c_or)
     if active is not None:
-        ok &= active[fa] & active[fb]
-    keep = np.zeros(len(out_link), bool)
-    keep[c[ok]] = True
-    return keep
+        c_act = np.tile(active, 3)
+        keep &= c_act & c_act[tgt]
+    label = _chains(np.where(keep, out, -1), fan)
+    is_root = label == np.arange(len(label))
+    compact = np.cumsum(is_root) - 1
+    return compact[label].reshape(3, mg), np.flatnonzero(is_root)
 
 
-def _groups(out_link, orient, active):
-    return _components(out_link, _link_keep(out_link, orient, active))
+def _resolve_group_with_any(out, gwa, orient, fan, mg):
+    """Orientation each group-with-any triangle inherits, and which of them any group reaches.
 
-
-def _resolve_group_with_any(out_link, gwa, orient):
-    """Orientation that each group-with-any triangle inherits, and which of them any group reaches.
-
-    The reference lets the first group (in creation order: the group's first healthy corner) that
-    reaches such a triangle decide its orientation. A triangle that only groups of one orientation
-    can reach takes it directly; for the rest (touched by both kinds) the min-key rule is iterated
-    to a fixed point.
+    In the reference the first group (in creation order: by the group's first healthy corner)
+    that reaches such a triangle gives it its orientation. A triangle only groups of one
+    orientation can reach takes it directly; for the rest (reachable by both kinds) the
+    first-created adjacent group decides, iterated to a fixed point.
     """
     orient = orient.copy()
-    nc = len(out_link)
-    cface = np.arange(nc) // 3
-    c = np.flatnonzero(out_link >= 0)
-    fa, fb = c // 3, out_link[c] // 3
-    # potential reach: group-with-any triangles joined to everything
-    wild = gwa[fa] | gwa[fb] | (orient[fa] == orient[fb])
-    keep = np.zeros(nc, bool)
-    keep[c[wild]] = True
-    labels, ncomp = _components(out_link, keep)
+    nc = len(out)
+    cface = np.tile(np.arange(mg), 3)
     healthy = ~gwa[cface]
-    has_pos = np.zeros(ncomp, bool)
-    has_neg = np.zeros(ncomp, bool)
-    has_pos[labels[healthy & orient[cface]]] = True
-    has_neg[labels[healthy & ~orient[cface]]] = True
-    lab3 = labels.reshape(-1, 3)
-    pos = has_pos[lab3].any(axis=1) & gwa
-    neg = has_neg[lab3].any(axis=1) & gwa
+    c_or = np.tile(orient, 3)
+    has = out >= 0
+    tgt = np.where(has, out, 0)
+    # potential reach: group-with-any triangles are joined to everything
+    wild = has & (~healthy | ~healthy[tgt] | (c_or[tgt] == c_or))
+    label = _chains(np.where(wild, out, -1), fan)
+    has_pos = np.zeros(nc, bool)
+    has_neg = np.zeros(nc, bool)
+    has_pos[label[healthy & c_or]] = True
+    has_neg[label[healthy & ~c_or]] = True
+    lab3 = label.reshape(3, mg)
+    pos = has_pos[lab3].any(axis=0) & gwa
+    neg = has_neg[lab3].any(axis=0) & gwa
     orient[pos & ~neg] = True
     orient[neg & ~pos] = False
     active = ~gwa | pos | neg
-    amb = np.flatnonzero(pos & neg)
-    if len(amb) == 0:
+    amb = pos & neg
+    if not amb.any():
         return orient, active
-    # ambiguous: take the orientation of the adjacent group created first, until stable
-    amb_mask = np.zeros(len(gwa), bool)
-    amb_mask[amb] = True
-    both = np.concatenate([c, out_link[c]])
-    other = np.concatenate([out_link[c], c])
-    sel = amb_mask[both // 3] & active[other // 3]
-    cand_face, cand_corner = both[sel] // 3, other[sel]
-    ids = np.arange(nc)
+    # ambiguous triangles: take the orientation of the adjacent group created first
+    src = np.flatnonzero(has)
+    both = np.concatenate([src, out[src]])
+    other = np.concatenate([out[src], src])
+    sel = amb[cface[both]] & active[cface[other]]
+    cand_face, cand_corner = cface[both[sel]], other[sel]
+    # creation order of a group: its first healthy corner in the reference's (face, corner) order
+    rank = (np.arange(nc) % mg) * 3 + np.arange(nc) // mg
+    never = np.iinfo(np.int64).max
     for _ in range(_MAX_RESOLVE_PASSES):
-        labels, ncomp = _groups(out_link, orient, active)
-        key = np.full(ncomp, np.iinfo(np.int64).max, np.int64)
-        hc = ids[healthy]
-        key[labels[hc][::-1]] = hc[::-1]  # smallest healthy corner of each group
-        ck = key[labels[cand_corner]]
-        co = orient[cand_corner // 3]
-        valid = ck < np.iinfo(np.int64).max
+        lab, roots = _groups(out, orient, active, fan, mg)
+        labf = lab.reshape(-1)
+        key = np.full(len(roots), never, np.int64)
+        np.minimum.at(key, labf[healthy], rank[healthy])
+        ck = key[labf[cand_corner]]
+        valid = ck < never
         if not valid.any():
             break
-        cf, ck, co = cand_face[valid], ck[valid], co[valid]
+        cf, ck, co = cand_face[valid], ck[valid], orient[cface[cand_corner[valid]]]
         o = np.lexsort((ck, cf))
         cf, co = cf[o], co[o]
-        firsts = np.r_[True, cf[1:] != cf[:-1]]
+        first = np.r_[True, cf[1:] != cf[:-1]]
         new = orient.copy()
-        new[cf[firsts]] = co[firsts]
+        new[cf[first]] = co[first]
         if np.array_equal(new, orient):
             break
         orient = new
@@ -686,7 +715,7 @@ def _resolve_group_with_any(out_link, gwa, orient):
 def _all_default(m: int, degenerate: int) -> CornerFrames:
     stats = dict(
         faces=m, degenerate_triangles=degenerate, degenerate_uv_triangles=0,
-        mirrored_triangles=0, subgroup_corners=0,
+        mirrored_triangles=0, group_with_any_triangles=0, subgroup_corners=0,
     )
     return CornerFrames(
         np.zeros((m, 3), np.intp), _DEFAULT_TANGENT[None].copy(), np.float32([-1.0]), stats
