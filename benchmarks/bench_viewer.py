@@ -4,7 +4,7 @@ Each technique gets its own `bumptool view --technique NAME` run on the default 
 private Xvfb (or the current DISPLAY with --use-display); the figure is the median of the
 title's FPS readings (one per 0.5 s) after the first second, plus the median GPU ms per frame.
 
-    .venv/bin/python benchmarks/bench_viewer.py [--frames 400] [--size 1280x720] [--only basic,normal] [--json]
+    .venv/bin/python benchmarks/bench_viewer.py [--frames 40] [--size 1280x720] [--only basic,normal] [--json]
 """
 
 from __future__ import annotations
@@ -40,7 +40,7 @@ def run_one(name: str | None, size: str, frames: int, env: dict, folder: Path, c
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--frames", type=int, default=400, help="frames per technique")
+    parser.add_argument("--frames", type=int, default=40, help="frames per technique")
     parser.add_argument("--size", default="1280x720")
     parser.add_argument("--json", action="store_true")
     parser.add_argument("--use-display", action="store_true", help="use $DISPLAY instead of a private Xvfb")

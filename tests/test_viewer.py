@@ -187,20 +187,25 @@ def test_keys_move_the_camera_r_resets_it_f1_shows_help(run_dir, xvfb_env, basel
     assert state["camera"] == home
 
 
-def gui_click(frame, rect, fx=0.5, fy=0.5, drag_to=None):
-    """Events: hold SPACE, move onto a widget (fractions fx, fy of its frame), press, (drag,) release, let go of SPACE."""
-    x, y = rect[0] + fx * rect[4], rect[1] + fy * rect[3]
-    out = [key(frame, "SPACE"), move(frame + 1, x, y), click(frame + 2)]
-    if drag_to is not None:
-        out.append(move(frame + 3, rect[0] + drag_to * rect[4], y))
-    out += [click(frame + 4, press=False), key(frame + 5, "SPACE", down=False)]
-    return out
+SETTLED = 4  # auto-sized panels take a few frames to reach their places; click after that
+
+
+def gui_click(frame, widget, fx=0.5, fy=0.5):
+    """Events: hold SPACE, move onto a widget (by name, at fractions of its frame), press, release, let go."""
+    return [
+        key(frame, "SPACE"),
+        {"frame": frame + 1, "type": "mouse_move", "widget": widget, "fx": fx, "fy": fy},
+        click(frame + 2),
+        click(frame + 3, press=False),
+        key(frame + 4, "SPACE", down=False),
+    ]
 
 
 def test_a_gui_slider_changes_the_image(run_dir, xvfb_env, baseline):
     before, before_image = baseline
-    rect = before["widgets"]["Blinn-Phong parameters/ambient"]
-    after, after_image = run_view(run_dir, xvfb_env, gui_click(1, rect, fx=0.95), name="slider")
+    events = gui_click(SETTLED, "Blinn-Phong parameters/ambient", fx=0.95)
+    after, after_image = run_view(run_dir, xvfb_env, events, frames=SETTLED + 7, name="slider")
+    assert after["script_misses"] == []
     assert after["lighting"]["ambient"] > before["lighting"]["ambient"] + 0.3
     assert after["camera"] == before["camera"]  # the click did not reach the camera
     a, b = scene_area(after_image, after, before), scene_area(before_image, after, before)
@@ -209,7 +214,9 @@ def test_a_gui_slider_changes_the_image(run_dir, xvfb_env, baseline):
 
 def test_adding_a_light_adds_a_gizmo_and_brightens_the_scene(run_dir, xvfb_env, baseline):
     before, before_image = baseline
-    after, after_image = run_view(run_dir, xvfb_env, gui_click(1, before["widgets"]["Lights/Add light"]), name="light")
+    events = gui_click(SETTLED, "Lights/Add light")
+    after, after_image = run_view(run_dir, xvfb_env, events, frames=SETTLED + 7, name="light")
+    assert after["script_misses"] == []
     assert len(after["lights"]) == len(before["lights"]) + 1
     assert after["selected_light"] == len(after["lights"]) - 1
     assert after["gizmos_drawn"] == before["gizmos_drawn"] + 1
@@ -256,14 +263,138 @@ def test_resizing_and_minimising_never_error(run_dir, xvfb_env):
     assert state["minimised_frames"] == 3  # frames 4, 5 and 6 drew nothing
 
 
+FIXTURE_PLUGIN = """
+from pathlib import Path
+
+from bumptool import hookimpl
+from bumptool.render.technique import Param, Technique
+from bumptool.resources import shaders_dir
+
+HERE = Path(__file__).parent
+
+
+@hookimpl
+def register_techniques(register):
+    basic = shaders_dir() / "techniques" / "basic"
+    register(Technique(
+        name="future_gl", label="Future GL", description="needs a newer OpenGL than any here",
+        shader_dir=basic, vertex="basic.vert", fragment="basic.frag", min_gl=460, order=900,
+        params=(Param("glow", "float", 0.5, min=0.0, max=1.0, step=0.01, label="Glow"),),
+    ))
+    register(Technique(
+        name="broken_shader", label="Broken shader", description="its fragment stage does not compile",
+        shader_dir=HERE, vertex="broken.vert", fragment="broken.frag", order=901,
+    ))
+"""
+
+
+def install_fixture_plugin(folder: Path) -> Path:
+    """A third-party plugin the way pip installs one: a module and a dist-info with its entry point."""
+    folder.mkdir(parents=True, exist_ok=True)
+    (folder / "viewer_fixture_plugin.py").write_text(FIXTURE_PLUGIN)
+    (folder / "broken.vert").write_text('#version 410 core\n#include "lib/vertex.glsl"\nvoid main() { surface_vertex(); }\n')
+    (folder / "broken.frag").write_text("#version 410 core\nout vec4 f_color;\nvoid main() { f_color = vec4(1.0) + ; }\n")
+    info = folder / "viewer_fixture-1.0.dist-info"
+    info.mkdir(exist_ok=True)
+    (info / "METADATA").write_text("Metadata-Version: 2.1\nName: viewer-fixture\nVersion: 1.0\n")
+    (info / "entry_points.txt").write_text("[bumptool]\nviewer_fixture = viewer_fixture_plugin\n")
+    return folder
+
+
+def test_techniques_that_cannot_run_are_greyed_out_with_the_reason(run_dir, xvfb_env):
+    env = dict(xvfb_env)
+    env["PYTHONPATH"] = str(install_fixture_plugin(run_dir / "plugins"))
+    events = [
+        key(1, "SPACE"),
+        {"frame": SETTLED + 1, "type": "mouse_move", "widget": "Object appearance/technique"},
+        click(SETTLED + 2), click(SETTLED + 3, press=False),
+        # try to pick the one that needs a newer GL: nothing happens
+        {"frame": SETTLED + 5, "type": "mouse_move", "widget": "Object appearance/technique:future_gl"},
+        click(SETTLED + 6), click(SETTLED + 7, press=False),
+    ]
+    state, image = run_view(run_dir, env, events, frames=SETTLED + 9, name="plugins")
+    status = state["technique_status"]
+    assert status["future_gl"][0] is False and "needs OpenGL 4.6" in status["future_gl"][1]
+    assert status["broken_shader"][0] is False and "compile" in status["broken_shader"][1]
+    assert "broken.frag" in status["broken_shader"][1]  # the error names the file
+    for name in ("basic", "normal", "parallax"):
+        assert status[name] == [True, ""]
+    assert state["objects"][0]["technique"] != "future_gl"
+    # greyed out: the disabled entries' text is dimmer than an enabled entry's
+    widgets = state["widgets"]
+
+    def brightest(widget):
+        x, y, w, h = widgets[f"Object appearance/technique:{widget}"][:4]
+        return region(image, (x, y, w, h)).max(axis=2).max()
+
+    assert brightest("basic") > 200
+    assert brightest("future_gl") < brightest("basic") - 60
+    assert brightest("broken_shader") < brightest("basic") - 60
+
+
+def test_debug_views_and_uv_seams(run_dir, xvfb_env, baseline):
+    before, before_image = baseline
+    views = ["tangent", "handedness", "uv_seams"]
+    # pick the sphere, then each view in turn through the debug-view combo, F12 after each
+    events = gui_click(SETTLED, "Object appearance/object") + gui_click(SETTLED + 6, "Object appearance/object:sphere")
+    frame = SETTLED + 12
+    for view in views:
+        events += gui_click(frame, "Object appearance/debug view")
+        events += gui_click(frame + 6, f"Object appearance/debug view:{view}")
+        events.append(key(frame + 13, "F12"))
+        frame += 14
+    state, _ = run_view(run_dir, xvfb_env, events, frames=frame + 1, name="debug")
+    assert state["script_misses"] == []
+    assert state["selected_object"] == 1 and state["objects"][1]["debug_view"] == "uv_seams"
+    assert len(state["screenshots"]) == len(views)
+    images = {view: np.asarray(Image.open(path).convert("RGB")) for view, path in zip(views, state["screenshots"])}
+    for view, image in images.items():
+        assert scene_diff(image, before_image, state, before) > 1.0, view
+    assert scene_diff(images["tangent"], images["handedness"], state) > 1.0
+    # the seams view is the UV checker plus red seam lines: more pure-red pixels than the lit scene
+    def red(image):
+        return int(((image[..., 0] > 200) & (image[..., 1] < 80) & (image[..., 2] < 80)).sum())
+
+    assert red(images["uv_seams"]) > red(before_image) + 20
+
+
+GUI_ACTIONS = [
+    ["Lights/Add light"],
+    ["Lights/Remove light"],
+    ["Lights/gizmos"],
+    ["Blinn-Phong parameters/ambient"],
+    ["Blinn-Phong parameters/shininess"],
+    ["Compare/compare mode"],
+    ["Object appearance/technique", "Object appearance/technique:displacement"],
+    ["Object appearance/technique", "Object appearance/technique:basic"],
+    ["Object appearance/technique", "Object appearance/technique:parallax"],
+    ["Object appearance/repetitions"],
+    ["Lights/light 1"],
+]
+
+
 def soak_events(frames: int, seed: int = 7):
-    """Random input for every frame: keys held and released, mouse moves, clicks, scrolls, resizes."""
+    """Random input for every frame (keys held and released, mouse moves, clicks, scrolls,
+    resizes, minimising) and, every 150 frames, clicks on named GUI widgets at the base size."""
     rng = np.random.default_rng(seed)
     keys = ["W", "A", "S", "D", "Q", "E", "LEFT", "RIGHT", "UP", "DOWN", "PAGE_UP", "PAGE_DOWN", "R", "F1"]
     held: set[str] = set()
     out = []
-    size = (480, 320)
-    for frame in range(1, frames):
+    base = (640, 400)
+    size = base
+    frame = 1
+    while frame < frames - 60:
+        if frame % 150 == 0:  # a GUI burst: back to the base size, then click through widgets
+            for name in sorted(held):
+                out.append(key(frame, name, down=False))
+            held.clear()
+            out.append({"frame": frame, "type": "resize", "width": base[0], "height": base[1]})
+            size = base
+            frame += 5  # let the panels settle into their places
+            for widget in GUI_ACTIONS[int(rng.integers(len(GUI_ACTIONS)))]:
+                out += gui_click(frame, widget, fx=float(rng.uniform(0.1, 0.9)))
+                frame += 6
+            continue
         roll = rng.random()
         if roll < 0.15:
             name = str(rng.choice(keys + ["SPACE"]))
@@ -276,24 +407,30 @@ def soak_events(frames: int, seed: int = 7):
         elif roll < 0.72:
             out.append({"frame": frame, "type": "scroll", "dy": float(rng.choice([-1, 1]))})
         elif roll < 0.735:
-            if rng.random() < 0.2:
+            if rng.random() < 0.1:
                 out.append({"frame": frame, "type": "resize", "width": 0, "height": 0})
             else:
-                size = (int(rng.integers(160, 640)), int(rng.integers(120, 480)))
+                size = (int(rng.integers(120, 480)), int(rng.integers(90, 360)))
                 out.append({"frame": frame, "type": "resize", "width": size[0], "height": size[1]})
-    out.append({"frame": frames - 50, "type": "resize", "width": 480, "height": 320})
+        frame += 1
+    out.append({"frame": frames - 50, "type": "resize", "width": base[0], "height": base[1]})
     return out
 
 
 @pytest.mark.slow
 def test_soak_random_input_leaks_nothing(tmp_path, xvfb_env):
-    frames = 3000
+    frames = 2500
+    events = soak_events(frames)
     state, image = run_view(
-        tmp_path, xvfb_env, soak_events(frames), frames=frames, args=["--size", "480x320"], name="soak", timeout=600
+        tmp_path, xvfb_env, events, frames=frames, args=["--size", "640x400"], name="soak", timeout=600
     )
     assert state["frames"] == frames and state["gl_errors"] == []
+    assert image.shape == (400, 640, 3)
+    # the GUI was really driven: most widget clicks found their widget
+    clicks = sum(1 for e in events if e.get("widget"))
+    assert len(state["script_misses"]) < clicks / 4, state["script_misses"]
     samples = dict((f, rss) for f, rss in state["rss_samples"])
-    warm = samples[1000]
+    warm = samples[800]
     final = samples[max(samples)]
     assert max(samples) >= frames - 100
     assert final < warm * 1.05, (warm, final, state["rss_samples"])

@@ -107,3 +107,32 @@ def test_light_step_is_camera_relative_and_horizontal():
     np.testing.assert_allclose(light_step(camera, 1.0, 0.0, 0.0, 2.0), [2.0, 0.0, 0.0], atol=1e-12)
     np.testing.assert_allclose(light_step(camera, 0.0, 1.0, 0.0, 2.0), [0.0, 0.0, -2.0], atol=1e-12)
     np.testing.assert_allclose(light_step(camera, 0.0, 0.0, -1.0, 2.0), [0.0, -2.0, 0.0], atol=1e-12)
+
+
+def test_uv_seams_of_a_split_quad():
+    from bumptool.viewer.seams import uv_seam_edges
+
+    positions = np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0], [0, 0, 0], [1, 1, 0]], float)
+    faces = np.array([[0, 1, 2], [4, 2, 3]])  # vertices 4 and 2 repeat 0 and 2's positions
+    uvs = np.array([[0, 0], [1, 0], [1, 1], [0, 1], [0, 0], [1, 1]], float)
+    assert uv_seam_edges(positions, faces, uvs).shape == (0, 2, 3)  # same UVs: no seam
+    split = uvs.copy()
+    split[4] = [0.5, 0.0]  # the second triangle maps the shared corner elsewhere
+    faces_split = np.array([[0, 1, 2], [4, 5, 3]])
+    edges = uv_seam_edges(positions, faces_split, split)
+    assert edges.shape == (1, 2, 3)
+    assert {tuple(p) for p in edges[0]} == {(0.0, 0.0, 0.0), (1.0, 1.0, 0.0)}
+
+
+def test_uv_seams_of_the_uv_sphere_are_its_meridian_and_poles():
+    from bumptool.preprocess.primitives import uv_sphere
+    from bumptool.viewer.seams import uv_seam_edges
+
+    mesh = uv_sphere(rings=8, segments=16)
+    edges = uv_seam_edges(mesh.positions, mesh.faces, mesh.uvs)
+    at_pole = (np.abs(np.abs(edges[:, :, 1]) - 1.0) < 1e-6).any(axis=1)
+    assert at_pole.sum() == 2 * 16  # every pole triangle has its own pole UV
+    meridian = edges[~at_pole]
+    assert len(meridian) == 8 - 2  # the u = 0 / u = 1 cut, one edge per ring gap
+    np.testing.assert_allclose(meridian[:, :, 0], 0.0, atol=1e-6)
+    assert (meridian[:, :, 2] < 0).all()

@@ -104,6 +104,7 @@ class Viewer:
         self.screenshot_requests: list[Path | None] = []
         self.screenshots_written: list[str] = []
         self.gl_errors: list[dict] = []
+        self.script_misses: list[dict] = []
         self.rss_samples: list[tuple[int, int]] = []
         self.fps = 0.0
         self.fps_history: list[float] = []
@@ -165,6 +166,13 @@ class Viewer:
         """Feed one scripted event through the same handlers the glfw callbacks call."""
         if event.type in ("key_down", "key_up"):
             self.on_key(event.key, ev.PRESS if event.press else ev.RELEASE, 0)
+        elif event.type == "mouse_move" and event.widget:
+            rect = self.widget_rects.get(event.widget)
+            if rect is None:
+                self.script_misses.append({"frame": self.frame_index, "widget": event.widget})
+                del self.script_misses[:-50]
+                return
+            self.on_cursor_pos(rect[0] + event.x * rect[4], rect[1] + event.y * rect[3])
         elif event.type == "mouse_move":
             self.on_cursor_pos(event.x, event.y)
         elif event.type == "mouse_button":
@@ -497,6 +505,7 @@ class Viewer:
             "screenshots": list(self.screenshots_written),
             "minimised_frames": self.minimised_frames,
             "gl_errors": list(self.gl_errors),
+            "script_misses": list(self.script_misses),
             "rss_samples": [list(s) for s in self.rss_samples],
             **self.scene.state(),
             **self.gui.state(),

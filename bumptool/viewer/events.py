@@ -7,12 +7,17 @@ callbacks call::
     {"frame": 10, "type": "key_down", "key": "SPACE"}
     {"frame": 12, "type": "key_up", "key": "SPACE"}
     {"frame": 11, "type": "mouse_move", "x": 400, "y": 300}          # window pixels
+    {"frame": 11, "type": "mouse_move", "widget": "Lights/Add light"}  # onto a GUI widget
     {"frame": 12, "type": "mouse_button", "button": "left", "action": "press"}   # or "release"
     {"frame": 13, "type": "scroll", "dy": 1}                           # "dx" too, default 0
     {"frame": 14, "type": "resize", "width": 640, "height": 360}       # 0 x 0 = minimise
     {"frame": 15, "type": "char", "char": "a"}                         # text input for the GUI
 
 Key names are GLFW's without the ``KEY_`` prefix (W, SPACE, F12, ESCAPE, LEFT, PAGE_UP, ...).
+A ``mouse_move`` may name a widget ("panel/label", as ``--dump-state`` lists them under
+``widgets``) instead of x/y: the pointer goes to the widget as laid out in the previous frame,
+at fractions ``fx``, ``fy`` (default 0.5) of its frame (a slider's track, without the label); an
+unknown widget skips the event (counted in the state's ``script_misses``).
 Blank lines and lines starting with ``#`` are skipped. This module is pure Python (no glfw, no GL).
 """
 
@@ -77,6 +82,7 @@ class InputEvent:
     x: float = 0.0
     y: float = 0.0
     char: str = ""
+    widget: str = ""
 
 
 @dataclass
@@ -130,6 +136,14 @@ def parse_event(obj: object, where: str = "event") -> InputEvent:
             raise ValueError(f"{where}: unknown key {name!r} (GLFW names without KEY_)") from None
         return InputEvent(frame, kind, key=code, press=kind == "key_down")
     if kind == "mouse_move":
+        widget = obj.get("widget")
+        if widget is not None:
+            if not isinstance(widget, str) or "/" not in widget:
+                raise ValueError(f"{where}: 'widget' must be \"panel/label\" as --dump-state lists it")
+            fx, fy = _number(obj, "fx", where, 0.5), _number(obj, "fy", where, 0.5)
+            if not (0.0 <= fx <= 1.0 and 0.0 <= fy <= 1.0):
+                raise ValueError(f"{where}: 'fx' and 'fy' must lie in [0, 1]")
+            return InputEvent(frame, kind, x=fx, y=fy, widget=widget)
         return InputEvent(frame, kind, x=_number(obj, "x", where), y=_number(obj, "y", where))
     if kind == "mouse_button":
         button = obj.get("button", "left")

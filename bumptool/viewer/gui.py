@@ -159,7 +159,7 @@ class Gui:
 
         chosen = None
         preview = self.scene.technique_label(current)
-        if imgui.begin_combo(label, preview):
+        if imgui.begin_combo(label, preview, imgui.ComboFlags_.height_largest):
             for name in self.scene.technique_names():
                 ok, reason = self.scene.technique_status(name)
                 flags = 0 if ok else imgui.SelectableFlags_.disabled
@@ -185,10 +185,14 @@ class Gui:
             else:
                 self.selected_object = min(self.selected_object, len(objects) - 1)
                 imgui.push_item_width(170)
-                changed, index = imgui.combo("object", self.selected_object, objects)
+                if imgui.begin_combo("object", objects[self.selected_object], imgui.ComboFlags_.height_largest):
+                    for i, name in enumerate(objects):
+                        clicked, _ = imgui.selectable(f"{name}##object{i}", i == self.selected_object)
+                        self._track(APPEARANCE, f"object:{name}")
+                        if clicked:
+                            self.selected_object = i
+                    imgui.end_combo()
                 self._track(APPEARANCE, "object")
-                if changed:
-                    self.selected_object = index
                 self._object_widgets(self.selected_object)
                 imgui.pop_item_width()
         self._end(APPEARANCE)
@@ -206,12 +210,14 @@ class Gui:
         ok, reason = scene.technique_status(obj["technique"])
         if not ok:
             imgui.text_colored(imgui.ImVec4(1.0, 0.45, 0.35, 1.0), f"cannot run: {reason}")
-        views = scene.debug_views(index)
-        current = views.index(obj["debug_view"]) if obj["debug_view"] in views else 0
-        changed, current = imgui.combo("debug view", current, views)
+        if imgui.begin_combo("debug view", obj["debug_view"], imgui.ComboFlags_.height_largest):
+            for view in scene.debug_views(index):
+                clicked, _ = imgui.selectable(view, view == obj["debug_view"])
+                self._track(APPEARANCE, f"debug view:{view}")
+                if clicked:
+                    scene.set_debug_view(index, view)
+            imgui.end_combo()
         self._track(APPEARANCE, "debug view")
-        if changed:
-            scene.set_debug_view(index, views[current])
         imgui.separator_text("textures")
         sets = ["(none)"] + scene.texture_sets()
         current = sets.index(obj["texture_set"]) if obj["texture_set"] in sets else 0

@@ -62,6 +62,7 @@ class SceneView:
         self.last_techniques: list[str | None] = []
         self.gizmos_drawn = 0
         self.last_size = (0, 0)
+        self._status: dict[str, tuple[bool, str]] = {}
 
     def _home_camera(self, aspect: float, lo, hi):
         from bumptool.render.camera import as_camera
@@ -148,7 +149,10 @@ class SceneView:
         """(usable, reason) — GL version too low or shaders failed to compile; compiled on first ask."""
         if name not in self.registry:
             return False, "not registered (its plugin failed to load)"
-        return self.renderer.technique_status(name)
+        status = self._status.get(name)
+        if status is None:
+            status = self._status[name] = self.renderer.technique_status(name)
+        return status
 
     def runnable_techniques(self) -> list[str]:
         return [name for name in self.technique_names() if self.technique_status(name)[0]]
@@ -407,8 +411,10 @@ class SceneView:
             "viewports": self.viewport_stats(),
             "notices": list(self.notices),
             "techniques": {
-                name: {"label": self.technique_label(name)} for name in self.technique_names()
+                name: {"label": self.technique_label(name), "checked": name in self._status}
+                for name in self.technique_names()
             },
+            "technique_status": {name: list(status) for name, status in self._status.items()},
         }
 
     def release(self) -> None:
