@@ -74,7 +74,13 @@ def check_unwrap_result(positions, faces, result):
     return vmapping, out_faces, uvs, charts
 
 
-def test_raw_xatlas_segfaults_on_the_82k_icosphere():
+def _no_core_dump() -> None:
+    import resource
+
+    resource.setrlimit(resource.RLIMIT_CORE, (0, 0))
+
+
+def test_raw_xatlas_segfaults_on_the_82k_icosphere(tmp_path):
     """The bug the worker process exists for (jpcy/xatlas#146), reproduced in a subprocess."""
     code = textwrap.dedent(
         """
@@ -84,7 +90,8 @@ def test_raw_xatlas_segfaults_on_the_82k_icosphere():
         print("finished")
         """
     )
-    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
+    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300,
+                            cwd=tmp_path, preexec_fn=_no_core_dump)
     if result.returncode == 0:
         pytest.skip("this xatlas build no longer crashes on the 82k icosphere")
     assert result.returncode == -signal.SIGSEGV, (result.returncode, result.stderr[-500:])
