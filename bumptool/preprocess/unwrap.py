@@ -10,11 +10,12 @@ breaks the packer. Two measures keep bumptool safe and make such meshes unwrap:
    face normals: each face goes to the nearest of the 26 directions of a cube's faces, edges and
    corners (after smoothing the normals over neighbours within 30°, so noise makes fewer
    islands and hard creases stay put). Within one class any two normals are at most about 55°
-   apart (each class lies within 28° of its direction), so whichever face's plane xatlas projects a "planar" chart onto, no face of the piece
-   folds over (with the six cube-map classes, normals 109° apart share a piece and about 1 % of
-   the 82k icosphere's UV triangles came out flipped). Each piece is added to xatlas as its own
-   mesh, so xatlas cannot weld the cut back together; the 82k icosphere then unwraps in about
-   half a second.
+   apart (each class lies within 28° of its direction), so whichever face's plane xatlas
+   projects a "planar" chart onto, no face of the piece folds over (with the six cube-map
+   classes, normals 109° apart share a piece and 1.3 % of the 82k icosphere's UV triangles
+   came out flipped). Each piece is added to xatlas as its own
+   mesh, so xatlas cannot weld the cut back together; xatlas then charts and packs the 82k
+   icosphere in about 0.4 s (about 1 s for the whole ``unwrap`` call, worker start included).
 2. xatlas runs in a worker process (``bumptool.preprocess._xatlas_worker``), batch by batch. A
    crash (signal) or a batch that runs past the timeout only ends the worker: that batch is cut
    finer (level 1: the normal classes on open components too; level 2: also pieces of at most
