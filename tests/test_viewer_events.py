@@ -136,3 +136,39 @@ def test_uv_seams_of_the_uv_sphere_are_its_meridian_and_poles():
     assert len(meridian) == 8 - 2  # the u = 0 / u = 1 cut, one edge per ring gap
     np.testing.assert_allclose(meridian[:, :, 0], 0.0, atol=1e-6)
     assert (meridian[:, :, 2] < 0).all()
+
+
+@pytest.mark.parametrize("count, cols, rows", [(2, 2, 1), (3, 3, 1), (4, 2, 2), (5, 3, 2), (6, 3, 2)])
+def test_compare_grid_tiles_the_window(count, cols, rows):
+    from bumptool.viewer.gui import compare_grid
+
+    cells = compare_grid(count, 1279, 719)
+    assert len(cells) == count
+    assert len({c[0] for c in cells}) == cols and len({c[1] for c in cells}) == rows
+    first = cells[0]
+    assert first[0] == 0 and first[1] + first[3] == 719  # the first cell is the top-left one
+    covered = np.zeros((719, 1279), int)
+    for x, y, w, h in cells:
+        assert abs(w - 1279 / cols) <= 1 and abs(h - 719 / rows) <= 1
+        covered[y : y + h, x : x + w] += 1
+    assert covered.max() == 1  # no overlap
+    if count == cols * rows:
+        assert covered.min() == 1  # and no gap when the grid is full
+
+
+def test_param_helpers_group_and_clamp():
+    from bumptool.render.technique import Param
+    from bumptool.viewer.widgets import clamp_value, grouped
+
+    params = [
+        Param("a", "float", 0.5, min=0.0, max=1.0, group="Relief"),
+        Param("b", "int", 3, min=1, max=8),
+        Param("c", "bool", True, group="Relief"),
+        Param("d", "choice", "x", choices=("x", "y"), group="Other"),
+    ]
+    groups = grouped(params)
+    assert [g for g, _ in groups] == ["", "Relief", "Other"]
+    assert [p.name for p in groups[1][1]] == ["a", "c"]
+    assert clamp_value(params[0], 7.0) == 1.0 and clamp_value(params[0], -1.0) == 0.0
+    assert clamp_value(params[1], 9.6) == 8 and isinstance(clamp_value(params[1], 2.4), int)
+    assert clamp_value(params[2], False) is False

@@ -352,6 +352,7 @@ class Viewer:
         dt = self._dt()
         start = time.perf_counter()
         self._apply_held_keys(dt)
+        self.scene.begin_frame()
         last = self.should_close or (
             self.options.exit_after is not None and self.frame_index + 1 >= self.options.exit_after
         )

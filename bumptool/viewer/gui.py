@@ -24,6 +24,7 @@ PANELS = (BLINN_PHONG, APPEARANCE, LIGHTS)
 
 MIN_VIEWPORTS, MAX_VIEWPORTS = 2, 6
 PANEL_WIDTH = 330
+APPEARANCE_WIDTH = 380  # room for the longer labels of technique parameters
 
 
 def compare_grid(count: int, width: int, height: int) -> list[tuple[int, int, int, int]]:
@@ -117,7 +118,7 @@ class Gui:
     def draw(self) -> None:
         width, height = self.viewer.window_size
         rects = self.viewer.last_panel_rects
-        right = max(8, width - PANEL_WIDTH - 8)
+        right = max(8, width - APPEARANCE_WIDTH - 8)
 
         def below(name: str, default: float) -> float:
             rect = rects.get(name)
@@ -129,7 +130,9 @@ class Gui:
         self._lights_panel((8, below(BLINN_PHONG, 220)))
         self._appearance_panel((right, 8))
         self._compare_panel((max(8, width - 8), max(8, height - 8)))
-        self._stats_overlay((width / 2, 8), max(200.0, width - 2 * (PANEL_WIDTH + 24)))
+        self._stats_overlay(
+            ((PANEL_WIDTH + 8 + right) / 2, 8), max(200.0, right - PANEL_WIDTH - 32)
+        )
         if self.viewer.show_help:
             self._help_window(width, height)
         self._viewport_labels()
@@ -163,7 +166,8 @@ class Gui:
             for name in self.scene.technique_names():
                 ok, reason = self.scene.technique_status(name)
                 flags = 0 if ok else imgui.SelectableFlags_.disabled
-                text = self.scene.technique_label(name) + ("" if ok else f"  ({reason})")
+                short = " ".join(reason.splitlines()[:2])
+                text = self.scene.technique_label(name) + ("" if ok else f"  ({short})")
                 clicked, _ = imgui.selectable(f"{text}##{name}", name == current, flags)
                 self._track(panel, f"{track_key}:{name}")
                 if not ok:
@@ -178,13 +182,13 @@ class Gui:
         from imgui_bundle import imgui
 
         scene = self.scene
-        if self._begin(APPEARANCE, pos, PANEL_WIDTH):
+        if self._begin(APPEARANCE, pos, APPEARANCE_WIDTH):
             objects = scene.object_names()
             if not objects:
                 imgui.text("(no objects)")
             else:
                 self.selected_object = min(self.selected_object, len(objects) - 1)
-                imgui.push_item_width(170)
+                imgui.push_item_width(185)
                 if imgui.begin_combo("object", objects[self.selected_object], imgui.ComboFlags_.height_largest):
                     for i, name in enumerate(objects):
                         clicked, _ = imgui.selectable(f"{name}##object{i}", i == self.selected_object)

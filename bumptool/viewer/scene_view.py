@@ -63,6 +63,7 @@ class SceneView:
         self.gizmos_drawn = 0
         self.last_size = (0, 0)
         self._status: dict[str, tuple[bool, str]] = {}
+        self._matrices: dict[tuple[int, int], Any] = {}
 
     def _home_camera(self, aspect: float, lo, hi):
         from bumptool.render.camera import as_camera
@@ -321,7 +322,7 @@ class SceneView:
         x, y, w, h = rect
         if w <= 0 or h <= 0:
             return
-        view, projection, _ = self.renderer.camera_matrices(self.scene, self.camera, w / h)
+        view, projection, _ = self.matrices(w, h)
         for index in sorted(self.seams):
             if index >= len(self.scene.objects) or not self.scene.objects[index].visible:
                 continue
@@ -331,11 +332,22 @@ class SceneView:
                 self.renderer.assets.mesh_key(obj), mesh, obj.transform.matrix(), view, projection, rect
             )
 
+    def begin_frame(self) -> None:
+        """Forget the cached camera matrices (the camera may have moved since the last frame)."""
+        self._matrices.clear()
+
+    def matrices(self, width: int, height: int):
+        """The renderer's (view, projection, eye) for a viewport of this size, cached within a frame."""
+        key = (int(width), int(height))
+        if key not in self._matrices:
+            self._matrices[key] = self.renderer.camera_matrices(self.scene, self.camera, width / height)
+        return self._matrices[key]
+
     def project(self, point, width: int, height: int) -> tuple[float, float, float] | None:
-        """Window pixel (x, y from the top-left) and depth of a world point in the full view; None behind the camera."""
+        """Pixel (x, y from the top-left of a width x height viewport) and NDC depth of a world point; None behind the camera."""
         if width <= 0 or height <= 0:
             return None
-        view, projection, _ = self.renderer.camera_matrices(self.scene, self.camera, width / height)
+        view, projection, _ = self.matrices(width, height)
         clip = projection.astype(float) @ view.astype(float) @ np.array([*point, 1.0])
         if clip[3] <= 1e-9:
             return None
