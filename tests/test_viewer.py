@@ -44,6 +44,10 @@ def move(frame, x, y):
     return {"frame": frame, "type": "mouse_move", "x": x, "y": y}
 
 
+def scroll(frame, dy):
+    return {"frame": frame, "type": "scroll", "dy": dy}
+
+
 def click(frame, button="left", press=True):
     return {"frame": frame, "type": "mouse_button", "button": button, "action": "press" if press else "release"}
 
@@ -87,7 +91,8 @@ def baseline(run_dir, xvfb_env):
 def gui_run(run_dir, xvfb_env):
     """SPACE held from frame 1 (released at 6, held again at 7), the mouse moved in GUI_mode, F12."""
     events = [
-        key(1, "SPACE"), move(2, 480, 300), move(3, 560, 360), key(4, "F12"),
+        key(1, "SPACE"), move(2, 480, 300), move(3, 560, 360), key(4, "F12"), scroll(4, 3),
+        key(5, "W"), key(6, "W", down=False),
         key(6, "SPACE", down=False), key(7, "SPACE"),
     ]
     return run_view(run_dir, xvfb_env, events, frames=9, name="gui")
@@ -152,11 +157,14 @@ def test_holding_space_switches_mode(gui_run):
 
 def test_mouse_turns_the_camera_in_move_mode_only(run_dir, xvfb_env, baseline, gui_run):
     still, still_image = baseline
-    turned, turned_image = run_view(run_dir, xvfb_env, [move(2, 480, 300), move(3, 640, 360)], name="turned")
+    turned, turned_image = run_view(
+        run_dir, xvfb_env, [move(2, 480, 300), move(3, 640, 360), scroll(4, 2)], name="turned"
+    )
     gui_state, gui_image = gui_run
     assert turned["camera"]["yaw"] != pytest.approx(still["camera"]["yaw"])
     assert turned["camera"]["pitch"] < still["camera"]["pitch"]  # mouse down looks down
-    assert gui_state["camera"] == still["camera"]
+    assert turned["camera"]["fov"] < still["camera"]["fov"]  # the wheel zooms in move_mode
+    assert gui_state["camera"] == still["camera"]  # GUI_mode: no turn, no zoom, no W
     states = (still, turned, gui_state)
     moved = scene_diff(turned_image, still_image, *states)
     unmoved = scene_diff(gui_image, still_image, *states)
