@@ -459,11 +459,15 @@ def test_tiffs_beyond_pillow_are_read_with_tifffile(tmp_path):
     [((5, 7), np.uint8), ((33, 17, 3), np.uint8), ((40, 21, 4), np.uint8), ((1, 1, 3), np.uint8),
      ((19, 23), np.uint16), ((37, 29, 3), np.uint16), ((13, 8, 4), np.uint16), ((1, 1, 4), np.uint16)],
 )
-def test_png_round_trip(shape, dtype):
+@pytest.mark.parametrize("compressor", ["zlib", "isal"])
+def test_png_round_trip(shape, dtype, compressor):
+    if compressor == "isal":
+        pytest.importorskip("isal")
     rng = np.random.default_rng(sum(shape))
     array = rng.integers(0, np.iinfo(dtype).max + 1, size=shape, dtype=dtype)
     array[: shape[0] // 2] //= 16  # some smooth, compressible rows too
-    data = imageio.encode_png(array, band_bytes=100)  # many bands: exercises the stitching
+    # many bands: exercises the stitching of separately deflated pieces
+    data = imageio.encode_png(array, band_bytes=100, compressor=compressor)
     decoded, info = read_png_pypng(data)
     assert info["bitdepth"] == 8 * np.dtype(dtype).itemsize
     np.testing.assert_array_equal(decoded.reshape(shape), array)
@@ -493,10 +497,23 @@ def test_png_writer_threads_and_settings_give_the_same_pixels():
     one = imageio.encode_png(array, threads=1, band_bytes=4096)
     two = imageio.encode_png(array, threads=2, band_bytes=4096)
     assert one == two  # deterministic regardless of thread count
-    best = imageio.encode_png(array, level=9, strategy=zlib.Z_DEFAULT_STRATEGY)
-    for data in (one, best):
+    best = imageio.encode_png(array, compressor="zlib", level=9, strategy=zlib.Z_DEFAULT_STRATEGY)
+    fast = imageio.encode_png(array, compressor="zlib", threads=2, band_bytes=4096)
+    for data in (one, best, fast):
         with Image.open(io.BytesIO(data)) as image:
             np.testing.assert_array_equal(np.asarray(image), array)
+
+
+def test_deflate_backend_choice():
+    try:
+        import isal  # noqa: F401
+        expected = "isal"
+    except ImportError:
+        expected = "zlib"
+    assert imageio.deflate_backend() == expected
+    assert imageio.deflate_backend("zlib") == "zlib"
+    with pytest.raises(ValueError):
+        imageio.deflate_backend("brotli")
 
 
 def test_adler32_combine_matches_zlib():

@@ -6,16 +6,19 @@ refuses oversized headers before any pixel memory is allocated, and with one-lin
 
 Writing uses a small PNG encoder in this module, because Pillow cannot write 16-bit RGB/RGBA PNGs
 and its default settings (zlib level 6, adaptive filtering) are slow: several seconds for one
-4096x4096 RGB image on a 2-core machine, against well under half a second here. The encoder is numpy + the standard library's ``zlib``:
+4096x4096 RGB image on a 2-core machine, against well under half a second here. The encoder:
 
 * every row uses PNG filter type 2 ("Up": each byte minus the byte above it), computed with one
   vectorised subtraction;
-* the filtered rows are cut into bands that are compressed in parallel threads (``zlib`` releases
-  the GIL) as raw deflate with strategy ``Z_RLE`` (``deflate_rle``: run-length matches only, about
-  as fast as Huffman-only coding, yet flat areas still shrink to almost nothing);
-* each band but the last ends with ``Z_SYNC_FLUSH`` (byte-aligned, no final-block bit), so the
+* the filtered rows are cut into bands (about 1 MiB each) deflated in parallel threads (both
+  back ends release the GIL), with ISA-L level 1 through python-isal when it is installed
+  (about 5x faster than zlib here, files ~10 % larger) or else the standard library's zlib at
+  level 1 with strategy ``Z_RLE`` (run-length matches only: as fast as Huffman-only coding,
+  yet flat areas still shrink to almost nothing);
+* each band but the last ends with a sync flush (byte-aligned, no final-block bit), so the
   bands concatenate into one valid zlib stream; their Adler-32 checksums are combined
-  arithmetically (``adler32_combine``) and the stream is written as one IDAT chunk per band.
+  arithmetically (:func:`adler32_combine`) and each band is its own IDAT chunk (CRC computed
+  in the worker).
 
 Files are written through :func:`bumptool.fileio.atomic_output`, so a failed or interrupted write
 never leaves a partial file at the target path.
@@ -470,12 +473,52 @@ def _raw_rows(rows: np.ndarray) -> np.ndarray:
     return np.ascontiguousarray(rows).view(np.uint8).reshape(n, -1)
 
 
+def deflate_backend(compressor: str = "auto") -> str:
+    """The deflate implementation :func:`write_png` uses: ``"isal"`` (python-isal's ISA-L,
+    levels 0-3, ~5x faster than zlib at level 1 here) when ``compressor`` is ``"auto"`` and
+    isal is installed, else ``"zlib"`` (the standard library)."""
+    if compressor not in ("auto", "isal", "zlib"):
+        raise ValueError(f"compressor must be auto, isal or zlib, not {compressor!r}")
+    if compressor == "zlib":
+        return "zlib"
+    try:
+        from isal import isal_zlib  # noqa: F401
+    except ImportError:
+        if compressor == "isal":
+            raise
+        return "zlib"
+    return "isal"
+
+
+def _deflater(backend: str, level: int | None, strategy: int | None):
+    """A function(bytes, last) -> raw deflate bytes ending in a sync flush (or the final block)."""
+    if backend == "isal":
+        from isal import isal_zlib
+
+        chosen = 1 if level is None else level
+
+        def deflate(data, last: bool) -> bytes:
+            compressor = isal_zlib.compressobj(chosen, isal_zlib.DEFLATED, -15)
+            return compressor.compress(data) + compressor.flush(
+                isal_zlib.Z_FINISH if last else isal_zlib.Z_SYNC_FLUSH)
+    else:
+        chosen = 1 if level is None else level
+        plan = zlib.Z_RLE if strategy is None else strategy
+
+        def deflate(data, last: bool) -> bytes:
+            compressor = zlib.compressobj(chosen, zlib.DEFLATED, -15, 9, plan)
+            return compressor.compress(data) + compressor.flush(
+                zlib.Z_FINISH if last else zlib.Z_SYNC_FLUSH)
+    return deflate
+
+
 def _compress_band(
-    rows: np.ndarray, previous: np.ndarray | None, last: bool, level: int, strategy: int
+    rows: np.ndarray, previous: np.ndarray | None, last: bool, deflate
 ) -> tuple[bytes, int, int]:
     """Up-filter ``rows`` (given the raw row above them, or None) and deflate them.
 
-    Returns (raw deflate bytes, adler32 of the filtered bytes, their length).
+    Returns (the IDAT chunk holding the raw deflate bytes, adler32 of the filtered bytes, their
+    length); the chunk's CRC is computed here, in the worker thread.
     """
     raw = _raw_rows(rows)
     n, stride = raw.shape
@@ -487,9 +530,7 @@ def _compress_band(
         np.subtract(raw[0], _raw_rows(previous[None])[0], out=filtered[0, 1:])
     np.subtract(raw[1:], raw[:-1], out=filtered[1:, 1:])
     data = filtered.data
-    compressor = zlib.compressobj(level, zlib.DEFLATED, -15, 9, strategy)
-    body = compressor.compress(data) + compressor.flush(zlib.Z_FINISH if last else zlib.Z_SYNC_FLUSH)
-    return body, zlib.adler32(data), filtered.nbytes
+    return _chunk(b"IDAT", deflate(data, last)), zlib.adler32(data), filtered.nbytes
 
 
 def _band_rows(height: int, row_bytes: int, band_bytes: int | None) -> int:
@@ -505,8 +546,9 @@ def iter_png_chunks(
     dtype: np.dtype | type,
     rows: Callable[[int, int], np.ndarray],
     *,
-    level: int = 1,
-    strategy: int = zlib.Z_RLE,
+    compressor: str = "auto",
+    level: int | None = None,
+    strategy: int | None = None,
     threads: int | None = None,
     text: dict[str, str] | None = None,
     band_bytes: int | None = None,
@@ -517,11 +559,17 @@ def iter_png_chunks(
     requested, filtered and compressed in up to ``threads`` worker threads (default: every
     core); ``rows`` must therefore be safe to call from several threads at once. Each band is
     asked for one extra row above it (the "Up" filter's reference row), except the first.
-    ``band_bytes``: raw bytes per band (default :data:`BAND_BYTES`).
+    ``compressor``: see :func:`deflate_backend`; ``level``: its level (default 1: isal 0-3,
+    zlib 0-9); ``strategy``: zlib's strategy (default ``Z_RLE``); ``band_bytes``: raw bytes
+    per band (default :data:`BAND_BYTES`).
+
+    Layout: IHDR, tEXt*, an IDAT with the 2-byte zlib header, one IDAT per band, an IDAT with
+    the Adler-32 of the whole stream, IEND.
     """
     height, width, channels = shape
     dtype = np.dtype(dtype)
     _check_array(np.empty((1, 1, channels), dtype))
+    deflate = _deflater(deflate_backend(compressor), level, strategy)
     bits = 8 * dtype.itemsize
     row_bytes = width * channels * dtype.itemsize
     step = _band_rows(height, row_bytes, band_bytes)
@@ -537,16 +585,17 @@ def iter_png_chunks(
         if block.shape != expected or block.dtype != dtype:
             raise ValueError(f"rows() gave {block.shape} {block.dtype}, expected {expected} {dtype}")
         previous = block[0] if r0 > 0 else None
-        return _compress_band(block[1:] if r0 > 0 else block, previous, index == len(starts) - 1,
-                              level, strategy)
+        return _compress_band(block[1:] if r0 > 0 else block, previous,
+                              index == len(starts) - 1, deflate)
 
     yield _PNG_SIGNATURE
     yield _chunk(b"IHDR", struct.pack(">IIBBBBB", width, height, bits, _COLOR_TYPES[channels], 0, 0, 0))
     for key, value in (text or {}).items():
         yield _chunk(b"tEXt", key.encode("latin-1")[:79] + b"\x00" + value.encode("latin-1", "replace"))
+    # zlib stream header: deflate with a 32 KiB window, "fastest" level hint (0x7801 % 31 == 0)
+    yield _chunk(b"IDAT", b"\x78\x01")
     adler = 1
     workers = min(_threads(threads), len(starts))
-    header = b"\x78\x01"  # zlib stream header: deflate, 32 KiB window, "fastest" level hint
     if workers == 1:
         results = map(work, range(len(starts)))
         executor = None
@@ -554,16 +603,13 @@ def iter_png_chunks(
         executor = ThreadPoolExecutor(max_workers=workers, thread_name_prefix="png")
         results = executor.map(work, range(len(starts)))
     try:
-        for index, (body, band_adler, length) in enumerate(results):
+        for idat, band_adler, length in results:
             adler = adler32_combine(adler, band_adler, length)
-            if index == 0:
-                body = header + body
-            if index == len(starts) - 1:
-                body = body + struct.pack(">I", adler)
-            yield _chunk(b"IDAT", body)
+            yield idat
     finally:
         if executor is not None:
             executor.shutdown(wait=True, cancel_futures=True)
+    yield _chunk(b"IDAT", struct.pack(">I", adler))
     yield _chunk(b"IEND", b"")
 
 
@@ -579,10 +625,10 @@ def write_png(path: str | Path, array: np.ndarray, **options) -> Path:
     """Write ``array`` as a PNG file at ``path``, atomically (temporary file, then rename).
 
     ``array``: (H, W) grayscale, (H, W, 3) RGB or (H, W, 4) RGBA, dtype uint8 or uint16 (16-bit
-    samples are stored big-endian as PNG requires). ``options``: ``level`` (zlib level, default
-    1), ``strategy`` (default ``zlib.Z_RLE``), ``threads`` (default: every core), ``text``
-    (tEXt key/value pairs), ``band_bytes`` (raw bytes per parallel band). Returns ``path``;
-    raises OutputError if it cannot be written.
+    samples are stored big-endian as PNG requires). ``options`` (see :func:`iter_png_chunks`):
+    ``compressor`` (auto/isal/zlib), ``level``, ``strategy``, ``threads`` (default: every core),
+    ``text`` (tEXt key/value pairs), ``band_bytes``. Returns ``path``; raises OutputError if it
+    cannot be written.
     """
     array = np.asarray(array)
     height, width, channels, _ = _check_array(array)

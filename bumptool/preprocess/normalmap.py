@@ -213,8 +213,7 @@ def _encoded_rows(
     offset = np.float32(half + 0.5)
     for channel, values in enumerate(components):
         values *= scale[channel]
-        values += offset
-        out[..., channel] = values
+        np.add(values, offset, out=out[..., channel], casting="unsafe")  # float32 sum, then cast
     return out
 
 
