@@ -110,6 +110,26 @@ def test_no_display_is_one_clear_error(tmp_path):
     assert "Traceback" not in result.stderr
 
 
+@pytest.mark.parametrize(
+    "args, problem",
+    [
+        (["--input-script", "{tmp}/bad.jsonl"], "bad.jsonl: line 2: unknown key 'HYPER'"),
+        (["--input-script", "{tmp}/missing.jsonl"], "missing.jsonl: no such file"),
+        (["--screenshot", "{tmp}/no/such/folder/x.png"], "folder: the output folder does not exist"),
+        (["--dump-state", "{tmp}"], "the output path is a directory"),
+    ],
+)
+def test_bad_viewer_inputs_fail_before_any_window(tmp_path, args, problem):
+    (tmp_path / "bad.jsonl").write_text('{"frame": 0, "type": "key_down", "key": "W"}\n{"frame": 1, "type": "key_down", "key": "HYPER"}\n')
+    env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
+    command = [sys.executable, "-m", "bumptool", "view", "--exit-after", "1"]
+    command += [a.replace("{tmp}", str(tmp_path)) for a in args]
+    result = subprocess.run(command, env=env, capture_output=True, text=True, timeout=60)
+    assert result.returncode == 2
+    assert problem in result.stderr and "no display" not in result.stderr, result.stderr
+    assert len(result.stderr.strip().splitlines()) == 1
+
+
 def test_window_opens_with_the_three_panels(baseline):
     state, image = baseline
     assert state["frames"] == 8 and state["mode"] == "move_mode"

@@ -68,6 +68,23 @@ def _rss_bytes() -> int | None:
         return None
 
 
+def _check_outputs(options: ViewerOptions) -> None:
+    """Fail before the window opens, not after the last frame, when an output cannot be written."""
+    from bumptool.errors import OutputError
+
+    for path in (options.screenshot, options.dump_state):
+        if path is None:
+            continue
+        path = Path(path)
+        folder = path.parent if str(path.parent) else Path(".")
+        if not folder.is_dir():
+            raise OutputError("the output folder does not exist", folder)
+        if path.is_dir():
+            raise OutputError("the output path is a directory", path)
+    if not Path(options.screenshot_dir).is_dir():
+        raise OutputError("the screenshot folder does not exist", options.screenshot_dir)
+
+
 class Viewer:
     """One viewer session; :meth:`run` drives the loop until Esc, close or ``exit_after`` frames."""
 
@@ -78,6 +95,7 @@ class Viewer:
 
         self.options = options
         self.script = ev.load_script(options.input_script) if options.input_script else None
+        _check_outputs(options)
         self.window = open_window(options.width, options.height, TITLE, vsync=options.vsync)
         self.ctx = self.window.ctx
         self.handle = self.window.handle

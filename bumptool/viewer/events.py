@@ -175,7 +175,7 @@ def parse_script(text: str, source: str = "script") -> InputScript:
         line = line.strip()
         if not line or line.startswith("#"):
             continue
-        where = f"{source} line {number}"
+        where = f"{source} line {number}" if source else f"line {number}"
         try:
             obj = json.loads(line)
         except json.JSONDecodeError as error:
@@ -199,6 +199,6 @@ def load_script(path: str | Path) -> InputScript:
     except OSError as error:
         raise InputError(f"cannot be read ({error.strerror})", path) from None
     try:
-        return parse_script(text, source="line")
+        return parse_script(text, source="")
     except ValueError as error:
         raise InputError(str(error), path) from None
