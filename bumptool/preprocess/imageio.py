@@ -132,10 +132,11 @@ def _unidentified_message(path: Path) -> str:
 
 
 def check_png_structure(path: str | Path) -> None:
-    """If ``path`` starts with the PNG signature, walk its chunk list (seeking over the chunk
-    data, so this reads a few bytes per chunk) and raise InputError unless every chunk fits in
-    the file and the list ends with IEND. Pillow decodes a PNG that lost its last bytes (the
-    final checksums and IEND) without complaint; this catches such truncated files too."""
+    """If ``path`` starts with the PNG signature, walk its chunks and raise InputError unless
+    every chunk fits in the file, every chunk's CRC-32 matches its data, and the list ends with
+    IEND. Pillow decodes a PNG that lost its last bytes, or whose pixel data was damaged, without
+    complaint (it checks neither the IDAT CRCs nor the zlib checksum); this catches both. Costs
+    one CRC-32 pass over the file (~20 ms for a 25 MB PNG)."""
     path = Path(path)
     size = path.stat().st_size
     with open(path, "rb") as handle:
@@ -155,9 +156,19 @@ def check_png_structure(path: str | Path) -> None:
                 raise InputError(
                     f"is truncated or corrupt: its {name} chunk at byte {position} needs "
                     f"{end} bytes, the file has {size}", path)
+            crc = zlib.crc32(kind)
+            remaining = length
+            while remaining:
+                piece = handle.read(min(remaining, 1 << 20))
+                crc = zlib.crc32(piece, crc)
+                remaining -= len(piece)
+            (stored,) = struct.unpack(">I", handle.read(4))
+            if stored != crc:
+                raise InputError(
+                    f"is truncated or corrupt: the CRC of its {name} chunk at byte {position} "
+                    "does not match the chunk's data (the file is damaged)", path)
             if kind == b"IEND":
                 return
-            handle.seek(end)
             position = end
 
 
