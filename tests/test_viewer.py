@@ -117,6 +117,8 @@ def test_no_display_is_one_clear_error(tmp_path):
         (["--input-script", "{tmp}/missing.jsonl"], "missing.jsonl: no such file"),
         (["--screenshot", "{tmp}/no/such/folder/x.png"], "folder: the output folder does not exist"),
         (["--dump-state", "{tmp}"], "the output path is a directory"),
+        (["{tmp}/missing.toml"], "missing.toml: no such file"),
+        (["--technique", "nope"], "unknown technique 'nope'"),
     ],
 )
 def test_bad_viewer_inputs_fail_before_any_window(tmp_path, args, problem):

@@ -91,12 +91,25 @@ class Viewer:
     def __init__(self, options: ViewerOptions):
         from imgui_bundle import imgui
 
+        from bumptool.render.plugins import default_registry
+        from bumptool.viewer.scene_view import load_scene
         from bumptool.viewer.window import open_window
 
         self.options = options
+        self.handle = None
         self.script = ev.load_script(options.input_script) if options.input_script else None
         _check_outputs(options)
+        self._scene_data = load_scene(options, default_registry())  # file errors before any window
         self.window = open_window(options.width, options.height, TITLE, vsync=options.vsync)
+        try:
+            self._setup(imgui)
+        except BaseException:
+            self.window.close()
+            self.handle = None
+            raise
+
+    def _setup(self, imgui) -> None:
+        options = self.options
         self.ctx = self.window.ctx
         self.handle = self.window.handle
         self.imgui = imgui
@@ -149,7 +162,7 @@ class Viewer:
     def _make_scene(self):
         from bumptool.viewer.scene_view import SceneView
 
-        return SceneView(self.ctx, self.options, self.window.gl_version)
+        return SceneView(self.ctx, self.options, self.window.gl_version, self._scene_data)
 
     def _make_gui(self):
         from bumptool.viewer.gui import Gui

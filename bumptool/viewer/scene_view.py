@@ -21,30 +21,39 @@ from bumptool.viewer.controls import FlyControls, camera_state
 SEAMS_VIEW = "uv_seams"  # the viewer's own debug view: the renderer's UV checker + seam lines
 
 
+def load_scene(options, registry):
+    """The scene ``options`` ask for (file, mesh or default, ``--technique`` applied), checked
+    against the registry; InputError for anything wrong. Needs no GL, so it runs before the window opens."""
+    from bumptool.render.scene import load_scene_or_mesh
+
+    scene = load_scene_or_mesh(options.scene, registry)
+    if options.technique is not None:
+        registry.get(options.technique)  # InputError naming the known techniques
+        for obj in scene.objects:
+            obj.technique = options.technique
+    for name in options.compare or []:
+        registry.get(name)
+    return scene
+
+
 class SceneView:
     """The scene, camera and lights the viewer shows, drawn with the shared renderer."""
 
-    def __init__(self, ctx, options, gl_version: tuple[int, int]):
+    def __init__(self, ctx, options, gl_version: tuple[int, int], scene=None):
         from bumptool.render.assets import scene_bounds
+        from bumptool.render.plugins import default_registry
         from bumptool.render.renderer import Renderer
-        from bumptool.render.scene import load_scene_or_mesh
 
         self.ctx = ctx
         self.gl_version = gl_version
-        self.renderer = Renderer(ctx)
-        self.registry = self.renderer.registry
+        self.registry = default_registry()
+        self.renderer = Renderer(ctx, self.registry)
         self.software_gl = any(n in self.renderer.gl_renderer.lower() for n in ("llvmpipe", "softpipe", "swrast"))
         if self.software_gl and hasattr(self.renderer, "_anisotropy"):
             # Workaround (see /work/notes/viewer_needs.md): 16x anisotropic filtering makes
             # llvmpipe 4-6x slower on parallax and displacement; the renderer has no switch yet.
             self.renderer._anisotropy = 0.0
-        self.scene = load_scene_or_mesh(options.scene, self.registry)
-        if options.technique is not None:
-            self.registry.get(options.technique)  # InputError naming the known techniques
-            for obj in self.scene.objects:
-                obj.technique = options.technique
-        for name in options.compare or []:
-            self.registry.get(name)
+        self.scene = scene if scene is not None else load_scene(options, self.registry)
         self._initial = self.scene.copy()
         self.notices = self.renderer.prepare(self.scene)
         lo, hi = scene_bounds(self.scene, self.renderer.assets)
