@@ -8,6 +8,8 @@ the same wrapped central-difference normals; the script checks that their pixels
     .venv/bin/python benchmarks/bench_normalmap.py [--size 4096] [--repeat 3] [--strength 8]
 
 Target: <= 1.5 s for bumptool on the 2-core development machine (the naive script: ~7-10 s).
+The PNG deflate back end is ISA-L through python-isal (zlib level 1 + Z_RLE when isal is
+missing; the library-steps line times both).
 """
 
 from __future__ import annotations
@@ -116,11 +118,16 @@ def main() -> None:
         start = time.perf_counter()
         imageio.write_png(folder / "lib.png", rgb)
         write_s = time.perf_counter() - start
+        start = time.perf_counter()
+        imageio.write_png(folder / "lib_zlib.png", rgb, compressor="zlib")
+        write_zlib_s = time.perf_counter() - start
         tilt = np.degrees(np.arccos(normals[..., 2]))
         print(f"normals: mean tilt {tilt.mean():.1f} deg, 95th percentile {np.percentile(tilt, 95):.1f} deg")
         print(f"library steps: read_height {read_s:.3f} s, height_to_normal {normals_s:.3f} s, "
-              f"encode_normal {encode_s:.3f} s, write_png {write_s:.3f} s "
-              f"({(folder / 'lib.png').stat().st_size / 2**20:.1f} MiB, {rgb.nbytes / 2**20:.0f} MiB raw)")
+              f"encode_normal {encode_s:.3f} s, write_png {write_s:.3f} s with "
+              f"{imageio.deflate_backend()} ({(folder / 'lib.png').stat().st_size / 2**20:.1f} MiB, "
+              f"{rgb.nbytes / 2**20:.0f} MiB raw), {write_zlib_s:.3f} s with the zlib fallback "
+              f"({(folder / 'lib_zlib.png').stat().st_size / 2**20:.1f} MiB)")
         del normals
 
         out = folder / "normal.png"

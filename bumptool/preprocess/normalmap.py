@@ -16,7 +16,7 @@ Conventions (the ones ``bumptool bake normal --help`` states):
 * Edges: by default samples wrap around (the map tiles); ``wrap=False`` clamps them to the edge
   texel (like GL_CLAMP_TO_EDGE), which halves the one-sided slope in the border texels.
 
-The work is done in bands of rows spread over threads (numpy and zlib release the GIL); a band
+The work is done in bands of rows spread over threads (numpy and deflate release the GIL); a band
 needs only its neighbouring rows, so :func:`bake_normal_file` streams straight from the height
 array into the PNG encoder without ever holding the (H, W, 3) float normals.
 """
