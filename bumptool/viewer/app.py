@@ -400,7 +400,6 @@ class Viewer:
             self.ctx.screen.use()
             self.ctx.viewport = (0, 0, fw, fh)
             self.backend.render(imgui.get_draw_data())
-            self.gui.after_render()
             for target in self.screenshot_requests:
                 self._write_screenshot(target)
             self.screenshot_requests.clear()

@@ -507,9 +507,6 @@ class Gui:
         cells = compare_grid(self.compare_count, width, height)
         return [(cell, self.compare_techniques[i]) for i, cell in enumerate(cells)]
 
-    def after_render(self) -> None:
-        pass
-
     def state(self) -> dict[str, Any]:
         return {
             "compare": self.compare,
