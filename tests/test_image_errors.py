@@ -220,7 +220,9 @@ def test_bomb_guard_memory_stays_small(tmp_path):
     peak_mib = usage.ru_maxrss / 1024
     print(f"\npeak RSS refusing a 60000x60000 bomb: {peak_mib:.0f} MiB")
     assert process.returncode == 2
-    assert peak_mib < 300  # the interpreter with numpy + Pillow is ~50 MiB; the image is 3433 MiB
+    # ru_maxrss also counts the forked pytest process before exec (~100-150 MiB); the CLI alone
+    # peaks near 50 MiB. Decoding the bomb would need 3433 MiB.
+    assert peak_mib < 300
 
 
 @pytest.mark.parametrize(("value", "word"), [(float("nan"), "2 NaN"), (float("inf"), "2 infinite"),
