@@ -22,9 +22,16 @@ def atomic_output(path: str | Path) -> Iterator[Path]:
     folder = path.parent if str(path.parent) else Path(".")
     if not folder.is_dir():
         raise OutputError("the output folder does not exist", folder)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".part", dir=folder)
+    try:
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".part", dir=folder)
+    except OSError as error:
+        raise OutputError(f"cannot write here ({error.strerror or error})", path) from error
     os.close(fd)
     tmp_path = Path(tmp)
+    # mkstemp makes 0600 files; give the result the permissions a plain open() would.
+    umask = os.umask(0)
+    os.umask(umask)
+    os.chmod(tmp_path, 0o666 & ~umask)
     try:
         yield tmp_path
         os.replace(tmp_path, path)
@@ -37,6 +44,13 @@ def atomic_output(path: str | Path) -> Iterator[Path]:
 def check_input_file(path: str | Path) -> Path:
     """Return ``path`` if it is a readable, non-empty regular file, else raise InputError."""
     path = Path(path)
+    try:
+        return _check_input_file(path)
+    except OSError as error:
+        raise InputError(f"cannot be read ({error.strerror or error})", path) from error
+
+
+def _check_input_file(path: Path) -> Path:
     if not path.exists():
         raise InputError("no such file", path)
     if path.is_dir():
@@ -51,6 +65,13 @@ def check_input_file(path: str | Path) -> Path:
 def check_output_path(output: str | Path, inputs: list[str | Path], force: bool) -> Path:
     """Validate an output path: not one of the inputs, and not existing unless ``force``."""
     output = Path(output)
+    try:
+        return _check_output_path(output, inputs, force)
+    except OSError as error:
+        raise OutputError(f"cannot be written ({error.strerror or error})", output) from error
+
+
+def _check_output_path(output: Path, inputs: list[str | Path], force: bool) -> Path:
     for item in inputs:
         item = Path(item)
         if item.exists() and output.exists() and os.path.samefile(item, output):
