@@ -21,7 +21,8 @@ class MeshData:
       bottom-left texel (glTF files store 1 - v; the glTF reader and writer convert).
     - ``tangents``: (N, 4) float32: xyz a unit tangent along +u, w = ±1 the handedness, so that
       ``bitangent = w * cross(normal, tangent.xyz)`` points along +v (MikkTSpace / glTF).
-    - ``material``: whatever the input carried (a trimesh material), passed through to output.
+    - ``material``: a ``bumptool.preprocess.meshio.Material`` (base colour, normal map, ...) read
+      from the input and written to the output, or None.
     """
 
     positions: np.ndarray
