@@ -1,0 +1,362 @@
+"""CPU-side resolution of scene objects: meshes ready to draw, texture images, derived normal maps.
+
+No GL here. Meshes get normals (area-weighted when missing) and tangents (the file's TANGENT
+when present, else MikkTSpace from :mod:`bumptool.preprocess.tangents`). Texture images come
+back as numpy arrays with row 0 at the top of the image (flip them for GL). A normal map a
+technique needs but no file provides is derived from the height map with the bake module and
+cached in :func:`bumptool.resources.cache_dir` by content hash.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from bumptool.errors import InputError
+from bumptool.preprocess.mesh import MeshData
+from bumptool.render.scene import BUILTIN_MESHES, Scene, SceneObject
+
+DERIVED_RELIEF = 0.01  # derived normal maps: strength = this x the height map's width
+
+
+@dataclass(frozen=True)
+class TextureSource:
+    """A resolved texture: a file path or an in-memory array, and the key the caches use."""
+
+    key: str
+    path: Path | None = None
+    array: np.ndarray | None = None
+
+
+def _builtin(name: str) -> MeshData:
+    if name == "plane":
+        from bumptool.preprocess.primitives import plane
+
+        return plane()
+    if name == "sphere":
+        from bumptool.preprocess.primitives import uv_sphere
+
+        return uv_sphere()
+    if name == "teapot":
+        from bumptool.preprocess.teapot import teapot
+
+        return teapot()
+    raise InputError(f"unknown built-in mesh {name!r} (known: {', '.join(BUILTIN_MESHES)})")
+
+
+def vertex_normals(positions: np.ndarray, faces: np.ndarray) -> np.ndarray:
+    """(N, 3) float32 area-weighted unit vertex normals of an indexed triangle mesh."""
+    p = positions.astype(np.float64)
+    f = faces.astype(np.int64)
+    face_normals = np.cross(p[f[:, 1]] - p[f[:, 0]], p[f[:, 2]] - p[f[:, 0]])  # length = 2 x area
+    normals = np.zeros_like(p)
+    corners = f.reshape(-1)
+    for axis in range(3):
+        normals[:, axis] = np.bincount(corners, np.repeat(face_normals[:, axis], 3), minlength=len(p))
+    length = np.linalg.norm(normals, axis=1, keepdims=True)
+    fallback = np.array([0.0, 1.0, 0.0])
+    normals = np.where(length > 1e-20, normals / np.maximum(length, 1e-20), fallback)
+    return normals.astype(np.float32)
+
+
+def prepare_mesh(mesh: MeshData) -> tuple[MeshData, list[str]]:
+    """The mesh with normals, UVs and tangents filled in, and notices about what was made up."""
+    notices: list[str] = []
+    if mesh.face_count == 0:
+        raise InputError(f"mesh {mesh.name!r} has no faces")
+    if mesh.normals is None:
+        mesh = mesh.copy(normals=vertex_normals(mesh.positions, mesh.faces))
+        notices.append(f"mesh {mesh.name!r}: computed vertex normals")
+    if mesh.uvs is None:
+        notices.append(f"mesh {mesh.name!r} has no UVs: textures are constant (bake mesh unwraps)")
+        zeros = np.zeros((mesh.vertex_count, 2), np.float32)
+        tangents = np.tile(np.array([1.0, 0.0, 0.0, 1.0], np.float32), (mesh.vertex_count, 1))
+        return mesh.copy(uvs=zeros, tangents=tangents), notices
+    if mesh.tangents is None:
+        from bumptool.preprocess.tangents import generate_tangents
+
+        mesh, _stats = generate_tangents(mesh)
+    return mesh, notices
+
+
+class AssetCache:
+    """Meshes and images resolved for scene objects, each computed once per key."""
+
+    def __init__(self) -> None:
+        self._meshes: dict[Any, tuple[MeshData, list[str]]] = {}
+        self._sets: dict[str, Any] = {}
+        self._files: dict[str, tuple[tuple[int, int], TextureSource]] = {}
+        self.notices: list[str] = []
+
+    # meshes -------------------------------------------------------------------------------
+    def mesh_key(self, obj: SceneObject) -> Any:
+        mesh = obj.mesh
+        if isinstance(mesh, MeshData):
+            return ("data", id(mesh))
+        if isinstance(mesh, str) and mesh in BUILTIN_MESHES:
+            return ("builtin", mesh)
+        path = Path(mesh)
+        try:
+            stat = path.stat()
+        except OSError:
+            raise InputError("no such mesh file", path) from None
+        return ("file", str(path.resolve()), stat.st_mtime_ns, stat.st_size, obj.mesh_index)
+
+    def mesh(self, obj: SceneObject) -> MeshData:
+        """The object's drawable mesh (normals, UVs and tangents present), cached."""
+        key = self.mesh_key(obj)
+        if key not in self._meshes:
+            source = obj.mesh
+            if isinstance(source, MeshData):
+                raw = source
+            elif isinstance(source, str) and source in BUILTIN_MESHES:
+                raw = _builtin(source)
+            else:
+                from bumptool.preprocess import meshio
+
+                meshes = meshio.load_meshes(Path(source))
+                if not 0 <= obj.mesh_index < len(meshes):
+                    raise InputError(
+                        f"mesh_index {obj.mesh_index} is out of range (the file holds {len(meshes)} meshes)",
+                        source,
+                    )
+                raw = meshes[obj.mesh_index]
+            prepared, notices = prepare_mesh(raw)
+            self.notices.extend(notices)
+            # Keep the source object alive so id()-based keys stay unique.
+            self._meshes[key] = (prepared, [source])
+        return self._meshes[key][0]
+
+    # textures -----------------------------------------------------------------------------
+    def texture_sources(self, obj: SceneObject, needs: frozenset[str] = frozenset()) -> dict[str, TextureSource]:
+        """Role → source for the object's maps (set first, explicit textures override).
+
+        A normal map is derived from the height map when ``"normal"`` is needed and only a
+        height map is available (or the height map was overridden without a normal map).
+        """
+        sources: dict[str, TextureSource] = {}
+        if obj.texture_set:
+            files = self._sets.get(obj.texture_set)
+            if files is None:
+                from bumptool.preprocess.textures import texture_set
+
+                files = self._sets[obj.texture_set] = texture_set(obj.texture_set)
+            for role in ("diffuse", "height", "normal"):
+                sources[role] = self.file_source(getattr(files, role))
+        explicit = {role: value for role, value in obj.textures.items() if value is not None}
+        for role, value in explicit.items():
+            if isinstance(value, (str, Path)):
+                sources[role] = self.file_source(value)
+            else:
+                sources[role] = as_source(value)
+        if "height" in explicit and "normal" not in explicit:
+            sources.pop("normal", None)  # the set's normal map belongs to the set's height map
+        if "normal" in needs and "normal" not in sources and "height" in sources:
+            key = f"derived:{sources['height'].key}:{obj.normal_strength}"
+            derived = self._files.get(key)
+            if derived is None:
+                derived = ((0, 0), file_source(derived_normal_map(sources["height"], obj.normal_strength)))
+                self._files[key] = derived
+            sources["normal"] = derived[1]
+        return sources
+
+    def file_source(self, path: str | Path) -> TextureSource:
+        """:func:`file_source`, memoised while the file's mtime and size stay the same."""
+        name = os.fspath(path)
+        try:
+            stat = os.stat(name)
+        except OSError:
+            raise InputError("no such texture file", path) from None
+        stamp = (stat.st_mtime_ns, stat.st_size)
+        cached = self._files.get(name)
+        if cached is not None and cached[0] == stamp:
+            return cached[1]
+        source = file_source(path)
+        self._files[name] = (stamp, source)
+        return source
+
+
+def file_source(path: str | Path) -> TextureSource:
+    path = Path(path)
+    try:
+        stat = path.stat()
+    except OSError:
+        raise InputError("no such texture file", path) from None
+    if path.is_dir():
+        raise InputError("is a directory, not a texture file", path)
+    return TextureSource(key=f"file:{path.resolve()}:{stat.st_mtime_ns}:{stat.st_size}", path=path)
+
+
+def array_source(array: np.ndarray) -> TextureSource:
+    array = np.ascontiguousarray(array)
+    digest = hashlib.blake2b(array.tobytes(), digest_size=16)
+    digest.update(str((array.shape, array.dtype.str)).encode())
+    return TextureSource(key=f"array:{digest.hexdigest()}", array=array)
+
+
+def as_source(value: Any) -> TextureSource:
+    if isinstance(value, TextureSource):
+        return value
+    if isinstance(value, (str, Path)):
+        return file_source(value)
+    if hasattr(value, "convert") and hasattr(value, "size"):  # a PIL image
+        value = np.asarray(value)
+    if isinstance(value, np.ndarray):
+        return array_source(value)
+    raise InputError(f"cannot use {type(value).__name__} as a texture (a path or an image array)")
+
+
+def load_colour(source: TextureSource) -> np.ndarray:
+    """(H, W, 3|4) uint8 (or (H, W, 3) float32 in [0, 1] for 16-bit data), row 0 = top."""
+    if source.array is not None:
+        array = source.array
+    else:
+        from bumptool.preprocess.imageio import open_image
+
+        image = open_image(source.path)
+        try:
+            if image.mode in ("I;16", "I;16B", "I;16L", "I", "F"):
+                array = np.asarray(image).astype(np.float32)
+                array = array / (65535.0 if image.mode != "F" else max(float(array.max()), 1e-12))
+            else:
+                array = np.asarray(image.convert("RGBA" if "A" in image.mode else "RGB"))
+        finally:
+            image.close()
+    if array.ndim == 2:
+        array = np.repeat(array[:, :, None], 3, axis=2)
+    if array.dtype == np.uint16:
+        array = array.astype(np.float32) / 65535.0
+    if array.dtype != np.uint8 and array.dtype != np.float32:
+        array = array.astype(np.float32)
+    return np.ascontiguousarray(array)
+
+
+def load_height(source: TextureSource) -> np.ndarray:
+    """(H, W) float32 in [0, 1], row 0 = top (colour images → luminance, as ``bake normal``)."""
+    if source.array is None:
+        from bumptool.preprocess.imageio import read_height
+
+        height, _notices = read_height(source.path)
+        return height
+    array = source.array
+    if array.ndim == 3:
+        channels = array[..., :3].astype(np.float32)
+        array = channels @ np.array([0.2126, 0.7152, 0.0722], np.float32)
+        scale = 255.0 if source.array.dtype == np.uint8 else 1.0
+        return (array / scale).astype(np.float32)
+    if array.dtype == np.uint8:
+        return array.astype(np.float32) / 255.0
+    if array.dtype == np.uint16:
+        return array.astype(np.float32) / 65535.0
+    return np.clip(array.astype(np.float32), 0.0, 1.0)
+
+
+def derived_normal_map(height: TextureSource, strength: float | None = None) -> Path:
+    """A normal map PNG baked from ``height`` like ``bumptool bake normal`` (central filter,
+    wrapping), cached by the height's content and the strength. ``strength`` None →
+    :data:`DERIVED_RELIEF` x width."""
+    from bumptool.preprocess import normalmap
+    from bumptool.preprocess.imageio import write_png
+    from bumptool.resources import cache_dir
+
+    h = load_height(height)
+    if strength is None:
+        strength = DERIVED_RELIEF * h.shape[1]
+    digest = hashlib.blake2b(np.ascontiguousarray(h).tobytes(), digest_size=16)
+    digest.update(f"{h.shape}:{float(strength)!r}:central:wrap:v1".encode())
+    folder = cache_dir() / "derived-normals"
+    folder.mkdir(parents=True, exist_ok=True)
+    path = folder / f"normal-{digest.hexdigest()}.png"
+    if not path.is_file():
+        normals = normalmap.height_to_normal(h, strength=float(strength), filter="central", wrap=True)
+        rgb = normalmap.encode_normal(normals, bits=8)
+        tmp = path.with_name(f".{path.name}.{os.getpid()}.part")
+        write_png(tmp, rgb)
+        os.replace(tmp, path)
+    return path
+
+
+def scene_bounds(scene: Scene, cache: AssetCache) -> tuple[np.ndarray, np.ndarray]:
+    """World-space axis-aligned bounds (lo, hi) of the visible objects."""
+    lows, highs = [], []
+    for obj in scene.objects:
+        if not obj.visible:
+            continue
+        mesh = cache.mesh(obj)
+        lo, hi = mesh.positions.min(axis=0), mesh.positions.max(axis=0)
+        corners = np.array([[x, y, z, 1.0] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])])
+        world = (obj.transform.matrix() @ corners.T).T[:, :3]
+        lows.append(world.min(axis=0))
+        highs.append(world.max(axis=0))
+    if not lows:
+        return np.zeros(3), np.zeros(3)
+    return np.min(lows, axis=0), np.max(highs, axis=0)
+
+
+@dataclass
+class WeldedAttributes:
+    """Per-position data that lets displacement stay watertight across UV seams.
+
+    Vertices split at UV seams (same position, different UV) would sample different heights and
+    open cracks; these give every copy of a position the same data:
+
+    - ``uv``: (N, 2) float32, the UV of the first vertex at the same position (for corners);
+    - ``normal``: (N, 3) float32, the area-weighted normal of all vertices at that position;
+    - ``edge_uvs``: (M, 3, 2, 2) float32: for face f and edge i (opposite corner i, from corner
+      (i+1)%3 to (i+2)%3), the UVs of its two endpoints as seen by the edge's first face (its
+      "owner"), so both faces along an edge sample the same heights.
+    """
+
+    uv: np.ndarray
+    normal: np.ndarray
+    edge_uvs: np.ndarray
+
+
+def welded_attributes(mesh: MeshData, tolerance: float = 1e-6) -> WeldedAttributes:
+    """Compute :class:`WeldedAttributes`; positions within ``tolerance`` x the bounding-box
+    diagonal count as the same."""
+    positions = mesh.positions.astype(np.float64)
+    faces = mesh.faces.astype(np.int64)
+    uvs = mesh.uvs if mesh.uvs is not None else np.zeros((mesh.vertex_count, 2), np.float32)
+    diagonal = float(np.linalg.norm(positions.max(axis=0) - positions.min(axis=0))) if len(positions) else 1.0
+    step = max(diagonal * tolerance, 1e-12)
+    quantized = np.round((positions - positions.min(axis=0)) / step).astype(np.int64)
+    _, first_vertex, pid = np.unique(quantized, axis=0, return_index=True, return_inverse=True)
+    pid = pid.reshape(-1)
+    weld_uv = uvs[first_vertex[pid]].astype(np.float32)
+    normals = mesh.normals if mesh.normals is not None else vertex_normals(mesh.positions, mesh.faces)
+    face_normals = np.cross(positions[faces[:, 1]] - positions[faces[:, 0]], positions[faces[:, 2]] - positions[faces[:, 0]])
+    area = np.linalg.norm(face_normals, axis=1)
+    groups = len(first_vertex)
+    summed = np.zeros((groups, 3))
+    corner_pid = pid[faces].reshape(-1)
+    corner_normals = normals[faces].reshape(-1, 3).astype(np.float64) * np.repeat(area, 3)[:, None]
+    for axis in range(3):
+        summed[:, axis] = np.bincount(corner_pid, corner_normals[:, axis], minlength=groups)
+    length = np.linalg.norm(summed, axis=1, keepdims=True)
+    group_normal = np.where(length > 1e-20, summed / np.maximum(length, 1e-20), normals[first_vertex])
+    weld_normal = group_normal[pid].astype(np.float32)
+
+    # Edges: edge i of face f runs from corner (i+1)%3 to (i+2)%3.
+    a_corner = faces[:, [1, 2, 0]]  # (M, 3) vertex at the edge's start
+    b_corner = faces[:, [2, 0, 1]]
+    pa, pb = pid[a_corner], pid[b_corner]
+    kmin, kmax = np.minimum(pa, pb), np.maximum(pa, pb)
+    keys = (kmin.astype(np.int64) * groups + kmax).reshape(-1)
+    _, owner, inverse = np.unique(keys, return_index=True, return_inverse=True)
+    uv_a = uvs[a_corner].reshape(-1, 2)
+    uv_b = uvs[b_corner].reshape(-1, 2)
+    a_is_min = (pa <= pb).reshape(-1)
+    uv_at_min = np.where(a_is_min[:, None], uv_a, uv_b)
+    uv_at_max = np.where(a_is_min[:, None], uv_b, uv_a)
+    dom_min = uv_at_min[owner[inverse.reshape(-1)]]
+    dom_max = uv_at_max[owner[inverse.reshape(-1)]]
+    dom_a = np.where(a_is_min[:, None], dom_min, dom_max)
+    dom_b = np.where(a_is_min[:, None], dom_max, dom_min)
+    edge_uvs = np.stack([dom_a, dom_b], axis=1).reshape(len(faces), 3, 2, 2).astype(np.float32)
+    return WeldedAttributes(weld_uv, weld_normal, edge_uvs)

@@ -1,0 +1,502 @@
+"""The scene as plain data: objects, lights, camera and the global Blinn-Phong constants.
+
+Everything here is a dataclass the viewer may edit in place between frames; the renderer reads
+it on every draw (and caches the GPU resources it derives). Scene files are TOML, data only:
+see :func:`load_scene` and ``docs``-style examples in the README.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+from collections.abc import Mapping
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from bumptool.errors import InputError
+from bumptool.render.camera import Camera, OrbitCamera
+from bumptool.render.technique import DEBUG_VIEWS, Param, TechniqueError
+
+MAX_LIGHTS = 8  # the shader library's MAX_LIGHTS
+BUILTIN_MESHES = ("plane", "sphere", "teapot")
+TEXTURE_ROLES = ("diffuse", "height", "normal")
+MESH_SUFFIXES = (".obj", ".ply", ".stl", ".off", ".glb", ".gltf")
+
+
+@dataclass
+class Light:
+    """A point light in world space; attenuation = (constant, linear, quadratic)."""
+
+    position: tuple[float, float, float] = (2.0, 3.0, 3.0)
+    colour: tuple[float, float, float] = (1.0, 1.0, 1.0)
+    intensity: float = 1.0
+    attenuation: tuple[float, float, float] = (1.0, 0.045, 0.0075)
+
+    def copy(self, **changes: Any) -> "Light":
+        return replace(self, **changes)
+
+    def to_dict(self) -> dict:
+        return {
+            "position": list(self.position),
+            "colour": list(self.colour),
+            "intensity": self.intensity,
+            "attenuation": list(self.attenuation),
+        }
+
+
+# The scene's "Blinn-Phong parameters", declared like technique parameters so the viewer can
+# build the panel from them (uniform u_<name>).
+LIGHTING_PARAMS: tuple[Param, ...] = (
+    Param("ambient", "float", 0.12, min=0.0, max=1.0, step=0.01, label="Ambient", group="Blinn-Phong"),
+    Param("ambient_color", "colour", (1.0, 1.0, 1.0), label="Ambient colour", group="Blinn-Phong"),
+    Param("diffuse", "float", 1.0, min=0.0, max=2.0, step=0.01, label="Diffuse", group="Blinn-Phong"),
+    Param("specular", "float", 0.35, min=0.0, max=2.0, step=0.01, label="Specular", group="Blinn-Phong"),
+    Param("specular_color", "colour", (1.0, 1.0, 1.0), label="Specular colour", group="Blinn-Phong"),
+    Param("shininess", "float", 32.0, min=1.0, max=512.0, step=1.0, label="Shininess", group="Blinn-Phong"),
+)
+
+
+@dataclass
+class Lighting:
+    """Global Blinn-Phong constants (see :data:`LIGHTING_PARAMS` for ranges and labels)."""
+
+    ambient: float = 0.12
+    ambient_color: tuple[float, float, float] = (1.0, 1.0, 1.0)
+    diffuse: float = 1.0
+    specular: float = 0.35
+    specular_color: tuple[float, float, float] = (1.0, 1.0, 1.0)
+    shininess: float = 32.0
+
+    def to_dict(self) -> dict:
+        return {p.name: (list(getattr(self, p.name)) if p.type == "colour" else getattr(self, p.name)) for p in LIGHTING_PARAMS}
+
+
+@dataclass
+class Transform:
+    """Translation, rotation (Euler degrees, applied X then Y then Z) and scale (x, y, z)."""
+
+    position: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    rotation: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    scale: tuple[float, float, float] = (1.0, 1.0, 1.0)
+
+    def matrix(self) -> np.ndarray:
+        """(4, 4) float64 model matrix T @ Rz @ Ry @ Rx @ S."""
+        rx, ry, rz = (math.radians(a) for a in self.rotation)
+        cx, sx, cy, sy, cz, sz = math.cos(rx), math.sin(rx), math.cos(ry), math.sin(ry), math.cos(rz), math.sin(rz)
+        r_x = np.array([[1, 0, 0], [0, cx, -sx], [0, sx, cx]])
+        r_y = np.array([[cy, 0, sy], [0, 1, 0], [-sy, 0, cy]])
+        r_z = np.array([[cz, -sz, 0], [sz, cz, 0], [0, 0, 1]])
+        m = np.identity(4)
+        m[:3, :3] = r_z @ r_y @ r_x @ np.diag(self.scale)
+        m[:3, 3] = self.position
+        return m
+
+    def to_dict(self) -> dict:
+        return {"position": list(self.position), "rotation": list(self.rotation), "scale": list(self.scale)}
+
+
+@dataclass
+class SceneObject:
+    """One drawable object.
+
+    ``mesh``: a built-in name (``plane``, ``sphere``, ``teapot``), a mesh file path (its first
+    mesh, or ``mesh_index``), or a :class:`~bumptool.preprocess.mesh.MeshData`.
+    ``texture_set``: a name from ``bumptool.preprocess.textures.TEXTURE_SETS`` giving all three
+    maps; ``textures``: role (diffuse/height/normal) → file path or image array, overriding the
+    set. A normal map from the set is only used with the set's own height map: an explicit height
+    without an explicit normal gets a normal map derived from it (cached).
+    ``params``: technique parameter values (names unknown to the current technique are kept, so
+    switching technique keeps shared settings such as ``height_scale``, and are ignored).
+    """
+
+    name: str
+    mesh: Any = "sphere"
+    mesh_index: int = 0
+    transform: Transform = field(default_factory=Transform)
+    texture_set: str | None = None
+    textures: dict[str, Any] = field(default_factory=dict)
+    repetitions: tuple[float, float] = (1.0, 1.0)
+    technique: str = "basic"
+    params: dict[str, Any] = field(default_factory=dict)
+    debug_view: str = "none"
+    normal_strength: float | None = None  # for derived normal maps; None = 1 % of the width
+    visible: bool = True
+
+    def copy(self, **changes: Any) -> "SceneObject":
+        return replace(self, **changes)
+
+
+@dataclass
+class Scene:
+    """Objects, up to :data:`MAX_LIGHTS` lights, a camera (None = frame everything) and lighting."""
+
+    objects: list[SceneObject] = field(default_factory=list)
+    lights: list[Light] = field(default_factory=list)
+    camera: OrbitCamera | Camera | None = None
+    lighting: Lighting = field(default_factory=Lighting)
+    background: tuple[float, float, float] = (0.08, 0.09, 0.11)
+    source: Path | None = None
+
+    def copy(self) -> "Scene":
+        """A copy whose lists, objects and lights can be changed without touching this one."""
+        return replace(
+            self,
+            objects=[o.copy(params=dict(o.params), textures=dict(o.textures)) for o in self.objects],
+            lights=[light.copy() for light in self.lights],
+            camera=self.camera.copy() if self.camera is not None else None,
+            lighting=replace(self.lighting),
+        )
+
+    def object(self, name: str) -> SceneObject:
+        for obj in self.objects:
+            if obj.name == name:
+                return obj
+        raise KeyError(name)
+
+
+def default_lights() -> list[Light]:
+    return [
+        Light(position=(-3.0, 3.0, 4.0), colour=(1.0, 0.96, 0.9), intensity=1.1),
+        Light(position=(3.5, 2.0, 3.0), colour=(0.85, 0.9, 1.0), intensity=0.8),
+    ]
+
+
+def default_scene() -> Scene:
+    """The plane, the UV sphere and the Utah teapot side by side, textured, with two lights."""
+    return Scene(
+        objects=[
+            SceneObject(
+                name="plane",
+                mesh="plane",
+                transform=Transform(position=(-2.6, 0.0, 0.0), rotation=(60.0, 0.0, 0.0), scale=(1.0, 1.0, 1.0)),
+                texture_set="bricks",
+                repetitions=(2.0, 2.0),
+                technique="parallax",
+            ),
+            SceneObject(
+                name="sphere",
+                mesh="sphere",
+                transform=Transform(position=(0.0, 0.0, 0.0)),
+                texture_set="cobblestones",
+                repetitions=(4.0, 2.0),
+                technique="normal",
+            ),
+            SceneObject(
+                name="teapot",
+                mesh="teapot",
+                transform=Transform(position=(2.6, -0.5, 0.0)),
+                texture_set="tiles",
+                repetitions=(2.0, 2.0),
+                technique="blinn_bump",
+            ),
+        ],
+        lights=default_lights(),
+        camera=None,
+    )
+
+
+# ---------------------------------------------------------------------------------------------
+# TOML scene files
+
+
+def _toml_load(path: Path) -> dict:
+    if sys.version_info >= (3, 11):
+        import tomllib
+    else:  # pragma: no cover - Python 3.10
+        import tomli as tomllib
+    try:
+        with path.open("rb") as handle:
+            return tomllib.load(handle)
+    except tomllib.TOMLDecodeError as error:
+        raise InputError(f"is not valid TOML: {error}", path) from None
+    except UnicodeDecodeError:
+        raise InputError("is not valid TOML: not UTF-8 text", path) from None
+    except OSError as error:
+        raise InputError(f"cannot be read: {error.strerror or error}", path) from None
+
+
+class _Reader:
+    """Typed access to one TOML table, with errors naming the file and the dotted key."""
+
+    def __init__(self, data: Mapping, path: Path, where: str) -> None:
+        if not isinstance(data, Mapping):
+            raise InputError(f"{where}: must be a table", path)
+        self.data, self.path, self.where = data, path, where
+
+    def key(self, name: str) -> str:
+        return f"{self.where}.{name}" if self.where else name
+
+    def fail(self, name: str, problem: str) -> InputError:
+        return InputError(f"{self.key(name)}: {problem}", self.path)
+
+    def check_keys(self, known: tuple[str, ...]) -> None:
+        for name in self.data:
+            if name not in known:
+                raise self.fail(name, f"unknown key (known: {', '.join(known)})")
+
+    def number(self, name: str, default: float, minimum: float | None = None) -> float:
+        value = self.data.get(name, default)
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+            raise self.fail(name, f"must be a number, got {value!r}")
+        if minimum is not None and value < minimum:
+            raise self.fail(name, f"must be >= {minimum}, got {value}")
+        return float(value)
+
+    def vector(self, name: str, default, length: int = 3, lo: float | None = None, hi: float | None = None):
+        value = self.data.get(name, default)
+        if isinstance(value, (int, float)) and not isinstance(value, bool) and length == 3 and name == "scale":
+            value = [value] * 3
+        if (
+            not isinstance(value, (list, tuple))
+            or len(value) != length
+            or not all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in value)
+        ):
+            raise self.fail(name, f"must be a list of {length} numbers, got {value!r}")
+        if (lo is not None and min(value) < lo) or (hi is not None and max(value) > hi):
+            raise self.fail(name, f"values must lie in [{lo}, {hi}], got {value!r}")
+        return tuple(float(v) for v in value)
+
+    def string(self, name: str, default: str | None) -> str | None:
+        value = self.data.get(name, default)
+        if value is not None and not isinstance(value, str):
+            raise self.fail(name, f"must be a string, got {value!r}")
+        return value
+
+    def table(self, name: str) -> "_Reader":
+        return _Reader(self.data.get(name, {}), self.path, self.key(name))
+
+    def tables(self, name: str) -> list["_Reader"]:
+        value = self.data.get(name, [])
+        if not isinstance(value, list):
+            raise self.fail(name, "must be an array of tables ([[" + name + "]])")
+        return [_Reader(item, self.path, f"{self.key(name)}[{i}]") for i, item in enumerate(value)]
+
+
+def _resolve_path(reader: _Reader, key: str, value: str) -> Path:
+    path = Path(value).expanduser()
+    if not path.is_absolute():
+        path = reader.path.parent / path
+    if not path.exists():
+        raise reader.fail(key, f"no such file: {path}")
+    if path.is_dir():
+        raise reader.fail(key, f"is a directory, not a file: {path}")
+    return path
+
+
+def _read_camera(reader: _Reader) -> OrbitCamera | Camera | None:
+    if not reader.data:
+        return None
+    mode = reader.string("mode", "orbit")
+    if mode == "orbit":
+        reader.check_keys(("mode", "target", "azimuth", "elevation", "distance", "fov"))
+        return OrbitCamera(
+            target=reader.vector("target", (0.0, 0.0, 0.0)),
+            azimuth=reader.number("azimuth", 0.0),
+            elevation=reader.number("elevation", 20.0),
+            distance=reader.number("distance", 6.0, minimum=1e-6),
+            fov=reader.number("fov", 45.0, minimum=1.0),
+        )
+    if mode == "free":
+        reader.check_keys(("mode", "position", "yaw", "pitch", "fov", "target"))
+        fov = reader.number("fov", 45.0, minimum=1.0)
+        position = reader.vector("position", (0.0, 1.0, 6.0))
+        if "target" in reader.data:
+            return Camera.looking_at(position, reader.vector("target", (0.0, 0.0, 0.0)), fov=fov)
+        return Camera(position=position, yaw=reader.number("yaw", 0.0), pitch=reader.number("pitch", 0.0), fov=fov)
+    raise reader.fail("mode", f"must be \"orbit\" or \"free\", got {mode!r}")
+
+
+def _read_light(reader: _Reader) -> Light:
+    reader.check_keys(("position", "colour", "color", "intensity", "attenuation"))
+    colour_key = "color" if "color" in reader.data else "colour"
+    return Light(
+        position=reader.vector("position", (2.0, 3.0, 3.0)),
+        colour=reader.vector(colour_key, (1.0, 1.0, 1.0), lo=0.0),
+        intensity=reader.number("intensity", 1.0, minimum=0.0),
+        attenuation=reader.vector("attenuation", (1.0, 0.045, 0.0075), lo=0.0),
+    )
+
+
+def _read_object(reader: _Reader, index: int, registry) -> SceneObject:
+    reader.check_keys(
+        (
+            "name", "mesh", "mesh_index", "position", "rotation", "scale", "texture_set", "textures",
+            "repetitions", "technique", "params", "debug_view", "normal_strength", "visible",
+        )
+    )
+    mesh_value = reader.string("mesh", None)
+    if mesh_value is None:
+        raise reader.fail("mesh", f"is required: one of {', '.join(BUILTIN_MESHES)} or a mesh file path")
+    mesh: Any = mesh_value if mesh_value in BUILTIN_MESHES else _resolve_path(reader, "mesh", mesh_value)
+    mesh_index = reader.data.get("mesh_index", 0)
+    if isinstance(mesh_index, bool) or not isinstance(mesh_index, int) or mesh_index < 0:
+        raise reader.fail("mesh_index", f"must be a non-negative integer, got {mesh_index!r}")
+    texture_set = reader.string("texture_set", None)
+    if texture_set is not None:
+        from bumptool.preprocess.textures import TEXTURE_SETS
+
+        if texture_set not in TEXTURE_SETS:
+            raise reader.fail("texture_set", f"unknown texture set {texture_set!r} (known: {', '.join(TEXTURE_SETS)})")
+    textures_reader = reader.table("textures")
+    textures_reader.check_keys(TEXTURE_ROLES)
+    textures = {
+        role: _resolve_path(textures_reader, role, textures_reader.string(role, None))
+        for role in TEXTURE_ROLES
+        if role in textures_reader.data
+    }
+    technique = reader.string("technique", "basic")
+    params_reader = reader.table("params")
+    params = dict(params_reader.data)
+    if registry is not None:
+        if technique not in registry:
+            raise reader.fail("technique", f"unknown technique {technique!r} (known: {', '.join(registry.names())})")
+        declared = registry.get(technique)
+        for name, value in params.items():
+            try:
+                params[name] = declared.param(name).coerce(value)
+            except TechniqueError as error:
+                raise params_reader.fail(name, str(error)) from None
+    debug_view = reader.string("debug_view", "none")
+    if debug_view not in DEBUG_VIEWS:
+        raise reader.fail("debug_view", f"unknown debug view {debug_view!r} (known: {', '.join(DEBUG_VIEWS)})")
+    strength = reader.data.get("normal_strength")
+    if strength is not None:
+        strength = reader.number("normal_strength", 1.0, minimum=0.0)
+    visible = reader.data.get("visible", True)
+    if not isinstance(visible, bool):
+        raise reader.fail("visible", f"must be true or false, got {visible!r}")
+    default_name = mesh_value if mesh_value in BUILTIN_MESHES else Path(mesh_value).stem
+    return SceneObject(
+        name=reader.string("name", None) or f"{default_name}" + ("" if index == 0 else f"-{index}"),
+        mesh=mesh,
+        mesh_index=mesh_index,
+        transform=Transform(
+            position=reader.vector("position", (0.0, 0.0, 0.0)),
+            rotation=reader.vector("rotation", (0.0, 0.0, 0.0)),
+            scale=reader.vector("scale", (1.0, 1.0, 1.0)),
+        ),
+        texture_set=texture_set,
+        textures=textures,
+        repetitions=reader.vector("repetitions", (1.0, 1.0), length=2),
+        technique=technique,
+        params=params,
+        debug_view=debug_view,
+        normal_strength=strength,
+        visible=visible,
+    )
+
+
+def load_scene(path: str | Path, registry=None) -> Scene:
+    """Read a TOML scene file. Problems raise InputError naming the file and the key.
+
+    Tables: ``[camera]`` (``mode = "orbit"``: target, azimuth, elevation, distance, fov; or
+    ``mode = "free"``: position, yaw, pitch or target, fov), ``[lighting]`` (the Blinn-Phong
+    constants of :data:`LIGHTING_PARAMS`), ``background = [r, g, b]``, ``[[lights]]`` (position,
+    colour, intensity, attenuation) and ``[[objects]]`` (name, mesh, mesh_index, position,
+    rotation, scale, texture_set, textures = {diffuse, height, normal}, repetitions, technique,
+    params = {...}, debug_view, normal_strength, visible). Relative paths are relative to the
+    scene file. With ``registry``, techniques and their parameters are checked too.
+    """
+    from bumptool.fileio import check_input_file
+
+    path = check_input_file(path)
+    root = _Reader(_toml_load(path), path, "")
+    root.check_keys(("camera", "lighting", "lights", "objects", "background"))
+    lighting_reader = root.table("lighting")
+    lighting_reader.check_keys(tuple(p.name for p in LIGHTING_PARAMS))
+    lighting = Lighting()
+    for param in LIGHTING_PARAMS:
+        if param.name in lighting_reader.data:
+            try:
+                setattr(lighting, param.name, param.coerce(lighting_reader.data[param.name]))
+            except TechniqueError as error:
+                raise lighting_reader.fail(param.name, str(error).replace(f"parameter {param.name!r}: ", "")) from None
+    lights = [_read_light(r) for r in root.tables("lights")]
+    if len(lights) > MAX_LIGHTS:
+        raise root.fail("lights", f"at most {MAX_LIGHTS} lights, got {len(lights)}")
+    objects = [_read_object(r, i, registry) for i, r in enumerate(root.tables("objects"))]
+    if not objects:
+        raise root.fail("objects", "the scene has no objects (add [[objects]] tables)")
+    names = [o.name for o in objects]
+    for i, name in enumerate(names):
+        if name in names[:i]:
+            raise InputError(f"objects[{i}].name: duplicate object name {name!r}", path)
+    return Scene(
+        objects=objects,
+        lights=lights if "lights" in root.data else default_lights(),
+        camera=_read_camera(root.table("camera")),
+        lighting=lighting,
+        background=root.vector("background", (0.08, 0.09, 0.11), lo=0.0, hi=1.0),
+        source=path,
+    )
+
+
+def scene_from_mesh(path: str | Path, technique: str = "normal") -> Scene:
+    """A scene showing a mesh file alone: every mesh it holds, with its own glTF material
+    textures (base colour → diffuse, normal texture → normal), the default lights, and a camera
+    that frames it. Tangents come from the file's TANGENT attribute, else from the bake module."""
+    from bumptool.fileio import check_input_file
+    from bumptool.preprocess import meshio
+
+    path = check_input_file(path)
+    meshes = meshio.load_meshes(path)
+    if not meshes:
+        raise InputError("holds no triangle meshes", path)
+    objects = []
+    for index, mesh in enumerate(meshes):
+        textures = material_textures(mesh.material)
+        objects.append(
+            SceneObject(
+                name=mesh.name or f"mesh-{index}",
+                mesh=mesh,
+                mesh_index=index,
+                textures=textures,
+                technique=technique if "normal" in textures else "basic",
+            )
+        )
+    return Scene(objects=objects, lights=default_lights(), camera=None, source=path)
+
+
+def material_textures(material) -> dict[str, Any]:
+    """Role → image array from a trimesh material (PBR base colour / normal, or a simple image)."""
+    textures: dict[str, Any] = {}
+    if material is None:
+        return textures
+    candidates = {
+        "diffuse": getattr(material, "baseColorTexture", None) or getattr(material, "image", None),
+        "normal": getattr(material, "normalTexture", None),
+    }
+    for role, image in candidates.items():
+        if image is None:
+            continue
+        try:
+            array = np.asarray(image.convert("RGBA" if role == "diffuse" else "RGB"))
+        except AttributeError:
+            array = np.asarray(image)
+        if array.ndim >= 2 and array.size:
+            textures[role] = array
+    return textures
+
+
+def is_mesh_path(path: str | Path) -> bool:
+    return Path(path).suffix.lower() in MESH_SUFFIXES
+
+
+def load_scene_or_mesh(path: str | Path | None, registry=None) -> Scene:
+    """The default scene (None), a TOML scene file, or a mesh file shown alone."""
+    if path is None:
+        return default_scene()
+    path = Path(path)
+    if is_mesh_path(path):
+        return scene_from_mesh(path)
+    if path.suffix.lower() != ".toml":
+        from bumptool.fileio import check_input_file
+
+        check_input_file(path)
+        raise InputError(
+            f"is neither a scene file (.toml) nor a mesh ({', '.join(MESH_SUFFIXES)})", path
+        )
+    return load_scene(path, registry)
