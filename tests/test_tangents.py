@@ -406,8 +406,8 @@ def test_pairing_matches_greedy_claim_on_shared_edges():
         k = int(rng.integers(2, 9))
         up = rng.random(k) < 0.5
         W = np.array([[0, 1, 2 + i] if u else [1, 0, 2 + i] for i, u in enumerate(up)])
-        out = tangents._pair_edges(W.T.copy(), nv=2 + k)
         mg = len(W)
+        out = tangents._links(*tangents._pair_edges(W.T.copy(), nv=2 + k), mg)
         # greedy claim, in face order: each unpaired edge takes the first later unpaired
         # edge running the other way
         partner = [-1] * k
@@ -423,3 +423,40 @@ def test_pairing_matches_greedy_claim_on_shared_edges():
             assert (got < 0) == (want < 0)
             if want >= 0:
                 assert got % mg == want
+
+
+def messy_mesh(seed=9):
+    """A torus with most of the traps at once: seams, a mirrored half sharing vertices with the
+    other, zero-area UV triangles touching both orientations, position-degenerate triangles,
+    fins and duplicated faces; large enough (> 4096 faces) for the internal reordering."""
+    rng = np.random.default_rng(seed)
+    P, N, UV, F = torus(96, 48)
+    UV = UV.copy()
+    UV[:, 0] = np.abs(UV[:, 0] - 0.5)  # mirror around u = 0.5; the line is shared
+    e = F[rng.random(len(F)) < 0.03][:, :2]
+    UV[e[:, 1]] = UV[e[:, 0]]  # collapsed UV edges: group-with-any triangles
+    F = F.copy()
+    d = rng.choice(len(F), 40, replace=False)
+    F[d, 2] = F[d, 1]  # position-degenerate triangles
+    fin = F[rng.choice(len(F), 30, replace=False)]
+    F = np.concatenate([F, fin[:, [1, 0, 2]], fin[:10]])
+    return P, N, UV, F
+
+
+def test_messy_mesh_in_shuffled_order(tmp_path):
+    rng = np.random.default_rng(10)
+    P, N, UV, F = messy_mesh()
+    F = F[rng.permutation(len(F))]
+    assert not tangents._coherent(F)  # exercises the internal reordering
+    check_against_reference("messy torus, shuffled faces", P, N, UV, F, tmp_path, exact=False)
+
+
+def test_internal_reordering_changes_nothing(monkeypatch):
+    """Results with the cache-friendly reordering equal those without it, corner for corner."""
+    rng = np.random.default_rng(11)
+    P, N, UV, F = messy_mesh()
+    F = F[rng.permutation(len(F))]
+    with_sort = tangents.corner_tangents(P, N, UV, F)
+    monkeypatch.setattr(tangents, "_coherent", lambda F: True)
+    without = tangents.corner_tangents(P, N, UV, F)
+    assert np.array_equal(with_sort, without)

@@ -57,12 +57,15 @@ class CornerFrames:
     - ``tangents``: (L, 3) float32 unit tangents (zero where the reference gives zero).
     - ``signs``: (L,) float32, ±1 handedness.
     - ``stats``: counts (see :func:`generate_tangents`).
+    - ``vertex_labels``: (N,) intp, set when all corners of every input vertex share one frame
+      (nothing to split): the label of each vertex, -1 for vertices no face uses.
     """
 
     labels: np.ndarray
     tangents: np.ndarray
     signs: np.ndarray
     stats: dict
+    vertex_labels: np.ndarray | None = None
 
     def corner_tangents(self) -> np.ndarray:
         """(M, 3, 4) float32: tangent xyz and w for every face corner."""
@@ -114,22 +117,19 @@ def generate_tangents(
     faces, source, vertex_tangents = split_vertices(
         mesh.faces, frames, mesh.vertex_count, weld_tolerance=weld_tolerance
     )
-    normals = mesh.normals[source]
-    zero = ~np.any(vertex_tangents[:, :3] != 0, axis=1)
-    if zero.any():
-        vertex_tangents[zero, :3] = _any_perpendicular(normals[zero])
-    out = mesh.copy(
-        positions=mesh.positions[source],
-        faces=faces,
-        normals=normals,
-        uvs=mesh.uvs[source],
-        tangents=vertex_tangents,
-    )
+    if len(source) == mesh.vertex_count:  # nothing split: the attributes are the input's
+        positions, normals, uvs = mesh.positions, mesh.normals, mesh.uvs
+    else:
+        positions, normals, uvs = mesh.positions[source], mesh.normals[source], mesh.uvs[source]
+    t = vertex_tangents
+    zero = (t[:, 0] == 0) & (t[:, 1] == 0) & (t[:, 2] == 0)
+    n_zero = int(np.count_nonzero(zero))
+    if n_zero:
+        t[zero, :3] = _any_perpendicular(normals[zero])
+    out = mesh.copy(positions=positions, faces=faces, normals=normals, uvs=uvs, tangents=t)
     stats = dict(frames.stats)
     stats.update(
-        vertices_in=int(mesh.vertex_count),
-        vertices_out=int(len(source)),
-        zero_tangents=int(zero.sum()),
+        vertices_in=int(mesh.vertex_count), vertices_out=int(len(source)), zero_tangents=n_zero
     )
     return out, stats
 
@@ -139,43 +139,48 @@ def split_vertices(
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Split vertices so that every corner's frame becomes a vertex attribute.
 
-    Returns ``(faces, source, tangents)``: the re-indexed (M, 3) uint32 faces, the (N',) intp input
-    vertex each output vertex copies (use it to carry any other per-vertex attribute), and the
-    (N', 4) float32 vertex tangents. Input vertices keep their index; extra copies are appended.
+    Returns ``(faces, source, tangents)``: the re-indexed (M, 3) uint32 faces (the input array
+    itself when nothing splits), the (N',) intp input vertex each output vertex copies (use it
+    to carry any other per-vertex attribute), and the (N', 4) float32 vertex tangents. Input
+    vertices keep their index, extra copies are appended; vertices no face uses get
+    ``(1, 0, 0, 1)``.
     """
     faces = np.asarray(faces).reshape(-1, 3)
+    n = int(vertex_count)
+    table = np.empty((len(frames.tangents) + 1, 4), np.float32)
+    table[:-1, :3] = frames.tangents
+    table[:-1, 3] = frames.signs
+    table[-1] = (1.0, 0.0, 0.0, 1.0)  # row -1: vertices no face uses
+
+    if frames.vertex_labels is not None and len(frames.vertex_labels) == n:
+        out_faces = faces if faces.dtype == np.uint32 else faces.astype(np.uint32)
+        return out_faces, np.arange(n), table[frames.vertex_labels]
     vert = faces.reshape(-1).astype(np.intp)
     labels = frames.labels.reshape(-1)
-    n = int(vertex_count)
-    table = np.concatenate([frames.tangents, frames.signs[:, None]], axis=1).astype(np.float32)
-
     # Primary frame of each vertex: the frame of one of its corners (the last one written).
     primary = np.full(n, -1, np.intp)
     primary[vert] = labels
     own = primary[vert]
     odd = np.flatnonzero(labels != own)
-    new_index = vert.copy()
-    source = np.arange(n)
     if len(odd):
         close = _close_frames(table, labels[odd], own[odd], weld_tolerance)
         odd = odd[~close]
-    if len(odd):
-        # One extra vertex per distinct (vertex, frame) pair, then weld near-equal extra frames.
-        key = vert[odd].astype(np.int64) * len(table) + labels[odd]
-        uniq, first, inverse = np.unique(key, return_index=True, return_inverse=True)
-        extra_vert = vert[odd][first]
-        extra_label = labels[odd][first]
-        target = _weld_runs(table, extra_vert, extra_label, weld_tolerance)
-        keep = target == np.arange(len(uniq))
-        renum = np.cumsum(keep) - 1
-        new_index[odd] = n + renum[target[inverse]]
-        source = np.concatenate([source, extra_vert[keep]])
-        primary = np.concatenate([primary, extra_label[keep]])
-    tangents = np.empty((len(source), 4), np.float32)
-    used = primary >= 0
-    tangents[used] = table[primary[used]]
-    tangents[~used] = (1.0, 0.0, 0.0, 1.0)
-    return new_index.reshape(-1, 3).astype(np.uint32), source, tangents
+    if len(odd) == 0:
+        out_faces = faces if faces.dtype == np.uint32 else faces.astype(np.uint32)
+        return out_faces, np.arange(n), table[primary]
+    # One extra vertex per distinct (vertex, frame) pair, then weld near-equal extra frames.
+    key = vert[odd].astype(np.int64) * len(table) + labels[odd]
+    uniq, first, inverse = np.unique(key, return_index=True, return_inverse=True)
+    extra_vert = vert[odd][first]
+    extra_label = labels[odd][first]
+    target = _weld_runs(table, extra_vert, extra_label, weld_tolerance)
+    keep = target == np.arange(len(uniq))
+    renum = np.cumsum(keep) - 1
+    new_index = vert
+    new_index[odd] = n + renum[target[inverse]]
+    source = np.concatenate([np.arange(n), extra_vert[keep]])
+    primary = np.concatenate([primary, extra_label[keep]])
+    return new_index.reshape(-1, 3).astype(np.uint32), source, table[primary]
 
 
 def corner_frames(
@@ -216,10 +221,23 @@ class _Solver:
         m, nv = len(F), len(self.P)
         if m == 0:
             return _all_default(0, 0)
-        V = np.concatenate([self.P, self.N, self.UV], axis=1) + np.float32(0.0)  # -0.0 -> 0.0
-        wid = _weld(V)
-        A = np.ascontiguousarray(np.take(V, F, axis=0).transpose(2, 1, 0))  # (8, 3, m)
-        Wt = np.ascontiguousarray(wid[F].T)  # (3, m) welded vertex per corner
+        VT = np.empty((8, nv), np.float32)  # position, normal, uv of each vertex
+        VT[0:3] = self.P.T
+        VT[3:6] = self.N.T
+        VT[6:8] = self.UV.T
+        VT += np.float32(0.0)  # -0.0 -> 0.0, as the reference's == sees them
+        wid = _weld(VT)
+        # Faces in an order unrelated to their vertices make every gather below a cache miss:
+        # work on them sorted by first vertex. Where the reference depends on face order
+        # (ties), the original index decides (``rank``); results are put back in input order.
+        perm = None if _coherent(F) else np.argsort(F[:, 0], kind="stable")
+        if perm is not None:
+            F = F[perm]
+        FT = np.ascontiguousarray(F.T)
+        A = np.empty((8, 3, m), np.float32)  # attribute c of corner k of face f
+        for c in range(8):
+            np.take(VT[c], FT, out=A[c])
+        Wt = FT if wid is None else np.take(wid, FT)  # (3, m) welded vertex per corner
         degenerate = np.zeros(m, bool)
         for a, b in ((0, 1), (0, 2), (1, 2)):
             degenerate |= (A[0, a] == A[0, b]) & (A[1, a] == A[1, b]) & (A[2, a] == A[2, b])
@@ -232,19 +250,21 @@ class _Solver:
             A = np.ascontiguousarray(A[:, :, good])
             Wt_all, Wt = Wt, np.ascontiguousarray(Wt[:, good])
         nc = 3 * mg
+        # original index of each healthy face, for the reference's order-dependent choices
+        rank = None if perm is None else (perm if all_good else perm[good])
 
         face = _face_derivatives(A)
         gwa, orient = face["gwa"], face["orient"]
         any_gwa = bool(gwa.any())
-        out = _pair_edges(Wt, nv)  # corner -> corner across its outgoing edge (or -1)
+        pairs = _pair_edges(Wt, nv, rank)  # shared edges, paired as the reference pairs them
         wflat = Wt.reshape(-1)
-        fan = np.bincount(wflat, minlength=nv)[wflat]  # corners at each corner's welded vertex
+        fan = (np.bincount(wflat, minlength=nv), wflat)  # corners per welded vertex
 
         if any_gwa:
-            orient, active = _resolve_group_with_any(out, gwa, orient, fan, mg)
+            orient, active = _resolve_group_with_any(pairs, gwa, orient, fan, mg, rank)
         else:
             active = None
-        lab, roots = _groups(out, orient, active, fan, mg)
+        lab, roots = _groups(pairs, orient, active, fan, mg)
         ncomp = len(roots)
 
         # Group tangent. Summing angle * normalize(vOs - (n.vOs) n) over a group equals the
@@ -252,7 +272,7 @@ class _Solver:
         # accumulate the latter and project once per group.
         nrm = A[3:6]  # (3 components, 3 corners, mg)
         vos = face["vos"]  # (3 components, mg)
-        angle = _corner_angles(A)  # (3, mg)
+        angle = _corner_angles(A, face)  # (3, mg)
         d = nrm[0] * vos[0]
         d += nrm[1] * vos[1]
         d += nrm[2] * vos[2]
@@ -265,9 +285,7 @@ class _Solver:
         if any_gwa:
             weight[:, gwa] = 0.0
         labf = lab.reshape(-1)
-        S = np.empty((ncomp, 3))
-        for c in range(3):
-            S[:, c] = np.bincount(labf, (weight * vos[c]).reshape(-1), minlength=ncomp)
+        S = [np.bincount(labf, (weight * vos[c]).reshape(-1), minlength=ncomp) for c in range(3)]
         if len(steep):
             sf = steep % mg
             keep = ~gwa[sf]
@@ -276,24 +294,29 @@ class _Solver:
             s_hat = _project_normalize(vos[:, sf].T, n_s).astype(np.float64)
             s_hat *= angle.reshape(-1)[steep][:, None]
             for c in range(3):
-                S[:, c] += np.bincount(labf[steep], s_hat[:, c], minlength=ncomp)
-        gn = nrm.reshape(3, nc)[:, roots].T.astype(np.float64)  # group normal
-        S -= np.sum(S * gn, axis=1, keepdims=True) * gn
-        length = np.sqrt(np.sum(S * S, axis=1))
-        nz = length > 0
-        S[nz] /= length[nz, None]
-        table_t = S.astype(np.float32)
+                S[c] += np.bincount(labf[steep], s_hat[:, c], minlength=ncomp)
+        gn = [np.take(nrm[c].reshape(-1), roots).astype(np.float64) for c in range(3)]
+        dn = S[0] * gn[0] + S[1] * gn[1] + S[2] * gn[2]  # project on the group's normal plane
+        for c in range(3):
+            S[c] -= dn * gn[c]
+        length = np.sqrt(S[0] * S[0] + S[1] * S[1] + S[2] * S[2])
+        length[length == 0] = 1.0  # NormalizeSafe: a zero vector stays zero
+        np.divide(1.0, length, out=length)
+        table_t = np.empty((ncomp, 3), np.float32)
+        for c in range(3):
+            S[c] *= length
+            table_t[:, c] = S[c]
         table_s = np.where(orient[roots % mg], np.float32(1.0), np.float32(-1.0))
         if any_gwa:  # groups with no healthy member get the reference's default frame
             member = np.zeros(ncomp, bool)
             member[lab[:, ~gwa].reshape(-1)] = True
             table_t[~member] = _DEFAULT_TANGENT
             table_s[~member] = -1.0
+            for c in range(3):
+                S[c][~member] = _DEFAULT_TANGENT[c]
 
         # sub-groups, for the few groups where two members may point exactly opposite
-        extra = _split_subgroups(
-            lab, table_t, table_s, gn, vos, face["vot"], nrm, angle, gwa, orient
-        )
+        extra = _split_subgroups(lab, S, table_s, gn, vos, face["vot"], nrm, angle, gwa, orient)
         if extra is not None:
             corners, ext_t, ext_s = extra
             labf[corners] = ncomp + np.arange(len(corners))
@@ -304,19 +327,27 @@ class _Solver:
         default = len(table_t)
         table_t = np.concatenate([table_t, _DEFAULT_TANGENT[None]])
         table_s = np.concatenate([table_s, np.float32([-1.0])])
+        vertex_labels = None
+        if wid is None and extra is None and ncomp == np.count_nonzero(fan[0]):
+            # every vertex has one group: the frame is a vertex attribute already
+            vertex_labels = np.full(nv, -1, np.intp)
+            if not all_good:
+                vertex_labels[F[degenerate].reshape(-1)] = default
+            vertex_labels[wflat[roots]] = np.arange(ncomp)
         if all_good:
-            full = np.ascontiguousarray(lab.T)
+            full = lab.T  # (M, 3) view
         else:
             full = np.full((m, 3), default, np.intp)
             full[good] = lab.T
             first = np.full(nv, -1, np.intp)
             # first healthy corner (in the reference's face order) of each welded vertex
-            order = np.arange(nc).reshape(3, mg).T.reshape(-1)  # face-major order of corners
+            fo = np.arange(mg) if rank is None else np.argsort(rank)
+            order = (np.arange(3)[None, :] * mg + fo[:, None]).reshape(-1)  # reference order
             first[wflat[order][::-1]] = order[::-1]
             src = first[Wt_all[:, degenerate].T]
             full[degenerate] = np.where(src >= 0, labf[np.maximum(src, 0)], default)
 
-        flat_uv = _flat_uv(A)
+        flat_uv = face["flat_uv"]
         stats = dict(
             faces=int(m),
             degenerate_triangles=int(m - mg),
@@ -325,12 +356,17 @@ class _Solver:
             group_with_any_triangles=int(np.count_nonzero(gwa)),
             subgroup_corners=0 if extra is None else int(len(extra[0])),
         )
-        return CornerFrames(full, table_t, table_s, stats)
+        if perm is not None:  # back to the input's face order
+            unsorted = np.empty((m, 3), np.intp)
+            unsorted[perm] = full
+            full = unsorted
+        return CornerFrames(full, table_t, table_s, stats, vertex_labels)
 
 
-def _split_subgroups(lab, table_t, table_s, gn, vos, vot, nrm, angle, gwa, orient):
+def _split_subgroups(lab, m, table_s, gn, vos, vot, nrm, angle, gwa, orient):
     """Exact sub-groups for groups where two members' projected vOs or vOt may be opposite.
 
+    ``m``: the group tangents as three (G,) arrays, ``gn`` the group normals likewise.
     With the 180-degree threshold a member leaves another's sub-group only when their projected
     derivatives point exactly opposite. If every healthy member's vOs lies strictly on the side
     of the group tangent m, and every vOt strictly on the side of sign * (n x m), no two can be
@@ -338,24 +374,33 @@ def _split_subgroups(lab, table_t, table_s, gn, vos, vot, nrm, angle, gwa, orien
     (corners, tangents, signs) for the corners that get their own frame, or None.
     """
     mg = lab.shape[1]
-    m = table_t
-    b = (np.cross(gn, m) * table_s[:, None]).astype(np.float32)
-    dot_s = np.take(m[:, 0], lab) * vos[0]
-    dot_t = np.take(b[:, 0], lab) * vot[0]
+    m = [x.astype(np.float32) for x in m]
+    b = [(gn[1] * m[2] - gn[2] * m[1]), (gn[2] * m[0] - gn[0] * m[2]), (gn[0] * m[1] - gn[1] * m[0])]
+    b = [(x * table_s).astype(np.float32) for x in b]
+    dot_s = np.take(m[0], lab)
+    dot_s *= vos[0]
+    dot_t = np.take(b[0], lab)
+    dot_t *= vot[0]
+    tmp = np.empty_like(dot_s)
     for c in (1, 2):
-        dot_s += np.take(m[:, c], lab) * vos[c]
-        dot_t += np.take(b[:, c], lab) * vot[c]
-    suspect = (dot_s < _SPLIT_TEST) | (dot_t < _SPLIT_TEST)
+        np.take(m[c], lab, out=tmp)
+        tmp *= vos[c]
+        dot_s += tmp
+        np.take(b[c], lab, out=tmp)
+        tmp *= vot[c]
+        dot_t += tmp
+    np.minimum(dot_s, dot_t, out=dot_s)
+    suspect = dot_s < _SPLIT_TEST
     suspect[:, gwa] = False
     if not suspect.any():
         return None
     labf = lab.reshape(-1)
-    flagged = np.zeros(len(m), bool)
+    flagged = np.zeros(len(m[0]), bool)
     flagged[labf[suspect.reshape(-1)]] = True
     corners = np.flatnonzero(flagged[labf])  # every corner (healthy or not) of those groups
     fc = corners % mg
     healthy = ~gwa[fc]
-    count = np.bincount(labf[corners[healthy]], minlength=len(m))
+    count = np.bincount(labf[corners[healthy]], minlength=len(m[0]))
     keep = count[labf[corners]] >= 2  # a lone healthy member cannot split
     corners, fc = corners[keep], fc[keep]
     if len(corners) == 0:
@@ -391,31 +436,44 @@ def _split_subgroups(lab, table_t, table_s, gn, vos, vot, nrm, angle, gwa, orien
 # building blocks
 
 
-def _weld(V: np.ndarray) -> np.ndarray:
-    """(N,) welded vertex id per row of V (N, 8): the smallest index with bit-equal attributes."""
-    n = len(V)
+def _coherent(F: np.ndarray) -> bool:
+    """Whether consecutive faces mostly use nearby vertex indices (a cache-friendly order)."""
+    if len(F) < 4096:
+        return True
+    sample = F[:: max(1, len(F) // 65536), 0]
+    window = min(4096, max(64, int(sample.max()) // 64))
+    return bool(np.count_nonzero(np.abs(np.diff(sample)) < window) * 2 > len(sample))
+
+
+def _weld(VT: np.ndarray) -> np.ndarray | None:
+    """Welded vertex id of each column of VT (8, N): the smallest index with bit-equal
+    attributes; None when all columns differ (the id is the index)."""
+    n = VT.shape[1]
     if n == 0:
-        return np.zeros(0, np.intp)
-    bits = np.ascontiguousarray(V).view(np.uint64)  # (N, 4): two float32 per word
+        return None
+    bits = VT.view(np.uint32)
+    keys = (0x9E3779B97F4A7C15, 0xC2B2AE3D27D4EB4F, 0x165667B19E3779F9, 0xD6E8FEB86659FD93,
+            0xFF51AFD7ED558CCD, 0xC4CEB9FE1A85EC53, 0x9FB21C651E98DF25, 0xB492B66FBE98F273)
     with np.errstate(over="ignore"):
-        h = bits[:, 0] * np.uint64(0x9E3779B97F4A7C15)
-        for c, k in ((1, 0xC2B2AE3D27D4EB4F), (2, 0x165667B19E3779F9), (3, 0xD6E8FEB86659FD93)):
-            h ^= bits[:, c] * np.uint64(k)
+        h = bits[0].astype(np.uint64) * np.uint64(keys[0])
+        for c in range(1, 8):
+            h ^= bits[c].astype(np.uint64) * np.uint64(keys[c])
         h ^= h >> np.uint64(31)
         h *= np.uint64(0x94D049BB133111EB)
         h ^= h >> np.uint64(29)
+    hs = np.sort(h)
+    if not np.any(hs[1:] == hs[:-1]):
+        return None  # all distinct (the common case): no argsort needed
     order = np.argsort(h)
     hs = h[order]
     new = np.empty(n, bool)
     new[0] = True
     np.not_equal(hs[1:], hs[:-1], out=new[1:])
-    if new.all():
-        return np.arange(n)
     starts = np.flatnonzero(new)
     rep_of_run = np.minimum.reduceat(order, starts)  # smallest index in each equal-hash run
     rep = rep_of_run[np.cumsum(new) - 1]
-    if not np.array_equal(bits[order], bits[rep]):  # a hash collision: do it exactly
-        rows = np.ascontiguousarray(bits).view(np.dtype((np.void, 32))).ravel()
+    if not np.array_equal(bits[:, order], bits[:, rep]):  # a hash collision: do it exactly
+        rows = np.ascontiguousarray(bits.T).view(np.dtype((np.void, 32))).ravel()
         _, idx, inv = np.unique(rows, return_index=True, return_inverse=True)
         return idx[inv.ravel()]
     wid = np.empty(n, np.intp)
@@ -442,33 +500,42 @@ def _face_derivatives(A: np.ndarray) -> dict:
     len_ot = np.sqrt(ot_[0] * ot_[0] + ot_[1] * ot_[1] + ot_[2] * ot_[2])
     orient = area > 0
     abs_area = np.abs(area)
-    nz_area = abs_area > _FLT_MIN
-    sgn = np.where(orient, np.float32(1.0), np.float32(-1.0))
+    sgn = orient.astype(np.float32)
+    sgn *= 2.0
+    sgn -= 1.0
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-        scale_s = np.where(nz_area & (len_os > _FLT_MIN), sgn / len_os, np.float32(0.0))
-        scale_t = np.where(nz_area & (len_ot > _FLT_MIN), sgn / len_ot, np.float32(0.0))
-        mag_s = len_os / abs_area
-        mag_t = len_ot / abs_area
-    gwa = ~(nz_area & (np.abs(mag_s) > _FLT_MIN) & (np.abs(mag_t) > _FLT_MIN))
+        scale_s = sgn / len_os
+        scale_t = sgn / len_ot
+        # "group with any": zero UV area or zero derivative magnitude (the reference's NotZero)
+        gwa = ~((abs_area > _FLT_MIN) & (len_os / abs_area > _FLT_MIN) & (len_ot / abs_area > _FLT_MIN))
+    bad_s = ~(len_os > _FLT_MIN)
+    bad_t = ~(len_ot > _FLT_MIN)
+    if gwa.any():
+        bad_s |= ~(abs_area > _FLT_MIN)
+        bad_t |= ~(abs_area > _FLT_MIN)
+    scale_s[bad_s] = 0.0  # the reference leaves vOs / vOt at zero there
+    scale_t[bad_t] = 0.0
     vos = np.empty((3, len(area)), np.float32)
     vot = np.empty((3, len(area)), np.float32)
     for c in range(3):
         np.multiply(scale_s, os_[c], out=vos[c])
         np.multiply(scale_t, ot_[c], out=vot[c])
-    return dict(area=area, orient=orient, gwa=gwa, vos=vos, vot=vot)
-
-
-def _flat_uv(A: np.ndarray) -> np.ndarray:
-    """(mg,) bool, for the report: UV triangles whose area is zero up to the rounding of float32
-    coordinates, |2 area| <= 4 * 2^-23 * max|uv| * (|t21| + |t31|). (MikkTSpace itself only
-    treats an exactly zero area as degenerate; faces flat up to rounding keep a noisy frame.)"""
-    u, v = A[6], A[7]
-    t21x, t21y = u[1] - u[0], v[1] - v[0]
-    t31x, t31y = u[2] - u[0], v[2] - v[0]
-    area = np.abs(t21x * t31y - t21y * t31x)
-    big = np.maximum(np.abs(u).max(axis=0), np.abs(v).max(axis=0))
-    size = np.sqrt(t21x * t21x + t21y * t21y) + np.sqrt(t31x * t31x + t31y * t31y)
-    return ~(area > np.float32(4 * 2.0**-23) * big * size)
+    # for the report: UV area zero up to the rounding of float32 coordinates,
+    # |2 area| <= 4 * 2^-23 * max|uv| * (|t21| + |t31|). (MikkTSpace itself only treats an
+    # exactly zero area as degenerate; faces flat up to rounding keep a noisy frame.)
+    # (candidates first, with the largest coordinate of the mesh and L1 lengths: cheap bounds)
+    tol = np.float32(4 * 2.0**-23)
+    gmax = np.float32(max(np.abs(A[6:8]).max(), np.float32(_FLT_MIN)))
+    l1 = np.abs(t21x) + np.abs(t21y) + np.abs(t31x) + np.abs(t31y)
+    cand = np.flatnonzero(~(abs_area > (tol * gmax) * l1))
+    flat_uv = np.zeros(len(area), bool)
+    if len(cand):
+        uv = A[6:8][:, :, cand]
+        big = np.abs(uv).max(axis=(0, 1))
+        a21x, a21y, a31x, a31y = t21x[cand], t21y[cand], t31x[cand], t31y[cand]
+        size = np.sqrt(a21x * a21x + a21y * a21y) + np.sqrt(a31x * a31x + a31y * a31y)
+        flat_uv[cand] = ~(abs_area[cand] > tol * big * size)
+    return dict(area=area, orient=orient, gwa=gwa, vos=vos, vot=vot, flat_uv=flat_uv, d1=d1, d2=d2)
 
 
 def _project_normalize(v: np.ndarray, n: np.ndarray) -> np.ndarray:
@@ -483,16 +550,20 @@ def _project_normalize(v: np.ndarray, n: np.ndarray) -> np.ndarray:
     return p
 
 
-def _corner_angles(A: np.ndarray) -> np.ndarray:
-    """(3, mg) float32 angle at each corner between its two edges projected on the normal plane."""
-    # edge e[k] runs from corner k to corner k+1; at corner k, v1 = -e[k-1] and v2 = e[k]
-    e = [[A[c, (k + 1) % 3] - A[c, k] for c in range(3)] for k in range(3)]
+def _corner_angles(A: np.ndarray, face: dict) -> np.ndarray:
+    """(3, mg) float32 angle at each corner between its two edges projected on the normal plane.
+
+    Closed form: with v1 = -e_prev, v2 = e_this (e_k runs from corner k to k+1) and a = n.v1,
+    b = n.v2, cos = (v1.v2 - a b) / sqrt((|v1|^2 - a^2)(|v2|^2 - b^2)) for unit n.
+    """
+    d1, d2 = face["d1"], face["d2"]  # p1 - p0 and p2 - p0
+    e = [list(d1), [A[c, 2] - A[c, 1] for c in range(3)], [-x for x in d2]]
     ee = [e[k][0] * e[k][0] + e[k][1] * e[k][1] + e[k][2] * e[k][2] for k in range(3)]
     out = np.empty((3, A.shape[2]), np.float32)
     for k in range(3):
         prev, this = e[(k + 2) % 3], e[k]
         n0, n1, n2 = A[3, k], A[4, k], A[5, k]
-        a = n0 * prev[0] + n1 * prev[1] + n2 * prev[2]
+        a = n0 * prev[0] + n1 * prev[1] + n2 * prev[2]  # n . e_prev = -n . v1
         b = n0 * this[0] + n1 * this[1] + n2 * this[2]
         dot = a * b - (prev[0] * this[0] + prev[1] * this[1] + prev[2] * this[2])
         den = (ee[(k + 2) % 3] - a * a) * (ee[k] - b * b)
@@ -511,63 +582,71 @@ def _corner_angles(A: np.ndarray) -> np.ndarray:
             p2 = _project_normalize(v2, n)
             exact = p1[:, 0] * p2[:, 0] + p1[:, 1] * p2[:, 1] + p1[:, 2] * p2[:, 2]
             cos[flat] = np.clip(exact, -1.0, 1.0)
-        out[k] = np.arccos(cos)
+        np.arccos(cos, out=out[k])
     return out
 
 
-def _pair_edges(Wt: np.ndarray, nv: int) -> np.ndarray:
-    """Pair triangle edges like the reference; (3 * mg,) intp corner links, -1 where unpaired.
+def _pair_edges(Wt: np.ndarray, nv: int, rank: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Pair triangle edges like the reference: returns the edge ids (ea, eb) of each pair.
 
     ``Wt`` is (3, mg): the welded vertex of corner k of face f. Edge ``k * mg + f`` runs from
     corner k of face f to its next corner. Edges pair when they join the same two welded
     vertices in opposite directions; on edges shared by more than two triangles, the i-th edge
     running high->low pairs with the i-th running low->high, in face order (what the
-    reference's sort-and-claim loop produces). Returns ``out_link``: for corner c, the corner at
-    the same vertex of the triangle across c's outgoing edge.
+    reference's sort-and-claim loop produces).
     """
     mg = Wt.shape[1]
     ne = 3 * mg
-    out = np.full(ne, -1, np.intp)
-    a = Wt.reshape(-1).astype(np.int64)
-    b = Wt[[1, 2, 0]].reshape(-1).astype(np.int64)
+    a = Wt.reshape(-1).astype(np.int64, copy=False)
+    b = np.concatenate([a[mg:], a[:mg]])  # the next corner's vertex
     up = a < b
     key = np.minimum(a, b)
     key *= nv
-    key += np.maximum(a, b)
+    np.maximum(a, b, out=b)
+    key += b
     key <<= 1
     key |= up  # undirected key, then the direction: high->low edges sort first
-    # ties are broken by face, then corner: the reference's order (edge ids are k-major)
-    fbits = max(1, int(mg - 1).bit_length())
-    ebits = fbits + 2
+    del a, b, up
+    ebits = max(1, int(ne - 1).bit_length())
     kbits = max(1, int(2 * nv * nv).bit_length())
     if kbits + ebits <= 63:
         key <<= ebits
-        tie = np.arange(mg, dtype=np.int64) << 2
-        key |= np.concatenate([tie, tie | 1, tie | 2])
+        key |= np.arange(ne, dtype=np.int64)
         key.sort()
-        order = (key & 3) * mg + ((key >> 2) & ((1 << fbits) - 1))
+        order = key & ((1 << ebits) - 1)
         key >>= ebits
     else:
-        eid = np.arange(ne)
-        order = np.lexsort((eid // mg, eid % mg, key))
+        order = np.argsort(key, kind="stable")
         key = key[order]
-    sup = (key & 1).astype(bool)
+    opposite = key[1:] != key[:-1]
     key >>= 1
     same = key[1:] == key[:-1]  # position i and i+1 share an undirected edge
+    empty = np.zeros(0, np.intp)
     if not same.any():
-        return out
-    before = np.r_[False, same[:-1]]
-    after = np.r_[same[1:], False]
-    # the common case: exactly two edges, one each way
-    i = np.flatnonzero(same & ~before & ~after & (sup[1:] != sup[:-1]))
+        return empty, empty
+    crowded = same[:-1] & same[1:]  # three or more edges on one pair of vertices
+    if crowded.any():
+        lone = np.zeros_like(same)
+        lone[:-1] |= crowded
+        lone[1:] |= crowded
+        pair = same & opposite & ~lone
+    else:
+        lone = None
+        pair = same & opposite
+    # the common case: exactly two edges, one each way (their order does not matter)
+    i = np.flatnonzero(pair)
     ea, eb = order[i], order[i + 1]
-    many = same & (before | after)
-    if many.any():  # three or more edges on one pair of vertices
+    if lone is not None:  # three or more edges on one pair of vertices: order matters here
+        many = same & lone
         mark = np.zeros(ne, bool)
         mark[:-1] |= many
         mark[1:] |= many
         pos = np.flatnonzero(mark)
-        k2, s2 = key[pos], sup[pos]
+        e, k2 = order[pos], key[pos]
+        s2 = _up_of(e, Wt)
+        f = e % mg
+        o = np.lexsort((e // mg, f if rank is None else rank[f], s2, k2))  # key, way, face, corner
+        e, k2, s2 = e[o], k2[o], s2[o]
         starts = np.flatnonzero(np.r_[True, k2[1:] != k2[:-1]])
         sizes = np.diff(np.r_[starts, len(pos)])
         n_down = np.add.reduceat((~s2).astype(np.int64), starts)
@@ -575,16 +654,29 @@ def _pair_edges(Wt: np.ndarray, nv: int) -> np.ndarray:
         has = n_pair > 0
         starts, n_down, n_pair = starts[has], n_down[has], n_pair[has]
         j = np.repeat(starts, n_pair) + _ranges(n_pair)
-        ea = np.concatenate([ea, order[pos[j]]])
-        eb = np.concatenate([eb, order[pos[j + np.repeat(n_down, n_pair)]]])
-    out[ea] = _next_corner(eb, mg)
-    out[eb] = _next_corner(ea, mg)
+        ea = np.concatenate([ea, e[j]])
+        eb = np.concatenate([eb, e[j + np.repeat(n_down, n_pair)]])
+    return ea, eb
+
+
+def _up_of(e: np.ndarray, Wt: np.ndarray) -> np.ndarray:
+    """Direction (low -> high welded vertex) of edges ``e``."""
+    mg = Wt.shape[1]
+    a = Wt.reshape(-1)[e]
+    b = Wt.reshape(-1)[np.where(e >= 2 * mg, e - 2 * mg, e + mg)]
+    return a < b
+
+
+def _links(ea: np.ndarray, eb: np.ndarray, mg: int, keep: np.ndarray | None = None) -> np.ndarray:
+    """(3 * mg,) intp: for corner c, the corner at the same vertex of the triangle across c's
+    outgoing edge, through the paired edges (ea, eb) (where ``keep``); -1 elsewhere."""
+    if keep is not None and not keep.all():
+        ea, eb = ea[keep], eb[keep]
+    nxt = np.concatenate([np.arange(mg, 3 * mg), np.arange(mg)])  # next corner of the face
+    out = np.full(3 * mg, -1, np.intp)
+    out[ea] = nxt[eb]
+    out[eb] = nxt[ea]
     return out
-
-
-def _next_corner(c: np.ndarray, mg: int) -> np.ndarray:
-    """The next corner of the same face, corners numbered k * mg + f."""
-    return np.where(c >= 2 * mg, c - 2 * mg, c + mg)
 
 
 def _ranges(counts: np.ndarray) -> np.ndarray:
@@ -600,58 +692,62 @@ def _ranges(counts: np.ndarray) -> np.ndarray:
     return np.cumsum(out)
 
 
-def _chains(out: np.ndarray, fan: np.ndarray) -> np.ndarray:
-    """Label corners by the chain (path or cycle) of links they sit on.
+def _chains(out: np.ndarray, fan: tuple[np.ndarray, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+    """Components of the corner link graph: (labels in [0, G), roots (G,) corner ids).
 
     Every corner has at most one outgoing and one incoming link and links never leave a welded
-    vertex, so the components are paths and cycles of at most ``fan`` corners (the corners at
-    that vertex). Pointer doubling: after ceil(log2(fan)) rounds a path corner points at the
-    path's last corner and a cycle corner has seen the whole cycle; the label is that last
-    corner, or the smallest corner id on the cycle. Both belong to the component, so labels of
-    different components differ.
+    vertex, so components are paths and cycles no longer than the number of corners at that
+    vertex (``fan`` = (corners per welded vertex, welded vertex per corner)). Pointer doubling
+    with a min over the visited window: a path end carries the key id, other corners n + id
+    (so the one end of a path is below everything else on it); after ceil(log2(fan)) rounds
+    each corner holds its path's end key or its cycle's smallest key, unique to the component.
     """
     n = len(out)
-    ids = np.arange(n)
-    end = out < 0
-    jump = np.where(end, ids, out)
-    low = ids.copy()
+    counts, wflat = fan
+    kmax = int(counts.max()) if n else 0
+    end = np.flatnonzero(out < 0)
+    jump = out.copy()
+    jump[end] = end
+    key = np.arange(n, 2 * n)  # corner c has key n + c, a path end its own id (smaller)
+    key[end] = end
+    low = key
     span = 1
-    kmax = int(fan.max()) if n else 0
     active = None
     while span < kmax:
         if active is None and span >= 8:  # only the few big fans need more rounds
-            active = np.flatnonzero(fan > span)
+            active = np.flatnonzero(counts[wflat] > span)
         if active is None:
-            np.minimum(low, low[jump], out=low)
-            jump = jump[jump]
+            low = np.minimum(low, low[jump])
+            if 2 * span < kmax:
+                jump = jump[jump]
         else:
             ja = jump[active]
             low[active] = np.minimum(low[active], low[ja])
             jump[active] = jump[ja]
-            active = active[fan[active] > 2 * span]
+            active = active[counts[wflat[active]] > 2 * span]
         span *= 2
-    return np.where(end[jump], jump, low)
+    roots = np.flatnonzero(low == key)
+    rank = np.empty(2 * n, np.intp)
+    rank[key[roots]] = np.arange(len(roots))
+    return rank[low], roots
 
 
-def _groups(out, orient, active, fan, mg):
+def _groups(pairs, orient, active, fan, mg):
     """Groups: corners at one vertex joined by links between triangles of equal orientation.
 
     Returns (labels (3, mg) intp in [0, G), roots (G,) the corner each group is named after).
     """
+    ea, eb = pairs
     c_or = np.tile(orient, 3)
-    has = out >= 0
-    tgt = np.where(has, out, 0)
-    keep = has & (c_or[tgt] == c_or)
+    keep = c_or[ea] == c_or[eb]
     if active is not None:
         c_act = np.tile(active, 3)
-        keep &= c_act & c_act[tgt]
-    label = _chains(np.where(keep, out, -1), fan)
-    is_root = label == np.arange(len(label))
-    compact = np.cumsum(is_root) - 1
-    return compact[label].reshape(3, mg), np.flatnonzero(is_root)
+        keep &= c_act[ea] & c_act[eb]
+    label, roots = _chains(_links(ea, eb, mg, keep), fan)
+    return label.reshape(3, mg), roots
 
 
-def _resolve_group_with_any(out, gwa, orient, fan, mg):
+def _resolve_group_with_any(pairs, gwa, orient, fan, mg, rank=None):
     """Orientation each group-with-any triangle inherits, and which of them any group reaches.
 
     In the reference the first group (in creation order: by the group's first healthy corner)
@@ -660,6 +756,7 @@ def _resolve_group_with_any(out, gwa, orient, fan, mg):
     first-created adjacent group decides, iterated to a fixed point.
     """
     orient = orient.copy()
+    out = _links(*pairs, mg)
     nc = len(out)
     cface = np.tile(np.arange(mg), 3)
     healthy = ~gwa[cface]
@@ -668,7 +765,7 @@ def _resolve_group_with_any(out, gwa, orient, fan, mg):
     tgt = np.where(has, out, 0)
     # potential reach: group-with-any triangles are joined to everything
     wild = has & (~healthy | ~healthy[tgt] | (c_or[tgt] == c_or))
-    label = _chains(np.where(wild, out, -1), fan)
+    label, _ = _chains(np.where(wild, out, -1), fan)
     has_pos = np.zeros(nc, bool)
     has_neg = np.zeros(nc, bool)
     has_pos[label[healthy & c_or]] = True
@@ -689,13 +786,14 @@ def _resolve_group_with_any(out, gwa, orient, fan, mg):
     sel = amb[cface[both]] & active[cface[other]]
     cand_face, cand_corner = cface[both[sel]], other[sel]
     # creation order of a group: its first healthy corner in the reference's (face, corner) order
-    rank = (np.arange(nc) % mg) * 3 + np.arange(nc) // mg
+    cf = np.arange(nc) % mg
+    order = (cf if rank is None else rank[cf]) * 3 + np.arange(nc) // mg
     never = np.iinfo(np.int64).max
     for _ in range(_MAX_RESOLVE_PASSES):
-        lab, roots = _groups(out, orient, active, fan, mg)
+        lab, roots = _groups(pairs, orient, active, fan, mg)
         labf = lab.reshape(-1)
         key = np.full(len(roots), never, np.int64)
-        np.minimum.at(key, labf[healthy], rank[healthy])
+        np.minimum.at(key, labf[healthy], order[healthy])
         ck = key[labf[cand_corner]]
         valid = ck < never
         if not valid.any():
