@@ -1,6 +1,7 @@
 """Benchmark: MikkTSpace tangents for a 1.3 M-face mesh, against the plain np.add.at version.
 
-Prints wall-clock seconds (best of a few runs) for
+Prints wall-clock seconds (best of a few runs), for a 1.3 M-face torus with its faces in grid
+order and the same mesh with its faces shuffled (worst-case memory access), for
 - ``generate_tangents`` (bumptool): MikkTSpace corner frames + vertex split + re-indexed mesh,
 - ``corner_tangents`` (bumptool): the per-corner frames alone,
 - the per-vertex accumulation a user would write first (per-face tangents summed with
@@ -13,6 +14,7 @@ Run: .venv/bin/python benchmarks/bench_tangents.py [--faces N] [--repeat R]
 from __future__ import annotations
 
 import argparse
+import os
 import time
 
 import numpy as np
@@ -22,7 +24,8 @@ from bumptool.preprocess.tangents import corner_tangents, generate_tangents
 
 
 def torus(n_major: int, n_minor: int, r_major: float = 1.0, r_minor: float = 0.35) -> MeshData:
-    """A UV-mapped torus with seams (duplicated vertices along u = 0/1 and v = 0/1)."""
+    """A UV-mapped torus with seams (duplicated vertices along u = 0/1 and v = 0/1), faces in
+    grid order, and a mirrored half (u -> -u for y < 0) so both handednesses occur."""
     u = np.linspace(0.0, 1.0, n_major + 1)
     v = np.linspace(0.0, 1.0, n_minor + 1)
     U, V = np.meshgrid(u, v, indexing="ij")
@@ -30,14 +33,10 @@ def torus(n_major: int, n_minor: int, r_major: float = 1.0, r_minor: float = 0.3
     ring = r_major + r_minor * np.cos(b)
     P = np.stack([ring * np.cos(a), ring * np.sin(a), r_minor * np.sin(b)], -1).reshape(-1, 3)
     N = np.stack([np.cos(b) * np.cos(a), np.cos(b) * np.sin(a), np.sin(b)], -1).reshape(-1, 3)
-    UV = np.stack([U * 4.0, V], -1).reshape(-1, 2)  # u tiles 4x around the ring
+    UV = np.stack([np.abs(U - 0.5) * 8.0, V], -1).reshape(-1, 2)  # tiles 4x, mirrored at u = 0.5
     idx = np.arange((n_major + 1) * (n_minor + 1)).reshape(n_major + 1, n_minor + 1)
     q0, q1, q2, q3 = idx[:-1, :-1], idx[1:, :-1], idx[1:, 1:], idx[:-1, 1:]
-    F = np.concatenate(
-        [np.stack([q0, q1, q2], -1).reshape(-1, 3), np.stack([q0, q2, q3], -1).reshape(-1, 3)]
-    )
-    # shuffle the faces so memory access is not artificially sequential
-    F = F[np.random.default_rng(0).permutation(len(F))]
+    F = np.stack([np.stack([q0, q1, q2], -1), np.stack([q0, q2, q3], -1)], 2).reshape(-1, 3)
     return MeshData(positions=P, faces=F, normals=N, uvs=UV, name="torus")
 
 
@@ -75,25 +74,29 @@ def best_of(fn, repeat: int) -> tuple[float, object]:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--faces", type=float, default=1.3e6, help="approximate face count")
-    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--repeat", type=int, default=5, help="runs per figure (the best is shown)")
     args = ap.parse_args()
     n_minor = max(3, int(round(np.sqrt(args.faces / 2 / 1.6))))
     n_major = max(3, int(round(args.faces / 2 / n_minor)))
-    mesh = torus(n_major, n_minor)
-    print(f"mesh: torus {n_major}x{n_minor}, {mesh.face_count} faces, {mesh.vertex_count} vertices")
-    generate_tangents(mesh)  # warm-up (imports, page faults)
-
-    t_gen, (out, stats) = best_of(lambda: generate_tangents(mesh), args.repeat)
-    t_corner, _ = best_of(
-        lambda: corner_tangents(mesh.positions, mesh.normals, mesh.uvs, mesh.faces), args.repeat
-    )
-    t_naive, _ = best_of(lambda: naive_tangents(mesh), args.repeat)
-    print(f"generate_tangents (MikkTSpace + vertex split): {t_gen:.3f} s"
-          f"  -> {stats['vertices_out']} vertices")
-    print(f"corner_tangents   (MikkTSpace per corner):     {t_corner:.3f} s")
-    print(f"plain np.add.at per-vertex tangents:           {t_naive:.3f} s")
-    print(f"target: generate_tangents <= 1.0 s for 1.3 M faces; "
-          f"{'met' if t_gen <= 1.0 else 'NOT met'} ({t_naive / t_gen:.1f}x the np.add.at version)")
+    grid = torus(n_major, n_minor)
+    shuffled = grid.copy(faces=grid.faces[np.random.default_rng(0).permutation(grid.face_count)])
+    print(f"mesh: torus {n_major}x{n_minor}: {grid.face_count} faces, {grid.vertex_count} vertices"
+          f" (seams, mirrored half); load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} CPUs")
+    generate_tangents(grid)  # warm-up (imports, page faults)
+    for name, mesh in (("faces in grid order", grid), ("faces shuffled", shuffled)):
+        t_gen, (out, stats) = best_of(lambda: generate_tangents(mesh), args.repeat)
+        t_corner, _ = best_of(
+            lambda: corner_tangents(mesh.positions, mesh.normals, mesh.uvs, mesh.faces),
+            args.repeat,
+        )
+        t_naive, _ = best_of(lambda: naive_tangents(mesh), max(1, args.repeat // 2))
+        print(f"[{name}]")
+        print(f"  generate_tangents (MikkTSpace frames + vertex split + mesh): {t_gen:.3f} s"
+              f"  ({stats['vertices_out']} vertices out, {stats['mirrored_triangles']} mirrored)")
+        print(f"  corner_tangents   (MikkTSpace frames per corner):           {t_corner:.3f} s")
+        print(f"  plain np.add.at per-vertex tangents (not MikkTSpace):       {t_naive:.3f} s")
+        print(f"  target generate_tangents <= 1.0 s: {'met' if t_gen <= 1.0 else 'NOT met'}"
+              f" ({t_naive / t_gen:.1f}x faster than the np.add.at version)")
 
 
 if __name__ == "__main__":

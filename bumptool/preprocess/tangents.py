@@ -70,8 +70,8 @@ class CornerFrames:
     def corner_tangents(self) -> np.ndarray:
         """(M, 3, 4) float32: tangent xyz and w for every face corner."""
         out = np.empty(self.labels.shape + (4,), np.float32)
-        out[..., :3] = self.tangents[self.labels]
-        out[..., 3] = self.signs[self.labels]
+        out[..., :3] = np.take(self.tangents, self.labels, axis=0)
+        out[..., 3] = np.take(self.signs, self.labels)
         return out
 
 
@@ -120,7 +120,7 @@ def generate_tangents(
     if len(source) == mesh.vertex_count:  # nothing split: the attributes are the input's
         positions, normals, uvs = mesh.positions, mesh.normals, mesh.uvs
     else:
-        positions, normals, uvs = mesh.positions[source], mesh.normals[source], mesh.uvs[source]
+        positions, normals, uvs = (np.take(x, source, axis=0) for x in (mesh.positions, mesh.normals, mesh.uvs))
     t = vertex_tangents
     zero = (t[:, 0] == 0) & (t[:, 1] == 0) & (t[:, 2] == 0)
     n_zero = int(np.count_nonzero(zero))
@@ -154,7 +154,7 @@ def split_vertices(
 
     if frames.vertex_labels is not None and len(frames.vertex_labels) == n:
         out_faces = faces if faces.dtype == np.uint32 else faces.astype(np.uint32)
-        return out_faces, np.arange(n), table[frames.vertex_labels]
+        return out_faces, np.arange(n), np.take(table, frames.vertex_labels, axis=0)
     vert = faces.reshape(-1).astype(np.intp)
     labels = frames.labels.reshape(-1)
     # Primary frame of each vertex: the frame of one of its corners (the last one written).
@@ -167,7 +167,7 @@ def split_vertices(
         odd = odd[~close]
     if len(odd) == 0:
         out_faces = faces if faces.dtype == np.uint32 else faces.astype(np.uint32)
-        return out_faces, np.arange(n), table[primary]
+        return out_faces, np.arange(n), np.take(table, primary, axis=0)
     # One extra vertex per distinct (vertex, frame) pair, then weld near-equal extra frames.
     key = vert[odd].astype(np.int64) * len(table) + labels[odd]
     uniq, first, inverse = np.unique(key, return_index=True, return_inverse=True)
@@ -180,7 +180,7 @@ def split_vertices(
     new_index[odd] = n + renum[target[inverse]]
     source = np.concatenate([np.arange(n), extra_vert[keep]])
     primary = np.concatenate([primary, extra_label[keep]])
-    return new_index.reshape(-1, 3).astype(np.uint32), source, table[primary]
+    return new_index.reshape(-1, 3).astype(np.uint32), source, np.take(table, primary, axis=0)
 
 
 def corner_frames(
@@ -230,9 +230,9 @@ class _Solver:
         # Faces in an order unrelated to their vertices make every gather below a cache miss:
         # work on them sorted by first vertex. Where the reference depends on face order
         # (ties), the original index decides (``rank``); results are put back in input order.
-        perm = None if _coherent(F) else np.argsort(F[:, 0], kind="stable")
+        perm = None if _coherent(F) else _order_by_first_vertex(F, nv)
         if perm is not None:
-            F = F[perm]
+            F = np.take(F, perm, axis=0)
         FT = np.ascontiguousarray(F.T)
         A = np.empty((8, 3, m), np.float32)  # attribute c of corner k of face f
         for c in range(8):
@@ -335,17 +335,24 @@ class _Solver:
                 vertex_labels[F[degenerate].reshape(-1)] = default
             vertex_labels[wflat[roots]] = np.arange(ncomp)
         if all_good:
-            full = lab.T  # (M, 3) view
+            lab_all = lab
         else:
-            full = np.full((m, 3), default, np.intp)
-            full[good] = lab.T
+            lab_all = np.full((3, m), default, np.intp)
+            for k in range(3):
+                lab_all[k][good] = lab[k]
             first = np.full(nv, -1, np.intp)
             # first healthy corner (in the reference's face order) of each welded vertex
             fo = np.arange(mg) if rank is None else np.argsort(rank)
             order = (np.arange(3)[None, :] * mg + fo[:, None]).reshape(-1)  # reference order
             first[wflat[order][::-1]] = order[::-1]
-            src = first[Wt_all[:, degenerate].T]
-            full[degenerate] = np.where(src >= 0, labf[np.maximum(src, 0)], default)
+            src = first[Wt_all[:, degenerate]]
+            lab_all[:, degenerate] = np.where(src >= 0, labf[np.maximum(src, 0)], default)
+        if perm is not None:  # back to the input's face order
+            lab_in = np.empty((3, m), np.intp)
+            for k in range(3):
+                lab_in[k][perm] = lab_all[k]
+            lab_all = lab_in
+        full = lab_all.T  # (M, 3) view
 
         flat_uv = face["flat_uv"]
         stats = dict(
@@ -356,10 +363,6 @@ class _Solver:
             group_with_any_triangles=int(np.count_nonzero(gwa)),
             subgroup_corners=0 if extra is None else int(len(extra[0])),
         )
-        if perm is not None:  # back to the input's face order
-            unsorted = np.empty((m, 3), np.intp)
-            unsorted[perm] = full
-            full = unsorted
         return CornerFrames(full, table_t, table_s, stats, vertex_labels)
 
 
@@ -436,6 +439,19 @@ def _split_subgroups(lab, m, table_s, gn, vos, vot, nrm, angle, gwa, orient):
 # building blocks
 
 
+def _order_by_first_vertex(F: np.ndarray, nv: int) -> np.ndarray:
+    """A permutation of the faces sorting them by first vertex (ties in any order)."""
+    m = len(F)
+    fbits = max(1, int(m - 1).bit_length())
+    if fbits + max(1, int(nv).bit_length()) > 63:
+        return np.argsort(F[:, 0])
+    key = F[:, 0].astype(np.int64) << fbits
+    key |= np.arange(m)
+    key.sort()
+    key &= (1 << fbits) - 1
+    return key
+
+
 def _coherent(F: np.ndarray) -> bool:
     """Whether consecutive faces mostly use nearby vertex indices (a cache-friendly order)."""
     if len(F) < 4096:
@@ -508,13 +524,10 @@ def _face_derivatives(A: np.ndarray) -> dict:
         scale_t = sgn / len_ot
         # "group with any": zero UV area or zero derivative magnitude (the reference's NotZero)
         gwa = ~((abs_area > _FLT_MIN) & (len_os / abs_area > _FLT_MIN) & (len_ot / abs_area > _FLT_MIN))
-    bad_s = ~(len_os > _FLT_MIN)
-    bad_t = ~(len_ot > _FLT_MIN)
-    if gwa.any():
-        bad_s |= ~(abs_area > _FLT_MIN)
-        bad_t |= ~(abs_area > _FLT_MIN)
-    scale_s[bad_s] = 0.0  # the reference leaves vOs / vOt at zero there
-    scale_t[bad_t] = 0.0
+    if gwa.any() or not (len_os.min() > _FLT_MIN and len_ot.min() > _FLT_MIN):
+        no_area = ~(abs_area > _FLT_MIN)
+        scale_s[no_area | ~(len_os > _FLT_MIN)] = 0.0  # the reference leaves vOs / vOt at zero
+        scale_t[no_area | ~(len_ot > _FLT_MIN)] = 0.0
     vos = np.empty((3, len(area)), np.float32)
     vot = np.empty((3, len(area)), np.float32)
     for c in range(3):
@@ -569,10 +582,9 @@ def _corner_angles(A: np.ndarray, face: dict) -> np.ndarray:
         den = (ee[(k + 2) % 3] - a * a) * (ee[k] - b * b)
         with np.errstate(divide="ignore", invalid="ignore"):
             cos = dot / np.sqrt(den)
-        cos[~(den > 0)] = 0.0  # a projected edge of length zero: the reference's cos = 0
-        np.clip(cos, -1.0, 1.0, out=cos)
-        # near 0 or 180 degrees the closed form loses the reference's exact 0 / pi: redo those
-        # corners with the reference's own steps
+        # near 0 or 180 degrees the closed form loses the reference's exact 0 / pi, and a
+        # projected edge of (nearly) zero length gives NaN here: redo those corners with the
+        # reference's own steps (NormalizeSafe leaves a zero edge at zero: cos = 0)
         flat = np.flatnonzero(~(np.abs(cos) < _FLAT_COS))
         if len(flat):
             n = np.stack([n0[flat], n1[flat], n2[flat]], axis=1)
@@ -582,7 +594,8 @@ def _corner_angles(A: np.ndarray, face: dict) -> np.ndarray:
             p2 = _project_normalize(v2, n)
             exact = p1[:, 0] * p2[:, 0] + p1[:, 1] * p2[:, 1] + p1[:, 2] * p2[:, 2]
             cos[flat] = np.clip(exact, -1.0, 1.0)
-        np.arccos(cos, out=out[k])
+        with np.errstate(invalid="ignore"):
+            np.arccos(cos, out=out[k])
     return out
 
 
