@@ -81,7 +81,9 @@ def main() -> None:
     grid = torus(n_major, n_minor)
     shuffled = grid.copy(faces=grid.faces[np.random.default_rng(0).permutation(grid.face_count)])
     print(f"mesh: torus {n_major}x{n_minor}: {grid.face_count} faces, {grid.vertex_count} vertices"
-          f" (seams, mirrored half); load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} CPUs")
+          " (seams, mirrored half)")
+    load = os.getloadavg()[0]
+    print(f"load average {load:.2f} on {os.cpu_count()} CPUs (timings are wall clock)")
     generate_tangents(grid)  # warm-up (imports, page faults)
     for name, mesh in (("faces in grid order", grid), ("faces shuffled", shuffled)):
         t_gen, (out, stats) = best_of(lambda: generate_tangents(mesh), args.repeat)

@@ -10,7 +10,8 @@ try {
   ({ generateTangents } = require("mikktspace"));
 } catch (err) {
   process.stderr.write(
-    "mikktspace_ref: cannot load the npm package 'mikktspace' (run `make setup`): " + err.message + "\n"
+    "mikktspace_ref: cannot load the npm package 'mikktspace' (run `make setup`): " +
+      err.message + "\n"
   );
   process.exit(3);
 }

@@ -44,7 +44,8 @@ def reference_tangents(P, N, UV, F, tmp_path: Path) -> np.ndarray:
         fh.write(np.ascontiguousarray(P[corners], np.float32).tobytes())
         fh.write(np.ascontiguousarray(N[corners], np.float32).tobytes())
         fh.write(np.ascontiguousarray(UV[corners], np.float32).tobytes())
-    run = subprocess.run([node, str(REF_SCRIPT), str(src), str(dst)], capture_output=True, text=True)
+    cmd = [node, str(REF_SCRIPT), str(src), str(dst)]
+    run = subprocess.run(cmd, capture_output=True, text=True)
     if run.returncode != 0:
         pytest.fail(f"MikkTSpace reference failed (exit {run.returncode}): {run.stderr.strip()}")
     out = np.fromfile(dst, np.float32).reshape(-1, 4)
@@ -71,11 +72,13 @@ def uv_orientation_counts(P, UV, F) -> tuple[int, int]:
     (|2A| <= 4 * 2^-23 * max|uv| * (|t21| + |t31|)), else mirrored when the signed area is < 0."""
     P, UV, F = np.asarray(P, np.float32), np.asarray(UV, np.float32), np.asarray(F, np.intp)
     p = P[F].astype(np.float64)
-    ok = ~(np.all(p[:, 0] == p[:, 1], 1) | np.all(p[:, 0] == p[:, 2], 1) | np.all(p[:, 1] == p[:, 2], 1))
+    same = [np.all(p[:, i] == p[:, j], 1) for i, j in ((0, 1), (0, 2), (1, 2))]
+    ok = ~(same[0] | same[1] | same[2])
     t = UV[F].astype(np.float64)
     a, b = t[:, 1] - t[:, 0], t[:, 2] - t[:, 0]
     area = a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
-    tol = 4 * 2.0**-23 * np.abs(t).max(axis=(1, 2)) * (np.linalg.norm(a, axis=1) + np.linalg.norm(b, axis=1))
+    size = np.linalg.norm(a, axis=1) + np.linalg.norm(b, axis=1)
+    tol = 4 * 2.0**-23 * np.abs(t).max(axis=(1, 2)) * size
     flat = np.abs(area) <= tol
     return int(np.count_nonzero(ok & ~flat & (area < 0))), int(np.count_nonzero(ok & flat))
 
@@ -110,7 +113,7 @@ def grid_surface(nu, nv, fn):
     UV = np.stack([U, V], -1).reshape(-1, 2)
     idx = np.arange((nu + 1) * (nv + 1)).reshape(nu + 1, nv + 1)
     a, b, c, d = idx[:-1, :-1], idx[1:, :-1], idx[1:, 1:], idx[:-1, 1:]
-    F = np.concatenate([np.stack([a, b, c], -1).reshape(-1, 3), np.stack([a, c, d], -1).reshape(-1, 3)])
+    F = np.concatenate([np.stack([a, b, c], -1), np.stack([a, c, d], -1)]).reshape(-1, 3)
     return P.reshape(-1, 3), N.reshape(-1, 3), UV, F
 
 
@@ -149,13 +152,28 @@ def icosphere(subdivisions=3):
     return s.vertices.copy(), s.vertex_normals.copy(), s.faces.copy()
 
 
+def double_wrapped_fan(n):
+    """A UV map wrapping twice round a vertex, with exact point symmetry: opposite faces have
+    exactly opposite tangents."""
+    ang = np.arange(n) * 2 * np.pi / n
+    ring = np.stack([np.cos(ang), np.sin(ang), 0 * ang], 1).astype(np.float32)
+    ring[n // 2:] = -ring[: n // 2]
+    ruv = np.stack([0.5 + 0.4 * np.cos(2 * ang), 0.5 + 0.4 * np.sin(2 * ang)], 1).astype(np.float32)
+    ruv[n // 2:] = ruv[: n // 2]
+    P = np.concatenate([[[0, 0, 0]], ring]).astype(np.float32)
+    UV = np.concatenate([[[0.5, 0.5]], ruv])
+    N = np.tile(np.float32([0, 0, 1]), (len(P), 1))
+    F = np.array([[0, 1 + i, 1 + (i + 1) % n] for i in range(n)])
+    return P, N, UV, F
+
+
 def with_duplicated_faces(P, N, UV, F, select):
     """Give the selected faces their own vertex copies (so their UVs can change alone)."""
     F = F.copy()
     idx = F[select].reshape(-1)
     new = np.arange(len(P), len(P) + len(idx))
     F[select] = new.reshape(-1, 3)
-    return np.concatenate([P, P[idx]]), np.concatenate([N, N[idx]]), np.concatenate([UV, UV[idx]]), F
+    return tuple(np.concatenate([x, x[idx]]) for x in (P, N, UV)) + (F,)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -211,7 +229,8 @@ def test_degenerate_uv_triangles(tmp_path, mode):
     check_against_reference(f"torus, degenerate UVs ({mode})", P, N, UV, F, tmp_path)
     stats = tangents.corner_frames(P, N, UV, F).stats
     assert stats["degenerate_uv_triangles"] == np.count_nonzero(select)
-    assert (stats["degenerate_uv_triangles"], stats["mirrored_triangles"]) == uv_orientation_counts(P, UV, F)[::-1]
+    mirrored, flat = uv_orientation_counts(P, UV, F)
+    assert (stats["degenerate_uv_triangles"], stats["mirrored_triangles"]) == (flat, mirrored)
 
 
 def test_collapsed_uv_edges_across_a_mirror(tmp_path):
@@ -242,7 +261,8 @@ def test_xatlas_unwrapped_mesh(tmp_path):
     s.vertices += 0.05 * np.sin(5 * s.vertices)
     vmap, faces, uvs = xatlas.parametrize(s.vertices, s.faces)
     normals = trimesh.Trimesh(s.vertices, s.faces, process=False).vertex_normals[vmap]
-    check_against_reference("displaced icosphere, xatlas unwrap", s.vertices[vmap], normals, uvs, faces, tmp_path)
+    name = "displaced icosphere, xatlas unwrap"
+    check_against_reference(name, s.vertices[vmap], normals, uvs, faces, tmp_path)
 
 
 def test_random_uvs_on_icosphere(tmp_path):
@@ -274,15 +294,7 @@ def test_exactly_opposite_derivatives_split_a_group(tmp_path):
     """A UV map that wraps twice around a vertex: opposite faces have opposite tangents, so the
     reference splits the vertex's group into sub-groups (each corner leaves its opposite out)."""
     n = 8
-    ang = np.arange(n) * 2 * np.pi / n
-    ring = np.stack([np.cos(ang), np.sin(ang), 0 * ang], 1).astype(np.float32)
-    ring[n // 2:] = -ring[: n // 2]  # exact point symmetry
-    P = np.concatenate([[[0, 0, 0]], ring]).astype(np.float32)
-    ruv = np.stack([0.5 + 0.4 * np.cos(2 * ang), 0.5 + 0.4 * np.sin(2 * ang)], 1).astype(np.float32)
-    ruv[n // 2:] = ruv[: n // 2]
-    UV = np.concatenate([[[0.5, 0.5]], ruv])
-    N = np.tile(np.float32([0, 0, 1]), (len(P), 1))
-    F = np.array([[0, 1 + i, 1 + (i + 1) % n] for i in range(n)])
+    P, N, UV, F = double_wrapped_fan(n)
     mine, ref = check_against_reference("double-wrapped fan", P, N, UV, F, tmp_path)
     centre = mine[:, 0, :3]
     assert len(np.unique(np.round(centre, 4), axis=0)) == n  # every centre corner differs
@@ -347,7 +359,10 @@ def test_generate_tangents_splits_and_matches_reference(tmp_path):
 
 def test_generate_tangents_welds_equal_frames_only():
     """A flat quad strip: every vertex has one frame, so nothing is split."""
-    P, N, UV, F = grid_surface(6, 3, lambda U, V: (np.stack([U, V, 0 * U], -1), np.stack([0 * U, 0 * U, 1 + 0 * U], -1)))
+    def plane(U, V):
+        return np.stack([U, V, 0 * U], -1), np.stack([0 * U, 0 * U, 1 + 0 * U], -1)
+
+    P, N, UV, F = grid_surface(6, 3, plane)
     mesh = MeshData(positions=P, faces=F, normals=N, uvs=UV)
     out, stats = tangents.generate_tangents(mesh)
     assert out.vertex_count == mesh.vertex_count
@@ -460,3 +475,77 @@ def test_internal_reordering_changes_nothing(monkeypatch):
     monkeypatch.setattr(tangents, "_coherent", lambda F: True)
     without = tangents.corner_tangents(P, N, UV, F)
     assert np.array_equal(with_sort, without)
+
+
+def test_subgroup_pairs_in_blocks_match(tmp_path, monkeypatch):
+    """Big fans (more than 8 corners at a vertex) and sub-groups evaluated in small blocks."""
+    P, N, UV, F = double_wrapped_fan(40)
+    whole, _ = check_against_reference("double-wrapped fan of 40", P, N, UV, F, tmp_path)
+    monkeypatch.setattr(tangents, "_PAIR_BLOCK", 7)
+    assert np.array_equal(tangents.corner_tangents(P, N, UV, F), whole)
+
+
+def test_big_open_and_closed_fans(tmp_path):
+    """A disc of 64 triangles round one vertex (closed fan) next to an open fan of 50."""
+    parts, base = [], 0
+    for n, closed, dz in ((64, True, 0.0), (50, False, 2.0)):
+        ang = np.arange(n + (0 if closed else 1)) * 2 * np.pi / (n + (0 if closed else 3))
+        ring = np.stack([np.cos(ang), np.sin(ang), 0.2 * np.sin(3 * ang) + dz], 1)
+        P = np.concatenate([[[0, 0, dz]], ring])
+        UV = np.concatenate([[[0.5, 0.5]], 0.5 + 0.45 * ring[:, :2]])
+        m = len(ring)
+        F = [[0, 1 + i, 1 + (i + 1) % m] for i in range(n)]
+        parts.append((P, UV, np.array(F) + base))
+        base += len(P)
+    P = np.concatenate([p for p, _, _ in parts])
+    UV = np.concatenate([u for _, u, _ in parts])
+    F = np.concatenate([f for _, _, f in parts])
+    N = np.tile([0.0, 0.0, 1.0], (len(P), 1))
+    check_against_reference("closed fan of 64, open fan of 50", P, N, UV, F, tmp_path)
+
+
+def test_weld_merges_bit_equal_vertices_only():
+    VT = np.zeros((8, 5), np.float32)
+    VT[0] = [1.0, 2.0, 1.0, 2.0, 1.0]
+    VT[6] = [0.5, 0.5, 0.5, 0.5, 0.25]
+    VT[3, 2] = -0.0  # -0.0 equals 0.0 for the reference; canonicalised before hashing
+    VT += np.float32(0.0)
+    wid = tangents._weld(VT)
+    assert wid.tolist() == [0, 1, 0, 1, 4]
+    assert tangents._weld(np.arange(16, dtype=np.float32).reshape(8, 2)) is None
+
+
+def test_bitangent_convention_follows_plus_v():
+    """w and MeshData's ``bitangent = w * cross(n, t)`` point along +v (v up) on every healthy
+    corner of a mirrored, unwrapped mesh -- checked from the UV Jacobian, not the reference."""
+    P, N, F = icosphere(3)
+    UV = np.stack([np.abs(P[:, 0]) + 0.3 * P[:, 2], P[:, 1]], 1) * 0.5 + 0.5
+    mesh = MeshData(positions=P, faces=F, normals=N, uvs=UV)
+    out, stats = tangents.generate_tangents(mesh)
+    assert stats["mirrored_triangles"] > 0
+    p = P[F].astype(np.float64)
+    t = UV[F].astype(np.float64)
+    d1, d2 = p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]
+    s1, s2 = t[:, 1] - t[:, 0], t[:, 2] - t[:, 0]
+    det = s1[:, 0] * s2[:, 1] - s2[:, 0] * s1[:, 1]
+    # faces away from the mirror line (where folded faces average both sides)
+    side = np.all(p[:, :, 0] > 0.05, axis=1) | np.all(p[:, :, 0] < -0.05, axis=1)
+    assert side.mean() > 0.8
+    det, d1, d2, s1, s2 = det[side], d1[side], d2[side], s1[side], s2[side]
+    dp_du = (d1 * s2[:, 1:2] - d2 * s1[:, 1:2]) / det[:, None]
+    dp_dv = (d2 * s1[:, 0:1] - d1 * s2[:, 0:1]) / det[:, None]
+    bit = out.bitangents()[out.faces[side]]  # (M', 3, 3)
+    tan = out.tangents[out.faces[side]][..., :3]
+    along_v = np.einsum("mkc,mc->mk", bit, dp_dv)
+    along_u = np.einsum("mkc,mc->mk", tan, dp_du)
+    assert np.all(along_v > 0) and np.all(along_u > 0)
+
+
+def test_reference_runner_fails_loudly_without_the_package(tmp_path):
+    """Outside the repository the npm package cannot be found: a clear message, not a skip."""
+    node = shutil.which("node") or "/usr/bin/node"
+    script = tmp_path / "mikktspace_ref.js"
+    script.write_text(REF_SCRIPT.read_text())
+    run = subprocess.run([node, str(script), "in", "out"], capture_output=True, text=True)
+    assert run.returncode == 3
+    assert "cannot load the npm package 'mikktspace' (run `make setup`)" in run.stderr

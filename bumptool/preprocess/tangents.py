@@ -1,4 +1,4 @@
-"""MikkTSpace tangent frames in vectorised numpy: per-corner tangents and the vertex split they imply.
+"""MikkTSpace tangent frames in vectorised numpy: per-corner tangents and the vertex split.
 
 This reimplements the semantics of Morten Mikkelsen's reference code (``mikktspace.c``, default
 angular threshold of 180 degrees, triangles only) with array operations instead of per-triangle
@@ -38,12 +38,15 @@ import numpy as np
 
 from bumptool.preprocess.mesh import MeshData
 
-__all__ = ["CornerFrames", "corner_frames", "corner_tangents", "generate_tangents", "split_vertices"]
+__all__ = [
+    "CornerFrames", "corner_frames", "corner_tangents", "generate_tangents", "split_vertices"
+]
 
 _FLT_MIN = np.float32(np.finfo(np.float32).tiny)  # the reference's NotZero threshold
 _DEFAULT_TANGENT = np.array([1.0, 0.0, 0.0], np.float32)  # frame of corners no group reaches
 _SPLIT_TEST = 1e-3  # cos below which a group member may be antiparallel to another one
 _MAX_RESOLVE_PASSES = 16
+_PAIR_BLOCK = 1 << 22  # member pairs evaluated at once when splitting sub-groups
 _STEEP = np.float32(1e-2)  # 1 - (n.vOs)^2 below this: project vOs per corner, exactly
 _FLAT_COS = np.float32(1.0 - 1e-3)  # |cos| of a corner angle above this: evaluate it exactly
 
@@ -120,7 +123,9 @@ def generate_tangents(
     if len(source) == mesh.vertex_count:  # nothing split: the attributes are the input's
         positions, normals, uvs = mesh.positions, mesh.normals, mesh.uvs
     else:
-        positions, normals, uvs = (np.take(x, source, axis=0) for x in (mesh.positions, mesh.normals, mesh.uvs))
+        positions, normals, uvs = (
+            np.take(x, source, axis=0) for x in (mesh.positions, mesh.normals, mesh.uvs)
+        )
     t = vertex_tangents
     zero = (t[:, 0] == 0) & (t[:, 1] == 0) & (t[:, 2] == 0)
     n_zero = int(np.count_nonzero(zero))
@@ -378,7 +383,7 @@ def _split_subgroups(lab, m, table_s, gn, vos, vot, nrm, angle, gwa, orient):
     """
     mg = lab.shape[1]
     m = [x.astype(np.float32) for x in m]
-    b = [(gn[1] * m[2] - gn[2] * m[1]), (gn[2] * m[0] - gn[0] * m[2]), (gn[0] * m[1] - gn[1] * m[0])]
+    b = [gn[1] * m[2] - gn[2] * m[1], gn[2] * m[0] - gn[0] * m[2], gn[0] * m[1] - gn[1] * m[0]]
     b = [(x * table_s).astype(np.float32) for x in b]
     dot_s = np.take(m[0], lab)
     dot_s *= vos[0]
@@ -414,20 +419,27 @@ def _split_subgroups(lab, m, table_s, gn, vos, vot, nrm, angle, gwa, orient):
     n = nrm.reshape(3, -1)[:, corners].T
     s_hat = _project_normalize(vos[:, fc].T, n)
     t_hat = _project_normalize(vot[:, fc].T, n)
-    # all ordered pairs (i, j) inside each group
+    # all ordered pairs (i, j) inside each group, a block of members at a time
     start = np.flatnonzero(np.r_[True, g[1:] != g[:-1]])
     size = np.diff(np.r_[start, len(g)])
-    gsize = np.repeat(size, size)
-    i = np.repeat(np.arange(len(g)), gsize)
-    j = np.repeat(np.repeat(start, size), gsize) + _ranges(gsize)
-    cos_s = np.sum(s_hat[i] * s_hat[j], axis=1, dtype=np.float32)
-    cos_t = np.sum(t_hat[i] * t_hat[j], axis=1, dtype=np.float32)
-    gwa_i, gwa_j = gwa[fc[i]], gwa[fc[j]]
-    inside = gwa_i | gwa_j | (i == j) | ((cos_s > -1.0) & (cos_t > -1.0))
-    w = np.where(inside & ~gwa_j, angle.reshape(-1)[corners[j]], 0.0).astype(np.float64)
+    gsize = np.repeat(size, size)  # pairs of each member
+    gstart = np.repeat(start, size)
+    ends = np.cumsum(gsize)
+    w_all = angle.reshape(-1)[corners]
+    w_all[gwa[fc]] = 0.0  # group-with-any members contribute nothing
     acc = np.zeros((len(g), 3))
-    for c in range(3):
-        acc[:, c] = np.bincount(i, w * s_hat[j, c], minlength=len(g))
+    lo = 0
+    while lo < len(g):  # blocks of about _PAIR_BLOCK pairs (one block but for huge fans)
+        hi = max(lo + 1, int(np.searchsorted(ends, ends[lo] - gsize[lo] + _PAIR_BLOCK, "right")))
+        i = np.repeat(np.arange(lo, hi), gsize[lo:hi])
+        j = np.repeat(gstart[lo:hi], gsize[lo:hi]) + _ranges(gsize[lo:hi])
+        cos_s = np.sum(s_hat[i] * s_hat[j], axis=1, dtype=np.float32)
+        cos_t = np.sum(t_hat[i] * t_hat[j], axis=1, dtype=np.float32)
+        inside = gwa[fc[i]] | gwa[fc[j]] | (i == j) | ((cos_s > -1.0) & (cos_t > -1.0))
+        w = np.where(inside, w_all[j], 0.0).astype(np.float64)
+        for c in range(3):
+            acc[lo:hi, c] = np.bincount(i - lo, w * s_hat[j, c], minlength=hi - lo)
+        lo = hi
     length = np.sqrt(np.sum(acc * acc, axis=1))
     nz = length > 0
     acc[nz] /= length[nz, None]
@@ -523,7 +535,9 @@ def _face_derivatives(A: np.ndarray) -> dict:
         scale_s = sgn / len_os
         scale_t = sgn / len_ot
         # "group with any": zero UV area or zero derivative magnitude (the reference's NotZero)
-        gwa = ~((abs_area > _FLT_MIN) & (len_os / abs_area > _FLT_MIN) & (len_ot / abs_area > _FLT_MIN))
+        gwa = ~(
+            (abs_area > _FLT_MIN) & (len_os / abs_area > _FLT_MIN) & (len_ot / abs_area > _FLT_MIN)
+        )
     if gwa.any() or not (len_os.min() > _FLT_MIN and len_ot.min() > _FLT_MIN):
         no_area = ~(abs_area > _FLT_MIN)
         scale_s[no_area | ~(len_os > _FLT_MIN)] = 0.0  # the reference leaves vOs / vOt at zero
@@ -599,7 +613,9 @@ def _corner_angles(A: np.ndarray, face: dict) -> np.ndarray:
     return out
 
 
-def _pair_edges(Wt: np.ndarray, nv: int, rank: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+def _pair_edges(
+    Wt: np.ndarray, nv: int, rank: np.ndarray | None = None
+) -> tuple[np.ndarray, np.ndarray]:
     """Pair triangle edges like the reference: returns the edge ids (ea, eb) of each pair.
 
     ``Wt`` is (3, mg): the welded vertex of corner k of face f. Edge ``k * mg + f`` runs from
