@@ -1,0 +1,530 @@
+"""The library behind ``bumptool render``, ``bench`` and ``plugins``: parse options, build the scene, render headless.
+
+Nothing here prints: functions return images, summaries (JSON-ready dicts) and notices, and
+raise :class:`~bumptool.errors.InputError` / :class:`~bumptool.errors.OutputError` for what the
+user gave (the CLI turns them into one line and exit code 2) and
+:class:`~bumptool.render.headless.RenderUnavailable` when no EGL context can be made. All
+option checks run before a GL context is created, so a bad option costs no GL start-up.
+"""
+
+from __future__ import annotations
+
+import math
+import statistics
+from collections.abc import Callable, Iterable, Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from bumptool.errors import InputError, OutputError
+from bumptool.render.scene import MAX_LIGHTS, TEXTURE_ROLES, Light, Scene
+
+ALL = "all"  # --technique all: every registered technique side by side
+DEFAULT_SIZE = (1280, 720)
+FRAMING_FOV = 35.0  # the field of view of the default framing camera (renderer.frame_bounds)
+SOFTWARE_RENDERERS = ("llvmpipe", "softpipe", "swrast")
+GPU_MS_NOTE = (
+    "GPU ms come from GL timer queries; on a software renderer ({renderer}) they do not measure "
+    "the frame's rasterisation, so compare the frame ms (until the pixels are read back) instead"
+)
+
+Progress = Callable[[int, int, str], None]
+
+
+# ---------------------------------------------------------------------------------- options
+def _numbers(text: str, option: str, counts: Sequence[int], form: str) -> list[float]:
+    parts = [part.strip() for part in str(text).split(",")]
+    try:
+        values = [float(part) for part in parts]
+    except ValueError:
+        values = []
+    if len(values) not in counts or not all(math.isfinite(v) for v in values):
+        raise InputError(f"{option}: expected {form}, got {text!r}")
+    return values
+
+
+def parse_size(text: str, option: str = "--size") -> tuple[int, int]:
+    """``"WxH"`` → (w, h), each in 1..16384."""
+    parts = str(text).strip().lower().split("x")
+    try:
+        width, height = (int(part) for part in parts)
+    except ValueError:
+        raise InputError(f"{option}: expected WIDTHxHEIGHT such as 1280x720, got {text!r}") from None
+    if not (1 <= width <= 16384 and 1 <= height <= 16384):
+        raise InputError(f"{option}: width and height must lie in 1..16384, got {text!r}")
+    return width, height
+
+
+def parse_camera(text: str) -> tuple[float, float, float]:
+    """``"AZ,EL,DIST"`` → (azimuth°, elevation° in [-90, 90], distance > 0)."""
+    azimuth, elevation, distance = _numbers(text, "--camera", (3,), "AZIMUTH,ELEVATION,DISTANCE such as 30,20,6")
+    if not -90.0 <= elevation <= 90.0:
+        raise InputError(f"--camera: elevation must lie in [-90, 90] degrees, got {elevation:g}")
+    if distance <= 0.0:
+        raise InputError(f"--camera: distance must be > 0, got {distance:g}")
+    return azimuth, elevation, distance
+
+
+def parse_light(text: str) -> Light:
+    """``"X,Y,Z[,R,G,B[,INTENSITY]]"`` → a :class:`Light` (colour and intensity >= 0)."""
+    values = _numbers(text, "--light", (3, 6, 7), "X,Y,Z or X,Y,Z,R,G,B or X,Y,Z,R,G,B,INTENSITY")
+    colour = tuple(values[3:6]) if len(values) >= 6 else (1.0, 1.0, 1.0)
+    intensity = values[6] if len(values) == 7 else 1.0
+    if min(colour) < 0.0 or intensity < 0.0:
+        raise InputError(f"--light: colour and intensity must be >= 0, got {text!r}")
+    return Light(position=tuple(values[:3]), colour=colour, intensity=intensity)
+
+
+def parse_lights(items: Iterable[str]) -> list[Light] | None:
+    """Every ``--light`` (None when none was given: keep the scene's lights)."""
+    lights = [parse_light(item) for item in items]
+    if len(lights) > MAX_LIGHTS:
+        raise InputError(f"--light: at most {MAX_LIGHTS} lights, got {len(lights)}")
+    return lights or None
+
+
+def parse_assignments(items: Iterable[str], option: str) -> dict[str, str]:
+    """``KEY=VALUE`` strings → {key: value} (the last one wins)."""
+    result: dict[str, str] = {}
+    for item in items:
+        key, sep, value = str(item).partition("=")
+        key = key.strip()
+        if not sep or not key:
+            raise InputError(f"{option}: expected KEY=VALUE, got {item!r}")
+        result[key] = value.strip()
+    return result
+
+
+def parse_textures(items: Iterable[str]) -> dict[str, Path]:
+    """``ROLE=PATH`` (role diffuse, height or normal) → {role: existing file}."""
+    from bumptool.fileio import check_input_file
+
+    textures: dict[str, Path] = {}
+    for role, value in parse_assignments(items, "--texture").items():
+        if role not in TEXTURE_ROLES:
+            raise InputError(f"--texture: unknown role {role!r} (known: {', '.join(TEXTURE_ROLES)})")
+        if not value:
+            raise InputError(f"--texture {role}=: no path given")
+        textures[role] = check_input_file(Path(value).expanduser())
+    return textures
+
+
+def check_out_path(out: Path, inputs: Sequence[Path | None], force: bool) -> Path:
+    """An output PNG path: a ``.png`` name in an existing folder, not an input, new unless ``force``."""
+    from bumptool.fileio import check_output_path
+
+    out = Path(out)
+    if out.suffix.lower() != ".png":
+        raise OutputError("the output must be a .png file", out)
+    folder = out.parent if str(out.parent) else Path(".")
+    if not folder.is_dir():
+        raise OutputError("the output folder does not exist", folder)
+    return check_output_path(out, [p for p in inputs if p is not None], force)
+
+
+def write_image(out: Path, image: np.ndarray) -> Path:
+    """Write an (h, w, 3) uint8 image as PNG atomically (no partial file on failure)."""
+    from bumptool.preprocess.imageio import write_png
+
+    return write_png(Path(out), np.ascontiguousarray(image))
+
+
+# ------------------------------------------------------------------------------------ scene
+@dataclass
+class RenderRequest:
+    """What ``bumptool render`` was asked for (every field already parsed).
+
+    ``technique``: None keeps each object's own technique, :data:`ALL` renders every
+    registered one side by side (``columns`` per row, default one row). ``camera``: an orbit
+    (azimuth°, elevation°, distance) around the scene's centre; None keeps the scene's camera
+    or frames the whole scene. ``lights``: None keeps the scene's. ``params``: key → value
+    strings, checked against the techniques drawn. ``textures``: role → file, overriding every
+    object's map. ``anisotropy``: None = the driver's maximum on hardware, off on software
+    renderers (as the viewer does); 0 = off.
+    """
+
+    source: Path | None = None
+    technique: str | None = None
+    size: tuple[int, int] = DEFAULT_SIZE
+    camera: tuple[float, float, float] | None = None
+    lights: list[Light] | None = None
+    params: dict[str, str] = field(default_factory=dict)
+    textures: dict[str, Path] = field(default_factory=dict)
+    frames: int = 1
+    samples: int = 0
+    columns: int | None = None
+    anisotropy: float | None = None
+
+    def check(self) -> None:
+        if isinstance(self.frames, bool) or not isinstance(self.frames, int) or not 1 <= self.frames <= 100_000:
+            raise InputError(f"--frames: must be an integer in 1..100000, got {self.frames!r}")
+        if self.samples not in (0, 1, 2, 4, 8, 16, 32):
+            raise InputError(f"--samples: must be 0 (off), 1, 2, 4, 8, 16 or 32, got {self.samples!r}")
+        if self.columns is not None and self.columns < 1:
+            raise InputError(f"--columns: must be >= 1, got {self.columns!r}")
+        if self.anisotropy is not None and not (math.isfinite(self.anisotropy) and 0.0 <= self.anisotropy <= 16.0):
+            raise InputError(f"--anisotropy: must lie in [0, 16], got {self.anisotropy!r}")
+
+
+def load_source(source: Path | None, registry) -> Scene:
+    """The default scene (None), a TOML scene or a mesh file; InputError naming the file."""
+    from bumptool.render.scene import load_scene_or_mesh
+
+    if source is not None:
+        from bumptool.fileio import check_input_file
+
+        check_input_file(source)
+    return load_scene_or_mesh(source, registry)
+
+
+def techniques_drawn(scene: Scene, technique: str | None, registry) -> list[str]:
+    """The technique names a render draws (checked against the registry)."""
+    if technique == ALL:
+        names = registry.names()
+        if not names:
+            raise InputError("--technique all: no technique is registered (see `bumptool plugins`)")
+        return names
+    if technique is not None:
+        registry.get(technique)  # InputError naming the known techniques
+        return [technique]
+    names: list[str] = []
+    for obj in scene.objects:
+        if obj.visible and obj.technique not in names:
+            registry.get(obj.technique)
+            names.append(obj.technique)
+    return names
+
+
+def apply_params(scene: Scene, params: Mapping[str, str], names: Sequence[str], registry) -> None:
+    """Set ``--param`` values on every object, after checking each against every drawn
+    technique that declares it. A key no drawn technique declares, or a value one of them
+    rejects, raises InputError naming the key and the parameters allowed."""
+    from bumptool.render.technique import TechniqueError
+
+    declared = {name: registry.get(name) for name in names}
+    for key, value in params.items():
+        owners = [t for t in declared.values() if any(p.name == key for p in t.params)]
+        if not owners:
+            allowed = "; ".join(
+                f"{t.name}: {', '.join(p.name for p in t.params) or 'none'}" for t in declared.values()
+            )
+            raise InputError(f"--param {key}: unknown parameter {key!r} (allowed: {allowed})")
+        for technique in owners:
+            param = technique.param(key)
+            try:
+                param.coerce(value)
+            except TechniqueError as error:
+                bounds = ""
+                if param.type in ("float", "int") and (param.min is not None or param.max is not None):
+                    bounds = f"; allowed: {param.min if param.min is not None else '-inf'}..{param.max if param.max is not None else 'inf'}"
+                raise InputError(f"--param {key}: {error.problem} (technique {technique.name!r}{bounds})") from None
+    for obj in scene.objects:
+        obj.params.update(params)  # each technique coerces the strings it declares, ignores others
+
+
+def build_scene(request: RenderRequest, registry) -> tuple[Scene, list[str]]:
+    """The scene ``request`` asks for, with its techniques, textures, lights and params applied;
+    returns it and the technique names to draw. Needs no GL."""
+    request.check()
+    scene = load_source(request.source, registry)
+    names = techniques_drawn(scene, request.technique, registry)
+    if request.technique not in (None, ALL):
+        for obj in scene.objects:
+            obj.technique = request.technique
+    for obj in scene.objects:
+        for role, path in request.textures.items():
+            obj.textures[role] = path  # an explicit height without a normal gets a derived normal map
+    if request.lights is not None:
+        scene.lights = [light.copy() for light in request.lights]
+    apply_params(scene, request.params, names, registry)
+    return scene, names
+
+
+def orbit_camera(scene: Scene, assets, spec: tuple[float, float, float]):
+    """An :class:`OrbitCamera` at (azimuth, elevation, distance) around the scene's centre,
+    with the scene camera's field of view (else the default framing's)."""
+    from bumptool.render.assets import scene_bounds
+    from bumptool.render.camera import OrbitCamera
+
+    lo, hi = scene_bounds(scene, assets)
+    center = (lo + hi) / 2.0
+    fov = getattr(scene.camera, "fov", None) or FRAMING_FOV
+    azimuth, elevation, distance = spec
+    return OrbitCamera(
+        target=tuple(float(c) for c in center), azimuth=azimuth, elevation=elevation, distance=distance, fov=fov
+    )
+
+
+def effective_camera(scene: Scene, assets, spec: tuple[float, float, float] | None, size: tuple[int, int]):
+    """The camera a render uses: ``--camera``, the scene's own, or the one framing the scene."""
+    from bumptool.render.assets import scene_bounds
+    from bumptool.render.renderer import frame_bounds
+
+    if spec is not None:
+        return orbit_camera(scene, assets, spec)
+    if scene.camera is not None:
+        return scene.camera
+    lo, hi = scene_bounds(scene, assets)
+    return frame_bounds(lo, hi, size[0] / size[1])
+
+
+# ---------------------------------------------------------------------------------- render
+def is_software(gl_renderer: str) -> bool:
+    return any(name in gl_renderer.lower() for name in SOFTWARE_RENDERERS)
+
+
+def make_renderer(ctx, registry, assets=None, anisotropy: float | None = None):
+    """A :class:`Renderer` with anisotropic filtering as asked (None: off on software renderers)."""
+    from bumptool.render.renderer import Renderer
+
+    renderer = Renderer(ctx, registry, assets)
+    if anisotropy is None and is_software(renderer.gl_renderer):
+        anisotropy = 0.0
+    if anisotropy is not None and hasattr(renderer, "_anisotropy"):
+        # The renderer has no public switch yet (/work/notes/viewer_needs.md item 1); the viewer
+        # sets the same attribute. Read when textures are first made, so set before any draw.
+        renderer._anisotropy = float(min(anisotropy, getattr(ctx, "max_anisotropy", 16.0) or 0.0))
+    return renderer
+
+
+@dataclass
+class RenderOutcome:
+    """A finished render: the image to save and one :class:`RenderResult` summary per technique."""
+
+    image: np.ndarray
+    results: list[dict[str, Any]]
+    notices: list[str]
+    gl_renderer: str
+    gl_error: str
+    camera: dict[str, Any]
+    columns: int | None = None
+
+    def summary(self, all_techniques: bool) -> dict[str, Any]:
+        """One JSON object: the technique's own keys, or with ``all_techniques``
+        ``technique: "all"`` and a ``techniques`` list holding one such object per technique."""
+        if not all_techniques:
+            data = dict(self.results[0])
+            data.update(gl_error=self.gl_error, camera=self.camera)
+            return data
+        first = self.results[0]
+        return {
+            "technique": ALL,
+            "size": first["size"],
+            "image_size": [int(self.image.shape[1]), int(self.image.shape[0])],
+            "columns": self.columns,
+            "frames": first["frames"],
+            "gl_renderer": self.gl_renderer,
+            "gpu_ms_representative": first["gpu_ms_representative"],
+            "gl_error": self.gl_error,
+            "camera": self.camera,
+            "techniques": self.results,
+        }
+
+
+def _summary(result, renderer, request: RenderRequest, error: str | None = None) -> dict[str, Any]:
+    data = result.summary()
+    data["samples"] = request.samples
+    data["anisotropy"] = float(getattr(renderer, "_anisotropy", 0.0))
+    data["gpu_ms_representative"] = not is_software(renderer.gl_renderer)
+    data["error"] = error
+    return data
+
+
+def _failed_summary(name: str, renderer, request: RenderRequest, error: str) -> dict[str, Any]:
+    return {
+        "technique": name,
+        "size": list(request.size),
+        "frames": 0,
+        "cpu_ms_median": None,
+        "gpu_ms_median": None,
+        "frame_ms_median": None,
+        "primitives": 0,
+        "gl_renderer": renderer.gl_renderer,
+        "objects": [],
+        "samples": request.samples,
+        "anisotropy": float(getattr(renderer, "_anisotropy", 0.0)),
+        "gpu_ms_representative": not is_software(renderer.gl_renderer),
+        "error": error,
+    }
+
+
+def render(request: RenderRequest, registry=None, ctx=None, progress: Progress | None = None) -> RenderOutcome:
+    """Render ``request`` headless (EGL unless ``ctx`` is given) and return the outcome.
+
+    One technique (or the scene's own): the image of the last of ``frames`` frames. ``all``:
+    each registered technique rendered the same way, then laid side by side with labels
+    (:func:`bumptool.render.headless.side_by_side`); a technique that cannot run here gets a
+    panel saying why and a notice. A single named technique that cannot run raises InputError.
+    """
+    from bumptool.render import headless
+    from bumptool.render.assets import AssetCache
+    from bumptool.render.plugins import default_registry
+    from bumptool.render.renderer import TechniqueUnavailable
+
+    registry = registry if registry is not None else default_registry()
+    scene, names = build_scene(request, registry)
+    assets = AssetCache()
+    camera = effective_camera(scene, assets, request.camera, request.size)
+    own_context = ctx is None
+    if own_context:
+        ctx = headless.create_context()
+    renderer = make_renderer(ctx, registry, assets, request.anisotropy)
+    try:
+        max_samples = int(getattr(ctx, "max_samples", 0) or 0)
+        if request.samples > max(max_samples, 1):
+            raise InputError(f"--samples: this context supports at most {max_samples} samples, got {request.samples}")
+        everything = request.technique == ALL
+        draw_as = names if everything else [request.technique]
+        notices: list[str] = []
+        images, labels, results = [], [], []
+        for index, name in enumerate(draw_as):
+            if progress is not None:
+                progress(index, len(draw_as), f"rendering {name or 'scene'}")
+            if name is not None:
+                usable, reason = renderer.technique_status(name)
+                if not usable:
+                    if not everything:
+                        raise TechniqueUnavailable(reason)
+                    notices.append(f"technique {name!r} cannot run here: {reason.splitlines()[0]}")
+                    images.append(headless.failed_panel(request.size, f"{name}: {reason}"))
+                    labels.append(name)
+                    results.append(_failed_summary(name, renderer, request, reason))
+                    continue
+            result = headless.render_frames(
+                renderer, scene, request.size, technique=name, camera=camera,
+                frames=request.frames, samples=request.samples,
+            )
+            for obj in result.objects:
+                if obj.get("error"):
+                    notices.append(f"object {obj['name']!r} ({obj['technique']}): {obj['error'].splitlines()[0]}")
+            images.append(result.image)
+            labels.append(name or "scene")
+            results.append(_summary(result, renderer, request))
+        if progress is not None:
+            progress(len(draw_as), len(draw_as), "done")
+        if everything:
+            image = headless.side_by_side(images, [_label(registry, n) for n in labels], columns=request.columns)
+        else:
+            image = images[0]
+        gl_error = str(ctx.error)
+        for notice in renderer.assets.notices:
+            if notice not in notices:
+                notices.append(notice)
+        return RenderOutcome(
+            image=image,
+            results=results,
+            notices=notices,
+            gl_renderer=renderer.gl_renderer,
+            gl_error=gl_error,
+            camera=camera.to_dict(),
+            columns=request.columns if everything else None,
+        )
+    finally:
+        renderer.release()
+        if own_context:
+            ctx.release()
+
+
+def _label(registry, name: str) -> str:
+    try:
+        technique = registry.get(name)
+    except InputError:
+        return name
+    return f"{name}: {technique.label}" if technique.label and technique.label != name else name
+
+
+# ----------------------------------------------------------------------------------- bench
+def bench(
+    source: Path | None = None,
+    size: tuple[int, int] = DEFAULT_SIZE,
+    frames: int = 10,
+    *,
+    baseline: str = "basic",
+    samples: int = 0,
+    anisotropy: float | None = None,
+    registry=None,
+    ctx=None,
+    progress: Progress | None = None,
+) -> list[dict[str, Any]]:
+    """Render ``frames`` frames of the scene with every registered technique (same camera and
+    lights) and return one summary per technique (as ``render --json``) with ``cpu_ratio``,
+    ``gpu_ratio`` and ``frame_ratio``: its median over ``baseline``'s (None without a usable
+    baseline). A technique that cannot run here has ``error`` set and no timings."""
+    from bumptool.render.plugins import default_registry
+
+    registry = registry if registry is not None else default_registry()
+    request = RenderRequest(source=source, technique=ALL, size=size, frames=frames, samples=samples, anisotropy=anisotropy)
+    outcome = render(request, registry=registry, ctx=ctx, progress=progress)
+    results = outcome.results
+    base = next((r for r in results if r["technique"] == baseline and not r.get("error")), None)
+    for entry in results:
+        for key in ("cpu", "gpu", "frame"):
+            value, reference = entry.get(f"{key}_ms_median"), base and base.get(f"{key}_ms_median")
+            entry[f"{key}_ratio"] = (value / reference) if value is not None and reference else None
+        entry["baseline"] = baseline if base is not None else None
+    return results
+
+
+def timing_note(gl_renderer: str) -> str | None:
+    """The caveat to print next to GPU ms on a software renderer, else None."""
+    return GPU_MS_NOTE.format(renderer=gl_renderer) if is_software(gl_renderer) else None
+
+
+# --------------------------------------------------------------------------------- plugins
+def plugin_report(compile_shaders: bool = True, registry=None, ctx=None) -> tuple[list[dict[str, Any]], list[str]]:
+    """Every plugin as a dict (name, module, distribution, version, hooks, techniques, status,
+    error, errors), and notices. With ``compile_shaders`` every technique is also compiled on a
+    headless context, so shader errors show as failures (with file:line); when no context can
+    be made, a notice says the shaders were not checked."""
+    from bumptool.render.plugins import default_registry
+
+    registry = registry if registry is not None else default_registry()
+    notices: list[str] = []
+    if compile_shaders and registry.techniques:
+        from bumptool.render import headless
+
+        own_context = ctx is None
+        try:
+            if own_context:
+                ctx = headless.create_context()
+        except headless.RenderUnavailable as error:
+            notices.append(f"shaders not checked: {error}")
+            ctx = None
+        if ctx is not None:
+            renderer = make_renderer(ctx, registry)
+            try:
+                renderer.check_techniques()  # failures are recorded on their plugins
+            finally:
+                renderer.release()
+                if own_context:
+                    ctx.release()
+    return registry.to_list(), notices
+
+
+__all__ = [
+    "ALL",
+    "RenderOutcome",
+    "RenderRequest",
+    "apply_params",
+    "bench",
+    "build_scene",
+    "check_out_path",
+    "effective_camera",
+    "is_software",
+    "load_source",
+    "make_renderer",
+    "orbit_camera",
+    "parse_assignments",
+    "parse_camera",
+    "parse_light",
+    "parse_lights",
+    "parse_size",
+    "parse_textures",
+    "plugin_report",
+    "render",
+    "techniques_drawn",
+    "timing_note",
+    "write_image",
+]
