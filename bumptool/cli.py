@@ -295,6 +295,217 @@ def view(
     )
 
 
+# --- render / bench / plugins (issue 3) ---
+RENDER_HELP = """Render SCENE_OR_MESH headless through EGL with the viewer's renderer and save a PNG.
+
+SCENE_OR_MESH is a scene file (.toml) or a mesh (OBJ, PLY, GLB, glTF: shown with its own
+material textures and the default lights); without it, the default plane/sphere/teapot scene.
+Without --technique every object keeps its own technique; --technique all puts every registered
+technique side by side in one labelled image (--size is each panel's size; panels in one row
+unless --columns, 4 pixels apart).
+
+--frames N --json prints one JSON object: technique, size, frames, cpu_ms_median (issuing the
+draw calls), gpu_ms_median (GL timer queries), frame_ms_median (until the pixels are read back),
+primitives (generated in the last frame, GL query), gl_renderer, camera and per-object figures.
+With --technique all it is one object with technique "all" and a "techniques" list holding one
+such object per technique. On llvmpipe the timer queries do not measure the rasterisation:
+compare frame_ms there.
+"""
+
+
+@app.command("render", help=RENDER_HELP)
+def render_command(
+    scene: Annotated[
+        Optional[Path], typer.Argument(help="Scene TOML or mesh file (OBJ, PLY, GLB, glTF).", show_default=False)
+    ] = None,
+    technique: Annotated[
+        Optional[str],
+        typer.Option(help="Draw every object with this technique, or 'all' side by side.", show_default=False),
+    ] = None,
+    out: Annotated[
+        Optional[Path], typer.Option("-o", "--out", help="Output PNG (optional with --json).", show_default=False)
+    ] = None,
+    size: Annotated[str, typer.Option(help="Image (or, with 'all', panel) size WIDTHxHEIGHT.")] = "1280x720",
+    camera: Annotated[
+        Optional[str],
+        typer.Option(
+            help="Orbit camera AZIMUTH,ELEVATION,DISTANCE (degrees, scene units) around the scene's centre "
+            "[default: the scene's camera, else one framing the whole scene].",
+            show_default=False,
+        ),
+    ] = None,
+    light: Annotated[
+        Optional[list[str]],
+        typer.Option(help="Point light X,Y,Z[,R,G,B[,INTENSITY]]; repeatable; replaces the scene's lights.", show_default=False),
+    ] = None,
+    param: Annotated[
+        Optional[list[str]],
+        typer.Option(help="Technique parameter KEY=VALUE; repeatable; checked against the technique's declaration.", show_default=False),
+    ] = None,
+    texture: Annotated[
+        Optional[list[str]],
+        typer.Option(
+            help="ROLE=PATH (diffuse, height, normal) overriding every object's map; a height map without "
+            "a normal map gets a normal map derived from it (cached).",
+            show_default=False,
+        ),
+    ] = None,
+    frames: Annotated[int, typer.Option(help="Frames to render (timings are medians; the image is the last).")] = 1,
+    samples: Annotated[int, typer.Option(help="MSAA samples (0 = off).")] = 0,
+    columns: Annotated[
+        Optional[int], typer.Option(help="With --technique all: panels per row [default: all in one row].", show_default=False)
+    ] = None,
+    anisotropy: Annotated[
+        Optional[float],
+        typer.Option(
+            help="Anisotropic filtering 0-16 (0 = off) [default: the driver's maximum; off on software renderers].",
+            show_default=False,
+        ),
+    ] = None,
+    as_json: Annotated[bool, typer.Option("--json", help="Print the timings as one JSON object.")] = False,
+    force: Annotated[bool, typer.Option("--force", help="Overwrite an existing output.")] = False,
+) -> None:
+    from bumptool.render import commands
+
+    request = commands.RenderRequest(
+        source=scene,
+        technique=technique,
+        size=commands.parse_size(size),
+        camera=commands.parse_camera(camera) if camera is not None else None,
+        lights=commands.parse_lights(light or []),
+        params=commands.parse_assignments(param or [], "--param"),
+        textures=commands.parse_textures(texture or []),
+        frames=frames,
+        samples=samples,
+        columns=columns,
+        anisotropy=anisotropy,
+    )
+    request.check()
+    if out is None and not as_json:
+        raise BumptoolError("give --out FILE.png (or --json for the timings alone)")
+    if out is not None:
+        commands.check_out_path(out, [scene, *request.textures.values()], force)
+    with _stderr_progress() as progress:
+        outcome = commands.render(request, progress=progress if technique == commands.ALL else None)
+    for notice in outcome.notices:
+        _notice(notice)
+    if out is not None:
+        commands.write_image(out, outcome.image)
+    if as_json:
+        data = outcome.summary(technique == commands.ALL)
+        data["out"] = str(out) if out is not None else None
+        typer.echo(json.dumps(data))
+    else:
+        height, width = outcome.image.shape[:2]
+        typer.echo(f"wrote {out} ({width}x{height}, {technique or 'scene techniques'})")
+
+
+BENCH_HELP = """Render the scene with every registered technique and compare their timings.
+
+Prints each technique's median CPU ms (issuing the draws), GPU ms (GL timer queries), frame ms
+(until the pixels are read back), the primitives of the last frame, and each median's ratio to
+the baseline technique. On llvmpipe and other software renderers the timer queries do not
+measure the rasterisation: compare frame ms there. --json prints a list with one object per
+technique (the keys of `render --json`, plus cpu_ratio, gpu_ratio, frame_ratio, baseline).
+"""
+
+
+@app.command("bench", help=BENCH_HELP)
+def bench_command(
+    scene: Annotated[
+        Optional[Path], typer.Argument(help="Scene TOML or mesh file (OBJ, PLY, GLB, glTF).", show_default=False)
+    ] = None,
+    size: Annotated[str, typer.Option(help="Frame size WIDTHxHEIGHT.")] = "1280x720",
+    frames: Annotated[int, typer.Option(help="Timed frames per technique (after one warm-up frame).")] = 10,
+    baseline: Annotated[str, typer.Option(help="Technique the ratios are relative to.")] = "basic",
+    samples: Annotated[int, typer.Option(help="MSAA samples (0 = off).")] = 0,
+    anisotropy: Annotated[
+        Optional[float],
+        typer.Option(
+            help="Anisotropic filtering 0-16 (0 = off) [default: the driver's maximum; off on software renderers].",
+            show_default=False,
+        ),
+    ] = None,
+    as_json: Annotated[bool, typer.Option("--json", help="Print a JSON list, one object per technique.")] = False,
+) -> None:
+    from bumptool.render import commands
+
+    parsed = commands.parse_size(size)
+    with _stderr_progress() as progress:
+        results = commands.bench(
+            scene, parsed, frames, baseline=baseline, samples=samples, anisotropy=anisotropy, progress=progress
+        )
+    if as_json:
+        typer.echo(json.dumps(results))
+        return
+    from rich.console import Console
+    from rich.table import Table
+
+    def ms(value) -> str:
+        return "-" if value is None else f"{value:.2f}"
+
+    def ratio(value) -> str:
+        return "-" if value is None else f"{value:.2f}x"
+
+    renderer = results[0]["gl_renderer"] if results else "?"
+    table = Table(title=f"{parsed[0]}x{parsed[1]}, {frames} frames, {renderer}")
+    for heading in ("technique", "CPU ms", "GPU ms", "frame ms", "primitives", f"CPU/{baseline}", f"GPU/{baseline}", f"frame/{baseline}"):
+        table.add_column(heading, justify="left" if heading == "technique" else "right")
+    for entry in results:
+        if entry.get("error"):
+            table.add_row(entry["technique"], "-", "-", "-", "-", "-", "-", "failed: " + entry["error"].splitlines()[0])
+            continue
+        table.add_row(
+            entry["technique"], ms(entry["cpu_ms_median"]), ms(entry["gpu_ms_median"]), ms(entry["frame_ms_median"]),
+            str(entry["primitives"]), ratio(entry["cpu_ratio"]), ratio(entry["gpu_ratio"]), ratio(entry["frame_ratio"]),
+        )
+    console = Console()
+    console.print(table)
+    note = commands.timing_note(renderer)
+    if note:
+        console.print(f"note: {note}.")
+
+
+@app.command("plugins")
+def plugins_command(
+    as_json: Annotated[bool, typer.Option("--json", help="Print a JSON list, one object per plugin.")] = False,
+    compile_shaders: Annotated[
+        bool,
+        typer.Option(
+            "--compile/--no-compile",
+            help="Also compile every technique's shaders on a headless context (shader errors show as failures).",
+        ),
+    ] = True,
+) -> None:
+    """List the technique plugins: distribution, version, the techniques each registered, status and errors."""
+    from bumptool.render import commands
+
+    records, notices = commands.plugin_report(compile_shaders)
+    for notice in notices:
+        _notice(notice)
+    if as_json:
+        typer.echo(json.dumps(records))
+        return
+    from rich.console import Console
+    from rich.table import Table
+
+    table = Table()
+    for heading in ("plugin", "distribution", "version", "techniques", "status"):
+        table.add_column(heading)
+    for record in records:
+        table.add_row(
+            record["name"], record["distribution"] or "-", record["version"] or "-",
+            ", ".join(record["techniques"]) or "-", record["status"],
+        )
+    console = Console()
+    console.print(table)
+    for record in records:
+        for error in record["errors"]:
+            where = f" at {error['location']}" if error.get("location") else ""
+            what = f" (technique {error['technique']})" if error.get("technique") else ""
+            console.print(f"{record['name']}{what}: {error['phase']} failed{where}: {error['message']}", markup=False, highlight=False)
+
+
 def main() -> None:
     """Console entry point: run the app, mapping errors to exit codes 2 (user) and 1 (internal).
 
