@@ -28,6 +28,20 @@ reference's operation order, so orientation decisions agree bit-for-bit with the
 for near-degenerate UVs. Corners of group-with-any triangles that no group reaches keep the
 reference's default frame ``(1, 0, 0, -1)``; a group whose weighted sum vanishes gets a zero
 tangent, as in the reference (:func:`generate_tangents` replaces those by a unit vector).
+
+Deliberate differences from the reference code (tests/test_tangents.py measures agreement with
+the WASM build of it, npm ``mikktspace``):
+
+- Its neighbour search sorts the edge list by first vertex, then sub-sorts each run of equal
+  first vertex by second vertex (and each run of equal edges by face), but its loops skip the
+  final run (in the C code and in the Rust port). Edges in that one run can miss their partner,
+  so the reference may split one or two fans per mesh that this module keeps whole; elsewhere
+  the pairing is identical, ties included. (Reproducing it would need the reference's
+  welded-vertex numbering and quicksort order.)
+- Normals are taken to be unit length (as :class:`MeshData` promises); the closed-form corner
+  angle assumes it.
+- Bit-equal NaN attributes weld here; the reference never welds NaN (meshes with NaN are
+  rejected before this anyway).
 """
 
 from __future__ import annotations
@@ -100,17 +114,23 @@ def generate_tangents(
 ) -> tuple[MeshData, dict]:
     """Give ``mesh`` MikkTSpace tangents, splitting vertices where corner frames differ.
 
-    Corners that share an input vertex are welded back into one output vertex when their
-    tangents differ by at most ``weld_tolerance`` (Euclidean distance of the unit vectors) and
-    their signs agree; every other frame gets a copy of the vertex. Faces are re-indexed; normals,
-    UVs, name, material and extras are carried over. Input vertices no face uses are kept, with
-    tangent ``(1, 0, 0, 1)``. Zero tangents (a group whose weighted sum vanishes) are replaced by a
-    unit vector perpendicular to the normal.
+    The frames are :func:`corner_frames`' (MikkTSpace fed the mesh's v-up UVs as they are, which
+    for a glTF file is (u, 1 - v) of what it stores). Corners that share an input vertex are
+    welded back into one output vertex when their tangents differ by at most
+    ``weld_tolerance`` (Euclidean distance of the unit vectors) and their signs agree; every
+    other frame gets a copy of the vertex. Faces are re-indexed; positions, normals, UVs, name,
+    material and extras are carried over (arrays that do not change are shared with ``mesh``).
+    Input vertices no face uses are kept, with tangent ``(1, 0, 0, 1)``. Zero tangents (a group
+    whose weighted sum vanishes) and non-finite ones (NaN input) are replaced by a unit vector
+    perpendicular to the normal, so the output is always a valid glTF TANGENT.
 
     Returns the new mesh and stats: ``faces``, ``vertices_in``, ``vertices_out``,
-    ``mirrored_triangles`` (faces with an orientation-reversing UV mapping, w = -1),
-    ``degenerate_uv_triangles`` (zero UV area), ``degenerate_triangles`` (two equal positions),
-    ``zero_tangents``. Raises ValueError when the mesh has no normals or no UVs.
+    ``mirrored_triangles`` (faces with an orientation-reversing UV mapping: w = -1),
+    ``degenerate_uv_triangles`` (UV area zero up to float32 rounding),
+    ``degenerate_triangles`` (two equal positions), ``group_with_any_triangles`` (what
+    MikkTSpace itself treats as degenerate: exactly zero UV area or derivative),
+    ``subgroup_corners`` (corners whose group split because of exactly opposite derivatives),
+    ``zero_tangents`` (replaced as said). Raises ValueError when the mesh has no normals or UVs.
     """
     if mesh.normals is None:
         raise ValueError("tangent generation needs vertex normals")
@@ -128,6 +148,9 @@ def generate_tangents(
         )
     t = vertex_tangents
     zero = (t[:, 0] == 0) & (t[:, 1] == 0) & (t[:, 2] == 0)
+    if not np.isfinite(t).all():  # NaN in the input (normals, UVs): do not pass it on
+        zero |= ~np.isfinite(t).all(axis=1)
+        t[:, 3] = np.where(np.isfinite(t[:, 3]), t[:, 3], 1.0)
     n_zero = int(np.count_nonzero(zero))
     if n_zero:
         t[zero, :3] = _any_perpendicular(normals[zero])
@@ -894,8 +917,9 @@ def _weld_runs(table, vert, label, tol) -> np.ndarray:
 
 
 def _any_perpendicular(n: np.ndarray) -> np.ndarray:
-    """A unit vector perpendicular to each row of ``n`` (rows of (K, 3))."""
-    n = n.astype(np.float64)
+    """A unit vector perpendicular to each row of ``n`` (rows of (K, 3)); +x where n is not
+    usable (zero or not finite)."""
+    n = np.nan_to_num(n.astype(np.float64), nan=0.0, posinf=0.0, neginf=0.0)
     axis = np.zeros_like(n)
     axis[np.arange(len(n)), np.argmin(np.abs(n), axis=1)] = 1.0
     t = np.cross(n, axis)
