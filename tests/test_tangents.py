@@ -463,7 +463,19 @@ def test_messy_mesh_in_shuffled_order(tmp_path):
     P, N, UV, F = messy_mesh()
     F = F[rng.permutation(len(F))]
     assert not tangents._coherent(F)  # exercises the internal reordering
-    check_against_reference("messy torus, shuffled faces", P, N, UV, F, tmp_path, exact=False)
+    mine, ref = check_against_reference(
+        "messy torus, shuffled faces", P, N, UV, F, tmp_path, exact=False
+    )
+    # and the split mesh carries those frames on every corner
+    mesh = MeshData(positions=P, faces=F, normals=N, uvs=UV)
+    out, stats = tangents.generate_tangents(mesh)
+    assert np.array_equal(out.positions[out.faces], mesh.positions[mesh.faces])
+    assert np.array_equal(out.uvs[out.faces], mesh.uvs[mesh.faces])
+    per_corner = out.tangents[out.faces.astype(np.intp)]
+    usable = np.any(mine[..., :3] != 0, axis=-1)  # zero tangents are replaced in the mesh
+    assert np.abs(per_corner - mine)[usable].max() <= 1e-4
+    assert np.array_equal(per_corner[..., 3], mine[..., 3])
+    assert stats["vertices_out"] > mesh.vertex_count
 
 
 def test_internal_reordering_changes_nothing(monkeypatch):

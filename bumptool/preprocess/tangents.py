@@ -74,8 +74,9 @@ class CornerFrames:
     - ``tangents``: (L, 3) float32 unit tangents (zero where the reference gives zero).
     - ``signs``: (L,) float32, ±1 handedness.
     - ``stats``: counts (see :func:`generate_tangents`).
-    - ``vertex_labels``: (N,) intp, set when all corners of every input vertex share one frame
-      (nothing to split): the label of each vertex, -1 for vertices no face uses.
+    - ``vertex_labels``: (N,) intp, the label of one corner of each vertex (-1 for vertices no
+      face uses), and ``odd_corners``: the corners (``3 * face + k``) whose label differs from
+      their vertex's; both None when not computed. Empty ``odd_corners``: nothing to split.
     """
 
     labels: np.ndarray
@@ -83,6 +84,7 @@ class CornerFrames:
     signs: np.ndarray
     stats: dict
     vertex_labels: np.ndarray | None = None
+    odd_corners: np.ndarray | None = None
 
     def corner_tangents(self) -> np.ndarray:
         """(M, 3, 4) float32: tangent xyz and w for every face corner."""
@@ -181,30 +183,32 @@ def split_vertices(
     table[-1] = (1.0, 0.0, 0.0, 1.0)  # row -1: vertices no face uses
 
     if frames.vertex_labels is not None and len(frames.vertex_labels) == n:
-        out_faces = faces if faces.dtype == np.uint32 else faces.astype(np.uint32)
-        return out_faces, np.arange(n), np.take(table, frames.vertex_labels, axis=0)
-    vert = faces.reshape(-1).astype(np.intp)
-    labels = frames.labels.reshape(-1)
-    # Primary frame of each vertex: the frame of one of its corners (the last one written).
-    primary = np.full(n, -1, np.intp)
-    primary[vert] = labels
-    own = primary[vert]
-    odd = np.flatnonzero(labels != own)
+        primary, odd = frames.vertex_labels, frames.odd_corners
+        odd_label = frames.labels[odd // 3, odd % 3]
+        odd_vert = faces[odd // 3, odd % 3].astype(np.intp)
+    else:
+        vert = faces.reshape(-1).astype(np.intp)
+        labels = frames.labels.reshape(-1)
+        # primary frame of each vertex: the frame of one of its corners (the last one written)
+        primary = np.full(n, -1, np.intp)
+        primary[vert] = labels
+        odd = np.flatnonzero(labels != primary[vert])
+        odd_label, odd_vert = labels[odd], vert[odd]
     if len(odd):
-        close = _close_frames(table, labels[odd], own[odd], weld_tolerance)
-        odd = odd[~close]
+        far = ~_close_frames(table, odd_label, primary[odd_vert], weld_tolerance)
+        odd, odd_label, odd_vert = odd[far], odd_label[far], odd_vert[far]
     if len(odd) == 0:
         out_faces = faces if faces.dtype == np.uint32 else faces.astype(np.uint32)
         return out_faces, np.arange(n), np.take(table, primary, axis=0)
     # One extra vertex per distinct (vertex, frame) pair, then weld near-equal extra frames.
-    key = vert[odd].astype(np.int64) * len(table) + labels[odd]
+    key = odd_vert.astype(np.int64) * len(table) + odd_label
     uniq, first, inverse = np.unique(key, return_index=True, return_inverse=True)
-    extra_vert = vert[odd][first]
-    extra_label = labels[odd][first]
+    extra_vert = odd_vert[first]
+    extra_label = odd_label[first]
     target = _weld_runs(table, extra_vert, extra_label, weld_tolerance)
     keep = target == np.arange(len(uniq))
     renum = np.cumsum(keep) - 1
-    new_index = vert
+    new_index = faces.reshape(-1).astype(np.intp)
     new_index[odd] = n + renum[target[inverse]]
     source = np.concatenate([np.arange(n), extra_vert[keep]])
     primary = np.concatenate([primary, extra_label[keep]])
@@ -355,13 +359,6 @@ class _Solver:
         default = len(table_t)
         table_t = np.concatenate([table_t, _DEFAULT_TANGENT[None]])
         table_s = np.concatenate([table_s, np.float32([-1.0])])
-        vertex_labels = None
-        if wid is None and extra is None and ncomp == np.count_nonzero(fan[0]):
-            # every vertex has one group: the frame is a vertex attribute already
-            vertex_labels = np.full(nv, -1, np.intp)
-            if not all_good:
-                vertex_labels[F[degenerate].reshape(-1)] = default
-            vertex_labels[wflat[roots]] = np.arange(ncomp)
         if all_good:
             lab_all = lab
         else:
@@ -375,6 +372,20 @@ class _Solver:
             first[wflat[order][::-1]] = order[::-1]
             src = first[Wt_all[:, degenerate]]
             lab_all[:, degenerate] = np.where(src >= 0, labf[np.maximum(src, 0)], default)
+        # the frame of one corner of each vertex, and the corners whose frame differs (the
+        # vertex splits): with one group per vertex, straight from the groups
+        if wid is None and extra is None and ncomp == np.count_nonzero(fan[0]):
+            vertex_labels = np.full(nv, -1, np.intp)
+            if not all_good:
+                vertex_labels[F[degenerate].reshape(-1)] = default
+            vertex_labels[wflat[roots]] = np.arange(ncomp)
+            odd = np.zeros(0, np.intp)
+        else:
+            vertex_labels = np.full(nv, -1, np.intp)
+            vertex_labels[FT] = lab_all
+            odd = np.flatnonzero(lab_all != vertex_labels[FT])  # k-major, sorted order
+            fi = odd % m
+            odd = (fi if perm is None else perm[fi]) * 3 + odd // m  # input corner ids
         if perm is not None:  # back to the input's face order
             lab_in = np.empty((3, m), np.intp)
             for k in range(3):
@@ -391,7 +402,7 @@ class _Solver:
             group_with_any_triangles=int(np.count_nonzero(gwa)),
             subgroup_corners=0 if extra is None else int(len(extra[0])),
         )
-        return CornerFrames(full, table_t, table_s, stats, vertex_labels)
+        return CornerFrames(full, table_t, table_s, stats, vertex_labels, odd)
 
 
 def _split_subgroups(lab, m, table_s, gn, vos, vot, nrm, angle, gwa, orient):
