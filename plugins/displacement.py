@@ -69,7 +69,7 @@ def register_techniques(register):
                 Param("lod_near", "float", 2.0, min=0.0, max=1000.0, step=0.1, label="LOD near distance", group="Tessellation budget", help="At this camera distance or closer: the maximum level."),
                 Param("lod_far", "float", 20.0, min=0.0, max=1000.0, step=0.1, label="LOD far distance", group="Tessellation budget", help="At this camera distance or farther: the minimum level."),
             ),
-            needs=frozenset({"uvs", "tangents", "diffuse", "height"}),
+            needs=frozenset({"uvs", "tangents", "diffuse", "height", "welded"}),
             primitive="patches",
             patch_vertices=3,
             min_gl=410,

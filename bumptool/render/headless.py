@@ -53,7 +53,7 @@ class RenderResult:
             "size": list(self.size),
             "frames": len(self.cpu_ms),
             "cpu_ms_median": statistics.median(self.cpu_ms) if self.cpu_ms else 0.0,
-            "gpu_ms_median": statistics.median(self.gpu_ms) if self.gpu_ms else 0.0,
+            "gpu_ms_median": statistics.median(self.gpu_ms) if self.gpu_ms else None,
             "frame_ms_median": statistics.median(self.frame_ms) if self.frame_ms else 0.0,
             "primitives": self.primitives,
             "gl_renderer": self.gl_renderer,
@@ -96,7 +96,8 @@ def render_frames(
         result.image = renderer.read(fbo)
         result.frame_ms.append((time.perf_counter() - start) * 1000.0)
         result.cpu_ms.append(stats.cpu_ms)
-        result.gpu_ms.append(stats.gpu_ms)
+        if stats.gpu_ms is not None:
+            result.gpu_ms.append(stats.gpu_ms)
         result.primitives = stats.primitives
         result.objects = [
             {"name": o.name, "technique": o.technique, "gpu_ms": o.gpu_ms, "primitives": o.primitives,

@@ -39,8 +39,6 @@ from bumptool.render.technique import DEBUG_VIEWS, Technique
 from bumptool.resources import shaders_dir
 
 TEXTURE_UNITS = {"diffuse": 0, "height": 1, "normal": 2}
-EDGE_UVS_UNIT = 3
-EDGE_FACES_PER_ROW = 1024  # u_edge_uvs: face f's edge i is texel ((f % 1024) * 3 + i, f / 1024)
 _STAGE_HEADING = re.compile(r"^(vertex|fragment|tess_control|tess_evaluation|geometry)_shader$", re.M)
 
 
@@ -54,7 +52,7 @@ class ObjectStats:
 
     name: str
     technique: str
-    gpu_ms: float = 0.0
+    gpu_ms: float | None = 0.0  # None: the timer query saturated (a draw longer than 4.29 s)
     primitives: int = 0
     info: dict[str, str] = field(default_factory=dict)
     error: str | None = None
@@ -65,7 +63,7 @@ class DrawStats:
     """One :meth:`Renderer.draw`: CPU ms to issue it, GPU ms and primitives summed over objects."""
 
     cpu_ms: float
-    gpu_ms: float
+    gpu_ms: float | None  # None when a timer query saturated
     primitives: int
     objects: list[ObjectStats]
     viewport: tuple[int, int, int, int]
@@ -86,12 +84,12 @@ class _GpuMesh:
     index: Any
     face_count: int
     mesh: Any = None
-    vaos: dict[int, Any] = field(default_factory=dict)
-    edge_uvs: Any = None
+    vaos: dict[Any, Any] = field(default_factory=dict)
+    welded: dict[str, Any] | None = None
 
     def release(self) -> None:
-        if self.edge_uvs is not None:
-            self.edge_uvs.release()
+        for buffer in (self.welded or {}).values():
+            buffer.release()
         for vao in self.vaos.values():
             vao.release()
         for buffer in self.buffers.values():
@@ -230,35 +228,42 @@ class Renderer:
         return gpu, mesh
 
     def _welded(self, gpu: _GpuMesh) -> None:
-        """Create the welded attributes and the edge-UV texture of a mesh (needs "welded")."""
-        if gpu.edge_uvs is not None:
+        """Unindexed corner buffers with the welded attributes (for techniques needing "welded"):
+        every face's three corners carry ``a_weld_uv``, ``a_weld_normal`` and ``a_edge_uv``
+        (vec4: the owner UVs of the edge opposite that corner), so per-face data needs neither
+        gl_PrimitiveID nor a lookup texture."""
+        if gpu.welded is not None:
             return
         from bumptool.render.assets import welded_attributes
 
-        welded = welded_attributes(gpu.mesh)
-        gpu.buffers["a_weld_uv"] = self.ctx.buffer(welded.uv.astype("f4").tobytes())
-        gpu.buffers["a_weld_normal"] = self.ctx.buffer(welded.normal.astype("f4").tobytes())
-        rows = (gpu.face_count + EDGE_FACES_PER_ROW - 1) // EDGE_FACES_PER_ROW
-        table = np.zeros((rows * EDGE_FACES_PER_ROW, 3, 4), np.float32)
-        table[: gpu.face_count] = welded.edge_uvs.reshape(gpu.face_count, 3, 4)
-        texture = self.ctx.texture((EDGE_FACES_PER_ROW * 3, rows), 4, table.tobytes(), dtype="f4")
-        import moderngl
+        mesh = gpu.mesh
+        welded = welded_attributes(mesh)
+        corners = mesh.faces.reshape(-1)
+        arrays = {
+            "a_position": mesh.positions[corners],
+            "a_normal": mesh.normals[corners],
+            "a_uv": mesh.uvs[corners],
+            "a_tangent": mesh.tangents[corners],
+            "a_weld_uv": welded.uv[corners],
+            "a_weld_normal": welded.normal[corners],
+            "a_edge_uv": welded.edge_uvs.reshape(-1, 4),
+        }
+        gpu.welded = {name: self.ctx.buffer(np.ascontiguousarray(a, dtype="f4").tobytes()) for name, a in arrays.items()}
 
-        texture.filter = (moderngl.NEAREST, moderngl.NEAREST)
-        gpu.edge_uvs = texture
-        for vao in gpu.vaos.values():  # rebuilt with the new attributes
-            vao.release()
-        gpu.vaos.clear()
-
-    def _vao(self, gpu: _GpuMesh, program):
-        vao = gpu.vaos.get(program.glo)
+    def _vao(self, gpu: _GpuMesh, program, welded: bool = False):
+        key = (program.glo, welded)
+        vao = gpu.vaos.get(key)
         if vao is None:
             formats = {"a_position": "3f", "a_normal": "3f", "a_uv": "2f", "a_tangent": "4f",
-                       "a_weld_uv": "2f", "a_weld_normal": "3f"}
-            content = [(gpu.buffers[name], fmt, name) for name, fmt in formats.items()
-                       if name in program and name in gpu.buffers]
-            vao = self.ctx.vertex_array(program, content, gpu.index, index_element_size=4)
-            gpu.vaos[program.glo] = vao
+                       "a_weld_uv": "2f", "a_weld_normal": "3f", "a_edge_uv": "4f"}
+            buffers = gpu.welded if welded else gpu.buffers
+            content = [(buffers[name], fmt, name) for name, fmt in formats.items()
+                       if name in program and name in buffers]
+            if welded:
+                vao = self.ctx.vertex_array(program, content)
+            else:
+                vao = self.ctx.vertex_array(program, content, gpu.index, index_element_size=4)
+            gpu.vaos[key] = vao
         return vao
 
     def _texture(self, source: TextureSource, role: str):
@@ -437,13 +442,11 @@ class Renderer:
                 texture = self._texture(source, role) if source is not None else self._default_texture(role)
                 texture.use(unit)
                 values[uniform] = unit
-            if "welded" in declared.needs:
+            welded = "welded" in declared.needs
+            if welded:
                 self._welded(gpu)
-                if "u_edge_uvs" in program:
-                    gpu.edge_uvs.use(EDGE_UVS_UNIT)
-                    values["u_edge_uvs"] = EDGE_UVS_UNIT
             _set_uniforms(program, values)
-            vao = self._vao(gpu, program)
+            vao = self._vao(gpu, program, welded)
             if declared.primitive == "patches":
                 ctx.patch_vertices = declared.patch_vertices
                 mode = moderngl.PATCHES
@@ -461,12 +464,18 @@ class Renderer:
             radius = max(float(np.linalg.norm(hi - lo)) / 2.0, 1e-3)
             self._draw_gizmos(lights, view, projection, radius * 0.025)
         cpu_ms = (time.perf_counter() - start) * 1000.0
+        saturated = False
         for entry, query in pending:
-            entry.gpu_ms = query.elapsed / 1e6
+            elapsed = int(query.elapsed)
+            if elapsed >= 0xFFFFFFFF:  # moderngl reads the 32-bit result: > 4.29 s saturates
+                saturated = True
+                entry.gpu_ms = None
+            else:
+                entry.gpu_ms = elapsed / 1e6
             entry.primitives = int(query.primitives)
         return DrawStats(
             cpu_ms=cpu_ms,
-            gpu_ms=sum(e.gpu_ms for e in stats),
+            gpu_ms=None if saturated else sum(e.gpu_ms or 0.0 for e in stats),
             primitives=sum(e.primitives for e in stats),
             objects=stats,
             viewport=(x, y, w, h),

@@ -16,7 +16,10 @@ from typing import Any
 from bumptool.errors import InputError
 
 PARAM_TYPES = ("float", "int", "bool", "colour", "choice")
-NEEDS = frozenset({"uvs", "tangents", "diffuse", "height", "normal"})
+# "welded": the mesh is drawn unindexed (three corners per face) with extra attributes for
+# watertight tessellation: a_weld_uv, a_weld_normal (per position) and a_edge_uv (vec4, the
+# owner face's UVs of the edge opposite the corner), see bumptool.render.assets.welded_attributes.
+NEEDS = frozenset({"uvs", "tangents", "diffuse", "height", "normal", "welded"})
 PRIMITIVES = ("triangles", "patches")
 
 # Debug views every technique gets from the shared library, and the optional ones a technique

@@ -42,3 +42,20 @@ vec2 height_gradient(vec2 uv) {
     vec2 texel = height_texel_size();
     return height_differences(uv, texel) / texel;
 }
+
+// Bilinear height at mip level 0 from texelFetch, with repeat wrapping: the same value for the
+// same UV in every invocation and stage (some implementations - llvmpipe - do not honour an
+// explicit LOD bit-exactly outside fragment shaders). For watertight displacement.
+float sample_height_exact(vec2 uv) {
+    ivec2 size = textureSize(u_height_map, 0);
+    vec2 texel = uv * vec2(size) - 0.5;
+    vec2 f = fract(texel);
+    ivec2 i0 = ivec2(floor(texel));
+    ivec2 a = ((i0 % size) + size) % size;
+    ivec2 b = (((i0 + 1) % size) + size) % size;
+    float h00 = texelFetch(u_height_map, ivec2(a.x, a.y), 0).r;
+    float h10 = texelFetch(u_height_map, ivec2(b.x, a.y), 0).r;
+    float h01 = texelFetch(u_height_map, ivec2(a.x, b.y), 0).r;
+    float h11 = texelFetch(u_height_map, ivec2(b.x, b.y), 0).r;
+    return mix(mix(h00, h10, f.x), mix(h01, h11, f.x), f.y);
+}

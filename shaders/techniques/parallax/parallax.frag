@@ -14,14 +14,16 @@ uniform int u_min_layers;
 uniform int u_max_layers;
 uniform float u_strength;
 
+float g_lod = 0.0;  // the height map's mip level at this pixel, fixed for the whole march
+
 // Depth below the surface (0 at the top of the relief, 1 at its bottom) at a UV.
-float depth_at(vec2 uv, vec2 dx, vec2 dy) {
-    return 1.0 - sample_height_grad(uv, dx, dy);
+float depth_at(vec2 uv) {
+    return 1.0 - sample_height_lod(uv, g_lod);
 }
 
 // v: unit tangent-space vector to the eye. uv_per_depth: UV shift per unit of depth along the
 // ray's tangent-plane direction. Returns the displaced UV; layers: the layers marched.
-vec2 occlusion_parallax_uv(vec2 uv, vec3 v, vec2 uv_per_depth, vec2 dx, vec2 dy, out float layers) {
+vec2 occlusion_parallax_uv(vec2 uv, vec3 v, vec2 uv_per_depth, out float layers) {
     float count = mix(float(u_max_layers), float(u_min_layers), clamp(abs(v.z), 0.0, 1.0));
     count = max(floor(count + 0.5), 1.0);
     float layer_depth = 1.0 / count;
@@ -29,33 +31,36 @@ vec2 occlusion_parallax_uv(vec2 uv, vec3 v, vec2 uv_per_depth, vec2 dx, vec2 dy,
     vec2 delta = shift / count;
     float depth = 0.0;
     vec2 current = uv;
-    float map_depth = depth_at(current, dx, dy);
+    float map_depth = depth_at(current);
     layers = 0.0;
     for (int i = 0; i < 256; ++i) {
         if (depth >= map_depth || float(i) >= count) break;
         current -= delta;
-        map_depth = depth_at(current, dx, dy);
+        map_depth = depth_at(current);
         depth += layer_depth;
         layers += 1.0;
     }
     vec2 previous = current + delta;
     float after = map_depth - depth;
-    float before = depth_at(previous, dx, dy) - depth + layer_depth;
+    float before = depth_at(previous) - depth + layer_depth;
     float denom = after - before;
     float weight = abs(denom) > 1e-6 ? after / denom : 0.0;
     return mix(current, previous, clamp(weight, 0.0, 1.0));
 }
 
 void main() {
-    vec2 dx = dFdx(v_uv);
-    vec2 dy = dFdy(v_uv);
+    // Mip levels fixed up front: sampling with implicit or explicit gradients after the
+    // divergent march speckles on some implementations (llvmpipe), explicit LODs do not.
+    g_lod = textureQueryLod(u_height_map, v_uv).x;
+    float normal_lod = textureQueryLod(u_normal_map, v_uv).x;
+    float diffuse_lod = textureQueryLod(u_diffuse_map, v_uv).x;
     vec2 wpu = world_per_uv(v_world_pos, v_uv);
     vec3 v = normalize(v_view_ts);
     float layers;
-    vec2 uv = occlusion_parallax_uv(v_uv, v, u_height_scale / wpu, dx, dy, layers);
+    vec2 uv = occlusion_parallax_uv(v_uv, v, u_height_scale / wpu, layers);
     g_pom_layers = layers / float(max(u_max_layers, 1));
-    vec3 n = sample_normal_grad(uv, dx, dy, u_strength);
-    vec3 albedo = sample_diffuse_grad(uv, dx, dy);
+    vec3 n = decode_normal(textureLod(u_normal_map, uv, normal_lod).rgb, u_strength);
+    vec3 albedo = textureLod(u_diffuse_map, uv, diffuse_lod).rgb;
     vec3 color = shade_tangent(n, v, v_light_ts, albedo);
     vec3 n_geom = normalize(v_normal);
     f_color = surface_output(color, n_geom, v_tangent, tbn_matrix(n_geom, v_tangent) * n, uv);
