@@ -126,7 +126,14 @@ def _gizmo_sphere(subdivisions: int = 2) -> tuple[np.ndarray, np.ndarray]:
 class Renderer:
     """Draws :class:`~bumptool.render.scene.Scene` objects with their techniques on one context."""
 
-    def __init__(self, ctx, registry: TechniqueRegistry | None = None, assets: AssetCache | None = None):
+    def __init__(
+        self,
+        ctx,
+        registry: TechniqueRegistry | None = None,
+        assets: AssetCache | None = None,
+        *,
+        anisotropy: float | None = None,
+    ):
         self.ctx = ctx
         self.registry = registry if registry is not None else default_registry()
         self.assets = assets if assets is not None else AssetCache()
@@ -140,7 +147,18 @@ class Renderer:
         self._fbos: dict[tuple, Any] = {}
         self._queries: list[Any] = []
         self._gizmo: tuple[Any, Any, Any] | None = None
-        self._anisotropy = float(getattr(ctx, "max_anisotropy", 0.0) or 0.0)
+        available = float(getattr(ctx, "max_anisotropy", 0.0) or 0.0)
+        # Anisotropic filtering level for new textures (0 or 1 = off); default the context's maximum, capped at 16.
+        self._anisotropy = min(available, 16.0) if anisotropy is None else min(float(anisotropy), available)
+
+    @property
+    def anisotropy(self) -> float:
+        """Anisotropic filtering for textures created from now on (0/1 = off)."""
+        return self._anisotropy
+
+    @anisotropy.setter
+    def anisotropy(self, value: float) -> None:
+        self._anisotropy = max(0.0, min(float(value), float(getattr(self.ctx, "max_anisotropy", 0.0) or 0.0)))
 
     # ----------------------------------------------------------------------------- techniques
     def technique_names(self) -> list[str]:
@@ -288,7 +306,7 @@ class Renderer:
         texture.build_mipmaps()
         texture.filter = (moderngl.LINEAR_MIPMAP_LINEAR, moderngl.LINEAR)
         if self._anisotropy > 1.0:
-            texture.anisotropy = min(16.0, self._anisotropy)
+            texture.anisotropy = self._anisotropy
         self._textures[key] = texture
         return texture
 

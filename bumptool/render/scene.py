@@ -461,13 +461,24 @@ def scene_from_mesh(path: str | Path, technique: str = "normal") -> Scene:
 
 
 def material_textures(material) -> dict[str, Any]:
-    """Role → image array from a trimesh material (PBR base colour / normal, or a simple image)."""
+    """Role → image array from a mesh's material: a :class:`bumptool.preprocess.meshio.Material`
+    (``base_color_texture`` / ``normal_texture``, each with a PIL ``image``) or a trimesh
+    material (``baseColorTexture`` / ``normalTexture`` / ``image``)."""
     textures: dict[str, Any] = {}
     if material is None:
         return textures
+
+    def image_of(*names: str):
+        for name in names:
+            value = getattr(material, name, None)
+            value = getattr(value, "image", value)  # meshio.Texture wraps the PIL image
+            if value is not None:
+                return value
+        return None
+
     candidates = {
-        "diffuse": getattr(material, "baseColorTexture", None) or getattr(material, "image", None),
-        "normal": getattr(material, "normalTexture", None),
+        "diffuse": image_of("base_color_texture", "baseColorTexture", "image"),
+        "normal": image_of("normal_texture", "normalTexture"),
     }
     for role, image in candidates.items():
         if image is None:
