@@ -92,6 +92,11 @@ class PluginRecord:
             "status": self.status,
             "error": self.error,
             "errors": [e.to_dict() for e in self.errors],
+            "technique_errors": {
+                e.technique: (f"{e.location}: {e.message}" if e.location else e.message)
+                for e in self.errors
+                if e.technique and e.technique in self.techniques
+            },
         }
 
 
@@ -175,7 +180,13 @@ def _entry_points() -> list[metadata.EntryPoint]:
             continue
         seen.add(key)
         result.append(entry)
-    return result
+    # A fixed order (distribution, then entry point name) so name clashes resolve the same way
+    # whatever sys.path looks like: the first registration of a name wins.
+    def key(entry: metadata.EntryPoint) -> tuple[str, str]:
+        dist = getattr(entry, "dist", None)
+        return ((dist.metadata["Name"] or "") if dist is not None else "", entry.name)
+
+    return sorted(result, key=key)
 
 
 def _caller_location() -> str | None:

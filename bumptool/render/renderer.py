@@ -665,7 +665,7 @@ def _map_compile_error(message: str, sources: dict[str, glsl.ShaderSource]) -> s
     for stage, body in zip(parts[1::2], parts[2::2]):
         body = body.strip().lstrip("=").strip()
         source = sources.get(stage)
-        mapped = glsl.map_log(body, source, roots + [p.parent for p in source.files[:1]]) if source else body
+        mapped = glsl.map_log(body, source, roots) if source else body
         out.append(f"[{stage}] {mapped}")
     return "\n".join(out)
 

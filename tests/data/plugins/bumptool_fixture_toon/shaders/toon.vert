@@ -1,0 +1,6 @@
+#version 410 core
+#include "lib/vertex.glsl"
+
+void main() {
+    surface_vertex();
+}
