@@ -298,25 +298,17 @@ def view(
 # --- render / bench / plugins (issue 3) ---
 RENDER_HELP = """Render SCENE_OR_MESH headless through EGL with the viewer's renderer and save a PNG.
 
-SCENE_OR_MESH is a scene file (.toml) or a mesh (OBJ, PLY, GLB, glTF: shown with its own
-material textures and the default lights); without it, the default plane/sphere/teapot scene.
-Without --technique every object keeps its own technique; --technique all puts every registered
-technique side by side in one labelled image (--size is each panel's size; panels in one row
-unless --columns, 4 pixels apart).
+SCENE_OR_MESH is a scene file (.toml) or a mesh (OBJ, PLY, GLB, glTF: shown with its own material textures and the default lights); without it, the default plane/sphere/teapot scene. Without --technique every object keeps its own technique; --technique all puts every registered technique side by side in one labelled image (--size is each panel's size; panels in one row unless --columns, 4 pixels apart).
 
---frames N --json prints one JSON object: technique, size, frames, cpu_ms_median (issuing the
-draw calls), gpu_ms_median (GL timer queries), frame_ms_median (until the pixels are read back),
-primitives (generated in the last frame, GL query), gl_renderer, camera and per-object figures.
-With --technique all it is one object with technique "all" and a "techniques" list holding one
-such object per technique. On llvmpipe the timer queries do not measure the rasterisation:
-compare frame_ms there.
+--frames N --json prints one JSON object: technique, size, frames, cpu_ms_median (issuing the draw calls), gpu_ms_median (GL timer queries), frame_ms_median (until the pixels are read back), primitives (generated in the last frame, GL query), gl_renderer, camera and per-object figures. With --technique all it is one object with technique "all" and a "techniques" list holding one such object per technique. On llvmpipe and other software renderers the timer queries are not representative: compare frame_ms there.
 """
 
 
 @app.command("render", help=RENDER_HELP)
 def render_command(
     scene: Annotated[
-        Optional[Path], typer.Argument(help="Scene TOML or mesh file (OBJ, PLY, GLB, glTF).", show_default=False)
+        Optional[Path],
+        typer.Argument(metavar="SCENE_OR_MESH", help="Scene TOML or mesh file (OBJ, PLY, GLB, glTF).", show_default=False),
     ] = None,
     technique: Annotated[
         Optional[str],
@@ -330,7 +322,7 @@ def render_command(
         Optional[str],
         typer.Option(
             help="Orbit camera AZIMUTH,ELEVATION,DISTANCE (degrees, scene units) around the scene's centre "
-            "[default: the scene's camera, else one framing the whole scene].",
+            "(default: the scene's camera, else one framing the whole scene).",
             show_default=False,
         ),
     ] = None,
@@ -353,12 +345,12 @@ def render_command(
     frames: Annotated[int, typer.Option(help="Frames to render (timings are medians; the image is the last).")] = 1,
     samples: Annotated[int, typer.Option(help="MSAA samples (0 = off).")] = 0,
     columns: Annotated[
-        Optional[int], typer.Option(help="With --technique all: panels per row [default: all in one row].", show_default=False)
+        Optional[int], typer.Option(help="With --technique all: panels per row (default: all in one row).", show_default=False)
     ] = None,
     anisotropy: Annotated[
         Optional[float],
         typer.Option(
-            help="Anisotropic filtering 0-16 (0 = off) [default: the driver's maximum; off on software renderers].",
+            help="Anisotropic filtering 0-16, 0 = off (default: the driver's maximum; off on software renderers, as in the viewer).",
             show_default=False,
         ),
     ] = None,
@@ -366,6 +358,7 @@ def render_command(
     force: Annotated[bool, typer.Option("--force", help="Overwrite an existing output.")] = False,
 ) -> None:
     from bumptool.render import commands
+    from bumptool.render.plugins import default_registry
 
     request = commands.RenderRequest(
         source=scene,
@@ -380,13 +373,15 @@ def render_command(
         columns=columns,
         anisotropy=anisotropy,
     )
-    request.check()
     if out is None and not as_json:
         raise BumptoolError("give --out FILE.png (or --json for the timings alone)")
+    prepared = commands.build_scene(request, default_registry())  # every input checked before GL starts
     if out is not None:
         commands.check_out_path(out, [scene, *request.textures.values()], force)
     with _stderr_progress() as progress:
-        outcome = commands.render(request, progress=progress if technique == commands.ALL else None)
+        outcome = commands.render(
+            request, prepared=prepared, progress=progress if technique == commands.ALL else None
+        )
     for notice in outcome.notices:
         _notice(notice)
     if out is not None:
@@ -400,20 +395,25 @@ def render_command(
         typer.echo(f"wrote {out} ({width}x{height}, {technique or 'scene techniques'})")
 
 
+def _table_console():
+    """A rich console for stdout tables: the terminal's width, or 120 columns in pipes and logs."""
+    from rich.console import Console
+
+    console = Console()
+    return console if console.is_terminal else Console(width=120)
+
+
 BENCH_HELP = """Render the scene with every registered technique and compare their timings.
 
-Prints each technique's median CPU ms (issuing the draws), GPU ms (GL timer queries), frame ms
-(until the pixels are read back), the primitives of the last frame, and each median's ratio to
-the baseline technique. On llvmpipe and other software renderers the timer queries do not
-measure the rasterisation: compare frame ms there. --json prints a list with one object per
-technique (the keys of `render --json`, plus cpu_ratio, gpu_ratio, frame_ratio, baseline).
+Prints each technique's median CPU ms (issuing the draws), GPU ms (GL timer queries), frame ms (until the pixels are read back), the primitives of the last frame, and each median's ratio to the baseline technique. On llvmpipe and other software renderers the timer queries are not representative: compare frame ms there. --json prints a list with one object per technique (the keys of `render --json`, plus cpu_ratio, gpu_ratio, frame_ratio, baseline).
 """
 
 
 @app.command("bench", help=BENCH_HELP)
 def bench_command(
     scene: Annotated[
-        Optional[Path], typer.Argument(help="Scene TOML or mesh file (OBJ, PLY, GLB, glTF).", show_default=False)
+        Optional[Path],
+        typer.Argument(metavar="SCENE_OR_MESH", help="Scene TOML or mesh file (OBJ, PLY, GLB, glTF).", show_default=False),
     ] = None,
     size: Annotated[str, typer.Option(help="Frame size WIDTHxHEIGHT.")] = "1280x720",
     frames: Annotated[int, typer.Option(help="Timed frames per technique (after one warm-up frame).")] = 10,
@@ -422,7 +422,7 @@ def bench_command(
     anisotropy: Annotated[
         Optional[float],
         typer.Option(
-            help="Anisotropic filtering 0-16 (0 = off) [default: the driver's maximum; off on software renderers].",
+            help="Anisotropic filtering 0-16, 0 = off (default: the driver's maximum; off on software renderers, as in the viewer).",
             show_default=False,
         ),
     ] = None,
@@ -438,7 +438,6 @@ def bench_command(
     if as_json:
         typer.echo(json.dumps(results))
         return
-    from rich.console import Console
     from rich.table import Table
 
     def ms(value) -> str:
@@ -447,10 +446,16 @@ def bench_command(
     def ratio(value) -> str:
         return "-" if value is None else f"{value:.2f}x"
 
+    from rich import box
+
     renderer = results[0]["gl_renderer"] if results else "?"
-    table = Table(title=f"{parsed[0]}x{parsed[1]}, {frames} frames, {renderer}")
-    for heading in ("technique", "CPU ms", "GPU ms", "frame ms", "primitives", f"CPU/{baseline}", f"GPU/{baseline}", f"frame/{baseline}"):
-        table.add_column(heading, justify="left" if heading == "technique" else "right")
+    table = Table(
+        title=f"{parsed[0]}x{parsed[1]}, {frames} frame{'s' if frames != 1 else ''}, {renderer}",
+        caption=f"medians; x: ratio to {baseline}",
+        box=box.SIMPLE_HEAD,
+    )
+    for heading in ("technique", "CPU ms", "GPU ms", "frame ms", "primitives", "CPU x", "GPU x", "frame x"):
+        table.add_column(heading, justify="left" if heading == "technique" else "right", no_wrap=True)
     for entry in results:
         if entry.get("error"):
             table.add_row(entry["technique"], "-", "-", "-", "-", "-", "-", "failed: " + entry["error"].splitlines()[0])
@@ -459,7 +464,7 @@ def bench_command(
             entry["technique"], ms(entry["cpu_ms_median"]), ms(entry["gpu_ms_median"]), ms(entry["frame_ms_median"]),
             str(entry["primitives"]), ratio(entry["cpu_ratio"]), ratio(entry["gpu_ratio"]), ratio(entry["frame_ratio"]),
         )
-    console = Console()
+    console = _table_console()
     console.print(table)
     note = commands.timing_note(renderer)
     if note:
@@ -486,7 +491,6 @@ def plugins_command(
     if as_json:
         typer.echo(json.dumps(records))
         return
-    from rich.console import Console
     from rich.table import Table
 
     table = Table()
@@ -497,7 +501,7 @@ def plugins_command(
             record["name"], record["distribution"] or "-", record["version"] or "-",
             ", ".join(record["techniques"]) or "-", record["status"],
         )
-    console = Console()
+    console = _table_console()
     console.print(table)
     for record in records:
         for error in record["errors"]:

@@ -26,8 +26,9 @@ DEFAULT_SIZE = (1280, 720)
 FRAMING_FOV = 35.0  # the field of view of the default framing camera (renderer.frame_bounds)
 SOFTWARE_RENDERERS = ("llvmpipe", "softpipe", "swrast")
 GPU_MS_NOTE = (
-    "GPU ms come from GL timer queries; on a software renderer ({renderer}) they do not measure "
-    "the frame's rasterisation, so compare the frame ms (until the pixels are read back) instead"
+    "GPU ms come from GL timer queries, which are not representative on a software renderer "
+    "({renderer}): it rasterises largely outside the timed span, so compare frame ms (until the "
+    "pixels are read back) instead"
 )
 
 Progress = Callable[[int, int, str], None]
@@ -170,13 +171,38 @@ class RenderRequest:
 
 def load_source(source: Path | None, registry) -> Scene:
     """The default scene (None), a TOML scene or a mesh file; InputError naming the file."""
-    from bumptool.render.scene import load_scene_or_mesh
+    from bumptool.render.scene import is_mesh_path, load_scene_or_mesh
 
     if source is not None:
         from bumptool.fileio import check_input_file
 
         check_input_file(source)
-    return load_scene_or_mesh(source, registry)
+    scene = load_scene_or_mesh(source, registry)
+    if source is not None and is_mesh_path(source):
+        _material_maps(scene, registry)
+    return scene
+
+
+def _material_maps(scene: Scene, registry) -> None:
+    """Give a mesh file's objects their material's base colour and normal textures.
+
+    Workaround: ``scene.material_textures`` reads trimesh's attribute names
+    (``baseColorTexture``, ``normalTexture``), but ``meshio.load_meshes`` returns
+    ``meshio.Material`` (``base_color_texture``, ``normal_texture``), so mesh files come out
+    untextured. Does nothing where the scene loader already found the maps.
+    """
+    for obj in scene.objects:
+        material = getattr(obj.mesh, "material", None)
+        for role, attribute in (("diffuse", "base_color_texture"), ("normal", "normal_texture")):
+            texture = getattr(material, attribute, None)
+            image = getattr(texture, "image", None)
+            if role in obj.textures or image is None:
+                continue
+            array = np.asarray(image.convert("RGBA" if role == "diffuse" else "RGB"))
+            if array.ndim == 3 and array.size:
+                obj.textures[role] = array
+        if "normal" in obj.textures and obj.technique == "basic" and "normal" in registry:
+            obj.technique = "normal"  # as scene_from_mesh chooses for a mesh with a normal map
 
 
 def techniques_drawn(scene: Scene, technique: str | None, registry) -> list[str]:
@@ -219,7 +245,8 @@ def apply_params(scene: Scene, params: Mapping[str, str], names: Sequence[str], 
                 bounds = ""
                 if param.type in ("float", "int") and (param.min is not None or param.max is not None):
                     bounds = f"; allowed: {param.min if param.min is not None else '-inf'}..{param.max if param.max is not None else 'inf'}"
-                raise InputError(f"--param {key}: {error.problem} (technique {technique.name!r}{bounds})") from None
+                problem = error.problem.replace(f"parameter {key!r}: ", "", 1)
+                raise InputError(f"--param {key}: {problem} (technique {technique.name!r}{bounds})") from None
     for obj in scene.objects:
         obj.params.update(params)  # each technique coerces the strings it declares, ignores others
 
@@ -350,8 +377,15 @@ def _failed_summary(name: str, renderer, request: RenderRequest, error: str) -> 
     }
 
 
-def render(request: RenderRequest, registry=None, ctx=None, progress: Progress | None = None) -> RenderOutcome:
+def render(
+    request: RenderRequest,
+    registry=None,
+    ctx=None,
+    progress: Progress | None = None,
+    prepared: tuple[Scene, list[str]] | None = None,
+) -> RenderOutcome:
     """Render ``request`` headless (EGL unless ``ctx`` is given) and return the outcome.
+    ``prepared``: what :func:`build_scene` returned for it (else it is called here).
 
     One technique (or the scene's own): the image of the last of ``frames`` frames. ``all``:
     each registered technique rendered the same way, then laid side by side with labels
@@ -364,7 +398,7 @@ def render(request: RenderRequest, registry=None, ctx=None, progress: Progress |
     from bumptool.render.renderer import TechniqueUnavailable
 
     registry = registry if registry is not None else default_registry()
-    scene, names = build_scene(request, registry)
+    scene, names = prepared if prepared is not None else build_scene(request, registry)
     assets = AssetCache()
     camera = effective_camera(scene, assets, request.camera, request.size)
     own_context = ctx is None
@@ -386,8 +420,8 @@ def render(request: RenderRequest, registry=None, ctx=None, progress: Progress |
                 usable, reason = renderer.technique_status(name)
                 if not usable:
                     if not everything:
-                        raise TechniqueUnavailable(reason)
-                    notices.append(f"technique {name!r} cannot run here: {reason.splitlines()[0]}")
+                        raise TechniqueUnavailable(one_line(reason))
+                    notices.append(f"technique {name!r} cannot run here: {one_line(reason)}")
                     images.append(headless.failed_panel(request.size, f"{name}: {reason}"))
                     labels.append(name)
                     results.append(_failed_summary(name, renderer, request, reason))
@@ -398,7 +432,7 @@ def render(request: RenderRequest, registry=None, ctx=None, progress: Progress |
             )
             for obj in result.objects:
                 if obj.get("error"):
-                    notices.append(f"object {obj['name']!r} ({obj['technique']}): {obj['error'].splitlines()[0]}")
+                    notices.append(f"object {obj['name']!r} ({obj['technique']}): {one_line(obj['error'])}")
             images.append(result.image)
             labels.append(name or "scene")
             results.append(_summary(result, renderer, request))
@@ -425,6 +459,17 @@ def render(request: RenderRequest, registry=None, ctx=None, progress: Progress |
         renderer.release()
         if own_context:
             ctx.release()
+
+
+def one_line(message: str) -> str:
+    """A (compile) error on one line: its heading and first log line; the rest is counted."""
+    lines = [line.strip() for line in str(message).splitlines() if line.strip()]
+    if len(lines) <= 1:
+        return lines[0] if lines else ""
+    text = f"{lines[0]} {lines[1]}"
+    if len(lines) > 2:
+        text += f" (+{len(lines) - 2} more lines; `bumptool plugins` shows the whole log)"
+    return text
 
 
 def _label(registry, name: str) -> str:
