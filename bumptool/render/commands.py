@@ -171,38 +171,13 @@ class RenderRequest:
 
 def load_source(source: Path | None, registry) -> Scene:
     """The default scene (None), a TOML scene or a mesh file; InputError naming the file."""
-    from bumptool.render.scene import is_mesh_path, load_scene_or_mesh
+    from bumptool.render.scene import load_scene_or_mesh
 
     if source is not None:
         from bumptool.fileio import check_input_file
 
         check_input_file(source)
-    scene = load_scene_or_mesh(source, registry)
-    if source is not None and is_mesh_path(source):
-        _material_maps(scene, registry)
-    return scene
-
-
-def _material_maps(scene: Scene, registry) -> None:
-    """Give a mesh file's objects their material's base colour and normal textures.
-
-    Workaround: ``scene.material_textures`` reads trimesh's attribute names
-    (``baseColorTexture``, ``normalTexture``), but ``meshio.load_meshes`` returns
-    ``meshio.Material`` (``base_color_texture``, ``normal_texture``), so mesh files come out
-    untextured. Does nothing where the scene loader already found the maps.
-    """
-    for obj in scene.objects:
-        material = getattr(obj.mesh, "material", None)
-        for role, attribute in (("diffuse", "base_color_texture"), ("normal", "normal_texture")):
-            texture = getattr(material, attribute, None)
-            image = getattr(texture, "image", None)
-            if role in obj.textures or image is None:
-                continue
-            array = np.asarray(image.convert("RGBA" if role == "diffuse" else "RGB"))
-            if array.ndim == 3 and array.size:
-                obj.textures[role] = array
-        if "normal" in obj.textures and obj.technique == "basic" and "normal" in registry:
-            obj.technique = "normal"  # as scene_from_mesh chooses for a mesh with a normal map
+    return load_scene_or_mesh(source, registry)
 
 
 def techniques_drawn(scene: Scene, technique: str | None, registry) -> list[str]:
@@ -306,13 +281,9 @@ def make_renderer(ctx, registry, assets=None, anisotropy: float | None = None):
     """A :class:`Renderer` with anisotropic filtering as asked (None: off on software renderers)."""
     from bumptool.render.renderer import Renderer
 
-    renderer = Renderer(ctx, registry, assets)
+    renderer = Renderer(ctx, registry, assets, anisotropy=anisotropy)
     if anisotropy is None and is_software(renderer.gl_renderer):
-        anisotropy = 0.0
-    if anisotropy is not None and hasattr(renderer, "_anisotropy"):
-        # The renderer has no public switch yet (/work/notes/viewer_needs.md item 1); the viewer
-        # sets the same attribute. Read when textures are first made, so set before any draw.
-        renderer._anisotropy = float(min(anisotropy, getattr(ctx, "max_anisotropy", 16.0) or 0.0))
+        renderer.anisotropy = 0.0  # 16x costs llvmpipe several times the frame time
     return renderer
 
 
@@ -353,7 +324,7 @@ class RenderOutcome:
 def _summary(result, renderer, request: RenderRequest, error: str | None = None) -> dict[str, Any]:
     data = result.summary()
     data["samples"] = request.samples
-    data["anisotropy"] = float(getattr(renderer, "_anisotropy", 0.0))
+    data["anisotropy"] = renderer.anisotropy
     data["gpu_ms_representative"] = not is_software(renderer.gl_renderer)
     data["error"] = error
     return data
@@ -371,7 +342,7 @@ def _failed_summary(name: str, renderer, request: RenderRequest, error: str) -> 
         "gl_renderer": renderer.gl_renderer,
         "objects": [],
         "samples": request.samples,
-        "anisotropy": float(getattr(renderer, "_anisotropy", 0.0)),
+        "anisotropy": renderer.anisotropy,
         "gpu_ms_representative": not is_software(renderer.gl_renderer),
         "error": error,
     }
