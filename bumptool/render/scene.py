@@ -159,8 +159,8 @@ class Scene:
 
 def default_lights() -> list[Light]:
     return [
-        Light(position=(-3.0, 3.0, 4.0), colour=(1.0, 0.96, 0.9), intensity=1.1),
-        Light(position=(3.5, 2.0, 3.0), colour=(0.85, 0.9, 1.0), intensity=0.8),
+        Light(position=(-3.0, 3.0, 4.0), colour=(1.0, 0.96, 0.9), intensity=1.5),
+        Light(position=(3.5, 2.0, 3.0), colour=(0.85, 0.9, 1.0), intensity=1.0),
     ]
 
 
