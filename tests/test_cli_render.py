@@ -197,6 +197,25 @@ def test_mesh_file_renders_with_its_material_texture(tmp_path, env):
     assert ((r > b + 60).mean() > 0.03) and ((b > r + 60).mean() > 0.03)  # both colours of the map show
 
 
+def test_toml_scene_renders_with_its_camera_lights_and_params(tmp_path, env):
+    (tmp_path / "scene.toml").write_text(
+        "[camera]\nmode = 'orbit'\nazimuth = 10.0\nelevation = 5.0\ndistance = 4.0\nfov = 40.0\n"
+        "[[lights]]\nposition = [0.0, 0.0, 5.0]\nintensity = 1.5\n"
+        "[[objects]]\nname = 'ball'\nmesh = 'sphere'\ntexture_set = 'bricks'\ntechnique = 'parallax'\n"
+        "params = { height_scale = 0.08 }\n"
+    )
+    result = ok(bumptool("render", "scene.toml", "--size", SIZE, "--out", "s.png", "--json", cwd=tmp_path, env=env))
+    summary = json.loads(result.stdout)
+    assert summary["technique"] == "scene" and [o["name"] for o in summary["objects"]] == ["ball"]
+    assert summary["objects"][0]["technique"] == "parallax" and summary["objects"][0]["error"] is None
+    assert (summary["camera"]["azimuth"], summary["camera"]["distance"], summary["camera"]["fov"]) == (10.0, 4.0, 40.0)
+    image = load(tmp_path / "s.png")
+    assert (np.abs(image - image[0, 0]).max(axis=2) > 30).mean() > 0.2  # the close-up sphere fills the frame
+    # --param overrides the scene's value; a key the scene's techniques lack is an error
+    result = bumptool("render", "scene.toml", "--size", SIZE, "--param", "scale=3", "--json", cwd=tmp_path, env=env)
+    assert result.returncode == 2 and "parallax: height_scale" in result.stderr
+
+
 @pytest.mark.parametrize(
     ("args", "words"),
     [
