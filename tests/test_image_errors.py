@@ -209,20 +209,33 @@ def test_tiff_bomb_header(tmp_path):
     assert "60000x60000" in line
 
 
+# The child reports its own high-water mark (VmHWM is per address space and starts afresh at
+# exec, unlike ru_maxrss, which keeps the forked pytest process's size).
+_PEAK_WRAPPER = """
+import atexit, sys
+def _peak():
+    for line in open("/proc/self/status"):
+        if line.startswith("VmHWM:"):
+            sys.stdout.write(line.split()[1])
+atexit.register(_peak)
+sys.argv = ["bumptool", "bake", "normal", "bomb.png", "-o", "n.png"]
+from bumptool.cli import main
+main()
+"""
+
+
 def test_bomb_guard_memory_stays_small(tmp_path):
     (tmp_path / "bomb.png").write_bytes(bomb_full_png())
-    process = subprocess.Popen(
-        [sys.executable, "-m", "bumptool", "bake", "normal", "bomb.png", "-o", "n.png"],
-        cwd=tmp_path, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+    process = subprocess.run(
+        [sys.executable, "-c", _PEAK_WRAPPER],
+        cwd=tmp_path, capture_output=True, text=True, timeout=120,
     )
-    _, status, usage = os.wait4(process.pid, 0)
-    process.returncode = os.waitstatus_to_exitcode(status)
-    peak_mib = usage.ru_maxrss / 1024
+    peak_mib = int(process.stdout.strip()) / 1024
     print(f"\npeak RSS refusing a 60000x60000 bomb: {peak_mib:.0f} MiB")
-    assert process.returncode == 2
-    # ru_maxrss also counts the forked pytest process before exec (~100-150 MiB); the CLI alone
-    # peaks near 50 MiB. Decoding the bomb would need 3433 MiB.
-    assert peak_mib < 300
+    assert process.returncode == 2, process.stderr
+    assert not (tmp_path / "n.png").exists()
+    # The CLI alone peaks near 50-100 MiB; decoding the bomb would need 3433 MiB.
+    assert peak_mib < 250
 
 
 @pytest.mark.parametrize(("value", "word"), [(float("nan"), "2 NaN"), (float("inf"), "2 infinite"),
