@@ -24,7 +24,7 @@ patch in vec4 tc_edge_uv1;
 patch in vec4 tc_edge_uv2;
 patch in vec2 tc_world_per_uv;
 patch in float tc_level;
-patch in vec3 tc_outer;   // the outer levels (reading gl_TessLevelOuter here hangs llvmpipe)
+patch in vec3 tc_outer;   // the outer levels the control stage chose (integers, equal spacing)
 
 out vec3 v_world_pos;
 out vec3 v_normal;
