@@ -9,6 +9,7 @@ import math
 import numpy as np
 import pytest
 
+from bumptool.errors import InputError
 from bumptool.preprocess import primitives
 from bumptool.render.camera import OrbitCamera
 from bumptool.render.scene import Light, Scene, SceneObject, Transform, default_scene
@@ -457,3 +458,16 @@ def test_stats_and_viewports(renderer):
     empty = renderer.draw(scene, framebuffer=fbo, viewport=(0, 0, 0, 0))  # a minimised window
     assert empty.objects == [] and empty.primitives == 0
     assert math.isfinite(left.cpu_ms)
+
+
+def test_a_bad_texture_skips_its_object_only(renderer, tmp_path):
+    broken = tmp_path / "broken.png"
+    broken.write_bytes(b"\x89PNG\r\n\x1a\n not really")
+    scene = scene_of(wall(textures={"diffuse": broken}), wall(name="good", transform=Transform(position=(0.0, 0.0, -1.0),
+                                                                                          rotation=(90.0, 0.0, 0.0))))
+    image, stats = renderer.render_image(scene, (64, 48), front_camera())
+    bad, good = stats.objects
+    assert "broken.png" in bad.error and good.error is None and good.primitives == 2
+    assert mask_of(image).mean() > 0.1
+    with pytest.raises(InputError, match="broken.png"):
+        renderer.prepare(scene)  # up-front loading (render, bench) reports it as a user error

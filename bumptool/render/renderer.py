@@ -451,15 +451,19 @@ class Renderer:
                 values[param.uniform] = param.uniform_value(getattr(scene.lighting, param.name))
             for param in declared.params:
                 values[param.uniform] = param.uniform_value(params[param.name])
-            sources = self.assets.texture_sources(obj, declared.needs)
-            for role, unit in TEXTURE_UNITS.items():
-                uniform = f"u_{role}_map"
-                if uniform not in program:
-                    continue
-                source = sources.get(role)
-                texture = self._texture(source, role) if source is not None else self._default_texture(role)
-                texture.use(unit)
-                values[uniform] = unit
+            try:  # a bad texture (e.g. picked in the viewer) skips this object, not the frame
+                sources = self.assets.texture_sources(obj, declared.needs)
+                textures = {
+                    role: (self._texture(sources[role], role) if role in sources else self._default_texture(role))
+                    for role in TEXTURE_UNITS
+                    if f"u_{role}_map" in program
+                }
+            except InputError as error:
+                entry.error = str(error)
+                continue
+            for role, texture in textures.items():
+                texture.use(TEXTURE_UNITS[role])
+                values[f"u_{role}_map"] = TEXTURE_UNITS[role]
             welded = "welded" in declared.needs
             if welded:
                 self._welded(gpu)
