@@ -22,6 +22,7 @@ from bumptool.preprocess.mesh import MeshData
 from bumptool.render.scene import BUILTIN_MESHES, Scene, SceneObject
 
 DERIVED_RELIEF = 0.01  # derived normal maps: strength = this x the height map's width
+BUILTIN_PLANE_SUBDIVISIONS = 8
 
 
 @dataclass(frozen=True)
@@ -37,7 +38,10 @@ def _builtin(name: str) -> MeshData:
     if name == "plane":
         from bumptool.preprocess.primitives import plane
 
-        return plane()
+        # 8 x 8 quads (128 triangles) rather than 2: the same flat square for every technique,
+        # but enough patches for displacement to reach its triangle budget (GL caps a patch at
+        # level 64, which leaves a 2-triangle plane at 12 288 triangles).
+        return plane(subdivisions=BUILTIN_PLANE_SUBDIVISIONS)
     if name == "sphere":
         from bumptool.preprocess.primitives import uv_sphere
 

@@ -150,6 +150,11 @@ class Renderer:
         available = float(getattr(ctx, "max_anisotropy", 0.0) or 0.0)
         # Anisotropic filtering level for new textures (0 or 1 = off); default the context's maximum, capped at 16.
         self._anisotropy = min(available, 16.0) if anisotropy is None else min(float(anisotropy), available)
+        # Tessellated draws are split into chunks of this many patches (None = one draw). Mesa's
+        # llvmpipe drops and garbles triangles when one draw tessellates tens of thousands of
+        # vertices from high-level patches (e.g. 32 patches at level 64), so chunk there.
+        software = any(name in self.gl_renderer.lower() for name in ("llvmpipe", "softpipe", "swrast"))
+        self.max_patches_per_draw: int | None = 8 if software else None
 
     @property
     def anisotropy(self) -> float:
@@ -477,10 +482,10 @@ class Renderer:
             if timing:
                 query = self._query(len(pending))
                 with query:
-                    vao.render(mode)
+                    self._render(vao, mode, declared, gpu)
                 pending.append((entry, query))
             else:
-                vao.render(mode)
+                self._render(vao, mode, declared, gpu)
         if gizmos and lights:
             lo, hi = scene_bounds(scene, self.assets)
             radius = max(float(np.linalg.norm(hi - lo)) / 2.0, 1e-3)
@@ -502,6 +507,18 @@ class Renderer:
             objects=stats,
             viewport=(x, y, w, h),
         )
+
+    def _render(self, vao, mode, declared: Technique, gpu: _GpuMesh) -> None:
+        """One object's draw; patches go in chunks of :attr:`max_patches_per_draw`."""
+        chunk = self.max_patches_per_draw
+        if declared.primitive != "patches" or not chunk or gpu.face_count <= chunk:
+            vao.render(mode)
+            return
+        per_patch = declared.patch_vertices
+        total = gpu.face_count * per_patch
+        step = chunk * per_patch
+        for first in range(0, total, step):
+            vao.render(mode, vertices=min(step, total - first), first=first)
 
     def _query(self, index: int):
         while len(self._queries) <= index:
