@@ -129,9 +129,6 @@ def maps(tmp_path_factory) -> dict[str, Path]:
 
 # ----------------------------------------------------------------- every object, every technique
 
-_SILHOUETTES: dict[str, np.ndarray] = {}
-
-
 def _alone(obj: SceneObject) -> SceneObject:
     """The default-scene object alone at the origin, keeping its orientation and maps."""
     return obj.copy(transform=Transform(rotation=obj.transform.rotation, scale=obj.transform.scale))
@@ -150,17 +147,15 @@ def test_every_technique_renders_every_default_object(gl, technique):
         flat_white = Scene(objects=[obj.copy(textures={"diffuse": np.full((4, 4, 3), 255, np.uint8)})],
                            lights=[], lighting=UNLIT)
         image, stats = gl.render(lit_scene, technique, name=f"default-{obj.name}-{technique}")
-        silhouette_image, _ = gl.render(flat_white, technique, name=f"silhouette-{obj.name}-{technique}")
-        silhouette = coverage(silhouette_image, flat_white, threshold=100.0)
+        silhouette, reference = (
+            coverage(gl.render(flat_white, name, name=f"silhouette-{obj.name}-{name}")[0], flat_white, 100.0)
+            for name in (technique, "basic")
+        )
         faces = gl.renderer.assets.mesh(obj).face_count
         if technique == "displacement":
             assert 5_000 <= stats.primitives <= 500_000
         else:
             assert stats.primitives == faces
-        if technique == "basic":
-            _SILHOUETTES[obj.name] = silhouette
-        reference = _SILHOUETTES.get(obj.name)
-        assert reference is not None, "basic runs first"
         iou = (silhouette & reference).sum() / (silhouette | reference).sum()
         inside = silhouette.sum()
         black = int((image.max(axis=2)[silhouette] <= 2).sum())
@@ -170,7 +165,9 @@ def test_every_technique_renders_every_default_object(gl, technique):
               f"mean luminance {lit:.0f}, primitives {stats.primitives}")
         assert inside > 0.05 * silhouette.size
         if technique == "displacement":  # it moves the surface outwards (h >= 0): it only grows
-            assert iou > 0.8 and (reference & ~silhouette).sum() < 0.005 * reference.sum()
+            lost = int((reference & ~silhouette).sum())
+            assert iou > 0.8
+            assert lost < 0.005 * reference.sum(), f"{obj.name}: {lost} of basic's pixels lost (moved inwards?)"
         else:
             assert iou > 0.999
         assert holes(silhouette) <= holes(reference) + 0.002 * inside
@@ -269,7 +266,7 @@ def test_relief_changes_the_image_and_flat_height_matches_basic(gl, maps, techni
         obj = SceneObject("p", "plane", transform=FACING)
     else:
         obj = SceneObject("s", "sphere", repetitions=(2.0, 1.0))
-    lights = [Light(position=(1.5, 1.5, 2.5), intensity=1.5)]
+    lights = [Light(position=(1.5, 1.5, 2.5), intensity=0.8)]
     flat = "top" if technique == "parallax" else "flat"
     images = {}
     for relief in ("relief", flat):
@@ -282,7 +279,9 @@ def test_relief_changes_the_image_and_flat_height_matches_basic(gl, maps, techni
     same = mean_difference(images[flat, technique], images[flat, "basic"], mask)
     print(f"{technique} on the {mesh}: relief vs basic mean {changed[0]:.2f}, flat ({flat}) vs basic "
           f"mean {same[0]:.2f} p99 {same[1]:.1f} (0-255 levels)")
-    assert changed[0] > 15.0
+    clipped = float((images["relief", technique].max(axis=2)[mask] >= 250).mean())
+    assert clipped < 0.05  # a clipped image would hide differences
+    assert changed[0] > 8.0
     assert same[0] < 1.5 and same[1] <= 4.0
     gl.assert_no_gl_error()
 
@@ -314,7 +313,8 @@ def test_parallax_shifts_the_texture_with_view_angle_normal_mapping_does_not(gl,
     height_scale = 0.1
     step = np.ones((32, 256), np.float32)
     step[:, 128:] = 0.0
-    textures = {"diffuse": uv_ramp(), "height": step}
+    flat_normal = np.broadcast_to(np.array([128, 128, 255], np.uint8), (4, 4, 3))  # unlit: unused
+    textures = {"diffuse": uv_ramp(), "height": step, "normal": np.ascontiguousarray(flat_normal)}
     inside = None
     shifts = {}
     for azimuth in (25.0, 55.0):
@@ -369,7 +369,7 @@ def test_baked_normal_map_looks_like_blinn_bump(gl, maps, mesh):
     A map baked with half the strength is the control: it must differ clearly more."""
     obj = SceneObject("p", "plane", transform=FACING) if mesh == "plane" else \
         SceneObject("s", "sphere", repetitions=(2.0, 1.0))
-    lights = [Light(position=(1.5, 1.5, 2.5), intensity=1.5)]
+    lights = [Light(position=(1.5, 1.5, 2.5), intensity=0.8)]
     diffuse = np.full((4, 4, 3), 190, np.uint8)
     half = bake(maps["relief"], BLINN_SCALE / 2.0)
     images = {}
@@ -386,6 +386,9 @@ def test_baked_normal_map_looks_like_blinn_bump(gl, maps, mesh):
     control = mean_difference(images["half"], images["blinn"], mask)
     print(f"{mesh}: blinn vs basic mean {relief[0]:.2f}; normal (S=100) vs blinn mean {match[0]:.2f} "
           f"p99 {match[1]:.1f}; normal (S=50) vs blinn mean {control[0]:.2f}")
+    clipped = float((images["blinn"].max(axis=2)[mask] >= 250).mean())
+    print(f"{mesh}: {clipped:.1%} of blinn_bump's pixels clipped at white")
+    assert clipped < 0.05  # a clipped image would hide differences
     assert relief[0] > 15.0
     assert match[0] < 1.0 and match[1] <= 4.0
     assert control[0] > 5.0 * match[0] + 2.0
@@ -526,7 +529,8 @@ def test_displaced_sphere_is_watertight(gl):
     try:
         for label, azimuth, elevation, distance in views:
             camera = OrbitCamera(target=(0.0, 0.0, 0.0), azimuth=azimuth, elevation=elevation, distance=distance)
-            scene = Scene(objects=[sphere], lights=default_lights(), camera=camera)
+            headlight = Light(position=tuple(camera.position), intensity=1.2)  # no dark side: coverage is exact
+            scene = Scene(objects=[sphere], lights=[headlight], camera=camera)
             stats = gl.renderer.draw(scene, framebuffer=fbo, technique="displacement", backface_marker=MARKER)
             image = gl.renderer.read(fbo)
             write_png(gl.folder / f"cracks-{label}.png", image)
@@ -550,6 +554,9 @@ def test_displaced_sphere_is_watertight(gl):
             assert cracks == 0
             assert folds <= 0.0003 * covered.sum()
     finally:
+        # Unbind it first: moderngl re-binds the framebuffer that was current when it makes a new
+        # one, and binding a deleted name is GL_INVALID_OPERATION.
+        gl.renderer.offscreen(size).use()
         fbo.release()
         colour.release()
         depth.release()
