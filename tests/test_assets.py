@@ -164,6 +164,21 @@ def test_teapot_normals_are_unit_finite_and_outward(pot):
     np.testing.assert_allclose(far, [0.0, 0.0, 1.0], atol=0.05)  # open: not exactly 1
 
 
+def test_teapot_handle_spout_and_lid_face_outward(pot):
+    """The teapot is mirror-symmetric about z = 0, and so are its tubes (handle, spout) and the
+    lid: an outward normal's z has the sign of the point's z away from that plane. (The winding
+    test above samples mostly the body; an inside-out handle or spout passes it.)"""
+    faces = pot.faces
+    centre = pot.positions[faces].mean(axis=1)
+    normal = pot.normals[faces].mean(axis=1)
+    part = pot.extras["face_part"]
+    for name in ("handle", "spout", "lid"):
+        sel = (part == pot.extras["parts"].index(name)) & (np.abs(centre[:, 2]) > 0.05)
+        assert sel.sum() > 100, name
+        outward = np.mean(np.sign(normal[sel, 2]) == np.sign(centre[sel, 2]))
+        assert outward > 0.99, (name, outward)
+
+
 def test_teapot_normals_at_the_degenerate_points(pot):
     p, n = pot.positions, pot.normals
     top = np.isclose(p[:, 1], p[:, 1].max(), atol=1e-7)

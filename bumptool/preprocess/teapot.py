@@ -64,12 +64,12 @@ _PARTS_LAYOUT = {
         (tuple((p + 20, rev) for p, rev in _QUARTERS_CW), False),  # knob: r=0 is the top
     ),
     "handle": (
-        (((13, True), (12, True)), True),  # upper handle; s=0 of patch 12 is the inner side
-        (((15, True), (14, True)), True),  # lower handle
+        (((12, False), (13, False)), True),  # upper handle; s=0 of patch 12 is the inner side
+        (((14, False), (15, False)), True),  # lower handle
     ),
     "spout": (
-        (((16, True), (17, True)), True),  # spout; s=1 of patch 16 is the underside
-        (((18, True), (19, True)), True),  # spout tip; r=1 is the opening
+        (((17, False), (16, False)), True),  # spout; s=1 of patch 16 is the underside
+        (((19, False), (18, False)), True),  # spout tip; r=1 is the opening
     ),
 }
 
