@@ -42,17 +42,15 @@ class SceneView:
     def __init__(self, ctx, options, gl_version: tuple[int, int], scene=None):
         from bumptool.render.assets import scene_bounds
         from bumptool.render.plugins import default_registry
-        from bumptool.render.renderer import Renderer
+        from bumptool.render.commands import is_software, make_renderer
 
         self.ctx = ctx
         self.gl_version = gl_version
         self.registry = default_registry()
-        self.renderer = Renderer(ctx, self.registry)
-        self.software_gl = any(n in self.renderer.gl_renderer.lower() for n in ("llvmpipe", "softpipe", "swrast"))
-        if self.software_gl and hasattr(self.renderer, "_anisotropy"):
-            # Workaround (see /work/notes/viewer_needs.md): 16x anisotropic filtering makes
-            # llvmpipe 4-6x slower on parallax and displacement; the renderer has no switch yet.
-            self.renderer._anisotropy = 0.0
+        # The same renderer set-up as `bumptool render`: 16x anisotropic filtering costs llvmpipe
+        # several times the frame time, so it is off on software GL.
+        self.renderer = make_renderer(ctx, self.registry)
+        self.software_gl = is_software(self.renderer.gl_renderer)
         self.scene = scene if scene is not None else load_scene(options, self.registry)
         self._initial = self.scene.copy()
         self.notices = self.renderer.prepare(self.scene)
