@@ -412,7 +412,11 @@ def soak_events(frames: int, seed: int = 7):
     out = []
     base = (640, 400)
     size = base
-    frame = 1
+    # Warm-up tour: compare mode draws every technique once (programs compiled, tessellation
+    # buffers and textures made), so growth measured after warm-up is a leak, not a first use.
+    out += gui_click(10, "Compare/compare mode")
+    out += gui_click(40, "Compare/compare mode")
+    frame = 50
     while frame < frames - 60:
         if frame % 150 == 0:  # a GUI burst: back to the base size, then click through widgets
             for name in sorted(held):
