@@ -296,6 +296,16 @@ def view(
 
 
 # --- render / bench / plugins (issue 3) ---
+
+# Options shared by `render` and `bench`.
+SamplesOption = Annotated[int, typer.Option(help="MSAA samples (0 = off).")]
+AnisotropyOption = Annotated[
+    Optional[float],
+    typer.Option(
+        help="Anisotropic filtering 0-16, 0 = off (default: the driver's maximum; off on software renderers, as in the viewer).",
+        show_default=False,
+    ),
+]
 RENDER_HELP = """Render SCENE_OR_MESH headless through EGL with the viewer's renderer and save a PNG.
 
 SCENE_OR_MESH is a scene file (.toml) or a mesh (OBJ, PLY, GLB, glTF: shown with its own material textures and the default lights); without it, the default plane/sphere/teapot scene. Without --technique every object keeps its own technique; --technique all puts every registered technique side by side in one labelled image (--size is each panel's size; panels in one row unless --columns, 4 pixels apart).
@@ -343,17 +353,11 @@ def render_command(
         ),
     ] = None,
     frames: Annotated[int, typer.Option(help="Frames to render (timings are medians; the image is the last).")] = 1,
-    samples: Annotated[int, typer.Option(help="MSAA samples (0 = off).")] = 0,
+    samples: SamplesOption = 0,
     columns: Annotated[
         Optional[int], typer.Option(help="With --technique all: panels per row (default: all in one row).", show_default=False)
     ] = None,
-    anisotropy: Annotated[
-        Optional[float],
-        typer.Option(
-            help="Anisotropic filtering 0-16, 0 = off (default: the driver's maximum; off on software renderers, as in the viewer).",
-            show_default=False,
-        ),
-    ] = None,
+    anisotropy: AnisotropyOption = None,
     as_json: Annotated[bool, typer.Option("--json", help="Print the timings as one JSON object.")] = False,
     force: Annotated[bool, typer.Option("--force", help="Overwrite an existing output.")] = False,
 ) -> None:
@@ -418,14 +422,8 @@ def bench_command(
     size: Annotated[str, typer.Option(help="Frame size WIDTHxHEIGHT.")] = "1280x720",
     frames: Annotated[int, typer.Option(help="Timed frames per technique (after one warm-up frame).")] = 10,
     baseline: Annotated[str, typer.Option(help="Technique the ratios are relative to.")] = "basic",
-    samples: Annotated[int, typer.Option(help="MSAA samples (0 = off).")] = 0,
-    anisotropy: Annotated[
-        Optional[float],
-        typer.Option(
-            help="Anisotropic filtering 0-16, 0 = off (default: the driver's maximum; off on software renderers, as in the viewer).",
-            show_default=False,
-        ),
-    ] = None,
+    samples: SamplesOption = 0,
+    anisotropy: AnisotropyOption = None,
     as_json: Annotated[bool, typer.Option("--json", help="Print a JSON list, one object per technique.")] = False,
 ) -> None:
     from bumptool.render import commands
