@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import json
 import shutil
+import struct
 import subprocess
 from pathlib import Path
 
@@ -40,3 +41,19 @@ def assert_valid(*paths: str | Path) -> list[dict]:
             f"{path}: {issues['numErrors']} errors, {issues['numWarnings']} warnings: {bad}"
         )
     return reports
+
+
+def split_glb(data: bytes) -> tuple[dict, bytes]:
+    """A GLB's JSON document and its binary chunk (no checks: for building test inputs)."""
+    json_len = struct.unpack("<I", data[12:16])[0]
+    return json.loads(data[20 : 20 + json_len]), data[20 + json_len + 8 :]
+
+
+def join_glb(doc: dict, binary: bytes) -> bytes:
+    """A GLB container from a JSON document and a binary chunk, padded as the spec asks."""
+    binary += b"\0" * (-len(binary) % 4)
+    text = json.dumps(doc).encode()
+    text += b" " * (-len(text) % 4)
+    total = 12 + 8 + len(text) + 8 + len(binary)
+    return (struct.pack("<4sII", b"glTF", 2, total) + struct.pack("<II", len(text), 0x4E4F534A)
+            + text + struct.pack("<II", len(binary), 0x004E4942) + binary)

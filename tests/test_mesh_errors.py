@@ -20,6 +20,7 @@ import pytest
 
 from bumptool.preprocess import meshio
 from bumptool.preprocess.mesh import MeshData
+from gltf_check import join_glb, split_glb
 
 RANDOM = np.random.default_rng(7).bytes(3000)
 TEXT = b"This is a plain text note, not a mesh.\nSecond line.\n"
@@ -30,20 +31,6 @@ def good_glb() -> bytes:
 
     s = trimesh.creation.icosphere(1)
     return meshio.glb_bytes([MeshData(s.vertices, s.faces, name="ball")])
-
-
-def split_glb(data: bytes) -> tuple[dict, bytes]:
-    json_len = struct.unpack("<I", data[12:16])[0]
-    return json.loads(data[20 : 20 + json_len]), data[20 + json_len + 8 :]
-
-
-def join_glb(doc: dict, binary: bytes) -> bytes:
-    binary += b"\0" * (-len(binary) % 4)
-    text = json.dumps(doc).encode()
-    text += b" " * (-len(text) % 4)
-    total = 12 + 8 + len(text) + 8 + len(binary)
-    return (struct.pack("<4sII", b"glTF", 2, total) + struct.pack("<II", len(text), 0x4E4F534A)
-            + text + struct.pack("<II", len(binary), 0x004E4942) + binary)
 
 
 def patched_glb(change) -> bytes:

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import struct
 
 import numpy as np
 import pytest
@@ -11,7 +10,7 @@ from PIL import Image
 
 from bumptool.preprocess import meshio
 from bumptool.preprocess.mesh import MeshData
-from gltf_check import assert_valid
+from gltf_check import assert_valid, join_glb, split_glb
 
 
 def sphere_with_uvs(subdivisions: int = 2) -> MeshData:
@@ -29,21 +28,9 @@ def gradient_image(width: int = 16, height: int = 8) -> Image.Image:
     return Image.fromarray(rgb.astype(np.uint8), "RGB")
 
 
-def make_glb(doc: dict, binary: bytes) -> bytes:
-    binary += b"\0" * (-len(binary) % 4)
-    text = json.dumps(doc).encode()
-    text += b" " * (-len(text) % 4)
-    total = 12 + 8 + len(text) + 8 + len(binary)
-    return (struct.pack("<4sII", b"glTF", 2, total) + struct.pack("<II", len(text), 0x4E4F534A)
-            + text + struct.pack("<II", len(binary), 0x004E4942) + binary)
-
-
 def raw_accessor(path, name: str) -> np.ndarray:
     """Read an attribute of the first primitive straight from the GLB bytes (no reader involved)."""
-    data = path.read_bytes()
-    json_len = struct.unpack("<I", data[12:16])[0]
-    doc = json.loads(data[20 : 20 + json_len])
-    binary = data[20 + json_len + 8 :]
+    doc, binary = split_glb(path.read_bytes())
     acc = doc["accessors"][doc["meshes"][0]["primitives"][0]["attributes"][name]]
     view = doc["bufferViews"][acc["bufferView"]]
     ncomp = {"VEC2": 2, "VEC3": 3, "VEC4": 4}[acc["type"]]
@@ -120,16 +107,14 @@ def test_materials_and_textures_round_trip(tmp_path):
     np.testing.assert_array_equal(np.asarray(got.normal_texture.image), np.asarray(normal))
     assert got.base_color_texture.sampler["wrapS"] == 33071
     assert got.base_color_texture.sampler["wrapT"] == 33648
-    doc = json.loads(out.read_bytes()[20 : 20 + struct.unpack("<I", out.read_bytes()[12:16])[0]])
+    doc, _ = split_glb(out.read_bytes())
     assert len(doc["images"]) == 2 and all(i["mimeType"] == "image/png" for i in doc["images"])
 
 
 def test_scene_nodes_stay_separate_with_their_transforms(tmp_path):
     mesh = sphere_with_uvs(1)
     glb = meshio.glb_bytes([mesh])
-    json_len = struct.unpack("<I", glb[12:16])[0]
-    doc = json.loads(glb[20 : 20 + json_len])
-    binary = glb[20 + json_len + 8 :]
+    doc, binary = split_glb(glb)
     doc["nodes"] = [
         {"name": "left", "mesh": 0, "translation": [-3, 0, 0]},
         {"name": "parent", "translation": [0, 5, 0], "children": [2]},
@@ -138,7 +123,7 @@ def test_scene_nodes_stay_separate_with_their_transforms(tmp_path):
     ]
     doc["scenes"] = [{"nodes": [0, 1]}]
     path = tmp_path / "scene.glb"
-    path.write_bytes(make_glb(doc, binary))
+    path.write_bytes(join_glb(doc, binary))
     left, mirrored = meshio.load_meshes(path)
     assert (left.name, mirrored.name) == ("left", "mirrored")
     np.testing.assert_allclose(left.positions, mesh.positions + [-3, 0, 0], atol=1e-6)
@@ -170,7 +155,7 @@ def test_triangle_strips_and_fans(tmp_path):
         "scenes": [{"nodes": [0, 1]}],
     }
     path = tmp_path / "strips.glb"
-    path.write_bytes(make_glb(doc, binary))
+    path.write_bytes(join_glb(doc, binary))
     strip, fan = meshio.load_meshes(path)
     np.testing.assert_array_equal(strip.faces, [[0, 1, 2], [1, 3, 2], [2, 3, 4]])
     np.testing.assert_array_equal(fan.faces, [[0, 1, 2], [0, 2, 3], [0, 3, 4]])
@@ -227,9 +212,7 @@ def test_gltf_with_external_buffer_and_image(tmp_path):
     base = gradient_image()
     mesh = sphere_with_uvs(1).copy(material=meshio.Material(base_color_texture=meshio.Texture(base)))
     glb = meshio.glb_bytes([mesh])
-    json_len = struct.unpack("<I", glb[12:16])[0]
-    doc = json.loads(glb[20 : 20 + json_len])
-    binary = glb[20 + json_len + 8 :]
+    doc, binary = split_glb(glb)
     image_view = doc["bufferViews"][doc["images"][0]["bufferView"]]
     png = binary[image_view["byteOffset"] : image_view["byteOffset"] + image_view["byteLength"]]
     (tmp_path / "tex.png").write_bytes(png)
