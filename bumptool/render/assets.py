@@ -93,6 +93,7 @@ class AssetCache:
 
     def __init__(self) -> None:
         self._meshes: dict[Any, tuple[MeshData, list[str]]] = {}
+        self._bounds: dict[Any, tuple[np.ndarray, np.ndarray]] = {}
         self._sets: dict[str, Any] = {}
         self._files: dict[str, tuple[tuple[int, int], TextureSource]] = {}
         self.notices: list[str] = []
@@ -135,6 +136,15 @@ class AssetCache:
             # Keep the source object alive so id()-based keys stay unique.
             self._meshes[key] = (prepared, [source])
         return self._meshes[key][0]
+
+    def mesh_bounds(self, obj: SceneObject) -> tuple[np.ndarray, np.ndarray]:
+        """Object-space bounds (lo, hi) of :meth:`mesh`, computed once per mesh (draws ask every frame)."""
+        key = self.mesh_key(obj)
+        bounds = self._bounds.get(key)
+        if bounds is None:
+            positions = self.mesh(obj).positions
+            bounds = self._bounds[key] = (positions.min(axis=0), positions.max(axis=0))
+        return bounds
 
     # textures -----------------------------------------------------------------------------
     def texture_sources(self, obj: SceneObject, needs: frozenset[str] = frozenset()) -> dict[str, TextureSource]:
@@ -291,8 +301,7 @@ def scene_bounds(scene: Scene, cache: AssetCache) -> tuple[np.ndarray, np.ndarra
     for obj in scene.objects:
         if not obj.visible:
             continue
-        mesh = cache.mesh(obj)
-        lo, hi = mesh.positions.min(axis=0), mesh.positions.max(axis=0)
+        lo, hi = cache.mesh_bounds(obj)
         corners = np.array([[x, y, z, 1.0] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])])
         world = (obj.transform.matrix() @ corners.T).T[:, :3]
         lows.append(world.min(axis=0))
