@@ -22,10 +22,17 @@ system-packages:
 	  $$SUDO apt-get update -qq && DEBIAN_FRONTEND=noninteractive $$SUDO apt-get install -y -qq $$missing; \
 	fi
 
-$(VENV)/.installed: pyproject.toml
-	test -x $(PY) || $(PYTHON) -m venv $(VENV)
+# pip is upgraded once, when the venv is made (dependency groups need pip >= 25.1), not on every
+# change of pyproject.toml.
+$(PY):
+	$(PYTHON) -m venv $(VENV)
 	$(PIP) install -q --upgrade pip
-	$(PIP) install -q -e '.[dev]'
+
+# The editable install uses setuptools' meta-path finder (so no top-level plugins/, shaders/ or
+# assets/ module becomes importable); setuptools prints an informational banner about that finder
+# on every install, which is all it would print: filter that one message.
+$(VENV)/.installed: pyproject.toml | $(PY)
+	PYTHONWARNINGS="ignore:Editable installation" $(PIP) install -q -e . --group dev
 	touch $@
 
 node_modules/.installed: package.json package-lock.json
