@@ -508,14 +508,51 @@ def plugins_command(
             console.print(f"{record['name']}{what}: {error['phase']} failed{where}: {error['message']}", markup=False, highlight=False)
 
 
+def _warning_notice(message, category, filename, lineno, file=None, line=None) -> None:
+    """warnings.showwarning for the CLI: a library warning (numpy, Pillow, ...) becomes one
+    ``notice:`` line on stderr, without the source file and line Python shows by default."""
+    text = " ".join(str(message).split())
+    origin = (getattr(category, "__module__", "") or "").split(".")[0]
+    where = f" ({category.__name__} from {origin})" if origin and origin != "builtins" else f" ({category.__name__})"
+    typer.echo(f"notice: {text}{where}", err=True)
+
+
+def _interrupted_line() -> str:
+    from bumptool.fileio import finished_outputs
+
+    done = finished_outputs()
+    if not done:
+        return "interrupted; nothing written"
+    return f"interrupted; nothing more written (finished before: {', '.join(map(str, done))})"
+
+
 def main() -> None:
     """Console entry point: run the app, mapping errors to exit codes 2 (user) and 1 (internal).
 
-    Usage errors are Typer's own (exit 2). Without ``--debug`` no traceback is shown.
+    Usage errors are Typer's own (exit 2). Without ``--debug`` no traceback is shown, and
+    library warnings are one ``notice:`` line each. SIGINT and SIGTERM are alike: temporary
+    files are removed, one line says so, and the exit code is 128 + the signal (130, 143).
     """
+    from bumptool import interrupts
+
+    interrupts.install()
     debug = "--debug" in sys.argv[1:]
+    if not debug:
+        import warnings
+
+        warnings.showwarning = _warning_notice
     try:
         app()
+    except SystemExit as exit:
+        # Typer turns a KeyboardInterrupt (our Interrupted included) into exit code 130.
+        signum = interrupts.received()
+        if signum is not None and exit.code == 130:
+            typer.echo(_interrupted_line(), err=True)
+            sys.exit(128 + signum)
+        raise
+    except interrupts.Interrupted as interrupted:  # one that arrived outside Typer's own handling
+        typer.echo(_interrupted_line(), err=True)
+        sys.exit(interrupted.exit_code)
     except BumptoolError as error:
         if debug:
             raise

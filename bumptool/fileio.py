@@ -1,69 +1,210 @@
-"""Safe file output: write to a temporary file beside the target, then rename over it."""
+"""Safe file output: write to a temporary file beside the target, then link or rename it into place."""
 
 from __future__ import annotations
 
 import contextlib
+import errno
 import os
+import stat
 import tempfile
+import time
 from collections.abc import Iterator
 from pathlib import Path
+from typing import BinaryIO
 
 from bumptool.errors import InputError, OutputError
 
+# A temporary output is ``.NAME.XXXXXXXX.part`` (tempfile.mkstemp's 8 random characters).
+_PART_CHARS = frozenset("abcdefghijklmnopqrstuvwxyz0123456789_")
+_PART_RANDOM = 8
+STALE_PART_SECONDS = 600.0  # a .part file of ours this old is left over from a killed write
+
+# Outputs the user named, by absolute path: True when check_output_path found the path new and
+# ``force`` was not given, so it must be created exclusively (a file that appears meanwhile wins).
+_claims: dict[str, bool] = {}
+_finished: list[Path] = []
+
+
+def _key(path: Path) -> str:
+    return os.path.abspath(path)
+
+
+def finished_outputs() -> list[Path]:
+    """The user-named outputs (checked with :func:`check_output_path`, or written with an explicit
+    ``exclusive``) that this process has finished writing, in order."""
+    return list(_finished)
+
+
+def sweep_stale_parts(folder: Path, name: str, older_than: float = STALE_PART_SECONDS) -> list[Path]:
+    """Remove ``.NAME.XXXXXXXX.part`` files of our own naming in ``folder`` left by a killed write.
+
+    Only regular files (not symlinks) owned by this user and not modified for ``older_than``
+    seconds are removed; returns what was removed. Errors are ignored: sweeping is best effort.
+    """
+    prefix, removed = f".{name}.", []
+    now = time.time()
+    try:
+        entries = list(os.scandir(folder))
+    except OSError:
+        return removed
+    for entry in entries:
+        if not (entry.name.startswith(prefix) and entry.name.endswith(".part")):
+            continue
+        middle = entry.name[len(prefix) : -len(".part")]
+        if len(middle) != _PART_RANDOM or not set(middle) <= _PART_CHARS:
+            continue
+        try:
+            info = entry.stat(follow_symlinks=False)
+            if not stat.S_ISREG(info.st_mode) or info.st_uid != os.getuid():
+                continue
+            if now - info.st_mtime < older_than:
+                continue
+            os.unlink(entry.path)
+        except OSError:
+            continue
+        removed.append(Path(entry.path))
+    return removed
+
+
+def _link_exclusively(tmp: Path, path: Path) -> None:
+    """Put ``tmp`` at ``path`` only if nothing is there yet (OutputError if something is)."""
+    try:
+        os.link(tmp, path)
+    except FileExistsError:
+        raise OutputError("already exists (another process created it meanwhile; use --force to overwrite)", path) from None
+    except OSError as error:
+        if error.errno not in (errno.EPERM, errno.ENOTSUP, errno.EOPNOTSUPP, errno.EMLINK, errno.EXDEV):
+            raise
+        # No hard links here (FAT, some network file systems): reserve the name, then rename onto it.
+        try:
+            os.close(os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600))
+        except FileExistsError:
+            raise OutputError("already exists (another process created it meanwhile; use --force to overwrite)", path) from None
+        os.replace(tmp, path)
+        return
+    os.unlink(tmp)
+
 
 @contextlib.contextmanager
-def atomic_output(path: str | Path) -> Iterator[Path]:
-    """Yield a temporary path in ``path``'s folder; on success rename it to ``path``.
+def atomic_output(path: str | Path, exclusive: bool | None = None) -> Iterator[Path]:
+    """Yield a temporary path in ``path``'s folder; on success move it to ``path``.
 
-    On any exception (including KeyboardInterrupt) the temporary file is removed, so an
-    interrupted write never leaves a partial file at ``path``.
+    ``exclusive`` True: the result is hard-linked into place, which fails (OutputError) if
+    ``path`` appeared meanwhile, so of several writers racing onto one new path exactly one
+    wins. False: it is renamed over whatever is there. None (the default): exclusive when
+    :func:`check_output_path` checked ``path`` without ``force``, else renamed.
+
+    On any exception (including KeyboardInterrupt and :class:`~bumptool.errors.Interrupted`)
+    the temporary file is removed, so an interrupted write never leaves a partial file at
+    ``path``. Stale temporary files of our naming beside ``path`` are swept first.
     """
     path = Path(path)
     folder = path.parent if str(path.parent) else Path(".")
     if not folder.is_dir():
         raise OutputError("the output folder does not exist", folder)
+    user_output = exclusive is not None or _key(path) in _claims
+    if exclusive is None:
+        exclusive = _claims.get(_key(path), False)
+    sweep_stale_parts(folder, path.name)
     try:
         fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".part", dir=folder)
     except OSError as error:
         raise OutputError(f"cannot write here ({error.strerror or error})", path) from error
-    os.close(fd)
     tmp_path = Path(tmp)
-    # mkstemp makes 0600 files; give the result the permissions a plain open() would.
-    umask = os.umask(0)
-    os.umask(umask)
-    os.chmod(tmp_path, 0o666 & ~umask)
     try:
+        os.close(fd)
+        # mkstemp makes 0600 files; give the result the permissions a plain open() would.
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp_path, 0o666 & ~umask)
         yield tmp_path
-        os.replace(tmp_path, path)
+        if exclusive:
+            _link_exclusively(tmp_path, path)
+        else:
+            os.replace(tmp_path, path)
     except BaseException:
         with contextlib.suppress(FileNotFoundError):
             tmp_path.unlink()
         raise
+    if user_output:
+        _finished.append(path)
 
 
-def check_input_file(path: str | Path) -> Path:
-    """Return ``path`` if it is a readable, non-empty regular file, else raise InputError."""
+def check_input_file(path: str | Path, allow_empty: bool = False) -> Path:
+    """Return ``path`` if it is a readable regular file (non-empty unless ``allow_empty``), else
+    raise InputError saying what it is instead (missing, a directory, a FIFO or device, a
+    symlink loop or a dangling symlink, unreadable, empty)."""
     path = Path(path)
     try:
-        return _check_input_file(path)
+        return _check_input_file(path, allow_empty)
     except OSError as error:
         raise InputError(f"cannot be read ({error.strerror or error})", path) from error
 
 
-def _check_input_file(path: Path) -> Path:
-    if not path.exists():
-        raise InputError("no such file", path)
-    if path.is_dir():
-        raise InputError("is a directory, not a file", path)
+_FILE_KINDS = (
+    (stat.S_ISFIFO, "a FIFO"), (stat.S_ISCHR, "a character device"),
+    (stat.S_ISBLK, "a block device"), (stat.S_ISSOCK, "a socket"),
+)
+
+
+def _not_regular(mode: int) -> str | None:
+    """The problem with a file of ``mode`` as an input, or None for a regular file."""
+    if stat.S_ISDIR(mode):
+        return "is a directory, not a file"
+    if stat.S_ISREG(mode):
+        return None
+    kind = next((name for test, name in _FILE_KINDS if test(mode)), "a special file")
+    return f"is not a regular file ({kind})"
+
+
+def _check_input_file(path: Path, allow_empty: bool = False) -> Path:
+    try:
+        info = os.stat(path)
+    except FileNotFoundError:
+        if os.path.islink(path):
+            raise InputError(f"is a symlink to a missing file ({os.readlink(path)})", path) from None
+        raise InputError("no such file", path) from None
+    except OSError as error:
+        if error.errno == errno.ELOOP:
+            raise InputError("is a symlink loop (too many levels of symbolic links)", path) from None
+        raise
+    problem = _not_regular(info.st_mode)
+    if problem:
+        raise InputError(problem, path)
     if not os.access(path, os.R_OK):
         raise InputError("is not readable", path)
-    if path.stat().st_size == 0:
+    if info.st_size == 0 and not allow_empty:
         raise InputError("is empty (0 bytes)", path)
     return path
 
 
+def open_input_file(path: str | Path, allow_empty: bool = False) -> BinaryIO:
+    """Open ``path`` for streaming binary reads after :func:`check_input_file`'s checks.
+
+    The file is opened without blocking and checked again on the open descriptor, so a path
+    swapped for a FIFO or a device after the check is refused too, never read or waited on.
+    """
+    path = check_input_file(path, allow_empty)
+    try:
+        fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK | getattr(os, "O_CLOEXEC", 0))
+    except OSError as error:
+        raise InputError(f"cannot be read ({error.strerror or error})", path) from None
+    try:
+        problem = _not_regular(os.fstat(fd).st_mode)
+        if problem:
+            raise InputError(problem, path)
+        os.set_blocking(fd, True)
+        return os.fdopen(fd, "rb")
+    except BaseException:
+        os.close(fd)
+        raise
+
+
 def check_output_path(output: str | Path, inputs: list[str | Path], force: bool) -> Path:
-    """Validate an output path: not one of the inputs, and not existing unless ``force``."""
+    """Validate an output path: not one of the inputs, and not existing unless ``force``.
+
+    Without ``force`` the path is then written exclusively by :func:`atomic_output`: if another
+    process creates it meanwhile, the write fails instead of replacing that file."""
     output = Path(output)
     try:
         return _check_output_path(output, inputs, force)
@@ -80,6 +221,7 @@ def _check_output_path(output: Path, inputs: list[str | Path], force: bool) -> P
             raise OutputError("the output path is the input file; choose another output", output)
     if output.is_dir():
         raise OutputError("the output path is a directory", output)
-    if output.exists() and not force:
+    if os.path.lexists(output) and not force:
         raise OutputError("already exists (use --force to overwrite)", output)
+    _claims[_key(output)] = not force  # atomic_output creates it exclusively unless forced
     return output
