@@ -220,7 +220,9 @@ def _view_size(text: str) -> tuple[int, int]:
         width, height = (int(part) for part in text.lower().split("x"))
     except ValueError:
         raise typer.BadParameter(f"expected WIDTHxHEIGHT such as 1280x720, got {text!r}") from None
-    if not (1 <= width <= 16384 and 1 <= height <= 16384):
+    from bumptool.viewer.events import MAX_WINDOW_SIDE
+
+    if not (1 <= width <= MAX_WINDOW_SIDE and 1 <= height <= MAX_WINDOW_SIDE):
         raise typer.BadParameter(f"size out of range: {text!r}")
     return width, height
 
@@ -247,7 +249,7 @@ def view(
         Optional[int], typer.Option(help="Quit after N frames.", min=1, show_default=False)
     ] = None,
     screenshot: Annotated[
-        Optional[Path], typer.Option(help="Save the last frame (GUI included) to this PNG.")
+        Optional[Path], typer.Option(help="Save the last frame (GUI included) to this PNG (a .png path).")
     ] = None,
     screenshot_dir: Annotated[Path, typer.Option(help="Folder for F12 screenshots.")] = Path("."),
     input_script: Annotated[
@@ -257,8 +259,7 @@ def view(
     fixed_dt: Annotated[
         Optional[float],
         typer.Option(
-            help="Seconds of simulated time per frame (default 1/60 with --input-script, else real time).",
-            min=0.0,
+            help="Seconds of simulated time per frame, finite and >= 0 (default 1/60 with --input-script, else real time).",
             show_default=False,
         ),
     ] = None,
@@ -266,8 +267,16 @@ def view(
         Optional[Path], typer.Option(help="Write the final viewer state as JSON (panels, camera, lights).")
     ] = None,
     show_help: Annotated[bool, typer.Option("--show-help", help="Start with the F1 key help shown.")] = False,
+    force: Annotated[
+        bool, typer.Option("--force", help="Let --screenshot and --dump-state replace existing files.")
+    ] = False,
 ) -> None:
+    import math
+
     from bumptool.viewer import ViewerOptions, run_viewer
+
+    if fixed_dt is not None and not (math.isfinite(fixed_dt) and fixed_dt >= 0):
+        raise BumptoolError(f"--fixed-dt must be a finite number of seconds >= 0, not {fixed_dt}")
 
     width, height = _view_size(size)
     names = [n.strip() for n in compare_techniques.split(",") if n.strip()] if compare_techniques else None
@@ -291,6 +300,7 @@ def view(
             compare=names if names is not None else ([] if compare else None),
             fixed_dt=fixed_dt,
             show_help=show_help,
+            force=force,
         )
     )
 

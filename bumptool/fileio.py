@@ -6,7 +6,7 @@ import contextlib
 import errno
 import os
 import stat
-import tempfile
+import random
 import time
 from collections.abc import Iterator
 from pathlib import Path
@@ -14,7 +14,8 @@ from typing import BinaryIO
 
 from bumptool.errors import InputError, OutputError
 
-# A temporary output is ``.NAME.XXXXXXXX.part`` (tempfile.mkstemp's 8 random characters).
+# A temporary output is ``.NAME.XXXXXXXX.part`` (8 random characters, as tempfile.mkstemp's).
+_random = random.SystemRandom()
 _PART_CHARS = frozenset("abcdefghijklmnopqrstuvwxyz0123456789_")
 _PART_RANDOM = 8
 STALE_PART_SECONDS = 600.0  # a .part file of ours this old is left over from a killed write
@@ -85,6 +86,34 @@ def _link_exclusively(tmp: Path, path: Path) -> None:
     os.unlink(tmp)
 
 
+def _part_name(folder: Path, path: Path) -> Path:
+    """A fresh ``.NAME.XXXXXXXX.part`` name beside ``path`` (8 random characters, as mkstemp's)."""
+    chars = sorted(_PART_CHARS)
+    return folder / f".{path.name}.{''.join(_random.choice(chars) for _ in range(_PART_RANDOM))}.part"
+
+
+def _create_part(folder: Path, path: Path, held: list[Path]) -> Path:
+    """Create a new empty ``.part`` file with the permissions a plain open() would give.
+
+    Each name is put in ``held`` before the file is made, so an interrupt at any point leaves
+    the caller holding the name to remove (tempfile.mkstemp returns it only after creating it)."""
+    umask = os.umask(0)
+    os.umask(umask)
+    for _ in range(100):
+        held.append(_part_name(folder, path))
+        try:
+            fd = os.open(held[-1], os.O_WRONLY | os.O_CREAT | os.O_EXCL | getattr(os, "O_CLOEXEC", 0), 0o666 & ~umask)
+        except FileExistsError:
+            held.pop()  # someone else's: never ours to remove
+            continue
+        except OSError as error:
+            held.pop()
+            raise OutputError(f"cannot write here ({error.strerror or error})", path) from error
+        os.close(fd)
+        return held[-1]
+    raise OutputError("cannot write here (no free temporary name)", path)
+
+
 @contextlib.contextmanager
 def atomic_output(path: str | Path, exclusive: bool | None = None) -> Iterator[Path]:
     """Yield a temporary path in ``path``'s folder; on success move it to ``path``.
@@ -106,25 +135,18 @@ def atomic_output(path: str | Path, exclusive: bool | None = None) -> Iterator[P
     if exclusive is None:
         exclusive = _claims.get(_key(path), False)
     sweep_stale_parts(folder, path.name)
+    held: list[Path] = []
     try:
-        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".part", dir=folder)
-    except OSError as error:
-        raise OutputError(f"cannot write here ({error.strerror or error})", path) from error
-    tmp_path = Path(tmp)
-    try:
-        os.close(fd)
-        # mkstemp makes 0600 files; give the result the permissions a plain open() would.
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp_path, 0o666 & ~umask)
+        tmp_path = _create_part(folder, path, held)
         yield tmp_path
         if exclusive:
             _link_exclusively(tmp_path, path)
         else:
             os.replace(tmp_path, path)
     except BaseException:
-        with contextlib.suppress(FileNotFoundError):
-            tmp_path.unlink()
+        for name in held:
+            with contextlib.suppress(FileNotFoundError):
+                name.unlink()
         raise
     if user_output:
         _finished.append(path)

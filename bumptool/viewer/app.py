@@ -57,6 +57,7 @@ class ViewerOptions:
     compare: list[str] | None = None
     fixed_dt: float | None = None
     show_help: bool = False
+    force: bool = False  # --force: --screenshot and --dump-state may replace existing files
 
 
 def _rss_bytes() -> int | None:
@@ -68,19 +69,33 @@ def _rss_bytes() -> int | None:
         return None
 
 
-def _check_outputs(options: ViewerOptions) -> None:
-    """Fail before the window opens, not after the last frame, when an output cannot be written."""
-    from bumptool.errors import OutputError
+def _scene_inputs(options: ViewerOptions, scene) -> list[Path]:
+    """Every file the session reads: the scene or mesh, the input script, the scene's meshes and maps."""
+    inputs = [p for p in (options.scene, options.input_script) if p is not None]
+    for obj in getattr(scene, "objects", []):
+        values = [obj.mesh, *obj.textures.values()]
+        inputs += [Path(v) for v in values if isinstance(v, (str, Path))]
+    return inputs
 
-    for path in (options.screenshot, options.dump_state):
-        if path is None:
-            continue
-        path = Path(path)
+
+def _check_outputs(options: ViewerOptions, inputs: list[Path]) -> None:
+    """Fail before the window opens, not after the last frame, when an output cannot be written:
+    a missing folder, a directory, one of the inputs, an existing file without ``--force``, a
+    screenshot that is not ``.png``, or both outputs on one path."""
+    from bumptool.errors import OutputError
+    from bumptool.fileio import check_output_path
+    from bumptool.render.commands import check_out_path
+
+    if options.screenshot is not None:
+        check_out_path(Path(options.screenshot), inputs, options.force)
+    if options.dump_state is not None:
+        path = Path(options.dump_state)
         folder = path.parent if str(path.parent) else Path(".")
         if not folder.is_dir():
             raise OutputError("the output folder does not exist", folder)
-        if path.is_dir():
-            raise OutputError("the output path is a directory", path)
+        check_output_path(path, inputs, options.force)
+        if options.screenshot is not None and os.path.abspath(path) == os.path.abspath(options.screenshot):
+            raise OutputError("is both the --screenshot and the --dump-state output; choose two paths", path)
     if not Path(options.screenshot_dir).is_dir():
         raise OutputError("the screenshot folder does not exist", options.screenshot_dir)
 
@@ -97,9 +112,11 @@ class Viewer:
 
         self.options = options
         self.handle = None
-        self.script = ev.load_script(options.input_script) if options.input_script else None
-        _check_outputs(options)
+        self.script = (
+            ev.load_script(options.input_script, stop_frame=options.exit_after) if options.input_script else None
+        )
         self._scene_data = load_scene(options, default_registry())  # file errors before any window
+        _check_outputs(options, _scene_inputs(options, self._scene_data))
         self.window = open_window(options.width, options.height, TITLE, vsync=options.vsync)
         try:
             self._setup(imgui)
@@ -283,9 +300,12 @@ class Viewer:
         self.fb_size = (max(0, int(width)), max(0, int(height)))
 
     def resize(self, width: int, height: int) -> None:
-        """A scripted resize: 0 in either dimension minimises (the framebuffer becomes 0 x 0)."""
+        """A scripted resize: 0 in either dimension minimises (the framebuffer becomes 0 x 0);
+        each side is clamped to ``--size``'s limit and the GL viewport's maximum."""
         import glfw
 
+        limit = min([ev.MAX_WINDOW_SIDE, *(int(v) for v in self.ctx.info.get("GL_MAX_VIEWPORT_DIMS", ()))])
+        width, height = ev.clamp_window_size(width, height, limit)
         if width == 0 or height == 0:
             glfw.iconify_window(self.handle)
             # A window manager may not honour iconify (Xvfb has none); report what a minimised
@@ -413,7 +433,9 @@ class Viewer:
         self.cpu_ms = (time.perf_counter() - start) * 1000.0
         if fw > 0 and fh > 0:
             self.cpu_history.append(self.cpu_ms)
-            self.gpu_history.append(self.scene.frame_stats()["gpu_ms"])
+            gpu_ms = self.scene.frame_stats()["gpu_ms"]
+            if gpu_ms is not None:  # None: a timer query saturated (a draw over 4.29 s)
+                self.gpu_history.append(gpu_ms)
             del self.cpu_history[:-300], self.gpu_history[:-300]
         glfw.swap_buffers(self.handle)
         if self.frame_index % 100 == 0:
@@ -504,7 +526,8 @@ class Viewer:
         path = Path(target) if target is not None else self._default_screenshot_path()
         image = Image.fromarray(self.read_frame().copy())
         try:
-            with atomic_output(path) as tmp:
+            # F12 picks a new name: never replace a file; --screenshot replaces one only with --force.
+            with atomic_output(path, exclusive=target is None or not self.options.force) as tmp:
                 image.save(tmp, format="PNG", compress_level=1)
         except OutputError:
             if target is not None:
@@ -545,14 +568,20 @@ class Viewer:
     def write_state(self, path: Path) -> None:
         from bumptool.fileio import atomic_output
 
-        with atomic_output(path) as tmp:
+        with atomic_output(path, exclusive=not self.options.force) as tmp:
             tmp.write_text(json.dumps(self.state(), indent=1), encoding="utf-8")
 
     # ---------------------------------------------------------------- loop
     def run(self) -> dict[str, Any]:
+        """Run until Esc / close / ``exit_after``; SIGINT or SIGTERM ends it at a frame boundary
+        (glfw callbacks would swallow an exception raised inside them) with nothing written."""
+        from bumptool import interrupts
+
         try:
-            while not self.should_close:
-                self.frame()
+            with interrupts.deferred() as check_signal:
+                while not self.should_close:
+                    self.frame()
+                    check_signal()
             state = self.state()
             if self.options.dump_state is not None:
                 self.write_state(self.options.dump_state)

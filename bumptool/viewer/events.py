@@ -18,7 +18,10 @@ A ``mouse_move`` may name a widget ("panel/label", as ``--dump-state`` lists the
 ``widgets``) instead of x/y: the pointer goes to the widget as laid out in the previous frame,
 at fractions ``fx``, ``fy`` (default 0.5) of its frame (a slider's track, without the label); an
 unknown widget skips the event (counted in the state's ``script_misses``).
-Blank lines and lines starting with ``#`` are skipped. This module is pure Python (no glfw, no GL).
+Blank lines and lines starting with ``#`` are skipped. A script file is streamed, never read
+whole: with ``--exit-after N`` reading stops at the first event at frame N or later (the rest of
+the file is not parsed), at most :data:`MAX_SCRIPT_EVENTS` events are kept and a line may hold
+at most :data:`MAX_LINE_BYTES` bytes. This module is pure Python (no glfw, no GL).
 """
 
 from __future__ import annotations
@@ -29,9 +32,13 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from bumptool.errors import InputError
+from bumptool.fileio import open_input_file
 
 EVENT_TYPES = ("key_down", "key_up", "mouse_move", "mouse_button", "scroll", "resize", "char")
 MOUSE_BUTTONS = {"left": 0, "right": 1, "middle": 2}
+MAX_WINDOW_SIDE = 16384  # --size and scripted resizes: each side 1..16384 pixels
+MAX_SCRIPT_EVENTS = 250_000  # events kept from one script (about 400 bytes each once parsed: 100 MB)
+MAX_LINE_BYTES = 64 * 1024  # one event is a short JSON object; a longer line is not a script
 
 # GLFW key codes (glfw/glfw3.h), so scripts can be parsed and validated without loading glfw.
 _NAMED_KEYS = {
@@ -65,7 +72,14 @@ def key_code(name: str) -> int:
     return KEY_CODES[upper]
 
 
-@dataclass(frozen=True)
+def clamp_window_size(width: int, height: int, limit: int = MAX_WINDOW_SIDE) -> tuple[int, int]:
+    """A requested window size with each side clamped to 1..``limit`` (0 x anything: minimise, kept)."""
+    if width <= 0 or height <= 0:
+        return 0, 0
+    return min(int(width), limit), min(int(height), limit)
+
+
+@dataclass(frozen=True, slots=True)
 class InputEvent:
     """One input event, scripted or translated from a glfw callback.
 
@@ -168,10 +182,10 @@ def parse_event(obj: object, where: str = "event") -> InputEvent:
     return InputEvent(frame, kind, x=width, y=height)
 
 
-def parse_script(text: str, source: str = "script") -> InputScript:
-    """Parse JSON-lines text into an :class:`InputScript`; ValueError names the line."""
+def _parse_lines(lines, source: str, stop_frame: int | None, max_events: int) -> InputScript:
+    """Events from ``(number, text)`` pairs; reading stops at the first event at ``stop_frame`` or later."""
     events = []
-    for number, line in enumerate(text.splitlines(), start=1):
+    for number, line in lines:
         line = line.strip()
         if not line or line.startswith("#"):
             continue
@@ -180,25 +194,59 @@ def parse_script(text: str, source: str = "script") -> InputScript:
             obj = json.loads(line)
         except json.JSONDecodeError as error:
             raise ValueError(f"{where}: not valid JSON ({error.msg})") from None
-        events.append(parse_event(obj, where))
+        except RecursionError:
+            raise ValueError(f"{where}: nested too deeply to be an input event") from None
+        event = parse_event(obj, where)
+        if stop_frame is not None and event.frame >= stop_frame:
+            break  # past --exit-after: the rest is never applied, so it is not read
+        if len(events) >= max_events:
+            raise ValueError(
+                f"{where}: more than {max_events:,} events"
+                + (" before --exit-after" if stop_frame is not None else " (give --exit-after, or split the script)")
+            )
+        events.append(event)
     events.sort(key=lambda e: e.frame)  # stable: file order within a frame
     return InputScript(events)
 
 
-def load_script(path: str | Path) -> InputScript:
-    """Read and parse an input script file (an empty one is fine); InputError names the file and line."""
+def parse_script(
+    text: str, source: str = "script", stop_frame: int | None = None, max_events: int = MAX_SCRIPT_EVENTS
+) -> InputScript:
+    """Parse JSON-lines text into an :class:`InputScript`; ValueError names the line.
+
+    ``stop_frame`` (``--exit-after``): parsing stops at the first event at that frame or later."""
+    return _parse_lines(enumerate(text.splitlines(), start=1), source, stop_frame, max_events)
+
+
+def _file_lines(handle, path: Path):
+    """``(number, text)`` for each line of a binary file, read one line at a time."""
+    number = 0
+    while True:
+        raw = handle.readline(MAX_LINE_BYTES + 1)
+        if not raw:
+            return
+        number += 1
+        if len(raw) > MAX_LINE_BYTES:
+            raise InputError(f"line {number}: longer than {MAX_LINE_BYTES:,} bytes (expected JSON lines of input events)", path)
+        try:
+            yield number, raw.decode("utf-8")
+        except UnicodeDecodeError:
+            raise InputError(f"line {number}: is not UTF-8 text (expected JSON lines of input events)", path) from None
+
+
+def load_script(
+    path: str | Path, stop_frame: int | None = None, max_events: int = MAX_SCRIPT_EVENTS
+) -> InputScript:
+    """Stream and parse an input script file (an empty one is fine); InputError names the file and line.
+
+    The file must be a regular file (a FIFO or a device such as /dev/zero is refused, never
+    read); ``stop_frame`` (``--exit-after``) ends reading at the first event at that frame or later.
+    """
     path = Path(path)
-    if not path.exists():
-        raise InputError("no such file", path)
-    if path.is_dir():
-        raise InputError("is a directory, not a file", path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except UnicodeDecodeError:
-        raise InputError("is not UTF-8 text (expected JSON lines of input events)", path) from None
-    except OSError as error:
-        raise InputError(f"cannot be read ({error.strerror})", path) from None
-    try:
-        return parse_script(text, source="")
-    except ValueError as error:
-        raise InputError(str(error), path) from None
+    with open_input_file(path, allow_empty=True) as handle:
+        try:
+            return _parse_lines(_file_lines(handle, path), "", stop_frame, max_events)
+        except ValueError as error:
+            raise InputError(str(error), path) from None
+        except OSError as error:
+            raise InputError(f"cannot be read ({error.strerror or error})", path) from None

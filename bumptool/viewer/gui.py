@@ -12,7 +12,7 @@ from typing import Any
 
 from pathlib import Path
 
-from bumptool.viewer.widgets import param_block
+from bumptool.viewer.widgets import ms_text, param_block
 
 BLINN_PHONG = "Blinn-Phong parameters"
 APPEARANCE = "Object appearance"
@@ -408,7 +408,7 @@ class Gui:
         viewer = self.viewer
         frame = self.scene.frame_stats()
         imgui.push_text_wrap_pos(imgui.get_cursor_pos_x() + width - 16)
-        imgui.text(f"{viewer.fps:.1f} FPS  CPU {viewer.cpu_ms:.1f} ms  GPU {frame['gpu_ms']:.1f} ms")
+        imgui.text(f"{viewer.fps:.1f} FPS  CPU {viewer.cpu_ms:.1f} ms  GPU {ms_text(frame['gpu_ms'])}")
         imgui.text(f"primitives drawn: {frame['primitives']:,}")
         for line in frame["facts"]:
             imgui.text_wrapped(line)
@@ -460,7 +460,7 @@ class Gui:
             elif entry is None:
                 text = self.scene.technique_label(name)
             else:
-                text = f"{self.scene.technique_label(name)}  {entry['gpu_ms']:.2f} ms GPU"
+                text = f"{self.scene.technique_label(name)}  {ms_text(entry['gpu_ms'], 2)} GPU"
             size = imgui.calc_text_size(text)
             left = (top_left.x + bottom_right.x) / 2 - size.x / 2
             top = bottom_right.y - size.y - 8

@@ -17,6 +17,7 @@ import numpy as np
 
 from bumptool.errors import InputError
 from bumptool.viewer.controls import FlyControls, camera_state
+from bumptool.viewer.widgets import total_ms
 
 SEAMS_VIEW = "uv_seams"  # the viewer's own debug view: the renderer's UV checker + seam lines
 
@@ -368,7 +369,7 @@ class SceneView:
     def frame_stats(self) -> dict[str, Any]:
         """GPU ms and primitives summed over the last frame's draws, and overlay facts: one line
         per object (single view) or per viewport (compare mode), from the technique's ``describe``."""
-        gpu = sum(s.gpu_ms for s in self.last_stats)
+        gpu = total_ms(s.gpu_ms for s in self.last_stats)  # None where a timer query saturated
         primitives = sum(s.primitives for s in self.last_stats)
         facts = []
         if len(self.last_stats) > 1:

@@ -124,3 +124,14 @@ def param_block(
             if changed:
                 changes[param.name] = new
     return changes
+
+
+def total_ms(values: Iterable[float | None]) -> float | None:
+    """The sum of per-draw GPU timings, or None when any is missing (a timer query that saturated)."""
+    values = list(values)
+    return None if any(v is None for v in values) else float(sum(values))
+
+
+def ms_text(value: float | None, digits: int = 1) -> str:
+    """A timing for the overlay: ``"3.2 ms"``, or ``"n/a"`` where the timer query gave none."""
+    return "n/a" if value is None else f"{value:.{digits}f} ms"
