@@ -154,6 +154,55 @@ def test_a_signal_mid_write_cleans_up_and_says_so(tmp_path, big_height, signum, 
     assert os.listdir(tmp_path) == []  # no output, no .part
 
 
+def grid_obj(path: Path, n: int) -> Path:
+    """An n x n vertex height-field grid as OBJ (2 (n-1)^2 triangles, no UVs)."""
+    u, v = np.meshgrid(np.linspace(0, 1, n), np.linspace(0, 1, n))
+    positions = np.stack([u.ravel(), v.ravel(), 0.1 * (np.sin(u * 20) * np.cos(v * 17)).ravel()], 1)
+    index = np.arange(n * n).reshape(n, n)
+    a, b, c, d = index[:-1, :-1].ravel(), index[:-1, 1:].ravel(), index[1:, 1:].ravel(), index[1:, :-1].ravel()
+    faces = np.concatenate([np.stack([a, b, c], 1), np.stack([a, c, d], 1)]) + 1
+    lines = ["v %.6f %.6f %.6f" % tuple(p) for p in positions] + ["f %d %d %d" % tuple(f) for f in faces]
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+def children(pid: int) -> list[int]:
+    try:
+        return [int(c) for c in Path(f"/proc/{pid}/task/{pid}/children").read_text().split()]
+    except OSError:
+        return []
+
+
+def alive(pid: int) -> bool:
+    try:
+        return Path(f"/proc/{pid}/stat").read_text().split(") ")[1][0] != "Z"
+    except OSError:
+        return False
+
+
+def test_sigterm_during_bake_mesh_stops_the_xatlas_worker_and_removes_its_files(tmp_path):
+    grid_obj(tmp_path / "grid.obj", 120)
+    temp = tmp_path / "tmp"
+    temp.mkdir()
+    process = subprocess.Popen(
+        CLI + ["bake", "mesh", "grid.obj", "-o", "grid.glb", "--unwrap", "always"], cwd=tmp_path,
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=dict(os.environ, TMPDIR=str(temp)),
+    )
+    deadline = time.monotonic() + 60
+    while not children(process.pid) and process.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.01)
+    workers = children(process.pid)
+    assert workers, "no xatlas worker was seen"
+    time.sleep(0.3)  # let it get into the unwrap proper
+    process.send_signal(signal.SIGTERM)
+    stdout, stderr = process.communicate(timeout=60)
+    assert process.returncode == 143, stderr
+    assert stderr.strip().splitlines() == ["interrupted; nothing written"]
+    assert not any(alive(pid) for pid in workers)
+    assert list(temp.iterdir()) == []  # the worker's job folder is gone
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["grid.obj", "tmp"]
+
+
 def test_stale_part_files_of_our_naming_are_swept(tmp_path):
     height_png(tmp_path / "h.png", 64)
     old = time.time() - 3600
@@ -266,3 +315,23 @@ def test_a_huge_input_script_is_streamed_and_read_only_up_to_exit_after(tmp_path
     print(f"\nviewer peak RSS: {peaks['small']:.0f} MiB (6 events), {peaks['huge']:.0f} MiB (62 MB script)")
     # Read whole and parsed, the script would cost ~60 MiB of text plus ~480 MiB of events.
     assert peaks["huge"] < peaks["small"] + 25
+
+
+@pytest.mark.window
+def test_sigterm_ends_the_viewer_at_a_frame_boundary_and_says_what_it_wrote(tmp_path, xvfb_env):
+    (tmp_path / "events.jsonl").write_text('{"frame": 2, "type": "key_down", "key": "F12"}\n')
+    process = subprocess.Popen(
+        CLI + ["view", "--size", "96x64", "--exit-after", "100000", "--input-script", "events.jsonl",
+               "--dump-state", "state.json", "--screenshot-dir", "."],
+        cwd=tmp_path, env=xvfb_env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+    )
+    deadline = time.monotonic() + 120
+    while not list(tmp_path.glob("bumptool-*.png")) and process.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.02)
+    (shot,) = tmp_path.glob("bumptool-*.png")  # F12 at frame 2: the viewer is running frames
+    process.send_signal(signal.SIGTERM)
+    stdout, stderr = process.communicate(timeout=60)
+    assert process.returncode == 143, stderr
+    assert stderr.strip().splitlines() == [f"interrupted; nothing more written (finished before: {shot.name})"]
+    assert not (tmp_path / "state.json").exists()  # the run did not finish: no state dump
+    assert parts(tmp_path) == []

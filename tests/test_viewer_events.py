@@ -172,3 +172,59 @@ def test_param_helpers_group_and_clamp():
     assert clamp_value(params[0], 7.0) == 1.0 and clamp_value(params[0], -1.0) == 0.0
     assert clamp_value(params[1], 9.6) == 8 and isinstance(clamp_value(params[1], 2.4), int)
     assert clamp_value(params[2], False) is False
+
+
+def test_parsing_stops_at_the_first_event_past_exit_after():
+    lines = [
+        '{"frame": 2, "type": "key_down", "key": "W"}',
+        '{"frame": 0, "type": "key_down", "key": "A"}',
+        '{"frame": 5, "type": "key_down", "key": "S"}',  # at --exit-after 5: reading ends here
+        "not JSON, never parsed",
+        '{"frame": 1, "type": "key_down", "key": "D"}',
+    ]
+    script = ev.parse_script("\n".join(lines), stop_frame=5)
+    assert [(e.frame, ev.KEY_NAMES[e.key]) for e in script.events] == [(0, "A"), (2, "W")]
+    with pytest.raises(ValueError, match="line 4: not valid JSON"):
+        ev.parse_script("\n".join(lines))
+
+
+def test_script_event_and_line_limits(tmp_path):
+    path = tmp_path / "many.jsonl"
+    path.write_text("".join('{"frame": %d, "type": "scroll", "dy": 1}\n' % f for f in range(6)))
+    assert len(ev.load_script(path, max_events=6)) == 6
+    with pytest.raises(InputError, match="line 6: more than 5 events"):
+        ev.load_script(path, max_events=5)
+    assert len(ev.load_script(path, stop_frame=3, max_events=5)) == 3
+    long = tmp_path / "long.jsonl"
+    long.write_text('{"frame": 0, "type": "scroll", "dy": 1}\n' + " " * (ev.MAX_LINE_BYTES + 1) + "\n")
+    with pytest.raises(InputError, match="line 2: longer than 65,536 bytes"):
+        ev.load_script(long)
+    (tmp_path / "empty.jsonl").write_bytes(b"")
+    assert len(ev.load_script(tmp_path / "empty.jsonl")) == 0  # an empty script is fine
+    (tmp_path / "latin1.jsonl").write_bytes(b'{"frame": 0, "type": "scroll"}\n# caf\xe9\n')
+    with pytest.raises(InputError, match="line 2: is not UTF-8"):
+        ev.load_script(tmp_path / "latin1.jsonl")
+
+
+def test_a_fifo_script_is_refused_without_waiting_for_a_writer(tmp_path):
+    import os
+
+    fifo = tmp_path / "events.fifo"
+    os.mkfifo(fifo)
+    with pytest.raises(InputError, match=r"is not a regular file \(a FIFO\)"):
+        ev.load_script(fifo)
+
+
+def test_window_sizes_clamp_to_the_size_limit():
+    assert ev.clamp_window_size(32768, 32768) == (ev.MAX_WINDOW_SIDE, ev.MAX_WINDOW_SIDE)
+    assert ev.clamp_window_size(20000, 300) == (16384, 300)
+    assert ev.clamp_window_size(640, 360, limit=512) == (512, 360)
+    assert ev.clamp_window_size(0, 500) == (0, 0)  # minimise
+
+
+def test_a_missing_gpu_timing_is_not_summed_or_formatted_as_a_number():
+    from bumptool.viewer.widgets import ms_text, total_ms
+
+    assert total_ms([1.5, 2.25]) == 3.75 and total_ms([]) == 0.0
+    assert total_ms([1.5, None]) is None  # a saturated timer query: the sum is unknown
+    assert ms_text(None) == "n/a" and ms_text(3.14159) == "3.1 ms" and ms_text(3.14159, 2) == "3.14 ms"
