@@ -335,3 +335,34 @@ def test_sigterm_ends_the_viewer_at_a_frame_boundary_and_says_what_it_wrote(tmp_
     assert stderr.strip().splitlines() == [f"interrupted; nothing more written (finished before: {shot.name})"]
     assert not (tmp_path / "state.json").exists()  # the run did not finish: no state dump
     assert parts(tmp_path) == []
+
+
+WARNING_PLUGIN = '''
+import warnings
+
+warnings.warn("an odd value, handled", UserWarning)
+
+from bumptool import hookimpl
+
+
+@hookimpl
+def register_techniques(register):
+    pass
+'''
+
+
+def test_library_warnings_are_one_notice_line_without_source(tmp_path):
+    (tmp_path / "warning_plugin.py").write_text(WARNING_PLUGIN)
+    info = tmp_path / "warning_plugin-1.0.dist-info"
+    info.mkdir()
+    (info / "METADATA").write_text("Metadata-Version: 2.1\nName: warning-plugin\nVersion: 1.0\n")
+    (info / "entry_points.txt").write_text("[bumptool]\nwarning_plugin = warning_plugin\n")
+    env = dict(os.environ, PYTHONPATH=str(tmp_path))
+    result = subprocess.run(CLI + ["plugins", "--json", "--no-compile"], cwd=tmp_path, env=env,
+                            capture_output=True, text=True, timeout=60)
+    assert result.returncode == 0, result.stderr
+    assert "warning-plugin" in {p["distribution"] for p in json.loads(result.stdout)}
+    assert result.stderr.splitlines() == ["notice: an odd value, handled (UserWarning)"]
+    debug = subprocess.run(CLI + ["--debug", "plugins", "--json", "--no-compile"], cwd=tmp_path, env=env,
+                           capture_output=True, text=True, timeout=60)
+    assert "warning_plugin.py:4: UserWarning: an odd value, handled" in debug.stderr  # --debug: Python's own form
