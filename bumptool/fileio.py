@@ -189,6 +189,8 @@ def _check_input_file(path: Path, allow_empty: bool = False) -> Path:
     except OSError as error:
         if error.errno == errno.ELOOP:
             raise InputError("is a symlink loop (too many levels of symbolic links)", path) from None
+        if error.errno == errno.ENOTDIR:
+            raise InputError("no such file (a folder on its path is a file)", path) from None
         raise
     problem = _not_regular(info.st_mode)
     if problem:

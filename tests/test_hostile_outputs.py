@@ -254,7 +254,8 @@ def test_view_input_script_must_be_a_regular_file(tmp_path):
 
 
 def test_view_refuses_outputs_that_exist_or_are_inputs(tmp_path):
-    (tmp_path / "scene.toml").write_text('[[objects]]\nmesh = "plane"\n')
+    (tmp_path / "scene.toml").write_text('[[objects]]\nmesh = "plane"\n\n[[objects]]\nmesh = "tri.obj"\n')
+    (tmp_path / "tri.obj").write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n")
     (tmp_path / "events.jsonl").write_text('{"frame": 0, "type": "key_down", "key": "W"}\n')
     (tmp_path / "old.png").write_bytes(b"an earlier screenshot")
     (tmp_path / "old.json").write_text("{}")
@@ -264,6 +265,7 @@ def test_view_refuses_outputs_that_exist_or_are_inputs(tmp_path):
     refused(view + ["--dump-state", "scene.toml", "--force"], tmp_path, "scene.toml: the output path is the input file")
     refused(view + ["--dump-state", "events.jsonl", "--force"], tmp_path, "events.jsonl: the output path is the input file")
     refused(view + ["--screenshot", "scene.toml", "--force"], tmp_path, "must be a .png file")
+    refused(view + ["--dump-state", "tri.obj", "--force"], tmp_path, "tri.obj: the output path is the input file")
     refused(view + ["--screenshot", "x.jpg"], tmp_path, "x.jpg: the output must be a .png file")
     refused(view + ["--screenshot", "a.png", "--dump-state", "a.png"], tmp_path, "is both the --screenshot and the --dump-state")
 

@@ -71,10 +71,12 @@ def _rss_bytes() -> int | None:
 
 def _scene_inputs(options: ViewerOptions, scene) -> list[Path]:
     """Every file the session reads: the scene or mesh, the input script, the scene's meshes and maps."""
+    from bumptool.render.scene import BUILTIN_MESHES
+
     inputs = [p for p in (options.scene, options.input_script) if p is not None]
     for obj in getattr(scene, "objects", []):
-        values = [obj.mesh, *obj.textures.values()]
-        inputs += [Path(v) for v in values if isinstance(v, (str, Path))]
+        mesh = [] if isinstance(obj.mesh, str) and obj.mesh in BUILTIN_MESHES else [obj.mesh]
+        inputs += [Path(v) for v in (*mesh, *obj.textures.values()) if isinstance(v, (str, Path))]
     return inputs
 
 
