@@ -92,6 +92,25 @@ def test_atomic_output_does_not_replace_a_file_that_appeared_meanwhile(tmp_path)
     assert forced.read_bytes() == b"ours"  # --force: replaced, as asked
 
 
+def test_exclusive_creation_without_hard_links(tmp_path, monkeypatch):
+    """Where the file system has no hard links (FAT, some network mounts: EPERM), the name is
+    reserved with O_EXCL and the result renamed onto it; a file already there still wins."""
+    import errno
+
+    def no_links(src, dst):
+        raise OSError(errno.EPERM, "Operation not permitted")
+
+    monkeypatch.setattr(os, "link", no_links)
+    target = tmp_path / "out.png"
+    with atomic_output(target, exclusive=True) as tmp:
+        tmp.write_bytes(b"ours")
+    assert target.read_bytes() == b"ours"
+    with pytest.raises(OutputError, match="already exists"):
+        with atomic_output(target, exclusive=True) as tmp:
+            tmp.write_bytes(b"second")
+    assert target.read_bytes() == b"ours" and parts(tmp_path) == []
+
+
 # Each racer imports everything first, then waits for the starting gun, so all four pass the
 # "does the output exist?" check before any of them has finished writing.
 RACER = """
