@@ -5,8 +5,8 @@ from __future__ import annotations
 import contextlib
 import errno
 import os
-import stat
 import random
+import stat
 import time
 from collections.abc import Iterator
 from pathlib import Path
@@ -123,7 +123,7 @@ def atomic_output(path: str | Path, exclusive: bool | None = None) -> Iterator[P
     wins. False: it is renamed over whatever is there. None (the default): exclusive when
     :func:`check_output_path` checked ``path`` without ``force``, else renamed.
 
-    On any exception (including KeyboardInterrupt and :class:`~bumptool.errors.Interrupted`)
+    On any exception (including KeyboardInterrupt and :class:`~bumptool.interrupts.Interrupted`)
     the temporary file is removed, so an interrupted write never leaves a partial file at
     ``path``. Stale temporary files of our naming beside ``path`` are swept first.
     """
