@@ -220,7 +220,9 @@ def _view_size(text: str) -> tuple[int, int]:
         width, height = (int(part) for part in text.lower().split("x"))
     except ValueError:
         raise typer.BadParameter(f"expected WIDTHxHEIGHT such as 1280x720, got {text!r}") from None
-    if not (1 <= width <= 16384 and 1 <= height <= 16384):
+    from bumptool.viewer.events import MAX_WINDOW_SIDE
+
+    if not (1 <= width <= MAX_WINDOW_SIDE and 1 <= height <= MAX_WINDOW_SIDE):
         raise typer.BadParameter(f"size out of range: {text!r}")
     return width, height
 
@@ -247,7 +249,7 @@ def view(
         Optional[int], typer.Option(help="Quit after N frames.", min=1, show_default=False)
     ] = None,
     screenshot: Annotated[
-        Optional[Path], typer.Option(help="Save the last frame (GUI included) to this PNG.")
+        Optional[Path], typer.Option(help="Save the last frame (GUI included) to this PNG (a .png path).")
     ] = None,
     screenshot_dir: Annotated[Path, typer.Option(help="Folder for F12 screenshots.")] = Path("."),
     input_script: Annotated[
@@ -257,8 +259,7 @@ def view(
     fixed_dt: Annotated[
         Optional[float],
         typer.Option(
-            help="Seconds of simulated time per frame (default 1/60 with --input-script, else real time).",
-            min=0.0,
+            help="Seconds of simulated time per frame, finite and >= 0 (default 1/60 with --input-script, else real time).",
             show_default=False,
         ),
     ] = None,
@@ -266,8 +267,16 @@ def view(
         Optional[Path], typer.Option(help="Write the final viewer state as JSON (panels, camera, lights).")
     ] = None,
     show_help: Annotated[bool, typer.Option("--show-help", help="Start with the F1 key help shown.")] = False,
+    force: Annotated[
+        bool, typer.Option("--force", help="Let --screenshot and --dump-state replace existing files.")
+    ] = False,
 ) -> None:
+    import math
+
     from bumptool.viewer import ViewerOptions, run_viewer
+
+    if fixed_dt is not None and not (math.isfinite(fixed_dt) and fixed_dt >= 0):
+        raise BumptoolError(f"--fixed-dt must be a finite number of seconds >= 0, not {fixed_dt}")
 
     width, height = _view_size(size)
     names = [n.strip() for n in compare_techniques.split(",") if n.strip()] if compare_techniques else None
@@ -291,6 +300,7 @@ def view(
             compare=names if names is not None else ([] if compare else None),
             fixed_dt=fixed_dt,
             show_help=show_help,
+            force=force,
         )
     )
 
@@ -508,14 +518,51 @@ def plugins_command(
             console.print(f"{record['name']}{what}: {error['phase']} failed{where}: {error['message']}", markup=False, highlight=False)
 
 
+def _warning_notice(message, category, filename, lineno, file=None, line=None) -> None:
+    """warnings.showwarning for the CLI: a library warning (numpy, Pillow, ...) becomes one
+    ``notice:`` line on stderr, without the source file and line Python shows by default."""
+    text = " ".join(str(message).split())
+    origin = (getattr(category, "__module__", "") or "").split(".")[0]
+    where = f" ({category.__name__} from {origin})" if origin and origin != "builtins" else f" ({category.__name__})"
+    typer.echo(f"notice: {text}{where}", err=True)
+
+
+def _interrupted_line() -> str:
+    from bumptool.fileio import finished_outputs
+
+    done = finished_outputs()
+    if not done:
+        return "interrupted; nothing written"
+    return f"interrupted; nothing more written (finished before: {', '.join(map(str, done))})"
+
+
 def main() -> None:
     """Console entry point: run the app, mapping errors to exit codes 2 (user) and 1 (internal).
 
-    Usage errors are Typer's own (exit 2). Without ``--debug`` no traceback is shown.
+    Usage errors are Typer's own (exit 2). Without ``--debug`` no traceback is shown, and
+    library warnings are one ``notice:`` line each. SIGINT and SIGTERM are alike: temporary
+    files are removed, one line says so, and the exit code is 128 + the signal (130, 143).
     """
+    from bumptool import interrupts
+
+    interrupts.install()
     debug = "--debug" in sys.argv[1:]
+    if not debug:
+        import warnings
+
+        warnings.showwarning = _warning_notice
     try:
         app()
+    except SystemExit as exit:
+        # Typer turns a KeyboardInterrupt (our Interrupted included) into exit code 130.
+        signum = interrupts.received()
+        if signum is not None and exit.code == 130:
+            typer.echo(_interrupted_line(), err=True)
+            sys.exit(128 + signum)
+        raise
+    except interrupts.Interrupted as interrupted:  # one that arrived outside Typer's own handling
+        typer.echo(_interrupted_line(), err=True)
+        sys.exit(interrupted.exit_code)
     except BumptoolError as error:
         if debug:
             raise
