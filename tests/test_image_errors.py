@@ -301,3 +301,86 @@ def test_good_input_still_works_and_reports(tmp_path):
     code, stdout, stderr = run_cli(["bake", "normal", "h.png", "-o", "n16.png", "--bits", "16"], tmp_path)
     assert code == 0 and stderr == ""
     assert "48x64" in stdout and "16-bit" in stdout
+
+
+# ------------------------------------------------------------- one pixel budget, short streams
+
+
+def short_stream_png(width: int, height: int, rows_present: int) -> bytes:
+    """A PNG with valid chunks and CRCs whose complete zlib stream holds only ``rows_present``
+    of its ``height`` rows (Pillow decodes it with the missing rows left at zero)."""
+    raw = b"".join(b"\0" + bytes((x * 7 + y) % 256 for x in range(width)) for y in range(rows_present))
+    ihdr = struct.pack(">IIBBBBB", width, height, 8, 0, 0, 0, 0)
+    return PNG_SIGNATURE + chunk(b"IHDR", ihdr) + chunk(b"IDAT", zlib.compress(raw)) + chunk(b"IEND", b"")
+
+
+def test_short_image_stream_is_refused(tmp_path):
+    (tmp_path / "short.png").write_bytes(short_stream_png(64, 64, 32))
+    line = check_refused(tmp_path, "short.png", "truncated or corrupt")
+    assert "2080 of the 4160 bytes" in line  # 32 of 64 rows of 1 + 64 bytes
+
+
+def test_stream_short_by_one_byte_is_refused_and_a_full_one_is_not(tmp_path):
+    raw = b"".join(b"\0" + bytes(range(16)) for _ in range(16))
+    ihdr = struct.pack(">IIBBBBB", 16, 16, 8, 0, 0, 0, 0)
+    for name, data in (("minus1.png", raw[:-1]), ("exact.png", raw)):
+        (tmp_path / name).write_bytes(PNG_SIGNATURE + chunk(b"IHDR", ihdr) + chunk(b"IDAT", zlib.compress(data))
+                                      + chunk(b"IEND", b""))
+    check_refused(tmp_path, "minus1.png", "after 271 of the 272 bytes")
+    height, _ = imageio.read_height(tmp_path / "exact.png")
+    np.testing.assert_array_equal(height[5], np.arange(16, dtype=np.float32) / 255)
+
+
+def test_interlaced_png_stream_size_is_counted_per_pass(tmp_path):
+    rng = np.random.default_rng(3)
+    Image.fromarray((rng.random((13, 11)) * 255).astype(np.uint8)).save(tmp_path / "i.png", interlace=1)
+    assert imageio.png_stream_bytes(11, 13, 8, 0, 1) == sum(
+        rows * (1 + cols) for cols, rows in ((2, 2), (1, 2), (3, 2), (3, 4), (6, 3), (5, 7), (11, 6)))
+    height, _ = imageio.read_height(tmp_path / "i.png")  # a complete interlaced stream is accepted
+    assert height.shape == (13, 11)
+
+
+def test_tall_thin_png_with_a_tiny_stream_is_refused(tmp_path):
+    # 1 x 100,000,000 with a 1 KB stream: over the pixel budget, refused from the header
+    ihdr = struct.pack(">IIBBBBB", 1, 100_000_000, 8, 0, 0, 0, 0)
+    data = PNG_SIGNATURE + chunk(b"IHDR", ihdr) + chunk(b"IDAT", zlib.compress(b"\0\1" * 500)) + chunk(b"IEND", b"")
+    (tmp_path / "tall.png").write_bytes(data)
+    line = check_refused(tmp_path, "tall.png", "over the limit of 67108864 pixels")
+    assert "1x100000000" in line
+    # 1 x 1,000,000 is within the budget, but its 1 KB stream holds 1000 of the rows
+    ihdr = struct.pack(">IIBBBBB", 1, 1_000_000, 8, 0, 0, 0, 0)
+    (tmp_path / "thin.png").write_bytes(PNG_SIGNATURE + chunk(b"IHDR", ihdr)
+                                        + chunk(b"IDAT", zlib.compress(b"\0\1" * 1000)) + chunk(b"IEND", b""))
+    check_refused(tmp_path, "thin.png", "after 2000 of the 2000000 bytes")
+
+
+def test_budget_applies_to_every_format_and_follows_the_environment(tmp_path, monkeypatch):
+    rng = np.random.default_rng(4)
+    pixels = (rng.random((40, 50)) * 255).astype(np.uint8)
+    for name in ("h.png", "h.tif", "h.bmp"):
+        Image.fromarray(pixels).save(tmp_path / name)
+    monkeypatch.setenv("BUMPTOOL_MAX_PIXELS", "1999")  # 50 x 40 = 2000 pixels: one over
+    for name in ("h.png", "h.tif", "h.bmp"):
+        with pytest.raises(imageio.InputError, match="50x40 = 2000 pixels, over the limit of 1999"):
+            imageio.read_height(tmp_path / name)
+        with pytest.raises(imageio.InputError, match="over the limit of 1999"):
+            imageio.open_image(tmp_path / name)
+    monkeypatch.setenv("BUMPTOOL_MAX_PIXELS", "2000")
+    for name in ("h.png", "h.tif", "h.bmp"):
+        assert imageio.read_height(tmp_path / name)[0].shape == (40, 50)
+    for bad in ("0", "-5", "1e6", "lots"):
+        monkeypatch.setenv("BUMPTOOL_MAX_PIXELS", bad)
+        with pytest.raises(imageio.InputError, match="BUMPTOOL_MAX_PIXELS=.* must be a positive whole number"):
+            imageio.read_height(tmp_path / "h.png")
+
+
+def test_huge_blur_is_bounded_by_the_image(tmp_path):
+    rng = np.random.default_rng(5)
+    (tmp_path / "h.png").write_bytes(imageio.encode_png((rng.random((48, 64)) * 65535).astype(np.uint16)))
+    code, stdout, stderr = run_cli(["bake", "normal", "h.png", "-o", "n.png", "--blur", "1e9"], tmp_path,
+                                   address_space=2 << 30)
+    assert code == 0 and stderr == "", stderr
+    with Image.open(tmp_path / "n.png") as image:
+        normal = np.asarray(image)
+    # sigma 1e9 on a tiling map: every texel becomes the mean, so the map is flat
+    assert (normal == (128, 128, 255)).all()

@@ -544,3 +544,77 @@ def test_write_png_is_atomic_and_refuses_bad_arrays(tmp_path):
     with pytest.raises(RuntimeError):
         imageio.write_png_rows(tmp_path / "c.png", (64, 64, 3), np.uint8, broken_rows, band_bytes=1024)
     assert [p.name for p in tmp_path.iterdir()] == ["a.png"]
+
+
+# ----------------------------------------------------- wide blur kernels and extreme strengths
+
+
+@pytest.mark.parametrize("shape", [(16, 24), (1, 7), (5, 1), (90, 128)])
+@pytest.mark.parametrize("sigma", [9.0, 40.0, 300.0])
+@pytest.mark.parametrize("wrap", [True, False])
+def test_wide_blur_matches_scipy_direct_convolution(shape, sigma, wrap):
+    """Kernels wider than 65 taps (and wider than the image) go through FFTs and the closed-form
+    edge tails; they must give scipy's direct result (which allocates the whole kernel)."""
+    from scipy import ndimage
+
+    h = np.random.default_rng(int(sigma) + shape[0]).random(shape).astype(np.float32)
+    truth = ndimage.gaussian_filter(h.astype(np.float64), sigma, truncate=4.0,
+                                    mode="grid-wrap" if wrap else "nearest")
+    got = normalmap.gaussian_blur(h, sigma, wrap)
+    assert got.dtype == np.float32 and got.shape == shape
+    np.testing.assert_allclose(got, truth, atol=2e-6)
+
+
+@pytest.mark.parametrize("sigma", [1e6, 1e9, 1e300])
+def test_enormous_blur_has_its_limit_values(sigma):
+    h = np.random.default_rng(7).random((33, 20)).astype(np.float32)
+    # tiling: every texel becomes the mean; clamping: half the kernel on each repeated edge,
+    # per axis, so every texel becomes the mean of the four corners
+    np.testing.assert_allclose(normalmap.gaussian_blur(h, sigma, True), h.mean(), rtol=1e-5)
+    corners = (h[0, 0] + h[0, -1] + h[-1, 0] + h[-1, -1]) / 4
+    np.testing.assert_allclose(normalmap.gaussian_blur(h, sigma, False), corners, rtol=1e-5)
+
+
+def _ramp_with_a_plateau():
+    h = np.tile(np.linspace(0.0, 1.0, 32, dtype=np.float32), (8, 1))
+    h[:, 20:] = 1.0  # columns 21.. are flat
+    return h
+
+
+@pytest.mark.parametrize("strength", [1e16, 1e30, 3e38, 1e300, 1.7e308, -1e30, -1e308])
+def test_enormous_strengths_stay_unit_and_point_along_the_slope(strength):
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # an overflow warning fails the test
+        n = height_to_normal(_ramp_with_a_plateau(), strength=strength, wrap=False)
+    assert np.isfinite(n).all()
+    np.testing.assert_allclose(np.linalg.norm(n, axis=-1), 1.0, atol=1e-6)
+    sign = -np.sign(strength)
+    np.testing.assert_allclose(n[:, 1:19], np.broadcast_to([sign, 0.0, 0.0], (8, 18, 3)), atol=1e-6)
+    np.testing.assert_array_equal(n[:, 22:], np.broadcast_to([0.0, 0.0, 1.0], (8, 10, 3)))
+
+
+def test_strength_just_below_the_steep_path_agrees_with_it():
+    h = _ramp_with_a_plateau()
+    below = height_to_normal(h, strength=0.999e15 * 2, wrap=False)  # factor 0.999e15: float32 path
+    above = height_to_normal(h, strength=1.001e15 * 2, wrap=False)  # factor 1.001e15: float64 path
+    np.testing.assert_allclose(below, above, atol=1e-6)
+
+
+def test_cli_strength_1e30_and_minus_1e308_write_unit_normals(tmp_path):
+    import subprocess
+    import sys
+
+    imageio.write_png(tmp_path / "h.png", (_ramp_with_a_plateau() * 65535).astype(np.uint16))
+    for strength, red in (("1e30", 0), ("-1e308", 255)):
+        out = tmp_path / f"n{strength}.png"
+        result = subprocess.run([sys.executable, "-m", "bumptool", "bake", "normal", "h.png", "-o", out.name,
+                                 "--clamp", f"--strength={strength}"], cwd=tmp_path, capture_output=True,
+                                text=True, env=dict(os.environ, PYTHONWARNINGS="default"), timeout=120)
+        assert result.returncode == 0 and result.stderr == "", result.stderr
+        rgb = np.asarray(Image.open(out))
+        assert (rgb[:, 1:19] == (red, 128, 128)).all()
+        assert (rgb[:, 22:] == (128, 128, 255)).all()
+        decoded = decode_normal(rgb, normalize=False)
+        np.testing.assert_allclose(np.linalg.norm(decoded, axis=-1), 1.0, atol=0.012)

@@ -58,12 +58,37 @@ _COLOR_TYPES = {1: 0, 2: 4, 3: 2, 4: 6}  # channels -> PNG colour type (gray, gr
 # reading
 
 
-def max_pixels() -> int:
-    """The largest image (width*height) that :func:`read_height` decodes: Pillow's bomb limit."""
-    from PIL import Image
+#: The pixel budget for every image bumptool decodes (bake normal, render/scene/viewer textures):
+#: 8192 x 8192. At this size a height map is 256 MiB as float32; 13000^2 would be 5 GB in the
+#: renderer. ``BUMPTOOL_MAX_PIXELS`` (a positive integer) raises or lowers it.
+DEFAULT_MAX_PIXELS = 8192 * 8192
+MAX_PIXELS_ENV = "BUMPTOOL_MAX_PIXELS"
 
-    limit = Image.MAX_IMAGE_PIXELS
-    return 2 * int(limit) if limit else 1 << 62
+
+def max_pixels() -> int:
+    """The largest image (width*height) bumptool decodes: ``BUMPTOOL_MAX_PIXELS`` or
+    :data:`DEFAULT_MAX_PIXELS`. A value that is not a positive integer is an InputError."""
+    text = os.environ.get(MAX_PIXELS_ENV, "").strip()
+    if not text:
+        return DEFAULT_MAX_PIXELS
+    try:
+        value = int(text)
+    except ValueError:
+        value = 0
+    if value < 1:
+        raise InputError(f"{MAX_PIXELS_ENV}={text!r} must be a positive whole number of pixels")
+    return value
+
+
+def check_pixel_budget(width: int, height: int, path: str | Path | None = None) -> None:
+    """Raise InputError when a ``width`` x ``height`` image is over :func:`max_pixels`: the one
+    check every image input goes through, from the header, before pixel memory is allocated."""
+    limit = max_pixels()
+    if width * height > limit:
+        raise InputError(
+            f"image header claims {width}x{height} = {width * height} pixels, over the limit of "
+            f"{limit} pixels (possible decompression bomb; {MAX_PIXELS_ENV} sets the limit); "
+            "refusing to decode it", path)
 
 
 def _bomb_message(path: Path, pillow_message: str) -> str:
@@ -131,14 +156,70 @@ def _unidentified_message(path: Path) -> str:
     return f"is not an image file bumptool can read (Pillow does not recognise its contents{hint})"
 
 
+_PNG_CHANNELS = {0: 1, 2: 3, 3: 1, 4: 2, 6: 4}  # PNG colour type -> samples per pixel
+# Adam7 passes: (first column, first row, column step, row step)
+_ADAM7 = ((0, 0, 8, 8), (4, 0, 8, 8), (0, 4, 4, 8), (2, 0, 4, 4), (0, 2, 2, 4), (1, 0, 2, 2), (0, 1, 1, 2))
+
+
+def png_stream_bytes(width: int, height: int, depth: int, colour: int, interlace: int) -> int:
+    """How many bytes the inflated IDAT stream of such a PNG holds: a filter byte plus the packed
+    samples of every row (of every Adam7 pass when ``interlace`` is 1)."""
+    bits = depth * _PNG_CHANNELS.get(colour, 4)
+    passes = _ADAM7 if interlace == 1 else ((0, 0, 1, 1),)
+    total = 0
+    for x0, y0, dx, dy in passes:
+        columns = (width - x0 + dx - 1) // dx if width > x0 else 0
+        rows = (height - y0 + dy - 1) // dy if height > y0 else 0
+        if columns and rows:
+            total += rows * (1 + (columns * bits + 7) // 8)
+    return total
+
+
+class _StreamCounter:
+    """Inflates PNG image data piece by piece, keeping only the count of bytes it holds."""
+
+    def __init__(self, expected: int) -> None:
+        self.expected = expected
+        self.inflated = 0
+        self.inflater = zlib.decompressobj()
+        self.error: str | None = None
+
+    def feed(self, data: bytes) -> None:
+        if self.error is not None or self.inflater.eof:
+            return
+        try:
+            while data:
+                piece = self.inflater.decompress(data, 1 << 20)
+                self.inflated += len(piece)
+                if self.inflater.eof or self.inflated > self.expected:
+                    return
+                data = self.inflater.unconsumed_tail
+        except zlib.error as error:
+            self.error = str(error)
+
+    def problem(self) -> str | None:
+        """Why the stream cannot fill the image, or None when it holds every row."""
+        if self.error is not None:
+            return f"is truncated or corrupt: its image data cannot be inflated ({self.error})"
+        if self.inflated < self.expected:
+            ends = "ends" if self.inflater.eof else "stops without the end of its zlib stream"
+            return (f"is truncated or corrupt: its image data {ends} after {self.inflated} of the "
+                    f"{self.expected} bytes its header needs (rows would be missing)")
+        return None
+
+
 def check_png_structure(path: str | Path) -> None:
     """If ``path`` starts with the PNG signature, walk its chunks and raise InputError unless
-    every chunk fits in the file, every chunk's CRC-32 matches its data, and the list ends with
-    IEND. Pillow decodes a PNG that lost its last bytes, or whose pixel data was damaged, without
-    complaint (it checks neither the IDAT CRCs nor the zlib checksum); this catches both. Costs
-    one CRC-32 pass over the file (~20 ms for a 25 MB PNG)."""
+    every chunk fits in the file, every chunk's CRC-32 matches its data, the list ends with
+    IEND, the header's size is within :func:`max_pixels`, and the image data (the IDAT zlib
+    stream) holds every row the header declares. Pillow decodes a PNG that lost its last bytes,
+    whose pixel data was damaged, or whose zlib stream ends early (the missing rows come out
+    zero) without complaint; this catches all three, and refuses an oversized header before
+    inflating anything. Costs one CRC-32 pass over the file and one inflate pass that keeps
+    no pixels."""
     path = Path(path)
     size = path.stat().st_size
+    counter: _StreamCounter | None = None
     with open(path, "rb") as handle:
         if handle.read(8) != _PNG_SIGNATURE:
             return
@@ -162,14 +243,23 @@ def check_png_structure(path: str | Path) -> None:
                 piece = handle.read(min(remaining, 1 << 20))
                 crc = zlib.crc32(piece, crc)
                 remaining -= len(piece)
+                if kind == b"IHDR" and counter is None and len(piece) >= 13:
+                    width, height, depth, colour, _, _, interlace = struct.unpack(">IIBBBBB", piece[:13])
+                    check_pixel_budget(width, height, path)
+                    counter = _StreamCounter(png_stream_bytes(width, height, depth, colour, interlace))
+                elif kind == b"IDAT" and counter is not None:
+                    counter.feed(piece)
             (stored,) = struct.unpack(">I", handle.read(4))
             if stored != crc:
                 raise InputError(
                     f"is truncated or corrupt: the CRC of its {name} chunk at byte {position} "
                     "does not match the chunk's data (the file is damaged)", path)
             if kind == b"IEND":
-                return
+                break
             position = end
+    problem = counter.problem() if counter is not None else None
+    if problem is not None:
+        raise InputError(problem, path)
 
 
 @contextlib.contextmanager
@@ -196,7 +286,8 @@ def open_image(path: str | Path):
     """Open ``path`` with Pillow and decode its first frame; every failure becomes InputError.
 
     Checks that the file exists and is a non-empty regular file, refuses images larger than
-    :func:`max_pixels` from the header alone (nothing is allocated for a 60000x60000 PNG), and
+    :func:`max_pixels` from the header alone (nothing is allocated for a 60000x60000 PNG),
+    refuses a PNG whose image data is shorter than its header declares, and
     turns unrecognised, truncated or corrupt files into one-line errors naming the file.
     Returns the loaded ``PIL.Image.Image``.
     """
@@ -208,6 +299,9 @@ def open_image(path: str | Path):
     except OSError as error:  # e.g. a name too long to stat, an I/O error
         raise InputError(f"cannot be read ({error.strerror or error})", path) from None
     quiet = _quiet_stderr() if _head(path, 4) in (b"II*\x00", b"MM\x00*") else contextlib.nullcontext()
+    limit = max_pixels()
+    if Image.MAX_IMAGE_PIXELS and 2 * Image.MAX_IMAGE_PIXELS < limit:
+        Image.MAX_IMAGE_PIXELS = limit  # our budget (checked below) replaces Pillow's bomb guard
     with warnings.catch_warnings(), quiet:
         # Pillow warns about odd files (and about sizes between its warning and error bomb
         # thresholds, which are allowed): the library never prints, errors are raised instead.
@@ -229,6 +323,7 @@ def open_image(path: str | Path):
         try:
             if image.width <= 0 or image.height <= 0:
                 raise InputError(f"image has no pixels ({image.width}x{image.height})", path)
+            check_pixel_budget(image.width, image.height, path)
             image.load()
         except InputError:
             image.close()
@@ -300,11 +395,7 @@ def _tiff_array(path: Path) -> np.ndarray | None:
             axes = page.axes
             width = int(getattr(page, "imagewidth", 0)) or 1
             length = int(getattr(page, "imagelength", 0)) or 1
-            if width * length > max_pixels():
-                raise InputError(
-                    f"image header claims {width}x{length} = {width * length} pixels, over the "
-                    f"limit of {max_pixels()} pixels (possible decompression bomb); refusing to "
-                    "decode it", path)
+            check_pixel_budget(width, length, path)
             data = page.asarray()
     except InputError:
         raise

@@ -166,7 +166,10 @@ def _normal_components(
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Unit-normal components (nx, ny, nz), each (r1 - r0, W) float32, for rows r0..r1-1."""
     gx, gy = _gradient_rows(height, r0, r1, a, b, wrap)
-    factor = np.float32(-strength / (2.0 * (2.0 * a + b)))
+    factor = -strength / (2.0 * (2.0 * a + b))
+    if abs(factor) > _STEEP_FACTOR:
+        return _steep_normal_components(gx, gy, factor)
+    factor = np.float32(factor)
     nx = gx * factor
     ny = gy * factor
     nz = nx * nx
@@ -177,6 +180,27 @@ def _normal_components(
     nx *= nz
     ny *= nz
     return nx, ny, nz
+
+
+_STEEP_FACTOR = 1e15  # above this slope multiplier, float32 n.x^2 + n.y^2 + 1 could overflow
+
+
+def _steep_normal_components(
+    gx: np.ndarray, gy: np.ndarray, factor: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The unit normal of (factor*gx, factor*gy, 1) for a huge ``factor`` (up to the largest
+    float): normalised as (sign*gx, sign*gy, 1/|factor|) in float64, so nothing is squared out
+    of range. A texel without slope keeps (0, 0, 1), whatever the strength."""
+    sign = math.copysign(1.0, factor)
+    x = gx.astype(np.float64) * sign
+    y = gy.astype(np.float64) * sign
+    z = np.full(x.shape, 1.0 / abs(factor))
+    length = np.sqrt(x * x + y * y + z * z)
+    flat = (x == 0.0) & (y == 0.0)
+    length[flat] = 1.0
+    z[flat] = 1.0
+    return ((x / length).astype(np.float32), (y / length).astype(np.float32),
+            (z / length).astype(np.float32))
 
 
 def _normal_rows(
@@ -217,20 +241,94 @@ def _encoded_rows(
     return out
 
 
+_BLUR_TRUNCATE = 4.0  # kernel radius = int(4 sigma + 0.5) taps, as scipy.ndimage.gaussian_filter
+_DIRECT_BLUR_RADIUS = 32  # wider kernels go through the FFT path below
+_FOLD_LIMIT = 64  # kernels up to this many image lengths are folded tap by tap
+
+
+def _blur_weights(sigma: float, radius: int, count: int) -> np.ndarray:
+    """Taps 0..count-1 of scipy's truncated Gaussian kernel (normalised over |k| <= radius),
+    float64, zero past ``radius``; the normaliser comes in closed form for kernels too long
+    to hold (there sigma > 16, where a sum over the integers equals the integral to 1e-300)."""
+    k = np.arange(count, dtype=np.float64)
+    taps = np.where(k <= radius, np.exp(-0.5 * (k / sigma) ** 2), 0.0)
+    if radius <= _FOLD_LIMIT * count:
+        ks = np.arange(1, radius + 1, dtype=np.float64)
+        total = 1.0 + 2.0 * float(np.exp(-0.5 * (ks / sigma) ** 2).sum())
+    else:
+        tail = math.sqrt(math.pi / 2.0) * sigma * math.erfc((radius + 0.5) / (sigma * math.sqrt(2.0)))
+        total = math.sqrt(2.0 * math.pi) * sigma - 2.0 * tail
+    return taps / total
+
+
+def _wide_blur_1d(values: np.ndarray, sigma: float, wrap: bool) -> np.ndarray:
+    """scipy's ``gaussian_filter1d(values, sigma, mode='grid-wrap' | 'nearest')`` along the last
+    axis, through FFTs, in memory and time bounded by the image, whatever sigma is.
+
+    Wrapping folds the kernel modulo the line length (a kernel over 64 lengths long is flat to
+    double precision: every line becomes its mean). Clamping splits each output into the taps
+    that land on the line (a linear convolution with the kernel's middle 2N - 1 taps) and the
+    two tails that land on the repeated edge texels (their weights in closed form)."""
+    from scipy import fft as sfft
+    from scipy.signal import fftconvolve
+
+    n = values.shape[-1]
+    radius = int(_BLUR_TRUNCATE * sigma + 0.5)
+    weights = _blur_weights(sigma, radius, n + 1)
+    out = np.empty_like(values)
+    step = max(1, (1 << 22) // n)  # lines per chunk: FFT buffers of a few tens of MiB
+    lines = values.reshape(-1, n)
+    result = out.reshape(-1, n)
+    if wrap:
+        if radius > _FOLD_LIMIT * n:
+            np.copyto(result, lines.mean(axis=1, dtype=np.float64)[:, None])
+            return out
+        k = np.arange(-radius, radius + 1)
+        folded = np.bincount(k % n, np.exp(-0.5 * (k / sigma) ** 2), minlength=n)
+        spectrum = sfft.rfft(folded / folded.sum())
+        for r0 in range(0, len(lines), step):
+            chunk = sfft.rfft(lines[r0:r0 + step].astype(np.float64), axis=-1)
+            result[r0:r0 + step] = sfft.irfft(chunk * spectrum, n=n, axis=-1)
+        return out
+    middle = np.concatenate([weights[n - 1:0:-1], weights[:n]])  # taps -(n-1) .. n-1
+    # tails[m - 1] = T(m), the weight of the taps k >= m: (1 - w0) / 2 - (w1 + ... + w_{m-1})
+    tails = np.maximum(0.5 * (1.0 - weights[0]) - np.concatenate([[0.0], np.cumsum(weights[1:n])]), 0.0)
+    left, right = tails, tails[::-1]  # output i: T(i + 1) beyond the first texel, T(n - i) beyond the last
+    for r0 in range(0, len(lines), step):
+        chunk = lines[r0:r0 + step].astype(np.float64)
+        full = fftconvolve(chunk, middle[None, :], mode="full", axes=-1)
+        result[r0:r0 + step] = (full[:, n - 1:2 * n - 1] + chunk[:, :1] * left + chunk[:, -1:] * right)
+    return out
+
+
+def gaussian_blur(height: np.ndarray, sigma: float, wrap: bool = True) -> np.ndarray:
+    """(H, W) float32 Gaussian blur, sigma in texels, wrapping (tileable) or clamping to the edge
+    texel; equal to ``scipy.ndimage.gaussian_filter(truncate=4.0)`` with mode ``grid-wrap`` or
+    ``nearest``. Kernels wider than 65 taps are applied with FFTs, so memory and time stay
+    bounded by the image size for any finite sigma (a sigma of 1e9 flattens the map)."""
+    from scipy import ndimage
+
+    if not math.isfinite(sigma) or sigma < 0:
+        raise ValueError(f"blur sigma must be a finite number >= 0, not {sigma}")
+    out = np.asarray(height, dtype=np.float32)
+    for axis in (0, 1):
+        if int(_BLUR_TRUNCATE * sigma + 0.5) <= _DIRECT_BLUR_RADIUS:
+            # 'grid-wrap' is the exact periodic extension (scipy's 'wrap' misbehaves for
+            # kernels wider than the image); 'nearest' matches clamping to the edge texel.
+            out = ndimage.gaussian_filter1d(out, sigma, axis=axis, truncate=_BLUR_TRUNCATE,
+                                            mode="grid-wrap" if wrap else "nearest")
+        else:
+            moved = np.ascontiguousarray(np.moveaxis(out, axis, -1))
+            out = np.moveaxis(_wide_blur_1d(moved, float(sigma), wrap), -1, axis)
+    return np.ascontiguousarray(out, dtype=np.float32)
+
+
 def _prepare_height(height: np.ndarray, invert: bool, blur: float, wrap: bool) -> np.ndarray:
     height = _check_height(height)
     if invert:
         height = np.float32(1.0) - height
     if blur:
-        if not math.isfinite(blur) or blur < 0:
-            raise ValueError(f"blur sigma must be a finite number >= 0, not {blur}")
-        from scipy import ndimage
-
-        # 'grid-wrap' is the exact periodic extension (scipy's 'wrap' misbehaves for kernels
-        # wider than the image); 'nearest' matches clamping to the edge texel.
-        height = ndimage.gaussian_filter(
-            height, sigma=float(blur), mode="grid-wrap" if wrap else "nearest", truncate=4.0
-        ).astype(np.float32, copy=False)
+        height = gaussian_blur(height, blur, wrap)
     return height
 
 
