@@ -508,6 +508,44 @@ def plugins_command(
             console.print(f"{record['name']}{what}: {error['phase']} failed{where}: {error['message']}", markup=False, highlight=False)
 
 
+cache_app = typer.Typer(
+    help="The derived-normals cache (normal maps baked from height maps): its size, or clear it.",
+    no_args_is_help=True,
+)
+app.add_typer(cache_app, name="cache")
+
+
+@cache_app.command("info")
+def cache_info(
+    as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
+) -> None:
+    """Show the cache folder, its entries, their size and the cap (BUMPTOOL_CACHE_MAX_MB)."""
+    from bumptool.render import cache
+
+    data = cache.info()
+    if as_json:
+        typer.echo(json.dumps(data))
+        return
+    typer.echo(f"path: {data['path']}\nentries: {data['entries']}\n"
+               f"size: {data['bytes'] / 2**20:.1f} MB ({data['bytes']} bytes)\n"
+               f"cap: {data['cap_bytes'] / 2**20:.1f} MB (least recently used entries are removed above it; "
+               f"{cache.CAP_ENV} sets it)")
+
+
+@cache_app.command("clear")
+def cache_clear(
+    as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
+) -> None:
+    """Remove every derived normal map from the cache (they are rebuilt when needed)."""
+    from bumptool.render import cache
+
+    data = cache.clear()
+    if as_json:
+        typer.echo(json.dumps(data))
+        return
+    typer.echo(f"removed {data['removed']} entries ({data['bytes']} bytes) from {data['path']}")
+
+
 def main() -> None:
     """Console entry point: run the app, mapping errors to exit codes 2 (user) and 1 (internal).
 

@@ -26,5 +26,13 @@ def cache_dir() -> Path:
     base = os.environ.get("BUMPTOOL_CACHE") or os.environ.get("XDG_CACHE_HOME")
     root = Path(base) if base else Path.home() / ".cache"
     folder = root / "bumptool" if not os.environ.get("BUMPTOOL_CACHE") else root
-    folder.mkdir(parents=True, exist_ok=True)
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError as error:  # a file where the folder (or one above it) should be, no permission
+        from bumptool.errors import InputError
+
+        what = ("it, or a folder above it, is a file" if isinstance(error, (FileExistsError, NotADirectoryError))
+                else error.strerror or str(error))
+        raise InputError(f"cannot be used as the cache folder ({what}; set BUMPTOOL_CACHE to a folder)",
+                         folder) from None
     return folder

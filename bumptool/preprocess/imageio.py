@@ -205,6 +205,8 @@ class _StreamCounter:
             ends = "ends" if self.inflater.eof else "stops without the end of its zlib stream"
             return (f"is truncated or corrupt: its image data {ends} after {self.inflated} of the "
                     f"{self.expected} bytes its header needs (rows would be missing)")
+        if not self.inflater.eof:
+            return "is truncated or corrupt: its image data stops without the end of its zlib stream"
         return None
 
 

@@ -396,6 +396,41 @@ def decode_normal(rgb: np.ndarray, convention: str = "opengl", normalize: bool =
     return normals
 
 
+def write_normal_png(
+    height: np.ndarray,
+    out: str | Path,
+    *,
+    strength: float = 1.0,
+    filter: str = "central",
+    wrap: bool = True,
+    convention: str = "opengl",
+    bits: int = 8,
+    threads: int | None = None,
+) -> Path:
+    """Write the normal map of an (H, W) float32 height field to the PNG ``out``, atomically,
+    band by band over threads: the values of ``encode_normal(height_to_normal(...))`` without
+    ever holding the (H, W, 3) normals (peak memory: the height field plus a few bands)."""
+    from bumptool.preprocess import imageio
+
+    a, b = _check_filter(filter)
+    _encode_scale(bits, convention)
+    if not math.isfinite(strength):
+        raise ValueError(f"strength must be finite, not {strength}")
+    field = _check_height(height)
+
+    def produce(r0: int, r1: int) -> np.ndarray:
+        return _encoded_rows(field, r0, r1, strength, a, b, wrap, bits, convention)
+
+    return imageio.write_png_rows(
+        out,
+        (*field.shape, 3),
+        np.uint8 if bits == 8 else np.uint16,
+        produce,
+        threads=threads,
+        text={"Software": "bumptool", "Comment": f"tangent-space normal map, {convention} convention"},
+    )
+
+
 def bake_normal_file(
     height: str | Path,
     out: str | Path,
@@ -452,18 +487,8 @@ def bake_normal_file(
             notice(message)
     field = _prepare_height(field, invert, blur, wrap)
     rows, cols = field.shape
-
-    def produce(r0: int, r1: int) -> np.ndarray:
-        return _encoded_rows(field, r0, r1, strength, a, b, wrap, bits, convention)
-
-    imageio.write_png_rows(
-        target,
-        (rows, cols, 3),
-        np.uint8 if bits == 8 else np.uint16,
-        produce,
-        threads=threads,
-        text={"Software": "bumptool", "Comment": f"tangent-space normal map, {convention} convention"},
-    )
+    write_normal_png(field, target, strength=strength, filter=filter, wrap=wrap, convention=convention,
+                     bits=bits, threads=threads)
     return {
         "width": cols,
         "height": rows,

@@ -4,13 +4,14 @@ No GL here. Meshes get normals (area-weighted when missing) and tangents (the fi
 when present, else MikkTSpace from :mod:`bumptool.preprocess.tangents`). Texture images come
 back as numpy arrays with row 0 at the top of the image (flip them for GL). A normal map a
 technique needs but no file provides is derived from the height map with the bake module and
-cached in :func:`bumptool.resources.cache_dir` by content hash.
+cached by content hash in the derived cache (:mod:`bumptool.render.cache`).
 """
 
 from __future__ import annotations
 
 import hashlib
 import os
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -174,7 +175,7 @@ class AssetCache:
             key = f"derived:{sources['height'].key}:{obj.normal_strength}"
             derived = self._files.get(key)
             if derived is None:
-                derived = ((0, 0), file_source(derived_normal_map(sources["height"], obj.normal_strength)))
+                derived = ((0, 0), file_source(derived_normal_map(sources["height"], obj.normal_strength, self.notices.append)))
                 self._files[key] = derived
             sources["normal"] = derived[1]
         return sources
@@ -270,29 +271,26 @@ def load_height(source: TextureSource) -> np.ndarray:
     return np.clip(array.astype(np.float32), 0.0, 1.0)
 
 
-def derived_normal_map(height: TextureSource, strength: float | None = None) -> Path:
+def derived_normal_map(
+    height: TextureSource, strength: float | None = None, notice: Callable[[str], None] | None = None
+) -> Path:
     """A normal map PNG baked from ``height`` like ``bumptool bake normal`` (central filter,
-    wrapping), cached by the height's content and the strength. ``strength`` None →
-    :data:`DERIVED_RELIEF` x width."""
+    wrapping), cached by the height's content and the strength in the derived cache
+    (:mod:`bumptool.render.cache`: verified on use, regenerated with a ``notice`` when damaged,
+    bounded in size). ``strength`` None → :data:`DERIVED_RELIEF` x width."""
     from bumptool.preprocess import normalmap
-    from bumptool.preprocess.imageio import write_png
-    from bumptool.resources import cache_dir
+    from bumptool.render.cache import cached_entry
 
     h = load_height(height)
     if strength is None:
         strength = DERIVED_RELIEF * h.shape[1]
     digest = hashlib.blake2b(np.ascontiguousarray(h).tobytes(), digest_size=16)
     digest.update(f"{h.shape}:{float(strength)!r}:central:wrap:v1".encode())
-    folder = cache_dir() / "derived-normals"
-    folder.mkdir(parents=True, exist_ok=True)
-    path = folder / f"normal-{digest.hexdigest()}.png"
-    if not path.is_file():
-        normals = normalmap.height_to_normal(h, strength=float(strength), filter="central", wrap=True)
-        rgb = normalmap.encode_normal(normals, bits=8)
-        tmp = path.with_name(f".{path.name}.{os.getpid()}.part")
-        write_png(tmp, rgb)
-        os.replace(tmp, path)
-    return path
+
+    def write(path: Path) -> None:
+        normalmap.write_normal_png(h, path, strength=float(strength), filter="central", wrap=True)
+
+    return cached_entry(f"normal-{digest.hexdigest()}.png", h.shape[1], h.shape[0], write, notice)
 
 
 def scene_bounds(scene: Scene, cache: AssetCache) -> tuple[np.ndarray, np.ndarray]:
