@@ -218,3 +218,193 @@ def test_worker_timeout_is_retried(monkeypatch):
     info = {}
     check_unwrap_result(positions, faces, unwrap.unwrap(positions, faces, info=info))
     assert info["failures"] == ["xatlas ran longer than 1.5 s on one batch"]
+
+
+# ------------------------------------------------- zero-area faces, budgets, dying with the parent
+
+
+def grid_with_zero_area_faces(count: int):
+    """The 40x40 grid plus ``count`` zero-area faces: half on one new point, half on grid
+    vertices (collinear triples along the first row and repeated corners)."""
+    positions, faces = grid()
+    half = count // 2
+    point = np.r_[positions, [[0.5, 0.5, 1.0]]]
+    on_point = np.full((half, 3), len(positions))
+    row = np.arange(count - half) % 37
+    on_grid = np.c_[row, row + 1, row + 2]  # three points of the grid's first row: collinear
+    on_grid[::3, 2] = on_grid[::3, 0]  # and some with a repeated corner
+    return point, np.r_[faces, on_point, on_grid]
+
+
+def test_zero_area_faces_are_left_out_of_xatlas():
+    positions, faces = grid_with_zero_area_faces(6000)
+    flat = unwrap.degenerate_faces(positions, faces)
+    assert flat.sum() == 6000 and not flat[: 2 * 39 * 39].any()
+    info = {}
+    vmapping, out_faces, uvs, charts = check_unwrap_result(positions, faces, unwrap.unwrap(positions, faces, info=info))
+    assert info["degenerate_faces"] == 6000
+    real = out_faces[~flat]
+    assert (signed_uv_area(uvs, real) > 0).all() and charts == 1  # the grid is still one chart
+    # zero-area faces on grid vertices reuse the grid's own output vertices; the lone point
+    # (used by zero-area faces only) gets one new vertex at (0, 0)
+    on_grid = out_faces[2 * 39 * 39 + 3000:]
+    assert on_grid.max() < len(vmapping) - 1
+    lone = np.flatnonzero(vmapping == len(positions) - 1)
+    assert len(lone) == 1 and (uvs[lone] == 0).all()
+
+
+def test_only_zero_area_faces_is_a_clear_error():
+    positions = np.zeros((30, 3))
+    with pytest.raises(unwrap.UnwrapError, match=r"only zero-area faces \(10\)"):
+        unwrap.unwrap(positions, np.arange(30).reshape(-1, 3))
+
+
+def test_many_zero_area_faces_through_the_cli(tmp_path):
+    """The issue's case, scaled down: an OBJ of zero-area faces (all on one point) plus one real
+    triangle; 333k such faces took 4 min 13 s in xatlas before they were left out."""
+    count = 60_000
+    lines = ["v 0 0 0", "v 1 0 0", "v 0 1 0", "v 2 2 2"] + ["f 4 4 4"] * count + ["f 1 2 3"]
+    (tmp_path / "flat.obj").write_text("\n".join(lines) + "\n")
+    result = subprocess.run([sys.executable, "-m", "bumptool", "bake", "mesh", "flat.obj", "-o", "flat.glb",
+                             "--unwrap", "always", "--json"], cwd=tmp_path, capture_output=True, text=True,
+                            timeout=300)
+    if result.returncode == 2 and "degenerate" in result.stderr:
+        pytest.skip(f"the mesh loader refuses such faces itself: {result.stderr.strip()}")
+    assert result.returncode == 0, result.stderr
+    import json
+
+    report = json.loads(result.stdout)
+    assert any(f"left {count} zero-area faces out of the unwrap" in note for note in report["notes"]), report
+    assert report["uv_charts"] == 1
+
+
+@pytest.mark.parametrize("name", ["BUMPTOOL_UNWRAP_TIMEOUT", "BUMPTOOL_UNWRAP_TOTAL_TIMEOUT"])
+@pytest.mark.parametrize("value", ["nan", "-1", "0", "inf", "soon"])
+def test_bad_timeouts_are_refused_before_any_work(monkeypatch, name, value):
+    monkeypatch.setenv(name, value)
+    monkeypatch.setenv("BUMPTOOL_XATLAS_TEST_CRASH", "hang")  # would hang if a worker started
+    positions, faces = grid(4)
+    with pytest.raises(unwrap.InputError, match=f"{name}='{value}' must be a finite number of seconds > 0"):
+        unwrap.unwrap(positions, faces)
+
+
+def test_bad_timeout_through_the_cli_is_one_line(tmp_path):
+    (tmp_path / "t.obj").write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n")
+    for value in ("nan", "-1"):
+        env = dict(__import__("os").environ, BUMPTOOL_UNWRAP_TIMEOUT=value)
+        result = subprocess.run([sys.executable, "-m", "bumptool", "bake", "mesh", "t.obj", "-o", "t.glb",
+                                 "--unwrap", "always"], cwd=tmp_path, capture_output=True, text=True,
+                                env=env, timeout=120)
+        lines = result.stderr.strip().splitlines()
+        assert result.returncode == 2 and len(lines) == 1, result.stderr
+        assert "BUMPTOOL_UNWRAP_TIMEOUT" in lines[0] and "Traceback" not in result.stderr
+        assert not (tmp_path / "t.glb").exists()
+
+
+def test_total_budget_stops_the_retries(monkeypatch, tmp_path):
+    monkeypatch.setenv("BUMPTOOL_XATLAS_TEST_CRASH", "hang")  # every batch, every level
+    monkeypatch.setenv("BUMPTOOL_UNWRAP_TIMEOUT", "1")
+    monkeypatch.setenv("BUMPTOOL_UNWRAP_TOTAL_TIMEOUT", "1.5")
+    monkeypatch.setattr(unwrap.tempfile, "tempdir", str(tmp_path))
+    positions, faces = grid(6)
+    info = {}
+    with pytest.raises(unwrap.UnwrapError, match=r"past the total budget of 1.5 s .*0 of 50 faces done, 1 retries"):
+        unwrap.unwrap(positions, faces, info=info)
+    # the first batch timed out after 1 s; its retry was cut off by the total budget, before
+    # the finest level would have been tried
+    assert info["failures"] == ["xatlas ran longer than 1 s on one batch"]
+    assert list(tmp_path.iterdir()) == []  # the temporary folder is gone
+    assert _workers(tmp_path) == []
+
+
+def _workers(folder) -> list[int]:
+    """Pids of xatlas workers whose command line names ``folder`` (their job file is in it)."""
+    import os
+
+    found = []
+    for entry in os.listdir("/proc"):
+        if entry.isdigit():
+            try:
+                with open(f"/proc/{entry}/cmdline", "rb") as handle:
+                    cmdline = handle.read().decode(errors="replace")
+                with open(f"/proc/{entry}/stat") as handle:
+                    state = handle.read().rsplit(")", 1)[1].split()[0]
+            except OSError:
+                continue
+            if "_xatlas_worker" in cmdline and str(folder) in cmdline and state != "Z":
+                found.append(int(entry))
+    return found
+
+
+_HANGING_UNWRAP = textwrap.dedent("""
+    import signal, sys
+    import numpy as np
+    from bumptool.preprocess import unwrap
+    if sys.argv[1] == "raise":  # what the CLI does: SIGTERM raises, so finally blocks run
+        def stop(number, frame):
+            raise SystemExit(143)
+        signal.signal(signal.SIGTERM, stop)
+    positions = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0]], float)
+    unwrap.unwrap(positions, np.array([[0, 1, 2]]))
+""")
+
+
+def _wait_for(predicate, seconds: float = 20.0):
+    import time
+
+    end = time.monotonic() + seconds
+    while time.monotonic() < end:
+        value = predicate()
+        if value:
+            return value
+        time.sleep(0.05)
+    return predicate()
+
+
+@pytest.mark.parametrize(("how", "signal_number"), [
+    ("raise", signal.SIGTERM), ("default", signal.SIGINT), ("default", signal.SIGKILL),
+])
+def test_worker_dies_with_its_parent_and_leaves_no_folder(tmp_path, how, signal_number):
+    import os
+
+    env = dict(os.environ, TMPDIR=str(tmp_path), BUMPTOOL_XATLAS_TEST_CRASH="hang")
+    parent = subprocess.Popen([sys.executable, "-c", _HANGING_UNWRAP, how], env=env,
+                              stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    try:
+        workers = _wait_for(lambda: _workers(tmp_path))
+        assert len(workers) == 1, "the worker did not start"
+        parent.send_signal(signal_number)
+        parent.communicate(timeout=60)
+        assert _wait_for(lambda: not _workers(tmp_path)), "the worker outlived its parent"
+    finally:
+        if parent.poll() is None:
+            parent.kill()
+            parent.wait()
+    left = [p.name for p in tmp_path.iterdir()]
+    if signal_number == signal.SIGKILL:
+        # a killed parent cleans nothing; the next unwrap sweeps the folder of the dead process
+        assert len(left) == 1 and left[0].startswith(f"bumptool-xatlas-{parent.pid}-")
+        sweep = subprocess.run([sys.executable, "-c", textwrap.dedent("""
+            import numpy as np
+            from bumptool.preprocess import unwrap
+            unwrap.unwrap(np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0]], float), np.array([[0, 1, 2]]))
+        """)], env=dict(env, BUMPTOOL_XATLAS_TEST_CRASH=""), capture_output=True, text=True, timeout=120)
+        assert sweep.returncode == 0, sweep.stderr
+        left = [p.name for p in tmp_path.iterdir()]
+    assert left == []
+
+
+def test_sweep_keeps_folders_of_live_processes(tmp_path, monkeypatch):
+    import os
+
+    monkeypatch.setattr(unwrap.tempfile, "tempdir", str(tmp_path))
+    finished = subprocess.Popen([sys.executable, "-c", "pass"])
+    finished.wait()  # reaped: its pid names no process now
+    dead = tmp_path / f"bumptool-xatlas-{finished.pid}-x"
+    live = tmp_path / f"bumptool-xatlas-{os.getppid()}-y"  # pytest's parent: alive
+    other = tmp_path / "bumptool-xatlas-notapid-z"
+    for folder in (dead, live, other):
+        folder.mkdir()
+        (folder / "job.npz").write_bytes(b"x")
+    unwrap._sweep_stale_temp_dirs()
+    assert not dead.exists() and live.exists() and other.exists()

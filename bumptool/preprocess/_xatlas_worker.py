@@ -3,7 +3,7 @@
 ``bumptool.preprocess.unwrap`` runs this module with ``python -m`` so that a native crash in
 xatlas (a segfault, an abort) kills only this process. Protocol:
 
-    python -m bumptool.preprocess._xatlas_worker JOB.npz OUT_DIR FIRST_BATCH
+    python -m bumptool.preprocess._xatlas_worker JOB.npz OUT_DIR FIRST_BATCH [PARENT_PID]
 
 JOB.npz holds ``positions`` (N, 3) float32, ``faces`` (M, 3) uint32, the pieces
 (``piece_faces``: face ids grouped by piece, ``piece_start``: (P + 1,) offsets), the batches
@@ -14,6 +14,12 @@ xatlas mesh (so the cut boundaries stay cut), generates one atlas, writes
 order, ``uv_px`` in texels, ``width``, ``height``, ``charts``) and prints one JSON line
 ``{"batch": b, "faces": n}`` on stdout. Errors go to stderr and exit code 1.
 
+The worker never outlives its parent: it exits as soon as its stdin (a pipe the parent holds)
+reaches end of file, which happens when the parent dies however it dies, and on Linux it also
+asks the kernel for SIGKILL when the parent dies (``prctl(PR_SET_PDEATHSIG)``), which works even
+while xatlas holds the GIL in native code; PARENT_PID closes the race where the parent died
+before the request.
+
 Test hook: ``BUMPTOOL_XATLAS_TEST_CRASH`` = ``abort``, ``segv`` or ``hang``, optionally with
 ``:once`` (only batches at refinement level 0), makes the worker crash or hang on purpose, so the
 tests exercise the real signal and timeout paths.
@@ -23,6 +29,7 @@ from __future__ import annotations
 
 import json
 import os
+import stat
 import sys
 import time
 
@@ -44,7 +51,44 @@ def _test_hook(level: int) -> None:
         time.sleep(3600)
 
 
+PR_SET_PDEATHSIG = 1
+
+
+def die_with_parent(parent: int | None) -> None:
+    """Exit when the parent process dies: SIGKILL from the kernel (Linux), and a thread that
+    waits for end of file on stdin (every platform)."""
+    import signal
+    import threading
+
+    if sys.platform.startswith("linux"):
+        try:
+            import ctypes
+
+            libc = ctypes.CDLL(None, use_errno=True)
+            libc.prctl(PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
+        except (OSError, AttributeError):
+            pass
+    if parent is not None and os.getppid() != parent:  # the parent died before the prctl
+        os._exit(1)
+
+    def watch() -> None:
+        try:
+            while os.read(0, 1 << 16):
+                pass
+        except OSError:
+            return  # stdin unusable: rely on the prctl alone
+        os._exit(1)  # end of file: the parent is gone
+
+    try:
+        piped = stat.S_ISFIFO(os.fstat(0).st_mode)
+    except OSError:
+        piped = False
+    if piped:  # only a pipe tells us about the parent (/dev/null is at end of file at once)
+        threading.Thread(target=watch, daemon=True, name="parent-watch").start()
+
+
 def main(argv: list[str]) -> int:
+    die_with_parent(int(argv[3]) if len(argv) > 3 else None)
     import numpy as np
     import xatlas
 

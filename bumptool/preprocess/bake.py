@@ -165,6 +165,9 @@ def bake_mesh(
         entry["unwrap_seconds"] = round(time.perf_counter() - start, 3)
         entry["unwrap_pieces"] = info.get("pieces")
         entry["unwrap_retries"] = info.get("failures", [])
+        if info.get("degenerate_faces"):
+            notes.append(f"mesh '{mesh.name}': left {info['degenerate_faces']} zero-area faces out of "
+                         "the unwrap (their corners reuse neighbouring UVs)")
         mesh = mesh.copy(
             positions=mesh.positions[vmap],
             faces=faces,

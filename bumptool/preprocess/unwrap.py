@@ -27,12 +27,19 @@ shared texel density; ``repack_charts`` then un-mirrors the charts xatlas laid o
 shelf-packs all of them into the unit square, so texel density is the same across the whole
 mesh, UVs keep their aspect ratio and every chart winds like its faces (tangent w = +1).
 
-Environment: ``BUMPTOOL_UNWRAP_TIMEOUT`` (seconds per batch, default 120).
+Zero-area faces are left out of xatlas (:func:`degenerate_faces`), and the worker dies with
+its parent and leaves no temporary folder behind (see :func:`_run_worker`).
+
+Environment: ``BUMPTOOL_UNWRAP_TIMEOUT`` (seconds per batch, default 120) and
+``BUMPTOOL_UNWRAP_TOTAL_TIMEOUT`` (seconds for the whole unwrap, retries included, default 600);
+each must be a positive finite number.
 """
 
 from __future__ import annotations
 
+import contextlib
 import json
+import math
 import os
 import queue
 import signal
@@ -40,6 +47,7 @@ import subprocess
 import sys
 import tempfile
 import threading
+import time
 from collections.abc import Callable
 from pathlib import Path
 
@@ -54,6 +62,7 @@ MAX_LEVEL = 2
 BATCH_FACES = 12_000
 FINEST_PIECE_FACES = 2_000
 DEFAULT_TIMEOUT = 120.0
+DEFAULT_TOTAL_TIMEOUT = 600.0
 ATLAS_TEXELS = 1024
 
 
@@ -232,16 +241,38 @@ def _make_batches(labels: np.ndarray, face_ids: np.ndarray, level: int) -> list[
 # Running the worker
 
 
-def _timeout() -> float:
+def _seconds(name: str, default: float) -> float:
+    """A positive, finite number of seconds from the environment variable ``name``."""
+    text = os.environ.get(name, "").strip()
+    if not text:
+        return default
     try:
-        return float(os.environ.get("BUMPTOOL_UNWRAP_TIMEOUT", DEFAULT_TIMEOUT))
+        value = float(text)
     except ValueError:
-        return DEFAULT_TIMEOUT
+        value = math.nan
+    if not (math.isfinite(value) and value > 0):
+        raise InputError(f"{name}={text!r} must be a finite number of seconds > 0")
+    return value
 
 
-def _describe_exit(returncode: int | None, timed_out: bool, stderr: str) -> str:
+def _timeout() -> float:
+    """Seconds one batch may run: ``BUMPTOOL_UNWRAP_TIMEOUT`` (default 120)."""
+    return _seconds("BUMPTOOL_UNWRAP_TIMEOUT", DEFAULT_TIMEOUT)
+
+
+def _total_timeout() -> float:
+    """Seconds a whole unwrap may run, retries included: ``BUMPTOOL_UNWRAP_TOTAL_TIMEOUT``
+    (default 600)."""
+    return _seconds("BUMPTOOL_UNWRAP_TOTAL_TIMEOUT", DEFAULT_TOTAL_TIMEOUT)
+
+
+class _OverBudget(Exception):
+    """The whole unwrap ran past its total budget (raised inside, reported as UnwrapError)."""
+
+
+def _describe_exit(returncode: int | None, timed_out: bool, stderr: str, limit: float | None = None) -> str:
     if timed_out:
-        return f"xatlas ran longer than {_timeout():g} s on one batch"
+        return f"xatlas ran longer than {limit if limit is not None else _timeout():g} s on one batch"
     if returncode is not None and returncode < 0:
         try:
             name = signal.Signals(-returncode).name
@@ -254,21 +285,27 @@ def _describe_exit(returncode: int | None, timed_out: bool, stderr: str) -> str:
 
 def _run_worker(
     job: Path, out_dir: Path, total_faces: int, done_faces: int,
-    progress: ProgressCallback | None,
+    progress: ProgressCallback | None, deadline: float | None = None,
 ) -> tuple[int, str | None, int]:
     """Run the worker on a job. Returns (first unfinished batch, failure or None, faces done).
 
-    The worker's stdout lines are read by a thread, so the timeout works on any platform.
+    The worker's stdout lines are read by a thread, so the timeout works on any platform. Each
+    wait is the per-batch timeout or what is left of the total budget (``deadline``, a
+    ``time.monotonic()`` value), whichever is shorter; running past the deadline raises
+    ``_OverBudget``. The worker dies with this process: it exits when its stdin (a pipe only this
+    process holds) closes, and on Linux it also asks for SIGKILL when its parent dies.
+    The worker is killed and waited for on every way out of here, exceptions and signals
+    turned into exceptions included.
     """
     timeout = _timeout()
     lines: queue.Queue = queue.Queue()
     with open(out_dir / "worker.stderr", "w+b") as stderr_file:
         proc = subprocess.Popen(
             [sys.executable, "-m", "bumptool.preprocess._xatlas_worker", str(job), str(out_dir),
-             "0"],
+             "0", str(os.getpid())],
             stdout=subprocess.PIPE,
             stderr=stderr_file,
-            stdin=subprocess.DEVNULL,
+            stdin=subprocess.PIPE,
         )
 
         def read() -> None:
@@ -279,13 +316,17 @@ def _run_worker(
         reader = threading.Thread(target=read, daemon=True)
         reader.start()
         next_batch = 0
-        timed_out = False
+        timed_out = over_budget = False
         try:
             while True:
+                wait = timeout
+                if deadline is not None:
+                    wait = min(wait, max(0.0, deadline - time.monotonic()))
                 try:
-                    raw = lines.get(timeout=timeout)
+                    raw = lines.get(timeout=wait)
                 except queue.Empty:
                     timed_out = True
+                    over_budget = wait < timeout
                     proc.kill()
                     break
                 if raw is None:
@@ -305,11 +346,15 @@ def _run_worker(
             returncode = proc.wait()
             reader.join(timeout=5)
             proc.stdout.close()
+            with contextlib.suppress(OSError):
+                proc.stdin.close()
         stderr_file.seek(0)
         stderr = stderr_file.read().decode("utf-8", "replace")
+    if over_budget:
+        raise _OverBudget
     if returncode == 0 and not timed_out:
         return next_batch, None, done_faces
-    return next_batch, _describe_exit(returncode, timed_out, stderr), done_faces
+    return next_batch, _describe_exit(returncode, timed_out, stderr, timeout), done_faces
 
 
 def _write_job(job: Path, positions, faces, batches: list[dict], tpu: float) -> None:
@@ -330,6 +375,48 @@ def _write_job(job: Path, positions, faces, batches: list[dict], tpu: float) -> 
     )
 
 
+TEMP_PREFIX = "bumptool-xatlas-"
+#: Twice a face's area below (this x the bounding-box diagonal)^2: a zero-area face, below
+#: float32 resolution; such faces are left out of xatlas (hundreds of thousands of them took
+#: minutes there) and given UVs of their corners' other faces.
+DEGENERATE_RELATIVE_EDGE = 1e-7
+
+
+def degenerate_faces(positions: np.ndarray, faces: np.ndarray) -> np.ndarray:
+    """(M,) bool: faces whose area is zero at float32 resolution (twice the area at most
+    ``(DEGENERATE_RELATIVE_EDGE * diagonal)^2``; repeated corners included)."""
+    doubled = np.linalg.norm(_face_normals(positions, faces), axis=1)
+    p = np.asarray(positions, dtype=np.float64)
+    diagonal = float(np.linalg.norm(p.max(axis=0) - p.min(axis=0))) if len(p) else 0.0
+    return doubled <= (DEGENERATE_RELATIVE_EDGE * diagonal) ** 2
+
+
+def _sweep_stale_temp_dirs() -> None:
+    """Remove ``bumptool-xatlas-<pid>-*`` folders in the temporary folder whose process is
+    gone (a parent killed with SIGKILL cannot clean up after itself)."""
+    import shutil
+
+    root = Path(tempfile.gettempdir())
+    try:
+        candidates = list(root.glob(f"{TEMP_PREFIX}*-*"))
+    except OSError:
+        return
+    for folder in candidates:
+        pid_text = folder.name[len(TEMP_PREFIX):].split("-", 1)[0]
+        if not pid_text.isdigit() or int(pid_text) == os.getpid():
+            continue
+        try:
+            os.kill(int(pid_text), 0)
+            continue  # still running (or someone else's process): leave it
+        except ProcessLookupError:
+            pass
+        except OSError:
+            continue
+        with contextlib.suppress(OSError):
+            if folder.is_dir() and not folder.is_symlink() and folder.stat().st_uid == os.getuid():
+                shutil.rmtree(folder, ignore_errors=True)
+
+
 def unwrap(
     positions: np.ndarray,
     faces: np.ndarray,
@@ -344,10 +431,15 @@ def unwrap(
     the input face order, ``uvs`` (K, 2) float32 in [0, 1] (v up, aspect kept: charts fill the
     square [0, 1]² only partly) and the number of charts. ``progress(done, total, message)``
     is called with faces charted so far. ``info``, when given, is filled with ``pieces``,
-    ``closed_components``, ``attempts`` (worker runs) and ``failures`` (what each retry was for).
+    ``closed_components``, ``attempts`` (worker runs), ``failures`` (what each retry was for)
+    and ``degenerate_faces`` (zero-area faces left out of xatlas: see :func:`degenerate_faces`;
+    their corners reuse the UVs of the same vertices in other faces, else (0, 0)).
 
-    Raises ``UnwrapError`` when xatlas crashes or times out even on the finest cut.
+    Raises ``UnwrapError`` when xatlas crashes or times out even on the finest cut, or when the
+    whole unwrap runs past ``BUMPTOOL_UNWRAP_TOTAL_TIMEOUT``; InputError when a timeout variable
+    is not a positive finite number.
     """
+    _timeout(), _total_timeout()  # bad settings are refused before any work
     positions = np.ascontiguousarray(positions, dtype=np.float32).reshape(-1, 3)
     faces = np.ascontiguousarray(faces, dtype=np.uint32).reshape(-1, 3)
     m = len(faces)
@@ -355,7 +447,36 @@ def unwrap(
         raise UnwrapError("has no faces to unwrap")
     if not np.isfinite(positions).all():
         raise UnwrapError("has non-finite vertex positions; cannot unwrap")
+    flat = degenerate_faces(positions, faces)
+    if info is not None:
+        info["degenerate_faces"] = int(flat.sum())
+    if flat.all():
+        raise UnwrapError(f"has only zero-area faces ({m}); there is no surface to unwrap")
+    if not flat.any():
+        return _unwrap_faces(positions, faces, progress, info)
+    kept = np.flatnonzero(~flat)
+    vmap, kept_faces, uv, charts = _unwrap_faces(positions, faces[kept], progress, info)
+    # zero-area faces: each corner takes an output vertex of the same input vertex, or a new one
+    first = np.full(len(positions), -1, dtype=np.int64)
+    used, where = np.unique(vmap, return_index=True)
+    first[used] = where
+    corners = faces[flat].astype(np.int64)
+    missing = np.unique(corners[first[corners] < 0])
+    first[missing] = len(vmap) + np.arange(len(missing))
+    out_faces = np.zeros((m, 3), dtype=np.uint32)
+    out_faces[kept] = kept_faces
+    out_faces[flat] = first[corners]
+    vmap = np.concatenate([vmap, missing])
+    uv = np.concatenate([uv, np.zeros((len(missing), 2), np.float32)])
+    return vmap, out_faces, uv, charts
 
+
+def _unwrap_faces(
+    positions: np.ndarray, faces: np.ndarray, progress: ProgressCallback | None, info: dict | None,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
+    """:func:`unwrap` of faces that all have area: cut, batch, run the worker, retry, assemble."""
+    m = len(faces)
+    deadline = time.monotonic() + _total_timeout()
     if progress is not None:
         progress(0, m, "cutting closed components")
     labels, closed = cut_into_pieces(positions, faces, level=0)
@@ -369,7 +490,9 @@ def unwrap(
 
     results: list[dict] = []
     done_faces = 0
-    with tempfile.TemporaryDirectory(prefix="bumptool-xatlas-") as tmp:
+    _sweep_stale_temp_dirs()
+    # the folder is removed on every way out, an exception from a signal handler included
+    with tempfile.TemporaryDirectory(prefix=f"{TEMP_PREFIX}{os.getpid()}-") as tmp:
         tmp_dir = Path(tmp)
         attempt = 0
         while batches:
@@ -378,7 +501,14 @@ def unwrap(
             out_dir.mkdir()
             job = out_dir / "job.npz"
             _write_job(job, positions, faces, batches, tpu)
-            next_batch, failure, done_faces = _run_worker(job, out_dir, m, done_faces, progress)
+            try:
+                next_batch, failure, done_faces = _run_worker(
+                    job, out_dir, m, done_faces, progress, deadline)
+            except _OverBudget:
+                raise UnwrapError(
+                    f"xatlas ran past the total budget of {_total_timeout():g} s for the whole "
+                    f"unwrap ({done_faces} of {m} faces done, {len(failures)} retries); "
+                    "BUMPTOOL_UNWRAP_TOTAL_TIMEOUT sets it") from None
             if info is not None:
                 info["attempts"] = attempt
             for b in range(next_batch):
