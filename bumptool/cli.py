@@ -205,6 +205,23 @@ def bake_mesh(
         typer.echo(bake.format_report(report))
 
 
+ConfineOption = Annotated[
+    bool,
+    typer.Option(
+        "--confine/--no-confine",
+        help="Scene files may only use mesh and texture files inside their own folder tree (the default, "
+        "so an untrusted scene cannot render arbitrary files); --no-confine lifts that for a scene you trust.",
+    ),
+]
+
+
+def _apply_confine(confine: bool) -> None:
+    """Set, for this command, whether scene files are confined to their folder (--confine)."""
+    from bumptool.render.scene import confine_scene_paths
+
+    confine_scene_paths(confine)
+
+
 VIEW_HELP = """Open the interactive viewer on SCENE_OR_MESH (default: the plane, sphere and teapot scene).
 
 move_mode (default): the mouse looks around, W/A/S/D/Q/E move, the scroll wheel zooms, the arrow keys and PAGE_UP/PAGE_DOWN move the selected light, R resets the camera.
@@ -266,8 +283,11 @@ def view(
         Optional[Path], typer.Option(help="Write the final viewer state as JSON (panels, camera, lights).")
     ] = None,
     show_help: Annotated[bool, typer.Option("--show-help", help="Start with the F1 key help shown.")] = False,
+    confine: ConfineOption = True,
 ) -> None:
     from bumptool.viewer import ViewerOptions, run_viewer
+
+    _apply_confine(confine)
 
     width, height = _view_size(size)
     names = [n.strip() for n in compare_techniques.split(",") if n.strip()] if compare_techniques else None
@@ -360,9 +380,12 @@ def render_command(
     anisotropy: AnisotropyOption = None,
     as_json: Annotated[bool, typer.Option("--json", help="Print the timings as one JSON object.")] = False,
     force: Annotated[bool, typer.Option("--force", help="Overwrite an existing output.")] = False,
+    confine: ConfineOption = True,
 ) -> None:
     from bumptool.render import commands
     from bumptool.render.plugins import default_registry
+
+    _apply_confine(confine)
 
     request = commands.RenderRequest(
         source=scene,
@@ -425,9 +448,11 @@ def bench_command(
     samples: SamplesOption = 0,
     anisotropy: AnisotropyOption = None,
     as_json: Annotated[bool, typer.Option("--json", help="Print a JSON list, one object per technique.")] = False,
+    confine: ConfineOption = True,
 ) -> None:
     from bumptool.render import commands
 
+    _apply_confine(confine)
     parsed = commands.parse_size(size)
     with _stderr_progress() as progress:
         results = commands.bench(

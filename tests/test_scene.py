@@ -325,3 +325,90 @@ def test_orbit_and_free_cameras_share_one_view_matrix():
 def test_transform_matrix():
     m = Transform(position=(1, 2, 3), rotation=(90, 0, 0), scale=(2, 2, 2)).matrix()
     assert np.allclose(m @ np.array([0, 1, 0, 1.0]), (1, 2, 5, 1), atol=1e-12)  # +Y -> +Z, scaled, moved
+
+
+# ------------------------------------------------------ confinement and hostile scene files
+
+
+def _texture_scene(folder, diffuse: str, mesh: str = "plane"):
+    return write(folder / "scene.toml", f'[[objects]]\nmesh = "{mesh}"\ntextures = {{ diffuse = "{diffuse}" }}\n')
+
+
+@pytest.fixture
+def scene_tree(tmp_path):
+    """tmp_path/outside.png, tmp_path/scene/ (the scene's folder) with sub/inner.png, a symlink
+    out of the folder and one within it, and a FIFO."""
+    import os
+
+    from bumptool.preprocess.imageio import write_png
+
+    folder = tmp_path / "scene"
+    (folder / "sub").mkdir(parents=True)
+    image = np.full((8, 8), 200, np.uint8)
+    write_png(tmp_path / "outside.png", image)
+    write_png(folder / "sub" / "inner.png", image)
+    (folder / "out-link.png").symlink_to(tmp_path / "outside.png")
+    (folder / "in-link.png").symlink_to(folder / "sub" / "inner.png")
+    os.mkfifo(folder / "pipe.png")
+    return folder
+
+
+@pytest.mark.parametrize("diffuse", ["sub/inner.png", "./sub/../sub/inner.png", "in-link.png"])
+def test_scene_paths_inside_the_folder_are_allowed(scene_tree, diffuse):
+    scene = load_scene(_texture_scene(scene_tree, diffuse))
+    assert scene.objects[0].textures["diffuse"].resolve() == (scene_tree / "sub" / "inner.png").resolve()
+
+
+@pytest.mark.parametrize(("diffuse", "problem"), [
+    ("../outside.png", "lies outside the scene's folder"),
+    ("sub/../../outside.png", "lies outside the scene's folder"),
+    ("{tmp}/outside.png", "lies outside the scene's folder"),
+    ("out-link.png", "resolves to {tmp}/outside.png) lies outside"),
+    ("/etc/hostname", "lies outside the scene's folder"),
+    ("/dev/zero", "lies outside the scene's folder"),
+    ("pipe.png", "is not a regular file"),
+])
+def test_scene_paths_outside_the_folder_are_refused(scene_tree, diffuse, problem):
+    tmp = str(scene_tree.parent.resolve())
+    path = _texture_scene(scene_tree, diffuse.format(tmp=tmp))
+    with pytest.raises(InputError, match="objects\\[0\\].textures.diffuse: ") as caught:
+        load_scene(path)
+    assert problem.format(tmp=tmp) in str(caught.value)
+    assert str(caught.value).startswith(str(path))
+
+
+def test_mesh_paths_are_confined_too_and_no_confine_lifts_it(scene_tree):
+    from bumptool.render.scene import scene_paths_confined
+
+    (scene_tree.parent / "model.obj").write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n")
+    path = write(scene_tree / "mesh.toml", '[[objects]]\nmesh = "../model.obj"\n')
+    with pytest.raises(InputError, match="objects\\[0\\].mesh: .* lies outside the scene's folder"):
+        load_scene(path)
+    with scene_paths_confined(False):
+        assert load_scene(path).objects[0].mesh == scene_tree / "../model.obj"
+        assert load_scene(_texture_scene(scene_tree, "../outside.png")).objects[0].textures["diffuse"].name == "outside.png"
+    with pytest.raises(InputError, match="lies outside"):  # the default comes back after the block
+        load_scene(path)
+
+
+@pytest.mark.parametrize("scale", ["[0, 0, 0]", "[1, 0, 1]", "0", "[1, 1e-9, 1]", "[1, 1, 1e9]", "[-0.0, 1, 1]"])
+def test_singular_or_absurd_scale_is_refused(tmp_path, scale):
+    path = write(tmp_path / "s.toml", f'[[objects]]\nmesh = "plane"\nscale = {scale}\n')
+    with pytest.raises(InputError, match=r"objects\[0\].scale: every component's size must lie in \[1e-06, 1e\+06\]"):
+        load_scene(path)
+
+
+def test_mirroring_and_small_scales_are_kept(tmp_path):
+    path = write(tmp_path / "s.toml", '[[objects]]\nmesh = "plane"\nscale = [-1, 0.001, 2000]\n')
+    scale = load_scene(path).objects[0].transform.scale
+    assert scale == (-1.0, 0.001, 2000.0)
+    assert abs(np.linalg.det(load_scene(path).objects[0].transform.matrix())) == pytest.approx(2.0)
+
+
+@pytest.mark.parametrize("shape", ["array", "inline-table"])
+def test_toml_nested_50k_deep_is_one_error(tmp_path, shape):
+    depth = 50_000
+    value = "[" * depth + "]" * depth if shape == "array" else "{a = " * depth + "1" + "}" * depth
+    path = write(tmp_path / "deep.toml", f"x = {value}\n")
+    with pytest.raises(InputError, match="is nested too deeply to read"):
+        load_scene(path)

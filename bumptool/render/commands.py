@@ -471,6 +471,8 @@ def bench(
     from bumptool.render.plugins import default_registry
 
     registry = registry if registry is not None else default_registry()
+    if baseline not in registry:
+        raise InputError(f"--baseline {baseline!r} is not a registered technique (known: {', '.join(registry.names())})")
     request = RenderRequest(source=source, technique=ALL, size=size, frames=frames, samples=samples, anisotropy=anisotropy)
     outcome = render(request, registry=registry, ctx=ctx, progress=progress)
     results = outcome.results

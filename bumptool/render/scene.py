@@ -7,9 +7,12 @@ see :func:`load_scene` and ``docs``-style examples in the README.
 
 from __future__ import annotations
 
+import contextlib
+import contextvars
 import math
+import os
 import sys
-from collections.abc import Mapping
+from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
@@ -214,6 +217,9 @@ def _toml_load(path: Path) -> dict:
         raise InputError(f"is not valid TOML: {error}", path) from None
     except UnicodeDecodeError:
         raise InputError("is not valid TOML: not UTF-8 text", path) from None
+    except RecursionError:
+        raise InputError("is nested too deeply to read (arrays or tables inside each other beyond "
+                         f"Python's recursion limit of {sys.getrecursionlimit()})", path) from None
     except OSError as error:
         raise InputError(f"cannot be read: {error.strerror or error}", path) from None
 
@@ -275,6 +281,47 @@ class _Reader:
         return [_Reader(item, self.path, f"{self.key(name)}[{i}]") for i, item in enumerate(value)]
 
 
+#: Whether scene files may only name files inside their own folder tree (the default; the
+#: CLI's --no-confine turns it off for a trusted scene through :func:`scene_paths_confined`).
+_CONFINE: contextvars.ContextVar[bool] = contextvars.ContextVar("bumptool_scene_confine", default=True)
+
+
+def confine_scene_paths(confined: bool) -> None:
+    """From now on (in this context: the thread, or the task), confine the mesh and texture paths
+    of scene files to the scene's folder tree, or with False allow any path (a trusted scene)."""
+    _CONFINE.set(confined)
+
+
+@contextlib.contextmanager
+def scene_paths_confined(confined: bool) -> Iterator[None]:
+    """Within the block, :func:`load_scene` confines (or, with False, does not confine) the
+    mesh and texture paths of scene files to the scene's folder tree."""
+    token = _CONFINE.set(confined)
+    try:
+        yield
+    finally:
+        _CONFINE.reset(token)
+
+
+def _scene_confined_path(reader: _Reader, key: str, path: Path) -> Path:
+    """``path`` if it resolves (symlinks followed) to a regular file inside the folder of the
+    scene file, else InputError naming the key. Private stand-in for the shared
+    ``bumptool.fileio.confined_path`` helper (another branch adds it; merge them)."""
+    root = reader.path.parent.resolve()
+    try:
+        resolved = path.resolve(strict=True)
+    except (OSError, RuntimeError) as error:  # a symlink loop, a dangling link
+        raise reader.fail(key, f"cannot be resolved: {path} ({getattr(error, 'strerror', None) or error})") from None
+    if not resolved.is_relative_to(root):
+        via = f" (it resolves to {resolved})" if resolved != Path(os.path.abspath(path)) else ""
+        raise reader.fail(
+            key, f"{path}{via} lies outside the scene's folder {root}; a scene may only use files in "
+            "its own folder tree (pass --no-confine for a scene you trust)")
+    if not resolved.is_file():
+        raise reader.fail(key, f"is not a regular file: {path}")
+    return path
+
+
 def _resolve_path(reader: _Reader, key: str, value: str) -> Path:
     path = Path(value).expanduser()
     if not path.is_absolute():
@@ -283,6 +330,8 @@ def _resolve_path(reader: _Reader, key: str, value: str) -> Path:
         raise reader.fail(key, f"no such file: {path}")
     if path.is_dir():
         raise reader.fail(key, f"is a directory, not a file: {path}")
+    if _CONFINE.get():
+        return _scene_confined_path(reader, key, path)
     return path
 
 
@@ -318,6 +367,18 @@ def _read_light(reader: _Reader) -> Light:
         intensity=reader.number("intensity", 1.0, minimum=0.0),
         attenuation=reader.vector("attenuation", (1.0, 0.045, 0.0075), lo=0.0),
     )
+
+
+MIN_SCALE, MAX_SCALE = 1e-6, 1e6  # |scale| per axis: the model matrix must stay invertible in float32
+
+
+def _read_scale(reader: _Reader) -> tuple[float, float, float]:
+    scale = reader.vector("scale", (1.0, 1.0, 1.0))
+    if not all(MIN_SCALE <= abs(v) <= MAX_SCALE for v in scale):
+        raise reader.fail(
+            "scale", f"every component's size must lie in [{MIN_SCALE:g}, {MAX_SCALE:g}] (a zero scale "
+            f"flattens the object and its normals cannot be transformed), got {list(scale)!r}")
+    return scale
 
 
 def _read_object(reader: _Reader, index: int, registry) -> SceneObject:
@@ -376,7 +437,7 @@ def _read_object(reader: _Reader, index: int, registry) -> SceneObject:
         transform=Transform(
             position=reader.vector("position", (0.0, 0.0, 0.0)),
             rotation=reader.vector("rotation", (0.0, 0.0, 0.0)),
-            scale=reader.vector("scale", (1.0, 1.0, 1.0)),
+            scale=_read_scale(reader),
         ),
         texture_set=texture_set,
         textures=textures,
@@ -398,7 +459,9 @@ def load_scene(path: str | Path, registry=None) -> Scene:
     colour, intensity, attenuation) and ``[[objects]]`` (name, mesh, mesh_index, position,
     rotation, scale, texture_set, textures = {diffuse, height, normal}, repetitions, technique,
     params = {...}, debug_view, normal_strength, visible). Relative paths are relative to the
-    scene file. With ``registry``, techniques and their parameters are checked too.
+    scene file; mesh and texture files must lie in the scene's folder tree (symlinks resolved)
+    unless :func:`scene_paths_confined` (False) is in effect. With ``registry``, techniques and
+    their parameters are checked too.
     """
     from bumptool.fileio import check_input_file
 
