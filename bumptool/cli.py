@@ -180,7 +180,8 @@ MESH_HELP = (
     "else computed (angle-weighted). Materials and textures are carried over."
     "\n\n"
     "xatlas runs in a worker process: a crash, or a batch slower than BUMPTOOL_UNWRAP_TIMEOUT "
-    "seconds (default 120), is retried on a finer cut of the mesh."
+    "seconds (default 120), is retried on a finer cut of the mesh; BUMPTOOL_UNWRAP_TOTAL_TIMEOUT "
+    "(default 600) bounds the whole unwrap. Zero-area faces are left out of xatlas, with a note."
 )
 
 
