@@ -326,18 +326,43 @@ def test_stream_short_by_one_byte_is_refused_and_a_full_one_is_not(tmp_path):
     for name, data in (("minus1.png", raw[:-1]), ("exact.png", raw)):
         (tmp_path / name).write_bytes(PNG_SIGNATURE + chunk(b"IHDR", ihdr) + chunk(b"IDAT", zlib.compress(data))
                                       + chunk(b"IEND", b""))
-    check_refused(tmp_path, "minus1.png", "after 271 of the 272 bytes")
+    check_refused(tmp_path, "minus1.png", "truncated or corrupt")  # Pillow notices a partial row itself
     height, _ = imageio.read_height(tmp_path / "exact.png")
     np.testing.assert_array_equal(height[5], np.arange(16, dtype=np.float32) / 255)
 
 
+def adam7_png(pixels: np.ndarray, passes: int = 7) -> bytes:
+    """An Adam7-interlaced 8-bit gray PNG of ``pixels`` (Pillow cannot write one) whose stream
+    holds the first ``passes`` passes."""
+    raw = b""
+    for x0, y0, dx, dy in imageio._ADAM7[:passes]:
+        sub = pixels[y0::dy, x0::dx]
+        if sub.size:
+            raw += b"".join(b"\0" + row.tobytes() for row in sub)
+    ihdr = struct.pack(">IIBBBBB", pixels.shape[1], pixels.shape[0], 8, 0, 0, 0, 1)
+    return PNG_SIGNATURE + chunk(b"IHDR", ihdr) + chunk(b"IDAT", zlib.compress(raw)) + chunk(b"IEND", b"")
+
+
 def test_interlaced_png_stream_size_is_counted_per_pass(tmp_path):
-    rng = np.random.default_rng(3)
-    Image.fromarray((rng.random((13, 11)) * 255).astype(np.uint8)).save(tmp_path / "i.png", interlace=1)
     assert imageio.png_stream_bytes(11, 13, 8, 0, 1) == sum(
         rows * (1 + cols) for cols, rows in ((2, 2), (1, 2), (3, 2), (3, 4), (6, 3), (5, 7), (11, 6)))
+    pixels = (np.random.default_rng(3).random((13, 11)) * 254 + 1).astype(np.uint8)
+    (tmp_path / "i.png").write_bytes(adam7_png(pixels))
     height, _ = imageio.read_height(tmp_path / "i.png")  # a complete interlaced stream is accepted
-    assert height.shape == (13, 11)
+    np.testing.assert_array_equal(height, pixels / np.float32(255))
+    # without the last pass (the odd rows) the last row is not zero, yet rows are missing
+    (tmp_path / "six.png").write_bytes(adam7_png(pixels, passes=6))
+    check_refused(tmp_path, "six.png", "its image data ends after")
+
+
+def test_png_whose_last_row_is_black_is_still_checked_and_read(tmp_path):
+    pixels = np.full((20, 30), 90, np.uint8)
+    pixels[-1] = 0
+    (tmp_path / "black-last.png").write_bytes(imageio.encode_png(pixels))
+    height, _ = imageio.read_height(tmp_path / "black-last.png")  # the full check passes
+    np.testing.assert_array_equal(height[-2:, 0], np.array([90, 0], np.float32) / np.float32(255))
+    (tmp_path / "short.png").write_bytes(short_stream_png(30, 20, 19))  # the 20th row missing
+    check_refused(tmp_path, "short.png", "after 589 of the 620 bytes")
 
 
 def test_tall_thin_png_with_a_tiny_stream_is_refused(tmp_path):

@@ -210,15 +210,16 @@ class _StreamCounter:
         return None
 
 
-def check_png_structure(path: str | Path) -> None:
+def check_png_structure(path: str | Path, stream: bool = False) -> None:
     """If ``path`` starts with the PNG signature, walk its chunks and raise InputError unless
     every chunk fits in the file, every chunk's CRC-32 matches its data, the list ends with
-    IEND, the header's size is within :func:`max_pixels`, and the image data (the IDAT zlib
-    stream) holds every row the header declares. Pillow decodes a PNG that lost its last bytes,
-    whose pixel data was damaged, or whose zlib stream ends early (the missing rows come out
-    zero) without complaint; this catches all three, and refuses an oversized header before
-    inflating anything. Costs one CRC-32 pass over the file and one inflate pass that keeps
-    no pixels."""
+    IEND and the header's size is within :func:`max_pixels`; with ``stream``, also unless the
+    image data (the IDAT zlib stream) holds every row the header declares. Pillow decodes a PNG
+    that lost its last bytes, whose pixel data was damaged, or whose zlib stream ends early (the
+    missing rows come out zero) without complaint; this catches all three, and refuses an
+    oversized header before inflating anything. Costs one CRC-32 pass over the file (~60 ms for
+    28 MB here), and with ``stream`` one inflate pass that keeps no pixels (as long as Pillow's
+    own decode: ~0.8 s for a noisy 4096x4096 16-bit PNG)."""
     path = Path(path)
     size = path.stat().st_size
     counter: _StreamCounter | None = None
@@ -248,7 +249,8 @@ def check_png_structure(path: str | Path) -> None:
                 if kind == b"IHDR" and counter is None and len(piece) >= 13:
                     width, height, depth, colour, _, _, interlace = struct.unpack(">IIBBBBB", piece[:13])
                     check_pixel_budget(width, height, path)
-                    counter = _StreamCounter(png_stream_bytes(width, height, depth, colour, interlace))
+                    if stream:
+                        counter = _StreamCounter(png_stream_bytes(width, height, depth, colour, interlace))
                 elif kind == b"IDAT" and counter is not None:
                     counter.feed(piece)
             (stored,) = struct.unpack(">I", handle.read(4))
@@ -327,6 +329,8 @@ def open_image(path: str | Path):
                 raise InputError(f"image has no pixels ({image.width}x{image.height})", path)
             check_pixel_budget(image.width, image.height, path)
             image.load()
+            if image.format == "PNG" and _stream_may_end_early(image, path):
+                check_png_structure(path, stream=True)
         except InputError:
             image.close()
             raise
@@ -343,6 +347,21 @@ def open_image(path: str | Path):
             image.close()
             raise
     return image
+
+
+def _stream_may_end_early(image, path: Path) -> bool:
+    """Whether a PNG Pillow has decoded could have come from a zlib stream that ended early.
+    Pillow writes rows in order and only whole rows, leaving the rest zero, so a last row with
+    any non-zero sample proves the stream reached it; an interlaced PNG, or a last row of zeros,
+    needs the full inflate check of :func:`check_png_structure`."""
+    head = _head(path, 29)
+    if len(head) < 29 or head[28] != 0:  # IHDR's interlace method: Adam7
+        return True
+    last = image.crop((0, image.height - 1, image.width, image.height))
+    try:
+        return not np.asarray(last).any()
+    finally:
+        last.close()
 
 
 def _scaled(data: np.ndarray, top: int) -> np.ndarray:

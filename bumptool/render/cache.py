@@ -93,7 +93,7 @@ def verify_entry(path: Path, width: int, height: int) -> str | None:
         size = struct.unpack(">II", head[16:24])
         if size != (width, height) or head[24:26] != b"\x08\x02":
             return f"it holds a {size[0]}x{size[1]} image, not the {width}x{height} 8-bit RGB map expected"
-        check_png_structure(path)
+        check_png_structure(path, stream=True)
     except InputError as error:
         return error.problem
     except OSError as error:
