@@ -458,7 +458,7 @@ def bake_normal_file(
     from bumptool.preprocess import imageio
 
     start = time.perf_counter()
-    a, b = _check_filter(filter)
+    _check_filter(filter)
     if convention not in CONVENTIONS:
         raise ValueError(f"convention must be one of {', '.join(CONVENTIONS)}, not {convention!r}")
     if bits not in (8, 16):
