@@ -156,6 +156,12 @@ def test_size_cap_evicts_the_least_recently_used(cache_root, monkeypatch):
     assert [p.name for p in (cache_root / "derived-normals").glob("*.png")] == [fourth.name]
 
 
+def test_cap_parsing(monkeypatch):
+    for text, cap in (("", 512 << 20), ("1", 1 << 20), ("0.5", 1 << 19), ("1e308", 1 << 60)):
+        monkeypatch.setenv(cache.CAP_ENV, text)
+        assert cache.cache_cap() == cap
+
+
 @pytest.mark.parametrize("value", ["0", "-3", "nan", "inf", "big"])
 def test_bad_cap_is_refused(cache_root, monkeypatch, value):
     monkeypatch.setenv(cache.CAP_ENV, value)

@@ -565,7 +565,7 @@ def test_wide_blur_matches_scipy_direct_convolution(shape, sigma, wrap):
     np.testing.assert_allclose(got, truth, atol=2e-6)
 
 
-@pytest.mark.parametrize("sigma", [1e6, 1e9, 1e300])
+@pytest.mark.parametrize("sigma", [1e6, 1e9, 1e300, 1.7976931348623157e308])
 def test_enormous_blur_has_its_limit_values(sigma):
     h = np.random.default_rng(7).random((33, 20)).astype(np.float32)
     # tiling: every texel becomes the mean; clamping: half the kernel on each repeated edge,
@@ -618,3 +618,11 @@ def test_cli_strength_1e30_and_minus_1e308_write_unit_normals(tmp_path):
         assert (rgb[:, 22:] == (128, 128, 255)).all()
         decoded = decode_normal(rgb, normalize=False)
         np.testing.assert_allclose(np.linalg.norm(decoded, axis=-1), 1.0, atol=0.012)
+
+
+@pytest.mark.parametrize("sigma", [5e-324, 1e-300, 0.1, 0.124])
+def test_tiny_blur_is_the_identity(sigma):
+    """A kernel of one tap (4 sigma + 0.5 < 1): scipy divides by sigma^2, which underflows to 0."""
+    h = np.random.default_rng(8).random((9, 7)).astype(np.float32)
+    for wrap in (True, False):
+        np.testing.assert_array_equal(normalmap.gaussian_blur(h, sigma, wrap), h)

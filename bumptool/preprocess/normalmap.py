@@ -244,6 +244,7 @@ def _encoded_rows(
 _BLUR_TRUNCATE = 4.0  # kernel radius = int(4 sigma + 0.5) taps, as scipy.ndimage.gaussian_filter
 _DIRECT_BLUR_RADIUS = 32  # wider kernels go through the FFT path below
 _FOLD_LIMIT = 64  # kernels up to this many image lengths are folded tap by tap
+_FLAT_SIGMA_LENGTHS = 1e15
 
 
 def _blur_weights(sigma: float, radius: int, count: int) -> np.ndarray:
@@ -311,8 +312,14 @@ def gaussian_blur(height: np.ndarray, sigma: float, wrap: bool = True) -> np.nda
     if not math.isfinite(sigma) or sigma < 0:
         raise ValueError(f"blur sigma must be a finite number >= 0, not {sigma}")
     out = np.asarray(height, dtype=np.float32)
+    # Past 1e15 image lengths every kernel is flat over the image to double precision (weights
+    # differ by (n / sigma)^2 < 1e-30), so larger sigmas (up to 1.8e308) give the same result.
+    sigma = min(float(sigma), _FLAT_SIGMA_LENGTHS * max(out.shape))
     for axis in (0, 1):
-        if int(_BLUR_TRUNCATE * sigma + 0.5) <= _DIRECT_BLUR_RADIUS:
+        radius = int(_BLUR_TRUNCATE * sigma + 0.5)
+        if radius == 0:
+            continue  # a one-tap kernel (sigma < 0.125): the identity
+        if radius <= _DIRECT_BLUR_RADIUS:
             # 'grid-wrap' is the exact periodic extension (scipy's 'wrap' misbehaves for
             # kernels wider than the image); 'nearest' matches clamping to the edge texel.
             out = ndimage.gaussian_filter1d(out, sigma, axis=axis, truncate=_BLUR_TRUNCATE,

@@ -43,7 +43,7 @@ def cache_cap() -> int:
         megabytes = float("nan")
     if not megabytes > 0 or megabytes == float("inf"):
         raise InputError(f"{CAP_ENV}={text!r} must be a positive number of megabytes")
-    return max(1, int(megabytes * (1 << 20)))
+    return max(1, int(min(megabytes, 2.0**40) * (1 << 20)))  # 2^40 MB: no cap in practice
 
 
 def derived_folder(create: bool = True) -> Path:
