@@ -412,3 +412,18 @@ def test_toml_nested_50k_deep_is_one_error(tmp_path, shape):
     path = write(tmp_path / "deep.toml", f"x = {value}\n")
     with pytest.raises(InputError, match="is nested too deeply to read"):
         load_scene(path)
+
+
+@pytest.mark.parametrize(("mesh", "problem"), [
+    ("a\\u0000b.obj", "contains a NUL character"),
+    ("x" * 300 + ".obj", "cannot be used (File name too long)"),
+    ("loop.obj", "is a dangling symbolic link or a symlink loop"),
+    ("gone.obj", "is a dangling symbolic link or a symlink loop"),
+])
+def test_odd_mesh_paths_are_one_error(tmp_path, mesh, problem):
+    (tmp_path / "loop.obj").symlink_to(tmp_path / "loop.obj")
+    (tmp_path / "gone.obj").symlink_to(tmp_path / "nothing-here.obj")
+    path = write(tmp_path / "s.toml", f'[[objects]]\nmesh = "{mesh}"\n')
+    with pytest.raises(InputError, match=r"objects\[0\].mesh: ") as caught:
+        load_scene(path)
+    assert problem in str(caught.value)

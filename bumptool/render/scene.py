@@ -323,13 +323,20 @@ def _scene_confined_path(reader: _Reader, key: str, path: Path) -> Path:
 
 
 def _resolve_path(reader: _Reader, key: str, value: str) -> Path:
+    if "\0" in value:
+        raise reader.fail(key, f"contains a NUL character: {value!r}")
     path = Path(value).expanduser()
     if not path.is_absolute():
         path = reader.path.parent / path
-    if not path.exists():
-        raise reader.fail(key, f"no such file: {path}")
-    if path.is_dir():
-        raise reader.fail(key, f"is a directory, not a file: {path}")
+    try:
+        if not path.exists():
+            broken = path.is_symlink()
+            raise reader.fail(key, f"is a dangling symbolic link or a symlink loop: {path}" if broken
+                              else f"no such file: {path}")
+        if path.is_dir():
+            raise reader.fail(key, f"is a directory, not a file: {path}")
+    except OSError as error:  # a name too long, a permission problem on the way
+        raise reader.fail(key, f"cannot be used ({error.strerror or error}): {value[:80]!r}") from None
     if _CONFINE.get():
         return _scene_confined_path(reader, key, path)
     return path
