@@ -409,3 +409,18 @@ def test_huge_blur_is_bounded_by_the_image(tmp_path):
         normal = np.asarray(image)
     # sigma 1e9 on a tiling map: every texel becomes the mean, so the map is flat
     assert (normal == (128, 128, 255)).all()
+
+
+def test_stream_counter_drains_output_pending_after_its_input(monkeypatch):
+    """Fed a byte at a time with a small output piece, zlib often holds output back after taking
+    a byte (a long match); the counter must count all of it, and nothing more."""
+    monkeypatch.setattr(imageio, "_INFLATE_PIECE", 64)
+    raw = bytes(20_000) + bytes(range(256)) * 8
+    stream = zlib.compress(raw, 9)
+    counter = imageio._StreamCounter(len(raw))
+    for i in range(len(stream)):
+        counter.feed(stream[i:i + 1])
+    assert counter.inflated == len(raw) and counter.problem() is None
+    short = imageio._StreamCounter(len(raw) + 1)
+    short.feed(stream)
+    assert "after 22048 of the 22049 bytes" in short.problem()

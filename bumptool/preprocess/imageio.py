@@ -175,6 +175,9 @@ def png_stream_bytes(width: int, height: int, depth: int, colour: int, interlace
     return total
 
 
+_INFLATE_PIECE = 1 << 20  # bytes of inflated output held at a time
+
+
 class _StreamCounter:
     """Inflates PNG image data piece by piece, keeping only the count of bytes it holds."""
 
@@ -188,12 +191,14 @@ class _StreamCounter:
         if self.error is not None or self.inflater.eof:
             return
         try:
-            while data:
-                piece = self.inflater.decompress(data, 1 << 20)
+            while True:
+                piece = self.inflater.decompress(data, _INFLATE_PIECE)
                 self.inflated += len(piece)
                 if self.inflater.eof or self.inflated > self.expected:
                     return
                 data = self.inflater.unconsumed_tail
+                if not data and len(piece) < _INFLATE_PIECE:  # a full piece may leave output pending
+                    return
         except zlib.error as error:
             self.error = str(error)
 
