@@ -130,3 +130,18 @@ def test_render_texture_over_the_budget_is_refused_from_its_header(tmp_path, env
     assert peak_mib < 300  # the pixels alone would be 161 MiB as bytes, 645 MiB as float32
     assert not (tmp_path / "o.png").exists()
     assert not any(Path(env["BUMPTOOL_CACHE"]).rglob("*.png"))
+
+
+@pytest.mark.parametrize("route", ["scene-diffuse", "scene-height", "texture-diffuse", "texture-normal"])
+def test_every_texture_route_applies_the_budget(tmp_path, env, route):
+    (tmp_path / "big.png").write_bytes(bomb_full_png(9000, 9000))  # 81 M pixels: just over 8192^2
+    where, role = route.split("-")
+    if where == "scene":
+        (tmp_path / "s.toml").write_text(
+            f'[[objects]]\nmesh = "plane"\ntechnique = "normal"\ntextures = {{ {role} = "big.png" }}\n')
+        command = ["render", "s.toml", "--size", "32x32", "--out", "o.png"]
+    else:
+        command = ["render", "--technique", "normal", "--size", "32x32", "--texture", f"{role}=big.png",
+                   "--out", "o.png"]
+    refused(bumptool(command, tmp_path, env), "big.png", "9000x9000 = 81000000 pixels, over the limit")
+    assert not (tmp_path / "o.png").exists()
