@@ -239,7 +239,10 @@ def load_colour(source: TextureSource) -> np.ndarray:
                 array = np.asarray(image).astype(np.float32)
                 array = array / (65535.0 if image.mode != "F" else max(float(array.max()), 1e-12))
             else:
-                array = np.asarray(image.convert("RGBA" if "A" in image.mode else "RGB"))
+                wanted = "RGBA" if "A" in image.mode else "RGB"
+                # no converted copy when the image already is RGB(A): at the pixel budget that
+                # is 200-270 MB less at the peak
+                array = np.asarray(image if image.mode == wanted else image.convert(wanted))
         finally:
             image.close()
     if array.ndim == 2:
