@@ -197,18 +197,23 @@ def run(args: list[str], cache_path: Path, cwd: Path, **extra_env: str) -> subpr
 def test_cache_info_and_clear_commands(tmp_path, cache_root):
     derive(height_source(20))
     path, _ = derive(height_source(21))
-    (cache_root / "derived-normals" / ".normal-x.png.y.part").write_bytes(b"12345")
+    stale = cache_root / "derived-normals" / ".normal-x.png.y.part"
+    stale.write_bytes(b"12345")
+    old = time.time() - cache.STALE_PART_SECONDS - 10
+    os.utime(stale, (old, old))
+    fresh = cache_root / "derived-normals" / ".normal-z.png.w.part"  # a render writing it now
+    fresh.write_bytes(b"123")
     sizes = sum(p.stat().st_size for p in (cache_root / "derived-normals").glob("normal-*.png"))
     info = run(["cache", "info", "--json"], cache_root, tmp_path, **{cache.CAP_ENV: "64"})
     assert info.returncode == 0, info.stderr
     assert json.loads(info.stdout) == {"path": str(cache_root / "derived-normals"), "entries": 2,
                                        "bytes": sizes, "cap_bytes": 64 << 20}
     text = run(["cache", "info"], cache_root, tmp_path)
-    assert f"entries: 2" in text.stdout and f"({sizes} bytes)" in text.stdout and "cap: 512.0 MB" in text.stdout
+    assert "entries: 2" in text.stdout and f"({sizes} bytes)" in text.stdout and "cap: 512.0 MB" in text.stdout
     cleared = run(["cache", "clear", "--json"], cache_root, tmp_path)
     assert json.loads(cleared.stdout) == {"path": str(cache_root / "derived-normals"), "removed": 3,
                                           "bytes": sizes + 5}
-    assert list((cache_root / "derived-normals").iterdir()) == []
+    assert list((cache_root / "derived-normals").iterdir()) == [fresh]
     assert json.loads(run(["cache", "info", "--json"], cache_root, tmp_path).stdout)["entries"] == 0
 
 

@@ -173,14 +173,18 @@ def info() -> dict:
 
 
 def clear() -> dict:
-    """Remove every entry and temporary entry file; ``path``, ``removed`` and ``bytes`` freed."""
+    """Remove every entry, and the temporary entry files of writers that died (a fresh one
+    belongs to a render writing it right now); ``path``, ``removed`` and ``bytes`` freed."""
     folder = derived_folder(create=False)
     removed, freed = 0, 0
     if folder.is_dir():
+        now = time.time()
         for path in [*folder.glob(ENTRY_GLOB), *folder.glob(PART_GLOB)]:
             with contextlib.suppress(FileNotFoundError):
-                size = path.stat().st_size
+                stat = path.stat()
+                if path.name.endswith(".part") and now - stat.st_mtime <= STALE_PART_SECONDS:
+                    continue
                 path.unlink()
                 removed += 1
-                freed += size
+                freed += stat.st_size
     return {"path": str(folder), "removed": removed, "bytes": freed}
