@@ -180,7 +180,8 @@ MESH_HELP = (
     "else computed (angle-weighted). Materials and textures are carried over."
     "\n\n"
     "xatlas runs in a worker process: a crash, or a batch slower than BUMPTOOL_UNWRAP_TIMEOUT "
-    "seconds (default 120), is retried on a finer cut of the mesh."
+    "seconds (default 120), is retried on a finer cut of the mesh; BUMPTOOL_UNWRAP_TOTAL_TIMEOUT "
+    "(default 600) bounds the whole unwrap. Zero-area faces are left out of xatlas, with a note."
 )
 
 
@@ -203,6 +204,23 @@ def bake_mesh(
         typer.echo(json.dumps(report))
     else:
         typer.echo(bake.format_report(report))
+
+
+ConfineOption = Annotated[
+    bool,
+    typer.Option(
+        "--confine/--no-confine",
+        help="Scene files may only use mesh and texture files inside their own folder tree (the default, "
+        "so an untrusted scene cannot render arbitrary files); --no-confine lifts that for a scene you trust.",
+    ),
+]
+
+
+def _apply_confine(confine: bool) -> None:
+    """Set, for this command, whether scene files are confined to their folder (--confine)."""
+    from bumptool.render.scene import confine_scene_paths
+
+    confine_scene_paths(confine)
 
 
 VIEW_HELP = """Open the interactive viewer on SCENE_OR_MESH (default: the plane, sphere and teapot scene).
@@ -270,6 +288,7 @@ def view(
     force: Annotated[
         bool, typer.Option("--force", help="Let --screenshot and --dump-state replace existing files.")
     ] = False,
+    confine: ConfineOption = True,
 ) -> None:
     import math
 
@@ -277,6 +296,7 @@ def view(
 
     if fixed_dt is not None and not (math.isfinite(fixed_dt) and fixed_dt >= 0):
         raise BumptoolError(f"--fixed-dt must be a finite number of seconds >= 0, not {fixed_dt}")
+    _apply_confine(confine)
 
     width, height = _view_size(size)
     names = [n.strip() for n in compare_techniques.split(",") if n.strip()] if compare_techniques else None
@@ -370,9 +390,12 @@ def render_command(
     anisotropy: AnisotropyOption = None,
     as_json: Annotated[bool, typer.Option("--json", help="Print the timings as one JSON object.")] = False,
     force: Annotated[bool, typer.Option("--force", help="Overwrite an existing output.")] = False,
+    confine: ConfineOption = True,
 ) -> None:
     from bumptool.render import commands
     from bumptool.render.plugins import default_registry
+
+    _apply_confine(confine)
 
     request = commands.RenderRequest(
         source=scene,
@@ -435,9 +458,11 @@ def bench_command(
     samples: SamplesOption = 0,
     anisotropy: AnisotropyOption = None,
     as_json: Annotated[bool, typer.Option("--json", help="Print a JSON list, one object per technique.")] = False,
+    confine: ConfineOption = True,
 ) -> None:
     from bumptool.render import commands
 
+    _apply_confine(confine)
     parsed = commands.parse_size(size)
     with _stderr_progress() as progress:
         results = commands.bench(
@@ -534,6 +559,42 @@ def _interrupted_line() -> str:
     if not done:
         return "interrupted; nothing written"
     return f"interrupted; nothing more written (finished before: {', '.join(map(str, done))})"
+cache_app = typer.Typer(
+    help="The derived-normals cache (normal maps baked from height maps): its size, or clear it.",
+    no_args_is_help=True,
+)
+app.add_typer(cache_app, name="cache")
+
+
+@cache_app.command("info")
+def cache_info(
+    as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
+) -> None:
+    """Show the cache folder, its entries, their size and the cap (BUMPTOOL_CACHE_MAX_MB)."""
+    from bumptool.render import cache
+
+    data = cache.info()
+    if as_json:
+        typer.echo(json.dumps(data))
+        return
+    typer.echo(f"path: {data['path']}\nentries: {data['entries']}\n"
+               f"size: {data['bytes'] / 2**20:.1f} MB ({data['bytes']} bytes)\n"
+               f"cap: {data['cap_bytes'] / 2**20:.1f} MB (least recently used entries are removed above it; "
+               f"{cache.CAP_ENV} sets it)")
+
+
+@cache_app.command("clear")
+def cache_clear(
+    as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
+) -> None:
+    """Remove every derived normal map from the cache (they are rebuilt when needed)."""
+    from bumptool.render import cache
+
+    data = cache.clear()
+    if as_json:
+        typer.echo(json.dumps(data))
+        return
+    typer.echo(f"removed {data['removed']} entries ({data['bytes']} bytes) from {data['path']}")
 
 
 def main() -> None:
