@@ -14,9 +14,11 @@ def register_techniques(register):
             name="blinn_bump",
             label="Blinn bump",
             description=(
-                "Blinn (1978): b_u, b_v are height differences between neighbouring texels times "
-                "a scale; the mesh tangent and bitangent are perturbed along the normal "
-                "(P' = P + B N) and the shading normal is their cross product, in world space."
+                "Blinn (1978): b_u, b_v are height differences between neighbouring texels; the "
+                "mesh tangent and bitangent are perturbed along the normal (P' = P + B N) and the "
+                "shading normal is their cross product, in world space. By default the height is "
+                "the object's relief (depth x h) and b_u, b_v its rise per world length, so it "
+                "shows the same slopes as displacement; a set scale uses the report's b = dh x scale."
             ),
             shader_dir=shaders_dir() / "techniques" / "blinn_bump",
             vertex="blinn_bump.vert",
@@ -36,13 +38,14 @@ def register_techniques(register):
                 Param(
                     "scale",
                     "float",
-                    100.0,
+                    None,
                     min=0.0,
                     max=1000.0,
                     step=1.0,
-                    label="Scale",
-                    group="Blinn bump",
-                    help="Multiplies the height differences b_u, b_v (the report uses 100).",
+                    label="Scale (override)",
+                    group="Relief",
+                    help="Unset: follow the object's relief. Set: multiplies the height differences "
+                    "b_u, b_v per texel (the report uses 100).",
                 ),
             ),
             needs=frozenset({"uvs", "tangents", "diffuse", "height"}),

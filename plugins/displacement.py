@@ -44,8 +44,9 @@ def register_techniques(register):
             description=(
                 "Hardware tessellation of 3-vertex patches; levels between a minimum and maximum "
                 "derived from the face count and a triangle budget, interpolated by camera "
-                "distance, outer levels per edge (crack-free); vertices moved along the normal by "
-                "height x height_scale; normals recomputed with Blinn's method."
+                "distance, outer levels per edge (crack-free); vertices moved along the normal onto "
+                "the object's relief, by (h - midlevel) x depth; normals recomputed with Blinn's "
+                "method from the same relief."
             ),
             shader_dir=shaders_dir() / "techniques" / "displacement",
             vertex="displacement.vert",
@@ -56,13 +57,26 @@ def register_techniques(register):
                 Param(
                     "height_scale",
                     "float",
-                    0.04,
+                    None,
                     min=0.0,
                     max=0.5,
                     step=0.001,
-                    label="Height scale (world units)",
+                    label="Height scale (override, world units)",
                     group="Relief",
-                    help="Displacement of a height of 1, in world units; the same meaning as in parallax.",
+                    help="Unset: the object's relief depth. Set: the relief depth in world units; "
+                    "the same meaning as in parallax.",
+                ),
+                Param(
+                    "midlevel",
+                    "float",
+                    None,
+                    min=0.0,
+                    max=1.0,
+                    step=0.01,
+                    label="Midlevel (override)",
+                    group="Relief",
+                    help="Unset: the object's midlevel. Set: the height that stays on the mesh "
+                    "(0 raises the relief out, 1 carves it in).",
                 ),
                 Param("min_triangles", "int", 5000, min=1, max=10_000_000, step=1000, label="Min triangles", group="Tessellation budget"),
                 Param("max_triangles", "int", 500_000, min=1, max=10_000_000, step=1000, label="Max triangles", group="Tessellation budget"),

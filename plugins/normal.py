@@ -16,7 +16,9 @@ def register_techniques(register):
             description=(
                 "Tangent-space normal mapping: the TBN matrix is built per vertex from the "
                 "model-transformed normal, tangent and bitangent (handedness honoured); light and "
-                "view vectors are moved into tangent space; the map is decoded from [0,1] to [-1,1]."
+                "view vectors are moved into tangent space; the map is decoded from [0,1] to [-1,1]. "
+                "A map derived from the height map shows the object's relief (depth over the world "
+                "length per UV unit); a given map is used as it is; a set strength scales its slope."
             ),
             shader_dir=shaders_dir() / "techniques" / "normal",
             vertex="normal.vert",
@@ -25,13 +27,14 @@ def register_techniques(register):
                 Param(
                     "strength",
                     "float",
-                    1.0,
+                    None,
                     min=0.0,
                     max=10.0,
                     step=0.05,
-                    label="Strength",
-                    group="Normal map",
-                    help="Scales the map's slope (x, y) before renormalising; 1 = as baked.",
+                    label="Strength (override)",
+                    group="Relief",
+                    help="Unset: follow the object's relief (a given map as it is). Set: scales the "
+                    "map's slope (x, y) before renormalising; 1 = as baked.",
                 ),
             ),
             needs=frozenset({"uvs", "tangents", "diffuse", "normal"}),

@@ -20,7 +20,9 @@ def register_techniques(register):
             description=(
                 "Parallax occlusion mapping: the view ray is marched through the height field in "
                 "min_layers (face-on) to max_layers (grazing) layers, the UV interpolated between "
-                "the last two; diffuse and normal maps are sampled at the displaced UV."
+                "the last two; diffuse and normal maps are sampled at the displaced UV. It marches "
+                "the object's relief in world units (from the top plane when the midlevel is below "
+                "1), so it matches displacement; it cannot show silhouettes or the relief's outline."
             ),
             shader_dir=shaders_dir() / "techniques" / "parallax",
             vertex="parallax.vert",
@@ -29,25 +31,27 @@ def register_techniques(register):
                 Param(
                     "height_scale",
                     "float",
-                    0.04,
+                    None,
                     min=0.0,
                     max=0.5,
                     step=0.001,
-                    label="Height scale (world units)",
+                    label="Height scale (override, world units)",
                     group="Relief",
-                    help="Relief depth in world units; the same meaning as in displacement.",
+                    help="Unset: the object's relief depth. Set: the relief depth in world units; "
+                    "the same meaning as in displacement.",
                 ),
                 Param("min_layers", "int", 8, min=1, max=256, step=1, label="Min layers", group="Parallax"),
                 Param("max_layers", "int", 32, min=1, max=256, step=1, label="Max layers", group="Parallax"),
                 Param(
                     "strength",
                     "float",
-                    1.0,
+                    None,
                     min=0.0,
                     max=10.0,
                     step=0.05,
-                    label="Normal strength",
-                    group="Normal map",
+                    label="Normal strength (override)",
+                    group="Relief",
+                    help="Unset: the normal map follows the object's relief. Set: scales its slope.",
                 ),
             ),
             needs=frozenset({"uvs", "tangents", "diffuse", "height", "normal"}),

@@ -21,7 +21,10 @@ from bumptool.errors import InputError
 from bumptool.preprocess.mesh import MeshData
 from bumptool.render.scene import BUILTIN_MESHES, Scene, SceneObject
 
-DERIVED_RELIEF = 0.01  # derived normal maps: strength = this x the height map's width
+# Derived normal maps store the tangent-space slope k dh/d(uv) per UV unit with k = this (a bake
+# strength of k x the width per texel): the same k for every resolution of a field, so the
+# shaders recover dh/d(uv) (lib/relief.glsl, u_normal_map_slope) and scale it to the relief.
+DERIVED_RELIEF = 0.01
 BUILTIN_PLANE_SUBDIVISIONS = 8
 
 
@@ -96,6 +99,7 @@ class AssetCache:
         self._bounds: dict[Any, tuple[np.ndarray, np.ndarray]] = {}
         self._sets: dict[str, Any] = {}
         self._files: dict[str, tuple[tuple[int, int], TextureSource]] = {}
+        self._derived_slopes: dict[str, tuple[float, float]] = {}
         self.notices: list[str] = []
 
     # meshes -------------------------------------------------------------------------------
@@ -174,10 +178,17 @@ class AssetCache:
             key = f"derived:{sources['height'].key}:{obj.normal_strength}"
             derived = self._files.get(key)
             if derived is None:
-                derived = ((0, 0), file_source(derived_normal_map(sources["height"], obj.normal_strength)))
+                path, slope = derived_normal_map(sources["height"], obj.normal_strength, with_slope=True)
+                derived = ((0, 0), file_source(path))
                 self._files[key] = derived
+                self._derived_slopes[derived[1].key] = slope
             sources["normal"] = derived[1]
         return sources
+
+    def normal_map_slope(self, source: TextureSource | None) -> tuple[float, float]:
+        """(k_u, k_v) of a normal map derived by :meth:`texture_sources` (it stores k dh/du,
+        k dh/dv); (0, 0) for a given map or None."""
+        return self._derived_slopes.get(source.key, (0.0, 0.0)) if source is not None else (0.0, 0.0)
 
     def file_source(self, path: str | Path) -> TextureSource:
         """:func:`file_source`, memoised while the file's mtime and size stay the same."""
@@ -270,10 +281,11 @@ def load_height(source: TextureSource) -> np.ndarray:
     return np.clip(array.astype(np.float32), 0.0, 1.0)
 
 
-def derived_normal_map(height: TextureSource, strength: float | None = None) -> Path:
+def derived_normal_map(height: TextureSource, strength: float | None = None, *, with_slope: bool = False):
     """A normal map PNG baked from ``height`` like ``bumptool bake normal`` (central filter,
     wrapping), cached by the height's content and the strength. ``strength`` None →
-    :data:`DERIVED_RELIEF` x width."""
+    :data:`DERIVED_RELIEF` x width. ``with_slope``: return (path, (k_u, k_v)) where the map's
+    slopes are k_u dh/du, k_v dh/dv per UV unit (k = strength / width, strength / height)."""
     from bumptool.preprocess import normalmap
     from bumptool.preprocess.imageio import write_png
     from bumptool.resources import cache_dir
@@ -292,6 +304,8 @@ def derived_normal_map(height: TextureSource, strength: float | None = None) -> 
         tmp = path.with_name(f".{path.name}.{os.getpid()}.part")
         write_png(tmp, rgb)
         os.replace(tmp, path)
+    if with_slope:
+        return path, (float(strength) / max(h.shape[1], 1), float(strength) / max(h.shape[0], 1))
     return path
 
 

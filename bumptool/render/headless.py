@@ -101,7 +101,7 @@ def render_frames(
         result.primitives = stats.primitives
         result.objects = [
             {"name": o.name, "technique": o.technique, "gpu_ms": o.gpu_ms, "primitives": o.primitives,
-             "info": o.info, "error": o.error}
+             "info": o.info, "error": o.error, "relief": o.relief}
             for o in stats.objects
         ]
     return result

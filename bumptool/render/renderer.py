@@ -14,7 +14,14 @@ Host contract for technique shaders (what a plugin can rely on):
   Blinn-Phong constants (``u_ambient``, ``u_ambient_color``, ``u_diffuse``, ``u_specular``,
   ``u_specular_color``, ``u_shininess``), ``u_debug_view``, ``u_backface_marker`` (vec4),
   ``u_face_count`` (int), ``u_viewport_size`` (vec2), samplers ``u_diffuse_map`` (unit 0),
-  ``u_height_map`` (1), ``u_normal_map`` (2), and ``u_<param>`` for each declared parameter.
+  ``u_height_map`` (1), ``u_normal_map`` (2), and ``u_<param>`` for each declared parameter
+  (an unset override parameter, default None, arrives as -1.0);
+- the object's relief (lib/relief.glsl): ``u_relief_depth`` (D, world units),
+  ``u_relief_midlevel`` (m), describing the surface P + (h - m) D N, and
+  ``u_normal_map_slope`` (vec2: k when the bound normal map was derived from the height map and
+  stores k dh/d(uv); 0 for a given map); shader-library helpers for them and for the world
+  length per UV unit (``world_per_uv``, lib/fragment.glsl; ``world_per_uv_edges``,
+  lib/surface.glsl);
 - Textures repeat, have mipmaps and anisotropic filtering where available, and are flipped so
   that v-up UVs (0, 0) sample the image's bottom-left corner.
 """
@@ -56,6 +63,9 @@ class ObjectStats:
     primitives: int = 0
     info: dict[str, str] = field(default_factory=dict)
     error: str | None = None
+    # The relief drawn: the object's depth and midlevel, and the technique's override
+    # parameters that are set (name -> value; empty: the technique follows the object).
+    relief: dict[str, Any] = field(default_factory=dict)
 
 
 @dataclass
@@ -435,6 +445,11 @@ class Renderer:
                     entry.info = dict(declared.describe(params, gpu.face_count))
                 except Exception as error:  # noqa: BLE001 - a plugin's overlay text must not stop drawing
                     entry.info = {"error": f"{type(error).__name__}: {error}"}
+            entry.relief = {
+                "depth": float(obj.relief_depth),
+                "midlevel": float(obj.relief_midlevel),
+                "overrides": {p.name: params[p.name] for p in declared.params if p.is_override and params[p.name] is not None},
+            }
             model = obj.transform.matrix()
             normal_matrix = np.linalg.inv(model[:3, :3]).T
             view_name = debug_view or obj.debug_view
@@ -450,6 +465,8 @@ class Renderer:
                 "u_face_count": int(gpu.face_count),
                 "u_viewport_size": (float(w), float(h)),
                 "u_light_count": len(lights),
+                "u_relief_depth": float(obj.relief_depth),
+                "u_relief_midlevel": float(obj.relief_midlevel),
             }
             values.update(_light_arrays(lights))
             for param in LIGHTING_PARAMS:
@@ -469,6 +486,7 @@ class Renderer:
             for role, texture in textures.items():
                 texture.use(TEXTURE_UNITS[role])
                 values[f"u_{role}_map"] = TEXTURE_UNITS[role]
+            values["u_normal_map_slope"] = self.assets.normal_map_slope(sources.get("normal"))
             welded = "welded" in declared.needs
             if welded:
                 self._welded(gpu)

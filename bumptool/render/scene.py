@@ -24,6 +24,10 @@ MAX_LIGHTS = 8  # the shader library's MAX_LIGHTS
 BUILTIN_MESHES = ("plane", "sphere", "teapot")
 TEXTURE_ROLES = ("diffuse", "height", "normal")
 MESH_SUFFIXES = (".obj", ".ply", ".stl", ".off", ".glb", ".gltf")
+# The relief every technique shows by default (lib/relief.glsl): depth D in world units and the
+# midlevel m (1: the mesh is the top of the relief, carved in).
+DEFAULT_RELIEF_DEPTH = 0.04
+DEFAULT_RELIEF_MIDLEVEL = 1.0
 
 
 @dataclass
@@ -124,6 +128,8 @@ class SceneObject:
     debug_view: str = "none"
     normal_strength: float | None = None  # for derived normal maps; None = 1 % of the width
     visible: bool = True
+    relief_depth: float = DEFAULT_RELIEF_DEPTH  # D: world units (the surface P + (h - m) D N)
+    relief_midlevel: float = DEFAULT_RELIEF_MIDLEVEL  # m in [0, 1]
 
     def copy(self, **changes: Any) -> "SceneObject":
         return replace(self, **changes)
@@ -320,11 +326,21 @@ def _read_light(reader: _Reader) -> Light:
     )
 
 
-def _read_object(reader: _Reader, index: int, registry) -> SceneObject:
+def _read_relief(reader: _Reader, depth: float, midlevel: float) -> tuple[float, float]:
+    """``relief_depth`` (>= 0, world units) and ``relief_midlevel`` (in [0, 1]) of a table."""
+    depth = reader.number("relief_depth", depth, minimum=0.0)
+    midlevel = reader.number("relief_midlevel", midlevel, minimum=0.0)
+    if midlevel > 1.0:
+        raise reader.fail("relief_midlevel", f"must lie in [0, 1], got {midlevel}")
+    return depth, midlevel
+
+
+def _read_object(reader: _Reader, index: int, registry, relief=(DEFAULT_RELIEF_DEPTH, DEFAULT_RELIEF_MIDLEVEL)) -> SceneObject:
     reader.check_keys(
         (
             "name", "mesh", "mesh_index", "position", "rotation", "scale", "texture_set", "textures",
             "repetitions", "technique", "params", "debug_view", "normal_strength", "visible",
+            "relief_depth", "relief_midlevel",
         )
     )
     mesh_value = reader.string("mesh", None)
@@ -369,6 +385,7 @@ def _read_object(reader: _Reader, index: int, registry) -> SceneObject:
     if not isinstance(visible, bool):
         raise reader.fail("visible", f"must be true or false, got {visible!r}")
     default_name = mesh_value if mesh_value in BUILTIN_MESHES else Path(mesh_value).stem
+    relief_depth, relief_midlevel = _read_relief(reader, *relief)
     return SceneObject(
         name=reader.string("name", None) or f"{default_name}" + ("" if index == 0 else f"-{index}"),
         mesh=mesh,
@@ -386,6 +403,8 @@ def _read_object(reader: _Reader, index: int, registry) -> SceneObject:
         debug_view=debug_view,
         normal_strength=strength,
         visible=visible,
+        relief_depth=relief_depth,
+        relief_midlevel=relief_midlevel,
     )
 
 
@@ -397,14 +416,20 @@ def load_scene(path: str | Path, registry=None) -> Scene:
     constants of :data:`LIGHTING_PARAMS`), ``background = [r, g, b]``, ``[[lights]]`` (position,
     colour, intensity, attenuation) and ``[[objects]]`` (name, mesh, mesh_index, position,
     rotation, scale, texture_set, textures = {diffuse, height, normal}, repetitions, technique,
-    params = {...}, debug_view, normal_strength, visible). Relative paths are relative to the
+    params = {...}, debug_view, normal_strength, visible, relief_depth, relief_midlevel).
+    Top-level ``relief_depth`` / ``relief_midlevel`` are the objects' default relief and
+    ``preset = "report"`` applies :data:`PRESETS` under each object's params. Relative paths are relative to the
     scene file. With ``registry``, techniques and their parameters are checked too.
     """
     from bumptool.fileio import check_input_file
 
     path = check_input_file(path)
     root = _Reader(_toml_load(path), path, "")
-    root.check_keys(("camera", "lighting", "lights", "objects", "background"))
+    root.check_keys(("camera", "lighting", "lights", "objects", "background", "relief_depth", "relief_midlevel", "preset"))
+    relief = _read_relief(root, DEFAULT_RELIEF_DEPTH, DEFAULT_RELIEF_MIDLEVEL)
+    preset = root.string("preset", None)
+    if preset is not None and preset not in PRESETS:
+        raise root.fail("preset", f"unknown preset {preset!r} (known: {', '.join(PRESETS)})")
     lighting_reader = root.table("lighting")
     lighting_reader.check_keys(tuple(p.name for p in LIGHTING_PARAMS))
     lighting = Lighting()
@@ -417,14 +442,14 @@ def load_scene(path: str | Path, registry=None) -> Scene:
     lights = [_read_light(r) for r in root.tables("lights")]
     if len(lights) > MAX_LIGHTS:
         raise root.fail("lights", f"at most {MAX_LIGHTS} lights, got {len(lights)}")
-    objects = [_read_object(r, i, registry) for i, r in enumerate(root.tables("objects"))]
+    objects = [_read_object(r, i, registry, relief) for i, r in enumerate(root.tables("objects"))]
     if not objects:
         raise root.fail("objects", "the scene has no objects (add [[objects]] tables)")
     names = [o.name for o in objects]
     for i, name in enumerate(names):
         if name in names[:i]:
             raise InputError(f"objects[{i}].name: duplicate object name {name!r}", path)
-    return Scene(
+    scene = Scene(
         objects=objects,
         lights=lights if "lights" in root.data else default_lights(),
         camera=_read_camera(root.table("camera")),
@@ -432,6 +457,9 @@ def load_scene(path: str | Path, registry=None) -> Scene:
         background=root.vector("background", (0.08, 0.09, 0.11), lo=0.0, hi=1.0),
         source=path,
     )
+    if preset is not None:
+        apply_preset(scene, preset)
+    return scene
 
 
 def scene_from_mesh(path: str | Path, technique: str = "normal") -> Scene:
@@ -511,3 +539,57 @@ def load_scene_or_mesh(path: str | Path | None, registry=None) -> Scene:
             f"is neither a scene file (.toml) nor a mesh ({', '.join(MESH_SUFFIXES)})", path
         )
     return load_scene(path, registry)
+
+
+# ---------------------------------------------------------------------------------------------
+# Relief and presets
+
+
+def check_relief(depth: float, midlevel: float) -> tuple[float, float]:
+    """(depth, midlevel) checked: a finite depth >= 0 and a midlevel in [0, 1]; ValueError otherwise."""
+    depth, midlevel = float(depth), float(midlevel)
+    if not math.isfinite(depth) or depth < 0.0:
+        raise ValueError(f"the relief depth must be a number >= 0, got {depth:g}")
+    if not math.isfinite(midlevel) or not 0.0 <= midlevel <= 1.0:
+        raise ValueError(f"the midlevel must lie in [0, 1], got {midlevel:g}")
+    return depth, midlevel
+
+
+def set_relief(scene: Scene, depth: float, midlevel: float | None = None) -> None:
+    """Give every object the relief depth (and midlevel, when given)."""
+    depth, checked = check_relief(depth, DEFAULT_RELIEF_MIDLEVEL if midlevel is None else midlevel)
+    for obj in scene.objects:
+        obj.relief_depth = depth
+        if midlevel is not None:
+            obj.relief_midlevel = checked
+
+
+# Named sets of technique parameters. "report": the literal values of the source report
+# (../shared/seed/bump_mapping_report.txt) and of bumptool before the shared relief: Blinn's
+# scale 100 on differences one texel apart ("1 / texture size"), the 5 000 / 500 000 triangle
+# budget, and the values bumptool used where the report gives none (POM 8-32 layers, a relief of
+# 0.04 world units carved in by parallax and raised out by displacement, normal maps as baked).
+# Keys are parameter names; each technique takes those it declares (explicit params win).
+PRESETS: dict[str, dict[str, Any]] = {
+    "report": {
+        "offset": 0.0,
+        "scale": 100.0,
+        "strength": 1.0,
+        "height_scale": 0.04,
+        "midlevel": 0.0,
+        "min_layers": 8,
+        "max_layers": 32,
+        "min_triangles": 5000,
+        "max_triangles": 500_000,
+        "lod_near": 2.0,
+        "lod_far": 20.0,
+    },
+}
+
+
+def apply_preset(scene: Scene, name: str) -> None:
+    """Set a preset's parameters on every object, under the object's own explicit params."""
+    if name not in PRESETS:
+        raise InputError(f"unknown preset {name!r} (known: {', '.join(PRESETS)})")
+    for obj in scene.objects:
+        obj.params = {**PRESETS[name], **obj.params}

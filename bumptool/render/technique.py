@@ -44,6 +44,10 @@ HOST_UNIFORMS = frozenset(
         "ambient", "ambient_color", "diffuse", "specular", "shininess", "specular_color",
         "diffuse_map", "height_map", "normal_map", "repetitions", "debug_view",
         "backface_marker", "face_count", "viewport_size", "time", "model_scale",
+        # the object's relief (lib/relief.glsl): depth D, midlevel m, and the slope scale of a
+        # normal map derived from the height map (0 for a given map)
+        "relief_depth", "relief_midlevel", "normal_map_slope",
+        "exposure",  # the lighting's exposure before the tone map (lib/lights.glsl)
     }
 )
 
@@ -60,6 +64,9 @@ class Param:
 
     ``type``: float | int | bool | colour (RGB tuple in [0, 1]) | choice (one of ``choices``,
     sent to the shader as its index). ``min``/``max``/``step`` bound and step float/int values.
+    A float whose ``default`` is None is an *override* of a host value (the relief parameters:
+    unset, the technique follows the object's relief): None is then a valid value ("follow"),
+    and the shader receives -1.0 for it (see lib/relief.glsl).
     """
 
     name: str
@@ -76,6 +83,11 @@ class Param:
     @property
     def uniform(self) -> str:
         return f"u_{self.name}"
+
+    @property
+    def is_override(self) -> bool:
+        """True for an override parameter (default None: unset follows a host value)."""
+        return self.default is None and self.type == "float"
 
     @property
     def display_label(self) -> str:
@@ -103,6 +115,8 @@ class Param:
                     raise TechniqueError(f"parameter {self.name!r}: {key} must be a finite number")
             if self.min is not None and self.max is not None and self.min > self.max:
                 raise TechniqueError(f"parameter {self.name!r}: min {self.min} > max {self.max}")
+        if self.default is None and self.type != "float":
+            raise TechniqueError(f"parameter {self.name!r}: only a float may default to None (an override)")
         self.coerce(self.default)  # the default must itself be a valid value
 
     def coerce(self, value: Any) -> Any:
@@ -112,6 +126,8 @@ class Param:
         choice names. Out-of-range numbers are an error, not clamped.
         """
         where = f"parameter {self.name!r}"
+        if self.is_override and (value is None or (isinstance(value, str) and value.strip().lower() in ("", "follow", "none"))):
+            return None  # unset: follow the host's value
         try:
             if self.type == "bool":
                 if isinstance(value, str):
@@ -169,6 +185,8 @@ class Param:
             return self.choices.index(value)
         if self.type == "bool":
             return int(bool(value))
+        if value is None:  # an unset override
+            return -1.0
         return value
 
     def to_dict(self) -> dict:

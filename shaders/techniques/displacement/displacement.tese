@@ -1,6 +1,6 @@
 #version 410 core
-// displacement: interpolate the patch and move each new vertex along the normal by
-// height x height_scale (world units).
+// displacement: interpolate the patch and move each new vertex along the normal onto the
+// relief surface, by (h - m) D (lib/relief.glsl; height_scale / midlevel override D / m).
 //
 // Watertight by construction: a vertex on a patch edge is computed from that edge's two
 // endpoints only, in an order fixed by their positions and with the parameter snapped to k / L
@@ -10,6 +10,7 @@
 // welded UV and normal of their position.
 #include "lib/common.glsl"
 #include "lib/height.glsl"
+#include "lib/relief.glsl"
 
 layout(triangles, equal_spacing, ccw) in;
 
@@ -33,7 +34,8 @@ out vec2 v_uv;
 flat out vec2 v_world_per_uv;
 out float v_tess_level;
 
-uniform float u_height_scale;
+uniform float u_height_scale;  // < 0: unset (the object's relief depth)
+uniform float u_midlevel;      // < 0: unset (the object's midlevel)
 
 bool position_less(vec3 a, vec3 b) {
     if (a.x != b.x) return a.x < b.x;
@@ -95,7 +97,8 @@ void main() {
         height_uv = uv;
     }
     float h = sample_height_exact(height_uv);
-    vec3 displaced = base + direction * (h * u_height_scale);
+    float offset = relief_offset(h, relief_depth_or(u_height_scale), relief_midlevel_or(u_midlevel));
+    vec3 displaced = base + direction * offset;
     v_world_pos = displaced;
     v_normal = n;
     v_tangent = vec4(t.xyz, tc_tangent[0].w);
