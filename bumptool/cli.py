@@ -225,6 +225,21 @@ def _view_size(text: str) -> tuple[int, int]:
     return width, height
 
 
+# Options shared by `view`, `render` and `bench`: the relief every object gets, and presets.
+ReliefOption = Annotated[
+    Optional[str],
+    typer.Option(
+        help="DEPTH[,MIDLEVEL]: every object's relief, the surface P + (h - MIDLEVEL) x DEPTH x N "
+        "(DEPTH in world units; MIDLEVEL 1 = carved in, 0 = raised out; default: the scene's).",
+        show_default=False,
+    ),
+]
+PresetOption = Annotated[
+    Optional[str],
+    typer.Option(help="Named technique parameters: 'report' = the source report's literal values.", show_default=False),
+]
+
+
 @app.command("view", help=VIEW_HELP)
 def view(
     scene: Annotated[
@@ -266,7 +281,10 @@ def view(
         Optional[Path], typer.Option(help="Write the final viewer state as JSON (panels, camera, lights).")
     ] = None,
     show_help: Annotated[bool, typer.Option("--show-help", help="Start with the F1 key help shown.")] = False,
+    relief: ReliefOption = None,
+    preset: PresetOption = None,
 ) -> None:
+    from bumptool.render import commands
     from bumptool.viewer import ViewerOptions, run_viewer
 
     width, height = _view_size(size)
@@ -291,6 +309,8 @@ def view(
             compare=names if names is not None else ([] if compare else None),
             fixed_dt=fixed_dt,
             show_help=show_help,
+            relief=commands.parse_relief(relief),
+            preset=commands.parse_preset(preset),
         )
     )
 
@@ -360,6 +380,8 @@ def render_command(
     anisotropy: AnisotropyOption = None,
     as_json: Annotated[bool, typer.Option("--json", help="Print the timings as one JSON object.")] = False,
     force: Annotated[bool, typer.Option("--force", help="Overwrite an existing output.")] = False,
+    relief: ReliefOption = None,
+    preset: PresetOption = None,
 ) -> None:
     from bumptool.render import commands
     from bumptool.render.plugins import default_registry
@@ -376,6 +398,8 @@ def render_command(
         samples=samples,
         columns=columns,
         anisotropy=anisotropy,
+        relief=commands.parse_relief(relief),
+        preset=commands.parse_preset(preset),
     )
     if out is None and not as_json:
         raise BumptoolError("give --out FILE.png (or --json for the timings alone)")
@@ -425,13 +449,17 @@ def bench_command(
     samples: SamplesOption = 0,
     anisotropy: AnisotropyOption = None,
     as_json: Annotated[bool, typer.Option("--json", help="Print a JSON list, one object per technique.")] = False,
+    relief: ReliefOption = None,
+    preset: PresetOption = None,
 ) -> None:
     from bumptool.render import commands
 
     parsed = commands.parse_size(size)
+    relief_value, preset = commands.parse_relief(relief), commands.parse_preset(preset)
     with _stderr_progress() as progress:
         results = commands.bench(
-            scene, parsed, frames, baseline=baseline, samples=samples, anisotropy=anisotropy, progress=progress
+            scene, parsed, frames, baseline=baseline, samples=samples, anisotropy=anisotropy, progress=progress,
+            relief=relief_value, preset=preset,
         )
     if as_json:
         typer.echo(json.dumps(results))

@@ -223,7 +223,8 @@ def test_builtin_declarations_validate_and_serialise():
     assert set(displacement.stages) == {"vertex", "tess_control", "tess_evaluation", "fragment"}
     assert "tess_level" in displacement.all_debug_views
     assert "pom_layers" in registry.get("parallax").all_debug_views
-    assert registry.get("blinn_bump").param("scale").default == 100.0
+    # an override: unset (None) follows the object's relief; the report's 100 is the "report" preset
+    assert registry.get("blinn_bump").param("scale").default is None
 
 
 def test_param_coercion():

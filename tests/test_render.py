@@ -246,12 +246,14 @@ def test_parallax_shifts_features_with_the_view_and_normal_mapping_does_not(rend
 
 
 def test_displacement_height_scale_is_the_same_world_depth(renderer):
-    """h = 1 everywhere: displacement lifts the plane by height_scale along its normal, so the
-    spot is drawn where the lifted point projects (parallax sinks it by the same amount)."""
+    """h = 1 everywhere and midlevel 0 (raised out): displacement lifts the plane by height_scale
+    along its normal, so the spot is drawn where the lifted point projects (parallax sinks it by
+    the same amount)."""
     lift = 0.15
     textures = {"diffuse": _spot_texture(), "height": np.ones((32, 32), np.float32)}
     camera = OrbitCamera(azimuth=0.0, elevation=45.0, distance=3.0, fov=40.0)
-    scene = scene_of(wall(textures=textures, technique="displacement", params={"height_scale": lift}), ambient=1.0)
+    scene = scene_of(wall(textures=textures, technique="displacement", params={"height_scale": lift},
+                          relief_midlevel=0.0), ambient=1.0)
     scene.lighting.specular = 0.0
     image, _ = render(renderer, scene, camera)
     expected = _project(renderer, scene, camera, (0.0, 0.0, lift))
@@ -291,7 +293,9 @@ def test_normal_map_baked_by_bake_normal_matches_blinn_bump(renderer, tmp_path):
 
 def test_mirrored_uvs_light_correctly(renderer):
     """h rises along +v; mirroring u (tangent w = -1) must not flip the bitangent, so in both
-    meshes the slope faces the same way and a light on that side is the brighter one."""
+    meshes the slope faces the same way and a light on that side is the brighter one. The
+    relief is 0.6 deep over the 2-unit wall (a slope of 0.3, what normal_strength 40 gives a
+    128-texel map) so that every technique's tilt is clear."""
     from bumptool.render.assets import prepare_mesh
 
     u, v = grid(128)
@@ -307,7 +311,7 @@ def test_mirrored_uvs_light_correctly(renderer):
             for y in (-1.5, 1.5):
                 scene = scene_of(
                     wall(mesh=mesh, textures={"diffuse": grey(), "height": ramp}, technique=technique,
-                         params={"height_scale": 0.01}, normal_strength=40.0),
+                         normal_strength=40.0, relief_depth=0.6),
                     lights=[Light((0.0, y, 0.4), attenuation=NO_FALLOFF)], ambient=0.0)
                 scene.lighting.specular = 0.0
                 image, _ = render(renderer, scene, front_camera())
@@ -356,7 +360,7 @@ def test_debug_views_show_the_frame(renderer):
 
 def test_displacement_changes_the_silhouette(renderer):
     sphere = SceneObject("sphere", primitives.uv_sphere(), textures={"diffuse": grey(), "height": bumps(256, 6)},
-                         repetitions=(2.0, 1.0), params={"height_scale": 0.12})
+                         repetitions=(2.0, 1.0), params={"height_scale": 0.12}, relief_midlevel=0.0)  # raised out
     camera = front_camera(distance=3.4)
     outlines = {}
     for technique in ("basic", "displacement"):

@@ -31,7 +31,8 @@ SIZE = (256, 160)
 UNLIT = Lighting(ambient=1.0, diffuse=0.0, specular=0.0)  # colour = the diffuse map, exactly
 FACING = Transform(rotation=(90.0, 0.0, 0.0))  # the plane turned to face +Z (u = +X, v = +Y)
 FRONT = OrbitCamera(target=(0.0, 0.0, 0.0), azimuth=0.0, elevation=0.0, distance=4.2, fov=35.0)
-BLINN_SCALE = 100.0  # blinn_bump's default `scale`
+BLINN_SCALE = 100.0  # the report's blinn_bump `scale` (an override: unset, blinn_bump follows the object's relief)
+REPORT_BLINN = {"scale": BLINN_SCALE}  # blinn_bump as the report defines it, for comparisons with maps baked at 100
 
 
 class GL:
@@ -106,7 +107,7 @@ def bake(height_png: Path, strength: float) -> Path:
 
 def egg_crate(size: int = 128) -> np.ndarray:
     """Smooth relief, tileable: 0.5 + 0.1 sin(4 pi x) sin(4 pi y); per-texel slopes up to ~0.01,
-    so Blinn's default scale of 100 tilts normals by up to ~45 degrees."""
+    so Blinn's (the report's) scale of 100 tilts normals by up to ~45 degrees."""
     y, x = np.mgrid[0:size, 0:size] / size
     return (0.5 + 0.1 * np.sin(4.0 * np.pi * x) * np.sin(4.0 * np.pi * y)).astype(np.float32)
 
@@ -114,7 +115,7 @@ def egg_crate(size: int = 128) -> np.ndarray:
 @pytest.fixture(scope="module")
 def maps(tmp_path_factory) -> dict[str, Path]:
     """Height maps as PNGs and their normal maps baked with ``bake normal`` (strength 100, so
-    they correspond to blinn_bump's default scale, see test_baked_normal_map_looks_like_blinn_bump)."""
+    they correspond to blinn_bump's scale of 100, see test_baked_normal_map_looks_like_blinn_bump)."""
     folder = tmp_path_factory.mktemp("maps")
     out: dict[str, Path] = {}
     for name, height in (
@@ -139,7 +140,7 @@ def test_every_technique_renders_every_default_object(gl, technique):
     """Each default object (its texture set and repetitions), alone and framed, 256x160.
 
     The silhouette (unlit, white diffuse) must match basic's for the techniques that do not move
-    geometry; displacement's must contain basic's and have no more holes; the lit image must have no black pixels (NaNs
+    geometry; displacement's must lie inside basic's (the default relief is carved in) and have no more holes; the lit image must have no black pixels (NaNs
     come out black) inside it."""
     for obj in default_scene().objects:
         obj = _alone(obj)
@@ -151,6 +152,12 @@ def test_every_technique_renders_every_default_object(gl, technique):
             coverage(gl.render(flat_white, name, name=f"silhouette-{obj.name}-{name}")[0], flat_white, 100.0)
             for name in (technique, "basic")
         )
+        if technique == "displacement":  # raised out (midlevel 0), the outline must contain basic's
+            raised_white = Scene(objects=[o.copy(relief_midlevel=0.0) for o in flat_white.objects], lights=[], lighting=UNLIT)
+            raised = coverage(gl.render(raised_white, technique, name=f"silhouette-{obj.name}-raised")[0], raised_white, 100.0)
+            lost = int((reference & ~raised).sum())
+            assert lost < 0.005 * reference.sum(), f"{obj.name}: {lost} of basic's pixels lost by the raised relief"
+            assert holes(raised) <= holes(reference) + 0.002 * raised.sum()
         faces = gl.renderer.assets.mesh(obj).face_count
         if technique == "displacement":
             assert 5_000 <= stats.primitives <= 500_000
@@ -164,13 +171,14 @@ def test_every_technique_renders_every_default_object(gl, technique):
               f"{iou:.4f}, holes {holes(silhouette)} (basic {holes(reference)}), black {black}, "
               f"mean luminance {lit:.0f}, primitives {stats.primitives}")
         assert inside > 0.05 * silhouette.size
-        if technique == "displacement":  # it moves the surface outwards (h >= 0): it only grows
-            lost = int((reference & ~silhouette).sum())
+        if technique == "displacement":  # the relief is carved in by default (midlevel 1): it only shrinks
+            gained = int((silhouette & ~reference).sum())
             assert iou > 0.8
-            assert lost < 0.005 * reference.sum(), f"{obj.name}: {lost} of basic's pixels lost (moved inwards?)"
+            assert gained < 0.005 * reference.sum(), f"{obj.name}: {gained} pixels outside basic's (moved outwards?)"
         else:
             assert iou > 0.999
-        assert holes(silhouette) <= holes(reference) + 0.002 * inside
+        if technique != "displacement":  # carved in, displacement's openings (the handle) widen
+            assert holes(silhouette) <= holes(reference) + 0.002 * inside
         assert black <= 0.002 * inside
         assert lit > 25.0
     gl.assert_no_gl_error()
@@ -221,7 +229,7 @@ def test_a_bump_is_lit_on_the_side_facing_the_light(gl, technique, tmp_path):
     params = {"height_scale": 0.3}
     for mesh_name, mesh in (("plane", flat), ("mirrored", mirrored)):
         obj = SceneObject("bump", mesh, transform=FACING, textures=textures,
-                          params=params if technique in ("parallax", "displacement") else {})
+                          params=params if technique in ("parallax", "displacement") else dict(REPORT_BLINN))
         handedness = gl.renderer.assets.mesh(obj).tangents[:, 3]
         assert np.all(handedness == (-1.0 if mesh_name == "mirrored" else 1.0))
         for light_name, position in (("right", (3.0, 0.0, 1.0)), ("top", (0.0, 3.0, 1.0))):
@@ -271,7 +279,8 @@ def test_relief_changes_the_image_and_flat_height_matches_basic(gl, maps, techni
     images = {}
     for relief in ("relief", flat):
         textures = {"diffuse": diffuse, "height": maps[relief], "normal": maps[f"{relief}_normal"]}
-        scene = Scene(objects=[obj.copy(textures=textures)], lights=lights, camera=FRONT)
+        # blinn_bump with the report's scale, matching the maps baked at 100 the others use
+        scene = Scene(objects=[obj.copy(textures=textures, params=dict(REPORT_BLINN))], lights=lights, camera=FRONT)
         for name in ("basic", technique):
             images[relief, name], _ = gl.render(scene, name, name=f"relief-{mesh}-{relief}-{name}")
     mask = coverage(images[flat, "basic"], scene)
@@ -359,7 +368,7 @@ def test_parallax_shifts_the_texture_with_view_angle_normal_mapping_does_not(gl,
 
 @pytest.mark.parametrize("mesh", ("plane", "sphere"))
 def test_baked_normal_map_looks_like_blinn_bump(gl, maps, mesh):
-    """blinn_bump (default offset = one texel, scale s = 100) on the egg-crate height map versus
+    """blinn_bump (default offset = one texel, the report's scale s = 100) on the egg-crate height map versus
     normal mapping (strength 1) with the map ``bake normal --strength 100`` made from it.
 
     The correspondence: blinn_bump takes b = s * (h(+1 texel) - h(-1 texel)) / 2 along u and v
@@ -378,7 +387,7 @@ def test_baked_normal_map_looks_like_blinn_bump(gl, maps, mesh):
         textures = {"diffuse": diffuse, "height": maps["relief"]}
         if normal is not None:
             textures["normal"] = normal
-        scene = Scene(objects=[obj.copy(textures=textures)], lights=lights, camera=FRONT)
+        scene = Scene(objects=[obj.copy(textures=textures, params=dict(REPORT_BLINN))], lights=lights, camera=FRONT)
         images[label], _ = gl.render(scene, technique, name=f"blinn-vs-normal-{mesh}-{label}")
     mask = coverage(images["basic"], scene)
     relief = mean_difference(images["blinn"], images["basic"], mask)
@@ -400,7 +409,7 @@ def test_baked_normal_map_looks_like_blinn_bump(gl, maps, mesh):
 
 def test_displacement_changes_the_silhouette(gl, maps):
     """The unit sphere 4.2 units away, with the egg-crate height (h in [0.4, 0.6], 4 x 2
-    repetitions) and height_scale 0.15: every point moves outwards by 0.06 to 0.09, so the
+    repetitions), height_scale 0.15 and midlevel 0 (raised out): every point moves outwards by 0.06 to 0.09, so the
     outline grows by the difference in projected radius, r / sqrt(d^2 - r^2), of spheres of radius
     1.06 and 1.09 against 1: a ring 6.4 to 9.6 px wide around basic's 99 px disc, uneven because
     of the bumps; nothing of basic's disc is lost."""
@@ -408,7 +417,7 @@ def test_displacement_changes_the_silhouette(gl, maps):
 
     obj = SceneObject("s", "sphere", textures={"diffuse": np.full((4, 4, 3), 255, np.uint8),
                                                "height": maps["relief"]},
-                      repetitions=(4.0, 2.0), params={"height_scale": 0.15})
+                      repetitions=(4.0, 2.0), params={"height_scale": 0.15}, relief_midlevel=0.0)
     scene = Scene(objects=[obj], lights=[], lighting=UNLIT, camera=FRONT)
     masks = {}
     for name in ("basic", "displacement"):
@@ -501,7 +510,7 @@ def _linear_depth(depth: np.ndarray, projection: np.ndarray) -> np.ndarray:
 
 
 def test_displaced_sphere_is_watertight(gl):
-    """The closed sphere displaced by non-tiling smooth noise (height_scale 0.2) with repetitions
+    """The closed sphere displaced outwards by non-tiling smooth noise (height_scale 0.2, midlevel 0) with repetitions
     (2.5, 1.5), so the two sides of the u seam and every pole fan sample different texels, drawn
     with back faces in magenta. From outside, a crack shows the inside of the far side: magenta
     at a depth well behind the surface around it. Views: the seam, both poles, mid-LOD (edge
@@ -519,7 +528,7 @@ def test_displaced_sphere_is_watertight(gl):
     noise = ((noise - noise.min()) / np.ptp(noise)).astype(np.float32)
     white = np.full((4, 4, 3), 230, np.uint8)
     sphere = SceneObject("s", "sphere", textures={"diffuse": white, "height": noise},
-                         repetitions=(2.5, 1.5), params={"height_scale": 0.2})
+                         repetitions=(2.5, 1.5), params={"height_scale": 0.2}, relief_midlevel=0.0)
     size = (256, 256)
     ctx = gl.ctx
     colour, depth = ctx.renderbuffer(size, 4), ctx.depth_texture(size)
@@ -561,7 +570,7 @@ def test_displaced_sphere_is_watertight(gl):
         colour.release()
         depth.release()
     below = Scene(objects=[SceneObject("p", "plane", textures={"diffuse": white, "height": noise},
-                                       params={"height_scale": 0.2})],
+                                       params={"height_scale": 0.2}, relief_midlevel=0.0)],
                   lights=default_lights(), camera=OrbitCamera(azimuth=0.0, elevation=-40.0, distance=4.0))
     image, _ = gl.render(below, "displacement", name="cracks-control-plane-below", size=size,
                          backface_marker=MARKER)

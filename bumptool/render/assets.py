@@ -10,6 +10,7 @@ cached in :func:`bumptool.resources.cache_dir` by content hash.
 from __future__ import annotations
 
 import hashlib
+import math
 import os
 from dataclasses import dataclass
 from pathlib import Path
@@ -21,9 +22,8 @@ from bumptool.errors import InputError
 from bumptool.preprocess.mesh import MeshData
 from bumptool.render.scene import BUILTIN_MESHES, Scene, SceneObject
 
-# Derived normal maps store the tangent-space slope k dh/d(uv) per UV unit with k = this (a bake
-# strength of k x the width per texel): the same k for every resolution of a field, so the
-# shaders recover dh/d(uv) (lib/relief.glsl, u_normal_map_slope) and scale it to the relief.
+# The classic derived normal map: baked at strength DERIVED_RELIEF x the width (a slope of
+# 0.01 dh/du per UV unit), what a technique's `strength` override of 1 shows on a derived map.
 DERIVED_RELIEF = 0.01
 BUILTIN_PLANE_SUBDIVISIONS = 8
 
@@ -283,16 +283,20 @@ def load_height(source: TextureSource) -> np.ndarray:
 
 def derived_normal_map(height: TextureSource, strength: float | None = None, *, with_slope: bool = False):
     """A normal map PNG baked from ``height`` like ``bumptool bake normal`` (central filter,
-    wrapping), cached by the height's content and the strength. ``strength`` None →
-    :data:`DERIVED_RELIEF` x width. ``with_slope``: return (path, (k_u, k_v)) where the map's
-    slopes are k_u dh/du, k_v dh/dv per UV unit (k = strength / width, strength / height)."""
+    wrapping), cached by the height's content and the strength. ``strength`` None: the one
+    that gives the steepest texel slope 1 (45 degrees), so the 8 bits hold the field's slopes
+    as finely as they can (at most the map's size: a flat map). ``with_slope``: return
+    (path, (k_u, k_v)) where the map's slopes are k_u dh/du, k_v dh/dv per UV unit
+    (k = strength / width, strength / height): the shaders recover dh/d(uv) from it and scale it
+    to the object's relief (lib/relief.glsl), whatever the map's resolution."""
     from bumptool.preprocess import normalmap
     from bumptool.preprocess.imageio import write_png
     from bumptool.resources import cache_dir
 
     h = load_height(height)
     if strength is None:
-        strength = DERIVED_RELIEF * h.shape[1]
+        steepest = max(float(np.abs(np.roll(h, -1, axis) - np.roll(h, 1, axis)).max()) / 2.0 for axis in (0, 1))
+        strength = min(1.0 / steepest if steepest > 0.0 else math.inf, float(max(h.shape)))
     digest = hashlib.blake2b(np.ascontiguousarray(h).tobytes(), digest_size=16)
     digest.update(f"{h.shape}:{float(strength)!r}:central:wrap:v1".encode())
     folder = cache_dir() / "derived-normals"

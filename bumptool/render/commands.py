@@ -86,6 +86,39 @@ def parse_lights(items: Iterable[str]) -> list[Light] | None:
     return lights or None
 
 
+def parse_relief(text: str | None) -> tuple[float, float | None] | None:
+    """``"DEPTH[,MIDLEVEL]"`` → (depth >= 0 in world units, midlevel in [0, 1] or None); None → None."""
+    if text is None:
+        return None
+    from bumptool.render.scene import DEFAULT_RELIEF_MIDLEVEL, check_relief
+
+    values = _numbers(text, "--relief", (1, 2), "DEPTH or DEPTH,MIDLEVEL such as 0.05 or 0.05,0.5")
+    try:
+        check_relief(values[0], values[1] if len(values) == 2 else DEFAULT_RELIEF_MIDLEVEL)
+    except ValueError as error:
+        raise InputError(f"--relief: {error}") from None
+    return values[0], (values[1] if len(values) == 2 else None)
+
+
+def parse_preset(name: str | None) -> str | None:
+    """A preset name from :data:`bumptool.render.scene.PRESETS` (None → None)."""
+    from bumptool.render.scene import PRESETS
+
+    if name is not None and name not in PRESETS:
+        raise InputError(f"--preset: unknown preset {name!r} (known: {', '.join(PRESETS)})")
+    return name
+
+
+def apply_relief_options(scene: Scene, relief: tuple[float, float | None] | None, preset: str | None) -> None:
+    """``--preset`` (under the scene's own params) then ``--relief`` on every object."""
+    from bumptool.render.scene import apply_preset, set_relief
+
+    if preset is not None:
+        apply_preset(scene, preset)
+    if relief is not None:
+        set_relief(scene, *relief)
+
+
 def parse_assignments(items: Iterable[str], option: str) -> dict[str, str]:
     """``KEY=VALUE`` strings → {key: value} (the last one wins)."""
     result: dict[str, str] = {}
@@ -143,7 +176,8 @@ class RenderRequest:
     or frames the whole scene. ``lights``: None keeps the scene's. ``params``: key → value
     strings, checked against the techniques drawn. ``textures``: role → file, overriding every
     object's map. ``anisotropy``: None = the driver's maximum on hardware, off on software
-    renderers (as the viewer does); 0 = off.
+    renderers (as the viewer does); 0 = off. ``relief``: (depth, midlevel or None) for every
+    object (``--relief``); ``preset``: a :data:`bumptool.render.scene.PRESETS` name.
     """
 
     source: Path | None = None
@@ -157,6 +191,8 @@ class RenderRequest:
     samples: int = 0
     columns: int | None = None
     anisotropy: float | None = None
+    relief: tuple[float, float | None] | None = None
+    preset: str | None = None
 
     def check(self) -> None:
         if isinstance(self.frames, bool) or not isinstance(self.frames, int) or not 1 <= self.frames <= 100_000:
@@ -240,6 +276,7 @@ def build_scene(request: RenderRequest, registry) -> tuple[Scene, list[str]]:
             obj.textures[role] = path  # an explicit height without a normal gets a derived normal map
     if request.lights is not None:
         scene.lights = [light.copy() for light in request.lights]
+    apply_relief_options(scene, request.relief, parse_preset(request.preset))
     apply_params(scene, request.params, names, registry)
     return scene, names
 
@@ -463,6 +500,8 @@ def bench(
     registry=None,
     ctx=None,
     progress: Progress | None = None,
+    relief: tuple[float, float | None] | None = None,
+    preset: str | None = None,
 ) -> list[dict[str, Any]]:
     """Render ``frames`` frames of the scene with every registered technique (same camera and
     lights) and return one summary per technique (as ``render --json``) with ``cpu_ratio``,
@@ -471,7 +510,10 @@ def bench(
     from bumptool.render.plugins import default_registry
 
     registry = registry if registry is not None else default_registry()
-    request = RenderRequest(source=source, technique=ALL, size=size, frames=frames, samples=samples, anisotropy=anisotropy)
+    request = RenderRequest(
+        source=source, technique=ALL, size=size, frames=frames, samples=samples, anisotropy=anisotropy,
+        relief=relief, preset=preset,
+    )
     outcome = render(request, registry=registry, ctx=ctx, progress=progress)
     results = outcome.results
     base = next((r for r in results if r["technique"] == baseline and not r.get("error")), None)
@@ -536,6 +578,8 @@ __all__ = [
     "parse_camera",
     "parse_light",
     "parse_lights",
+    "parse_preset",
+    "parse_relief",
     "parse_size",
     "parse_textures",
     "plugin_report",

@@ -38,7 +38,7 @@ import numpy as np
 
 from bumptool.errors import InputError
 from bumptool.render import glsl
-from bumptool.render.assets import AssetCache, TextureSource, load_colour, load_height, scene_bounds
+from bumptool.render.assets import DERIVED_RELIEF, AssetCache, TextureSource, load_colour, load_height, scene_bounds
 from bumptool.render.camera import Camera, OrbitCamera, as_camera, gl_bytes, perspective
 from bumptool.render.plugins import TechniqueRegistry, default_registry
 from bumptool.render.scene import MAX_LIGHTS, LIGHTING_PARAMS, Scene, SceneObject
@@ -231,7 +231,7 @@ class Renderer:
         sources: dict[str, glsl.ShaderSource] = {}
         try:
             for stage, path in technique.stages.items():
-                sources[stage] = glsl.preprocess_file(path, search, {"MAX_LIGHTS": MAX_LIGHTS})
+                sources[stage] = glsl.preprocess_file(path, search, {"MAX_LIGHTS": MAX_LIGHTS, "DERIVED_RELIEF": DERIVED_RELIEF})
         except glsl.GLSLError as error:
             raise TechniqueUnavailable(f"technique {technique.name!r}: {error}") from None
         try:

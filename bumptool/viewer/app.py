@@ -57,6 +57,8 @@ class ViewerOptions:
     compare: list[str] | None = None
     fixed_dt: float | None = None
     show_help: bool = False
+    relief: tuple[float, float | None] | None = None  # --relief DEPTH[,MIDLEVEL] for every object
+    preset: str | None = None  # --preset NAME (bumptool.render.scene.PRESETS)
 
 
 def _rss_bytes() -> int | None:

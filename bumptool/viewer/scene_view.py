@@ -26,7 +26,10 @@ def load_scene(options, registry):
     against the registry; InputError for anything wrong. Needs no GL, so it runs before the window opens."""
     from bumptool.render.scene import load_scene_or_mesh
 
+    from bumptool.render.commands import apply_relief_options
+
     scene = load_scene_or_mesh(options.scene, registry)
+    apply_relief_options(scene, getattr(options, "relief", None), getattr(options, "preset", None))
     if options.technique is not None:
         registry.get(options.technique)  # InputError naming the known techniques
         for obj in scene.objects:

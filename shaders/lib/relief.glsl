@@ -55,10 +55,14 @@ vec2 derived_normal_gradient(vec3 rgb) {
 // The tangent-space shading normal from a normal map texel (raw RGB), relief-consistent:
 // strength_override < 0 (unset) and a derived map: the slopes of the relief of `depth` on this
 // object (world_per_uv); unset and a given map: the map as it is; set: the map's slope times
-// strength_override (the classic normal-map strength).
+// strength_override (the classic normal-map strength; a derived map then counts as baked at
+// DERIVED_RELIEF x its width, bumptool.render.assets).
 vec3 relief_map_normal(vec3 rgb, vec2 world_per_uv, float depth, float strength_override) {
-    if (strength_override < 0.0 && normal_map_is_derived()) {
-        return relief_normal_ts(relief_slope(derived_normal_gradient(rgb), world_per_uv, depth));
+    if (normal_map_is_derived()) {
+        vec2 dh = derived_normal_gradient(rgb);
+        vec2 slope = strength_override < 0.0 ? relief_slope(dh, world_per_uv, depth)
+                                              : strength_override * DERIVED_RELIEF * dh;
+        return relief_normal_ts(slope);
     }
     return decode_normal(rgb, strength_override < 0.0 ? 1.0 : strength_override);
 }

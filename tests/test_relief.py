@@ -1,0 +1,353 @@
+"""One relief, five techniques: every built-in technique renders the object's relief surface
+P + (h - m) D N by default, so their images agree with tessellated displacement (the real
+displaced geometry) on a grid plane with an analytic height field, independently of the height
+map's resolution and of repetitions; technique parameters override it; scene files and the CLI
+set it; the "report" preset keeps the report's literal values.
+
+Images are compared with SSIM (scikit-image, grey, data range 255) and written to the test's
+temporary folder (printed with -s) so they can be looked at.
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from bumptool.preprocess.imageio import write_png
+from bumptool.preprocess.primitives import plane
+from bumptool.render.camera import OrbitCamera
+from bumptool.render.headless import create_context
+from bumptool.render.renderer import Renderer
+from bumptool.render.scene import (
+    PRESETS,
+    Light,
+    Lighting,
+    Scene,
+    SceneObject,
+    Transform,
+    load_scene,
+)
+
+DEPTH = 0.08  # the relief every comparison uses (world units; the plane is 2 x 2)
+GRID = plane(size=2.0, subdivisions=32)  # 32 x 32 quads, facing +Y (u = +X, v = -Z)
+FACING = Transform(rotation=(90.0, 0.0, 0.0))  # turned to face +Z (u = +X, v = +Y)
+SIZE = (224, 224)
+
+
+def field(size: int, periods: int = 6) -> np.ndarray:
+    """h = 0.5 + 0.5 sin(2 pi periods u) sin(2 pi periods v) sampled at texel centres, (size, size) float32."""
+    y, x = (np.mgrid[0:size, 0:size] + 0.5) / size
+    return (0.5 + 0.5 * np.sin(2 * periods * np.pi * x) * np.sin(2 * periods * np.pi * y)).astype(np.float32)
+
+
+def checker(size: int, checks: int = 8) -> np.ndarray:
+    """A grey checker diffuse map, ``checks`` squares per side, (size, size, 3) uint8."""
+    y, x = np.mgrid[0:size, 0:size] * checks // size
+    grey = np.where((x + y) % 2 == 0, 200, 90).astype(np.uint8)
+    return np.repeat(grey[:, :, None], 3, axis=2)
+
+
+def grid_scene(height: np.ndarray, diffuse: np.ndarray, repetitions=(1.0, 1.0), **relief) -> Scene:
+    obj = SceneObject(
+        name="grid", mesh=GRID, transform=FACING, textures={"height": height, "diffuse": diffuse},
+        repetitions=repetitions, technique="basic", relief_depth=relief.get("depth", DEPTH),
+        relief_midlevel=relief.get("midlevel", 1.0),
+    )
+    light = Light(position=(-3.0, 1.5, 2.5), intensity=1.0, attenuation=(1.0, 0.0, 0.0))
+    return Scene(objects=[obj], lights=[light], lighting=Lighting(ambient=0.1, specular=0.0))
+
+
+def view(off_normal: float) -> OrbitCamera:
+    """A long lens at a fixed target, ``off_normal`` degrees off the plane's normal; the plane
+    fills the frame in every view (no silhouette: the relief alone is compared)."""
+    return OrbitCamera(target=(0.0, 0.0, 0.0), azimuth=0.0, elevation=off_normal, distance=3.2, fov=10.0)
+
+
+def grey(image: np.ndarray) -> np.ndarray:
+    return image.astype(np.float64) @ np.array([0.2126, 0.7152, 0.0722])
+
+
+def ssim(a: np.ndarray, b: np.ndarray) -> float:
+    from skimage.metrics import structural_similarity
+
+    return float(structural_similarity(grey(a), grey(b), data_range=255.0))
+
+
+class Bench:
+    """A standalone EGL context with one renderer, writing every image it renders."""
+
+    def __init__(self, folder) -> None:
+        self.ctx = create_context()
+        self.renderer = Renderer(self.ctx)
+        self.folder = folder
+
+    def render(self, scene: Scene, technique: str, camera, name: str, size=SIZE) -> np.ndarray:
+        image, stats = self.renderer.render_image(scene, size, camera, technique=technique)
+        for entry in stats.objects:
+            assert entry.error is None, entry.error
+        write_png(self.folder / f"{name}.png", image)
+        return image
+
+
+@pytest.fixture(scope="module")
+def bench(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("relief")
+    print(f"\nrelief renders: {folder}")
+    bench = Bench(folder)
+    yield bench
+    assert bench.ctx.error == "GL_NO_ERROR"
+    bench.renderer.release()
+    bench.ctx.release()
+
+
+@pytest.fixture(autouse=True)
+def _private_cache(tmp_path, monkeypatch):
+    monkeypatch.setenv("BUMPTOOL_CACHE", str(tmp_path / "cache"))  # derived normal maps go here
+
+
+@pytest.fixture(scope="module")
+def grid():
+    return grid_scene(field(512), checker(512))
+
+
+# ---------------------------------------------------------------- the same surface, by default
+
+
+@pytest.mark.parametrize("off_normal", [5.0, 60.0])
+def test_parallax_matches_displacement(bench, grid, off_normal):
+    reference = bench.render(grid, "displacement", view(off_normal), f"displacement-{off_normal:g}")
+    parallax = bench.render(grid, "parallax", view(off_normal), f"parallax-{off_normal:g}")
+    basic = bench.render(grid, "basic", view(off_normal), f"basic-{off_normal:g}")
+    assert ssim(parallax, reference) >= 0.95
+    assert ssim(basic, reference) < 0.8  # the relief is what makes them agree
+
+
+@pytest.mark.parametrize("technique", ["normal", "blinn_bump"])
+def test_normal_and_blinn_bump_match_displacement_face_on(bench, grid, technique):
+    reference = bench.render(grid, "displacement", view(0.0), "displacement-0")
+    image = bench.render(grid, technique, view(0.0), f"{technique}-0")
+    assert ssim(image, reference) >= 0.90
+    # a relief twice as deep is visibly a different surface: the comparison can fail
+    deeper = grid.copy()
+    deeper.objects[0].relief_depth = 2 * DEPTH
+    assert ssim(bench.render(deeper, technique, view(0.0), f"{technique}-0-deeper"), reference) < 0.90
+
+
+@pytest.mark.parametrize("technique", ["blinn_bump", "normal", "parallax", "displacement"])
+def test_image_does_not_depend_on_the_height_maps_resolution_or_repetitions(bench, technique):
+    diffuse = checker(512)
+    camera = view(5.0)
+    coarse = bench.render(grid_scene(field(256), diffuse), technique, camera, f"{technique}-h256")
+    fine = bench.render(grid_scene(field(1024), diffuse), technique, camera, f"{technique}-h1024")
+    assert ssim(coarse, fine) >= 0.98
+    # twice the repetitions of a map holding half as many periods: the same field on the object
+    once = bench.render(grid_scene(field(512), diffuse), technique, camera, f"{technique}-rep1")
+    twice = bench.render(
+        grid_scene(field(512, periods=3), checker(512, checks=4), repetitions=(2.0, 2.0)),
+        technique, camera, f"{technique}-rep2",
+    )
+    assert ssim(once, twice) >= 0.98
+
+
+# ------------------------------------------------------------------------- midlevel, silhouette
+
+
+def _rows_covered(image: np.ndarray, scene: Scene) -> np.ndarray:
+    background = np.round(np.asarray(scene.background) * 255.0)
+    mask = np.abs(image.astype(np.float64) - background).max(axis=2) > 6.0
+    return np.flatnonzero(mask.any(axis=1))
+
+
+def _row_of(bench: Bench, scene: Scene, camera, point, size) -> float:
+    """The image row (0 = top, pixel centres at .5) a world point projects to."""
+    view_m, projection, _ = bench.renderer.camera_matrices(scene, camera, size[0] / size[1])
+    clip = projection @ view_m @ np.array([*point, 1.0])
+    ndc_y = clip[1] / clip[3]
+    return (1.0 - ndc_y) * 0.5 * size[1]
+
+
+@pytest.mark.parametrize("midlevel", [0.0, 1.0])
+def test_midlevel_moves_displacements_silhouette(bench, midlevel):
+    """Edge-on (the plane faces +Y, seen from the side through a long lens): with m = 0 the top
+    of the silhouette rises by D (the field reaches h = 1); with m = 1 it stays at the mesh and
+    the relief goes down by D instead."""
+    depth = 0.3
+    size = (256, 256)
+    scene = grid_scene(field(512), np.full((8, 8, 3), 220, np.uint8), depth=depth, midlevel=midlevel)
+    scene.objects[0].transform = Transform()
+    scene.lighting = Lighting(ambient=1.0, diffuse=0.0, specular=0.0)
+    camera = OrbitCamera(target=(0.0, 0.0, 0.0), azimuth=0.0, elevation=0.0, distance=30.0, fov=5.0)
+    image = bench.render(scene, "displacement", camera, f"silhouette-m{midlevel:g}", size=size)
+    rows = _rows_covered(image, scene)
+    top, bottom = rows.min(), rows.max() + 1
+    # the highest and lowest points of the surface project between the far and the near edge
+    high = (1.0 - midlevel) * depth
+    low = -midlevel * depth
+    top_far, top_near = (_row_of(bench, scene, camera, (0.0, high, z), size) for z in (-1.0, 1.0))
+    low_far, low_near = (_row_of(bench, scene, camera, (0.0, low, z), size) for z in (-1.0, 1.0))
+    assert min(top_far, top_near) - 1.5 <= top <= max(top_far, top_near) + 1.5
+    assert min(low_far, low_near) - 1.5 <= bottom <= max(low_far, low_near) + 1.5
+    mesh_top = min(_row_of(bench, scene, camera, (0.0, 0.0, z), size) for z in (-1.0, 1.0))
+    if midlevel == 1.0:
+        assert top >= mesh_top - 1.0  # inside the undisplaced silhouette
+    else:
+        assert mesh_top - top > 25.0  # D = 0.3 is ~29 px through this lens: clearly above the mesh
+
+
+def test_parallax_with_raised_relief_starts_at_the_top_plane(bench):
+    """m = 0: the relief is raised by D and parallax marches from the top plane, so it still
+    matches displacement (away from the silhouette, with the plane filling the frame)."""
+    scene = grid_scene(field(512), checker(512), midlevel=0.0)
+    camera = view(60.0)
+    reference = bench.render(scene, "displacement", camera, "raised-displacement-60")
+    parallax = bench.render(scene, "parallax", camera, "raised-parallax-60")
+    carved = bench.render(grid_scene(field(512), checker(512)), "parallax", camera, "carved-parallax-60")
+    assert ssim(parallax, reference) >= 0.95
+    assert ssim(carved, reference) < ssim(parallax, reference) - 0.05
+
+
+# -------------------------------------------------------------------------------- overrides
+
+
+def test_an_explicit_parameter_overrides_the_relief(bench, grid):
+    camera = view(60.0)
+    follow = bench.render(grid, "displacement", camera, "follow-0.08")
+    shallow = grid.copy()
+    shallow.objects[0].relief_depth = 0.02
+    assert ssim(bench.render(shallow, "displacement", camera, "follow-0.02"), follow) < 0.9
+    shallow.objects[0].params["height_scale"] = DEPTH  # set: wins over the object's 0.02
+    overridden = bench.render(shallow, "displacement", camera, "override-0.08")
+    assert np.abs(overridden.astype(int) - follow.astype(int)).max() <= 1
+
+
+def _cli(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [sys.executable, "-m", "bumptool", *args], capture_output=True, text=True, timeout=300
+    )
+
+
+def test_relief_and_overrides_show_in_render_json(tmp_path):
+    run = _cli("render", "--technique", "displacement", "--relief", "0.06,0.5", "--param", "height_scale=0.02",
+               "--size", "64x48", "--json")
+    assert run.returncode == 0, run.stderr
+    objects = json.loads(run.stdout)["objects"]
+    assert [o["relief"] for o in objects] == [
+        {"depth": 0.06, "midlevel": 0.5, "overrides": {"height_scale": 0.02}}
+    ] * 3
+    run = _cli("render", "--technique", "normal", "--relief", "0.07", "--size", "64x48", "--json")
+    assert run.returncode == 0, run.stderr
+    # midlevel not given: the scene's (1); normal has no override set
+    assert {json.dumps(o["relief"], sort_keys=True) for o in json.loads(run.stdout)["objects"]} == {
+        json.dumps({"depth": 0.07, "midlevel": 1.0, "overrides": {}}, sort_keys=True)
+    }
+
+
+@pytest.mark.parametrize(
+    "value, problem",
+    [("-0.1", "the relief depth must be a number >= 0"), ("0.1,1.5", "the midlevel must lie in [0, 1]"),
+     ("abc", "expected DEPTH or DEPTH,MIDLEVEL")],
+)
+def test_bad_relief_option_is_one_line_and_exit_2(value, problem):
+    run = _cli("render", "--relief", value, "--json")
+    assert run.returncode == 2
+    lines = run.stderr.strip().splitlines()
+    assert len(lines) == 1 and "--relief" in lines[0] and problem in lines[0], run.stderr
+
+
+def test_override_parameters_are_unset_by_default_and_reach_the_shader_as_minus_one():
+    from bumptool.render.plugins import default_registry
+    from bumptool.render.technique import Param, TechniqueError
+
+    registry = default_registry()
+    overrides = {name: sorted(p.name for p in registry.get(name).params if p.is_override) for name in registry.names()}
+    assert overrides == {"basic": [], "blinn_bump": ["scale"], "normal": ["strength"],
+                         "parallax": ["height_scale", "strength"], "displacement": ["height_scale", "midlevel"]}
+    depth = registry.get("parallax").param("height_scale")
+    assert depth.coerce(None) is None and depth.coerce("follow") is None and depth.coerce("0.1") == 0.1
+    assert depth.uniform_value(None) == -1.0 and depth.uniform_value(0.1) == 0.1
+    with pytest.raises(TechniqueError, match="above the maximum"):
+        depth.coerce(0.9)
+    with pytest.raises(TechniqueError, match="only a float may default to None"):
+        Param("layers", "int", None).validate()
+    with pytest.raises(TechniqueError, match="is not a number"):
+        Param("plain", "float", 1.0).coerce(None)  # only an override accepts "unset"
+
+
+# ------------------------------------------------------------------------------ scene files
+
+
+def test_scene_file_relief_per_object_and_scene_default(tmp_path):
+    path = tmp_path / "relief.toml"
+    path.write_text(
+        "relief_depth = 0.03\nrelief_midlevel = 0.5\n"
+        "[[objects]]\nname = \"a\"\nmesh = \"plane\"\n"
+        "[[objects]]\nname = \"b\"\nmesh = \"sphere\"\nrelief_depth = 0.1\nrelief_midlevel = 0.0\n"
+    )
+    scene = load_scene(path)
+    assert [(o.relief_depth, o.relief_midlevel) for o in scene.objects] == [(0.03, 0.5), (0.1, 0.0)]
+
+
+@pytest.mark.parametrize(
+    "text, key",
+    [("relief_midlevel = 2.0\n", "relief_midlevel"), ("relief_depth = -1\n", "relief_depth"),
+     ("preset = \"nope\"\n", "preset")],
+)
+def test_scene_file_bad_relief_names_file_and_key(tmp_path, text, key):
+    path = tmp_path / "bad.toml"
+    path.write_text(text + "[[objects]]\nmesh = \"plane\"\n")
+    run = _cli("render", str(path), "--json")
+    assert run.returncode == 2
+    lines = run.stderr.strip().splitlines()
+    assert len(lines) == 1 and str(path.name) in lines[0] and key in lines[0], run.stderr
+
+
+# ---------------------------------------------------------------------------------- preset
+
+# The report's numbers (../shared/seed/bump_mapping_report.txt): Blinn's scale "a value of 100
+# gave the best results", the offset "1/texture size" (bumptool's 0 = one texel), the
+# tessellation budget "not ... less than 5k triangles and no more of 500k triangles".
+REPORT_NUMBERS = {"scale": 100.0, "offset": 0.0, "min_triangles": 5000, "max_triangles": 500_000}
+
+
+def test_report_preset_holds_the_reports_numbers():
+    preset = PRESETS["report"]
+    for name, value in REPORT_NUMBERS.items():
+        assert preset[name] == value
+
+
+def test_report_preset_sets_exactly_its_parameters_in_json(tmp_path):
+    run = _cli("render", "--technique", "all", "--preset", "report", "--size", "48x32", "--json")
+    assert run.returncode == 0, run.stderr
+    overrides = {t["technique"]: t["objects"][0]["relief"]["overrides"] for t in json.loads(run.stdout)["techniques"]}
+    assert overrides == {
+        "basic": {},
+        "blinn_bump": {"scale": 100.0},
+        "normal": {"strength": 1.0},
+        "parallax": {"height_scale": 0.04, "strength": 1.0},
+        "displacement": {"height_scale": 0.04, "midlevel": 0.0},
+    }
+    # a scene's own params win over the preset, --param over both
+    path = tmp_path / "preset.toml"
+    path.write_text("preset = \"report\"\n[[objects]]\nmesh = \"plane\"\ntechnique = \"blinn_bump\"\nparams = { scale = 7 }\n")
+    scene = load_scene(path)
+    assert scene.objects[0].params["scale"] == 7.0 and scene.objects[0].params["max_layers"] == 32
+
+
+def test_report_preset_is_the_old_relief_semantics(bench, grid):
+    """The preset's displacement raises the relief out by h x 0.04 (m = 0) and its parallax
+    carves it in by 0.04: the same images as following a relief of 0.04 with m = 0 / m = 1."""
+    from bumptool.render.scene import apply_preset
+
+    camera = view(60.0)
+    for technique, midlevel in (("displacement", 0.0), ("parallax", 1.0)):
+        preset = grid.copy()
+        apply_preset(preset, "report")
+        preset.objects[0].params.pop("strength", None)  # parallax: compare the march alone
+        follow = grid_scene(field(512), checker(512), depth=0.04, midlevel=midlevel)
+        a = bench.render(preset, technique, camera, f"preset-{technique}")
+        b = bench.render(follow, technique, camera, f"follow-0.04-{technique}")
+        assert np.abs(a.astype(int) - b.astype(int)).max() <= 1
