@@ -11,6 +11,7 @@ temporary folder (printed with -s) so they can be looked at.
 from __future__ import annotations
 
 import json
+import math
 import subprocess
 import sys
 
@@ -351,3 +352,84 @@ def test_report_preset_is_the_old_relief_semantics(bench, grid):
         a = bench.render(preset, technique, camera, f"preset-{technique}")
         b = bench.render(follow, technique, camera, f"follow-0.04-{technique}")
         assert np.abs(a.astype(int) - b.astype(int)).max() <= 1
+
+
+# ------------------------------------------------------------------ linear lighting, terminator
+
+
+def srgb_encode(linear: float) -> float:
+    """The sRGB transfer function (IEC 61966-2-1), linear [0, 1] -> encoded [0, 1]."""
+    return 12.92 * linear if linear <= 0.0031308 else 1.055 * linear ** (1.0 / 2.4) - 0.055
+
+
+def srgb_decode(encoded: float) -> float:
+    return encoded / 12.92 if encoded <= 0.04045 else ((encoded + 0.055) / 1.055) ** 2.4
+
+
+def _lit_wall(bench, name: str, diffuse, light: Light, technique: str = "basic", normal=None, exposure: float = 1.0):
+    textures = {"diffuse": diffuse}
+    if normal is not None:
+        textures["normal"] = normal
+    obj = SceneObject(name="wall", mesh="plane", transform=FACING, textures=textures, technique=technique)
+    scene = Scene(objects=[obj], lights=[light],
+                  lighting=Lighting(ambient=0.0, specular=0.0, diffuse=1.0, exposure=exposure))
+    camera = OrbitCamera(target=(0.0, 0.0, 0.0), azimuth=0.0, elevation=0.0, distance=3.0, fov=30.0)
+    image = bench.render(scene, technique, camera, name, size=(64, 64))
+    return image[28:36, 28:36].reshape(-1, 3).astype(float).mean(axis=0)
+
+
+@pytest.mark.parametrize("intensity, exposure", [(1.0, 1.0), (0.5, 1.0), (1.0, 0.5), (0.25, 1.0)])
+def test_mid_grey_lit_at_normal_incidence_gives_the_encoded_value(bench, intensity, exposure):
+    """A mid-grey diffuse (sRGB 128) facing a distant light along its normal, no ambient or
+    specular: linear lighting gives linear(128/255) x intensity x exposure, below the tone map's
+    knee, encoded back to sRGB. Intensity 1 gives 128 again; 0.5 gives 92 (without linear
+    lighting it would be 64)."""
+    light = Light(position=(0.0, 0.0, 100.0), intensity=intensity, attenuation=(1.0, 0.0, 0.0))
+    value = _lit_wall(bench, f"grey-{intensity:g}-{exposure:g}", np.full((4, 4, 3), 128, np.uint8), light, exposure=exposure)
+    expected = 255.0 * srgb_encode(srgb_decode(128 / 255) * intensity * exposure)
+    assert np.all(np.abs(value - expected) <= 1.0), (value, expected)
+    if intensity == 1.0 and exposure == 1.0:
+        assert np.all(np.abs(value - 128.0) <= 1.0)
+
+
+def tone_map(x: float, knee: float = 0.6) -> float:
+    """lib/output.glsl's tone map: identity up to the knee, then 1 - (1 - knee) e^(-(x - knee) / (1 - knee))."""
+    return x if x <= knee else knee + (1.0 - knee) * (1.0 - math.exp(-(x - knee) / (1.0 - knee)))
+
+
+def test_many_lights_roll_off_instead_of_clipping(bench):
+    """2, 4 and 8 lights of intensity 1 on mid-grey: linear sums of 0.43, 0.86 and 1.73 pass the
+    tone map (identity below 0.6, a shoulder towards 1 above) and the sRGB encoding, so 8 lights
+    stay below white and are still brighter than 4."""
+    grey_map = np.full((4, 4, 3), 128, np.uint8)
+    values = []
+    for count in (2, 4, 8):
+        obj = SceneObject(name="wall", mesh="plane", transform=FACING, textures={"diffuse": grey_map})
+        lights = [Light(position=(0.0, 0.0, 100.0), intensity=1.0, attenuation=(1.0, 0.0, 0.0)) for _ in range(count)]
+        scene = Scene(objects=[obj], lights=lights, lighting=Lighting(ambient=0.0, specular=0.0))
+        camera = OrbitCamera(target=(0.0, 0.0, 0.0), azimuth=0.0, elevation=0.0, distance=3.0, fov=30.0)
+        image = bench.render(scene, "basic", camera, f"grey-{count}-lights", size=(64, 64))
+        value = float(image[28:36, 28:36].mean())
+        expected = 255.0 * srgb_encode(tone_map(srgb_decode(128 / 255) * count))
+        assert abs(value - expected) <= 1.0, (count, value, expected)
+        values.append(value)
+    assert values[0] < values[1] < values[2] < 254.0
+
+
+def test_terminator_fades_a_bumped_normal_out_smoothly(bench, tmp_path):
+    """A normal map tilted 30 degrees towards a light that sinks to the plane's horizon: the
+    perturbed N.L stays 0.5 at the horizon, so without the self-shadow factor the wall would
+    cut from half-lit to black; with it, brightness falls smoothly and monotonically to 0."""
+    tilt = np.radians(30.0)
+    n = np.array([np.sin(tilt), 0.0, np.cos(tilt)])
+    normal = np.tile(np.round((n * 0.5 + 0.5) * 255).astype(np.uint8), (4, 4, 1))
+    white = np.full((4, 4, 3), 255, np.uint8)
+    levels = []
+    for elevation in (20.0, 10.0, 5.0, 2.0, 0.5):
+        e = np.radians(elevation)
+        light = Light(position=(100.0 * np.cos(e), 0.0, 100.0 * np.sin(e)), intensity=1.0, attenuation=(1.0, 0.0, 0.0))
+        levels.append(float(_lit_wall(bench, f"terminator-{elevation:g}", white, light, "normal", normal).mean()))
+    print("terminator: encoded level at 20, 10, 5, 2, 0.5 degrees:", [round(v, 1) for v in levels])
+    assert all(a > b for a, b in zip(levels, levels[1:]))
+    assert levels[-1] < 0.15 * levels[0]  # near the horizon: nearly dark, as basic is
+    assert levels[0] > 150.0  # well above the horizon the tilted normal is lit as it is

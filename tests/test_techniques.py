@@ -28,7 +28,8 @@ from bumptool.render.scene import Light, Lighting, Scene, SceneObject, Transform
 TECHNIQUES = ("basic", "blinn_bump", "normal", "parallax", "displacement")
 BUMPED = ("blinn_bump", "normal", "parallax")
 SIZE = (256, 160)
-UNLIT = Lighting(ambient=1.0, diffuse=0.0, specular=0.0)  # colour = the diffuse map, exactly
+# colour = the diffuse map, exactly (sRGB decoded, lit by 1, encoded again; no tone map)
+UNLIT = Lighting(ambient=1.0, diffuse=0.0, specular=0.0, tone_map=False)
 FACING = Transform(rotation=(90.0, 0.0, 0.0))  # the plane turned to face +Z (u = +X, v = +Y)
 FRONT = OrbitCamera(target=(0.0, 0.0, 0.0), azimuth=0.0, elevation=0.0, distance=4.2, fov=35.0)
 BLINN_SCALE = 100.0  # the report's blinn_bump `scale` (an override: unset, blinn_bump follows the object's relief)

@@ -23,7 +23,10 @@ Host contract for technique shaders (what a plugin can rely on):
   length per UV unit (``world_per_uv``, lib/fragment.glsl; ``world_per_uv_edges``,
   lib/surface.glsl);
 - Textures repeat, have mipmaps and anisotropic filtering where available, and are flipped so
-  that v-up UVs (0, 0) sample the image's bottom-left corner.
+  that v-up UVs (0, 0) sample the image's bottom-left corner. Diffuse maps are sRGB textures
+  (sampled as linear values); height and normal maps are linear data. Lighting is linear; the
+  shared ``surface_output`` (lib/debug.glsl) applies ``u_exposure``, the tone map and the sRGB
+  encoding (lib/output.glsl).
 """
 
 from __future__ import annotations
@@ -46,6 +49,15 @@ from bumptool.render.technique import DEBUG_VIEWS, Technique
 from bumptool.resources import shaders_dir
 
 TEXTURE_UNITS = {"diffuse": 0, "height": 1, "normal": 2}
+GL_SRGB8, GL_SRGB8_ALPHA8 = 0x8C41, 0x8C43  # diffuse maps: sRGB-encoded, sampled as linear
+
+
+def srgb_to_linear(values: np.ndarray) -> np.ndarray:
+    """sRGB-encoded values in [0, 1] → linear (IEC 61966-2-1), float32; alpha (a 4th channel) untouched."""
+    values = np.asarray(values, np.float32)
+    colour = values[..., :3]
+    linear = np.where(colour <= 0.04045, colour / 12.92, ((colour + 0.055) / 1.055) ** 2.4)
+    return np.concatenate([linear, values[..., 3:]], axis=-1).astype(np.float32)
 _STAGE_HEADING = re.compile(r"^(vertex|fragment|tess_control|tess_evaluation|geometry)_shader$", re.M)
 
 
@@ -306,6 +318,7 @@ class Renderer:
             return texture
         import moderngl
 
+        internal: dict[str, int] = {}
         if role == "height":
             data = np.flipud(load_height(source)).astype("f4")
             components, dtype = 1, "f4"
@@ -313,10 +326,15 @@ class Renderer:
             data = np.flipud(load_colour(source))
             components = data.shape[2]
             dtype = "f1" if data.dtype == np.uint8 else "f4"
+            if role == "diffuse" and dtype == "f1":  # sRGB colour: decoded to linear when sampled
+                internal = {"internal_format": GL_SRGB8_ALPHA8 if components == 4 else GL_SRGB8}
+            elif role == "diffuse":
+                data = srgb_to_linear(data)
             if dtype == "f4":
                 data = data.astype("f4")
         h, w = data.shape[:2]
-        texture = self.ctx.texture((w, h), components, np.ascontiguousarray(data).tobytes(), dtype=dtype, alignment=1)
+        texture = self.ctx.texture((w, h), components, np.ascontiguousarray(data).tobytes(), dtype=dtype,
+                                   alignment=1, **internal)
         texture.repeat_x = texture.repeat_y = True
         texture.build_mipmaps()
         texture.filter = (moderngl.LINEAR_MIPMAP_LINEAR, moderngl.LINEAR)

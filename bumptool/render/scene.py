@@ -60,6 +60,10 @@ LIGHTING_PARAMS: tuple[Param, ...] = (
     Param("specular", "float", 0.35, min=0.0, max=2.0, step=0.01, label="Specular", group="Blinn-Phong"),
     Param("specular_color", "colour", (1.0, 1.0, 1.0), label="Specular colour", group="Blinn-Phong"),
     Param("shininess", "float", 32.0, min=1.0, max=512.0, step=1.0, label="Shininess", group="Blinn-Phong"),
+    Param("exposure", "float", 1.0, min=0.0, max=8.0, step=0.01, label="Exposure", group="Blinn-Phong",
+          help="Multiplies the linear lit colour before the tone map and the sRGB encoding."),
+    Param("tone_map", "bool", True, label="Tone map", group="Blinn-Phong",
+          help="Roll bright values off towards white (identity below 0.6 linear); off: clip."),
 )
 
 
@@ -73,6 +77,8 @@ class Lighting:
     specular: float = 0.35
     specular_color: tuple[float, float, float] = (1.0, 1.0, 1.0)
     shininess: float = 32.0
+    exposure: float = 1.0
+    tone_map: bool = True
 
     def to_dict(self) -> dict:
         return {p.name: (list(getattr(self, p.name)) if p.type == "colour" else getattr(self, p.name)) for p in LIGHTING_PARAMS}

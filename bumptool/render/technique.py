@@ -47,7 +47,7 @@ HOST_UNIFORMS = frozenset(
         # the object's relief (lib/relief.glsl): depth D, midlevel m, and the slope scale of a
         # normal map derived from the height map (0 for a given map)
         "relief_depth", "relief_midlevel", "normal_map_slope",
-        "exposure",  # the lighting's exposure before the tone map (lib/lights.glsl)
+        "exposure", "tone_map",  # the lighting's exposure and tone-map switch (lib/output.glsl)
     }
 )
 

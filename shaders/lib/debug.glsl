@@ -1,9 +1,11 @@
 // Debug views (u_debug_view, the numbers of bumptool.render.technique.DEBUG_VIEWS) and the
 // back-face marker. A technique ends its fragment main with
 //     f_color = surface_output(lit_colour, geometric_normal, tangent, shading_normal, uv);
+// lit_colour is linear; the lit view is exposed, tone-mapped and sRGB-encoded (lib/output.glsl).
 // and may set g_pom_layers / g_tess_level (in [0, 1]) for the heat-map views.
 #include "common.glsl"
 #include "tbn.glsl"
+#include "output.glsl"
 
 uniform int u_debug_view;
 uniform vec4 u_backface_marker;  // alpha > 0: back faces are drawn in this colour
@@ -44,6 +46,6 @@ vec4 surface_output(vec3 lit, vec3 n_geom, vec4 tangent, vec3 n_shading, vec2 uv
         case 6: return vec4(uv_checker(uv), 1.0);
         case 7: return vec4(g_pom_layers >= 0.0 ? heat_map(g_pom_layers) : vec3(0.5), 1.0);
         case 8: return vec4(g_tess_level >= 0.0 ? heat_map(g_tess_level) : vec3(0.5), 1.0);
-        default: return vec4(lit, 1.0);
+        default: return vec4(display_encode(lit), 1.0);
     }
 }

@@ -25,14 +25,28 @@ vec3 blinn_phong_ambient(vec3 albedo) {
     return u_ambient * u_ambient_color * albedo;
 }
 
-// One light. n: shading normal, v: unit vector to the eye, n_geom: the unperturbed normal (a
-// light below the geometric surface does not light a perturbed normal), to_light: unnormalised.
+// The self-shadow of a perturbed normal at the terminator: a light below the geometric surface
+// lights nothing, and as the geometric N.L falls towards 0 the perturbed N.L is faded out with it
+// (no hard cut where the mesh turns away while the bumped normal still faces the light). 1
+// while the geometric N.L is at least 1 / TERMINATOR_RATIO of the perturbed one, so an
+// unperturbed normal (n = n_geom) is never affected.
+const float TERMINATOR_RATIO = 4.0;
+
+float terminator(float ndl_shading, float ndl_geometric) {
+    float ratio = clamp(TERMINATOR_RATIO * ndl_geometric / max(ndl_shading, 1e-4), 0.0, 1.0);
+    return smoothstep(0.0, 1.0, ratio);
+}
+
+// One light. n: shading normal, v: unit vector to the eye, n_geom: the unperturbed normal (see
+// terminator()), to_light: unnormalised. Colours are linear.
 vec3 blinn_phong_light(int i, vec3 n, vec3 v, vec3 n_geom, vec3 to_light, vec3 albedo) {
     float d = length(to_light);
     vec3 l = to_light / max(d, 1e-6);
-    float ndl = max(dot(n, l), 0.0) * step(0.0, dot(n_geom, l));
+    float ndl_raw = max(dot(n, l), 0.0);
+    float shadow = terminator(ndl_raw, dot(n_geom, l));
+    float ndl = ndl_raw * shadow;
     vec3 h = normalize(l + v);
-    float spec = ndl > 0.0 ? pow(max(dot(n, h), 0.0), max(u_shininess, 1.0)) : 0.0;
+    float spec = ndl > 0.0 ? shadow * pow(max(dot(n, h), 0.0), max(u_shininess, 1.0)) : 0.0;
     vec3 radiance = u_light_color[i] * (u_light_intensity[i] * light_falloff(i, d));
     return radiance * (u_diffuse * ndl * albedo + u_specular * spec * u_specular_color);
 }
