@@ -35,7 +35,7 @@ def register_techniques(register):
                     min=0.0,
                     max=0.5,
                     step=0.001,
-                    label="Height scale (override, world units)",
+                    label="Height scale (override)",
                     group="Relief",
                     help="Unset: the object's relief depth. Set: the relief depth in world units; "
                     "the same meaning as in displacement.",

@@ -433,3 +433,59 @@ def test_terminator_fades_a_bumped_normal_out_smoothly(bench, tmp_path):
     assert all(a > b for a, b in zip(levels, levels[1:]))
     assert levels[-1] < 0.15 * levels[0]  # near the horizon: nearly dark, as basic is
     assert levels[0] > 150.0  # well above the horizon the tilted normal is lit as it is
+
+
+# ------------------------------------------------------------------------------------ viewer
+
+
+def _view(tmp_path, env, scene_text: str, events, frames: int, *args: str) -> dict:
+    """``bumptool view`` on a scene under Xvfb with scripted events; returns the dumped state."""
+    scene = tmp_path / "scene.toml"
+    scene.write_text(scene_text)
+    script = tmp_path / "events.jsonl"
+    script.write_text("".join(json.dumps(e) + "\n" for e in events))
+    state = tmp_path / "state.json"
+    run = subprocess.run(
+        [sys.executable, "-m", "bumptool", "view", str(scene), "--size", "900x600", "--fps-cap", "0",
+         "--exit-after", str(frames), "--input-script", str(script), "--dump-state", str(state), *args],
+        env=env, capture_output=True, text=True, timeout=300, cwd=tmp_path,
+    )
+    assert run.returncode == 0, run.stderr[-3000:]
+    return json.loads(state.read_text())
+
+
+def _gui_click(frame: int, widget: str, fx: float = 0.5) -> list[dict]:
+    return [
+        {"frame": frame, "type": "key_down", "key": "SPACE"},
+        {"frame": frame + 1, "type": "mouse_move", "widget": widget, "fx": fx, "fy": 0.5},
+        {"frame": frame + 2, "type": "mouse_button", "button": "left", "action": "press"},
+        {"frame": frame + 3, "type": "mouse_button", "button": "left", "action": "release"},
+        {"frame": frame + 4, "type": "key_up", "key": "SPACE"},
+    ]
+
+
+DISPLACED = '[[objects]]\nmesh = "plane"\ntexture_set = "bricks"\ntechnique = "displacement"\nparams = { height_scale = 0.02 }\n'
+
+
+@pytest.mark.window
+def test_viewer_dumps_the_relief_and_the_override(tmp_path, xvfb_env):
+    state = _view(tmp_path, xvfb_env, DISPLACED, [], 4, "--relief", "0.07,0.5")
+    (obj,) = state["objects"]
+    assert obj["relief"] == {"depth": 0.07, "midlevel": 0.5, "overrides": {"height_scale": 0.02}}
+    assert obj["params"]["height_scale"] == 0.02 and obj["params"]["midlevel"] is None  # null: follows
+    for widget in ("relief depth", "relief midlevel", "height_scale", "follow:height_scale"):
+        assert f"Object appearance/{widget}" in state["widgets"]
+
+
+@pytest.mark.window
+def test_viewer_sliders_set_the_relief_and_follow_undoes_an_override(tmp_path, xvfb_env):
+    events = (_gui_click(4, "Object appearance/follow:height_scale")
+              + _gui_click(10, "Object appearance/relief depth", fx=0.8)
+              + _gui_click(16, "Object appearance/relief midlevel", fx=0.0))
+    state = _view(tmp_path, xvfb_env, DISPLACED, events, 22, "--relief", "0.07,0.5")
+    assert state["script_misses"] == []
+    relief = state["objects"][0]["relief"]
+    assert relief["overrides"] == {}  # back to following the object
+    assert abs(relief["depth"] - 0.8 * 0.25) < 0.02  # the slider spans 0 .. 0.25
+    assert relief["midlevel"] == 0.0
+    assert "Object appearance/height_scale" in state["widgets"]  # now the "follows" checkbox

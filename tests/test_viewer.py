@@ -239,7 +239,12 @@ def test_a_gui_slider_changes_the_image(run_dir, xvfb_env, baseline):
     assert after["lighting"]["ambient"] > before["lighting"]["ambient"] + 0.3
     assert after["camera"] == before["camera"]  # the click did not reach the camera
     a, b = scene_area(after_image, after, before), scene_area(before_image, after, before)
-    assert a.mean() > b.mean() + 3.0, (a.mean(), b.mean())
+    # on the objects' pixels (not the background, not under a panel): the tone map rolls bright
+    # values off, so the whole frame's mean moves less than the objects do
+    background = np.round(np.array([0.08, 0.09, 0.11]) * 255.0)
+    objects = (np.abs(b - background).max(axis=2) > 6.0) & (b.sum(axis=2) > 0)
+    assert objects.sum() > 5000
+    assert a[objects].mean() > b[objects].mean() + 15.0, (a[objects].mean(), b[objects].mean())
 
 
 def test_adding_a_light_adds_a_gizmo_and_brightens_the_scene(run_dir, xvfb_env, baseline):

@@ -155,7 +155,9 @@ class AssetCache:
         """Role → source for the object's maps (set first, explicit textures override).
 
         A normal map is derived from the height map when ``"normal"`` is needed and only a
-        height map is available (or the height map was overridden without a normal map).
+        height map is available (or the height map was overridden without a normal map). Derived
+        maps and a texture set's own normal map (baked from its height map) are recorded with
+        their slope scale (:meth:`normal_map_slope`), so techniques scale them to the relief.
         """
         sources: dict[str, TextureSource] = {}
         if obj.texture_set:
@@ -166,6 +168,9 @@ class AssetCache:
                 files = self._sets[obj.texture_set] = texture_set(obj.texture_set)
             for role in ("diffuse", "height", "normal"):
                 sources[role] = self.file_source(getattr(files, role))
+            # the set's normal map is baked from its height map at a known strength: derived
+            slope = float(files.strength) / max(int(files.size), 1)
+            self._derived_slopes[sources["normal"].key] = (slope, slope)
         explicit = {role: value for role, value in obj.textures.items() if value is not None}
         for role, value in explicit.items():
             if isinstance(value, (str, Path)):

@@ -237,8 +237,9 @@ class Gui:
         self._track(APPEARANCE, "repetitions")
         if changed:
             scene.set_repetitions(index, (max(0.01, reps[0]), max(0.01, reps[1])))
-        params = list(scene.technique_params(index))
-        if params:
+        self._relief_widgets(index, obj)
+        params = [p for p in scene.technique_params(index) if not p.is_override]
+        if params or obj["relief"]["overrides"]:
             imgui.separator_text(scene.technique_label(obj["technique"]))
             changes = param_block(params, obj["params"], track=lambda name: self._track(APPEARANCE, name))
             for name, value in changes.items():
@@ -253,6 +254,50 @@ class Gui:
         if message:
             imgui.text_colored(imgui.ImVec4(1.0, 0.45, 0.35, 1.0), message)
         imgui.pop_id()
+
+    def _relief_widgets(self, index: int, obj: dict) -> None:
+        """The object's relief (depth, midlevel sliders) and the technique's override parameters:
+        unset, a checkbox says the technique follows the relief (ticking it sets a value); set, its
+        slider, marked as overriding, with a "follow" button that unsets it."""
+        from imgui_bundle import imgui
+
+        from bumptool.viewer.widgets import clamp_value, param_widget
+
+        scene = self.scene
+        imgui.separator_text("relief")
+        relief = obj["relief"]
+        changed, depth = imgui.slider_float("relief depth", relief["depth"], 0.0, 0.25, "%.3f")
+        imgui.set_item_tooltip("D, world units: the surface is P + (h - midlevel) D N")
+        self._track(APPEARANCE, "relief depth")
+        if changed:
+            scene.set_relief(index, depth=max(0.0, depth))
+        changed, midlevel = imgui.slider_float("relief midlevel", relief["midlevel"], 0.0, 1.0, "%.2f")
+        imgui.set_item_tooltip("the height that stays on the mesh: 1 carves the relief in, 0 raises it out")
+        self._track(APPEARANCE, "relief midlevel")
+        if changed:
+            scene.set_relief(index, midlevel=min(1.0, max(0.0, midlevel)))
+        for param in scene.technique_params(index):
+            if not param.is_override:
+                continue
+            value = obj["params"].get(param.name)
+            if value is None:
+                ticked, _ = imgui.checkbox(f"{param.display_label}: follows the object##{param.name}", False)
+                self._track(APPEARANCE, param.name)
+                if ticked:  # a first value inside the declared range
+                    lo = param.min if param.min is not None else 0.0
+                    hi = param.max if param.max is not None else lo + 1.0
+                    scene.set_param(index, param.name, clamp_value(param, lo + 0.1 * (hi - lo)))
+                continue
+            imgui.text_colored(imgui.ImVec4(1.0, 0.75, 0.3, 1.0), f"{param.name} overrides the object's relief")
+            imgui.same_line()
+            followed = imgui.small_button(f"follow##{param.name}")
+            self._track(APPEARANCE, f"follow:{param.name}")
+            changed, new = param_widget(param, value)
+            self._track(APPEARANCE, param.name)
+            if followed:
+                scene.follow_relief(index, param.name)
+            elif changed:
+                scene.set_param(index, param.name, new)
 
     def _texture_row(self, index: int, role: str, current: str | None) -> None:
         """One map: "(from set)", another set's map of this role, or a file typed in and loaded."""

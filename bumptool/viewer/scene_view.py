@@ -195,10 +195,12 @@ class SceneView:
             else:
                 textures[role] = "(embedded image)"
         view = SEAMS_VIEW if index in self.seams else obj.debug_view
+        overrides = {p.name: params[p.name] for p in self.technique_params(index) if p.is_override and params.get(p.name) is not None}
         return {
             "name": obj.name,
             "technique": obj.technique,
             "params": params,
+            "relief": {"depth": float(obj.relief_depth), "midlevel": float(obj.relief_midlevel), "overrides": overrides},
             "texture_set": obj.texture_set,
             "textures": textures,
             "repetitions": tuple(obj.repetitions),
@@ -234,6 +236,22 @@ class SceneView:
         if technique is None:
             return
         self.scene.objects[index].params[name] = technique.param(name).coerce(value)
+
+    def follow_relief(self, index: int, name: str) -> None:
+        """Unset an override parameter: the technique follows the object's relief again."""
+        self.scene.objects[index].params.pop(name, None)
+
+    def set_relief(self, index: int, depth: float | None = None, midlevel: float | None = None) -> None:
+        """The object's relief depth (>= 0, world units) and/or midlevel (in [0, 1]); InputError otherwise."""
+        from bumptool.render.scene import check_relief
+
+        obj = self.scene.objects[index]
+        try:
+            obj.relief_depth, obj.relief_midlevel = check_relief(
+                obj.relief_depth if depth is None else depth, obj.relief_midlevel if midlevel is None else midlevel
+            )
+        except ValueError as error:
+            raise InputError(str(error)) from None
 
     def reset_params(self, index: int) -> None:
         obj = self.scene.objects[index]
