@@ -489,3 +489,29 @@ def test_viewer_sliders_set_the_relief_and_follow_undoes_an_override(tmp_path, x
     assert abs(relief["depth"] - 0.8 * 0.25) < 0.02  # the slider spans 0 .. 0.25
     assert relief["midlevel"] == 0.0
     assert "Object appearance/height_scale" in state["widgets"]  # now the "follows" checkbox
+
+
+@pytest.mark.parametrize("technique", ["normal", "parallax"])
+def test_report_preset_shows_a_texture_sets_normal_map_as_baked(bench, technique):
+    """A texture set's normal map is baked from its height map, so by default it follows the
+    relief; under the report preset (strength 1) it is shown as baked, as before the shared
+    relief: the same image as the same map given as an image of its own (used as it is)."""
+    from PIL import Image
+
+    from bumptool.preprocess.textures import texture_set
+    from bumptool.render.scene import apply_preset
+
+    files = texture_set("bricks")
+    obj = SceneObject(name="p", mesh="plane", transform=FACING, texture_set="bricks", repetitions=(2.0, 2.0))
+    camera = OrbitCamera(target=(0.0, 0.0, 0.0), azimuth=0.0, elevation=35.0, distance=3.0, fov=35.0)
+    lights = [Light(position=(-2.0, 1.0, 2.0), intensity=1.2)]
+    preset = Scene(objects=[obj.copy(params={})], lights=lights)
+    apply_preset(preset, "report")
+    given = Scene(objects=[obj.copy(textures={"normal": np.asarray(Image.open(files.normal).convert("RGB"))},
+                                    params={"height_scale": 0.04})], lights=lights)
+    follow = Scene(objects=[obj.copy(relief_depth=0.12)], lights=lights)
+    a = bench.render(preset, technique, camera, f"set-preset-{technique}", size=(160, 160))
+    b = bench.render(given, technique, camera, f"set-given-{technique}", size=(160, 160))
+    c = bench.render(follow, technique, camera, f"set-follow-{technique}", size=(160, 160))
+    assert np.abs(a.astype(int) - b.astype(int)).max() <= 2
+    assert np.abs(c.astype(int) - b.astype(int)).mean() > 2.0  # following a deeper relief differs

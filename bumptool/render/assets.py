@@ -99,7 +99,7 @@ class AssetCache:
         self._bounds: dict[Any, tuple[np.ndarray, np.ndarray]] = {}
         self._sets: dict[str, Any] = {}
         self._files: dict[str, tuple[tuple[int, int], TextureSource]] = {}
-        self._derived_slopes: dict[str, tuple[float, float]] = {}
+        self._derived_slopes: dict[str, tuple[float, float, float, float]] = {}
         self.notices: list[str] = []
 
     # meshes -------------------------------------------------------------------------------
@@ -170,7 +170,7 @@ class AssetCache:
                 sources[role] = self.file_source(getattr(files, role))
             # the set's normal map is baked from its height map at a known strength: derived
             slope = float(files.strength) / max(int(files.size), 1)
-            self._derived_slopes[sources["normal"].key] = (slope, slope)
+            self._derived_slopes[sources["normal"].key] = (slope, slope, slope, slope)
         explicit = {role: value for role, value in obj.textures.items() if value is not None}
         for role, value in explicit.items():
             if isinstance(value, (str, Path)):
@@ -183,17 +183,24 @@ class AssetCache:
             key = f"derived:{sources['height'].key}:{obj.normal_strength}"
             derived = self._files.get(key)
             if derived is None:
-                path, slope = derived_normal_map(sources["height"], obj.normal_strength, with_slope=True)
+                path, strength, (rows, columns) = derived_normal_map(sources["height"], obj.normal_strength, with_slope=True)
                 derived = ((0, 0), file_source(path))
                 self._files[key] = derived
-                self._derived_slopes[derived[1].key] = slope
+                # per UV unit: the stored slopes, and what a strength override of 1 shows (the
+                # classic bake at 1 % of the width, or the object's own normal_strength)
+                classic = DERIVED_RELIEF * columns if obj.normal_strength is None else strength
+                self._derived_slopes[derived[1].key] = (
+                    strength / columns, strength / rows, classic / columns, classic / rows)
             sources["normal"] = derived[1]
         return sources
 
-    def normal_map_slope(self, source: TextureSource | None) -> tuple[float, float]:
-        """(k_u, k_v) of a normal map derived by :meth:`texture_sources` (it stores k dh/du,
-        k dh/dv); (0, 0) for a given map or None."""
-        return self._derived_slopes.get(source.key, (0.0, 0.0)) if source is not None else (0.0, 0.0)
+    def normal_map_slope(self, source: TextureSource | None) -> tuple[float, float, float, float]:
+        """(k_u, k_v, c_u, c_v) of a normal map derived from the height map (see
+        :meth:`texture_sources`): it stores the slopes k_u dh/du, k_v dh/dv; a technique's
+        strength override of 1 shows c dh (the classic bake: a set's own strength, or 1 % of the
+        width for bumptool's derived maps). Zeros for a given map or None."""
+        zero = (0.0, 0.0, 0.0, 0.0)
+        return self._derived_slopes.get(source.key, zero) if source is not None else zero
 
     def file_source(self, path: str | Path) -> TextureSource:
         """:func:`file_source`, memoised while the file's mtime and size stay the same."""
@@ -291,9 +298,9 @@ def derived_normal_map(height: TextureSource, strength: float | None = None, *, 
     wrapping), cached by the height's content and the strength. ``strength`` None: the one
     that gives the steepest texel slope 1 (45 degrees), so the 8 bits hold the field's slopes
     as finely as they can (at most the map's size: a flat map). ``with_slope``: return
-    (path, (k_u, k_v)) where the map's slopes are k_u dh/du, k_v dh/dv per UV unit
-    (k = strength / width, strength / height): the shaders recover dh/d(uv) from it and scale it
-    to the object's relief (lib/relief.glsl), whatever the map's resolution."""
+    (path, strength, (rows, columns)); the map's slopes are then k_u dh/du, k_v dh/dv per UV
+    unit with k = strength / columns, strength / rows: the shaders recover dh/d(uv) from them and
+    scale it to the object's relief (lib/relief.glsl), whatever the map's resolution."""
     from bumptool.preprocess import normalmap
     from bumptool.preprocess.imageio import write_png
     from bumptool.resources import cache_dir
@@ -314,7 +321,7 @@ def derived_normal_map(height: TextureSource, strength: float | None = None, *, 
         write_png(tmp, rgb)
         os.replace(tmp, path)
     if with_slope:
-        return path, (float(strength) / max(h.shape[1], 1), float(strength) / max(h.shape[0], 1))
+        return path, float(strength), (max(h.shape[0], 1), max(h.shape[1], 1))
     return path
 
 

@@ -18,8 +18,9 @@ Host contract for technique shaders (what a plugin can rely on):
   (an unset override parameter, default None, arrives as -1.0);
 - the object's relief (lib/relief.glsl): ``u_relief_depth`` (D, world units),
   ``u_relief_midlevel`` (m), describing the surface P + (h - m) D N, and
-  ``u_normal_map_slope`` (vec2: k when the bound normal map was derived from the height map and
-  stores k dh/d(uv); 0 for a given map); shader-library helpers for them and for the world
+  ``u_normal_map_slope`` (vec4: xy = k when the bound normal map was derived from the height map
+  and stores k dh/d(uv), 0 for a given map; zw = the scale a strength override of 1 shows);
+  shader-library helpers for them and for the world
   length per UV unit (``world_per_uv``, lib/fragment.glsl; ``world_per_uv_edges``,
   lib/surface.glsl);
 - Textures repeat, have mipmaps and anisotropic filtering where available, and are flipped so
@@ -41,7 +42,7 @@ import numpy as np
 
 from bumptool.errors import InputError
 from bumptool.render import glsl
-from bumptool.render.assets import DERIVED_RELIEF, AssetCache, TextureSource, load_colour, load_height, scene_bounds
+from bumptool.render.assets import AssetCache, TextureSource, load_colour, load_height, scene_bounds
 from bumptool.render.camera import Camera, OrbitCamera, as_camera, gl_bytes, perspective
 from bumptool.render.plugins import TechniqueRegistry, default_registry
 from bumptool.render.scene import MAX_LIGHTS, LIGHTING_PARAMS, Scene, SceneObject
@@ -243,7 +244,7 @@ class Renderer:
         sources: dict[str, glsl.ShaderSource] = {}
         try:
             for stage, path in technique.stages.items():
-                sources[stage] = glsl.preprocess_file(path, search, {"MAX_LIGHTS": MAX_LIGHTS, "DERIVED_RELIEF": DERIVED_RELIEF})
+                sources[stage] = glsl.preprocess_file(path, search, {"MAX_LIGHTS": MAX_LIGHTS})
         except glsl.GLSLError as error:
             raise TechniqueUnavailable(f"technique {technique.name!r}: {error}") from None
         try:

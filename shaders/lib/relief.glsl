@@ -10,10 +10,10 @@
 
 uniform float u_relief_depth;     // D: world units
 uniform float u_relief_midlevel;  // m: in [0, 1]
-// k > 0: the bound normal map was derived from the height map and stores the tangent-space
+// xy = k > 0: the bound normal map was derived from the height map and stores the tangent-space
 // slopes (k.x dh/du, k.y dh/dv) per unit of (repeated) UV; 0: a given normal map (it carries
-// its own relief).
-uniform vec2 u_normal_map_slope;
+// its own relief). zw: the slope scale a strength override of 1 shows (the classic bake).
+uniform vec4 u_normal_map_slope;
 
 // An override parameter (< 0: unset) or the object's depth / midlevel.
 float relief_depth_or(float override_value) {
@@ -49,19 +49,19 @@ bool normal_map_is_derived() {
 // dh/d(uv) stored in a derived normal map texel (raw RGB in [0, 1]).
 vec2 derived_normal_gradient(vec3 rgb) {
     vec3 n = rgb * 2.0 - 1.0;
-    return -n.xy / (max(n.z, 1e-3) * max(u_normal_map_slope, vec2(1e-12)));
+    return -n.xy / (max(n.z, 1e-3) * max(u_normal_map_slope.xy, vec2(1e-12)));
 }
 
 // The tangent-space shading normal from a normal map texel (raw RGB), relief-consistent:
 // strength_override < 0 (unset) and a derived map: the slopes of the relief of `depth` on this
 // object (world_per_uv); unset and a given map: the map as it is; set: the map's slope times
-// strength_override (the classic normal-map strength; a derived map then counts as baked at
-// DERIVED_RELIEF x its width, bumptool.render.assets).
+// strength_override (the classic normal-map strength: 1 shows a derived map as classically baked,
+// u_normal_map_slope.zw, bumptool.render.assets.AssetCache.normal_map_slope).
 vec3 relief_map_normal(vec3 rgb, vec2 world_per_uv, float depth, float strength_override) {
     if (normal_map_is_derived()) {
         vec2 dh = derived_normal_gradient(rgb);
         vec2 slope = strength_override < 0.0 ? relief_slope(dh, world_per_uv, depth)
-                                              : strength_override * DERIVED_RELIEF * dh;
+                                              : strength_override * u_normal_map_slope.zw * dh;
         return relief_normal_ts(slope);
     }
     return decode_normal(rgb, strength_override < 0.0 ? 1.0 : strength_override);
