@@ -123,6 +123,7 @@ def test_parallax_matches_displacement(bench, grid, off_normal):
     reference = bench.render(grid, "displacement", view(off_normal), f"displacement-{off_normal:g}")
     parallax = bench.render(grid, "parallax", view(off_normal), f"parallax-{off_normal:g}")
     basic = bench.render(grid, "basic", view(off_normal), f"basic-{off_normal:g}")
+    print(f"SSIM vs displacement at {off_normal:g} deg: parallax {ssim(parallax, reference):.4f}, basic {ssim(basic, reference):.4f}")
     assert ssim(parallax, reference) >= 0.95
     assert ssim(basic, reference) < 0.8  # the relief is what makes them agree
 
@@ -131,11 +132,14 @@ def test_parallax_matches_displacement(bench, grid, off_normal):
 def test_normal_and_blinn_bump_match_displacement_face_on(bench, grid, technique):
     reference = bench.render(grid, "displacement", view(0.0), "displacement-0")
     image = bench.render(grid, technique, view(0.0), f"{technique}-0")
+    print(f"SSIM vs displacement face-on: {technique} {ssim(image, reference):.4f}")
     assert ssim(image, reference) >= 0.90
     # a relief twice as deep is visibly a different surface: the comparison can fail
     deeper = grid.copy()
     deeper.objects[0].relief_depth = 2 * DEPTH
-    assert ssim(bench.render(deeper, technique, view(0.0), f"{technique}-0-deeper"), reference) < 0.90
+    control = ssim(bench.render(deeper, technique, view(0.0), f"{technique}-0-deeper"), reference)
+    print(f"  control, {technique} with twice the depth: {control:.4f}")
+    assert control < 0.90
 
 
 @pytest.mark.parametrize("technique", ["blinn_bump", "normal", "parallax", "displacement"])
@@ -144,6 +148,7 @@ def test_image_does_not_depend_on_the_height_maps_resolution_or_repetitions(benc
     camera = view(5.0)
     coarse = bench.render(grid_scene(field(256), diffuse), technique, camera, f"{technique}-h256")
     fine = bench.render(grid_scene(field(1024), diffuse), technique, camera, f"{technique}-h1024")
+    print(f"SSIM {technique}: height map 256 vs 1024 {ssim(coarse, fine):.4f}", end="")
     assert ssim(coarse, fine) >= 0.98
     # twice the repetitions of a map holding half as many periods: the same field on the object
     once = bench.render(grid_scene(field(512), diffuse), technique, camera, f"{technique}-rep1")
@@ -151,6 +156,7 @@ def test_image_does_not_depend_on_the_height_maps_resolution_or_repetitions(benc
         grid_scene(field(512, periods=3), checker(512, checks=4), repetitions=(2.0, 2.0)),
         technique, camera, f"{technique}-rep2",
     )
+    print(f", repetitions 1 vs 2 {ssim(once, twice):.4f}")
     assert ssim(once, twice) >= 0.98
 
 
@@ -185,6 +191,7 @@ def test_midlevel_moves_displacements_silhouette(bench, midlevel):
     image = bench.render(scene, "displacement", camera, f"silhouette-m{midlevel:g}", size=size)
     rows = _rows_covered(image, scene)
     top, bottom = rows.min(), rows.max() + 1
+    print(f"midlevel {midlevel:g}: silhouette rows {top}..{bottom}", end="")
     # the highest and lowest points of the surface project between the far and the near edge
     high = (1.0 - midlevel) * depth
     low = -midlevel * depth
@@ -193,6 +200,8 @@ def test_midlevel_moves_displacements_silhouette(bench, midlevel):
     assert min(top_far, top_near) - 1.5 <= top <= max(top_far, top_near) + 1.5
     assert min(low_far, low_near) - 1.5 <= bottom <= max(low_far, low_near) + 1.5
     mesh_top = min(_row_of(bench, scene, camera, (0.0, 0.0, z), size) for z in (-1.0, 1.0))
+    print(f", predicted top {min(top_far, top_near):.1f}..{max(top_far, top_near):.1f}, bottom "
+          f"{min(low_far, low_near):.1f}..{max(low_far, low_near):.1f}, mesh at {mesh_top:.1f}")
     if midlevel == 1.0:
         assert top >= mesh_top - 1.0  # inside the undisplaced silhouette
     else:
@@ -207,6 +216,7 @@ def test_parallax_with_raised_relief_starts_at_the_top_plane(bench):
     reference = bench.render(scene, "displacement", camera, "raised-displacement-60")
     parallax = bench.render(scene, "parallax", camera, "raised-parallax-60")
     carved = bench.render(grid_scene(field(512), checker(512)), "parallax", camera, "carved-parallax-60")
+    print(f"SSIM raised relief (m = 0) at 60 deg: parallax {ssim(parallax, reference):.4f}, carved-in parallax {ssim(carved, reference):.4f}")
     assert ssim(parallax, reference) >= 0.95
     assert ssim(carved, reference) < ssim(parallax, reference) - 0.05
 

@@ -132,7 +132,7 @@ class SceneObject:
     technique: str = "basic"
     params: dict[str, Any] = field(default_factory=dict)
     debug_view: str = "none"
-    normal_strength: float | None = None  # for derived normal maps; None = 1 % of the width
+    normal_strength: float | None = None  # bake strength of derived normal maps; None = their steepest slope at 45 degrees
     visible: bool = True
     relief_depth: float = DEFAULT_RELIEF_DEPTH  # D: world units (the surface P + (h - m) D N)
     relief_midlevel: float = DEFAULT_RELIEF_MIDLEVEL  # m in [0, 1]
