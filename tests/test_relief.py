@@ -483,6 +483,10 @@ def test_viewer_dumps_the_relief_and_the_override(tmp_path, xvfb_env):
     (obj,) = state["objects"]
     assert obj["relief"] == {"depth": 0.07, "midlevel": 0.5, "overrides": {"height_scale": 0.02}}
     assert obj["params"]["height_scale"] == 0.02 and obj["params"]["midlevel"] is None  # null: follows
+    # --preset report under the scene's own params: its midlevel 0 is set, the scene's 0.02 stays
+    (obj,) = _view(tmp_path, xvfb_env, DISPLACED, [], 4, "--preset", "report")["objects"]
+    assert obj["relief"]["overrides"] == {"height_scale": 0.02, "midlevel": 0.0}
+    assert obj["params"]["max_triangles"] == 500_000 and obj["params"]["min_triangles"] == 5000
     for widget in ("relief depth", "relief midlevel", "height_scale", "follow:height_scale"):
         assert f"Object appearance/{widget}" in state["widgets"]
 
