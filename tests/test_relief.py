@@ -142,6 +142,20 @@ def test_normal_and_blinn_bump_match_displacement_face_on(bench, grid, technique
     assert control < 0.90
 
 
+def test_normal_mapping_and_blinn_bump_show_the_same_relief_on_a_sphere(bench):
+    """The default sphere with its texture set (the set's normal map, baked from its height map,
+    versus Blinn's height differences): on a curved surface whose world length per UV unit
+    shrinks towards the poles, both follow the same relief."""
+    obj = SceneObject(name="s", mesh="sphere", texture_set="cobblestones", repetitions=(4.0, 2.0), relief_depth=0.04)
+    scene = Scene(objects=[obj], lights=[Light(position=(-2.0, 2.0, 3.0), intensity=1.2)], lighting=Lighting(specular=0.0))
+    camera = OrbitCamera(target=(0.0, 0.0, 0.0), azimuth=0.0, elevation=10.0, distance=3.2, fov=35.0)
+    images = {t: bench.render(scene, t, camera, f"sphere-{t}") for t in ("basic", "normal", "blinn_bump")}
+    same, control = ssim(images["normal"], images["blinn_bump"]), ssim(images["normal"], images["basic"])
+    print(f"sphere: SSIM normal vs blinn_bump {same:.4f}, normal vs basic {control:.4f}")
+    assert same >= 0.97
+    assert control < 0.85
+
+
 @pytest.mark.parametrize("technique", ["blinn_bump", "normal", "parallax", "displacement"])
 def test_image_does_not_depend_on_the_height_maps_resolution_or_repetitions(bench, technique):
     diffuse = checker(512)
