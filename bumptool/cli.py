@@ -245,6 +245,21 @@ def _view_size(text: str) -> tuple[int, int]:
     return width, height
 
 
+# Options shared by `view`, `render` and `bench`: the relief every object gets, and presets.
+ReliefOption = Annotated[
+    Optional[str],
+    typer.Option(
+        help="DEPTH[,MIDLEVEL]: every object's relief, the surface P + (h - MIDLEVEL) x DEPTH x N "
+        "(DEPTH in world units; MIDLEVEL 1 = carved in, 0 = raised out; default: the scene's).",
+        show_default=False,
+    ),
+]
+PresetOption = Annotated[
+    Optional[str],
+    typer.Option(help="Named technique parameters: 'report' = the source report's literal values.", show_default=False),
+]
+
+
 @app.command("view", help=VIEW_HELP)
 def view(
     scene: Annotated[
@@ -289,9 +304,12 @@ def view(
         bool, typer.Option("--force", help="Let --screenshot and --dump-state replace existing files.")
     ] = False,
     confine: ConfineOption = True,
+    relief: ReliefOption = None,
+    preset: PresetOption = None,
 ) -> None:
     import math
 
+    from bumptool.render import commands
     from bumptool.viewer import ViewerOptions, run_viewer
 
     if fixed_dt is not None and not (math.isfinite(fixed_dt) and fixed_dt >= 0):
@@ -321,6 +339,8 @@ def view(
             fixed_dt=fixed_dt,
             show_help=show_help,
             force=force,
+            relief=commands.parse_relief(relief),
+            preset=commands.parse_preset(preset),
         )
     )
 
@@ -391,6 +411,8 @@ def render_command(
     as_json: Annotated[bool, typer.Option("--json", help="Print the timings as one JSON object.")] = False,
     force: Annotated[bool, typer.Option("--force", help="Overwrite an existing output.")] = False,
     confine: ConfineOption = True,
+    relief: ReliefOption = None,
+    preset: PresetOption = None,
 ) -> None:
     from bumptool.render import commands
     from bumptool.render.plugins import default_registry
@@ -409,6 +431,8 @@ def render_command(
         samples=samples,
         columns=columns,
         anisotropy=anisotropy,
+        relief=commands.parse_relief(relief),
+        preset=commands.parse_preset(preset),
     )
     if out is None and not as_json:
         raise BumptoolError("give --out FILE.png (or --json for the timings alone)")
@@ -459,14 +483,18 @@ def bench_command(
     anisotropy: AnisotropyOption = None,
     as_json: Annotated[bool, typer.Option("--json", help="Print a JSON list, one object per technique.")] = False,
     confine: ConfineOption = True,
+    relief: ReliefOption = None,
+    preset: PresetOption = None,
 ) -> None:
     from bumptool.render import commands
 
     _apply_confine(confine)
     parsed = commands.parse_size(size)
+    relief_value, preset = commands.parse_relief(relief), commands.parse_preset(preset)
     with _stderr_progress() as progress:
         results = commands.bench(
-            scene, parsed, frames, baseline=baseline, samples=samples, anisotropy=anisotropy, progress=progress
+            scene, parsed, frames, baseline=baseline, samples=samples, anisotropy=anisotropy, progress=progress,
+            relief=relief_value, preset=preset,
         )
     if as_json:
         typer.echo(json.dumps(results))

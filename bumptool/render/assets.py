@@ -10,6 +10,7 @@ cached by content hash in the derived cache (:mod:`bumptool.render.cache`).
 from __future__ import annotations
 
 import hashlib
+import math
 import os
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -22,7 +23,9 @@ from bumptool.errors import InputError
 from bumptool.preprocess.mesh import MeshData
 from bumptool.render.scene import BUILTIN_MESHES, Scene, SceneObject
 
-DERIVED_RELIEF = 0.01  # derived normal maps: strength = this x the height map's width
+# The classic derived normal map: baked at strength DERIVED_RELIEF x the width (a slope of
+# 0.01 dh/du per UV unit), what a technique's `strength` override of 1 shows on a derived map.
+DERIVED_RELIEF = 0.01
 BUILTIN_PLANE_SUBDIVISIONS = 8
 
 
@@ -97,6 +100,7 @@ class AssetCache:
         self._bounds: dict[Any, tuple[np.ndarray, np.ndarray]] = {}
         self._sets: dict[str, Any] = {}
         self._files: dict[str, tuple[tuple[int, int], TextureSource]] = {}
+        self._derived_slopes: dict[str, tuple[float, float, float, float]] = {}
         self.notices: list[str] = []
 
     # meshes -------------------------------------------------------------------------------
@@ -152,7 +156,9 @@ class AssetCache:
         """Role → source for the object's maps (set first, explicit textures override).
 
         A normal map is derived from the height map when ``"normal"`` is needed and only a
-        height map is available (or the height map was overridden without a normal map).
+        height map is available (or the height map was overridden without a normal map). Derived
+        maps and a texture set's own normal map (baked from its height map) are recorded with
+        their slope scale (:meth:`normal_map_slope`), so techniques scale them to the relief.
         """
         sources: dict[str, TextureSource] = {}
         if obj.texture_set:
@@ -163,6 +169,9 @@ class AssetCache:
                 files = self._sets[obj.texture_set] = texture_set(obj.texture_set)
             for role in ("diffuse", "height", "normal"):
                 sources[role] = self.file_source(getattr(files, role))
+            # the set's normal map is baked from its height map at a known strength: derived
+            slope = float(files.strength) / max(int(files.size), 1)
+            self._derived_slopes[sources["normal"].key] = (slope, slope, slope, slope)
         explicit = {role: value for role, value in obj.textures.items() if value is not None}
         for role, value in explicit.items():
             if isinstance(value, (str, Path)):
@@ -175,10 +184,25 @@ class AssetCache:
             key = f"derived:{sources['height'].key}:{obj.normal_strength}"
             derived = self._files.get(key)
             if derived is None:
-                derived = ((0, 0), file_source(derived_normal_map(sources["height"], obj.normal_strength, self.notices.append)))
+                path, strength, (rows, columns) = derived_normal_map(
+                    sources["height"], obj.normal_strength, self.notices.append, with_slope=True)
+                derived = ((0, 0), file_source(path))
                 self._files[key] = derived
+                # per UV unit: the stored slopes, and what a strength override of 1 shows (the
+                # classic bake at 1 % of the width, or the object's own normal_strength)
+                classic = DERIVED_RELIEF * columns if obj.normal_strength is None else strength
+                self._derived_slopes[derived[1].key] = (
+                    strength / columns, strength / rows, classic / columns, classic / rows)
             sources["normal"] = derived[1]
         return sources
+
+    def normal_map_slope(self, source: TextureSource | None) -> tuple[float, float, float, float]:
+        """(k_u, k_v, c_u, c_v) of a normal map derived from the height map (see
+        :meth:`texture_sources`): it stores the slopes k_u dh/du, k_v dh/dv; a technique's
+        strength override of 1 shows c dh (the classic bake: a set's own strength, or 1 % of the
+        width for bumptool's derived maps). Zeros for a given map or None."""
+        zero = (0.0, 0.0, 0.0, 0.0)
+        return self._derived_slopes.get(source.key, zero) if source is not None else zero
 
     def file_source(self, path: str | Path) -> TextureSource:
         """:func:`file_source`, memoised while the file's mtime and size stay the same."""
@@ -275,25 +299,35 @@ def load_height(source: TextureSource) -> np.ndarray:
 
 
 def derived_normal_map(
-    height: TextureSource, strength: float | None = None, notice: Callable[[str], None] | None = None
-) -> Path:
+    height: TextureSource, strength: float | None = None, notice: Callable[[str], None] | None = None,
+    *, with_slope: bool = False,
+):
     """A normal map PNG baked from ``height`` like ``bumptool bake normal`` (central filter,
     wrapping), cached by the height's content and the strength in the derived cache
     (:mod:`bumptool.render.cache`: verified on use, regenerated with a ``notice`` when damaged,
-    bounded in size). ``strength`` None → :data:`DERIVED_RELIEF` x width."""
+    bounded in size). ``strength`` None: the one that gives the steepest texel slope 1 (45
+    degrees), so the 8 bits hold the field's slopes as finely as they can (at most the map's
+    size: a flat map). ``with_slope``: return (path, strength, (rows, columns)); the map's slopes
+    are then k_u dh/du, k_v dh/dv per UV unit with k = strength / columns, strength / rows: the
+    shaders recover dh/d(uv) from them and scale it to the object's relief (lib/relief.glsl),
+    whatever the map's resolution."""
     from bumptool.preprocess import normalmap
     from bumptool.render.cache import cached_entry
 
     h = load_height(height)
     if strength is None:
-        strength = DERIVED_RELIEF * h.shape[1]
+        steepest = max(float(np.abs(np.roll(h, -1, axis) - np.roll(h, 1, axis)).max()) / 2.0 for axis in (0, 1))
+        strength = min(1.0 / steepest if steepest > 0.0 else math.inf, float(max(h.shape)))
     digest = hashlib.blake2b(np.ascontiguousarray(h).tobytes(), digest_size=16)
     digest.update(f"{h.shape}:{float(strength)!r}:central:wrap:v1".encode())
 
     def write(path: Path) -> None:
         normalmap.write_normal_png(h, path, strength=float(strength), filter="central", wrap=True)
 
-    return cached_entry(f"normal-{digest.hexdigest()}.png", h.shape[1], h.shape[0], write, notice)
+    path = cached_entry(f"normal-{digest.hexdigest()}.png", h.shape[1], h.shape[0], write, notice)
+    if with_slope:
+        return path, float(strength), (max(h.shape[0], 1), max(h.shape[1], 1))
+    return path
 
 
 def scene_bounds(scene: Scene, cache: AssetCache) -> tuple[np.ndarray, np.ndarray]:

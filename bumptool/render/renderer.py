@@ -14,9 +14,20 @@ Host contract for technique shaders (what a plugin can rely on):
   Blinn-Phong constants (``u_ambient``, ``u_ambient_color``, ``u_diffuse``, ``u_specular``,
   ``u_specular_color``, ``u_shininess``), ``u_debug_view``, ``u_backface_marker`` (vec4),
   ``u_face_count`` (int), ``u_viewport_size`` (vec2), samplers ``u_diffuse_map`` (unit 0),
-  ``u_height_map`` (1), ``u_normal_map`` (2), and ``u_<param>`` for each declared parameter.
+  ``u_height_map`` (1), ``u_normal_map`` (2), and ``u_<param>`` for each declared parameter
+  (an unset override parameter, default None, arrives as -1.0);
+- the object's relief (lib/relief.glsl): ``u_relief_depth`` (D, world units),
+  ``u_relief_midlevel`` (m), describing the surface P + (h - m) D N, and
+  ``u_normal_map_slope`` (vec4: xy = k when the bound normal map was derived from the height map
+  and stores k dh/d(uv), 0 for a given map; zw = the scale a strength override of 1 shows);
+  shader-library helpers for them and for the world
+  length per UV unit (``world_per_uv``, lib/fragment.glsl; ``world_per_uv_edges``,
+  lib/surface.glsl);
 - Textures repeat, have mipmaps and anisotropic filtering where available, and are flipped so
-  that v-up UVs (0, 0) sample the image's bottom-left corner.
+  that v-up UVs (0, 0) sample the image's bottom-left corner. Diffuse maps are sRGB textures
+  (sampled as linear values); height and normal maps are linear data. Lighting is linear; the
+  shared ``surface_output`` (lib/debug.glsl) applies ``u_exposure``, the tone map and the sRGB
+  encoding (lib/output.glsl).
 """
 
 from __future__ import annotations
@@ -39,6 +50,15 @@ from bumptool.render.technique import DEBUG_VIEWS, Technique
 from bumptool.resources import shaders_dir
 
 TEXTURE_UNITS = {"diffuse": 0, "height": 1, "normal": 2}
+GL_SRGB8, GL_SRGB8_ALPHA8 = 0x8C41, 0x8C43  # diffuse maps: sRGB-encoded, sampled as linear
+
+
+def srgb_to_linear(values: np.ndarray) -> np.ndarray:
+    """sRGB-encoded values in [0, 1] → linear (IEC 61966-2-1), float32; alpha (a 4th channel) untouched."""
+    values = np.asarray(values, np.float32)
+    colour = values[..., :3]
+    linear = np.where(colour <= 0.04045, colour / 12.92, ((colour + 0.055) / 1.055) ** 2.4)
+    return np.concatenate([linear, values[..., 3:]], axis=-1).astype(np.float32)
 _STAGE_HEADING = re.compile(r"^(vertex|fragment|tess_control|tess_evaluation|geometry)_shader$", re.M)
 
 
@@ -56,6 +76,9 @@ class ObjectStats:
     primitives: int = 0
     info: dict[str, str] = field(default_factory=dict)
     error: str | None = None
+    # The relief drawn: the object's depth and midlevel, and the technique's override
+    # parameters that are set (name -> value; empty: the technique follows the object).
+    relief: dict[str, Any] = field(default_factory=dict)
 
 
 @dataclass
@@ -296,6 +319,7 @@ class Renderer:
             return texture
         import moderngl
 
+        internal: dict[str, int] = {}
         if role == "height":
             data = np.flipud(load_height(source)).astype("f4")
             components, dtype = 1, "f4"
@@ -303,10 +327,15 @@ class Renderer:
             data = np.flipud(load_colour(source))
             components = data.shape[2]
             dtype = "f1" if data.dtype == np.uint8 else "f4"
+            if role == "diffuse" and dtype == "f1":  # sRGB colour: decoded to linear when sampled
+                internal = {"internal_format": GL_SRGB8_ALPHA8 if components == 4 else GL_SRGB8}
+            elif role == "diffuse":
+                data = srgb_to_linear(data)
             if dtype == "f4":
                 data = data.astype("f4")
         h, w = data.shape[:2]
-        texture = self.ctx.texture((w, h), components, np.ascontiguousarray(data).tobytes(), dtype=dtype, alignment=1)
+        texture = self.ctx.texture((w, h), components, np.ascontiguousarray(data).tobytes(), dtype=dtype,
+                                   alignment=1, **internal)
         texture.repeat_x = texture.repeat_y = True
         texture.build_mipmaps()
         texture.filter = (moderngl.LINEAR_MIPMAP_LINEAR, moderngl.LINEAR)
@@ -435,6 +464,11 @@ class Renderer:
                     entry.info = dict(declared.describe(params, gpu.face_count))
                 except Exception as error:  # noqa: BLE001 - a plugin's overlay text must not stop drawing
                     entry.info = {"error": f"{type(error).__name__}: {error}"}
+            entry.relief = {
+                "depth": float(obj.relief_depth),
+                "midlevel": float(obj.relief_midlevel),
+                "overrides": {p.name: params[p.name] for p in declared.params if p.is_override and params[p.name] is not None},
+            }
             model = obj.transform.matrix()
             normal_matrix = np.linalg.inv(model[:3, :3]).T
             view_name = debug_view or obj.debug_view
@@ -450,6 +484,8 @@ class Renderer:
                 "u_face_count": int(gpu.face_count),
                 "u_viewport_size": (float(w), float(h)),
                 "u_light_count": len(lights),
+                "u_relief_depth": float(obj.relief_depth),
+                "u_relief_midlevel": float(obj.relief_midlevel),
             }
             values.update(_light_arrays(lights))
             for param in LIGHTING_PARAMS:
@@ -469,6 +505,7 @@ class Renderer:
             for role, texture in textures.items():
                 texture.use(TEXTURE_UNITS[role])
                 values[f"u_{role}_map"] = TEXTURE_UNITS[role]
+            values["u_normal_map_slope"] = self.assets.normal_map_slope(sources.get("normal"))
             welded = "welded" in declared.needs
             if welded:
                 self._welded(gpu)

@@ -58,6 +58,8 @@ class ViewerOptions:
     fixed_dt: float | None = None
     show_help: bool = False
     force: bool = False  # --force: --screenshot and --dump-state may replace existing files
+    relief: tuple[float, float | None] | None = None  # --relief DEPTH[,MIDLEVEL] for every object
+    preset: str | None = None  # --preset NAME (bumptool.render.scene.PRESETS)
 
 
 def _rss_bytes() -> int | None:

@@ -27,7 +27,10 @@ def load_scene(options, registry):
     against the registry; InputError for anything wrong. Needs no GL, so it runs before the window opens."""
     from bumptool.render.scene import load_scene_or_mesh
 
+    from bumptool.render.commands import apply_relief_options
+
     scene = load_scene_or_mesh(options.scene, registry)
+    apply_relief_options(scene, getattr(options, "relief", None), getattr(options, "preset", None))
     if options.technique is not None:
         registry.get(options.technique)  # InputError naming the known techniques
         for obj in scene.objects:
@@ -193,10 +196,12 @@ class SceneView:
             else:
                 textures[role] = "(embedded image)"
         view = SEAMS_VIEW if index in self.seams else obj.debug_view
+        overrides = {p.name: params[p.name] for p in self.technique_params(index) if p.is_override and params.get(p.name) is not None}
         return {
             "name": obj.name,
             "technique": obj.technique,
             "params": params,
+            "relief": {"depth": float(obj.relief_depth), "midlevel": float(obj.relief_midlevel), "overrides": overrides},
             "texture_set": obj.texture_set,
             "textures": textures,
             "repetitions": tuple(obj.repetitions),
@@ -232,6 +237,22 @@ class SceneView:
         if technique is None:
             return
         self.scene.objects[index].params[name] = technique.param(name).coerce(value)
+
+    def follow_relief(self, index: int, name: str) -> None:
+        """Unset an override parameter: the technique follows the object's relief again."""
+        self.scene.objects[index].params.pop(name, None)
+
+    def set_relief(self, index: int, depth: float | None = None, midlevel: float | None = None) -> None:
+        """The object's relief depth (>= 0, world units) and/or midlevel (in [0, 1]); InputError otherwise."""
+        from bumptool.render.scene import check_relief
+
+        obj = self.scene.objects[index]
+        try:
+            obj.relief_depth, obj.relief_midlevel = check_relief(
+                obj.relief_depth if depth is None else depth, obj.relief_midlevel if midlevel is None else midlevel
+            )
+        except ValueError as error:
+            raise InputError(str(error)) from None
 
     def reset_params(self, index: int) -> None:
         obj = self.scene.objects[index]
