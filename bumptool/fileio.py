@@ -83,3 +83,24 @@ def _check_output_path(output: Path, inputs: list[str | Path], force: bool) -> P
     if output.exists() and not force:
         raise OutputError("already exists (use --force to overwrite)", output)
     return output
+
+
+def check_png_job(source: str | Path, out: str | Path, force: bool, command: str) -> tuple[Path, Path]:
+    """Validate a one-image-in, one-PNG-out job before any work: ``source`` is a readable
+    non-empty file, ``out`` ends in .png, is not ``source``, its folder exists and it does not
+    exist unless ``force``. ``command`` names the command in the messages (``"bake height"``).
+    Returns ``(source, out)`` as Paths; raises InputError / OutputError."""
+    try:
+        source = check_input_file(source)
+    except OSError as error:  # e.g. a name too long to stat
+        raise InputError(f"cannot be read ({error.strerror or error})", source) from None
+    try:
+        target = check_output_path(out, [source], force)
+    except OSError as error:
+        raise OutputError(f"cannot be written ({error.strerror or error})", out) from None
+    if target.suffix.lower() != ".png":
+        raise OutputError(f"the output must be a .png file ({command} writes PNG)", target)
+    folder = target.parent if str(target.parent) else Path(".")
+    if not folder.is_dir():
+        raise OutputError(f"the output folder {folder} does not exist", target)
+    return source, target
