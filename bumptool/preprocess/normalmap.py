@@ -32,8 +32,8 @@ from pathlib import Path
 
 import numpy as np
 
-from bumptool.errors import InputError, OutputError
-from bumptool.fileio import check_input_file, check_output_path
+from bumptool.errors import InputError
+from bumptool.fileio import check_png_job
 
 #: Derivative filters: (a, b) = cross-smoothing weights (a, b, a); the derivative taps are (-1, 0, 1).
 FILTERS: dict[str, tuple[float, float]] = {
@@ -334,19 +334,7 @@ def bake_normal_file(
         raise InputError(f"--strength must be a finite number, not {strength}")
     if not math.isfinite(blur) or blur < 0:
         raise InputError(f"--blur must be a finite number >= 0, not {blur}")
-    try:
-        source = check_input_file(height)
-    except OSError as error:  # e.g. a name too long to stat
-        raise InputError(f"cannot be read ({error.strerror or error})", height) from None
-    try:
-        target = check_output_path(out, [source], force)
-    except OSError as error:
-        raise OutputError(f"cannot be written ({error.strerror or error})", out) from None
-    if target.suffix.lower() != ".png":
-        raise OutputError("the output must be a .png file (bake normal writes PNG)", target)
-    folder = target.parent if str(target.parent) else Path(".")
-    if not folder.is_dir():
-        raise OutputError(f"the output folder {folder} does not exist", target)
+    source, target = check_png_job(height, out, force, "bake normal")
 
     field, notices = imageio.read_height(source)
     for message in notices:
