@@ -30,6 +30,8 @@ bake_app = typer.Typer(
     no_args_is_help=True,
 )
 app.add_typer(bake_app, name="bake")
+inspect_app = typer.Typer(help="Inspect assets: guess a normal map's convention.", no_args_is_help=True)
+app.add_typer(inspect_app, name="inspect")
 
 _state = {"debug": False}
 
@@ -141,6 +143,128 @@ def bake_normal(
         notice=_notice,
     )
     typer.echo(f"wrote {out} ({result['width']}x{result['height']}, {result['bits']}-bit)")
+
+
+class IntegrationFilter(str, enum.Enum):
+    spectral = "spectral"
+    central = "central"
+    sobel = "sobel"
+    scharr = "scharr"
+    prewitt = "prewitt"
+
+
+class ReliefKind(str, enum.Enum):
+    ao = "ao"
+    cavity = "cavity"
+    curvature = "curvature"
+
+
+HEIGHT_HELP = """Integrate a tangent-space normal map back to a height map (the inverse of bake normal).
+
+The slopes are dh/dx = -nx / (S·nz), dh/dy = -ny / (S·nz) (S = --strength, y up the image,
+--convention as in bake normal), and the height is their least-squares integral: Frankot–Chellappa
+in the Fourier domain for maps that tile (the default), or on the mirrored map with --clamp (no
+wrapping assumed). --filter spectral (the default) assumes ideal derivatives, right for maps from
+any baker; central|sobel|scharr|prewitt invert bake normal's filter of that name exactly. The
+output is normalised to [0, 1]; the report gives the scale: height = value·range + minimum.
+"""
+
+
+@bake_app.command("height", help=HEIGHT_HELP)
+def bake_height(
+    normal: Annotated[Path, typer.Argument(help="Tangent-space normal map (RGB PNG, TIFF, ...).")],
+    out: Annotated[Path, typer.Option("-o", "--out", help="Output height map PNG (grayscale).")],
+    strength: Annotated[float, typer.Option(help="S: the strength the map was baked with.")] = 1.0,
+    convention: Annotated[
+        Convention, typer.Option(help="opengl: green = +Y up; directx: green flipped.")
+    ] = Convention.opengl,
+    clamp: Annotated[
+        bool, typer.Option("--clamp", help="The map does not tile: integrate without wrapping.")
+    ] = False,
+    filter: Annotated[
+        IntegrationFilter, typer.Option(help="The derivative the map was baked with (spectral: ideal).")
+    ] = IntegrationFilter.spectral,
+    bits: Annotated[Bits, typer.Option(help="Bits per sample of the output PNG.")] = Bits.b16,
+    force: Annotated[bool, typer.Option("--force", help="Overwrite an existing output.")] = False,
+    as_json: Annotated[bool, typer.Option("--json", help="Print the report as one JSON object.")] = False,
+) -> None:
+    from bumptool.preprocess import heightfield
+
+    report = heightfield.bake_height_file(
+        normal, out, strength=strength, convention=convention.value, wrap=not clamp,
+        filter=filter.value, bits=int(bits.value), force=force, notice=_notice,
+    )
+    if as_json:
+        typer.echo(json.dumps(report))
+    else:
+        typer.echo(f"wrote {out} ({report['width']}x{report['height']}, {report['bits']}-bit; "
+                   f"height = value * {report['range']:.6g} + {report['minimum']:.6g})")
+
+
+AO_HELP = """Bake an ambient-occlusion, cavity or curvature map from a height map.
+
+The height is read as in bake normal (h in [0, 1], y up); --depth says how many texels tall a
+height of 1 is (the --strength you bake normals with). ao: the cosine-weighted open fraction of
+the hemisphere around the normal, from horizons searched --radius texels out along --directions
+directions (1 = open; flat and sloped planes give 1). cavity: height minus its surroundings
+(Gaussian, sigma = radius / 2), curvature: divergence of the normals after that blur; both signed
+and mapped to [0, 1] with 0.5 = flat (tanh), dark = concave. Edges wrap unless --clamp.
+"""
+
+
+@bake_app.command("ao", help=AO_HELP)
+def bake_ao(
+    height: Annotated[Path, typer.Argument(help="Height map image (PNG, TIFF, ...).")],
+    out: Annotated[Path, typer.Option("-o", "--out", help="Output map PNG (grayscale).")],
+    radius: Annotated[float, typer.Option(help="Search radius (ao) or scale (cavity, curvature), texels.")],
+    depth: Annotated[float, typer.Option(help="Texels per height unit (height 1 = DEPTH texels).")] = 1.0,
+    kind: Annotated[ReliefKind, typer.Option(help="Which map to bake.")] = ReliefKind.ao,
+    clamp: Annotated[
+        bool, typer.Option("--clamp", help="Clamp samples to the edge texel instead of wrapping.")
+    ] = False,
+    directions: Annotated[int, typer.Option(help="ao: horizon directions (even, >= 4).")] = 16,
+    invert: Annotated[
+        bool, typer.Option("--invert", help="The input is a depth map (white = deep).")
+    ] = False,
+    bits: Annotated[Bits, typer.Option(help="Bits per sample of the output PNG.")] = Bits.b8,
+    force: Annotated[bool, typer.Option("--force", help="Overwrite an existing output.")] = False,
+    as_json: Annotated[bool, typer.Option("--json", help="Print the report as one JSON object.")] = False,
+) -> None:
+    from bumptool.preprocess import occlusion
+
+    report = occlusion.bake_relief_file(
+        height, out, kind=kind.value, radius=radius, depth=depth, wrap=not clamp,
+        directions=directions, invert=invert, bits=int(bits.value), force=force, notice=_notice,
+    )
+    if as_json:
+        typer.echo(json.dumps(report))
+    else:
+        typer.echo(f"wrote {out} ({report['kind']}, {report['width']}x{report['height']}, "
+                   f"{report['bits']}-bit; values {report['min']:.3f}..{report['max']:.3f})")
+
+
+@inspect_app.command("normal")
+def inspect_normal(
+    normal_map: Annotated[Path, typer.Argument(metavar="MAP", help="Tangent-space normal map.")],
+    as_json: Annotated[bool, typer.Option("--json", help="Print the report as one JSON object.")] = False,
+) -> None:
+    """Guess a normal map's convention (OpenGL or DirectX green) from its curl.
+
+    The slopes of a real height field are curl-free: read with the right convention, a normal
+    map's curl is at the rounding-noise level; read with green flipped it is not. Says
+    "undecided" when the map is too flat or both readings are equally (non-)integrable.
+    """
+    from bumptool.preprocess import heightfield
+
+    report = heightfield.inspect_normal_file(normal_map)
+    for message in report["notices"]:
+        _notice(message)
+    if as_json:
+        typer.echo(json.dumps(report))
+    else:
+        typer.echo(f"{normal_map}: {report['guess']} (confidence {report['confidence']:.2f}; RMS "
+                   f"curl {report['curl_opengl']:.3g} as OpenGL, {report['curl_directx']:.3g} as "
+                   f"DirectX, rounding noise {report['noise']:.2g}): {report['reason']}")
 
 
 @contextlib.contextmanager

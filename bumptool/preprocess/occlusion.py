@@ -33,7 +33,12 @@ import numpy as np
 
 from bumptool.errors import InputError
 from bumptool.fileio import check_png_job
-from bumptool.preprocess.normalmap import _check_height, _parallel_bands, _prepare_height, height_gradient
+from bumptool.preprocess.normalmap import (
+    _check_height,
+    _parallel_bands,
+    _prepare_height,
+    height_gradient,
+)
 
 KINDS = ("ao", "cavity", "curvature")
 
