@@ -145,12 +145,10 @@ def bake_normal(
     typer.echo(f"wrote {out} ({result['width']}x{result['height']}, {result['bits']}-bit)")
 
 
-class IntegrationFilter(str, enum.Enum):
-    spectral = "spectral"
-    central = "central"
-    sobel = "sobel"
-    scharr = "scharr"
-    prewitt = "prewitt"
+#: bake height's --filter: the ideal derivative, then bake normal's filters.
+IntegrationFilter = enum.Enum(  # type: ignore[misc]
+    "IntegrationFilter", {name: name for name in ("spectral", *FilterName.__members__)}, type=str
+)
 
 
 class ReliefKind(str, enum.Enum):
@@ -183,7 +181,7 @@ def bake_height(
     ] = False,
     filter: Annotated[
         IntegrationFilter, typer.Option(help="The derivative the map was baked with (spectral: ideal).")
-    ] = IntegrationFilter.spectral,
+    ] = IntegrationFilter.spectral,  # type: ignore[attr-defined]
     bits: Annotated[Bits, typer.Option(help="Bits per sample of the output PNG.")] = Bits.b16,
     force: Annotated[bool, typer.Option("--force", help="Overwrite an existing output.")] = False,
     as_json: Annotated[bool, typer.Option("--json", help="Print the report as one JSON object.")] = False,

@@ -47,7 +47,7 @@ MIN_NZ = 0.05
 MIN_CONFIDENCE = 0.5
 
 #: ... or unless the larger curl is this many times the quantisation noise's curl.
-NOISE_FACTOR = 4.0
+NOISE_FACTOR = 1.5
 
 _TIFF_MAGIC = (b"II*\x00", b"MM\x00*")
 
@@ -62,8 +62,9 @@ def read_normal_map(path: str | Path) -> tuple[np.ndarray, int, list[str]]:
     ``encoded`` is (H, W, 3) float32 in [0, 1], the stored RGB (n * 0.5 + 0.5) as read; ``bits``
     the sample depth (8, 16, or 32 for float TIFFs). Alpha is dropped (with a notice); grayscale
     images are refused, as are float images with values outside [0, 1]. TIFFs are read with
-    tifffile (16-bit RGB kept), everything else with Pillow, which reads 16-bit colour PNGs at 8
-    bits (a notice says so). Bad files raise :class:`~bumptool.errors.InputError`.
+    tifffile and 16-bit colour PNGs with :func:`~bumptool.preprocess.imageio.read_png16_colour`
+    (16 bits kept; where it cannot, Pillow reads them at 8 bits and a notice says so), everything
+    else with Pillow. Bad files raise :class:`~bumptool.errors.InputError`.
     """
     from bumptool.preprocess import imageio
 
@@ -84,14 +85,19 @@ def read_normal_map(path: str | Path) -> tuple[np.ndarray, int, list[str]]:
             if mode in ("1", "L", "LA", "La", "I", "F") or mode.startswith("I;16"):
                 raise InputError("is a grayscale image, not an RGB tangent-space normal map", path)
             if mode in ("RGB", "RGBA"):
-                data = np.asarray(image)
+                pillow_data = np.asarray(image)
             else:
-                data = np.asarray(image.convert("RGBA" if "A" in mode else "RGB"))
+                pillow_data = np.asarray(image.convert("RGBA" if "A" in mode else "RGB"))
         finally:
             image.close()
         if ihdr is not None and ihdr[2] == 16 and ihdr[3] in (2, 6):
-            notices.append("Pillow reads 16-bit colour PNGs at 8-bit precision; save the normal "
-                           "map as a 16-bit TIFF to keep all 16 bits")
+            data = imageio.read_png16_colour(path)
+            if data is None:
+                notices.append("read at 8-bit precision: Pillow decodes this 16-bit colour PNG "
+                               "(interlaced or adaptively filtered) at 8 bits; a 16-bit TIFF "
+                               "keeps all 16")
+        if data is None:
+            data = pillow_data
     if data.ndim == 2 or data.shape[2] < 3:
         raise InputError("is a grayscale image, not an RGB tangent-space normal map", path)
     if data.shape[2] > 3:

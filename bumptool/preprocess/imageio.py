@@ -431,6 +431,48 @@ def read_height(path: str | Path) -> tuple[np.ndarray, list[str]]:
     return np.ascontiguousarray(height, dtype=np.float32), notices
 
 
+def read_png16_colour(path: str | Path) -> np.ndarray | None:
+    """The samples (H, W, 3|4) uint16 of a 16-bit RGB/RGBA, non-interlaced PNG whose rows use
+    the None, Sub or Up filters (what :func:`write_png` writes), which Pillow reads at 8 bits;
+    None for any other PNG (the caller then reads it with Pillow). Call it after
+    :func:`open_image` has checked the file."""
+    ihdr = _png_ihdr(Path(path))
+    if ihdr is None or ihdr[2] != 16 or ihdr[3] not in (2, 6):
+        return None
+    with open(path, "rb") as handle:
+        data = handle.read()
+    width, height = ihdr[0], ihdr[1]
+    if data[28] != 0:  # interlace method
+        return None
+    pieces, position = [], 8
+    while position + 8 <= len(data):
+        length, kind = struct.unpack(">I4s", data[position : position + 8])
+        if kind == b"IDAT":
+            pieces.append(data[position + 8 : position + 8 + length])
+        position += 12 + length
+    channels = 3 if ihdr[3] == 2 else 4
+    stride = width * channels * 2
+    try:
+        raw = np.frombuffer(zlib.decompress(b"".join(pieces)), dtype=np.uint8)
+        rows = raw[: height * (stride + 1)].reshape(height, stride + 1)
+    except (zlib.error, ValueError):
+        return None
+    kinds = rows[:, 0]
+    if kinds.max() > 2:
+        return None
+    out = np.array(rows[:, 1:])
+    if np.all(kinds == 2):
+        np.cumsum(out, axis=0, dtype=np.uint8, out=out)  # Up everywhere: a running sum (mod 256)
+    else:
+        for row in range(height):
+            if kinds[row] == 1:  # Sub: a running sum along the row per byte of a pixel
+                pixels = out[row].reshape(width, channels * 2)
+                np.cumsum(pixels, axis=0, dtype=np.uint8, out=pixels)
+            elif kinds[row] == 2 and row:
+                out[row] += out[row - 1]
+    return out.view(">u2").reshape(height, width, channels).astype(np.uint16)
+
+
 # --------------------------------------------------------------------------------------------
 # writing
 
