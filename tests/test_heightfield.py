@@ -222,7 +222,7 @@ def test_ao_at_the_bottom_of_a_pit_is_analytic_and_monotone_in_depth():
         assert low - 1e-4 <= ao[32, 32] <= high + 1e-4, (depth, ao[32, 32])
         assert ao[32, 32] < ao[2, 2] == pytest.approx(1.0, abs=1e-6)  # darker than the plateau
         centres.append(ao[32, 32])
-    assert all(a > b for a, b in zip(centres, centres[1:]))
+    assert np.all(np.diff(centres) < 0)
 
 
 def test_ao_radius_limits_the_search():
@@ -283,3 +283,43 @@ def test_cavity_of_a_cosine_field():
     assert cav[0, 32] == pytest.approx(-expected, rel=0.01)
     mapped = occlusion.relief_map(h, "cavity", radius, depth)
     assert mapped[0, 32] == pytest.approx(0.5 - 0.5 * math.tanh(expected / radius), rel=1e-3)
+
+
+# ------------------------------------------------------------------------------ 16-bit colour PNGs
+
+
+def png_with_filters(samples: np.ndarray, kinds: list[int]) -> bytes:
+    """A 16-bit RGB PNG of ``samples`` (H, W, 3) uint16 whose row r uses filter kinds[r % len]:
+    0 None, 1 Sub, 2 Up; any other kind is written with that type byte but unfiltered bytes
+    (a valid PNG whose pixels differ from ``samples``)."""
+    import struct
+    import zlib
+
+    raw = samples.astype(">u2").view(np.uint8).reshape(samples.shape[0], -1)
+    rows = []
+    for r, line in enumerate(raw):
+        kind = kinds[r % len(kinds)]
+        filtered = line.copy()
+        if kind == 1:
+            filtered[6:] = line[6:] - line[:-6]
+        elif kind == 2 and r:
+            filtered = line - raw[r - 1]
+        rows.append(bytes([kind]) + filtered.tobytes())
+    height, width = samples.shape[:2]
+
+    def chunk(kind: bytes, data: bytes) -> bytes:
+        return struct.pack(">I", len(data)) + kind + data + struct.pack(">I", zlib.crc32(kind + data))
+
+    return (b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", struct.pack(">IIBBBBB", width, height, 16, 2, 0, 0, 0))
+            + chunk(b"IDAT", zlib.compress(b"".join(rows))) + chunk(b"IEND", b""))
+
+
+def test_16_bit_colour_pngs_keep_16_bits(tmp_path):
+    samples = (np.random.default_rng(5).random((9, 7, 3)) * 65535).astype(np.uint16)
+    (tmp_path / "mixed.png").write_bytes(png_with_filters(samples, [0, 1, 2, 1, 2]))
+    encoded, bits, notices = heightfield.read_normal_map(tmp_path / "mixed.png")
+    assert bits == 16 and not notices
+    assert np.array_equal(np.rint(encoded * 65535).astype(np.uint16), samples)
+    (tmp_path / "paeth.png").write_bytes(png_with_filters(samples, [0, 4]))
+    encoded, bits, notices = heightfield.read_normal_map(tmp_path / "paeth.png")
+    assert bits == 8 and "8-bit precision" in notices[0]  # Pillow's fallback, announced

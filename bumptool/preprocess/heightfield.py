@@ -78,26 +78,21 @@ def read_normal_map(path: str | Path) -> tuple[np.ndarray, int, list[str]]:
         ihdr = imageio._png_ihdr(path)
     except OSError as error:
         raise InputError(f"cannot be read ({error.strerror or error})", path) from None
+    if data is None and ihdr is not None and ihdr[2] == 16 and ihdr[3] in (2, 6):
+        data = imageio.read_png16_colour(path)
+        if data is None:
+            notices.append("read at 8-bit precision: Pillow decodes this 16-bit colour PNG "
+                           "(interlaced or adaptively filtered) at 8 bits; a 16-bit TIFF keeps all 16")
     if data is None:
         image = imageio.open_image(path)
         try:
             mode = image.mode
             if mode in ("1", "L", "LA", "La", "I", "F") or mode.startswith("I;16"):
                 raise InputError("is a grayscale image, not an RGB tangent-space normal map", path)
-            if mode in ("RGB", "RGBA"):
-                pillow_data = np.asarray(image)
-            else:
-                pillow_data = np.asarray(image.convert("RGBA" if "A" in mode else "RGB"))
+            data = np.asarray(image if mode in ("RGB", "RGBA") else
+                              image.convert("RGBA" if "A" in mode else "RGB"))
         finally:
             image.close()
-        if ihdr is not None and ihdr[2] == 16 and ihdr[3] in (2, 6):
-            data = imageio.read_png16_colour(path)
-            if data is None:
-                notices.append("read at 8-bit precision: Pillow decodes this 16-bit colour PNG "
-                               "(interlaced or adaptively filtered) at 8 bits; a 16-bit TIFF "
-                               "keeps all 16")
-        if data is None:
-            data = pillow_data
     if data.ndim == 2 or data.shape[2] < 3:
         raise InputError("is a grayscale image, not an RGB tangent-space normal map", path)
     if data.shape[2] > 3:

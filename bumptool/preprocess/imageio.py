@@ -434,14 +434,17 @@ def read_height(path: str | Path) -> tuple[np.ndarray, list[str]]:
 def read_png16_colour(path: str | Path) -> np.ndarray | None:
     """The samples (H, W, 3|4) uint16 of a 16-bit RGB/RGBA, non-interlaced PNG whose rows use
     the None, Sub or Up filters (what :func:`write_png` writes), which Pillow reads at 8 bits;
-    None for any other PNG (the caller then reads it with Pillow). Call it after
-    :func:`open_image` has checked the file."""
+    None for any other PNG (the caller then reads it with Pillow). Checks the chunk CRCs and
+    the pixel limit first (InputError), as :func:`open_image` does."""
     ihdr = _png_ihdr(Path(path))
     if ihdr is None or ihdr[2] != 16 or ihdr[3] not in (2, 6):
         return None
+    width, height = ihdr[0], ihdr[1]
+    check_png_structure(path)
+    if width * height > max_pixels():
+        raise InputError(_bomb_message(Path(path), ""), path)
     with open(path, "rb") as handle:
         data = handle.read()
-    width, height = ihdr[0], ihdr[1]
     if data[28] != 0:  # interlace method
         return None
     pieces, position = [], 8
@@ -453,23 +456,26 @@ def read_png16_colour(path: str | Path) -> np.ndarray | None:
     channels = 3 if ihdr[3] == 2 else 4
     stride = width * channels * 2
     try:
-        raw = np.frombuffer(zlib.decompress(b"".join(pieces)), dtype=np.uint8)
-        rows = raw[: height * (stride + 1)].reshape(height, stride + 1)
-    except (zlib.error, ValueError):
+        from isal import isal_zlib as inflater  # ~3x faster inflate than zlib
+        errors: tuple[type[Exception], ...] = (zlib.error, ValueError, inflater.error)
+    except ImportError:  # pragma: no cover - isal is a dependency
+        inflater, errors = zlib, (zlib.error, ValueError)
+    try:
+        inflate = inflater.decompressobj()
+        raw = np.frombuffer(inflate.decompress(b"".join(pieces), height * (stride + 1)), dtype=np.uint8)
+        rows = raw.reshape(height, stride + 1)
+    except errors:
         return None
     kinds = rows[:, 0]
     if kinds.max() > 2:
         return None
     out = np.array(rows[:, 1:])
-    if np.all(kinds == 2):
-        np.cumsum(out, axis=0, dtype=np.uint8, out=out)  # Up everywhere: a running sum (mod 256)
-    else:
-        for row in range(height):
-            if kinds[row] == 1:  # Sub: a running sum along the row per byte of a pixel
-                pixels = out[row].reshape(width, channels * 2)
-                np.cumsum(pixels, axis=0, dtype=np.uint8, out=pixels)
-            elif kinds[row] == 2 and row:
-                out[row] += out[row - 1]
+    for row in range(height):  # a loop over rows, each one vectorised (uint8 sums wrap mod 256)
+        if kinds[row] == 1:  # Sub: a running sum along the row, per byte of a pixel
+            pixels = out[row].reshape(width, channels * 2)
+            np.cumsum(pixels, axis=0, dtype=np.uint8, out=pixels)
+        elif kinds[row] == 2 and row:  # Up
+            np.add(out[row], out[row - 1], out=out[row])
     return out.view(">u2").reshape(height, width, channels).astype(np.uint16)
 
 

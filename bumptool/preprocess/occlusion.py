@@ -246,7 +246,7 @@ def bake_relief_file(
         raise InputError(f"--depth must be a finite number >= 0, not {depth:g}")
     if directions < 4 or directions % 2:
         raise InputError(f"--directions must be an even number >= 4, not {directions}")
-    source, target = check_png_job(height, out, force, f"bake {kind}")
+    source, target = check_png_job(height, out, force, "bake ao")
     field, notices = imageio.read_height(source)
     for message in notices:
         if notice is not None:
