@@ -74,6 +74,20 @@ class Bits(str, enum.Enum):
     b16 = "16"
 
 
+class HeightChannel(str, enum.Enum):
+    luminance = "luminance"
+    r = "r"
+    g = "g"
+    b = "b"
+    a = "a"
+
+
+ChannelOption = Annotated[
+    HeightChannel,
+    typer.Option(help="Take the height from one channel (heights are often packed in alpha), or the luminance."),
+]
+
+
 class UnwrapMode(str, enum.Enum):
     auto = "auto"
     always = "always"
@@ -126,6 +140,7 @@ def bake_normal(
         ),
     ] = 0.0,
     force: Annotated[bool, typer.Option("--force", help="Overwrite an existing output.")] = False,
+    channel: ChannelOption = HeightChannel.luminance,
 ) -> None:
     from bumptool.preprocess import normalmap
 
@@ -141,6 +156,7 @@ def bake_normal(
         blur=blur,
         force=force,
         notice=_notice,
+        channel=channel.value,
     )
     typer.echo(f"wrote {out} ({result['width']}x{result['height']}, {result['bits']}-bit)")
 
@@ -227,12 +243,14 @@ def bake_ao(
     bits: Annotated[Bits, typer.Option(help="Bits per sample of the output PNG.")] = Bits.b8,
     force: Annotated[bool, typer.Option("--force", help="Overwrite an existing output.")] = False,
     as_json: Annotated[bool, typer.Option("--json", help="Print the report as one JSON object.")] = False,
+    channel: ChannelOption = HeightChannel.luminance,
 ) -> None:
     from bumptool.preprocess import occlusion
 
     report = occlusion.bake_relief_file(
         height, out, kind=kind.value, radius=radius, depth=depth, wrap=not clamp,
         directions=directions, invert=invert, bits=int(bits.value), force=force, notice=_notice,
+        channel=channel.value,
     )
     if as_json:
         typer.echo(json.dumps(report))

@@ -323,3 +323,26 @@ def test_16_bit_colour_pngs_keep_16_bits(tmp_path):
     (tmp_path / "paeth.png").write_bytes(png_with_filters(samples, [0, 4]))
     encoded, bits, notices = heightfield.read_normal_map(tmp_path / "paeth.png")
     assert bits == 8 and "8-bit precision" in notices[0]  # Pillow's fallback, announced
+
+
+# ------------------------------------------------------------------------------ --channel
+
+
+def test_height_from_one_channel(tmp_path):
+    h = sines(64, seed=6)
+    gray = save_height(tmp_path / "gray.png", h)
+    codes = np.rint(h * 255).astype(np.uint8)
+    noise = np.random.default_rng(7).integers(0, 256, (64, 64, 3), dtype=np.uint8)
+    Image.fromarray(np.dstack([noise, codes])).save(tmp_path / "packed.png")  # height in alpha
+    Image.fromarray(np.dstack([noise[..., 0], codes, noise[..., 1]])).save(tmp_path / "green.png")
+    field, notices = imageio.read_height(tmp_path / "packed.png", "a")
+    assert np.array_equal(field, codes / np.float32(255)) and not notices
+    assert np.array_equal(imageio.read_height(tmp_path / "green.png", "g")[0], field)
+    assert np.array_equal(imageio.read_height(gray, "r")[0], imageio.read_height(gray)[0])
+    code, _, stderr = run_cli(["bake", "normal", "packed.png", "-o", "n.png", "--channel", "a"], tmp_path)
+    assert code == 0, stderr
+    expected = normalmap.encode_normal(normalmap.height_to_normal(codes / np.float32(255)))
+    assert np.array_equal(np.asarray(Image.open(tmp_path / "n.png")), expected)
+    code, _, stderr = run_cli(["bake", "normal", "green.png", "-o", "x.png", "--channel", "a"], tmp_path)
+    assert code == 2 and len(stderr.strip().splitlines()) == 1 and "no alpha channel" in stderr
+    assert not (tmp_path / "x.png").exists()

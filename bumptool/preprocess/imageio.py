@@ -320,8 +320,28 @@ def _tiff_array(path: Path) -> np.ndarray | None:
     return data if data.ndim in (2, 3) and data.size else None
 
 
-def _height_from_array(data: np.ndarray, path: Path, notices: list[str], source: str) -> np.ndarray:
+#: ``read_height``'s ``channel`` choices: one channel of the image, or the Rec. 709 luminance.
+HEIGHT_CHANNELS = ("luminance", "r", "g", "b", "a")
+
+
+def _one_channel(data: np.ndarray, channel: str, path: Path, source: str) -> np.ndarray:
+    """The ``channel`` ("r", "g", "b" or "a") of (H, W[, C]) samples; gray counts as r = g = b."""
+    channels = 1 if data.ndim == 2 else data.shape[2]
+    if channel == "a":
+        if channels not in (2, 4):
+            raise InputError(f"has no alpha channel (a {source} image); choose --channel "
+                             "luminance, r, g or b", path)
+        return data[..., -1]
+    if channels <= 2:
+        return data if data.ndim == 2 else data[..., 0]
+    return data[..., "rgb".index(channel)]
+
+
+def _height_from_array(data: np.ndarray, path: Path, notices: list[str], source: str,
+                       channel: str = "luminance") -> np.ndarray:
     """(H, W[, C]) samples of any supported dtype -> (H, W) float32 heights in [0, 1]."""
+    if channel != "luminance":
+        return _unit(_one_channel(data, channel, path, source), path, notices)
     channels = 1 if data.ndim == 2 else data.shape[2]
     if channels == 2:
         notices.insert(0, f"ignored the alpha channel of the {source} image")
@@ -385,8 +405,12 @@ def _unit(data: np.ndarray, path: Path, notices: list[str] | None = None) -> np.
     return height
 
 
-def read_height(path: str | Path) -> tuple[np.ndarray, list[str]]:
+def read_height(path: str | Path, channel: str = "luminance") -> tuple[np.ndarray, list[str]]:
     """Read a height map: returns ``(height, notices)``, height (H, W) float32 in [0, 1].
+
+    ``channel``: "luminance" (the default, below) or one of "r", "g", "b", "a" to take the
+    height from that channel alone (a gray image's one channel serves as r, g and b; "a" on an
+    image without alpha is an InputError).
 
     * 8-bit and 16-bit grayscale are divided by 255 / 65535 (exactly 0 and 1 at the ends);
       32-bit integers must hold 16-bit data (0..65535).
@@ -402,6 +426,8 @@ def read_height(path: str | Path) -> tuple[np.ndarray, list[str]]:
     ``notices`` are short human sentences (no file name), e.g. ``"converted RGB to luminance ..."``.
     Bad files raise :class:`~bumptool.errors.InputError`.
     """
+    if channel not in HEIGHT_CHANNELS:
+        raise ValueError(f"channel must be one of {', '.join(HEIGHT_CHANNELS)}, not {channel!r}")
     path = Path(path)
     notices: list[str] = []
     data = None
@@ -427,7 +453,7 @@ def read_height(path: str | Path) -> tuple[np.ndarray, list[str]]:
                            "map as 16-bit grayscale to keep all 16 bits")
     elif data.ndim == 3:
         source = {2: "gray+alpha TIFF", 3: "RGB TIFF", 4: "RGBA TIFF"}.get(data.shape[2], "TIFF")
-    height = _height_from_array(data, path, notices, source)
+    height = _height_from_array(data, path, notices, source, channel)
     return np.ascontiguousarray(height, dtype=np.float32), notices
 
 

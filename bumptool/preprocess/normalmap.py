@@ -312,12 +312,14 @@ def bake_normal_file(
     force: bool = False,
     notice: Callable[[str], None] | None = None,
     threads: int | None = None,
+    channel: str = "luminance",
 ) -> dict:
     """Read the height map ``height``, bake its normal map and write it to the PNG ``out``.
 
     Validates first (the input is a readable non-empty file; ``out`` ends in .png, is not the
     input, its folder exists, and it does not exist unless ``force``), then reads (see
-    :func:`bumptool.preprocess.imageio.read_height`; its notices go to ``notice``), computes
+    :func:`bumptool.preprocess.imageio.read_height`, from ``channel``; its notices go to
+    ``notice``), computes
     (see :func:`height_to_normal`) and writes the PNG atomically, band by band over threads.
     Returns a report: ``width``, ``height``, ``bits``, ``filter``, ``strength``, ``wrap``,
     ``convention``, ``invert``, ``blur``, ``output``, ``bytes``, ``seconds``, ``notices``.
@@ -336,7 +338,7 @@ def bake_normal_file(
         raise InputError(f"--blur must be a finite number >= 0, not {blur}")
     source, target = check_png_job(height, out, force, "bake normal")
 
-    field, notices = imageio.read_height(source)
+    field, notices = imageio.read_height(source, channel)
     for message in notices:
         if notice is not None:
             notice(message)

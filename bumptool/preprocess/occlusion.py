@@ -224,12 +224,14 @@ def bake_relief_file(
     bits: int = 8,
     force: bool = False,
     notice: Callable[[str], None] | None = None,
+    channel: str = "luminance",
 ) -> dict:
-    """Read the height map ``height``, bake its ``kind`` map (:func:`relief_map`) and write it
+    """Read the height map ``height`` (from ``channel``, see
+    :func:`bumptool.preprocess.imageio.read_height`), bake its ``kind`` map (:func:`relief_map`) and write it
     to the grayscale PNG ``out``. Validates everything before reading (see
     :func:`bumptool.fileio.check_png_job`); height-map notices go to ``notice``. Returns a
     report: ``kind``, ``width``, ``height``, ``bits``, ``radius``, ``depth``, ``wrap``,
-    ``directions``, ``invert``, ``min``, ``mean``, ``max`` (of the written values, 0..1),
+    ``directions``, ``invert``, ``channel``, ``min``, ``mean``, ``max`` (of the written values, 0..1),
     ``output``, ``bytes``, ``seconds``, ``notices``.
     """
     from bumptool.preprocess import imageio
@@ -247,7 +249,7 @@ def bake_relief_file(
     if directions < 4 or directions % 2:
         raise InputError(f"--directions must be an even number >= 4, not {directions}")
     source, target = check_png_job(height, out, force, "bake ao")
-    field, notices = imageio.read_height(source)
+    field, notices = imageio.read_height(source, channel)
     for message in notices:
         if notice is not None:
             notice(message)
@@ -266,6 +268,7 @@ def bake_relief_file(
         "wrap": wrap,
         "directions": directions,
         "invert": invert,
+        "channel": channel,
         "min": float(values.min()),
         "mean": float(values.mean(dtype=np.float64)),
         "max": float(values.max()),
