@@ -210,7 +210,7 @@ def integrate_slopes(
     rows, cols = p.shape
     if not wrap:
         p, q = _mirrored(p, odd_axis=1), _mirrored(q, odd_axis=0)
-    dx, dy = _derivative_spectra(*p.shape, filter)
+    dx, dy = _derivative_spectra(p.shape[0], p.shape[1], filter)
     workers = workers or -1
     spectrum = np.conj(dx) * fft.rfft2(p, workers=workers)
     spectrum += np.conj(dy) * fft.rfft2(q, workers=workers)

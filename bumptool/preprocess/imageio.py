@@ -37,6 +37,7 @@ import zlib
 from collections.abc import Callable, Iterable, Iterator
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -481,11 +482,12 @@ def read_png16_colour(path: str | Path) -> np.ndarray | None:
         position += 12 + length
     channels = 3 if ihdr[3] == 2 else 4
     stride = width * channels * 2
-    try:
-        from isal import isal_zlib as inflater  # ~3x faster inflate than zlib
-        errors: tuple[type[Exception], ...] = (zlib.error, ValueError, inflater.error)
-    except ImportError:  # pragma: no cover - isal is a dependency
-        inflater, errors = zlib, (zlib.error, ValueError)
+    inflater: Any = zlib
+    errors: tuple[Any, ...] = (zlib.error, ValueError)
+    with contextlib.suppress(ImportError):
+        from isal import isal_zlib  # ~3x faster inflate than zlib
+
+        inflater, errors = isal_zlib, (*errors, isal_zlib.error)
     try:
         inflate = inflater.decompressobj()
         raw = np.frombuffer(inflate.decompress(b"".join(pieces), height * (stride + 1)), dtype=np.uint8)
