@@ -77,12 +77,16 @@ def run_cli(args: list[str], cwd: Path) -> tuple[int, str, str]:
 @pytest.mark.parametrize(
     "filter, max_error",
     # spectral: bake normal's central slopes are sin(w)/w of the true ones (w <= 2 pi 6 / 128:
-    # <= 1.5 % low), the ideal integral gives that back; central: the exact inverse, 16-bit noise.
-    [("spectral", 0.012), ("central", 0.001)],
+    # <= 1.5 % low), the ideal integral gives that back; central, sobel: the exact inverse of
+    # that bake normal filter (1e-6 without rounding), so only the 16-bit rounding is left
+    # (measured 2.5e-5 central; 1.5e-3 sobel, whose response vanishes along the Nyquist lines,
+    # so the rounding noise next to them is amplified).
+    [("spectral", 0.012), ("central", 2e-4), ("sobel", 3e-3)],
 )
 def test_round_trip_of_a_tileable_height(tmp_path, filter, max_error):
     h = sines()
-    normal = baked_normal(tmp_path, h, strength=4.0, bits=16)
+    normal = baked_normal(tmp_path, h, strength=4.0, bits=16,
+                          filter="central" if filter == "spectral" else filter)
     report = heightfield.bake_height_file(normal, tmp_path / "h.png", strength=4.0, filter=filter)
     correlation, worst = errors(restored(report), h)
     assert correlation > 0.9999

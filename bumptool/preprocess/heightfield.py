@@ -156,25 +156,24 @@ def normal_slopes(normals: np.ndarray, strength: float = 1.0) -> tuple[np.ndarra
 
 
 def _derivative_spectra(rows: int, cols: int, filter: str) -> tuple[np.ndarray, np.ndarray]:
-    """Spectra (rows, cols // 2 + 1) complex64 of d/dx and d/dy (y up) on an rfft2 grid."""
+    """(ax, ay), float32, broadcasting to (rows, cols // 2 + 1): the spectra of d/dx and d/dy
+    (y up) on an rfft2 grid are i * ax and i * ay."""
     wx = (2.0 * np.pi * np.fft.rfftfreq(cols)).astype(np.float32)[None, :]
     wr = (2.0 * np.pi * np.fft.fftfreq(rows)).astype(np.float32)[:, None]
     if filter == "spectral":
         # The ideal derivative; at the Nyquist frequency (-1)^x has no defined slope: 0.
-        dx = np.broadcast_to(1j * wx * (np.abs(wx) < np.float32(np.pi)), (rows, wx.shape[1]))
-        dy = np.broadcast_to(-1j * wr * (np.abs(wr) < np.float32(np.pi)), (rows, wx.shape[1]))
-        return dx.astype(np.complex64), dy.astype(np.complex64)
+        return wx * (np.abs(wx) < np.float32(np.pi)), -wr * (np.abs(wr) < np.float32(np.pi))
     try:
         a, b = FILTERS[filter]
     except KeyError:
         raise ValueError(f"unknown filter {filter!r}; choose one of {', '.join(INTEGRATION_FILTERS)}") from None
     # bake normal: x taps (h[x+1] - h[x-1]) / 2 -> i sin(w); y up: (h[r-1] - h[r+1]) / 2 ->
     # -i sin(w_r); the cross smoothing (a, b, a) / (2a + b) -> (b + 2a cos w) / (b + 2a).
+    if a == 0.0:
+        return np.sin(wx), -np.sin(wr)
     smooth_r = (b + 2.0 * a * np.cos(wr)) / (b + 2.0 * a)
     smooth_x = (b + 2.0 * a * np.cos(wx)) / (b + 2.0 * a)
-    dx = (1j * np.sin(wx) * smooth_r).astype(np.complex64)
-    dy = (-1j * np.sin(wr) * smooth_x).astype(np.complex64)
-    return dx, dy
+    return (np.sin(wx) * smooth_r).astype(np.float32), (-np.sin(wr) * smooth_x).astype(np.float32)
 
 
 def _mirrored(values: np.ndarray, odd_axis: int) -> np.ndarray:
@@ -210,15 +209,20 @@ def integrate_slopes(
     rows, cols = p.shape
     if not wrap:
         p, q = _mirrored(p, odd_axis=1), _mirrored(q, odd_axis=0)
-    dx, dy = _derivative_spectra(p.shape[0], p.shape[1], filter)
+    ax, ay = _derivative_spectra(p.shape[0], p.shape[1], filter)
     workers = workers or -1
-    spectrum = np.conj(dx) * fft.rfft2(p, workers=workers)
-    spectrum += np.conj(dy) * fft.rfft2(q, workers=workers)
-    power = (dx * np.conj(dx)).real + (dy * np.conj(dy)).real
-    null = power < np.float32(1e-8)
-    power[null] = 1.0
-    spectrum /= power
-    spectrum[null] = 0.0
+    # conj(i ax) P + conj(i ay) Q = -i (ax P + ay Q); |Dx|^2 + |Dy|^2 = ax^2 + ay^2
+    spectrum = fft.rfft2(p, workers=workers)
+    spectrum *= ax
+    other = fft.rfft2(q, workers=workers)
+    other *= ay
+    spectrum += other
+    del other
+    power = np.square(ax) + np.square(ay)
+    power[power < np.float32(1e-8)] = np.inf  # null modes (and the mean) come back as 0
+    np.reciprocal(power, out=power)
+    spectrum *= power
+    spectrum *= np.complex64(-1j)
     height = fft.irfft2(spectrum, s=p.shape, workers=workers)[:rows, :cols]
     height -= height.mean(dtype=np.float64)
     return np.ascontiguousarray(height, dtype=np.float32)
