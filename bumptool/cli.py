@@ -26,7 +26,7 @@ app = typer.Typer(
     pretty_exceptions_enable=False,
 )
 bake_app = typer.Typer(
-    help="Preprocess assets: height map → normal map, mesh → GLB with UVs and tangents.",
+    help="Preprocess assets: height map → normal (or AO, cavity, curvature) map, normal map → height map, mesh → GLB with UVs and tangents.",
     no_args_is_help=True,
 )
 app.add_typer(bake_app, name="bake")

@@ -12,7 +12,9 @@ to them in the least-squares sense (Frankot & Chellappa 1988), in the Fourier do
 with Dx, Dy the spectra of the derivative operator. ``filter="spectral"`` (the default) uses the
 ideal derivative i*w, right for normal maps from any baker; ``central|sobel|scharr|prewitt`` use
 the exact spectra of ``bake normal``'s filters, which inverts a bumptool map to the quantisation
-noise (their null modes, e.g. the checkerboard for central differences, come back as 0). The
+noise (their null modes, e.g. the checkerboard for central differences, come back as 0; modes
+next to them amplify the rounding noise, most for sobel, whose response vanishes along the
+whole Nyquist lines). The
 Fourier method assumes the map tiles; with ``wrap=False`` the slopes are mirrored to a 2H x 2W
 field first (the height's half-sample-symmetric extension, as a DCT assumes), which is exactly
 the ``--clamp`` edge rule of ``bake normal`` and never wraps one edge onto the other.
