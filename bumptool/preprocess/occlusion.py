@@ -7,9 +7,10 @@ Edges wrap (the map tiles) unless ``wrap=False``, which clamps samples to the ed
 * **AO** (:func:`ambient_occlusion`): the cosine-weighted fraction of the hemisphere around the
   surface normal that the height field leaves open within ``radius`` texels. The hemisphere is
   cut into ``directions / 2`` vertical slices; along each of its two directions the horizon is
-  the highest elevation atan((h(x + s d) - h(x)) / s) over ``steps`` bilinear samples out to the
-  radius, clamped to the tangent plane; the visible arc of each slice is integrated in closed
-  form against cos(angle to the normal) as in ground-truth AO (Jimenez et al. 2016,
+  the highest elevation atan((h(x + s d) - h(x)) / s) over samples out to the radius (one per
+  column or row crossed, linearly interpolated along the other axis), clamped to the tangent
+  plane; the visible arc of each slice is integrated in closed form against cos(angle to the
+  normal) as in ground-truth AO (Jimenez et al. 2016,
   "Practical realtime strategies for accurate indirect occlusion"). A flat or sloped plane gives
   exactly 1; the bottom of a pit whose walls rise to elevation t all round gives cos^2 t.
 * **curvature** (:func:`curvature`): the divergence of the unit normals' xy (twice the mean
@@ -74,22 +75,31 @@ def _slice_visibility(h1: np.ndarray, h2: np.ndarray, gamma: np.ndarray) -> np.n
 
 def _sample_plan(radius: float, directions: int, steps: int) -> list[tuple[float, float, list]]:
     """Per slice (cos phi, sin phi, samples): samples = [(side, distance, ir, ic, fr, fc)], the
-    integer part and fraction of the (row, column) offset of each bilinear sample."""
+    integer part and fraction of the (row, column) offset of each bilinear sample.
+
+    Samples sit on whole columns (or rows, for steep directions): k, 2k, ... texels along the
+    major axis out to the radius, k the smallest stride giving at most ``steps`` samples, so
+    every sample interpolates between two texels only. A radius under one major-axis texel
+    gets one sample at the radius.
+    """
     plan = []
     slices = directions // 2
-    distances = radius * np.arange(1, steps + 1) / steps
     for k in range(slices):
         phi = math.pi * k / slices
         c, s = math.cos(phi), math.sin(phi)
         c, s = (0.0 if abs(c) < 1e-12 else c), (0.0 if abs(s) < 1e-12 else s)
+        major = max(abs(c), abs(s))
+        reach = math.floor(radius * major + 1e-9)  # whole major-axis texels within the radius
+        stride = max(1, math.ceil(reach / steps))
+        distances = [m / major for m in range(stride, reach + 1, stride)] or [radius]
         samples = []
         for side in (1, -1):
             for distance in distances:
                 dr, dc = -side * distance * s, side * distance * c  # y up: +y is row - 1
-                ir, ic = math.floor(dr + 1e-9), math.floor(dc + 1e-9)
-                fr, fc = max(0.0, dr - ir), max(0.0, dc - ic)
-                samples.append((side, float(distance), ir, ic, fr if fr > 1e-9 else 0.0,
-                                fc if fc > 1e-9 else 0.0))
+                dr, dc = (round(dr) if abs(dr - round(dr)) < 1e-9 else dr,
+                          round(dc) if abs(dc - round(dc)) < 1e-9 else dc)
+                ir, ic = math.floor(dr), math.floor(dc)
+                samples.append((side, float(distance), ir, ic, dr - ir, dc - ic))
         plan.append((c, s, samples))
     return plan
 
@@ -127,15 +137,15 @@ def ambient_occlusion(
     """Ambient occlusion (H, W) float32 in [0, 1] (1 = open) of an (H, W) height field.
 
     ``radius``: how far horizons are searched, in texels (> 0). ``depth``: texels per height
-    unit. ``directions``: horizon directions (even, >= 4; slices = half). ``steps``: samples per
-    direction, evenly spaced out to the radius (default: one per texel, at most
-    :data:`MAX_STEPS`). See the module docstring for the integral.
+    unit. ``directions``: horizon directions (even, >= 4; slices = half). ``steps``: the most
+    samples per direction (default :data:`MAX_STEPS`): one per column (or row) crossed out to
+    the radius, or every k-th. See the module docstring for the integral.
     """
     radius = _check_radius(radius)
     depth = _check_depth(depth)
     if directions < 4 or directions % 2:
         raise ValueError(f"directions must be an even number >= 4, not {directions}")
-    steps = steps or max(1, min(MAX_STEPS, math.ceil(radius)))
+    steps = MAX_STEPS if steps is None else steps
     if steps < 1:
         raise ValueError(f"steps must be >= 1, not {steps}")
     field = _check_height(height) * np.float32(depth)
