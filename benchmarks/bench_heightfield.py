@@ -62,7 +62,7 @@ def main() -> None:
             correlation = np.corrcoef(back.ravel(), truth.ravel())[0, 1]
             print(f"bake height ({'wrap' if wrap else 'clamp'}, {filter}): best {best:.2f} s, median "
                   f"{median:.2f} s; round trip correlation {correlation:.6f}, max error "
-                  f"{np.abs(back - truth).max():.4f}, RMS {np.sqrt(np.mean((back - truth) ** 2)):.5f} "
+                  f"{np.abs(back - truth).max():.2e}, RMS {np.sqrt(np.mean((back - truth) ** 2)):.2e} "
                   "(heights in [0, 1])")
 
         best, median, report = best_of(args.repeat, lambda: heightfield.inspect_normal_file(normal_png))
