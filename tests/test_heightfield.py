@@ -147,7 +147,14 @@ def test_bake_height_cli_and_refusals(tmp_path):
     report = json.loads(stdout)
     assert report["bits"] == 8 and Image.open(tmp_path / "h.png").mode == "L"
     before = normal.read_bytes()
+    (tmp_path / "notes.txt").write_text("not a normal map\n")
+    damaged = bytearray(baked_normal(tmp_path, sines(64), "n16.png", bits=16).read_bytes())
+    damaged[200] ^= 0xFF  # inside the pixel data: the chunk CRC no longer matches
+    (tmp_path / "damaged.png").write_bytes(bytes(damaged))
     cases = [
+        (["bake", "height", "notes.txt", "-o", "x.png"], "not an image"),
+        (["bake", "height", "damaged.png", "-o", "x.png"], "CRC"),
+        (["bake", "height", "missing.png", "-o", "x.png"], "no such file"),
         (["bake", "height", "n.png.height.png", "-o", "x.png"], "grayscale"),  # a height map
         (["bake", "height", "n.png", "-o", "n.png"], "is the input"),
         (["bake", "height", "n.png", "-o", "h.png"], "already exists"),
