@@ -119,7 +119,7 @@ def test_clamp_integrates_a_map_that_does_not_tile(tmp_path):
     normal = baked_normal(tmp_path, h, strength=4.0, bits=16, wrap=False)
     exact = heightfield.bake_height_file(normal, tmp_path / "c.png", strength=4.0, wrap=False, filter="central")
     correlation, worst = errors(restored(exact), h)
-    assert correlation > 0.99999 and worst < 1e-3
+    assert correlation > 0.99999 and worst < 2e-4  # measured 3.4e-5: the 16-bit rounding
     mirrored = heightfield.bake_height_file(normal, tmp_path / "s.png", strength=4.0, wrap=False)
     assert errors(restored(mirrored), h)[1] < 0.02
     periodic = heightfield.bake_height_file(normal, tmp_path / "p.png", strength=4.0, filter="central")

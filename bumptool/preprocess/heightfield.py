@@ -15,9 +15,10 @@ the exact spectra of ``bake normal``'s filters, which inverts a bumptool map to 
 noise (their null modes, e.g. the checkerboard for central differences, come back as 0; modes
 next to them amplify the rounding noise, most for sobel, whose response vanishes along the
 whole Nyquist lines). The
-Fourier method assumes the map tiles; with ``wrap=False`` the slopes are mirrored to a 2H x 2W
-field first (the height's half-sample-symmetric extension, as a DCT assumes), which is exactly
-the ``--clamp`` edge rule of ``bake normal`` and never wraps one edge onto the other.
+Fourier method assumes the map tiles; with ``wrap=False`` it works on the map mirrored to 2H x 2W
+(the height's half-sample-symmetric extension), computed with cosine and sine transforms of the
+H x W map itself (DCT-based Poisson integration): that extension is exactly the ``--clamp``
+edge rule of ``bake normal``, and it never wraps one edge onto the other.
 
 The convention guess (:func:`guess_convention`) uses integrability: a slope field (p, q) of a
 height has zero curl dq/dx - dp/dy. Read with the right convention a baked map is curl-free up
@@ -158,11 +159,10 @@ def normal_slopes(normals: np.ndarray, strength: float = 1.0) -> tuple[np.ndarra
 # integration
 
 
-def _derivative_spectra(rows: int, cols: int, filter: str) -> tuple[np.ndarray, np.ndarray]:
-    """(ax, ay), float32, broadcasting to (rows, cols // 2 + 1): the spectra of d/dx and d/dy
-    (y up) on an rfft2 grid are i * ax and i * ay."""
-    wx = (2.0 * np.pi * np.fft.rfftfreq(cols)).astype(np.float32)[None, :]
-    wr = (2.0 * np.pi * np.fft.fftfreq(rows)).astype(np.float32)[:, None]
+def _derivative_spectra(wx: np.ndarray, wr: np.ndarray, filter: str) -> tuple[np.ndarray, np.ndarray]:
+    """(ax, ay), float32, broadcasting to (rows, cols): at angular frequencies ``wx`` (1, cols)
+    along x and ``wr`` (rows, 1) down the rows, the spectra of d/dx and d/dy (y up) are
+    i * ax and i * ay."""
     if filter == "spectral":
         # The ideal derivative; at the Nyquist frequency (-1)^x has no defined slope: 0.
         return wx * (np.abs(wx) < np.float32(np.pi)), -wr * (np.abs(wr) < np.float32(np.pi))
@@ -179,13 +179,55 @@ def _derivative_spectra(rows: int, cols: int, filter: str) -> tuple[np.ndarray, 
     return (np.sin(wx) * smooth_r).astype(np.float32), (-np.sin(wr) * smooth_x).astype(np.float32)
 
 
-def _mirrored(values: np.ndarray, odd_axis: int) -> np.ndarray:
-    """The (2H, 2W) half-sample-symmetric extension of ``values``, sign-flipped in the mirrored
-    half along ``odd_axis`` (a slope along that axis changes sign in a mirror image)."""
-    flip_x = -1.0 if odd_axis == 1 else 1.0
-    flip_r = -1.0 if odd_axis == 0 else 1.0
-    top = np.concatenate([values, values[:, ::-1] * np.float32(flip_x)], axis=1)
-    return np.concatenate([top, top[::-1] * np.float32(flip_r)], axis=0)
+def _inverse_power(ax: np.ndarray, ay: np.ndarray) -> np.ndarray:
+    """1 / (ax^2 + ay^2), with 0 at the null modes (the mean, and a filter's blind spots)."""
+    power = np.square(ax) + np.square(ay)
+    power[power < np.float32(1e-8)] = np.inf
+    return np.reciprocal(power, out=power)
+
+
+def _integrate_periodic(p: np.ndarray, q: np.ndarray, filter: str, workers: int) -> np.ndarray:
+    """Frankot–Chellappa on the periodic grid: H = -i (ax P + ay Q) / (ax^2 + ay^2)."""
+    from scipy import fft
+
+    rows, cols = p.shape
+    wx = (2.0 * np.pi * np.fft.rfftfreq(cols)).astype(np.float32)[None, :]
+    wr = (2.0 * np.pi * np.fft.fftfreq(rows)).astype(np.float32)[:, None]
+    ax, ay = _derivative_spectra(wx, wr, filter)
+    spectrum = fft.rfft2(p, workers=workers)
+    spectrum *= ax
+    other = fft.rfft2(q, workers=workers)
+    other *= ay
+    spectrum += other
+    del other
+    spectrum *= _inverse_power(ax, ay)
+    spectrum *= np.complex64(-1j)  # conj(i ax) P + conj(i ay) Q = -i (ax P + ay Q)
+    return fft.irfft2(spectrum, s=p.shape, workers=workers)
+
+
+def _integrate_mirrored(p: np.ndarray, q: np.ndarray, filter: str, workers: int) -> np.ndarray:
+    """Frankot–Chellappa on the (2H, 2W) mirror image, through cosine and sine transforms.
+
+    The height's half-sample-symmetric extension has the DFT E * DCT-II(h), E a phase factor;
+    dh/dx is odd along x (E * -i * DST-II along x) and dh/dy odd along y, so the periodic
+    formula becomes DCT(h)[l, k] = -(ax DST_x DCT_y(p)[l, k-1] + ay DCT_x DST_y(q)[l-1, k]) /
+    (ax^2 + ay^2) at w = pi k / W, pi l / H: exactly the mirrored FFT at a quarter of the work.
+    """
+    from scipy import fft
+
+    rows, cols = p.shape
+    wx = (np.pi * np.arange(cols) / cols).astype(np.float32)[None, :]
+    wr = (np.pi * np.arange(rows) / rows).astype(np.float32)[:, None]
+    ax, ay = _derivative_spectra(wx, wr, filter)
+    along_x = fft.dct(fft.dst(p, type=2, axis=1, workers=workers), type=2, axis=0, workers=workers)
+    along_y = fft.dst(fft.dct(q, type=2, axis=1, workers=workers), type=2, axis=0, workers=workers)
+    spectrum = np.zeros_like(along_x)
+    spectrum[:, 1:] = along_x[:, :-1]  # DST-II index k holds frequency k + 1
+    spectrum *= ax
+    spectrum[1:, :] += along_y[:-1, :] * ay[1:]
+    spectrum *= _inverse_power(ax, ay)
+    np.negative(spectrum, out=spectrum)
+    return fft.idctn(spectrum, type=2, workers=workers)
 
 
 def integrate_slopes(
@@ -199,34 +241,19 @@ def integrate_slopes(
     """The height (H, W) float32 with mean 0 whose slopes best fit ``dhdx`` and ``dhdy``.
 
     ``dhdx``, ``dhdy``: (H, W) slopes in height units per texel, x right, y UP the image.
-    ``wrap``: the map tiles (periodic Frankot–Chellappa); else the slopes are mirrored first
-    (no periodicity assumed; 4x the work). ``filter``: the derivative the slopes were taken
-    with, see the module docstring. ``workers``: FFT threads (default: every core).
+    ``wrap``: the map tiles (periodic Frankot–Chellappa); else the slopes are mirrored (no
+    periodicity assumed; done with cosine/sine transforms). ``filter``: the derivative the
+    slopes were taken with, see the module docstring. ``workers``: FFT threads (default: every
+    core).
     """
-    from scipy import fft
-
     p = np.asarray(dhdx, dtype=np.float32)
     q = np.asarray(dhdy, dtype=np.float32)
     if p.ndim != 2 or p.shape != q.shape or p.size == 0:
         raise ValueError(f"slopes must be two non-empty (H, W) arrays of one shape, not {p.shape}, {q.shape}")
-    rows, cols = p.shape
-    if not wrap:
-        p, q = _mirrored(p, odd_axis=1), _mirrored(q, odd_axis=0)
-    ax, ay = _derivative_spectra(p.shape[0], p.shape[1], filter)
-    workers = workers or -1
-    # conj(i ax) P + conj(i ay) Q = -i (ax P + ay Q); |Dx|^2 + |Dy|^2 = ax^2 + ay^2
-    spectrum = fft.rfft2(p, workers=workers)
-    spectrum *= ax
-    other = fft.rfft2(q, workers=workers)
-    other *= ay
-    spectrum += other
-    del other
-    power = np.square(ax) + np.square(ay)
-    power[power < np.float32(1e-8)] = np.inf  # null modes (and the mean) come back as 0
-    np.reciprocal(power, out=power)
-    spectrum *= power
-    spectrum *= np.complex64(-1j)
-    height = fft.irfft2(spectrum, s=p.shape, workers=workers)[:rows, :cols]
+    if filter not in INTEGRATION_FILTERS:
+        raise ValueError(f"unknown filter {filter!r}; choose one of {', '.join(INTEGRATION_FILTERS)}")
+    integrate = _integrate_periodic if wrap else _integrate_mirrored
+    height = integrate(p, q, filter, workers or -1)
     height -= height.mean(dtype=np.float64)
     return np.ascontiguousarray(height, dtype=np.float32)
 
