@@ -36,7 +36,7 @@ from pathlib import Path
 import numpy as np
 
 from bumptool.errors import InputError
-from bumptool.fileio import check_png_job
+from bumptool.fileio import check_input_file, check_png_job
 from bumptool.preprocess.normalmap import CONVENTIONS, FILTERS
 
 #: Derivative operators :func:`integrate_slopes` can invert: the ideal one, then bake normal's.
@@ -75,7 +75,7 @@ def read_normal_map(path: str | Path) -> tuple[np.ndarray, int, list[str]]:
     notices: list[str] = []
     data = None
     try:
-        path = imageio.check_input_file(path)
+        path = check_input_file(path)
         if imageio._head(path, 4) in _TIFF_MAGIC:
             data = imageio._tiff_array(path)
         ihdr = imageio._png_ihdr(path)
