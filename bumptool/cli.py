@@ -247,11 +247,12 @@ def bake_ao(
 ) -> None:
     from bumptool.preprocess import occlusion
 
-    report = occlusion.bake_relief_file(
-        height, out, kind=kind.value, radius=radius, depth=depth, wrap=not clamp,
-        directions=directions, invert=invert, bits=int(bits.value), force=force, notice=_notice,
-        channel=channel.value,
-    )
+    with _stderr_progress() as progress:
+        report = occlusion.bake_relief_file(
+            height, out, kind=kind.value, radius=radius, depth=depth, wrap=not clamp,
+            directions=directions, invert=invert, bits=int(bits.value), force=force, notice=_notice,
+            channel=channel.value, progress=progress,
+        )
     if as_json:
         typer.echo(json.dumps(report))
     else:

@@ -357,3 +357,11 @@ def test_height_from_one_channel(tmp_path):
     code, _, stderr = run_cli(["bake", "normal", "green.png", "-o", "x.png", "--channel", "a"], tmp_path)
     assert code == 2 and len(stderr.strip().splitlines()) == 1 and "no alpha channel" in stderr
     assert not (tmp_path / "x.png").exists()
+
+
+def test_ao_reports_progress_up_to_every_row():
+    calls: list[tuple[int, int, str]] = []
+    occlusion.ambient_occlusion(pit(1.0, size=300), 4, depth=2, threads=2,
+                                progress=lambda done, total, message: calls.append((done, total, message)))
+    assert len(calls) > 1 and calls[-1][:2] == (300, 300)
+    assert [done for done, _, _ in calls] == sorted(done for done, _, _ in calls)

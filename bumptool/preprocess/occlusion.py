@@ -26,6 +26,7 @@ Edges wrap (the map tiles) unless ``wrap=False``, which clamps samples to the ed
 from __future__ import annotations
 
 import math
+import threading
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -133,13 +134,15 @@ def ambient_occlusion(
     *,
     steps: int | None = None,
     threads: int | None = None,
+    progress: Callable[[int, int, str], None] | None = None,
 ) -> np.ndarray:
     """Ambient occlusion (H, W) float32 in [0, 1] (1 = open) of an (H, W) height field.
 
     ``radius``: how far horizons are searched, in texels (> 0). ``depth``: texels per height
     unit. ``directions``: horizon directions (even, >= 4; slices = half). ``steps``: the most
     samples per direction (default :data:`MAX_STEPS`): one per column (or row) crossed out to
-    the radius, or every k-th. See the module docstring for the integral.
+    the radius, or every k-th. ``progress(done, total, message)`` is called (from worker
+    threads) as rows are finished. See the module docstring for the integral.
     """
     radius = _check_radius(radius)
     depth = _check_depth(depth)
@@ -156,6 +159,8 @@ def ambient_occlusion(
     plan = _sample_plan(radius, directions, steps)
     out = np.empty_like(field)
     half_pi = np.float32(math.pi / 2)
+    finished = [0]
+    lock = threading.Lock()
 
     def work(r0: int, r1: int) -> None:
         base = field[r0:r1]
@@ -177,6 +182,10 @@ def ambient_occlusion(
             total += length * _slice_visibility(h1, h2, gamma)
         total *= np.float32(1.0 / len(plan))
         np.clip(total, 0.0, 1.0, out=out[r0:r1])
+        if progress is not None:
+            with lock:
+                finished[0] += r1 - r0
+                progress(finished[0], rows, "ambient occlusion")
 
     _parallel_bands(rows, cols, work, threads)
     return out
@@ -204,11 +213,14 @@ def cavity(height: np.ndarray, radius: float, depth: float = 1.0, wrap: bool = T
 
 
 def relief_map(height: np.ndarray, kind: str, radius: float, depth: float = 1.0, wrap: bool = True,
-               directions: int = 16, *, threads: int | None = None) -> np.ndarray:
+               directions: int = 16, *, threads: int | None = None,
+               progress: Callable[[int, int, str], None] | None = None) -> np.ndarray:
     """The ``kind`` ("ao", "cavity" or "curvature") map of ``height`` as (H, W) float32 in
-    [0, 1]: AO as is; cavity and curvature mapped with tanh around 0.5 (= flat)."""
+    [0, 1]: AO as is; cavity and curvature mapped with tanh around 0.5 (= flat). ``progress``:
+    see :func:`ambient_occlusion` (the other kinds take well under a second)."""
     if kind == "ao":
-        return ambient_occlusion(height, radius, depth, wrap, directions, threads=threads)
+        return ambient_occlusion(height, radius, depth, wrap, directions, threads=threads,
+                                 progress=progress)
     if kind == "cavity":
         signed = cavity(height, radius, depth, wrap) * np.float32(1.0 / radius)
     elif kind == "curvature":
@@ -235,11 +247,13 @@ def bake_relief_file(
     force: bool = False,
     notice: Callable[[str], None] | None = None,
     channel: str = "luminance",
+    progress: Callable[[int, int, str], None] | None = None,
 ) -> dict:
     """Read the height map ``height`` (from ``channel``, see
     :func:`bumptool.preprocess.imageio.read_height`), bake its ``kind`` map (:func:`relief_map`) and write it
     to the grayscale PNG ``out``. Validates everything before reading (see
-    :func:`bumptool.fileio.check_png_job`); height-map notices go to ``notice``. Returns a
+    :func:`bumptool.fileio.check_png_job`); height-map notices go to ``notice``, progress
+    to ``progress`` (see :func:`ambient_occlusion`). Returns a
     report: ``kind``, ``width``, ``height``, ``bits``, ``radius``, ``depth``, ``wrap``,
     ``directions``, ``invert``, ``channel``, ``min``, ``mean``, ``max`` (of the written values, 0..1),
     ``output``, ``bytes``, ``seconds``, ``notices``.
@@ -265,7 +279,7 @@ def bake_relief_file(
             notice(message)
     if invert:
         field = np.float32(1.0) - field
-    values = relief_map(field, kind, radius, depth, wrap, directions)
+    values = relief_map(field, kind, radius, depth, wrap, directions, progress=progress)
     write_unit_png(target, values, bits, f"{kind} map, radius {radius:g} texels, depth {depth:g}")
     rows, cols = values.shape
     return {
