@@ -469,6 +469,7 @@ def _view(tmp_path, env, scene_text: str, events, frames: int, *args: str) -> di
     script = tmp_path / "events.jsonl"
     script.write_text("".join(json.dumps(e) + "\n" for e in events))
     state = tmp_path / "state.json"
+    state.unlink(missing_ok=True)  # a second view in the same test: the viewer never overwrites
     run = subprocess.run(
         [sys.executable, "-m", "bumptool", "view", str(scene), "--size", "900x600", "--fps-cap", "0",
          "--exit-after", str(frames), "--input-script", str(script), "--dump-state", str(state), *args],
