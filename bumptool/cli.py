@@ -78,6 +78,11 @@ class UnwrapMode(str, enum.Enum):
     never = "never"
 
 
+class TangentMode(str, enum.Enum):
+    keep = "keep"
+    regenerate = "regenerate"
+
+
 def _notice(message: str) -> None:
     typer.echo(f"notice: {message}", err=True)
 
@@ -192,13 +197,19 @@ def bake_mesh(
         UnwrapMode,
         typer.Option(help="auto: unwrap only when UVs are missing or unusable; always; never."),
     ] = UnwrapMode.auto,
+    tangents: Annotated[
+        TangentMode,
+        typer.Option(help="keep: a TANGENT in the file is used as is (new UVs get MikkTSpace); "
+                          "regenerate: always MikkTSpace."),
+    ] = TangentMode.keep,
     force: Annotated[bool, typer.Option("--force", help="Overwrite an existing output.")] = False,
     as_json: Annotated[bool, typer.Option("--json", help="Print the report as one JSON object.")] = False,
 ) -> None:
     from bumptool.preprocess import bake
 
     with _stderr_progress() as progress:
-        report = bake.bake_mesh_file(mesh, out, unwrap=unwrap.value, force=force, progress=progress)
+        report = bake.bake_mesh_file(mesh, out, unwrap=unwrap.value, tangents=tangents.value,
+                                     force=force, progress=progress)
     if as_json:
         typer.echo(json.dumps(report))
     else:

@@ -83,3 +83,44 @@ def _check_output_path(output: Path, inputs: list[str | Path], force: bool) -> P
     if output.exists() and not force:
         raise OutputError("already exists (use --force to overwrite)", output)
     return output
+
+
+def confined_path(base_dir: str | Path, relative: str, source: str | Path | None = None) -> Path:
+    """``relative`` (a path a model file names: a glTF URI, already percent-decoded, an OBJ
+    ``mtllib``, an MTL map) resolved inside ``base_dir``'s folder tree, symlinks followed.
+
+    Raises ``InputError`` naming ``relative`` (and the file ``source`` that named it) for an
+    absolute path, a ``..`` or symlink escape from ``base_dir``, anything under ``/proc``, a NUL
+    byte, or an existing target that is not a regular file (a device, FIFO, socket, folder).
+    A target that does not exist is returned as is: the caller decides whether that is an
+    error or a notice.
+    """
+    where = source if source is not None else base_dir
+    text = str(relative)
+    if "\0" in text or not text.strip():
+        raise InputError(f"names an invalid path {text!r}; refused", where)
+    if text.startswith(("/", "\\")) or (len(text) > 1 and text[1] == ":" and text[0].isalpha()):
+        raise InputError(f"names the absolute path '{text}'; only paths inside the model's folder are read", where)
+    base = Path(base_dir).resolve()
+    try:
+        target = (base / text).resolve()
+    except (OSError, RuntimeError) as error:  # a symlink loop
+        raise InputError(f"names '{text}', which cannot be resolved ({error})", where) from None
+    if target != base and base not in target.parents:
+        raise InputError(f"names '{text}', which lies outside the model's folder; refused", where)
+    if target.parts[1:2] == ("proc",):
+        raise InputError(f"names '{text}', which lies under /proc; refused", where)
+    try:
+        mode = target.stat().st_mode
+    except FileNotFoundError:
+        return target
+    except OSError as error:
+        raise InputError(f"names '{text}', which cannot be read ({error.strerror or error})", where) from None
+    import stat
+
+    if not stat.S_ISREG(mode):
+        kind = ("a folder" if stat.S_ISDIR(mode) else "a FIFO" if stat.S_ISFIFO(mode)
+                else "a device file" if stat.S_ISCHR(mode) or stat.S_ISBLK(mode)
+                else "not a regular file")
+        raise InputError(f"names '{text}', which is {kind}; refused", where)
+    return target

@@ -7,13 +7,17 @@ Per mesh of the file (a scene's meshes stay separate):
   file's UVs and raises ``InputError`` for a mesh without UVs (or with NaN/Inf UVs, which no
   valid file can carry); other UV problems become a note in the report.
 - Normals: the file's when present, else angle-weighted (``meshio.angle_weighted_normals``).
-- Tangents: MikkTSpace (``tangents.generate_tangents``), fed the v-up UVs, i.e. (u, 1 - v) of
-  a glTF file. Degenerate UV triangles are counted in the report, not fatal.
+- Tangents: a TANGENT attribute of the file is kept as it is (``tangents="keep"``, the default)
+  unless the UVs are unwrapped anew or the tangents are unusable (non-finite or zero); otherwise,
+  and with ``tangents="regenerate"``, MikkTSpace (``tangents.generate_tangents``), fed the v-up
+  UVs, i.e. (u, 1 - v) of a glTF file. Degenerate UV triangles are counted in the report, not
+  fatal.
 
 The report (a JSON-ready dict) has ``faces``, ``vertices_in``, ``vertices_out``, ``uv_charts``,
 ``unwrapped``, ``mirrored_triangles``, ``degenerate_uv_triangles``, ``seconds`` (totals over
-the meshes), ``meshes`` (the same per mesh, with more detail), ``input``, ``output`` and
-``notes``.
+the meshes), ``meshes`` (the same per mesh, with more detail, and ``tangents``: "file" or
+"MikkTSpace"), ``input``, ``output`` and ``notes`` (the loader's notices about the file first:
+missing textures, material inputs the renderer does not use, ...).
 """
 
 from __future__ import annotations
@@ -32,6 +36,7 @@ from bumptool.preprocess.mesh import MeshData
 ProgressCallback = Callable[[int, int, str], None]
 
 UNWRAP_MODES = ("auto", "always", "never")
+TANGENT_MODES = ("keep", "regenerate")
 #: UVs are unusable when at least this fraction of the surface lies on zero-area UV triangles.
 DEGENERATE_AREA_LIMIT = 0.10
 #: a UV triangle is "zero-area" below this fraction of the UV bounding box's area.
@@ -105,10 +110,11 @@ def bake_mesh(
     mesh: MeshData,
     *,
     unwrap: str = "auto",
+    tangents: str = "keep",
     progress: ProgressCallback | None = None,
     path: str | Path | None = None,
 ) -> tuple[MeshData, dict]:
-    """Bake one mesh: UVs (kept or unwrapped), normals, MikkTSpace tangents.
+    """Bake one mesh: UVs (kept or unwrapped), normals, tangents (the file's, else MikkTSpace).
 
     Returns the output mesh and its report entry. ``path`` names the file in errors.
     """
@@ -117,6 +123,8 @@ def bake_mesh(
 
     if unwrap not in UNWRAP_MODES:
         raise ValueError(f"unwrap must be one of {UNWRAP_MODES}, got {unwrap!r}")
+    if tangents not in TANGENT_MODES:
+        raise ValueError(f"tangents must be one of {TANGENT_MODES}, got {tangents!r}")
     notes: list[str] = []
     entry: dict = {
         "name": mesh.name,
@@ -176,9 +184,20 @@ def bake_mesh(
     else:
         entry["uv_charts"] = count_uv_charts(mesh)
 
-    if progress is not None:
-        progress(0, 1, f"{mesh.name}: MikkTSpace tangents")
-    out, stats = tangent_module.generate_tangents(mesh)
+    kept = _usable_tangents(mesh, notes) if tangents == "keep" else None
+    if kept is not None:
+        out = mesh.copy(tangents=kept)
+        stats = {
+            "mirrored_triangles": int((kept[mesh.faces.astype(np.int64), 3] < 0).all(axis=1).sum()),
+            "degenerate_uv_triangles": int((_areas(mesh.uvs, mesh.faces) == 0).sum()),
+            "degenerate_triangles": int((_areas(mesh.positions, mesh.faces) == 0).sum()),
+        }
+        entry["tangents"] = "file"
+    else:
+        if progress is not None:
+            progress(0, 1, f"{mesh.name}: MikkTSpace tangents")
+        out, stats = tangent_module.generate_tangents(mesh)
+        entry["tangents"] = "MikkTSpace"
     entry.update(
         vertices_out=out.vertex_count,
         mirrored_triangles=int(stats.get("mirrored_triangles", 0)),
@@ -189,16 +208,33 @@ def bake_mesh(
     return out, entry
 
 
+def _usable_tangents(mesh: MeshData, notes: list[str]) -> np.ndarray | None:
+    """The mesh's own tangents when it has usable ones (finite, non-zero xyz), else None."""
+    t = mesh.tangents
+    if t is None:
+        return None
+    length = np.linalg.norm(t[:, :3].astype(np.float64), axis=1)
+    bad = ~np.isfinite(t).all(axis=1) | ~(length > 1e-6)
+    if bad.any():
+        notes.append(f"mesh '{mesh.name}': the file's TANGENT is unusable at {int(bad.sum())} "
+                     "vertices (non-finite or zero); MikkTSpace tangents generated instead")
+        return None
+    w = np.where(t[:, 3] < 0, -1.0, 1.0)
+    return np.c_[t[:, :3] / length[:, None], w].astype(np.float32)
+
+
 def bake_mesh_file(
     mesh: str | Path,
     out: str | Path,
     *,
     unwrap: str = "auto",
+    tangents: str = "keep",
     force: bool = False,
     progress: ProgressCallback | bool | None = None,
 ) -> dict:
     """Bake every mesh of the file ``mesh`` into the GLB ``out``; return the report dict.
 
+    ``tangents``: "keep" the file's TANGENT where usable, or "regenerate" (MikkTSpace).
     The output is checked first (a .glb path, not the input, not existing unless ``force``)
     and written atomically, so a failure leaves no file at ``out``. ``progress`` is a callback
     ``(done, total, message)``; ``True``/``False`` mean no callback (the library never prints).
@@ -219,17 +255,19 @@ def bake_mesh_file(
 
     if callback is not None:
         callback(0, 1, f"reading {src.name}")
-    meshes = meshio.load_meshes(src)
+    file_notes: list[str] = []
+    meshes = meshio.load_meshes(src, notice=file_notes.append)
     results, entries = [], []
     for item in meshes:
-        baked, entry = bake_mesh(item, unwrap=unwrap, progress=callback, path=src)
+        baked, entry = bake_mesh(item, unwrap=unwrap, tangents=tangents, progress=callback,
+                                 path=src)
         results.append(baked)
         entries.append(entry)
     if callback is not None:
         callback(1, 1, f"writing {dst.name}")
     meshio.write_glb(dst, results)
 
-    notes = [note for entry in entries for note in entry["notes"]]
+    notes = file_notes + [note for entry in entries for note in entry["notes"]]
     return {
         "input": str(src),
         "output": str(dst),

@@ -1,8 +1,14 @@
-"""Mesh files in and out: OBJ/PLY/STL/OFF through trimesh, glTF/GLB with our own reader and writer.
+"""Mesh files in and out: OBJ (``obj.py``) and glTF/GLB with our own readers, PLY/STL/OFF through trimesh.
 
-``load_meshes(path)`` returns one ``MeshData`` per mesh of the file (a scene's meshes stay
-separate, each with its node's transform applied and a name), with normals (from the file, else
-angle-weighted), UVs (v up), TANGENT when the file has it, and a ``Material``.
+``load_meshes(path, notice)`` returns one ``MeshData`` per mesh of the file (a scene's meshes
+stay separate, each with its node's transform applied and a name), with normals (from the file,
+else angle-weighted), UVs (v up), TANGENT when the file has it, and a ``Material``. What the file
+holds that bumptool cannot carry or show (a missing texture, material inputs the renderer does
+not use) goes to ``notice`` as one line each.
+
+Why our own OBJ reader: trimesh 5.2.5 with ``maintain_order=True`` keeps one UV per position
+(13.9 % and 26.9 % of the triangles of two real characters got wrong UVs) and gives NaN to the
+vertices a sub-object does not use; see ``obj.py``.
 
 Why our own glTF code: trimesh 5.2.5's glTF loader drops TANGENT, reads TEXCOORD_0 only on
 primitives that have a material, and its exporter prefixes custom attributes with "_" and can
@@ -19,19 +25,27 @@ from __future__ import annotations
 import base64
 import io
 import json
+import re
 import struct
 from dataclasses import dataclass, field
 from pathlib import Path
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
 
 from bumptool import __version__
 from bumptool.errors import InputError
-from bumptool.fileio import atomic_output, check_input_file
+from bumptool.fileio import atomic_output, check_input_file, confined_path
 from bumptool.preprocess.mesh import MeshData
 
 MESH_SUFFIXES = {".obj", ".ply", ".stl", ".off", ".glb", ".gltf"}
+#: coordinates beyond this are refused: float32 triple products (volumes, determinants) of
+#: coordinates overflow past about 7e12, and xatlas works in float32.
+MAX_COORDINATE = 1e12
+#: a mesh must span at least this fraction of its largest coordinate, i.e. 2**23 * 2**-13 = 1024
+#: float32 steps at its distance from the origin; below that its faces collapse.
+MIN_RELATIVE_EXTENT = 2.0**-13
 
 
 @dataclass
@@ -41,6 +55,11 @@ class Texture:
     image: Any
     sampler: dict | None = None
     name: str | None = None
+    #: the file's encoded bytes and their MIME type, when PNG or JPEG: written as they are
+    data: bytes | None = None
+    mime_type: str | None = None
+    #: KHR_texture_transform (glTF v-down UV space): offset, scale, rotation, texCoord
+    transform: dict | None = None
 
 
 @dataclass
@@ -61,7 +80,35 @@ class Material:
     alpha_mode: str = "OPAQUE"
     alpha_cutoff: float | None = None
     double_sided: bool = False
+    #: a height map (OBJ ``bump``/``disp``); glTF has no slot, our GLBs keep it in the
+    #: material's extras as ``bumptool.heightTexture``
+    height_texture: Texture | None = None
+    height_scale: float = 1.0
     extras: dict = field(default_factory=dict)
+
+
+_MIME = {"PNG": "image/png", "JPEG": "image/jpeg"}
+
+
+def texture_from_bytes(raw: bytes, what: str, path: Path) -> Texture:
+    """A ``Texture`` from encoded image bytes (kept when PNG or JPEG); InputError if undecodable."""
+    from PIL import Image
+
+    try:
+        image = Image.open(io.BytesIO(raw))
+        image.load()
+    except Exception as error:  # noqa: BLE001 - Pillow raises many types
+        raise InputError(
+            f"{what} could not be decoded ({type(error).__name__}: {error})", path
+        ) from None
+    mime = _MIME.get(image.format or "")
+    return Texture(image=image, data=raw if mime else None, mime_type=mime)
+
+
+def read_texture_file(path: Path) -> Texture:
+    """A texture image file, checked as an input file and decoded."""
+    raw = check_input_file(path).read_bytes()
+    return texture_from_bytes(raw, "the image", path)
 
 
 # --------------------------------------------------------------------------------------------
@@ -157,6 +204,20 @@ def _check_mesh(mesh: MeshData, path: Path) -> None:
         bad = int((~np.isfinite(mesh.positions)).any(axis=1).sum())
         noun = "vertex" if bad == 1 else "vertices"
         raise InputError(f"{label} has {bad} {noun} with NaN or infinite coordinates", path)
+    used = mesh.positions[np.unique(mesh.faces.reshape(-1))].astype(np.float64)
+    largest = float(np.abs(used).max())
+    if largest > MAX_COORDINATE:
+        raise InputError(
+            f"{label} has coordinates up to {largest:.3g}, beyond {MAX_COORDINATE:.0e}: float32 "
+            "areas and volumes of such a mesh overflow (rescale it)", path,
+        )
+    extent = float(np.linalg.norm(np.ptp(used, axis=0)))
+    if largest > 0 and extent < largest * MIN_RELATIVE_EXTENT:
+        raise InputError(
+            f"{label} spans {extent:.3g} at {largest:.3g} from the origin: fewer than "
+            f"{1 / MIN_RELATIVE_EXTENT / 2**23:.0f} float32 steps, so its faces collapse "
+            "(move it towards the origin)", path,
+        )
 
 
 def _finish(mesh: MeshData, path: Path, had_normals: bool) -> MeshData:
@@ -202,13 +263,16 @@ def _unique_names(meshes: list[MeshData]) -> list[MeshData]:
 # Loading
 
 
-def load_meshes(path: str | Path) -> list[MeshData]:
+def load_meshes(path: str | Path, notice: Callable[[str], None] | None = None) -> list[MeshData]:
     """Load every triangle mesh of a mesh file as separate ``MeshData`` records.
 
-    Formats: OBJ, PLY, STL, OFF (through trimesh) and glTF 2.0 / GLB (our reader). Each mesh
-    has its node transform applied, a unique name, normals, v-up UVs where the file has them,
-    tangents where the file has TANGENT, and a ``Material`` (or None).
+    Formats: OBJ (``obj.py``), glTF 2.0 / GLB (our reader), PLY, STL, OFF (through trimesh).
+    Each mesh has its node transform applied, a unique name, normals, v-up UVs where the file
+    has them, tangents where the file has TANGENT, and a ``Material`` (or None).
     ``extras`` records ``normals_from_file``, ``uvs_from_file`` and ``tangents_from_file``.
+    ``notice`` receives one line per thing the file holds that is missing, dropped or not
+    shown (a missing MTL or texture file, material inputs the renderer does not use).
+    Paths a file names (glTF URIs, ``mtllib``, MTL maps) are confined to its folder tree.
     """
     path = check_input_file(path)
     suffix = path.suffix.lower()
@@ -216,10 +280,15 @@ def load_meshes(path: str | Path) -> list[MeshData]:
         raise InputError(
             f"unsupported mesh format '{path.suffix}' (use OBJ, PLY, STL, OFF, GLB or glTF)", path
         )
+    say = notice or (lambda message: None)
     if suffix in (".glb", ".gltf"):
-        loaded = _load_gltf(path)
+        loaded = _load_gltf(path, say)
+    elif suffix == ".obj":
+        from bumptool.preprocess.obj import read_obj
+
+        loaded = read_obj(path, _decode_text(path.read_bytes(), path, "OBJ"), say)
     else:
-        loaded = _load_trimesh(path, suffix[1:])
+        loaded = _load_trimesh(path, suffix[1:], say)
     meshes = [_finish(mesh, path, had) for mesh, had in loaded]
     return _unique_names(meshes)
 
@@ -233,17 +302,15 @@ def _decode_text(data: bytes, path: Path, kind: str) -> str:
         return data.decode("latin-1")
 
 
-def _load_trimesh(path: Path, kind: str) -> list[tuple[MeshData, bool]]:
+def _load_trimesh(path: Path, kind: str, say: Callable[[str], None]) -> list[tuple[MeshData, bool]]:
     data = path.read_bytes()
     label = kind.upper()
     file_obj: Any
     # trimesh gives UV'd meshes a placeholder material (a grey 2x2 image) when the file names
     # none; carry a material only when the file has one.
     has_material = False
-    if kind in ("obj", "off"):
-        text = _decode_text(data, path, label)
-        has_material = kind == "obj" and "usemtl" in text
-        file_obj = io.StringIO(text)
+    if kind == "off":
+        file_obj = io.StringIO(_decode_text(data, path, label))
     elif kind == "stl":
         binary = len(data) >= 84 and len(data) == 84 + 50 * struct.unpack("<I", data[80:84])[0]
         if not binary:
@@ -254,7 +321,12 @@ def _load_trimesh(path: Path, kind: str) -> list[tuple[MeshData, bool]]:
     else:
         if not data.startswith(b"ply"):
             raise InputError("is not a valid PLY file (no 'ply' header)", path)
-        has_material = b"TextureFile" in data[: data.find(b"end_header")]
+        header = data[: data.find(b"end_header")].decode("latin-1")
+        textures = re.findall(r"^comment TextureFile (.+?)\s*$", header, re.M)
+        for name in textures:
+            if not confined_path(path.parent, name, path).is_file():
+                say(f"{path.name}: texture file '{name}' not found; no texture")
+        has_material = any(confined_path(path.parent, n, path).is_file() for n in textures)
         file_obj = io.BytesIO(data)
     import trimesh  # after the cheap checks: importing trimesh takes about a second
 
@@ -266,7 +338,6 @@ def _load_trimesh(path: Path, kind: str) -> list[tuple[MeshData, bool]]:
             # STL is a triangle soup: merge its vertices. Elsewhere keep the file's vertices
             # (UV and normal seams).
             process=kind == "stl",
-            maintain_order=True,
         )
     except InputError:
         raise
@@ -305,6 +376,9 @@ def _load_trimesh(path: Path, kind: str) -> list[tuple[MeshData, bool]]:
                 uvs = np.asarray(visual.uv, dtype=np.float64)
             if has_material:
                 material = _from_trimesh_material(getattr(visual, "material", None))
+                if material is not None and kind == "ply":
+                    # A PLY names a texture only: no colour factor (trimesh's default is 0.4 grey).
+                    material.base_color_factor = (1.0, 1.0, 1.0, 1.0)
         mesh = MeshData(
             positions=np.asarray(geometry.vertices, dtype=np.float64),
             faces=np.asarray(geometry.faces, dtype=np.int64),
@@ -391,8 +465,9 @@ _SUPPORTED_REQUIRED = {"KHR_mesh_quantization", "KHR_materials_emissive_strength
 class _Gltf:
     """Parsed glTF JSON plus its binary buffers; every problem raises InputError(path)."""
 
-    def __init__(self, path: Path):
+    def __init__(self, path: Path, say: Callable[[str], None] | None = None):
         self.path = path
+        self.say = say or (lambda message: None)
         data = path.read_bytes()
         bin_chunk: bytes | None = None
         if path.suffix.lower() == ".glb" or data[:4] == _GLB_MAGIC:
@@ -404,6 +479,9 @@ class _Gltf:
         except (UnicodeDecodeError, ValueError) as error:
             kind = "GLB JSON chunk" if bin_chunk is not None or data[:4] == _GLB_MAGIC else "glTF"
             raise InputError(f"is not valid {kind} JSON ({error})", path) from None
+        except RecursionError:
+            raise InputError("has JSON nested too deeply to read (no glTF nests so deep)",
+                             path) from None
         if not isinstance(self.doc, dict) or "asset" not in self.doc:
             raise InputError("is not a glTF file (no 'asset' in its JSON)", path)
         version = str(self.doc.get("asset", {}).get("version", ""))
@@ -459,12 +537,22 @@ class _Gltf:
                 return base64.b64decode(uri.split(",", 1)[1], validate=False)
             except (IndexError, ValueError) as error:
                 raise InputError(f"has an invalid data URI in {what} ({error})", self.path) from None
-        from urllib.parse import unquote
-
-        file = self.path.parent / unquote(uri)
+        file = self._uri_path(uri)
         if not file.is_file():
             raise InputError(f"refers to {what} file '{uri}', which does not exist", self.path)
         return file.read_bytes()
+
+    def _uri_path(self, uri: str) -> Path:
+        """A relative URI confined to the model's folder tree (InputError names the URI)."""
+        from urllib.parse import unquote, urlsplit
+
+        if urlsplit(uri).scheme not in ("", "file") or uri.lower().startswith("file:"):
+            raise InputError(f"refers to the URI '{uri}'; only relative file paths are read",
+                             self.path)
+        try:
+            return confined_path(self.path.parent, unquote(uri), self.path)
+        except InputError as error:
+            raise InputError(f"URI '{uri}': {error.problem}", self.path) from None
 
     def buffer(self, index: int) -> bytes:
         if index not in self._buffers:
@@ -542,25 +630,21 @@ class _Gltf:
 
     def image(self, index: int) -> Any:
         if index not in self._images:
-            from PIL import Image
-
             info = self._get("images", index)
             if "bufferView" in info:
                 data, offset, length, _ = self.buffer_view(info["bufferView"])
                 raw = data[offset : offset + length]
             elif "uri" in info:
-                raw = self._read_uri(info["uri"], f"image {index}")
+                uri = info["uri"]
+                if not uri.startswith("data:") and not self._uri_path(uri).is_file():
+                    self.say(f"{self.path.name}: image {index} file '{uri}' not found; "
+                             "the material has no such texture")
+                    self._images[index] = None
+                    return None
+                raw = self._read_uri(uri, f"image {index}")
             else:
                 raise InputError(f"image {index} has no data", self.path)
-            try:
-                image = Image.open(io.BytesIO(raw))
-                image.load()
-            except Exception as error:  # noqa: BLE001 - Pillow raises many types
-                raise InputError(
-                    f"image {index} could not be decoded ({type(error).__name__}: {error})",
-                    self.path,
-                ) from None
-            self._images[index] = image
+            self._images[index] = texture_from_bytes(raw, f"image {index}", self.path)
         return self._images[index]
 
     def texture(self, ref: dict | None) -> Texture | None:
@@ -576,13 +660,20 @@ class _Gltf:
                 k: v for k, v in self._get("samplers", info["sampler"]).items()
                 if k in ("magFilter", "minFilter", "wrapS", "wrapT")
             }
-        return Texture(image=self.image(source), sampler=sampler, name=info.get("name"))
+        decoded = self.image(source)
+        if decoded is None:
+            return None
+        transform = (ref.get("extensions") or {}).get("KHR_texture_transform")
+        return Texture(image=decoded.image, sampler=sampler, name=info.get("name"),
+                       data=decoded.data, mime_type=decoded.mime_type,
+                       transform=dict(transform) if isinstance(transform, dict) else None)
 
     def material(self, index: int) -> Material:
         if index not in self._materials:
             info = self._get("materials", index)
             pbr = info.get("pbrMetallicRoughness", {})
             normal = info.get("normalTexture")
+            height = ((info.get("extras") or {}).get("bumptool") or {}).get("heightTexture")
             self._materials[index] = Material(
                 name=info.get("name"),
                 base_color_factor=tuple(float(x) for x in pbr.get("baseColorFactor", [1] * 4)),
@@ -598,8 +689,41 @@ class _Gltf:
                 alpha_mode=str(info.get("alphaMode", "OPAQUE")),
                 alpha_cutoff=info.get("alphaCutoff"),
                 double_sided=bool(info.get("doubleSided", False)),
+                height_texture=self.texture(height),
+                height_scale=float(height.get("scale", 1.0)) if height else 1.0,
             )
         return self._materials[index]
+
+    def unused_inputs(self) -> list[str]:
+        """What the file's materials and primitives hold that the renderer does not use."""
+        found: dict[str, list[str]] = {}
+        for i, info in enumerate(self.doc.get("materials", [])):
+            name = str(info.get("name") or f"material {i}")
+            pbr = info.get("pbrMetallicRoughness", {})
+            checks = {
+                "metallic-roughness texture": "metallicRoughnessTexture" in pbr,
+                "occlusion texture": "occlusionTexture" in info,
+                "emissive": "emissiveTexture" in info or any(info.get("emissiveFactor", [0])),
+                "alpha mode " + str(info.get("alphaMode")): info.get("alphaMode", "OPAQUE") != "OPAQUE",
+            }
+            for ext in info.get("extensions", {}):
+                checks[ext] = True
+            refs = [pbr.get("baseColorTexture"), info.get("normalTexture")]
+            checks["a second UV set (texCoord 1+)"] = any(
+                isinstance(r, dict) and int(r.get("texCoord", 0)) > 0 for r in refs
+            )
+            for label, present in checks.items():
+                if present:
+                    found.setdefault(label, []).append(name)
+        attributes = {a for m in self.doc.get("meshes", []) for p in m.get("primitives", [])
+                      for a in p.get("attributes", {})}
+        for attribute in sorted(attributes):
+            if attribute.split("_")[0] in ("TEXCOORD", "COLOR", "JOINTS", "WEIGHTS") and \
+                    attribute != "TEXCOORD_0":
+                found.setdefault(f"vertex attribute {attribute}", [])
+        if self.doc.get("animations"):
+            found.setdefault("animations", [])
+        return [f"{label} ({', '.join(names)})" if names else label for label, names in found.items()]
 
 
 def _node_matrix(node: dict) -> np.ndarray:
@@ -641,15 +765,38 @@ def _primitive_faces(gltf: _Gltf, prim: dict, count: int) -> np.ndarray | None:
     return None  # points (0) or lines (1, 2, 3)
 
 
-def _load_gltf(path: Path) -> list[tuple[MeshData, bool]]:
+def _load_gltf(path: Path, say: Callable[[str], None]) -> list[tuple[MeshData, bool]]:
     try:
-        return _read_gltf_meshes(_Gltf(path))
+        gltf = _Gltf(path, say)
+        meshes = _read_gltf_meshes(gltf)
+        unused = gltf.unused_inputs()
+        if unused:
+            say(f"{path.name}: inputs the renderer does not use: {'; '.join(unused)}")
+        return meshes
     except InputError:
         raise
+    except RecursionError:
+        raise InputError("is nested too deeply to read", path) from None
     except (KeyError, TypeError, ValueError, IndexError, AttributeError, struct.error) as error:
         raise InputError(
             f"is a malformed glTF file ({type(error).__name__}: {error})", path
         ) from None
+
+
+def _check_no_cycle(parent_of: dict[int, int], count: int, path: Path) -> None:
+    """Refuse a node hierarchy with a loop (each node has at most one parent here): pointer
+    jumping, ancestors 2**k up, until 2**k >= count; a node still with an ancestor is in a loop."""
+    parent = np.full(count, -1, dtype=np.int64)
+    for child, node in parent_of.items():
+        if not isinstance(child, int) or not 0 <= child < count:
+            raise InputError(f"refers to nodes[{child}], which does not exist", path)
+        parent[child] = node
+    ancestor = parent
+    for _ in range(max(count, 1).bit_length() + 1):
+        ancestor = np.where(ancestor >= 0, ancestor[np.maximum(ancestor, 0)], -1)
+    looped = np.flatnonzero(ancestor >= 0)
+    if looped.size:
+        raise InputError(f"has a cycle in its node hierarchy (node {int(looped[0])})", path)
 
 
 def _read_gltf_meshes(gltf: _Gltf) -> list[tuple[MeshData, bool]]:
@@ -665,12 +812,25 @@ def _read_gltf_meshes(gltf: _Gltf) -> list[tuple[MeshData, bool]]:
         roots = [i for i in range(len(nodes)) if i not in children]
     meshes: list[tuple[MeshData, bool]] = []
     points = faceless = 0
+    parent_of: dict[int, int] = {}
+    for i, node in enumerate(nodes):
+        for child in node.get("children", []):
+            if child in parent_of and parent_of[child] != i:
+                raise InputError(
+                    f"node {child} has two parents (nodes {parent_of[child]} and {i}); glTF "
+                    "nodes must form trees", path,
+                )
+            parent_of[child] = i
+    _check_no_cycle(parent_of, len(nodes), path)
     stack = [(int(r), np.eye(4)) for r in reversed(roots)]
     visited: set[int] = set()
     while stack:  # a loop over scene nodes, not vertices
         index, parent = stack.pop()
         if index in visited:
-            raise InputError(f"has a cycle in its node hierarchy (node {index})", path)
+            raise InputError(
+                f"reaches node {index} twice from its scene (a root listed twice, or a root "
+                "that is also a child)", path,
+            )
         visited.add(index)
         node = gltf._get("nodes", index)
         world = parent @ _node_matrix(node)
@@ -732,6 +892,7 @@ class _GlbBuilder:
         self._image_ids: dict[int, int] = {}
         self._sampler_ids: dict[str, int] = {}
         self._material_ids: dict[int, int] = {}
+        self.extensions: set[str] = set()
 
     def view(self, data: bytes, target: int | None) -> int:
         pad = (-self.size) % 4
@@ -762,16 +923,27 @@ class _GlbBuilder:
         self.accessors.append(acc)
         return len(self.accessors) - 1
 
+    def texture_info(self, tex: Texture, **fields: Any) -> dict:
+        """A textureInfo: the texture's index, ``fields`` (scale, strength), its transform."""
+        info: dict[str, Any] = {"index": self.texture(tex), **fields}
+        if tex.transform:
+            info["extensions"] = {"KHR_texture_transform": dict(tex.transform)}
+            self.extensions.add("KHR_texture_transform")
+        return info
+
     def texture(self, tex: Texture) -> int:
-        key = id(tex.image)
+        key = id(tex.data) if tex.data is not None else id(tex.image)
         if key not in self._image_ids:
-            image = tex.image
-            if image.mode not in ("L", "LA", "RGB", "RGBA"):
-                image = image.convert("RGBA" if "A" in image.getbands() else "RGB")
-            buf = io.BytesIO()
-            image.save(buf, format="PNG")
-            self.images.append({"bufferView": self.view(buf.getvalue(), None),
-                                "mimeType": "image/png"})
+            if tex.data is not None and tex.mime_type in _MIME.values():
+                data, mime = tex.data, tex.mime_type  # the file's own PNG/JPEG bytes
+            else:
+                image = tex.image
+                if image.mode not in ("L", "LA", "RGB", "RGBA"):
+                    image = image.convert("RGBA" if "A" in image.getbands() else "RGB")
+                buf = io.BytesIO()
+                image.save(buf, format="PNG")
+                data, mime = buf.getvalue(), "image/png"
+            self.images.append({"bufferView": self.view(data, None), "mimeType": mime})
             self._image_ids[key] = len(self.images) - 1
         sampler = dict(_DEFAULT_SAMPLER, **(tex.sampler or {}))
         skey = json.dumps(sampler, sort_keys=True)
@@ -790,20 +962,22 @@ class _GlbBuilder:
             "roughnessFactor": float(mat.roughness_factor),
         }
         if mat.base_color_texture is not None:
-            pbr["baseColorTexture"] = {"index": self.texture(mat.base_color_texture)}
+            pbr["baseColorTexture"] = self.texture_info(mat.base_color_texture)
         if mat.metallic_roughness_texture is not None:
-            pbr["metallicRoughnessTexture"] = {"index": self.texture(mat.metallic_roughness_texture)}
+            pbr["metallicRoughnessTexture"] = self.texture_info(mat.metallic_roughness_texture)
         out: dict[str, Any] = {"pbrMetallicRoughness": pbr}
         if mat.name:
             out["name"] = str(mat.name)
         if mat.normal_texture is not None:
-            out["normalTexture"] = {"index": self.texture(mat.normal_texture)}
-            if mat.normal_scale != 1.0:
-                out["normalTexture"]["scale"] = float(mat.normal_scale)
+            scale = {"scale": float(mat.normal_scale)} if mat.normal_scale != 1.0 else {}
+            out["normalTexture"] = self.texture_info(mat.normal_texture, **scale)
         if mat.occlusion_texture is not None:
-            out["occlusionTexture"] = {"index": self.texture(mat.occlusion_texture)}
+            out["occlusionTexture"] = self.texture_info(mat.occlusion_texture)
         if mat.emissive_texture is not None:
-            out["emissiveTexture"] = {"index": self.texture(mat.emissive_texture)}
+            out["emissiveTexture"] = self.texture_info(mat.emissive_texture)
+        if mat.height_texture is not None:
+            out["extras"] = {"bumptool": {"heightTexture": self.texture_info(
+                mat.height_texture, scale=float(mat.height_scale))}}
         if any(mat.emissive_factor):
             out["emissiveFactor"] = [float(x) for x in mat.emissive_factor]
         if mat.alpha_mode and mat.alpha_mode != "OPAQUE":
@@ -886,6 +1060,8 @@ def glb_bytes(meshes: list[MeshData]) -> bytes:
                        ("images", builder.images), ("samplers", builder.samplers)):
         if items:
             doc[key] = items
+    if builder.extensions:
+        doc["extensionsUsed"] = sorted(builder.extensions)
     binary = b"".join(builder.chunks)
     binary += b"\0" * ((-len(binary)) % 4)
     json_bytes = json.dumps(doc, separators=(",", ":")).encode("utf-8")
@@ -902,8 +1078,10 @@ def write_glb(path: str | Path, meshes: list[MeshData]) -> Path:
     """Write ``meshes`` as a glTF 2.0 GLB, atomically (temporary file, then rename).
 
     Per mesh: POSITION (with min/max), NORMAL, TEXCOORD_0 (glTF v = 1 - v), TANGENT (float
-    VEC4, w = ±1) where present, uint16/uint32 indices; materials, textures (embedded PNG),
-    samplers carried over from ``MeshData.material`` (a ``Material``).
+    VEC4, w = ±1) where present, uint16/uint32 indices; materials, textures (the input's own
+    PNG/JPEG bytes, other images as PNG), KHR_texture_transform, samplers, carried over from
+    ``MeshData.material`` (a ``Material``); a height map in the material's
+    ``extras.bumptool.heightTexture``.
     """
     data = glb_bytes(meshes)
     path = Path(path)
