@@ -321,6 +321,7 @@ def _materials(path: Path, libs: np.ndarray, used: set[str], say: Notice) -> dic
     from bumptool.preprocess import meshio
 
     statements: dict[str, tuple[Path, dict[str, str]]] = {}
+    found = 0
     for rest in libs:
         rest = str(rest).replace("\\", "/")
         candidates = [rest] if (path.parent / rest).is_file() else rest.split()
@@ -332,12 +333,13 @@ def _materials(path: Path, libs: np.ndarray, used: set[str], say: Notice) -> dic
                 continue
             from bumptool.fileio import check_input_file
 
+            found += 1
             data = check_input_file(file).read_bytes()
             text = meshio._decode_text(data, file, "MTL")
             for material, body in _mtl_statements(text).items():
                 statements.setdefault(material, (file, body))
     undefined = sorted(used - set(statements))
-    if undefined and libs.size:
+    if undefined and found:
         say(f"{path.name}: material(s) {', '.join(undefined)} not defined in its MTL files; "
             "default white")
     unused: dict[str, list[str]] = {}
