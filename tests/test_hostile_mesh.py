@@ -1,0 +1,175 @@
+"""Hostile mesh inputs built here, through the real `bake mesh` CLI: paths a model names stay in
+its folder tree (glTF URIs, OBJ mtllib, MTL maps), and odd files get one true line, exit 2."""
+
+from __future__ import annotations
+
+import base64
+import json
+import os
+from pathlib import Path
+
+import numpy as np
+import pytest
+from PIL import Image
+
+from bumptool.errors import InputError
+from bumptool.fileio import confined_path
+from gltf_check import split_glb
+from test_mesh_errors import check_refused, digest, good_glb, run_bake
+
+SECRET = b"SECRET-BYTES-" * 8  # 104 bytes: enough for the 36-byte buffer below
+
+
+def gltf_with_buffer(uri: str) -> str:
+    return json.dumps({
+        "asset": {"version": "2.0"}, "buffers": [{"uri": uri, "byteLength": 36}],
+        "bufferViews": [{"buffer": 0, "byteLength": 36}],
+        "accessors": [{"bufferView": 0, "componentType": 5126, "count": 3, "type": "VEC3"}],
+        "meshes": [{"primitives": [{"attributes": {"POSITION": 0}}]}],
+        "nodes": [{"mesh": 0}], "scenes": [{"nodes": [0]}],
+    })
+
+
+def gltf_with_image(uri: str) -> str:
+    """The good GLB as a .gltf with an inline buffer and one base-colour image at ``uri``."""
+    doc, binary = split_glb(good_glb())
+    doc["buffers"] = [{"uri": "data:application/octet-stream;base64," + base64.b64encode(binary).decode(),
+                       "byteLength": len(binary)}]
+    doc["images"] = [{"uri": uri}]
+    doc["textures"] = [{"source": 0}]
+    doc["materials"] = [{"pbrMetallicRoughness": {"baseColorTexture": {"index": 0}}}]
+    doc["meshes"][0]["primitives"][0]["material"] = 0
+    return json.dumps(doc)
+
+
+def setup_outside(tmp_path: Path) -> Path:
+    """A secret file beside (outside) the model folder, and a PNG there."""
+    (tmp_path / "secret.bin").write_bytes(SECRET)
+    Image.fromarray(np.zeros((2, 2, 3), np.uint8)).save(tmp_path / "secret.png")
+    return tmp_path / "in"
+
+
+# (id, model file name, model text, extra setup(folder), problem)
+CASES = [
+    ("gltf-absolute", "m.gltf", gltf_with_buffer("/etc/passwd"), None,
+     "names the absolute path '/etc/passwd'"),
+    ("gltf-proc", "m.gltf", gltf_with_buffer("/proc/self/environ"), None, "absolute path '/proc/self/environ'"),
+    ("gltf-dotdot", "m.gltf", gltf_with_buffer("../secret.bin"), None, "outside the model's folder"),
+    ("gltf-encoded-dotdot", "m.gltf", gltf_with_buffer("..%2Fsecret.bin"), None,
+     "URI '..%2Fsecret.bin': names '../secret.bin', which lies outside the model's folder"),
+    ("gltf-encoded-absolute", "m.gltf", gltf_with_buffer("%2Fetc%2Fpasswd"), None, "absolute path"),
+    ("gltf-file-uri", "m.gltf", gltf_with_buffer("file:///etc/passwd"), None, "only relative file paths"),
+    ("gltf-symlink-escape", "m.gltf", gltf_with_buffer("link.bin"),
+     lambda d: os.symlink(d.parent / "secret.bin", d / "link.bin"), "outside the model's folder"),
+    ("gltf-symlink-device", "m.gltf", gltf_with_buffer("zero.bin"),
+     lambda d: os.symlink("/dev/zero", d / "zero.bin"), "outside the model's folder"),
+    ("gltf-fifo", "m.gltf", gltf_with_buffer("pipe.bin"), lambda d: os.mkfifo(d / "pipe.bin"), "is a FIFO"),
+    ("gltf-image-absolute", "m.gltf", gltf_with_image("/PLACEHOLDER/secret.png"), None, "absolute path"),
+    ("gltf-image-dotdot", "m.gltf", gltf_with_image("../secret.png"), None, "outside the model's folder"),
+    ("obj-mtllib-dotdot", "m.obj", "mtllib ../evil.mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n",
+     lambda d: (d.parent / "evil.mtl").write_text("newmtl x\n"), "'../evil.mtl', which lies outside"),
+    ("obj-mtllib-absolute", "m.obj", "mtllib /etc/passwd\nv 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n", None,
+     "absolute path '/etc/passwd'"),
+    ("obj-face-index-0", "z.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 0 1 2\n", None,
+     "face index 0 (v); OBJ indices start at 1"),
+    ("obj-polyline", "l.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nl 1 2 3 1\n", None, "polylines only"),
+    ("obj-huge-coordinates", "big.obj", "v 1e20 0 0\nv 0 1e20 0\nv 0 0 1e20\nf 1 2 3\n", None,
+     "coordinates up to 1e+20, beyond 1e+12"),
+    ("obj-collapsed-extent", "far.obj", "v 1e9 0 0\nv 1000000000.001 0 0\nv 1e9 0.001 0\nf 1 2 3\n",
+     None, "float32 steps, so its faces collapse"),
+]
+
+
+@pytest.mark.parametrize("name, text, setup, problem", [c[1:] for c in CASES], ids=[c[0] for c in CASES])
+def test_hostile_model_paths_and_geometry(tmp_path, name, text, setup, problem):
+    folder = setup_outside(tmp_path)
+    folder.mkdir()
+    out_dir = tmp_path / "out"
+    out_dir.mkdir()
+    if setup is not None:
+        setup(folder)
+    src = folder / name
+    src.write_text(text.replace("/PLACEHOLDER", str(tmp_path)))
+    before = digest(src)
+    result = run_bake(src, out_dir / "result.glb")
+    check_refused(result, src, out_dir, out_dir / "result.glb", problem, before)
+    assert SECRET.decode()[:12] not in result.stderr
+
+
+def test_an_mtl_map_outside_the_folder_is_refused_naming_the_mtl(tmp_path):
+    folder = setup_outside(tmp_path)
+    folder.mkdir()
+    (folder / "m.mtl").write_text("newmtl x\nmap_Kd ../secret.png\n")
+    src = folder / "m.obj"
+    src.write_text("mtllib m.mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nvt 1 0\nvt 0 1\nusemtl x\nf 1/1 2/2 3/3\n")
+    out = tmp_path / "out.glb"
+    result = run_bake(src, out)
+    assert result.returncode == 2 and "Traceback" not in result.stderr
+    (line,) = result.stderr.strip().splitlines()
+    assert str(folder / "m.mtl") in line and "'../secret.png', which lies outside" in line
+    assert not out.exists()
+
+
+def glb_with(change) -> bytes:
+    from gltf_check import join_glb
+
+    doc, binary = split_glb(good_glb())
+    change(doc)
+    return join_glb(doc, binary)
+
+
+def deep_json(doc):
+    doc["extras"] = "DEEP"
+
+
+def two_parents(doc):
+    doc["nodes"] = [{"children": [2]}, {"children": [2]}, {"mesh": 0}]
+    doc["scenes"] = [{"nodes": [0, 1]}]
+
+
+def cycle(doc):
+    doc["nodes"] = [{"children": [1]}, {"mesh": 0, "children": [0]}]  # each has one parent
+    doc["scenes"] = [{"nodes": [0]}]
+
+
+@pytest.mark.parametrize(
+    "change, problem",
+    [(deep_json, "nested too deeply"),
+     (two_parents, "node 2 has two parents (nodes 0 and 1)"),
+     (cycle, "has a cycle in its node hierarchy (node 0)")],
+    ids=["json-100k-deep", "two-parents", "cycle"],
+)
+def test_hostile_glb_structure(tmp_path, change, problem):
+    data = glb_with(change)
+    if change is deep_json:  # 100,000 nested arrays in the JSON chunk
+        doc, binary = split_glb(data)
+        text = json.dumps(doc).replace('"DEEP"', "[" * 100_000 + "]" * 100_000).encode()
+        text += b" " * (-len(text) % 4)
+        import struct
+
+        binary += b"\0" * (-len(binary) % 4)
+        data = (struct.pack("<4sII", b"glTF", 2, 28 + len(text) + len(binary))
+                + struct.pack("<II", len(text), 0x4E4F534A) + text
+                + struct.pack("<II", len(binary), 0x004E4942) + binary)
+    (tmp_path / "in").mkdir()
+    (tmp_path / "out").mkdir()
+    src = tmp_path / "in" / "m.glb"
+    src.write_bytes(data)
+    before = digest(src)
+    out = tmp_path / "out" / "r.glb"
+    check_refused(run_bake(src, out), src, tmp_path / "out", out, problem, before)
+
+
+def test_confined_path_accepts_the_folder_tree_and_names_what_it_refuses(tmp_path):
+    (tmp_path / "sub").mkdir()
+    (tmp_path / "sub" / "a.png").write_bytes(b"x")
+    os.symlink(tmp_path / "sub" / "a.png", tmp_path / "inside.png")  # a symlink that stays inside
+    assert confined_path(tmp_path, "sub/a.png") == (tmp_path / "sub" / "a.png").resolve()
+    assert confined_path(tmp_path, "sub/../sub/a.png") == (tmp_path / "sub" / "a.png").resolve()
+    assert confined_path(tmp_path, "inside.png") == (tmp_path / "sub" / "a.png").resolve()
+    assert confined_path(tmp_path, "missing.png") == tmp_path.resolve() / "missing.png"
+    for bad, text in [("../x", "outside"), ("/etc/hosts", "absolute"), ("C:/x.png", "absolute"),
+                      ("sub", "is a folder"), ("a\0b", "invalid path")]:
+        with pytest.raises(InputError) as error:
+            confined_path(tmp_path, bad, source=tmp_path / "model.gltf")
+        assert text in error.value.problem and error.value.path == tmp_path / "model.gltf"
