@@ -314,3 +314,72 @@ def test_progress_bar_on_a_terminal(tmp_path):
     assert "ball: unwrapping (xatlas)" in text and "100%" in text
     assert "\x1b[2K" in text  # the bar is redrawn in place (and erased at the end)
     assert f"wrote {out}" in text
+
+
+def test_a_files_tangents_are_kept_unless_regenerate(tmp_path):
+    g = grid()
+    from bumptool.preprocess.meshio import angle_weighted_normals
+
+    normals = angle_weighted_normals(g.positions, g.faces)
+    along_v = np.cross(normals, [1.0, 0.0, 0.0])  # deliberately not MikkTSpace's +u tangent
+    along_v /= np.linalg.norm(along_v, axis=1, keepdims=True)
+    tangents = np.c_[along_v, -np.ones(len(along_v))]
+    src = meshio.write_glb(tmp_path / "in.glb", [g.copy(normals=normals, tangents=tangents)])
+    report = bake(src, tmp_path / "kept.glb")
+    assert report["meshes"][0]["tangents"] == "file"
+    assert report["vertices_out"] == report["vertices_in"] == 144
+    (kept,) = meshio.load_meshes(tmp_path / "kept.glb")
+    np.testing.assert_allclose(kept.tangents, tangents, atol=1e-6)
+    assert report["mirrored_triangles"] == 242  # w = -1 everywhere, as the file says
+    report = bake(src, tmp_path / "new.glb", "--tangents", "regenerate")
+    assert report["meshes"][0]["tangents"] == "MikkTSpace"
+    (new,) = meshio.load_meshes(tmp_path / "new.glb")
+    assert (new.tangents[:, 0] > 0.9).all() and (new.tangents[:, 3] == 1).all()  # +u = +x
+    # unwrapping makes new UVs: the file's tangents no longer fit them and are regenerated
+    report = bake(src, tmp_path / "unwrapped.glb", "--unwrap", "always")
+    assert report["meshes"][0]["tangents"] == "MikkTSpace"
+
+
+def test_texture_transform_is_kept_and_unused_inputs_are_named_once(tmp_path):
+    from gltf_check import join_glb, split_glb
+
+    texture = Image.fromarray(np.arange(48, dtype=np.uint8).reshape(4, 4, 3), "RGB")
+    material = meshio.Material(name="tiled", base_color_texture=meshio.Texture(texture),
+                               occlusion_texture=meshio.Texture(texture),
+                               metallic_roughness_texture=meshio.Texture(texture))
+    doc, binary = split_glb(meshio.glb_bytes([grid().copy(material=material)]))
+    transform = {"offset": [0.25, 0.5], "scale": [4.0, 4.0], "rotation": 0.5}
+    doc["materials"][0]["pbrMetallicRoughness"]["baseColorTexture"]["extensions"] = {
+        "KHR_texture_transform": transform}
+    doc["extensionsUsed"] = ["KHR_texture_transform"]
+    doc["materials"][0]["emissiveFactor"] = [1.0, 0.5, 0.0]
+    src = tmp_path / "tiled.glb"
+    src.write_bytes(join_glb(doc, binary))
+    report = bake(src, tmp_path / "out.glb")
+    out_doc, _ = split_glb((tmp_path / "out.glb").read_bytes())
+    info = out_doc["materials"][0]["pbrMetallicRoughness"]["baseColorTexture"]
+    assert info["extensions"]["KHR_texture_transform"] == transform
+    assert out_doc["extensionsUsed"] == ["KHR_texture_transform"]
+    (note,) = [n for n in report["notes"] if "does not use" in n]
+    for part in ("metallic-roughness texture (tiled)", "occlusion texture (tiled)", "emissive (tiled)"):
+        assert part in note
+
+
+def test_a_missing_gltf_image_is_a_notice_and_the_mesh_still_bakes(tmp_path):
+    import base64
+
+    from gltf_check import split_glb
+
+    material = meshio.Material(name="m", base_color_texture=meshio.Texture(
+        Image.fromarray(np.zeros((2, 2, 3), np.uint8))))
+    doc, binary = split_glb(meshio.glb_bytes([grid().copy(material=material)]))
+    doc["buffers"] = [{"uri": "data:application/octet-stream;base64," + base64.b64encode(binary).decode(),
+                       "byteLength": len(binary)}]
+    doc["images"] = [{"uri": "gone.png"}]
+    src = tmp_path / "m.gltf"
+    src.write_text(json.dumps(doc))
+    result = bumptool("bake", "mesh", str(src), "-o", str(tmp_path / "m.glb"))
+    assert result.returncode == 0, result.stderr
+    assert "note: m.gltf: image 0 file 'gone.png' not found" in result.stdout
+    (out,) = meshio.load_meshes(tmp_path / "m.glb")
+    assert out.material.base_color_texture is None
