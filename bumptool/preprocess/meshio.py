@@ -286,16 +286,23 @@ def load_meshes(path: str | Path, notice: Callable[[str], None] | None = None) -
     elif suffix == ".obj":
         from bumptool.preprocess.obj import read_obj
 
-        loaded = read_obj(path, _decode_text(path.read_bytes(), path, "OBJ"), say)
+        data = path.read_bytes()
+        _check_text(data, path, "OBJ")
+        loaded = read_obj(path, data, say)
     else:
         loaded = _load_trimesh(path, suffix[1:], say)
     meshes = [_finish(mesh, path, had) for mesh, had in loaded]
     return _unique_names(meshes)
 
 
-def _decode_text(data: bytes, path: Path, kind: str) -> str:
+def _check_text(data: bytes, path: Path, kind: str) -> None:
+    """InputError unless ``data`` looks like text (no NUL byte in its first 64 KiB)."""
     if b"\0" in data[:65536]:
         raise InputError(f"is not a valid {kind} file (binary data in a text format)", path)
+
+
+def _decode_text(data: bytes, path: Path, kind: str) -> str:
+    _check_text(data, path, kind)
     try:
         return data.decode("utf-8")
     except UnicodeDecodeError:

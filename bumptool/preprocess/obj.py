@@ -1,6 +1,6 @@
 """Wavefront OBJ and MTL reading: every face corner keeps the position, UV and normal the file gives it.
 
-``read_obj(path, text, notice)`` returns ``(MeshData, normals_from_file)`` pairs, one per
+``read_obj(path, data, notice)`` returns ``(MeshData, normals_from_file)`` pairs, one per
 (object, group, material) of the file, in the order of their first face:
 
 - vertices are split on distinct ``(v, vt, vn)`` index triples of the corners that use them, so
@@ -27,8 +27,9 @@ MTL to ``Material`` (metallic 0, as an MTL material is a dielectric):
 - everything the renderer does not use (specular, emissive, PBR extension maps, ...) is listed in
   one notice per file.
 
-Parsing is vectorised: one regular expression pass finds every record, numpy converts the
-numbers and resolves the indices; Python loops run over meshes, materials and MTL lines only.
+Parsing is vectorised over the file's bytes: numpy classifies every line by its keyword, counts
+tokens and converts numbers and indices; Python loops run over object/material statements,
+meshes and MTL lines only (and over lines to name the bad one in an error).
 """
 
 from __future__ import annotations
@@ -45,84 +46,199 @@ from bumptool.preprocess.mesh import MeshData
 
 Notice = Callable[[str], None]
 
-_RECORD = re.compile(r"^[ \t]*(v|vt|vn|f|l|p|o|g|usemtl|mtllib)(?:[ \t]+([^\n]*?))?[ \t]*$", re.M)
 _COMMENT = re.compile(r"(^|[ \t])#[^\n]*", re.M)
-_CORNER = r"-?\d+(?:/-?\d*){0,2}"
-_FACES = re.compile(rf"(?:(?:{_CORNER}(?:[ \t]+{_CORNER})*)?\n)*")
-_CORNER_PARTS = re.compile(r"(\n)|(-?\d+)(?:/(-?\d*))?(?:/(-?\d*))?")
-_XYZ = re.compile(r"^(\S+)[ \t]+(\S+)[ \t]+(\S+)", re.M)
-_UV = re.compile(r"^(\S+)(?:[ \t]+(\S+))?", re.M)
+_CORNER = re.compile(rb"-?\d+(?:/-?\d*){0,2}")
+_CORNER_PARTS = re.compile(rb"(-?\d+)(?:/(-?\d*))?(?:/(-?\d*))?")
+_SPACE = np.zeros(256, dtype=bool)
+_SPACE[[9, 10, 11, 12, 13, 32]] = True
+#: line kinds
+_OTHER, _V, _VT, _VN, _F, _L, _O, _G, _USEMTL, _MTLLIB = range(10)
+_KEYWORD = {_V: "v", _VT: "vt", _VN: "vn", _F: "f", _L: "l", _O: "o", _G: "g",
+            _USEMTL: "usemtl", _MTLLIB: "mtllib"}
 
 
 def _clean(text: str) -> str:
+    """MTL text with unified line ends, continuations joined and comments removed."""
     text = text.replace("\r\n", "\n").replace("\r", "\n").replace("\\\n", " ")
     return _COMMENT.sub(r"\1", text)
 
 
-def _line_of(text: str, keyword: str, k: int) -> int:
-    """The line number of the k-th (0-based) ``keyword`` record (error messages only)."""
-    seen = 0
-    for match in _RECORD.finditer(text):
-        if match.group(1) == keyword:
-            if seen == k:
-                return text.count("\n", 0, match.start()) + 1
-            seen += 1
-    return 0
+class _Lines:
+    """An OBJ file's lines, each classified by its keyword, with numpy over the bytes."""
 
+    def __init__(self, data: bytes):
+        data = data.replace(b"\r\n", b"\n").replace(b"\r", b"\n").replace(b"\t", b" ")
+        data = data.replace(b"\\\n", b" ")  # line continuations
+        if not data.endswith(b"\n"):
+            data += b"\n"
+        if b"#" in data:
+            data = _strip_comments(data)
+        if data.startswith(b" ") or b"\n " in data:
+            data = re.sub(rb"(?m)^ +", b"", data)
+        arr = np.frombuffer(data, dtype=np.uint8)
+        self.data = data
+        self.ends = np.flatnonzero(arr == 10)
+        self.starts = np.r_[0, self.ends[:-1] + 1]
+        last = len(arr) - 1
+        c0, c1, c2 = (arr[np.minimum(self.starts + k, last)] for k in range(3))
+        sp1, sp2 = _SPACE[c1], _SPACE[c2]
+        kind = np.zeros(len(self.starts), dtype=np.int8)
+        kind[(c0 == ord("v")) & sp1] = _V
+        kind[(c0 == ord("v")) & (c1 == ord("t")) & sp2] = _VT
+        kind[(c0 == ord("v")) & (c1 == ord("n")) & sp2] = _VN
+        kind[(c0 == ord("f")) & sp1] = _F
+        kind[(c0 == ord("l")) & sp1] = _L
+        kind[(c0 == ord("o")) & sp1] = _O
+        kind[(c0 == ord("g")) & sp1] = _G
+        for i in np.flatnonzero((c0 == ord("u")) | (c0 == ord("m"))):  # usemtl / mtllib: few
+            word = self.data[self.starts[i] : self.ends[i]].split(None, 1)[:1]
+            if word == [b"usemtl"]:
+                kind[i] = _USEMTL
+            elif word == [b"mtllib"]:
+                kind[i] = _MTLLIB
+        self.kind = kind
 
-def _numbers(rests: np.ndarray, pattern: re.Pattern, text: str, keyword: str, path: Path) -> np.ndarray:
-    """(len(rests), groups) float64 from the records of one keyword, each matched at its start."""
-    if len(rests) == 0:
-        return np.zeros((0, pattern.groups))
-    found = pattern.findall("\n".join(rests))
-    if len(found) == len(rests):
-        table = np.array(found, dtype=object).reshape(len(rests), -1)
-        table[table == ""] = "0"  # 'vt u' alone: v defaults to 0
+    def rest(self, line: int) -> str:
+        """The text after the keyword of one line, stripped."""
+        raw = self.data[self.starts[line] : self.ends[line]]
+        parts = raw.split(None, 1)
+        text = parts[1] if len(parts) > 1 else b""
         try:
-            return table.astype(np.float64)
-        except ValueError:
-            pass
-    for k, rest in enumerate(rests):  # error path: find the first bad record
-        match = pattern.match(rest)
-        try:
-            if match is None:
-                raise ValueError
-            [float(x) for x in match.groups() if x]
-        except ValueError:
-            need = {"v": "x y z", "vn": "x y z", "vt": "u [v]"}[keyword]
-            raise InputError(
-                f"line {_line_of(text, keyword, k)}: '{keyword} {rest}' is not '{keyword} {need}' "
-                "with numbers", path,
-            ) from None
-    raise InputError(f"has malformed '{keyword}' lines", path)
+            return text.strip().decode("utf-8")
+        except UnicodeDecodeError:
+            return text.strip().decode("latin-1")
+
+    def tokens(self, kind: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The lines of ``kind``: their line numbers (0-based), their tokens after the keyword
+        (an ``S`` array) and each line's token count.
+
+        The lines are cut out in runs of consecutive lines (exporters write each kind in a
+        block) and split once; each line's first token is its keyword, which no number or
+        corner equals, so the keyword tokens mark where the lines start."""
+        lines = np.flatnonzero(self.kind == kind)
+        if lines.size == 0:
+            return lines, np.zeros(0, dtype="S1"), np.zeros(0, dtype=np.int64)
+        breaks = np.flatnonzero(np.diff(lines) != 1)
+        first = lines[np.r_[0, breaks + 1]]
+        final = lines[np.r_[breaks, len(lines) - 1]]
+        chunk = b"".join([self.data[self.starts[a] : self.ends[b] + 1]
+                          for a, b in zip(first.tolist(), final.tolist())])  # one slice per run
+        tokens = np.array(chunk.split())
+        heads = np.flatnonzero(tokens == _KEYWORD[kind].encode())
+        if len(heads) != len(lines):  # a keyword token inside a line: count line by line
+            counts = np.array([len(self.data[self.starts[i] : self.ends[i]].split()) - 1
+                               for i in lines.tolist()])
+            heads = np.cumsum(counts + 1) - counts - 1
+        counts = np.diff(np.r_[heads, len(tokens)]) - 1
+        keep = np.ones(len(tokens), dtype=bool)
+        keep[heads] = False
+        return lines, tokens[keep], counts
+
+    def numbers(self, kind: int, columns: int, required: int, path: Path) -> np.ndarray:
+        """(lines, columns) float64: the first ``columns`` numbers of each ``kind`` line (at
+        least ``required`` of them; missing optional ones are 0)."""
+        lines, tokens, counts = self.tokens(kind)
+        if lines.size == 0:
+            return np.zeros((0, columns))
+        offsets = np.cumsum(counts) - counts
+        short = counts < required
+        if not short.any():
+            take = np.minimum(np.arange(columns)[None, :], np.maximum(counts[:, None] - 1, 0))
+            index = offsets[:, None] + take
+            try:
+                values = tokens[index].astype(np.float64)
+                values[np.arange(columns)[None, :] >= counts[:, None]] = 0.0
+                return values
+            except ValueError:
+                pass
+        for k, line in enumerate(lines):  # error path: name the first bad line
+            words = self.rest(line).split()
+            try:
+                if len(words) < required:
+                    raise ValueError
+                [float(w) for w in words[:columns]]
+            except ValueError:
+                keyword = _KEYWORD[kind]
+                need = "u [v]" if kind == _VT else "x y z"
+                raise InputError(
+                    f"line {line + 1}: '{keyword} {self.rest(line)}' is not '{keyword} {need}' "
+                    "with numbers", path,
+                ) from None
+        raise InputError(f"has malformed '{_KEYWORD[kind]}' lines", path)
 
 
-def _last(kinds: np.ndarray, keyword: str) -> np.ndarray:
-    """For each record, the index of the latest ``keyword`` record at or before it (-1: none)."""
-    marks = np.where(kinds == keyword, np.arange(len(kinds)), -1)
-    return np.maximum.accumulate(marks) if len(marks) else marks
+def _strip_comments(data: bytes) -> bytes:
+    """``data`` without comments: from a '#' at a line start or after a space to the line end."""
+    pieces, position, hash_at = [], 0, data.find(b"#")
+    while hash_at >= 0:  # one step per '#' (memchr-fast in between)
+        if hash_at == 0 or data[hash_at - 1] in (10, 32):
+            end = data.find(b"\n", hash_at)
+            pieces.append(data[position:hash_at])
+            position = hash_at = end
+        hash_at = data.find(b"#", hash_at + 1)
+    pieces.append(data[position:])
+    return b"".join(pieces)
 
 
-def read_obj(path: Path, text: str, notice: Notice | None = None) -> list[tuple[MeshData, bool]]:
-    """Parse the OBJ ``text`` of ``path`` into meshes (see the module docstring)."""
+def _corner_indices(lines: _Lines, face_lines: np.ndarray, tokens: np.ndarray,
+                    path: Path) -> tuple[np.ndarray, np.ndarray]:
+    """(corners, 3) int64 v/vt/vn indices as written and a mask of the ones given.
+
+    Fast path: every corner has the same form (v, v/vt, v//vn or v/vt/vn), told by counting
+    each corner's slashes; otherwise each corner is split by a regular expression."""
+    n = len(tokens)
+    slashes = np.strings.count(tokens, b"/") if n else np.zeros(0, dtype=np.int64)
+    doubles = np.strings.count(tokens, b"//") if n else np.zeros(0, dtype=np.int64)
+    forms = {(0, 0): (b"", (0,)), (1, 0): (b"/", (0, 1)), (2, 1): (b"//", (0, 2)),
+             (2, 0): (b"/", (0, 1, 2))}
+    form = None
+    if n and (slashes == slashes[0]).all() and (doubles == doubles[0]).all():
+        form = forms.get((int(slashes[0]), int(doubles[0])))
+    if form is not None:
+        separator, columns = form
+        joined = b" ".join(tokens)
+        flat = (joined.replace(separator, b" ") if separator else joined).split()
+        if len(flat) == n * len(columns):
+            try:
+                values = np.array(flat).astype(np.int64).reshape(n, len(columns))
+                index = np.zeros((n, 3), dtype=np.int64)
+                given = np.zeros((n, 3), dtype=bool)
+                index[:, columns] = values
+                given[:, columns] = True
+                return index, given
+            except (ValueError, OverflowError):
+                pass
+    bad = np.array([_CORNER.fullmatch(t) is None for t in tokens], dtype=bool)
+    if bad.any():  # name the line of the first bad corner
+        face = int(np.searchsorted(np.cumsum(lines.tokens(_F)[2]), np.argmax(bad), side="right"))
+        line = int(face_lines[face])
+        raise InputError(
+            f"line {line + 1}: 'f {lines.rest(line)}' is not a face (corners are v, v/vt, v//vn "
+            "or v/vt/vn with integer indices)", path,
+        )
+    parts = np.array([_CORNER_PARTS.fullmatch(t).groups(b"") for t in tokens], dtype=object)
+    given = parts != b""
+    parts[~given] = b"0"
+    try:
+        return parts.astype(np.int64), given
+    except (ValueError, OverflowError):
+        raise InputError("has a face index too large to be one", path) from None
+
+
+def read_obj(path: Path, data: bytes, notice: Notice | None = None) -> list[tuple[MeshData, bool]]:
+    """Parse the OBJ bytes ``data`` of ``path`` into meshes (see the module docstring)."""
     say = notice or (lambda message: None)
-    text = _clean(text)
-    records = _RECORD.findall(text)
-    if not records:
-        raise InputError("contains no mesh (no triangles found in the OBJ data)", path)
-    kinds_list, rests_list = zip(*records)
-    kinds = np.array(kinds_list)
-    rests = np.array(rests_list, dtype=object)
-
-    positions = _numbers(rests[kinds == "v"], _XYZ, text, "v", path)
-    uvs = _numbers(rests[kinds == "vt"], _UV, text, "vt", path)
-    normals = _numbers(rests[kinds == "vn"], _XYZ, text, "vn", path)
-    face_records = np.flatnonzero(kinds == "f")
-    if len(face_records) == 0:
-        lines = int((kinds == "l").sum())
-        if lines:
+    lines = _Lines(data)
+    kinds = lines.kind
+    positions = lines.numbers(_V, 3, 3, path)
+    uvs = lines.numbers(_VT, 2, 1, path)
+    normals = lines.numbers(_VN, 3, 3, path)
+    face_lines, tokens, counts = lines.tokens(_F)
+    if len(face_lines) == 0:
+        polylines = int((kinds == _L).sum())
+        if polylines:
             raise InputError(
-                f"has no faces (polylines only: {lines} 'l' line{'s' if lines != 1 else ''}); "
+                f"has no faces (polylines only: {polylines} 'l' line{'s' if polylines != 1 else ''}); "
                 "bake mesh needs triangles", path,
             )
         if len(positions):
@@ -132,49 +248,34 @@ def read_obj(path: Path, text: str, notice: Notice | None = None) -> list[tuple[
                 "bake mesh needs triangles", path,
             )
         raise InputError("contains no mesh (no triangles found in the OBJ data)", path)
-
-    # Corners: one regular-expression pass over all face records.
-    face_text = "\n".join(rests[face_records]) + "\n"
-    if _FACES.fullmatch(face_text) is None:
-        for k, rest in enumerate(rests[face_records]):
-            if _FACES.fullmatch(rest + "\n") is None:
-                raise InputError(
-                    f"line {_line_of(text, 'f', k)}: 'f {rest}' is not a face (corners are "
-                    "v, v/vt, v//vn or v/vt/vn with integer indices)", path,
-                )
-    parts = np.array(_CORNER_PARTS.findall(face_text), dtype=object).reshape(-1, 4)
-    newline = parts[:, 0] == "\n"
-    corner_face = np.cumsum(newline)[~newline]  # face number of each corner
-    fields = parts[~newline, 1:]
-    missing = fields == ""
-    fields[missing] = "0"
-    index = fields.astype(np.int64)
-    counts = np.bincount(corner_face, minlength=len(face_records))
+    index, given = _corner_indices(lines, face_lines, tokens, path)
+    corner_face = np.repeat(np.arange(len(face_lines)), counts)
 
     # Resolve indices: 1-based, negative counts back from the last element defined before the face.
     resolved = np.full(index.shape, -1, dtype=np.int64)
-    for column, (keyword, total) in enumerate((("v", len(positions)), ("vt", len(uvs)),
-                                               ("vn", len(normals)))):
-        given = ~missing[:, column]
+    for column, (kind, total) in enumerate(((_V, len(positions)), (_VT, len(uvs)),
+                                            (_VN, len(normals)))):
+        keyword = _KEYWORD[kind]
         idx = index[:, column]
-        zero = given & (idx == 0)
+        zero = given[:, column] & (idx == 0)
         if zero.any():
-            k = int(corner_face[np.argmax(zero)])
-            raise InputError(
-                f"line {_line_of(text, 'f', k)}: face index 0 ({keyword}); OBJ indices start at 1",
-                path,
-            )
-        before = np.cumsum(kinds == keyword)[face_records][corner_face]
-        value = np.where(idx > 0, idx - 1, before + idx)
-        bad = given & ((value < 0) | (value >= total))
+            line = int(face_lines[corner_face[np.argmax(zero)]])
+            raise InputError(f"line {line + 1}: face index 0 ({keyword}); OBJ indices start at 1",
+                             path)
+        value = idx - 1
+        negative = idx < 0
+        if negative.any():
+            before = np.cumsum(kinds == kind)[face_lines][corner_face]
+            value = np.where(negative, before + idx, value)
+        bad = given[:, column] & ((value < 0) | (value >= total))
         if bad.any():
             first = int(np.argmax(bad))
-            k = int(corner_face[first])
+            line = int(face_lines[corner_face[first]])
             raise InputError(
-                f"line {_line_of(text, 'f', k)}: face index {int(idx[first])} refers to a "
-                f"'{keyword}' that does not exist ({total} defined)", path,
+                f"line {line + 1}: face index {int(idx[first])} refers to a '{keyword}' that does "
+                f"not exist ({total} defined)", path,
             )
-        resolved[:, column] = np.where(given, value, -1)
+        resolved[:, column] = np.where(given[:, column], value, -1)
 
     # Fan triangulation: (0, i, i + 1) per polygon.
     starts = np.cumsum(counts) - counts
@@ -186,14 +287,24 @@ def read_obj(path: Path, text: str, notice: Notice | None = None) -> list[tuple[
     local = np.arange(len(tri_face)) - np.repeat(np.cumsum(n_tri) - n_tri, n_tri)
     tri_corners = starts[tri_face][:, None] + np.stack([np.zeros_like(local), local + 1, local + 2], 1)
 
-    # Meshes: one per (object, group, material) name triple.
+    # The object, group and material statement in force at each face.
     codes, names = [], []
-    for keyword in ("o", "g", "usemtl"):
-        last = _last(kinds, keyword)[face_records]
-        labels = np.where(last >= 0, rests[np.maximum(last, 0)], "")
-        uniq, code = np.unique(labels.astype(str), return_inverse=True)
-        codes.append(code)
-        names.append(uniq)
+    for kind in (_O, _G, _USEMTL):
+        marks = np.where(kinds == kind, np.arange(len(kinds)), -1)
+        last = np.maximum.accumulate(marks)[face_lines]
+        statements = np.unique(last[last >= 0])
+        text = {int(i): lines.rest(int(i)) for i in statements}
+        uniq = sorted(set(text.values()) | {""})
+        lookup = {i: uniq.index(t) for i, t in text.items()}
+        code_of = np.zeros(len(kinds), dtype=np.int64)
+        for i, c in lookup.items():
+            code_of[i] = c
+        codes.append(np.where(last >= 0, code_of[np.maximum(last, 0)], 0))
+        names.append(np.array(uniq, dtype=object))
+    mtllibs = [lines.rest(int(i)) for i in np.flatnonzero(kinds == _MTLLIB)]
+
+
+    # Meshes: one per (object, group, material) name triple.
     key = np.stack(codes, axis=1)
     from bumptool.preprocess.meshio import weld_rows
 
@@ -208,11 +319,13 @@ def read_obj(path: Path, text: str, notice: Notice | None = None) -> list[tuple[
         materials_per_base.setdefault(base, set()).add(material)
         groups.append((g, base, material))
 
-    mtl = _materials(path, rests[kinds == "mtllib"], set(names[2]) - {""}, say)
+    mtl = _materials(path, mtllibs, set(names[2]) - {""}, say)
     tri_group = group_of_face[tri_face]
+    by_group = np.argsort(tri_group, kind="stable")
+    bounds = np.searchsorted(tri_group[by_group], np.arange(int(group_of_face.max()) + 2))
     meshes: list[tuple[MeshData, bool]] = []
     for g, base, material in groups:
-        corners = tri_corners[tri_group == g].reshape(-1)
+        corners = tri_corners[by_group[bounds[g] : bounds[g + 1]]].reshape(-1)
         if len(corners) == 0:
             continue
         triples = resolved[corners]
@@ -316,7 +429,7 @@ def _mtl_statements(text: str) -> dict[str, dict[str, str]]:
     return materials
 
 
-def _materials(path: Path, libs: np.ndarray, used: set[str], say: Notice) -> dict:
+def _materials(path: Path, libs: list[str], used: set[str], say: Notice) -> dict:
     """Material name -> ``Material`` for the materials the OBJ uses, from its ``mtllib`` files."""
     from bumptool.preprocess import meshio
 
