@@ -41,8 +41,9 @@ from pathlib import Path
 import numpy as np
 
 from bumptool.errors import InputError
-from bumptool.fileio import confined_path
-from bumptool.preprocess.mesh import MeshData
+from bumptool.fileio import check_input_file, confined_path
+from bumptool.preprocess.mesh import Material, MeshData, read_texture_file
+from bumptool.preprocess.meshio import _decode_text, angle_weighted_normals, weld_rows
 
 Notice = Callable[[str], None]
 
@@ -306,8 +307,6 @@ def read_obj(path: Path, data: bytes, notice: Notice | None = None) -> list[tupl
 
     # Meshes: one per (object, group, material) name triple.
     key = np.stack(codes, axis=1)
-    from bumptool.preprocess.meshio import weld_rows
-
     group_of_face = weld_rows(key)
     materials_per_base: dict[str, set[str]] = {}
     order = np.unique(group_of_face, return_index=True)[1]
@@ -349,8 +348,6 @@ def read_obj(path: Path, data: bytes, notice: Notice | None = None) -> list[tupl
         if has_n.any():
             mesh_normals = normals[np.maximum(vn_idx, 0)]
             if not has_n.all():
-                from bumptool.preprocess.meshio import angle_weighted_normals
-
                 computed = angle_weighted_normals(positions[v_idx], faces)
                 mesh_normals = np.where(has_n[:, None], mesh_normals, computed)
                 say(f"mesh '{name}': {int((~has_n).sum())} of {len(has_n)} vertices have no "
@@ -431,8 +428,6 @@ def _mtl_statements(text: str) -> dict[str, dict[str, str]]:
 
 def _materials(path: Path, libs: list[str], used: set[str], say: Notice) -> dict:
     """Material name -> ``Material`` for the materials the OBJ uses, from its ``mtllib`` files."""
-    from bumptool.preprocess import meshio
-
     statements: dict[str, tuple[Path, dict[str, str]]] = {}
     found = 0
     for rest in libs:
@@ -444,11 +439,9 @@ def _materials(path: Path, libs: list[str], used: set[str], say: Notice) -> dict
                 say(f"{path.name}: material library '{name}' not found; its materials get the "
                     "default white")
                 continue
-            from bumptool.fileio import check_input_file
-
             found += 1
             data = check_input_file(file).read_bytes()
-            text = meshio._decode_text(data, file, "MTL")
+            text = _decode_text(data, file, "MTL")
             for material, body in _mtl_statements(text).items():
                 statements.setdefault(material, (file, body))
     undefined = sorted(used - set(statements))
@@ -493,8 +486,6 @@ def _floats(value: str | None, count: int, default: tuple[float, ...]) -> tuple[
 
 
 def _material(name: str, mtl_path: Path, body: dict[str, str], say: Notice):
-    from bumptool.preprocess import meshio
-
     kd = _floats(body.get("Kd"), 3, (1.0, 1.0, 1.0))
     if "d" in body:
         alpha = _floats(body["d"], 1, (1.0,))[0]
@@ -502,7 +493,7 @@ def _material(name: str, mtl_path: Path, body: dict[str, str], say: Notice):
         alpha = 1.0 - _floats(body["Tr"], 1, (0.0,))[0]
     else:
         alpha = 1.0
-    material = meshio.Material(
+    material = Material(
         name=name, base_color_factor=(*kd, float(np.clip(alpha, 0, 1))), metallic_factor=0.0,
     )
     lowered = {key.lower(): key for key in body}
@@ -555,8 +546,6 @@ def classify_bump_map(image) -> str:
 
 
 def _texture(mtl_path: Path, file: str, options: dict, label: str, material: str, say: Notice):
-    from bumptool.preprocess import meshio
-
     if not file:
         say(f"{mtl_path.name}: material '{material}': {label} names no file; ignored")
         return None
@@ -565,7 +554,7 @@ def _texture(mtl_path: Path, file: str, options: dict, label: str, material: str
         say(f"{mtl_path.name}: material '{material}': {label} file '{file}' not found; "
             "the material has no such texture")
         return None
-    texture = meshio.read_texture_file(target)
+    texture = read_texture_file(target)
     if options.get("-clamp", ["off"])[0].lower() == "on":
         texture.sampler = {"wrapS": 33071, "wrapT": 33071}
     scale = _uv_pair(options.get("-s"), 1.0)
