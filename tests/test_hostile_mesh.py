@@ -77,6 +77,8 @@ CASES = [
      "coordinates up to 1e+20, beyond 1e+12"),
     ("obj-collapsed-extent", "far.obj", "v 1e9 0 0\nv 1000000000.001 0 0\nv 1e9 0.001 0\nf 1 2 3\n",
      None, "float32 steps, so its faces collapse"),
+    ("obj-one-point", "dot.obj", "v 0 0 0\nv 0 0 0\nv 0 0 0\nf 1 2 3\n", None,
+     "has all its vertices at one point (zero extent)"),
 ]
 
 

@@ -316,3 +316,19 @@ def test_malformed_obj_is_one_clear_error(tmp_path, text, problem):
     with pytest.raises(InputError) as error:
         meshio.load_meshes(write(tmp_path, "bad.obj", text))
     assert problem in str(error.value)
+
+
+def test_what_the_obj_holds_but_bumptool_drops_is_announced(tmp_path):
+    src = write(tmp_path, "c.obj", "v 0 0 0 1 0 0\nv 1 0 0 0 1 0\nv 0 1 0 0 0 1\nusemtl paint\nf 1 2 3\n")
+    (mesh,), notices = load(src)
+    assert mesh.material is None
+    assert any("vertex colours (v x y z r g b) are not used" in n for n in notices)
+    assert any("uses material(s) paint but names no material library" in n for n in notices)
+    np.testing.assert_array_equal(mesh.positions, [[0, 0, 0], [1, 0, 0], [0, 1, 0]])
+
+
+def test_a_face_index_too_large_for_int64_is_one_clear_error(tmp_path):
+    src = write(tmp_path, "big.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 99999999999999999999\n")
+    with pytest.raises(InputError) as error:
+        meshio.load_meshes(src)
+    assert "face index too large" in str(error.value)

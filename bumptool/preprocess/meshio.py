@@ -115,7 +115,9 @@ def _check_mesh(mesh: MeshData, path: Path) -> None:
             "areas and volumes of such a mesh overflow (rescale it)", path,
         )
     extent = float(np.linalg.norm(np.ptp(used, axis=0)))
-    if largest > 0 and extent < largest * MIN_RELATIVE_EXTENT:
+    if extent == 0:
+        raise InputError(f"{label} has all its vertices at one point (zero extent)", path)
+    if extent < largest * MIN_RELATIVE_EXTENT:
         raise InputError(
             f"{label} spans {extent:.3g} at {largest:.3g} from the origin: fewer than "
             f"{1 / MIN_RELATIVE_EXTENT / 2**23:.0f} float32 steps, so its faces collapse "

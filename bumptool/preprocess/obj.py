@@ -98,6 +98,7 @@ class _Lines:
             elif word == [b"mtllib"]:
                 kind[i] = _MTLLIB
         self.kind = kind
+        self.counts: dict[int, np.ndarray] = {}
 
     def rest(self, line: int) -> str:
         """The text after the keyword of one line, stripped."""
@@ -137,8 +138,10 @@ class _Lines:
 
     def numbers(self, kind: int, columns: int, required: int, path: Path) -> np.ndarray:
         """(lines, columns) float64: the first ``columns`` numbers of each ``kind`` line (at
-        least ``required`` of them; missing optional ones are 0)."""
+        least ``required`` of them; missing optional ones are 0). Each line's number count is
+        kept in ``self.counts[kind]``."""
         lines, tokens, counts = self.tokens(kind)
+        self.counts[kind] = counts
         if lines.size == 0:
             return np.zeros((0, columns))
         offsets = np.cumsum(counts) - counts
@@ -234,6 +237,8 @@ def read_obj(path: Path, data: bytes, notice: Notice | None = None) -> list[tupl
     positions = lines.numbers(_V, 3, 3, path)
     uvs = lines.numbers(_VT, 2, 1, path)
     normals = lines.numbers(_VN, 3, 3, path)
+    if (lines.counts[_V] >= 6).any():
+        say(f"{path.name}: vertex colours (v x y z r g b) are not used; ignored")
     face_lines, tokens, counts = lines.tokens(_F)
     if len(face_lines) == 0:
         polylines = int((kinds == _L).sum())
@@ -448,6 +453,9 @@ def _materials(path: Path, libs: list[str], used: set[str], say: Notice) -> dict
     if undefined and found:
         say(f"{path.name}: material(s) {', '.join(undefined)} not defined in its MTL files; "
             "default white")
+    elif undefined and not libs:
+        say(f"{path.name}: uses material(s) {', '.join(undefined)} but names no material "
+            "library (mtllib); default white")
     unused: dict[str, list[str]] = {}
     out = {}
     for name in sorted(used & set(statements)):
