@@ -332,3 +332,15 @@ def test_a_face_index_too_large_for_int64_is_one_clear_error(tmp_path):
     with pytest.raises(InputError) as error:
         meshio.load_meshes(src)
     assert "face index too large" in str(error.value)
+
+
+def test_windows_files_byte_order_marks_crlf_tabs_comments_and_continuations(tmp_path):
+    write(tmp_path, "w.mtl", "\ufeffnewmtl m\r\nKd 0.25 0.5 0.75 # grey-blue\r\n")
+    data = ("\ufeffmtllib w.mtl\r\n# a comment\r\n  v 0 0 0\r\nv\t1 0 0\r\nv 1 1 0 # tip\r\n"
+            "v 0 1 \\\r\n 0\r\nusemtl m\r\nf 1 2 \\\r\n 3 4\r\n").encode("utf-8")
+    (tmp_path / "w.obj").write_bytes(data)
+    (mesh,), notices = load(tmp_path / "w.obj")
+    assert notices == []
+    np.testing.assert_array_equal(mesh.positions, [[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0]])
+    np.testing.assert_array_equal(mesh.faces, [[0, 1, 2], [0, 2, 3]])
+    assert mesh.material.base_color_factor == pytest.approx((0.25, 0.5, 0.75, 1.0))

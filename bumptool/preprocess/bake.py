@@ -102,7 +102,7 @@ def _has_textures(material) -> bool:
     return any(
         getattr(material, attr, None) is not None
         for attr in ("base_color_texture", "normal_texture", "metallic_roughness_texture",
-                     "occlusion_texture", "emissive_texture")
+                     "occlusion_texture", "emissive_texture", "height_texture")
     )
 
 

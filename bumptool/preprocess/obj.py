@@ -60,14 +60,15 @@ _KEYWORD = {_V: "v", _VT: "vt", _VN: "vn", _F: "f", _L: "l", _O: "o", _G: "g",
 
 def _clean(text: str) -> str:
     """MTL text with unified line ends, continuations joined and comments removed."""
-    text = text.replace("\r\n", "\n").replace("\r", "\n").replace("\\\n", " ")
-    return _COMMENT.sub(r"\1", text)
+    text = text.removeprefix("\ufeff").replace("\r\n", "\n").replace("\r", "\n")
+    return _COMMENT.sub(r"\1", text.replace("\\\n", " "))
 
 
 class _Lines:
     """An OBJ file's lines, each classified by its keyword, with numpy over the bytes."""
 
     def __init__(self, data: bytes):
+        data = data.removeprefix(b"\xef\xbb\xbf")  # a UTF-8 byte-order mark
         data = data.replace(b"\r\n", b"\n").replace(b"\r", b"\n").replace(b"\t", b" ")
         data = data.replace(b"\\\n", b" ")  # line continuations
         if not data.endswith(b"\n"):
