@@ -184,10 +184,11 @@ def test_bump_statements_become_the_normal_or_height_map(tmp_path, statement, im
     (quad,), notices = load(quad_obj(tmp_path, f"newmtl m\nKd 0.5 0.25 1\n{statement}\n"))
     mat = quad.material
     assert mat.base_color_factor == pytest.approx((0.5, 0.25, 1.0, 1.0))
-    assert mat.base_color_texture is None and notices == []
+    assert mat.base_color_texture is None
     got = mat.normal_texture if kind == "normal" else mat.height_texture
     other = mat.height_texture if kind == "normal" else mat.normal_texture
     assert got is not None and other is None
+    assert len(notices) == (kind == "height")  # the renderer does not read a material height map
     np.testing.assert_array_equal(np.asarray(got.image), np.asarray(img))
     assert (mat.normal_scale if kind == "normal" else mat.height_scale) == 0.5
 
@@ -209,7 +210,9 @@ def test_each_material_keeps_its_own_maps_and_the_height_map_survives_the_glb(tm
     src = write(tmp_path, "two.obj", f"mtllib two.mtl\n{QUAD}o P\nusemtl A\nf 1/1/1 2/2/1 3/3/1\n"
                                      "usemtl B\nf 1/1/1 3/3/1 4/4/1\n")
     (a, b), notices = load(src)
-    assert (a.name, b.name) == ("P.A", "P.B") and notices == []
+    assert (a.name, b.name) == ("P.A", "P.B")
+    assert notices == ["two.obj: material inputs the renderer does not use: height map (kept in "
+                       "the GLB as extras.bumptool.heightTexture) in B"]
     assert a.material.normal_texture is not None and a.material.height_texture is None
     assert a.material.base_color_texture is not None
     assert b.material.height_texture is not None and b.material.normal_texture is None

@@ -291,6 +291,8 @@ class _Gltf:
                 "emissive": "emissiveTexture" in info or any(info.get("emissiveFactor", [0])),
                 "alpha mode " + str(info.get("alphaMode")): info.get("alphaMode", "OPAQUE") != "OPAQUE",
             }
+            checks["height map (extras.bumptool.heightTexture)"] = bool(
+                ((info.get("extras") or {}).get("bumptool") or {}).get("heightTexture"))
             for ext in info.get("extensions", {}):
                 checks[ext] = True
             refs = [pbr.get("baseColorTexture"), info.get("normalTexture")]

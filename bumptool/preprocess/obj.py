@@ -388,6 +388,7 @@ _UNUSED = {
     "refl": "reflection map (refl)", "decal": "decal map (decal)", "Ni": "index of refraction (Ni)",
     "Tf": "transmission filter (Tf)",
 }
+_HEIGHT_UNUSED = "height map (kept in the GLB as extras.bumptool.heightTexture)"
 _MAP_KEYS = {"map_kd": "map_Kd", "map_bump": "map_Bump", "bump": "bump", "norm": "norm",
              "disp": "disp"}
 
@@ -462,6 +463,8 @@ def _materials(path: Path, libs: list[str], used: set[str], say: Notice) -> dict
     for name in sorted(used & set(statements)):
         mtl_path, body = statements[name]
         out[name] = _material(name, mtl_path, body, say)
+        if out[name].height_texture is not None:
+            unused.setdefault(_HEIGHT_UNUSED, []).append(name)
         for keyword, label in _UNUSED.items():
             if keyword in body and not _is_default(keyword, body[keyword]):
                 unused.setdefault(label, []).append(name)
