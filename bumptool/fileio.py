@@ -100,7 +100,10 @@ def confined_path(base_dir: str | Path, relative: str, source: str | Path | None
     if "\0" in text or not text.strip():
         raise InputError(f"names an invalid path {text!r}; refused", where)
     if text.startswith(("/", "\\")) or (len(text) > 1 and text[1] == ":" and text[0].isalpha()):
-        raise InputError(f"names the absolute path '{text}'; only paths inside the model's folder are read", where)
+        raise InputError(
+            f"names the absolute path '{text}'; only paths inside the model's folder are read",
+            where,
+        )
     base = Path(base_dir).resolve()
     try:
         target = (base / text).resolve()
@@ -115,7 +118,9 @@ def confined_path(base_dir: str | Path, relative: str, source: str | Path | None
     except FileNotFoundError:
         return target
     except OSError as error:
-        raise InputError(f"names '{text}', which cannot be read ({error.strerror or error})", where) from None
+        raise InputError(
+            f"names '{text}', which cannot be read ({error.strerror or error})", where
+        ) from None
     import stat
 
     if not stat.S_ISREG(mode):

@@ -351,7 +351,7 @@ def test_texture_transform_is_kept_and_unused_inputs_are_named_once(tmp_path):
     transform = {"offset": [0.25, 0.5], "scale": [4.0, 4.0], "rotation": 0.5}
     doc["materials"][0]["pbrMetallicRoughness"]["baseColorTexture"]["extensions"] = {
         "KHR_texture_transform": transform}
-    doc["extensionsUsed"] = ["KHR_texture_transform"]
+    doc["extensionsUsed"] = doc["extensionsRequired"] = ["KHR_texture_transform"]  # carried over
     doc["materials"][0]["emissiveFactor"] = [1.0, 0.5, 0.0]
     src = tmp_path / "tiled.glb"
     src.write_bytes(join_glb(doc, binary))

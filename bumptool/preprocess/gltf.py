@@ -44,7 +44,9 @@ _COMPONENT = {
     5126: np.float32,
 }
 _NCOMP = {"SCALAR": 1, "VEC2": 2, "VEC3": 3, "VEC4": 4, "MAT2": 4, "MAT3": 9, "MAT4": 16}
-_SUPPORTED_REQUIRED = {"KHR_mesh_quantization", "KHR_materials_emissive_strength"}
+_SUPPORTED_REQUIRED = {
+    "KHR_mesh_quantization", "KHR_materials_emissive_strength", "KHR_texture_transform",
+}
 
 
 class _Gltf:
@@ -289,7 +291,7 @@ class _Gltf:
                 "metallic-roughness texture": "metallicRoughnessTexture" in pbr,
                 "occlusion texture": "occlusionTexture" in info,
                 "emissive": "emissiveTexture" in info or any(info.get("emissiveFactor", [0])),
-                "alpha mode " + str(info.get("alphaMode")): info.get("alphaMode", "OPAQUE") != "OPAQUE",
+                f"alpha mode {info.get('alphaMode')}": info.get("alphaMode", "OPAQUE") != "OPAQUE",
             }
             checks["height map (extras.bumptool.heightTexture)"] = bool(
                 ((info.get("extras") or {}).get("bumptool") or {}).get("heightTexture"))
@@ -310,7 +312,8 @@ class _Gltf:
                 found.setdefault(f"vertex attribute {attribute}", [])
         if self.doc.get("animations"):
             found.setdefault("animations", [])
-        return [f"{label} ({', '.join(names)})" if names else label for label, names in found.items()]
+        return [f"{label} ({', '.join(names)})" if names else label
+                for label, names in found.items()]
 
 
 def _node_matrix(node: dict) -> np.ndarray:

@@ -1,4 +1,4 @@
-"""Wavefront OBJ and MTL reading: every face corner keeps the position, UV and normal the file gives it.
+"""Wavefront OBJ and MTL reading: every face corner keeps the position, UV and normal of the file.
 
 ``read_obj(path, data, notice)`` returns ``(MeshData, normals_from_file)`` pairs, one per
 (object, group, material) of the file, in the order of their first face:
@@ -245,8 +245,8 @@ def read_obj(path: Path, data: bytes, notice: Notice | None = None) -> list[tupl
         polylines = int((kinds == _L).sum())
         if polylines:
             raise InputError(
-                f"has no faces (polylines only: {polylines} 'l' line{'s' if polylines != 1 else ''}); "
-                "bake mesh needs triangles", path,
+                f"has no faces (polylines only: {polylines} 'l' "
+                f"line{'s' if polylines != 1 else ''}); bake mesh needs triangles", path,
             )
         if len(positions):
             n = len(positions)
@@ -292,7 +292,8 @@ def read_obj(path: Path, data: bytes, notice: Notice | None = None) -> list[tupl
     n_tri = np.where(short, 0, counts - 2)
     tri_face = np.repeat(np.arange(len(counts)), n_tri)
     local = np.arange(len(tri_face)) - np.repeat(np.cumsum(n_tri) - n_tri, n_tri)
-    tri_corners = starts[tri_face][:, None] + np.stack([np.zeros_like(local), local + 1, local + 2], 1)
+    fan = np.stack([np.zeros_like(local), local + 1, local + 2], axis=1)
+    tri_corners = starts[tri_face][:, None] + fan
 
     # The object, group and material statement in force at each face.
     codes, names = [], []
@@ -523,16 +524,21 @@ def _material(name: str, mtl_path: Path, body: dict[str, str], say: Notice):
     if bump is not None:
         texture, options = bump
         kind = "normal" if "norm" in maps else classify_bump_map(texture.image)
-        scale = _floats(" ".join(options.get("-bm", [])) or None, 1, (1.0,))[0]
+        scale = _bump_multiplier(options)
         if kind == "normal":
             material.normal_texture, material.normal_scale = texture, scale
         else:
             material.height_texture, material.height_scale = texture, scale
     if "disp" in maps and material.height_texture is None:
         material.height_texture = maps["disp"][0]
-        material.height_scale = _floats(" ".join(maps["disp"][1].get("-bm", [])) or None, 1, (1.0,))[0]
+        material.height_scale = _bump_multiplier(maps["disp"][1])
     material.extras["mtl_bump"] = kind
     return material
+
+
+def _bump_multiplier(options: dict[str, list[str]]) -> float:
+    """A map statement's ``-bm`` value (1 when absent or not a number)."""
+    return _floats(" ".join(options.get("-bm", [])) or None, 1, (1.0,))[0]
 
 
 def classify_bump_map(image) -> str:
@@ -547,7 +553,8 @@ def classify_bump_map(image) -> str:
         return "height"
     rgb = np.asarray(image.convert("RGB"), dtype=np.float32) / 255.0
     flat = rgb.reshape(-1, 3)
-    grey = (np.abs(flat[:, 0] - flat[:, 1]) <= 3 / 255) & (np.abs(flat[:, 1] - flat[:, 2]) <= 3 / 255)
+    grey = (np.abs(flat[:, 0] - flat[:, 1]) <= 3 / 255) & (
+        np.abs(flat[:, 1] - flat[:, 2]) <= 3 / 255)
     if grey.mean() >= 0.99:
         return "height"
     n = flat * 2.0 - 1.0
