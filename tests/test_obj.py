@@ -347,3 +347,16 @@ def test_windows_files_byte_order_marks_crlf_tabs_comments_and_continuations(tmp
     np.testing.assert_array_equal(mesh.positions, [[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0]])
     np.testing.assert_array_equal(mesh.faces, [[0, 1, 2], [0, 2, 3]])
     assert mesh.material.base_color_factor == pytest.approx((0.25, 0.5, 0.75, 1.0))
+
+
+def test_values_past_float32_are_refused_or_replaced_without_numpy_warnings(tmp_path):
+    huge = write(tmp_path, "huge.obj", "v 1e39 0 0\nv 0 1 0\nv 0 0 1\nf 1 2 3\n")
+    result = subprocess.run([sys.executable, "-m", "bumptool", "bake", "mesh", str(huge), "-o",
+                             str(tmp_path / "h.glb")], capture_output=True, text=True, timeout=120)
+    assert result.returncode == 2 and len(result.stderr.strip().splitlines()) == 1, result.stderr
+    assert "NaN or infinite coordinates" in result.stderr and "RuntimeWarning" not in result.stderr
+    src = write(tmp_path, "n.obj", "v 1 0 0\nv 0 1 0\nv 0 0 1\nvn 1e300 1e300 0\nf 1//1 2//1 3//1\n")
+    (mesh,), notices = load(src)
+    assert notices == ["mesh 'n': the file's normals are unusable (NaN, infinite or too few); "
+                       "computed (angle-weighted)"]
+    np.testing.assert_allclose(mesh.normals, np.full((3, 3), 1 / np.sqrt(3)), atol=1e-6)

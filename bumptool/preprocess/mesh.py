@@ -41,14 +41,17 @@ class MeshData:
     extras: dict = field(default_factory=dict)
 
     def __post_init__(self) -> None:
-        self.positions = np.ascontiguousarray(self.positions, dtype=np.float32).reshape(-1, 3)
-        self.faces = np.ascontiguousarray(self.faces, dtype=np.uint32).reshape(-1, 3)
-        if self.normals is not None:
-            self.normals = np.ascontiguousarray(self.normals, dtype=np.float32).reshape(-1, 3)
-        if self.uvs is not None:
-            self.uvs = np.ascontiguousarray(self.uvs, dtype=np.float32).reshape(-1, 2)
-        if self.tangents is not None:
-            self.tangents = np.ascontiguousarray(self.tangents, dtype=np.float32).reshape(-1, 4)
+        # Values past float32's range become inf (no warning): the loaders' checks name them.
+        with np.errstate(over="ignore"):
+            self.positions = np.ascontiguousarray(self.positions, dtype=np.float32).reshape(-1, 3)
+            self.faces = np.ascontiguousarray(self.faces, dtype=np.uint32).reshape(-1, 3)
+            if self.normals is not None:
+                self.normals = np.ascontiguousarray(self.normals, dtype=np.float32).reshape(-1, 3)
+            if self.uvs is not None:
+                self.uvs = np.ascontiguousarray(self.uvs, dtype=np.float32).reshape(-1, 2)
+            if self.tangents is not None:
+                self.tangents = np.ascontiguousarray(self.tangents, dtype=np.float32).reshape(
+                    -1, 4)
 
     @property
     def vertex_count(self) -> int:

@@ -125,11 +125,15 @@ def _check_mesh(mesh: MeshData, path: Path) -> None:
         )
 
 
-def _finish(mesh: MeshData, path: Path, had_normals: bool) -> MeshData:
+def _finish(mesh: MeshData, path: Path, had_normals: bool,
+            say: Callable[[str], None]) -> MeshData:
     """Check a loaded mesh, fill in normals, record what came from the file."""
     _check_mesh(mesh, path)
     normals = mesh.normals
-    if normals is not None and (len(normals) != mesh.vertex_count or not np.isfinite(normals).all()):
+    if normals is not None and (len(normals) != mesh.vertex_count
+                                or not np.isfinite(normals).all()):
+        say(f"mesh '{mesh.name}': the file's normals are unusable (NaN, infinite or too few); "
+            "computed (angle-weighted)")
         normals, had_normals = None, False
     if normals is None:
         normals = angle_weighted_normals(mesh.positions, mesh.faces)
@@ -196,7 +200,7 @@ def load_meshes(path: str | Path, notice: Callable[[str], None] | None = None) -
         loaded = read_obj(path, data, say)
     else:
         loaded = _load_trimesh(path, suffix[1:], say)
-    meshes = [_finish(mesh, path, had) for mesh, had in loaded]
+    meshes = [_finish(mesh, path, had, say) for mesh, had in loaded]
     return _unique_names(meshes)
 
 
