@@ -8,8 +8,9 @@ holds that bumptool cannot carry or show (a missing texture, material inputs the
 not use) goes to ``notice`` as one line each.
 
 Why our own OBJ reader: trimesh 5.2.5 with ``maintain_order=True`` keeps one UV per position
-(13.9 % and 26.9 % of the triangles of two real characters got wrong UVs) and gives NaN to the
-vertices a sub-object does not use; see ``obj.py``.
+(13.9 % and 26.9 % of the triangles of two real characters got wrong UVs; 11 of the 17
+triangles of ``tests/test_obj.py``'s Blender-style file) and gives NaN to the vertices a
+sub-object does not use; see ``obj.py``.
 
 Every problem with an input file raises ``InputError(problem, path)``.
 """

@@ -363,7 +363,6 @@ def read_obj(path: Path, data: bytes, notice: Notice | None = None) -> list[tupl
             positions=positions[v_idx], faces=faces, normals=mesh_normals, uvs=mesh_uvs,
             name=name, material=mtl.get(material) if material else None,
         )
-        mesh.extras["obj_vertex_indices"] = v_idx  # which 'v' each vertex came from
         meshes.append((mesh, bool(has_n.any() and has_n.all())))
     if not meshes:
         raise InputError("has no faces with 3 or more corners; bake mesh needs triangles", path)
