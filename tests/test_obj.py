@@ -111,8 +111,7 @@ def test_every_corner_keeps_the_files_uv_and_normal_through_bake_mesh(tmp_path):
     src, expected = blender_obj(tmp_path)
     out = tmp_path / "scene.glb"
     result = subprocess.run(
-        [sys.executable, "-m", "bumptool", "bake", "mesh", str(src), "-o", str(out), "--json",
-         "--unwrap", "never"],
+        [sys.executable, "-m", "bumptool", "bake", "mesh", str(src), "-o", str(out), "--json"],
         capture_output=True, text=True, timeout=300, env=dict(os.environ),
     )
     assert result.returncode == 0, result.stderr
