@@ -359,3 +359,14 @@ def test_values_past_float32_are_refused_or_replaced_without_numpy_warnings(tmp_
     assert notices == ["mesh 'n': the file's normals are unusable (NaN, infinite or too few); "
                        "computed (angle-weighted)"]
     np.testing.assert_allclose(mesh.normals, np.full((3, 3), 1 / np.sqrt(3)), atol=1e-6)
+
+
+def test_an_absolute_windows_map_path_is_not_read_but_its_name_is_found_beside_the_model(tmp_path):
+    Image.fromarray(np.full((2, 2, 3), 50, np.uint8)).save(tmp_path / "wood.png")
+    (mesh,), notices = load(quad_obj(tmp_path, "newmtl m\nmap_Kd C:\\Users\\art\\tex\\wood.png\n"))
+    assert mesh.material.base_color_texture is not None
+    assert notices == ["q.mtl: map_Kd 'C:/Users/art/tex/wood.png' is an absolute path, not read; "
+                       "using 'wood.png' from the model's folder"]
+    with pytest.raises(InputError) as error:  # not beside the model: refused, not looked for
+        load(quad_obj(tmp_path, "newmtl m\nmap_Kd C:\\Users\\art\\tex\\oak.png\n"))
+    assert "names the absolute path 'C:/Users/art/tex/oak.png'" in str(error.value)

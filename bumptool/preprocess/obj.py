@@ -10,8 +10,9 @@
 - the mesh is named after its ``o`` object (``g`` group appended when it differs), or the file's
   stem; a name holding several materials gets ``.<material>`` appended;
 - ``mtllib`` files and their maps are read from inside the OBJ's folder tree only
-  (:func:`bumptool.fileio.confined_path`); a missing MTL or texture file is a notice, never a
-  placeholder image.
+  (:func:`bumptool.fileio.confined_path`); an absolute one is never read, but a file of its
+  base name beside the model is used, with a notice; a missing MTL or texture file is a notice,
+  never a placeholder image.
 
 MTL to ``Material`` (metallic 0, as an MTL material is a dielectric):
 
@@ -36,7 +37,7 @@ from __future__ import annotations
 
 import re
 from collections.abc import Callable
-from pathlib import Path
+from pathlib import Path, PurePosixPath
 
 import numpy as np
 
@@ -433,15 +434,34 @@ def _mtl_statements(text: str) -> dict[str, dict[str, str]]:
     return materials
 
 
+def _inside(base: Path, name: str, source: Path, say: Notice, what: str) -> Path:
+    """A file an OBJ or MTL names, confined to ``base``'s folder tree (``\\`` read as ``/``).
+
+    An absolute name (MTL files written on Windows often hold ``C:\\textures\\wood.png``) is
+    never read; when its base name is in ``base``, that file is used, with a notice. Otherwise
+    :func:`bumptool.fileio.confined_path` refuses it, as it refuses ``..`` escapes."""
+    name = name.replace("\\", "/")
+    if name.startswith("/") or (len(name) > 1 and name[1] == ":" and name[0].isalpha()):
+        local = confined_path(base, PurePosixPath(name).name or ".", source)
+        if local.is_file():
+            say(f"{source.name}: {what} '{name}' is an absolute path, not read; using "
+                f"'{local.name}' from the model's folder")
+            return local
+    return confined_path(base, name, source)
+
+
 def _materials(path: Path, libs: list[str], used: set[str], say: Notice) -> dict:
     """Material name -> ``Material`` for the materials the OBJ uses, from its ``mtllib`` files."""
     statements: dict[str, tuple[Path, dict[str, str]]] = {}
     found = 0
     for rest in libs:
-        rest = str(rest).replace("\\", "/")
-        candidates = [rest] if (path.parent / rest).is_file() else rest.split()
+        try:  # one name with spaces, or several names
+            candidates = [rest] if _inside(path.parent, rest, path, say, "mtllib").is_file() \
+                else rest.split()
+        except InputError:
+            candidates = rest.split()
         for name in candidates:
-            file = confined_path(path.parent, name, path)
+            file = _inside(path.parent, name, path, say, "mtllib")
             if not file.is_file():
                 say(f"{path.name}: material library '{name}' not found; its materials get the "
                     "default white")
@@ -567,7 +587,7 @@ def _texture(mtl_path: Path, file: str, options: dict, label: str, material: str
     if not file:
         say(f"{mtl_path.name}: material '{material}': {label} names no file; ignored")
         return None
-    target = confined_path(mtl_path.parent, file.replace("\\", "/"), mtl_path)
+    target = _inside(mtl_path.parent, file, mtl_path, say, label)
     if not target.is_file():
         say(f"{mtl_path.name}: material '{material}': {label} file '{file}' not found; "
             "the material has no such texture")
