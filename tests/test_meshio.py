@@ -230,3 +230,28 @@ def test_gltf_with_external_buffer_and_image(tmp_path):
     (tmp_path / "inline.gltf").write_text(json.dumps(doc))
     (inline,) = meshio.load_meshes(tmp_path / "inline.gltf")
     np.testing.assert_array_equal(inline.faces, mesh.faces)
+
+
+def test_jpeg_and_png_bytes_pass_through_a_glb_unchanged(tmp_path):
+    import io
+
+    rng = np.random.default_rng(5)
+    buf = io.BytesIO()
+    Image.fromarray((rng.random((16, 16, 3)) * 255).astype(np.uint8)).save(buf, format="JPEG")
+    jpeg = meshio.texture_from_bytes(buf.getvalue(), "test image", tmp_path / "x.jpg")
+    assert jpeg.mime_type == "image/jpeg" and jpeg.data == buf.getvalue()
+    mesh = sphere_with_uvs(1).copy(material=meshio.Material(base_color_texture=jpeg))
+    first = meshio.write_glb(tmp_path / "a.glb", [mesh])
+    assert_valid(first)
+    (back,) = meshio.load_meshes(first)
+    second = meshio.write_glb(tmp_path / "b.glb", [back])
+    for path in (first, second):
+        doc, binary = split_glb(path.read_bytes())
+        (image,) = doc["images"]
+        view = doc["bufferViews"][image["bufferView"]]
+        assert image["mimeType"] == "image/jpeg"
+        assert binary[view["byteOffset"]: view["byteOffset"] + view["byteLength"]] == buf.getvalue()
+    # an image without encoded bytes (made in memory) is written as PNG
+    doc, _ = split_glb(meshio.glb_bytes([mesh.copy(material=meshio.Material(
+        base_color_texture=meshio.Texture(gradient_image())))]))
+    assert doc["images"][0]["mimeType"] == "image/png"
