@@ -205,7 +205,8 @@ def test_each_material_keeps_its_own_maps_and_the_height_map_survives_the_glb(tm
     height_image().save(tmp_path / "b_h.png")
     Image.fromarray(np.full((2, 2, 3), 9, np.uint8)).save(tmp_path / "a.png")
     write(tmp_path, "two.mtl", "newmtl A\nmap_Kd a.png\nmap_Bump a_n.png\n"
-                               "newmtl B\nKd 0.1 0.2 0.3\nbump -bm 0.25 b_h.png\n")
+                               "newmtl B\nKd 0.1 0.2 0.3\nbump -bm 0.25 b_h.png\n"
+                               "map_Kd -s 2 2 a.png\n")  # a.png again, tiled
     src = write(tmp_path, "two.obj", f"mtllib two.mtl\n{QUAD}o P\nusemtl A\nf 1/1/1 2/2/1 3/3/1\n"
                                      "usemtl B\nf 1/1/1 3/3/1 4/4/1\n")
     (a, b), notices = load(src)
@@ -215,8 +216,11 @@ def test_each_material_keeps_its_own_maps_and_the_height_map_survives_the_glb(tm
     assert a.material.normal_texture is not None and a.material.height_texture is None
     assert a.material.base_color_texture is not None
     assert b.material.height_texture is not None and b.material.normal_texture is None
-    assert b.material.base_color_texture is None
+    assert b.material.base_color_texture.transform["scale"] == [2.0, 2.0]
+    assert a.material.base_color_texture.transform is None
     out = meshio.write_glb(tmp_path / "two.glb", [a, b])
+    doc, _ = split_glb(out.read_bytes())
+    assert len(doc["images"]) == 3  # a.png, a_n.png, b_h.png: each once
     back = meshio.load_meshes(out)
     assert back[1].material.height_scale == 0.25
     np.testing.assert_array_equal(np.asarray(back[1].material.height_texture.image),

@@ -43,7 +43,7 @@ import numpy as np
 
 from bumptool.errors import InputError
 from bumptool.fileio import check_input_file, confined_path
-from bumptool.preprocess.mesh import Material, MeshData, read_texture_file
+from bumptool.preprocess.mesh import Material, MeshData, Texture, read_texture_file
 from bumptool.preprocess.meshio import _decode_text, angle_weighted_normals, weld_rows
 
 Notice = Callable[[str], None]
@@ -480,9 +480,10 @@ def _materials(path: Path, libs: list[str], used: set[str], say: Notice) -> dict
             "library (mtllib); default white")
     unused: dict[str, list[str]] = {}
     out = {}
+    images: dict[Path, Texture] = {}  # each image file read once, shared by its textures
     for name in sorted(used & set(statements)):
         mtl_path, body = statements[name]
-        out[name] = _material(name, mtl_path, body, say)
+        out[name] = _material(name, mtl_path, body, say, images)
         if out[name].height_texture is not None:
             unused.setdefault(_HEIGHT_UNUSED, []).append(name)
         for keyword, label in _UNUSED.items():
@@ -517,7 +518,8 @@ def _floats(value: str | None, count: int, default: tuple[float, ...]) -> tuple[
     return tuple(numbers) if len(numbers) == count else default
 
 
-def _material(name: str, mtl_path: Path, body: dict[str, str], say: Notice):
+def _material(name: str, mtl_path: Path, body: dict[str, str], say: Notice,
+              images: dict[Path, Texture]) -> Material:
     kd = _floats(body.get("Kd"), 3, (1.0, 1.0, 1.0))
     if "d" in body:
         alpha = _floats(body["d"], 1, (1.0,))[0]
@@ -533,7 +535,7 @@ def _material(name: str, mtl_path: Path, body: dict[str, str], say: Notice):
     for low, label in _MAP_KEYS.items():
         if low in lowered:
             file, options = parse_map(body[lowered[low]])
-            texture = _texture(mtl_path, file, options, label, name, say)
+            texture = _texture(mtl_path, file, options, label, name, say, images)
             if texture is not None:
                 maps[label] = (texture, options)
     if "map_Kd" in maps:
@@ -583,7 +585,8 @@ def classify_bump_map(image) -> str:
     return "height"
 
 
-def _texture(mtl_path: Path, file: str, options: dict, label: str, material: str, say: Notice):
+def _texture(mtl_path: Path, file: str, options: dict, label: str, material: str, say: Notice,
+             images: dict[Path, Texture]) -> Texture | None:
     if not file:
         say(f"{mtl_path.name}: material '{material}': {label} names no file; ignored")
         return None
@@ -592,7 +595,10 @@ def _texture(mtl_path: Path, file: str, options: dict, label: str, material: str
         say(f"{mtl_path.name}: material '{material}': {label} file '{file}' not found; "
             "the material has no such texture")
         return None
-    texture = read_texture_file(target)
+    if target not in images:
+        images[target] = read_texture_file(target)
+    image = images[target]
+    texture = Texture(image=image.image, data=image.data, mime_type=image.mime_type)
     if options.get("-clamp", ["off"])[0].lower() == "on":
         texture.sampler = {"wrapS": 33071, "wrapT": 33071}
     scale = _uv_pair(options.get("-s"), 1.0)
