@@ -175,3 +175,47 @@ def test_confined_path_accepts_the_folder_tree_and_names_what_it_refuses(tmp_pat
         with pytest.raises(InputError) as error:
             confined_path(tmp_path, bad, source=tmp_path / "model.gltf")
         assert text in error.value.problem and error.value.path == tmp_path / "model.gltf"
+
+
+def test_mutated_obj_and_mtl_files_load_or_fail_with_one_input_error(tmp_path):
+    """200 seeded random mutations of the Blender-style guard OBJ and its MTL (bytes flipped,
+    cut out and inserted from an alphabet of OBJ syntax): each loads, or raises InputError,
+    with no other exception and no warning."""
+    import random
+    import warnings
+
+    from bumptool.preprocess import meshio
+    from test_obj import blender_obj
+
+    src, _ = blender_obj(tmp_path)
+    base, mtl = src.read_bytes(), (tmp_path / "scene.mtl").read_bytes()
+    rng = random.Random(20261215)
+    alphabet = b" \n\t/-#\\0123456789.evfntlogusmrbp\r\x00\xff"
+    outcomes = {"loaded": 0, "refused": 0}
+    for i in range(200):
+        data = bytearray(base)
+        for _ in range(rng.randint(1, 8)):
+            pos = rng.randrange(len(data))
+            op = rng.random()
+            if op < 0.4:
+                data[pos] = rng.choice(alphabet)
+            elif op < 0.7:
+                del data[pos: pos + rng.randint(1, 20)]
+            else:
+                data[pos:pos] = bytes(rng.choice(alphabet) for _ in range(rng.randint(1, 5)))
+        if i % 3 == 0:
+            cut = rng.randrange(len(mtl))
+            (tmp_path / "scene.mtl").write_bytes(mtl[:cut] + bytes(rng.choice(alphabet) for _ in range(3))
+                                                 + mtl[cut:])
+        path = tmp_path / f"m{i}.obj"
+        path.write_bytes(bytes(data))
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")
+            try:
+                meshio.load_meshes(path, notice=lambda message: None)
+                outcomes["loaded"] += 1
+            except InputError as error:
+                assert error.path is not None and "\n" not in str(error)
+                outcomes["refused"] += 1
+    print(outcomes)
+    assert outcomes["loaded"] > 20 and outcomes["refused"] > 20, outcomes  # both paths exercised
