@@ -374,3 +374,21 @@ def test_an_absolute_windows_map_path_is_not_read_but_its_name_is_found_beside_t
     with pytest.raises(InputError) as error:  # not beside the model: refused, not looked for
         load(quad_obj(tmp_path, "newmtl m\nmap_Kd C:\\Users\\art\\tex\\oak.png\n"))
     assert "names the absolute path 'C:/Users/art/tex/oak.png'" in str(error.value)
+
+
+@pytest.mark.parametrize("form", ["{v}", "{v}/{t}", "{v}//{n}", "{v}/{t}/{n}"])
+def test_the_one_form_fast_path_reads_what_the_per_corner_path_reads(form):
+    rng = np.random.default_rng(len(form))
+    faces = [[form.format(v=rng.integers(-9, 30) or 1, t=rng.integers(1, 40), n=rng.integers(-5, 9) or 2)
+              for _ in range(rng.integers(3, 7))] for _ in range(50)]
+    chunk = "".join("f " + " ".join(corners) + "\n" for corners in faces).encode()
+    index, given, counts = obj._uniform_corners(chunk, len(faces))
+    tokens = np.array(b" ".join(line[2:] for line in chunk.splitlines()).split())
+    lines = obj._Lines(chunk)
+    slow_index, slow_given = obj._corner_indices(lines, np.arange(len(faces)), tokens, Path("t.obj"))
+    np.testing.assert_array_equal(index, slow_index)
+    np.testing.assert_array_equal(given, slow_given)
+    np.testing.assert_array_equal(counts, [len(c) for c in faces])
+    # mixed forms, a '-' inside an index or a stray character leave it to the per-corner path
+    for odd in (b"f 1/2/3 4 5\n", b"f 1 2-3 4\n", b"f 1 2 3a\n"):
+        assert obj._uniform_corners(odd, 1) is None

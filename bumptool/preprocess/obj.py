@@ -28,9 +28,12 @@ MTL to ``Material`` (metallic 0, as an MTL material is a dielectric):
 - everything the renderer does not use (specular, emissive, PBR extension maps, ...) is listed in
   one notice per file.
 
-Parsing is vectorised over the file's bytes: numpy classifies every line by its keyword, counts
-tokens and converts numbers and indices; Python loops run over object/material statements,
-meshes and MTL lines only (and over lines to name the bad one in an error).
+Parsing is vectorised over the file's bytes: numpy classifies every line by its keyword and
+counts each line's tokens, and ``numpy.fromstring`` converts each kind's block of numbers and
+(when every corner has one form, as exporters write) every face index in C. Python loops run over
+object/material statements, meshes and MTL lines, over corners only in files that mix corner
+forms, and over lines only to name the bad one in an error. ``benchmarks/bench_obj.py`` times it
+against trimesh.
 """
 
 from __future__ import annotations
@@ -112,21 +115,28 @@ class _Lines:
         except UnicodeDecodeError:
             return text.strip().decode("latin-1")
 
+    def chunk(self, kind: int) -> tuple[np.ndarray, bytes]:
+        """The line numbers (0-based) of the ``kind`` lines and those lines' bytes, each ending
+        in a newline, cut out in runs of consecutive lines (exporters write each kind in a
+        block)."""
+        lines = np.flatnonzero(self.kind == kind)
+        if lines.size == 0:
+            return lines, b""
+        breaks = np.flatnonzero(np.diff(lines) != 1)
+        first = lines[np.r_[0, breaks + 1]]
+        final = lines[np.r_[breaks, len(lines) - 1]]
+        return lines, b"".join([self.data[self.starts[a] : self.ends[b] + 1]
+                                for a, b in zip(first.tolist(), final.tolist())])
+
     def tokens(self, kind: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The lines of ``kind``: their line numbers (0-based), their tokens after the keyword
         (an ``S`` array) and each line's token count.
 
-        The lines are cut out in runs of consecutive lines (exporters write each kind in a
-        block) and split once; each line's first token is its keyword, which no number or
+        The lines are split once; each line's first token is its keyword, which no number or
         corner equals, so the keyword tokens mark where the lines start."""
-        lines = np.flatnonzero(self.kind == kind)
+        lines, chunk = self.chunk(kind)
         if lines.size == 0:
             return lines, np.zeros(0, dtype="S1"), np.zeros(0, dtype=np.int64)
-        breaks = np.flatnonzero(np.diff(lines) != 1)
-        first = lines[np.r_[0, breaks + 1]]
-        final = lines[np.r_[breaks, len(lines) - 1]]
-        chunk = b"".join([self.data[self.starts[a] : self.ends[b] + 1]
-                          for a, b in zip(first.tolist(), final.tolist())])  # one slice per run
         tokens = np.array(chunk.split())
         heads = np.flatnonzero(tokens == _KEYWORD[kind].encode())
         if len(heads) != len(lines):  # a keyword token inside a line: count line by line
@@ -142,6 +152,13 @@ class _Lines:
         """(lines, columns) float64: the first ``columns`` numbers of each ``kind`` line (at
         least ``required`` of them; missing optional ones are 0). Each line's number count is
         kept in ``self.counts[kind]``."""
+        lines, chunk = self.chunk(kind)
+        fast = _uniform_numbers(chunk, len(lines), _KEYWORD[kind].encode())
+        if fast is not None and fast.shape[1] >= required:
+            self.counts[kind] = np.full(len(lines), fast.shape[1])
+            out = np.zeros((len(lines), columns))
+            out[:, : min(columns, fast.shape[1])] = fast[:, :columns]
+            return out
         lines, tokens, counts = self.tokens(kind)
         self.counts[kind] = counts
         if lines.size == 0:
@@ -173,6 +190,93 @@ class _Lines:
         raise InputError(f"has malformed '{_KEYWORD[kind]}' lines", path)
 
 
+def _table(characters: bytes) -> np.ndarray:
+    table = np.zeros(256, dtype=bool)
+    table[list(characters)] = True
+    return table
+
+
+_NUMBER_BYTES = _table(b"0123456789.+-eEnaifNAIFvt \n")  # numbers, nan/inf, the keywords
+_FACE_BYTES = _table(b"0123456789-/f \n")
+
+
+def _token_starts(b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Of a chunk of lines (uint8, each line ending in a newline): where each token starts, and
+    each line's token count (numpy over the bytes: no split, no per-line loop)."""
+    space = _SPACE[b]
+    start = ~space
+    start[1:] &= space[:-1]
+    line_starts = np.r_[0, np.flatnonzero(b == 10)[:-1] + 1]
+    counts = np.add.reduceat(start.view(np.uint8), line_starts, dtype=np.int64)
+    return np.flatnonzero(start), counts
+
+
+def _from_text(data: bytes, dtype) -> np.ndarray | None:
+    """Whitespace-separated numbers, parsed in C; None when anything does not parse."""
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # numpy warns (instead of raising) on a partial read
+        try:
+            return np.fromstring(data, dtype=dtype, sep=" ")
+        except (ValueError, DeprecationWarning):
+            return None
+
+
+def _uniform_numbers(chunk: bytes, n: int, keyword: bytes) -> np.ndarray | None:
+    """(n, k) float64 when every line of ``chunk`` is ``keyword`` and the same number k of
+    numbers; None otherwise (the token path then parses it, or names the bad line)."""
+    if n == 0:
+        return None
+    b = np.frombuffer(chunk, dtype=np.uint8)
+    _, counts = _token_starts(b)
+    if counts[0] < 2 or not (counts == counts[0]).all() or not _NUMBER_BYTES[b].all():
+        return None
+    values = _from_text(chunk.replace(keyword, b" "), np.float64)
+    if values is None or values.size != n * (int(counts[0]) - 1):
+        return None
+    return values.reshape(n, -1)
+
+
+def _uniform_corners(chunk: bytes, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+    """Of ``n`` face lines whose corners all have one form (v, v/vt, v//vn or v/vt/vn): the
+    (corners, 3) indices as written, the mask of the ones given and each face's corner count.
+    None for anything else (mixed forms, stray characters): the token path handles those."""
+    b = np.frombuffer(chunk, dtype=np.uint8)
+    if n == 0 or not _FACE_BYTES[b].all() or int((b == ord("f")).sum()) != n:
+        return None
+    minus = np.flatnonzero(b == ord("-"))
+    if minus.size and not (_SPACE[b[minus - 1]] | (b[minus - 1] == ord("/"))).all():
+        return None  # '-' only starts an index
+    starts, counts = _token_starts(b)
+    corners = counts - 1  # the first token of each line is the keyword
+    slash = (b == ord("/")).view(np.uint8)
+    double = np.r_[slash[:-1] & slash[1:], np.uint8(0)]
+    is_corner = np.ones(len(starts), dtype=bool)
+    is_corner[np.cumsum(counts) - counts] = False
+    slashes = np.add.reduceat(slash, starts, dtype=np.int64)[is_corner]
+    doubles = np.add.reduceat(double, starts, dtype=np.int64)[is_corner]
+    if slashes.size == 0 or not ((slashes == slashes[0]).all() and (doubles == doubles[0]).all()):
+        return None
+    form = {(0, 0): (b"", (0,)), (1, 0): (b"/", (0, 1)), (2, 1): (b"//", (0, 2)),
+            (2, 0): (b"/", (0, 1, 2))}.get((int(slashes[0]), int(doubles[0])))
+    if form is None:
+        return None
+    separator, columns = form
+    text = chunk.replace(b"f", b" ")
+    values = _from_text(text.replace(separator, b" ") if separator else text, np.int64)
+    if values is None or values.size != slashes.size * len(columns):
+        return None
+    if values.size and (values.max() == np.iinfo(np.int64).max
+                        or values.min() == np.iinfo(np.int64).min):
+        return None  # saturated: an index past int64, which the token path names
+    index = np.zeros((slashes.size, 3), dtype=np.int64)
+    given = np.zeros((slashes.size, 3), dtype=bool)
+    index[:, columns] = values.reshape(-1, len(columns))
+    given[:, columns] = True
+    return index, given, corners
+
+
 def _strip_comments(data: bytes) -> bytes:
     """``data`` without comments: from a '#' at a line start or after a space to the line end."""
     pieces, position, hash_at = [], 0, data.find(b"#")
@@ -188,32 +292,9 @@ def _strip_comments(data: bytes) -> bytes:
 
 def _corner_indices(lines: _Lines, face_lines: np.ndarray, tokens: np.ndarray,
                     path: Path) -> tuple[np.ndarray, np.ndarray]:
-    """(corners, 3) int64 v/vt/vn indices as written and a mask of the ones given.
-
-    Fast path: every corner has the same form (v, v/vt, v//vn or v/vt/vn), told by counting
-    each corner's slashes; otherwise each corner is split by a regular expression."""
-    n = len(tokens)
-    slashes = np.strings.count(tokens, b"/") if n else np.zeros(0, dtype=np.int64)
-    doubles = np.strings.count(tokens, b"//") if n else np.zeros(0, dtype=np.int64)
-    forms = {(0, 0): (b"", (0,)), (1, 0): (b"/", (0, 1)), (2, 1): (b"//", (0, 2)),
-             (2, 0): (b"/", (0, 1, 2))}
-    form = None
-    if n and (slashes == slashes[0]).all() and (doubles == doubles[0]).all():
-        form = forms.get((int(slashes[0]), int(doubles[0])))
-    if form is not None:
-        separator, columns = form
-        joined = b" ".join(tokens)
-        flat = (joined.replace(separator, b" ") if separator else joined).split()
-        if len(flat) == n * len(columns):
-            try:
-                values = np.array(flat).astype(np.int64).reshape(n, len(columns))
-                index = np.zeros((n, 3), dtype=np.int64)
-                given = np.zeros((n, 3), dtype=bool)
-                index[:, columns] = values
-                given[:, columns] = True
-                return index, given
-            except (ValueError, OverflowError):
-                pass
+    """(corners, 3) int64 v/vt/vn indices as written and a mask of the ones given, corner by
+    corner with a regular expression: the path for files that mix corner forms (one form goes
+    through :func:`_uniform_corners`)."""
     bad = np.array([_CORNER.fullmatch(t) is None for t in tokens], dtype=bool)
     if bad.any():  # name the line of the first bad corner
         face = int(np.searchsorted(np.cumsum(lines.tokens(_F)[2]), np.argmax(bad), side="right"))
@@ -241,7 +322,7 @@ def read_obj(path: Path, data: bytes, notice: Notice | None = None) -> list[tupl
     normals = lines.numbers(_VN, 3, 3, path)
     if (lines.counts[_V] >= 6).any():
         say(f"{path.name}: vertex colours (v x y z r g b) are not used; ignored")
-    face_lines, tokens, counts = lines.tokens(_F)
+    face_lines, chunk = lines.chunk(_F)
     if len(face_lines) == 0:
         polylines = int((kinds == _L).sum())
         if polylines:
@@ -256,7 +337,12 @@ def read_obj(path: Path, data: bytes, notice: Notice | None = None) -> list[tupl
                 "bake mesh needs triangles", path,
             )
         raise InputError("contains no mesh (no triangles found in the OBJ data)", path)
-    index, given = _corner_indices(lines, face_lines, tokens, path)
+    fast = _uniform_corners(chunk, len(face_lines))
+    if fast is not None:
+        index, given, counts = fast
+    else:
+        face_lines, tokens, counts = lines.tokens(_F)
+        index, given = _corner_indices(lines, face_lines, tokens, path)
     corner_face = np.repeat(np.arange(len(face_lines)), counts)
 
     # Resolve indices: 1-based, negative counts back from the last element defined before the face.
