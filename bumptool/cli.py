@@ -94,6 +94,11 @@ class UnwrapMode(str, enum.Enum):
     never = "never"
 
 
+class TangentMode(str, enum.Enum):
+    keep = "keep"
+    regenerate = "regenerate"
+
+
 def _notice(message: str) -> None:
     typer.echo(f"notice: {message}", err=True)
 
@@ -318,7 +323,9 @@ MESH_HELP = (
     "Each mesh of a scene stays a separate mesh, with its node transform applied. UVs are "
     "unusable when they are NaN/Inf, all equal, or when 10 % or more of the surface lies on "
     "zero-area UV triangles; fewer degenerate UV triangles are only counted. Normals are kept, "
-    "else computed (angle-weighted). Materials and textures are carried over."
+    "else computed (angle-weighted). Materials and textures are carried over (JPEG stays JPEG); "
+    "a TANGENT in the file is kept unless --tangents regenerate or the UVs are unwrapped anew; "
+    "a missing texture and material inputs the renderer does not use are listed as notes."
     "\n\n"
     "xatlas runs in a worker process: a crash, or a batch slower than BUMPTOOL_UNWRAP_TIMEOUT "
     "seconds (default 120), is retried on a finer cut of the mesh; BUMPTOOL_UNWRAP_TOTAL_TIMEOUT "
@@ -334,13 +341,19 @@ def bake_mesh(
         UnwrapMode,
         typer.Option(help="auto: unwrap only when UVs are missing or unusable; always; never."),
     ] = UnwrapMode.auto,
+    tangents: Annotated[
+        TangentMode,
+        typer.Option(help="keep: a TANGENT in the file is used as is (new UVs get MikkTSpace); "
+                          "regenerate: always MikkTSpace."),
+    ] = TangentMode.keep,
     force: Annotated[bool, typer.Option("--force", help="Overwrite an existing output.")] = False,
     as_json: Annotated[bool, typer.Option("--json", help="Print the report as one JSON object.")] = False,
 ) -> None:
     from bumptool.preprocess import bake
 
     with _stderr_progress() as progress:
-        report = bake.bake_mesh_file(mesh, out, unwrap=unwrap.value, force=force, progress=progress)
+        report = bake.bake_mesh_file(mesh, out, unwrap=unwrap.value, tangents=tangents.value,
+                                     force=force, progress=progress)
     if as_json:
         typer.echo(json.dumps(report))
     else:
