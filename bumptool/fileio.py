@@ -270,9 +270,14 @@ def check_png_job(source: str | Path, out: str | Path, force: bool, command: str
     if not folder.is_dir():
         raise OutputError(f"the output folder {folder} does not exist", target)
     return source, target
-def confined_path(base_dir: str | Path, relative: str, source: str | Path | None = None) -> Path:
-    """``relative`` (a path a model file names: a glTF URI, already percent-decoded, an OBJ
-    ``mtllib``, an MTL map) resolved inside ``base_dir``'s folder tree, symlinks followed.
+def confined_path(
+    base_dir: str | Path, relative: str, source: str | Path | None = None, owner: str = "model",
+    shown: str | None = None,
+) -> Path:
+    """``relative`` (a path a model or scene file names: a glTF URI, already percent-decoded, an
+    OBJ ``mtllib``, an MTL map, a scene's mesh or texture) resolved inside ``base_dir``'s folder
+    tree, symlinks followed. ``owner`` names the file kind in the messages ("model", "scene");
+    ``shown`` is the path as the user wrote it, for the messages (default ``relative``).
 
     Raises ``InputError`` naming ``relative`` (and the file ``source`` that named it) for an
     absolute path, a ``..`` or symlink escape from ``base_dir``, anything under ``/proc``, a NUL
@@ -282,29 +287,35 @@ def confined_path(base_dir: str | Path, relative: str, source: str | Path | None
     """
     where = source if source is not None else base_dir
     text = str(relative)
+    shown = shown or text
     if "\0" in text or not text.strip():
         raise InputError(f"names an invalid path {text!r}; refused", where)
     if text.startswith(("/", "\\")) or (len(text) > 1 and text[1] == ":" and text[0].isalpha()):
         raise InputError(
-            f"names the absolute path '{text}'; only paths inside the model's folder are read",
+            f"names the absolute path '{shown}'; only paths inside the {owner}'s folder are read",
             where,
         )
     base = Path(base_dir).resolve()
     try:
         target = (base / text).resolve()
     except (OSError, RuntimeError) as error:  # a symlink loop
-        raise InputError(f"names '{text}', which cannot be resolved ({error})", where) from None
+        raise InputError(f"names '{shown}', which cannot be resolved ({error})", where) from None
     if target != base and base not in target.parents:
-        raise InputError(f"names '{text}', which lies outside the model's folder; refused", where)
+        plain = Path(os.path.normpath(base / text))
+        via = f" (it resolves to {target})" if plain != target else ""
+        raise InputError(
+            f"names '{shown}'{via}, which lies outside the {owner}'s folder {base}; refused",
+            where,
+        )
     if target.parts[1:2] == ("proc",):
-        raise InputError(f"names '{text}', which lies under /proc; refused", where)
+        raise InputError(f"names '{shown}', which lies under /proc; refused", where)
     try:
         mode = target.stat().st_mode
     except FileNotFoundError:
         return target
     except OSError as error:
         raise InputError(
-            f"names '{text}', which cannot be read ({error.strerror or error})", where
+            f"names '{shown}', which cannot be read ({error.strerror or error})", where
         ) from None
     import stat
 
@@ -312,5 +323,5 @@ def confined_path(base_dir: str | Path, relative: str, source: str | Path | None
         kind = ("a folder" if stat.S_ISDIR(mode) else "a FIFO" if stat.S_ISFIFO(mode)
                 else "a device file" if stat.S_ISCHR(mode) or stat.S_ISBLK(mode)
                 else "not a regular file")
-        raise InputError(f"names '{text}', which is {kind}; refused", where)
+        raise InputError(f"names '{shown}', which is {kind}; refused", where)
     return target

@@ -363,10 +363,10 @@ def test_scene_paths_inside_the_folder_are_allowed(scene_tree, diffuse):
     ("../outside.png", "lies outside the scene's folder"),
     ("sub/../../outside.png", "lies outside the scene's folder"),
     ("{tmp}/outside.png", "lies outside the scene's folder"),
-    ("out-link.png", "resolves to {tmp}/outside.png) lies outside"),
+    ("out-link.png", "resolves to {tmp}/outside.png), which lies outside"),
     ("/etc/hostname", "lies outside the scene's folder"),
     ("/dev/zero", "lies outside the scene's folder"),
-    ("pipe.png", "is not a regular file"),
+    ("pipe.png", "which is a FIFO; refused"),
 ])
 def test_scene_paths_outside_the_folder_are_refused(scene_tree, diffuse, problem):
     tmp = str(scene_tree.parent.resolve())

@@ -317,20 +317,17 @@ def scene_paths_confined(confined: bool) -> Iterator[None]:
 
 def _scene_confined_path(reader: _Reader, key: str, path: Path) -> Path:
     """``path`` if it resolves (symlinks followed) to a regular file inside the folder of the
-    scene file, else InputError naming the key. Private stand-in for the shared
-    ``bumptool.fileio.confined_path`` helper (another branch adds it; merge them)."""
-    root = reader.path.parent.resolve()
+    scene file (:func:`bumptool.fileio.confined_path`), else InputError naming the key."""
+    from bumptool.fileio import confined_path
+
+    root = reader.path.parent
+    relative = os.path.relpath(os.path.abspath(path), os.path.abspath(root))
     try:
-        resolved = path.resolve(strict=True)
-    except (OSError, RuntimeError) as error:  # a symlink loop, a dangling link
-        raise reader.fail(key, f"cannot be resolved: {path} ({getattr(error, 'strerror', None) or error})") from None
-    if not resolved.is_relative_to(root):
-        via = f" (it resolves to {resolved})" if resolved != Path(os.path.abspath(path)) else ""
+        confined_path(root, relative, reader.path, owner="scene", shown=str(path))
+    except InputError as error:
         raise reader.fail(
-            key, f"{path}{via} lies outside the scene's folder {root}; a scene may only use files in "
-            "its own folder tree (pass --no-confine for a scene you trust)")
-    if not resolved.is_file():
-        raise reader.fail(key, f"is not a regular file: {path}")
+            key, f"{error.problem} (a scene may only use files in its own folder tree; pass "
+            "--no-confine for a scene you trust)") from None
     return path
 
 
