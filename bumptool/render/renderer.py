@@ -4,19 +4,8 @@ One :class:`Renderer` per moderngl context (an EGL standalone context for ``bump
 or the viewer's window context from ``moderngl.create_context()``). Each :meth:`Renderer.draw`
 reads the scene dataclasses afresh, so the viewer edits the scene and draws again.
 
-Host contract for technique shaders (what a plugin can rely on):
-
-- attributes ``a_position`` (vec3), ``a_normal`` (vec3), ``a_uv`` (vec2, v up), ``a_tangent``
-  (vec4, w = handedness);
-- uniforms ``u_model``, ``u_view``, ``u_projection`` (mat4), ``u_normal_matrix`` (mat3),
-  ``u_camera_pos``, ``u_repetitions`` (vec2), the lights (``u_light_count``, ``u_light_position``,
-  ``u_light_color``, ``u_light_intensity``, ``u_light_attenuation``, arrays of MAX_LIGHTS), the
-  Blinn-Phong constants (``u_ambient``, ``u_ambient_color``, ``u_diffuse``, ``u_specular``,
-  ``u_specular_color``, ``u_shininess``), ``u_debug_view``, ``u_backface_marker`` (vec4),
-  ``u_face_count`` (int), ``u_viewport_size`` (vec2), samplers ``u_diffuse_map`` (unit 0),
-  ``u_height_map`` (1), ``u_normal_map`` (2), and ``u_<param>`` for each declared parameter.
-- Textures repeat, have mipmaps and anisotropic filtering where available, and are flipped so
-  that v-up UVs (0, 0) sample the image's bottom-left corner.
+The host contract for technique shaders (attributes, varyings, uniforms with units, samplers
+and their fallbacks, includes, ``#version``) is :mod:`bumptool.render.contract`.
 """
 
 from __future__ import annotations
@@ -31,6 +20,7 @@ import numpy as np
 
 from bumptool.errors import InputError
 from bumptool.render import glsl
+from bumptool.render.contract import DEFINES, TEXTURE_UNITS, include_search_paths
 from bumptool.render.assets import AssetCache, TextureSource, load_colour, load_height, scene_bounds
 from bumptool.render.camera import Camera, OrbitCamera, as_camera, gl_bytes, perspective
 from bumptool.render.plugins import TechniqueRegistry, default_registry
@@ -38,7 +28,6 @@ from bumptool.render.scene import MAX_LIGHTS, LIGHTING_PARAMS, Scene, SceneObjec
 from bumptool.render.technique import DEBUG_VIEWS, Technique
 from bumptool.resources import shaders_dir
 
-TEXTURE_UNITS = {"diffuse": 0, "height": 1, "normal": 2}
 _STAGE_HEADING = re.compile(r"^(vertex|fragment|tess_control|tess_evaluation|geometry)_shader$", re.M)
 
 
@@ -217,11 +206,11 @@ class Renderer:
                 f"technique {technique.name!r} needs OpenGL {technique.min_gl // 100}.{technique.min_gl % 100 // 10}"
                 f" (this context is {self.gl_version // 100}.{self.gl_version % 100 // 10})"
             )
-        search = [technique.shader_dir, shaders_dir()]
+        search = include_search_paths(technique.shader_dir)
         sources: dict[str, glsl.ShaderSource] = {}
         try:
             for stage, path in technique.stages.items():
-                sources[stage] = glsl.preprocess_file(path, search, {"MAX_LIGHTS": MAX_LIGHTS})
+                sources[stage] = glsl.preprocess_file(path, search, DEFINES)
         except glsl.GLSLError as error:
             raise TechniqueUnavailable(f"technique {technique.name!r}: {error}") from None
         try:

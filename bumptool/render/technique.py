@@ -36,16 +36,17 @@ COMMON_DEBUG_VIEWS = {
 OPTIONAL_DEBUG_VIEWS = {"pom_layers": 7, "tess_level": 8}
 DEBUG_VIEWS = {**COMMON_DEBUG_VIEWS, **OPTIONAL_DEBUG_VIEWS}
 
-# Uniform names the host sets itself; a parameter must not shadow one (``u_<name>``).
-HOST_UNIFORMS = frozenset(
-    {
-        "model", "view", "projection", "view_projection", "normal_matrix", "camera_pos",
-        "light_count", "light_position", "light_color", "light_intensity", "light_attenuation",
-        "ambient", "ambient_color", "diffuse", "specular", "shininess", "specular_color",
-        "diffuse_map", "height_map", "normal_map", "repetitions", "debug_view",
-        "backface_marker", "face_count", "viewport_size", "time", "model_scale",
-    }
-)
+# Technique names with a meaning of their own on the command line (``--technique all``).
+RESERVED_NAMES = frozenset({"all"})
+
+
+def host_uniforms() -> frozenset[str]:
+    """Host uniform names without ``u_`` (from :mod:`bumptool.render.contract`): a parameter
+    must not shadow one."""
+    from bumptool.render import contract  # contract -> scene -> technique: imported late
+
+    return frozenset(name[2:] for name in contract.host_uniform_names())
+
 
 _NAME = re.compile(r"^[a-z][a-z0-9_]*$")
 
@@ -85,7 +86,7 @@ class Param:
         """Raise TechniqueError if the declaration is inconsistent."""
         if not isinstance(self.name, str) or not _NAME.match(self.name):
             raise TechniqueError(f"parameter name {self.name!r} must match [a-z][a-z0-9_]*")
-        if self.name in HOST_UNIFORMS:
+        if self.name in host_uniforms():
             raise TechniqueError(f"parameter {self.name!r} shadows the host uniform u_{self.name}")
         if self.type not in PARAM_TYPES:
             raise TechniqueError(
@@ -215,6 +216,7 @@ class Technique:
     debug_views: tuple[str, ...] = ()
     describe: Callable[[Mapping[str, Any], int], dict[str, str]] | None = None
     order: int = 1000  # listing order (lower first; ties by name)
+    plugin_api: int | None = None  # the bumptool.PLUGIN_API it was written for (a mismatch is reported)
     plugin: str = ""  # filled in by the plugin manager
 
     def __post_init__(self) -> None:
@@ -260,6 +262,10 @@ class Technique:
         if not isinstance(self.name, str) or not _NAME.match(self.name):
             raise TechniqueError(f"technique name {self.name!r} must match [a-z][a-z0-9_]*")
         where = f"technique {self.name!r}"
+        if self.name in RESERVED_NAMES:
+            raise TechniqueError(f"{where}: the name is reserved (--technique {self.name} means every technique)")
+        if self.plugin_api is not None and (not isinstance(self.plugin_api, int) or isinstance(self.plugin_api, bool)):
+            raise TechniqueError(f"{where}: plugin_api must be an integer (bumptool.PLUGIN_API), got {self.plugin_api!r}")
         if not isinstance(self.label, str) or not self.label:
             raise TechniqueError(f"{where}: label must be a non-empty string")
         if self.primitive not in PRIMITIVES:
@@ -313,5 +319,6 @@ class Technique:
             "primitive": self.primitive,
             "min_gl": self.min_gl,
             "order": self.order,
+            "plugin_api": self.plugin_api,
             "debug_views": list(self.all_debug_views),
         }
