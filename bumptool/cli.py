@@ -205,6 +205,25 @@ def bake_mesh(
         typer.echo(bake.format_report(report))
 
 
+# --plugin PATH on render, bench, view and plugins: a plugin module file or package folder
+# loaded without packaging (as BUMPTOOL_PLUGIN_PATH does).
+PluginOption = Annotated[
+    Optional[list[Path]],
+    typer.Option(
+        "--plugin",
+        help="A technique plugin to load without installing it: a module file or package folder; repeatable (also BUMPTOOL_PLUGIN_PATH).",
+        show_default=False,
+    ),
+]
+
+
+def _use_plugins(paths: Optional[list[Path]]) -> None:
+    if paths:
+        from bumptool.render.plugins import add_plugin_paths
+
+        add_plugin_paths(paths)
+
+
 VIEW_HELP = """Open the interactive viewer on SCENE_OR_MESH (default: the plane, sphere and teapot scene).
 
 move_mode (default): the mouse looks around, W/A/S/D/Q/E move, the scroll wheel zooms, the arrow keys and PAGE_UP/PAGE_DOWN move the selected light, R resets the camera.
@@ -266,8 +285,11 @@ def view(
         Optional[Path], typer.Option(help="Write the final viewer state as JSON (panels, camera, lights).")
     ] = None,
     show_help: Annotated[bool, typer.Option("--show-help", help="Start with the F1 key help shown.")] = False,
+    plugin: PluginOption = None,
 ) -> None:
     from bumptool.viewer import ViewerOptions, run_viewer
+
+    _use_plugins(plugin)
 
     width, height = _view_size(size)
     names = [n.strip() for n in compare_techniques.split(",") if n.strip()] if compare_techniques else None
@@ -296,6 +318,7 @@ def view(
 
 
 # --- render / bench / plugins (issue 3) ---
+
 
 # Options shared by `render` and `bench`.
 SamplesOption = Annotated[int, typer.Option(help="MSAA samples (0 = off).")]
@@ -360,10 +383,12 @@ def render_command(
     anisotropy: AnisotropyOption = None,
     as_json: Annotated[bool, typer.Option("--json", help="Print the timings as one JSON object.")] = False,
     force: Annotated[bool, typer.Option("--force", help="Overwrite an existing output.")] = False,
+    plugin: PluginOption = None,
 ) -> None:
     from bumptool.render import commands
     from bumptool.render.plugins import default_registry
 
+    _use_plugins(plugin)
     request = commands.RenderRequest(
         source=scene,
         technique=technique,
@@ -425,9 +450,11 @@ def bench_command(
     samples: SamplesOption = 0,
     anisotropy: AnisotropyOption = None,
     as_json: Annotated[bool, typer.Option("--json", help="Print a JSON list, one object per technique.")] = False,
+    plugin: PluginOption = None,
 ) -> None:
     from bumptool.render import commands
 
+    _use_plugins(plugin)
     parsed = commands.parse_size(size)
     with _stderr_progress() as progress:
         results = commands.bench(
@@ -469,8 +496,18 @@ def bench_command(
         console.print(f"note: {note}.")
 
 
-@app.command("plugins")
+PLUGINS_HELP = """List the technique plugins: distribution, version, the techniques each registered, status, warnings and errors.
+
+--check [NAME...] also compiles and links every technique's program (or only those of the techniques or plugins NAMEd), renders one frame of the default scene with each, warns about parameters whose uniform is not active in the linked program, and exits 2 when anything failed. --json then prints one object: ok, techniques (one result each), plugins.
+"""
+
+
+@app.command("plugins", help=PLUGINS_HELP)
 def plugins_command(
+    names: Annotated[
+        Optional[list[str]],
+        typer.Argument(metavar="[NAME]...", help="With --check: the techniques or plugins to check (default: all).", show_default=False),
+    ] = None,
     as_json: Annotated[bool, typer.Option("--json", help="Print a JSON list, one object per plugin.")] = False,
     compile_shaders: Annotated[
         bool,
@@ -479,33 +516,98 @@ def plugins_command(
             help="Also compile every technique's shaders on a headless context (shader errors show as failures).",
         ),
     ] = True,
+    check: Annotated[
+        bool, typer.Option("--check", help="Validate, compile, link and render one frame per technique; exit 2 on any failure.")
+    ] = False,
+    plugin: PluginOption = None,
 ) -> None:
-    """List the technique plugins: distribution, version, the techniques each registered, status and errors."""
     from bumptool.render import commands
 
+    _use_plugins(plugin)
+    if names and not check:
+        raise typer.BadParameter("NAMEs are for --check", param_hint="NAME")
+    if check:
+        _plugins_check(names or [], as_json)
+        return
     records, notices = commands.plugin_report(compile_shaders)
     for notice in notices:
         _notice(notice)
     if as_json:
         typer.echo(json.dumps(records))
         return
+    _print_plugin_table(records)
+
+
+def _print_plugin_table(records: list[dict]) -> None:
     from rich.table import Table
 
     table = Table()
     for heading in ("plugin", "distribution", "version", "techniques", "status"):
         table.add_column(heading)
     for record in records:
+        status = record["status"] + (f" ({record['disabled_by']})" if record.get("disabled_by") else "")
         table.add_row(
             record["name"], record["distribution"] or "-", record["version"] or "-",
-            ", ".join(record["techniques"]) or "-", record["status"],
+            ", ".join(record["techniques"]) or "-", status,
         )
     console = _table_console()
     console.print(table)
     for record in records:
+        for warning in record.get("warnings", []):
+            console.print(f"{record['name']}: warning: {warning}", markup=False, highlight=False)
         for error in record["errors"]:
             where = f" at {error['location']}" if error.get("location") else ""
             what = f" (technique {error['technique']})" if error.get("technique") else ""
             console.print(f"{record['name']}{what}: {error['phase']} failed{where}: {error['message']}", markup=False, highlight=False)
+
+
+def _plugins_check(names: list[str], as_json: bool) -> None:
+    from bumptool.render import headless
+    from bumptool.render.check import check_techniques
+    from bumptool.render.commands import make_renderer
+    from bumptool.render.plugins import default_registry
+
+    registry = default_registry()
+    ctx = headless.create_context()
+    renderer = make_renderer(ctx, registry)
+    try:
+        results = check_techniques(renderer, names)
+    finally:
+        renderer.release()
+        ctx.release()
+    failed = [r for r in results if not r.ok]
+    if as_json:
+        typer.echo(json.dumps({"ok": not failed, "techniques": [r.to_dict() for r in results], "plugins": registry.to_list()}))
+    else:
+        for result in results:
+            head = "ok  " if result.ok else "FAIL"
+            detail = f"{result.primitives} primitives" if result.ok else f"{result.phase}: {result.error}"
+            typer.echo(f"{head} {result.name} ({result.plugin or 'no plugin'}): {detail}")
+            for warning in result.warnings:
+                typer.echo(f"     warning: {warning}")
+    if failed:
+        raise BumptoolError(
+            f"plugins --check: {len(failed)} of {len(results)} failed: " + ", ".join(r.name for r in failed)
+        )
+
+
+@app.command("new-technique")
+def new_technique_command(
+    name: Annotated[str, typer.Argument(help="Technique name ([a-z][a-z0-9_]*): also the entry point and the package name's tail.")],
+    directory: Annotated[
+        Optional[Path], typer.Option("--dir", help="Folder to create the distribution in (default: ./bumptool-NAME).", show_default=False)
+    ] = None,
+    template: Annotated[
+        str, typer.Option("--from", help="Start from: basic (Blinn-Phong), normal (normal mapping) or parallax (parallax occlusion mapping).")
+    ] = "basic",
+    force: Annotated[bool, typer.Option("--force", help="Write into an existing non-empty folder.")] = False,
+) -> None:
+    """Write a complete plugin distribution: pyproject (entry point, package-data), module, shaders, a test, a README."""
+    from bumptool.scaffold import new_technique
+
+    target = directory if directory is not None else Path(f"bumptool-{name.replace('_', '-')}")
+    files = new_technique(name, target, template=template, force=force)
+    typer.echo(f"wrote {target} ({len(files)} files); try: bumptool render --plugin {files['package']} --technique {name} --out {name}.png")
 
 
 def main() -> None:

@@ -96,7 +96,7 @@ def test_invalid_registration_is_rejected_but_the_valid_one_kept(with_fixtures):
 def test_duplicate_technique_name_is_rejected(with_fixtures):
     record = with_fixtures["fixture_duplicate"]
     assert record["status"] == "failed" and record["techniques"] == []
-    assert "already registered by plugin 'basic'" in record["errors"][0]["message"]
+    assert "already registered by plugin 'basic' (bumptool" in record["errors"][0]["message"]
     assert with_fixtures["basic"]["status"] == "ok"
 
 

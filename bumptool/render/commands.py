@@ -407,6 +407,12 @@ def render(
             images.append(result.image)
             labels.append(name or "scene")
             results.append(_summary(result, renderer, request))
+        if everything:  # a labelled error panel for every technique whose plugin failed earlier
+            for name, reason in registry.unavailable():
+                notices.append(f"technique {name!r} is unavailable: {one_line(reason)}")
+                images.append(headless.failed_panel(request.size, f"{name}: {reason}"))
+                labels.append(name)
+                results.append(_failed_summary(name, renderer, request, reason))
         if progress is not None:
             progress(len(draw_as), len(draw_as), "done")
         if everything:

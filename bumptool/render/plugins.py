@@ -440,10 +440,9 @@ class _Loader:
                     )
                 technique.validate()
                 if technique.name in self.registry.techniques:
-                    owner = self.registry.techniques[technique.name].plugin
-                    raise TechniqueError(
-                        f"technique {technique.name!r} is already registered by plugin {owner!r}"
-                    )
+                    owner = self.registry.plugin_for(technique.name)
+                    by = owner.origin if owner is not None else repr(self.registry.techniques[technique.name].plugin)
+                    raise TechniqueError(f"technique {technique.name!r} is already registered by {by}")
             except TechniqueError as error:
                 name = getattr(technique, "name", None)
                 failure = PluginFailure("validate", str(error), location, name if isinstance(name, str) else None)

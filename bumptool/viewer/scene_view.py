@@ -9,6 +9,7 @@ come from the technique registry and the renderer's per-draw stats.
 
 from __future__ import annotations
 
+import sys
 from dataclasses import replace
 from pathlib import Path
 from typing import Any
@@ -156,10 +157,12 @@ class SceneView:
     def technique_status(self, name: str) -> tuple[bool, str]:
         """(usable, reason) — GL version too low or shaders failed to compile; compiled on first ask."""
         if name not in self.registry:
-            return False, "not registered (its plugin failed to load)"
+            return False, self.registry.explain(name)  # disabled, or which plugin failed and where
         status = self._status.get(name)
         if status is None:
             status = self._status[name] = self.renderer.technique_status(name)
+            if not status[0]:  # the whole log (file:line per message), once
+                sys.stderr.write(f"technique {name!r} cannot run: {status[1]}\n")
         return status
 
     def runnable_techniques(self) -> list[str]:

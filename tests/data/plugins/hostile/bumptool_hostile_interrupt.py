@@ -1,0 +1,3 @@
+"""Raises KeyboardInterrupt at import (no user pressed Ctrl-C)."""
+
+raise KeyboardInterrupt

@@ -1,0 +1,9 @@
+"""A technique written for a plugin API version this bumptool does not have."""
+
+from bumptool import hookimpl
+from _basic_shaders import technique
+
+
+@hookimpl
+def register_techniques(register):
+    register(technique("oldapi", plugin_api=0))
