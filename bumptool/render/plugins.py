@@ -148,6 +148,12 @@ class PluginRecord:
         }
 
 
+def _one_line(message: str) -> str:
+    from bumptool.render.commands import one_line  # the one home of "a log on one line"
+
+    return one_line(message)
+
+
 def _strict() -> bool:
     return os.environ.get("BUMPTOOL_STRICT_PLUGINS", "").strip() not in ("", "0", "false", "no")
 
@@ -156,7 +162,7 @@ def strict_error(record: PluginRecord, failure: PluginFailure) -> PluginError:
     """The one-line strict-mode error for ``failure`` of ``record``."""
     what = f" technique {failure.technique!r}:" if failure.technique else ""
     where = f" at {failure.location}" if failure.location else ""
-    message = failure.message.strip().splitlines()[0] if failure.message.strip() else failure.phase
+    message = _one_line(failure.message) or failure.phase
     return PluginError(
         f"{record.origin}:{what} {failure.phase} failed{where}: {message} (BUMPTOOL_STRICT_PLUGINS is set)"
     )
@@ -186,14 +192,14 @@ class TechniqueRegistry:
         for record in self.plugins:
             for failure in record.errors:
                 if failure.technique == name and name not in self.techniques:
-                    return f"technique {name!r} is unavailable: {record.origin} failed ({failure.phase}) at {failure.location or '?'}: {failure.message.strip().splitlines()[0]}"
+                    return f"technique {name!r} is unavailable: {record.origin} failed ({failure.phase}) at {failure.location or '?'}: {_one_line(failure.message)}"
         for record in self.plugins:
             if name in (record.name, record.entry_point) and not record.techniques:
                 if record.status == "disabled":
                     return f"technique {name!r} is unavailable: {record.origin} is disabled by {record.disabled_by}"
                 if record.errors:
                     failure = record.errors[0]
-                    return f"technique {name!r} is unavailable: {record.origin} failed to load ({failure.phase}) at {failure.location or '?'}: {failure.message.strip().splitlines()[0]}"
+                    return f"technique {name!r} is unavailable: {record.origin} failed to load ({failure.phase}) at {failure.location or '?'}: {_one_line(failure.message)}"
         known = ", ".join(self.names()) or "none loaded"
         return f"unknown technique {name!r} (known: {known})"
 
