@@ -40,6 +40,8 @@ VARYINGS = (
     HostVariable("v_normal", "vec3", "world-space normal", "unit vector", "lib/vertex.glsl"),
     HostVariable("v_tangent", "vec4", "world-space tangent, w = handedness", "unit xyz", "lib/vertex.glsl"),
     HostVariable("v_uv", "vec2", "UV multiplied by u_repetitions", "texture space (repeats)", "lib/vertex.glsl"),
+    HostVariable("v_view_ts", "vec3", "surface-to-eye vector in tangent space (lib/tangent_vertex.glsl users)", "scene units, not normalised", "lib/tangent_vertex.glsl"),
+    HostVariable("v_light_ts", f"vec3[{MAX_LIGHTS}]", "surface-to-light vectors in tangent space", "scene units, not normalised", "lib/tangent_vertex.glsl"),
 )
 
 OUTPUTS = (
