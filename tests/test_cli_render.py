@@ -333,9 +333,10 @@ def test_failed_plugins_are_reported_and_the_rest_still_render(tmp_path, env):
     assert result.returncode == 2 and len(result.stderr.strip().splitlines()) == 1 and "bad.frag" in result.stderr
     result = ok(bumptool("render", "--technique", "all", "--size", "96x60", "--out", "all.png", "--json", cwd=tmp_path, env=plugin_env))
     summary = json.loads(result.stdout)
-    assert [t["technique"] for t in summary["techniques"]] == [*TECHNIQUES, "bad_shader"]
-    assert summary["techniques"][-1]["error"] and summary["techniques"][-1]["frames"] == 0
-    assert "bad_shader" in result.stderr and load(tmp_path / "all.png").shape == (60, 6 * 96 + 5 * GAP, 3)
+    # (the plugin that failed to import gets its labelled panel too: issue 10 §6.4)
+    assert [t["technique"] for t in summary["techniques"]] == [*TECHNIQUES, "bad_shader", "cli_broken"]
+    assert all(t["error"] and t["frames"] == 0 for t in summary["techniques"][-2:])
+    assert "bad_shader" in result.stderr and load(tmp_path / "all.png").shape == (60, 7 * 96 + 6 * GAP, 3)
 
 
 def test_bench_json_has_every_technique_and_ratios_to_basic(tmp_path, env):
