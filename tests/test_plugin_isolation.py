@@ -95,6 +95,7 @@ def test_plugin_output_at_import_goes_to_stderr_and_json_stays_clean():
     assert result.returncode == 0, result.stderr
     assert json.loads(result.stdout)["technique"] == "printer"  # stdout is exactly the JSON
     assert "hello from import" in result.stderr and "hello from the hook" in result.stderr
+    assert "hello through fd 1" in result.stderr
 
 
 def test_the_reserved_name_all_is_refused():

@@ -17,8 +17,8 @@ Isolation (what a plugin cannot do to the host while it loads):
   keeps running in its daemon thread until the process exits (its output still goes to stderr,
   and anything it registers later is refused). A plugin stuck in C code that holds the GIL, or
   one calling ``os._exit``, can still stop the process; no in-process loader can prevent that.
-- Output a plugin prints on ``sys.stdout`` while it loads goes to stderr, so ``--json`` output
-  stays clean.
+- Output a plugin prints on ``sys.stdout`` while it loads goes to stderr (Python ``print`` and,
+  through file descriptor 1, C code and ``os.write``), so ``--json`` output stays clean.
 - Built-ins (the ``bumptool`` distribution's own entry points) load first, so they win a
   technique-name clash and the clash is recorded on the newcomer. An entry point named like one
   of another distribution is registered as ``DISTRIBUTION:NAME``, so both stay loaded and each
@@ -543,6 +543,7 @@ def load_plugins(
     router = _PluginStdout(sys.stdout, sys.stderr)
     loader = _Loader(registry, strict, timeout, router)
     path_plugins = [(path, *_path_loader(path)) for path in (plugin_paths() if paths is None else map(Path, paths))]
+    restore_fd = _stdout_fd_to_stderr()
     sys.stdout = router
     try:
         taken: dict[str, str | None] = {}
@@ -580,7 +581,25 @@ def load_plugins(
         if sys.stdout is router:
             # An abandoned plugin thread may still print: keep routing it to stderr.
             sys.stdout = router if router.threads else router.stdout
+        restore_fd()
     return registry
+
+
+def _stdout_fd_to_stderr() -> Callable[[], None]:
+    """Point file descriptor 1 at stderr while plugins load (output from C code or ``os.write``);
+    returns the function that restores it. A no-op when either descriptor is unusable."""
+    try:
+        sys.stdout.flush()
+        saved = os.dup(1)
+        os.dup2(2, 1)
+    except (OSError, ValueError, AttributeError):
+        return lambda: None
+
+    def restore() -> None:
+        os.dup2(saved, 1)
+        os.close(saved)
+
+    return restore
 
 
 def _disable(record: PluginRecord, names: set[str], allow: set[str] | None, block: set[str]) -> bool:

@@ -352,7 +352,7 @@ def _read_object(reader: _Reader, index: int, registry) -> SceneObject:
     params = dict(params_reader.data)
     if registry is not None:
         if technique not in registry:
-            raise reader.fail("technique", f"unknown technique {technique!r} (known: {', '.join(registry.names())})")
+            raise reader.fail("technique", registry.explain(technique))  # which plugin failed or is disabled
         declared = registry.get(technique)
         for name, value in params.items():
             try:

@@ -1,9 +1,12 @@
-"""Prints on stdout at import and in its hook; registers a valid technique."""
+"""Prints on stdout at import (print and the raw file descriptor) and in its hook; registers a valid technique."""
+
+import os
 
 from bumptool import hookimpl
 from _basic_shaders import technique
 
 print("hostile_print: hello from import")
+os.write(1, b"hostile_print: hello through fd 1\n")
 
 
 @hookimpl
