@@ -5,7 +5,7 @@ declaration is read from the registry and written out as Python (public API only
 folder is copied with the stage files renamed after the new technique, so the result renders
 exactly like the original until it is edited. Written: ``pyproject.toml`` (the ``bumptool``
 entry point, package-data for the shaders), ``src/bumptool_NAME/__init__.py``, the shaders,
-``tests/test_NAME.py`` (through :mod:`bumptool.testing`) and a README.
+``tests/test_NAME.py`` and ``tests/conftest.py`` (through :mod:`bumptool.testing`) and a README.
 """
 
 from __future__ import annotations
@@ -90,8 +90,8 @@ import numpy as np
 from bumptool.testing import render_technique
 
 
-def test_{name}_renders_the_default_scene():
-    image = render_technique({name!r}, size=(96, 64))
+def test_{name}_renders_the_default_scene(bumptool_context):  # the fixture fails the test on a GL error
+    image = render_technique({name!r}, size=(96, 64), ctx=bumptool_context)
     assert image.shape == (64, 96, 3) and image.dtype == np.uint8
     background = image[0, 0].astype(int)
     drawn = np.any(np.abs(image.astype(int) - background) > 8, axis=2)
@@ -146,7 +146,7 @@ declaration in `src/{package}/__init__.py`. The guide and reference: bumptool's 
 def new_technique(name: str, directory: str | Path, template: str = "basic", force: bool = False, registry=None) -> dict[str, Path]:
     """Write the distribution for technique ``name`` into ``directory`` (created; refused when
     it exists and is not empty, unless ``force``). Returns role -> path (``package``,
-    ``module``, ``pyproject``, ``test``, ``readme``, ``shaders``). Nothing is left behind on error."""
+    ``module``, ``pyproject``, ``test``, ``conftest``, ``readme``, ``shaders``). Nothing is left behind on error."""
     from bumptool.render.plugins import default_registry
 
     probe = Technique(name=name, label="x", description="", shader_dir=Path("."), vertex="v", fragment="f")
@@ -188,6 +188,8 @@ def new_technique(name: str, directory: str | Path, template: str = "basic", for
         files["readme"].write_text(readme_source(name, package, base))
         files["module"].write_text(module_source(name, package, base, stages))
         files["test"].write_text(test_source(name, base))
+        files["conftest"] = staging / "tests" / "conftest.py"
+        files["conftest"].write_text('pytest_plugins = ["bumptool.testing"]  # bumptool_context, bumptool_plugin\n')
         if directory.exists():
             for item in staging.iterdir():
                 target = directory / item.name

@@ -183,3 +183,47 @@ def test_scaffold_refuses_bad_names_and_existing_folders_leaving_nothing(tmp_pat
     assert "exists and is not an empty folder" in error_line(cli("new-technique", "fresh", "--dir", "taken", cwd=tmp_path))
     assert sorted(p.name for p in tmp_path.iterdir()) == ["taken"]
     assert [p.name for p in (tmp_path / "taken").iterdir()] == ["keep.txt"]
+
+
+def test_testing_fixtures_register_a_plugin_for_one_test(tmp_path):
+    """``pytest_plugins = ["bumptool.testing"]`` gives a plugin's own suite the fixtures."""
+    (tmp_path / "conftest.py").write_text('pytest_plugins = ["bumptool.testing"]\n')
+    (tmp_path / "test_fixture_use.py").write_text(
+        "from bumptool.testing import render_technique\n"
+        f"TOON = {str(TOON)!r}\n"
+        "def test_with_toon(bumptool_plugin, bumptool_context):\n"
+        "    registry = bumptool_plugin(TOON)\n"
+        "    assert registry.plugin_for('toon').module == TOON\n"
+        "    assert render_technique('toon', size=(32, 24), ctx=bumptool_context).shape == (24, 32, 3)\n"
+        "def test_toon_is_gone_again():\n"
+        "    from bumptool.render.plugins import default_registry\n"
+        "    assert 'toon' not in default_registry()\n"
+    )
+    env = {k: v for k, v in os.environ.items() if not k.startswith("BUMPTOOL_PLUGIN")}
+    env["PYTHONPATH"] = ""
+    result = subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", str(tmp_path)],
+                            cwd=tmp_path, env=env, capture_output=True, text=True, timeout=300)
+    assert result.returncode == 0 and "2 passed" in result.stdout, result.stdout + result.stderr
+
+
+@pytest.mark.slow
+def test_a_wheel_built_from_the_scaffold_carries_its_shaders_and_renders(tmp_path):
+    assert cli("new-technique", "wheeled", "--from", "parallax", cwd=tmp_path).returncode == 0
+    root = tmp_path / "bumptool-wheeled"
+    built = subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation", "-q", "-w",
+                            str(tmp_path / "dist"), str(root)], capture_output=True, text=True, timeout=300)
+    assert built.returncode == 0, built.stderr
+    (wheel,) = (tmp_path / "dist").glob("bumptool_wheeled-0.1.0-*.whl")
+    import zipfile
+
+    names = zipfile.ZipFile(wheel).namelist()
+    assert {"bumptool_wheeled/shaders/wheeled.frag", "bumptool_wheeled/shaders/wheeled.vert"} <= set(names)
+    site = tmp_path / "site"
+    installed = subprocess.run([sys.executable, "-m", "pip", "install", "--no-deps", "--no-index", "-q", "--target",
+                                str(site), str(wheel)], capture_output=True, text=True, timeout=300)
+    assert installed.returncode == 0, installed.stderr
+    rendered = cli("render", "--technique", "wheeled", "--size", "64x48", "--json", cwd=tmp_path, pythonpath=site)
+    assert rendered.returncode == 0, rendered.stderr
+    assert json.loads(rendered.stdout)["primitives"] > 0
+    listed = {p["name"]: p for p in json.loads(cli("plugins", "--json", "--no-compile", pythonpath=site).stdout)}
+    assert listed["wheeled"]["distribution"] == "bumptool-wheeled" and listed["wheeled"]["version"] == "0.1.0"
