@@ -172,6 +172,8 @@ def test_4_unknown_technique_says_which_plugin_failed_what_and_where():
         "plugin 'parallax' (bumptool", "is disabled by BUMPTOOL_BLOCK_PLUGINS",
     )
     assert_one_line_error(cli("render", "--technique", "nosuch", "--json"), "unknown technique 'nosuch' (known: basic")
+    assert_one_line_error(cli("view", "--technique", "parallax", "--exit-after", "1", BUMPTOOL_BLOCK_PLUGINS="parallax"),
+                          "is disabled by BUMPTOOL_BLOCK_PLUGINS")
 
 
 def test_4_technique_all_shows_a_labelled_error_panel_for_every_failed_technique(tmp_path):
@@ -233,6 +235,8 @@ def test_7_strict_mode_plugin_exception_names_plugin_and_location_exit_2():
     assert "internal error" not in line
     exit5 = cli("render", "--technique", "basic", "--json", BUMPTOOL_PLUGINS="bumptool,hostile_exit5", BUMPTOOL_STRICT_PLUGINS="1")
     assert_one_line_error(exit5, "plugin 'hostile_exit5'", "bumptool_hostile_exit5.py:5", "sys.exit(5)")
+    hang = cli("plugins", "--json", BUMPTOOL_PLUGINS="hostile_sleep", BUMPTOOL_STRICT_PLUGINS="1", BUMPTOOL_PLUGIN_TIMEOUT="1")
+    assert_one_line_error(hang, "plugin 'hostile_sleep'", "timeout failed", "bumptool_hostile_sleep.py:6")
     debug = cli("--debug", "plugins", "--json", path=FIXTURES, BUMPTOOL_PLUGINS="fixture_raises", BUMPTOOL_STRICT_PLUGINS="1")
     assert debug.returncode != 0 and "Traceback" in debug.stderr and "RuntimeError" in debug.stderr
 

@@ -52,6 +52,13 @@ def test_check_renders_each_technique_and_warns_about_an_inactive_parameter_unif
     assert "'glosiness'" in warning and "u_glosiness is not active" in warning
     plugins = {p["name"]: p for p in data["plugins"]}
     assert plugins["hostile_typo"]["warnings"] == [warning]  # also on the plugin's record
+    plain = cli("plugins", "--check", "--json", "plain", pythonpath=HOSTILE, BUMPTOOL_PLUGINS="hostile_typo")
+    assert plain.returncode == 0, plain.stderr
+    (check,) = json.loads(plain.stdout)["techniques"]
+    assert check["ok"] and check["warnings"] == [
+        "plain.frag never calls surface_output(): the debug views and the back-face marker do nothing "
+        "(end main() with f_color = surface_output(...))"
+    ]
 
 
 def test_check_fails_with_exit_2_on_compile_and_load_failures():
@@ -97,6 +104,7 @@ def test_plugin_path_errors_are_one_line(tmp_path):
     assert "must be a .py module file or a package folder" in error_line(cli("render", "--json", "--plugin", str(tmp_path / "notes.txt")))
     (tmp_path / "empty").mkdir()
     assert "needs an __init__.py" in error_line(cli("bench", "--plugin", str(tmp_path / "empty")))
+    assert "no such plugin file or folder" in error_line(cli("view", "--plugin", str(tmp_path / "nope"), "--exit-after", "1"))
 
 
 # -------------------------------------------------------------------------- bumptool.testing

@@ -8,6 +8,7 @@ of the default scene, and its parameters are compared with the linked program's 
 
 from __future__ import annotations
 
+import re
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -112,6 +113,13 @@ def check_techniques(
         except TechniqueUnavailable as error:
             check.ok, check.phase, check.error = False, "compile", error.problem
             continue
+        fragment = renderer.technique(name).stages["fragment"]
+        code = re.sub(r"//[^\n]*|/\*.*?\*/", "", fragment.read_text(errors="replace"), flags=re.S)
+        if not re.search(r"\bsurface_output\s*\(", code):
+            check.warnings.append(
+                f"{fragment.name} never calls surface_output(): the debug views and the back-face marker do nothing "
+                "(end main() with f_color = surface_output(...))"
+            )
         try:
             result = technique_frame(renderer, name, size=size)
         except Exception as error:  # noqa: BLE001 - a plugin's failure to draw is the report

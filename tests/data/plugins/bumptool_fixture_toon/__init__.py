@@ -2,8 +2,7 @@
 
 from pathlib import Path
 
-from bumptool import hookimpl
-from bumptool.render.technique import Param, Technique
+from bumptool import Param, Technique, hookimpl
 
 
 @hookimpl
