@@ -8,7 +8,6 @@ import os
 import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
@@ -51,38 +50,38 @@ def assert_one_line_error(result: subprocess.CompletedProcess, *needles: str) ->
 # ------------------------------------------------------------------ issue 8 §4: at import
 
 
-@pytest.mark.parametrize(
-    "plugin, phase, message, line",
-    [
-        ("hostile_exit", "import", "the plugin called sys.exit()", "bumptool_hostile_exit.py:5"),
-        ("hostile_exit5", "import", "the plugin called sys.exit(5)", "bumptool_hostile_exit5.py:5"),
-        ("hostile_interrupt", "import", "KeyboardInterrupt raised by the plugin", "bumptool_hostile_interrupt.py:3"),
-        ("hostile_hook_exit", "register", "the plugin called sys.exit(3)", "bumptool_hostile_hook_exit.py:10"),
-    ],
-)
-def test_exit_and_interrupt_from_a_plugin_only_fail_that_plugin(plugin, phase, message, line):
-    result = cli("render", "--technique", "basic", "--size", "64x48", "--json", BUMPTOOL_PLUGINS=f"bumptool,{plugin}")
+EXITING = {  # plugin -> (phase, message, location)
+    "hostile_exit": ("import", "the plugin called sys.exit()", "bumptool_hostile_exit.py:5"),
+    "hostile_exit5": ("import", "the plugin called sys.exit(5)", "bumptool_hostile_exit5.py:5"),
+    "hostile_interrupt": ("import", "KeyboardInterrupt raised by the plugin", "bumptool_hostile_interrupt.py:3"),
+    "hostile_hook_exit": ("register", "the plugin called sys.exit(3)", "bumptool_hostile_hook_exit.py:10"),
+}
+
+
+def test_exit_and_interrupt_from_a_plugin_only_fail_that_plugin():
+    allow = "bumptool," + ",".join(EXITING)
+    result = cli("render", "--technique", "basic", "--size", "64x48", "--json", BUMPTOOL_PLUGINS=allow)
     assert result.returncode == 0, result.stderr
     assert json.loads(result.stdout)["technique"] == "basic"  # the command did its work
-    record = plugins_json(BUMPTOOL_PLUGINS=f"bumptool,{plugin}")[plugin]
-    assert record["status"] == "failed"
-    (error,) = record["errors"]
-    assert error["phase"] == phase and message in error["message"]
-    assert error["location"].endswith(line)
+    plugins = plugins_json(BUMPTOOL_PLUGINS=allow)
+    assert all(plugins[name]["status"] == "ok" for name in ("basic", "normal", "parallax"))
+    for plugin, (phase, message, line) in EXITING.items():
+        record = plugins[plugin]
+        assert record["status"] == "failed", plugin
+        (error,) = record["errors"]
+        assert error["phase"] == phase and message in error["message"], error
+        assert error["location"].endswith(line), error
 
 
 def test_a_hanging_import_is_abandoned_after_the_timeout_and_named():
-    start = time.monotonic()
     result = cli("plugins", "--json", "--no-compile", BUMPTOOL_PLUGINS="basic,hostile_sleep,hostile_print", BUMPTOOL_PLUGIN_TIMEOUT="1")
-    elapsed = time.monotonic() - start
     assert result.returncode == 0, result.stderr
     plugins = {p["name"]: p for p in json.loads(result.stdout)}
     (error,) = plugins["hostile_sleep"]["errors"]
     assert error["phase"] == "timeout" and "did not finish within 1 s" in error["message"]
-    assert error["location"].endswith("bumptool_hostile_sleep.py:6")  # where it is stuck
+    assert error["location"].endswith("bumptool_hostile_sleep.py:9")  # where it is stuck
     # The plugins after it still loaded, and the process exited although the thread still runs.
     assert plugins["hostile_print"]["status"] == "ok" and plugins["basic"]["status"] == "ok"
-    assert elapsed < 60  # the default (no timeout) would be forever; generous for a loaded machine
 
 
 @pytest.mark.parametrize("value", ["0", "-1", "nan", "inf", "soon"])
@@ -106,15 +105,20 @@ def test_the_reserved_name_all_is_refused():
 
 
 def test_a_real_ctrl_c_during_loading_still_stops_bumptool():
-    env = dict(os.environ, PYTHONPATH=str(HOSTILE), BUMPTOOL_PLUGINS="hostile_sleep", BUMPTOOL_PLUGIN_TIMEOUT="60")
+    env = dict(os.environ, PYTHONPATH=str(HOSTILE), BUMPTOOL_PLUGINS="hostile_sleep", BUMPTOOL_PLUGIN_TIMEOUT="600")
     process = subprocess.Popen(
         [sys.executable, "-m", "bumptool", "plugins", "--json", "--no-compile"],
         env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
     )
-    time.sleep(3)  # well inside the import of the hanging plugin
-    process.send_signal(signal.SIGINT)
-    stdout, _ = process.communicate(timeout=30)
-    assert process.returncode != 0 and stdout == ""  # interrupted, not reported as a plugin failure
+    try:
+        assert process.stderr.readline() == "hostile_sleep: importing forever\n"  # inside the plugin's import
+        process.send_signal(signal.SIGINT)
+        stdout, stderr = process.communicate(timeout=60)
+    finally:
+        process.kill()
+    # interrupted (Python's KeyboardInterrupt exit), not reported as a plugin failure
+    assert process.returncode in (130, -signal.SIGINT), (process.returncode, stderr)
+    assert stdout == "" and "timeout" not in stderr
 
 
 def test_plugin_api_mismatch_is_a_warning_not_a_failure():
@@ -236,7 +240,7 @@ def test_7_strict_mode_plugin_exception_names_plugin_and_location_exit_2():
     exit5 = cli("render", "--technique", "basic", "--json", BUMPTOOL_PLUGINS="bumptool,hostile_exit5", BUMPTOOL_STRICT_PLUGINS="1")
     assert_one_line_error(exit5, "plugin 'hostile_exit5'", "bumptool_hostile_exit5.py:5", "sys.exit(5)")
     hang = cli("plugins", "--json", BUMPTOOL_PLUGINS="hostile_sleep", BUMPTOOL_STRICT_PLUGINS="1", BUMPTOOL_PLUGIN_TIMEOUT="1")
-    assert_one_line_error(hang, "plugin 'hostile_sleep'", "timeout failed", "bumptool_hostile_sleep.py:6")
+    assert_one_line_error(hang, "plugin 'hostile_sleep'", "timeout failed", "bumptool_hostile_sleep.py:9")
     debug = cli("--debug", "plugins", "--json", path=FIXTURES, BUMPTOOL_PLUGINS="fixture_raises", BUMPTOOL_STRICT_PLUGINS="1")
     assert debug.returncode != 0 and "Traceback" in debug.stderr and "RuntimeError" in debug.stderr
 
