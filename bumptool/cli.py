@@ -72,6 +72,12 @@ class Bits(str, enum.Enum):
     b16 = "16"
 
 
+class TemplateName(str, enum.Enum):
+    basic = "basic"
+    normal = "normal"
+    parallax = "parallax"
+
+
 class UnwrapMode(str, enum.Enum):
     auto = "auto"
     always = "always"
@@ -506,7 +512,7 @@ PLUGINS_HELP = """List the technique plugins: distribution, version, the techniq
 def plugins_command(
     names: Annotated[
         Optional[list[str]],
-        typer.Argument(metavar="[NAME]...", help="With --check: the techniques or plugins to check (default: all).", show_default=False),
+        typer.Argument(metavar="NAME", help="With --check: the techniques or plugins to check (default: all).", show_default=False),
     ] = None,
     as_json: Annotated[bool, typer.Option("--json", help="Print a JSON list, one object per plugin.")] = False,
     compile_shaders: Annotated[
@@ -593,20 +599,23 @@ def _plugins_check(names: list[str], as_json: bool) -> None:
 
 @app.command("new-technique")
 def new_technique_command(
-    name: Annotated[str, typer.Argument(help="Technique name ([a-z][a-z0-9_]*): also the entry point and the package name's tail.")],
+    name: Annotated[
+        str,
+        typer.Argument(metavar="NAME", help="Technique name (lowercase letters, digits and _, starting with a letter): also the entry point and the package name's tail.", show_default=False),
+    ],
     directory: Annotated[
         Optional[Path], typer.Option("--dir", help="Folder to create the distribution in (default: ./bumptool-NAME).", show_default=False)
     ] = None,
     template: Annotated[
-        str, typer.Option("--from", help="Start from: basic (Blinn-Phong), normal (normal mapping) or parallax (parallax occlusion mapping).")
-    ] = "basic",
+        TemplateName, typer.Option("--from", help="Start from: basic (Blinn-Phong), normal (normal mapping) or parallax (parallax occlusion mapping).")
+    ] = TemplateName.basic,
     force: Annotated[bool, typer.Option("--force", help="Write into an existing non-empty folder.")] = False,
 ) -> None:
     """Write a complete plugin distribution: pyproject (entry point, package-data), module, shaders, a test, a README."""
     from bumptool.scaffold import new_technique
 
     target = directory if directory is not None else Path(f"bumptool-{name.replace('_', '-')}")
-    files = new_technique(name, target, template=template, force=force)
+    files = new_technique(name, target, template=template.value, force=force)
     typer.echo(f"wrote {target} ({len(files)} files); try: bumptool render --plugin {files['package']} --technique {name} --out {name}.png")
 
 

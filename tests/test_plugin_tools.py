@@ -185,7 +185,8 @@ def test_scaffold_refuses_bad_names_and_existing_folders_leaving_nothing(tmp_pat
     assert "must match" in error_line(cli("new-technique", "Bad-Name", cwd=tmp_path))
     assert "reserved" in error_line(cli("new-technique", "all", cwd=tmp_path))
     assert "already exists (plugin 'normal')" in error_line(cli("new-technique", "normal", cwd=tmp_path))
-    assert "is not one of basic, normal, parallax" in error_line(cli("new-technique", "x", "--from", "toon", cwd=tmp_path))
+    wrong = cli("new-technique", "x", "--from", "toon", cwd=tmp_path)
+    assert wrong.returncode == 2 and "'toon'" in wrong.stderr and "parallax" in wrong.stderr  # Typer's usage error
     (tmp_path / "taken").mkdir()
     (tmp_path / "taken" / "keep.txt").write_text("mine")
     assert "exists and is not an empty folder" in error_line(cli("new-technique", "fresh", "--dir", "taken", cwd=tmp_path))
