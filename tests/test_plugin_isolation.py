@@ -84,6 +84,26 @@ def test_a_hanging_import_is_abandoned_after_the_timeout_and_named():
     assert plugins["hostile_print"]["status"] == "ok" and plugins["basic"]["status"] == "ok"
 
 
+LATE = """
+import sys, time
+from bumptool.render.plugins import load_plugins
+registry = load_plugins(timeout=0.5)
+for _ in range(600):  # until the abandoned hook has called register() (it sleeps 1.5 s first)
+    if sys.modules["bumptool_hostile_late"].OUTCOME is not None:
+        break
+    time.sleep(0.05)
+record = {r.name: r for r in registry.plugins}["hostile_late"]
+print(sys.modules["bumptool_hostile_late"].OUTCOME, "late" in registry, record.techniques, record.errors[0].phase)
+"""
+
+
+def test_an_abandoned_hook_cannot_register_later():
+    env = dict(os.environ, PYTHONPATH=str(HOSTILE), BUMPTOOL_PLUGINS="hostile_late")
+    result = subprocess.run([sys.executable, "-c", LATE], env=env, capture_output=True, text=True, timeout=120)
+    assert result.returncode == 0, result.stderr
+    assert result.stdout.split() == ["_Abandoned", "False", "[]", "timeout"]
+
+
 @pytest.mark.parametrize("value", ["0", "-1", "nan", "inf", "soon"])
 def test_a_bad_timeout_is_one_line(value):
     assert_one_line_error(cli("plugins", "--json", BUMPTOOL_PLUGIN_TIMEOUT=value), "BUMPTOOL_PLUGIN_TIMEOUT")

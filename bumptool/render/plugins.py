@@ -357,12 +357,17 @@ class _Stop(BaseException):
     """Raised out of ``register`` in strict mode to end the plugin's hook at once."""
 
 
+class _Abandoned(BaseException):
+    """Raised out of ``register`` in a plugin thread the host has given up on."""
+
+
 class _Loader:
     def __init__(self, registry: TechniqueRegistry, strict: bool, timeout: float, router: _PluginStdout) -> None:
         self.registry = registry
         self.strict = strict
         self.timeout = timeout
         self.router = router
+        self.lock = threading.Lock()  # registry changes vs. abandoning a plugin thread
         self.manager = pluggy.PluginManager(GROUP)
         self.manager.add_hookspecs(hookspecs)
 
@@ -389,7 +394,8 @@ class _Loader:
         thread.start()
         thread.join(self.timeout)  # a real Ctrl-C interrupts this wait in the main thread
         if thread.is_alive():
-            record.abandoned = True
+            with self.lock:
+                record.abandoned = True
             frame = sys._current_frames().get(thread.ident)
             location = _location_from_frames(traceback.extract_stack(frame)) if frame is not None else None
             self.fail(
@@ -437,18 +443,20 @@ class _Loader:
     def _register_callback(self, record: PluginRecord) -> Callable[[Technique], None]:
         def register(technique: Technique) -> None:
             location = _caller_location()
-            if record.abandoned:
-                raise TechniqueError(f"{record.origin} was abandoned after its timeout; register() refused")
             try:
                 if not isinstance(technique, Technique):
                     raise TechniqueError(
                         f"register() needs a bumptool Technique, got {type(technique).__name__}"
                     )
                 technique.validate()
-                if technique.name in self.registry.techniques:
-                    owner = self.registry.plugin_for(technique.name)
-                    by = owner.origin if owner is not None else repr(self.registry.techniques[technique.name].plugin)
-                    raise TechniqueError(f"technique {technique.name!r} is already registered by {by}")
+                with self.lock:
+                    if record.abandoned:  # the host gave up on this thread: nothing more from it
+                        raise _Abandoned()
+                    if technique.name in self.registry.techniques:
+                        owner = self.registry.plugin_for(technique.name)
+                        by = owner.origin if owner is not None else repr(self.registry.techniques[technique.name].plugin)
+                        raise TechniqueError(f"technique {technique.name!r} is already registered by {by}")
+                    self._accept(record, technique)
             except TechniqueError as error:
                 name = getattr(technique, "name", None)
                 failure = PluginFailure("validate", str(error), location, name if isinstance(name, str) else None)
@@ -458,17 +466,19 @@ class _Loader:
                     stop.__cause__ = error
                     raise _Stop(stop) from None
                 return
-            wanted = technique.plugin_api
-            if wanted is not None and wanted != PLUGIN_API:
-                record.warnings.append(
-                    f"technique {technique.name!r} was written for plugin API {wanted}; "
-                    f"this bumptool has plugin API {PLUGIN_API}"
-                )
-            technique.plugin = record.name
-            self.registry.techniques[technique.name] = technique
-            record.techniques.append(technique.name)
 
         return register
+
+    def _accept(self, record: PluginRecord, technique: Technique) -> None:
+        wanted = technique.plugin_api
+        if wanted is not None and wanted != PLUGIN_API:
+            record.warnings.append(
+                f"technique {technique.name!r} was written for plugin API {wanted}; "
+                f"this bumptool has plugin API {PLUGIN_API}"
+            )
+        technique.plugin = record.name
+        self.registry.techniques[technique.name] = technique
+        record.techniques.append(technique.name)
 
 
 _EXTRA_PATHS: list[Path] = []
