@@ -236,3 +236,18 @@ def test_a_wheel_built_from_the_scaffold_carries_its_shaders_and_renders(tmp_pat
     assert json.loads(rendered.stdout)["primitives"] > 0
     listed = {p["name"]: p for p in json.loads(cli("plugins", "--json", "--no-compile", pythonpath=site).stdout)}
     assert listed["wheeled"]["distribution"] == "bumptool-wheeled" and listed["wheeled"]["version"] == "0.1.0"
+
+
+@pytest.mark.window
+def test_view_loads_a_plugin_given_with_plugin(tmp_path, xvfb_env):
+    state = tmp_path / "state.json"
+    env = {k: v for k, v in xvfb_env.items() if not k.startswith("BUMPTOOL_PLUGIN")}
+    env["PYTHONPATH"] = ""
+    result = subprocess.run(
+        [sys.executable, "-m", "bumptool", "view", "--plugin", str(TOON), "--technique", "toon", "--size", "320x200",
+         "--exit-after", "2", "--dump-state", str(state)],
+        env=env, capture_output=True, text=True, timeout=180,
+    )
+    assert result.returncode == 0, result.stderr
+    objects = json.loads(state.read_text())["objects"]
+    assert objects and all(o["technique"] == "toon" and o["params"]["bands"] == 3 for o in objects)
