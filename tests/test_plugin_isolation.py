@@ -168,6 +168,10 @@ def test_2_entry_point_names_do_not_collide_across_distributions():
     assert blocked["basic"]["status"] == "disabled" and blocked["abc-hijack:basic"]["status"] == "ok"
     other = plugins_json(BUMPTOOL_PLUGINS="bumptool,abc-hijack", BUMPTOOL_BLOCK_PLUGINS="abc-hijack:basic")
     assert other["basic"]["status"] == "ok" and other["abc-hijack:basic"]["status"] == "disabled"
+    table = cli("plugins", "--no-compile", BUMPTOOL_PLUGINS="bumptool,abc-hijack", BUMPTOOL_BLOCK_PLUGINS="basic")
+    assert table.returncode == 0, table.stderr
+    assert "disabled (BUMPTOOL_BLOCK_PLUGINS)" in table.stdout
+    assert "abc-hijack:basic: warning: entry point name 'basic' is also used by bumptool" in table.stdout
 
 
 def test_3_strict_mode_fails_on_a_shader_compile_failure():
