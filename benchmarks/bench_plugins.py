@@ -2,8 +2,8 @@
 
 Prints, for the installed plugins (the five built-ins, plus the test fixtures with --fixtures):
 the median in-process ``load_plugins()`` time (modules already imported, so this is the loader's
-own work: threads, pluggy, validation), the cost of one bounded call (thread start + join) next
-to a direct call, and the cold wall time of ``bumptool plugins --json --no-compile``.
+own work: the worker thread, pluggy, validation), the cost of one bounded call (a job handed to
+the worker thread and waited for) next to a direct call, and the cold wall time of ``bumptool plugins --json --no-compile``.
 
     .venv/bin/python benchmarks/bench_plugins.py [--runs N] [--fixtures]
 """
@@ -48,8 +48,9 @@ def main() -> None:
     record = plugins.PluginRecord(name="probe", module="probe")
     loader = plugins._Loader(plugins.TechniqueRegistry(), False, 10.0, plugins._PluginStdout(sys.stdout, sys.stderr))
     bounded = median_ms(lambda: loader.bounded(record, "import", lambda: None), args.runs * 50)
+    loader.close()
     direct = median_ms(lambda: (lambda: None)(), args.runs * 50)
-    print(f"one bounded call (thread start + join): median {bounded * 1000:.1f} us; a direct call: {direct * 1000:.2f} us")
+    print(f"one bounded call (a job on the worker thread): median {bounded * 1000:.1f} us; a direct call: {direct * 1000:.2f} us")
 
     env = dict(os.environ)
     if args.fixtures:

@@ -9,8 +9,9 @@ Isolation (what a plugin cannot do to the host while it loads):
 
 - Any exception is the plugin's failure, ``BaseException`` included: ``sys.exit()``,
   ``sys.exit(5)`` and a ``KeyboardInterrupt`` raised by plugin code mark the plugin failed. A
-  real Ctrl-C still stops bumptool: the import and the hook run in a worker thread, and a
-  SIGINT is always delivered to the main thread, which is only waiting for it.
+  real Ctrl-C still stops bumptool: imports and hooks run on a worker thread (one for all
+  plugins; a fresh one after a timeout), and a SIGINT is always delivered to the main thread,
+  which is only waiting.
 - Import and registration are bounded in time: a plugin that has not finished after
   ``BUMPTOOL_PLUGIN_TIMEOUT`` seconds (default 10) is marked failed with the file:line it is
   stuck at, and bumptool goes on without it. Python cannot kill a thread: the abandoned import
@@ -43,6 +44,7 @@ import importlib.util
 import inspect
 import math
 import os
+import queue
 import sys
 import threading
 import traceback
@@ -313,11 +315,18 @@ def _entry_points() -> list[metadata.EntryPoint]:
     return sorted(result, key=key)
 
 
+_DIST_CACHE: dict[int, tuple[object, tuple[str | None, str | None]]] = {}
+
+
 def _distribution(entry: metadata.EntryPoint) -> tuple[str | None, str | None]:
+    """(name, version) of the entry point's distribution (its METADATA parsed once)."""
     dist = getattr(entry, "dist", None)
     if dist is None:
         return None, None
-    return dist.metadata["Name"], dist.version
+    cached = _DIST_CACHE.get(id(dist))
+    if cached is None or cached[0] is not dist:
+        cached = _DIST_CACHE[id(dist)] = (dist, (dist.metadata["Name"], dist.version))
+    return cached[1]
 
 
 def _caller_location() -> str | None:
@@ -353,6 +362,42 @@ class _PluginStdout:
         return getattr(self._target(), name)
 
 
+class _Worker:
+    """A daemon thread running plugin code (imports, hooks) one job at a time."""
+
+    def __init__(self, router: _PluginStdout) -> None:
+        self.router = router
+        self.jobs: queue.SimpleQueue = queue.SimpleQueue()
+        self.thread = threading.Thread(target=self._run, name="bumptool-plugin-loader", daemon=True)
+        router.threads.add(self.thread)
+        self.thread.start()
+
+    def _run(self) -> None:
+        while True:
+            job = self.jobs.get()
+            if job is None:
+                return
+            function, done, box = job
+            try:
+                box["value"] = function()
+            except BaseException as error:  # noqa: BLE001 - sys.exit, KeyboardInterrupt: the plugin's
+                box["error"] = error
+            done.set()
+
+    def submit(self, function: Callable[[], Any]) -> tuple[threading.Event, dict[str, Any]]:
+        done, box = threading.Event(), {}
+        self.jobs.put((function, done, box))
+        return done, box
+
+    def stop(self) -> None:
+        """End the thread once its current job (normally none) is done. A thread still busy
+        (the load was interrupted) keeps its stdout routing and is left to the process exit."""
+        self.jobs.put(None)
+        self.thread.join(0.5)
+        if not self.thread.is_alive():
+            self.router.threads.discard(self.thread)
+
+
 class _Stop(BaseException):
     """Raised out of ``register`` in strict mode to end the plugin's hook at once."""
 
@@ -368,6 +413,7 @@ class _Loader:
         self.timeout = timeout
         self.router = router
         self.lock = threading.Lock()  # registry changes vs. abandoning a plugin thread
+        self.worker: _Worker | None = None
         self.manager = pluggy.PluginManager(GROUP)
         self.manager.add_hookspecs(hookspecs)
 
@@ -377,23 +423,16 @@ class _Loader:
             raise strict_error(record, failure) from error
 
     def bounded(self, record: PluginRecord, phase: str, function: Callable[[], Any]) -> tuple[bool, Any]:
-        """Run ``function`` (plugin code) in a daemon thread for at most the timeout.
+        """Run ``function`` (plugin code) on the worker thread for at most the timeout.
 
         (True, result) when it returned; (False, None) when it raised (any BaseException) or
-        did not finish, with the failure recorded on ``record``."""
-        box: dict[str, Any] = {}
-
-        def target() -> None:
-            try:
-                box["value"] = function()
-            except BaseException as error:  # noqa: BLE001 - sys.exit, KeyboardInterrupt: the plugin's
-                box["error"] = error
-
-        thread = threading.Thread(target=target, name=f"bumptool-plugin-{record.name}", daemon=True)
-        self.router.threads.add(thread)
-        thread.start()
-        thread.join(self.timeout)  # a real Ctrl-C interrupts this wait in the main thread
-        if thread.is_alive():
+        did not finish, with the failure recorded on ``record``. A worker that did not finish
+        is abandoned (it is a daemon thread) and the next call starts a fresh one."""
+        if self.worker is None:
+            self.worker = _Worker(self.router)
+        done, box = self.worker.submit(function)
+        if not done.wait(self.timeout):  # a real Ctrl-C interrupts this wait in the main thread
+            thread, self.worker = self.worker.thread, None
             with self.lock:
                 record.abandoned = True
             frame = sys._current_frames().get(thread.ident)
@@ -408,7 +447,6 @@ class _Loader:
                 ),
             )
             return False, None
-        self.router.threads.discard(thread)
         if "error" in box:
             error = box["error"]
             if isinstance(error, _Stop):
@@ -416,6 +454,12 @@ class _Loader:
             self.fail(record, PluginFailure(phase, _message(error), _location_from_exception(error)), error)
             return False, None
         return True, box.get("value")
+
+    def close(self) -> None:
+        """Stop the (healthy) worker thread; abandoned ones keep their stdout routing."""
+        if self.worker is not None:
+            self.worker.stop()
+            self.worker = None
 
     def add(self, record: PluginRecord, load: Callable[[], Any]) -> None:
         """Import the plugin with ``load()``, register it with pluggy and call its hooks on their own."""
@@ -588,6 +632,7 @@ def load_plugins(
         for name, plugin in extra:
             loader.add(PluginRecord(name=name, module=getattr(plugin, "__name__", repr(plugin))), lambda p=plugin: p)
     finally:
+        loader.close()
         if sys.stdout is router:
             # An abandoned plugin thread may still print: keep routing it to stderr.
             sys.stdout = router if router.threads else router.stdout
