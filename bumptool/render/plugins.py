@@ -296,7 +296,12 @@ def plugin_timeout() -> float:
     return value
 
 
-def _entry_points() -> list[metadata.EntryPoint]:
+Distributed = tuple[metadata.EntryPoint, "str | None", "str | None"]  # entry, distribution, version
+
+
+def _entry_points() -> list[Distributed]:
+    """The group's entry points (duplicates dropped) with their distribution's name and version,
+    built-ins first."""
     seen: set[tuple[str, str]] = set()
     result = []
     for entry in metadata.entry_points().select(group=GROUP):
@@ -304,29 +309,18 @@ def _entry_points() -> list[metadata.EntryPoint]:
         if key in seen:
             continue
         seen.add(key)
-        result.append(entry)
-
+        result.append((entry, *_distribution(entry)))
     # A fixed order so name clashes resolve the same way whatever sys.path looks like: the
     # built-ins first (they win every clash), then by distribution and entry point name.
-    def key(entry: metadata.EntryPoint) -> tuple[int, str, str]:
-        name = _distribution(entry)[0] or ""
-        return (0 if name == HOST_DISTRIBUTION else 1, name, entry.name)
-
-    return sorted(result, key=key)
-
-
-_DIST_CACHE: dict[int, tuple[object, tuple[str | None, str | None]]] = {}
+    return sorted(result, key=lambda e: (0 if e[1] == HOST_DISTRIBUTION else 1, e[1] or "", e[0].name))
 
 
 def _distribution(entry: metadata.EntryPoint) -> tuple[str | None, str | None]:
-    """(name, version) of the entry point's distribution (its METADATA parsed once)."""
+    """(name, version) of the entry point's distribution (parses its METADATA: call once)."""
     dist = getattr(entry, "dist", None)
     if dist is None:
         return None, None
-    cached = _DIST_CACHE.get(id(dist))
-    if cached is None or cached[0] is not dist:
-        cached = _DIST_CACHE[id(dist)] = (dist, (dist.metadata["Name"], dist.version))
-    return cached[1]
+    return dist.metadata["Name"], dist.version
 
 
 def _caller_location() -> str | None:
@@ -601,8 +595,8 @@ def load_plugins(
     sys.stdout = router
     try:
         taken: dict[str, str | None] = {}
-        for entry in _entry_points() if entry_points is None else entry_points:
-            dist_name, version = _distribution(entry)
+        given = None if entry_points is None else [(entry, *_distribution(entry)) for entry in entry_points]
+        for entry, dist_name, version in _entry_points() if given is None else given:
             name = entry.name
             warnings = []
             if name in taken and taken[name] != dist_name:
