@@ -105,15 +105,16 @@ def test_renderer_uses_the_contract_and_sets_every_host_uniform():
 
     assert renderer.TEXTURE_UNITS is contract.TEXTURE_UNITS
     assert contract.TEXTURE_UNITS == {"diffuse": 0, "height": 1, "normal": 2}
+    from bumptool.render.scene import LIGHTING_PARAMS
+
+    lighting = {p.uniform for p in LIGHTING_PARAMS}  # set from the scene's lighting parameters
+    assert {"u_ambient", "u_diffuse", "u_specular", "u_shininess", "u_exposure", "u_tone_map"} <= lighting
     source = (ROOT / "bumptool" / "render" / "renderer.py").read_text()
     for variable in contract.UNIFORMS:
         name = variable.name
-        assert f'"{name}"' in source or name.startswith("u_light_") or name in {
-            "u_ambient", "u_ambient_color", "u_diffuse", "u_specular", "u_specular_color", "u_shininess"
-        }, f"the renderer never sets {name}"
-    from bumptool.render.scene import LIGHTING_PARAMS
-
-    assert {p.uniform for p in LIGHTING_PARAMS} <= {v.name for v in contract.UNIFORMS}
+        assert f'"{name}"' in source or name.startswith("u_light_") or name in lighting, (
+            f"the renderer never sets {name}")
+    assert lighting <= {v.name for v in contract.UNIFORMS}
 
 
 def test_parameters_may_not_shadow_any_host_uniform_or_sampler():
