@@ -353,3 +353,17 @@ def test_bench_json_has_every_technique_and_ratios_to_basic(tmp_path, env):
     assert "displacement" in table and "1.00x" in table
     if "llvmpipe" in basic["gl_renderer"]:
         assert "not representative" in table
+
+
+def test_render_of_a_mesh_prints_the_loaders_notices(tmp_path):
+    """What the mesh loader has to say (here: an OBJ whose MTL file is missing) reaches the user
+    of render, as it does bake mesh's: one notice line, and the mesh still renders."""
+    (tmp_path / "tri.obj").write_text(
+        "mtllib gone.mtl\nv -1 -1 0\nv 1 -1 0\nv 0 1 0\nvt 0 0\nvt 1 0\nvt 0.5 1\n"
+        "vn 0 0 1\nusemtl skin\nf 1/1/1 2/2/1 3/3/1\n")
+    result = ok(bumptool("render", "tri.obj", "--technique", "basic", "--size", "64x64",
+                         "--out", "tri.png", cwd=tmp_path))
+    lines = [line for line in result.stderr.splitlines() if "gone.mtl" in line]
+    assert len(lines) == 1 and lines[0].startswith("notice: ") and "not found" in lines[0], result.stderr
+    image = load(tmp_path / "tri.png")
+    assert image.shape == (64, 64, 3) and image.std() > 5  # the triangle is drawn

@@ -15,6 +15,7 @@ from PIL import Image
 from bumptool.errors import InputError
 from bumptool.fileio import confined_path
 from gltf_check import split_glb
+from test_image_errors import bomb_header_png
 from test_mesh_errors import check_refused, digest, good_glb, run_bake
 
 SECRET = b"SECRET-BYTES-" * 8  # 104 bytes: enough for the 36-byte buffer below
@@ -66,6 +67,9 @@ CASES = [
     ("gltf-fifo", "m.gltf", gltf_with_buffer("pipe.bin"), lambda d: os.mkfifo(d / "pipe.bin"), "is a FIFO"),
     ("gltf-image-absolute", "m.gltf", gltf_with_image("/PLACEHOLDER/secret.png"), None, "absolute path"),
     ("gltf-image-dotdot", "m.gltf", gltf_with_image("../secret.png"), None, "outside the model's folder"),
+    ("gltf-image-bomb", "m.gltf", gltf_with_image("bomb.png"),
+     lambda d: (d / "bomb.png").write_bytes(bomb_header_png(13000, 13000)),
+     "image 0: image header claims 13000x13000 = 169000000 pixels, over the limit"),
     ("obj-mtllib-dotdot", "m.obj", "mtllib ../evil.mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n",
      lambda d: (d.parent / "evil.mtl").write_text("newmtl x\n"), "'../evil.mtl', which lies outside"),
     ("obj-mtllib-absolute", "m.obj", "mtllib /etc/passwd\nv 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n", None,

@@ -4,6 +4,7 @@ the material and texture records the file readers and the GLB writer carry with 
 from __future__ import annotations
 
 import io
+import warnings
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
@@ -121,8 +122,23 @@ def texture_from_bytes(raw: bytes, what: str, path: Path) -> Texture:
     """A ``Texture`` from encoded image bytes (kept when PNG or JPEG); InputError if undecodable."""
     from PIL import Image
 
+    from bumptool.preprocess.imageio import check_pixel_budget
+
     try:
-        image = Image.open(io.BytesIO(raw))
+        with warnings.catch_warnings():  # sizes past Pillow's warning threshold meet our budget below
+            warnings.simplefilter("ignore", Image.DecompressionBombWarning)
+            image = Image.open(io.BytesIO(raw))
+    except Image.DecompressionBombError as error:
+        raise InputError(f"{what}: {error}; refusing to decode it", path) from None
+    except Exception as error:  # noqa: BLE001 - Pillow raises many types
+        raise InputError(
+            f"{what} could not be decoded ({type(error).__name__}: {error})", path
+        ) from None
+    try:
+        check_pixel_budget(image.width, image.height, path)  # from the header, before decoding
+    except InputError as error:
+        raise InputError(f"{what}: {error.problem}", path) from None
+    try:
         image.load()
     except Exception as error:  # noqa: BLE001 - Pillow raises many types
         raise InputError(

@@ -129,7 +129,7 @@ class AssetCache:
             else:
                 from bumptool.preprocess import meshio
 
-                meshes = meshio.load_meshes(Path(source))
+                meshes = meshio.load_meshes(Path(source), notice=self.notices.append)
                 if not 0 <= obj.mesh_index < len(meshes):
                     raise InputError(
                         f"mesh_index {obj.mesh_index} is out of range (the file holds {len(meshes)} meshes)",

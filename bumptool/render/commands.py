@@ -419,7 +419,7 @@ def render(
             raise InputError(f"--samples: this context supports at most {max_samples} samples, got {request.samples}")
         everything = request.technique == ALL
         draw_as = names if everything else [request.technique]
-        notices: list[str] = []
+        notices: list[str] = list(scene.notices)
         images, labels, results = [], [], []
         for index, name in enumerate(draw_as):
             if progress is not None:

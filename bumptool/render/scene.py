@@ -154,6 +154,7 @@ class Scene:
     lighting: Lighting = field(default_factory=Lighting)
     background: tuple[float, float, float] = (0.08, 0.09, 0.11)
     source: Path | None = None
+    notices: list[str] = field(default_factory=list)  # what loading it had to say (missing maps, ...)
 
     def copy(self) -> "Scene":
         """A copy whose lists, objects and lights can be changed without touching this one."""
@@ -543,7 +544,8 @@ def scene_from_mesh(path: str | Path, technique: str = "normal") -> Scene:
     from bumptool.preprocess import meshio
 
     path = check_input_file(path)
-    meshes = meshio.load_meshes(path)
+    notices: list[str] = []
+    meshes = meshio.load_meshes(path, notice=notices.append)
     if not meshes:
         raise InputError("holds no triangle meshes", path)
     objects = []
@@ -558,7 +560,7 @@ def scene_from_mesh(path: str | Path, technique: str = "normal") -> Scene:
                 technique=technique if "normal" in textures else "basic",
             )
         )
-    return Scene(objects=objects, lights=default_lights(), camera=None, source=path)
+    return Scene(objects=objects, lights=default_lights(), camera=None, source=path, notices=notices)
 
 
 def material_textures(material) -> dict[str, Any]:

@@ -58,7 +58,7 @@ class SceneView:
         self.software_gl = is_software(self.renderer.gl_renderer)
         self.scene = scene if scene is not None else load_scene(options, self.registry)
         self._initial = self.scene.copy()
-        self.notices = self.renderer.prepare(self.scene)
+        self.notices = [*self.scene.notices, *self.renderer.prepare(self.scene)]
         lo, hi = scene_bounds(self.scene, self.renderer.assets)
         self.center = (lo + hi) / 2.0
         self.radius = max(float(np.linalg.norm(hi - lo)) / 2.0, 1e-3)
