@@ -6,7 +6,7 @@ PIP := $(VENV)/bin/pip
 BUMPTOOL := $(VENV)/bin/bumptool
 PYTEST_ARGS ?=
 
-.PHONY: setup system-packages view test bench clean textures
+.PHONY: setup system-packages view test lint bench clean textures
 
 setup: system-packages $(VENV)/.installed node_modules/.installed textures
 
@@ -48,6 +48,11 @@ view: setup
 
 test: setup
 	$(PY) -m pytest $(PYTEST_ARGS)
+
+# ruff (configured in pyproject.toml) over the tree, and mypy over the public plugin API.
+lint: $(VENV)/.installed
+	$(VENV)/bin/ruff check .
+	$(VENV)/bin/mypy bumptool/__init__.py bumptool/render/hookspecs.py bumptool/render/technique.py bumptool/render/contract.py bumptool/testing.py
 
 bench: setup
 	@for b in benchmarks/bench_*.py; do echo "== $$b"; $(PY) $$b || exit 1; done

@@ -88,7 +88,7 @@ def use_plugin(plugin: ModuleType | object | str | Path, name: str | None = None
     if isinstance(plugin, (str, Path)):
         registry = plugins.load_plugins(paths=[plugin], entry_points=None if entry_points else [])
     else:
-        label = name or getattr(plugin, "__name__", type(plugin).__name__)
+        label: str = name or getattr(plugin, "__name__", None) or type(plugin).__name__
         registry = plugins.load_plugins(paths=[], extra=[(label, plugin)], entry_points=None if entry_points else [])
     saved = plugins._DEFAULT
     plugins._DEFAULT = registry
@@ -98,6 +98,7 @@ def use_plugin(plugin: ModuleType | object | str | Path, name: str | None = None
         plugins._DEFAULT = saved
 
 
+pytest: ModuleType | None
 try:  # pytest fixtures, when pytest is importable (``pytest_plugins = ["bumptool.testing"]``)
     import pytest
 except ImportError:  # pragma: no cover - the helpers above work without pytest
