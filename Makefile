@@ -6,7 +6,7 @@ PIP := $(VENV)/bin/pip
 BUMPTOOL := $(VENV)/bin/bumptool
 PYTEST_ARGS ?=
 
-.PHONY: setup system-packages view test bench clean textures
+.PHONY: setup system-packages view test bench clean textures peers
 
 setup: system-packages $(VENV)/.installed node_modules/.installed textures
 
@@ -52,5 +52,15 @@ test: setup
 bench: setup
 	@for b in benchmarks/bench_*.py; do echo "== $$b"; $(PY) $$b || exit 1; done
 
+# Peers for `bumptool bench --vs-pyrender`, each in its own venv: pyrender pins PyOpenGL 3.1.0,
+# which must not replace the main venv's PyOpenGL. About 25 s on first run, then nothing.
+PYRENDER_PEER := .peers/pyrender
+peers: $(PYRENDER_PEER)/.installed
+
+$(PYRENDER_PEER)/.installed:
+	$(PYTHON) -m venv $(PYRENDER_PEER)
+	$(PYRENDER_PEER)/bin/pip install -q pyrender==0.1.45
+	touch $@
+
 clean:
-	rm -rf $(VENV) node_modules build dist *.egg-info assets/textures
+	rm -rf $(VENV) node_modules build dist *.egg-info assets/textures .peers

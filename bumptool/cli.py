@@ -407,9 +407,9 @@ def _table_console():
     return console if console.is_terminal else Console(width=120)
 
 
-BENCH_HELP = """Render the scene with every registered technique and compare their timings.
+BENCH_HELP = """Render the scene with every registered technique (or --techniques a,b,...) and compare their timings.
 
-Prints each technique's median CPU ms (issuing the draws), GPU ms (GL timer queries), frame ms (until the pixels are read back), the primitives of the last frame, and each median's ratio to the baseline technique. On llvmpipe and other software renderers the timer queries are not representative: compare frame ms there. --json prints a list with one object per technique (the keys of `render --json`, plus cpu_ratio, gpu_ratio, frame_ratio, baseline).
+Prints each row's median CPU ms (issuing the draws), GPU ms (GL timer queries, read two frames late so they never stall; n/a on software renderers such as llvmpipe, where they are not representative), frame ms (until the pixels are read back) and its 95th percentile, the primitives of the last frame, and the ratios to the baseline technique and to the floor. The "floor" row is a clear, one full-screen quad with a constant shader and the read-back at the same size. --vs-pyrender adds "pyrender" and "pyrender_normal" rows: the same meshes, maps, lights and camera rendered by pyrender in its own venv (`make peers` creates it). --plot FILE.png draws a bar chart of frame ms per row (ratio to the baseline on each bar) and every frame's time. --json prints a list with one object per row (the keys of `render --json`, plus cpu_ratio, gpu_ratio, frame_ratio, floor_ratio, baseline). --device N (or BUMPTOOL_EGL_DEVICE) picks the EGL device; by default a hardware one is preferred.
 """
 
 
@@ -422,20 +422,44 @@ def bench_command(
     size: Annotated[str, typer.Option(help="Frame size WIDTHxHEIGHT.")] = "1280x720",
     frames: Annotated[int, typer.Option(help="Timed frames per technique (after one warm-up frame).")] = 10,
     baseline: Annotated[str, typer.Option(help="Technique the ratios are relative to.")] = "basic",
+    techniques: Annotated[
+        Optional[str], typer.Option(help="Comma-separated techniques to bench (default: every registered one).", show_default=False)
+    ] = None,
     samples: SamplesOption = 0,
     anisotropy: AnisotropyOption = None,
-    as_json: Annotated[bool, typer.Option("--json", help="Print a JSON list, one object per technique.")] = False,
+    vs_pyrender: Annotated[
+        bool, typer.Option("--vs-pyrender", help="Also time pyrender on the same scene (its venv: `make peers`).")
+    ] = False,
+    plot: Annotated[
+        Optional[Path], typer.Option(help="Write a PNG chart: frame ms per row and per frame.", show_default=False)
+    ] = None,
+    device: Annotated[
+        Optional[int], typer.Option(help="EGL device index (default: $BUMPTOOL_EGL_DEVICE, else the first hardware device).", show_default=False)
+    ] = None,
+    force: Annotated[bool, typer.Option("--force", help="Overwrite an existing --plot file.")] = False,
+    as_json: Annotated[bool, typer.Option("--json", help="Print a JSON list, one object per row.")] = False,
 ) -> None:
     from bumptool.render import commands
+    from bumptool.render.plugins import default_registry
 
     parsed = commands.parse_size(size)
-    with _stderr_progress() as progress:
+    names = commands.parse_techniques(techniques, default_registry())
+    if plot is not None:
+        commands.check_out_path(plot, [scene], force)
+    progress_bar = contextlib.nullcontext(None) if as_json else _stderr_progress()
+    with progress_bar as progress:
         results = commands.bench(
-            scene, parsed, frames, baseline=baseline, samples=samples, anisotropy=anisotropy, progress=progress
+            scene, parsed, frames, baseline=baseline, techniques=names, samples=samples, anisotropy=anisotropy,
+            vs_pyrender=vs_pyrender, device=device, progress=progress,
         )
+    if plot is not None:
+        from bumptool.render.benchplot import write_bench_plot
+
+        write_bench_plot(results, plot, baseline=baseline)
     if as_json:
         typer.echo(json.dumps(results))
         return
+    from rich import box
     from rich.table import Table
 
     def ms(value) -> str:
@@ -444,29 +468,37 @@ def bench_command(
     def ratio(value) -> str:
         return "-" if value is None else f"{value:.2f}x"
 
-    from rich import box
-
     renderer = results[0]["gl_renderer"] if results else "?"
+    software = commands.is_software(renderer)
     table = Table(
         title=f"{parsed[0]}x{parsed[1]}, {frames} frame{'s' if frames != 1 else ''}, {renderer}",
-        caption=f"medians; x: ratio to {baseline}",
+        caption=f"medians and 95th percentiles; x: ratio to {baseline}; floor x: ratio to the floor row",
         box=box.SIMPLE_HEAD,
     )
-    for heading in ("technique", "CPU ms", "GPU ms", "frame ms", "primitives", "CPU x", "GPU x", "frame x"):
+    for heading in ("technique", "CPU ms", "GPU ms", "frame ms", "frame p95", "primitives", "CPU x", "frame x", "floor x"):
         table.add_column(heading, justify="left" if heading == "technique" else "right", no_wrap=True)
     for entry in results:
         if entry.get("error"):
-            table.add_row(entry["technique"], "-", "-", "-", "-", "-", "-", "failed: " + entry["error"].splitlines()[0])
+            table.add_row(entry["technique"], "-", "-", "-", "-", "-", "-", "-", "failed: " + entry["error"].splitlines()[0])
             continue
+        gpu = "n/a" if software or entry.get("gpu_ms_note") else ms(entry["gpu_ms_median"])
+        primitives = "-" if entry.get("primitives") is None else str(entry["primitives"])
         table.add_row(
-            entry["technique"], ms(entry["cpu_ms_median"]), ms(entry["gpu_ms_median"]), ms(entry["frame_ms_median"]),
-            str(entry["primitives"]), ratio(entry["cpu_ratio"]), ratio(entry["gpu_ratio"]), ratio(entry["frame_ratio"]),
+            entry["technique"], ms(entry["cpu_ms_median"]), gpu, ms(entry["frame_ms_median"]), ms(entry["frame_ms_p95"]),
+            primitives, ratio(entry["cpu_ratio"]), ratio(entry["frame_ratio"]), ratio(entry["floor_ratio"]),
         )
     console = _table_console()
     console.print(table)
     note = commands.timing_note(renderer)
     if note:
-        console.print(f"note: {note}.")
+        console.print(f"note: {note}.", markup=False, highlight=False)
+    if any(entry["technique"].startswith("pyrender") for entry in results):
+        console.print(
+            "note: pyrender rows: its stock OffscreenRenderer.render (fixed 4x MSAA, colour and depth read back), "
+            "timed as a whole in its own venv.", markup=False, highlight=False,
+        )
+    if plot is not None:
+        console.print(f"wrote {plot}", markup=False, highlight=False)
 
 
 @app.command("plugins")

@@ -175,7 +175,10 @@ def test_frames_json(tmp_path, env):
     assert summary["primitives"] == sum(o["primitives"] for o in summary["objects"]) > 0
     assert summary["gl_renderer"].strip()
     assert 0.0 < summary["cpu_ms_median"] <= summary["frame_ms_median"]
-    assert summary["gpu_ms_median"] >= 0.0
+    if "llvmpipe" in summary["gl_renderer"]:  # no meaningless GPU figures on a software renderer
+        assert summary["gpu_ms_median"] is None and summary["gpu_ms_note"] == "n/a (software renderer)"
+    else:
+        assert summary["gpu_ms_median"] >= 0.0
     assert summary["out"] is None and not list(tmp_path.iterdir())  # --json alone writes nothing
 
 

@@ -19,16 +19,15 @@ from typing import Any
 import numpy as np
 
 from bumptool.errors import InputError, OutputError
+from bumptool.render.headless import is_software
 from bumptool.render.scene import MAX_LIGHTS, TEXTURE_ROLES, Light, Scene
 
 ALL = "all"  # --technique all: every registered technique side by side
 DEFAULT_SIZE = (1280, 720)
 FRAMING_FOV = 35.0  # the field of view of the default framing camera (renderer.frame_bounds)
-SOFTWARE_RENDERERS = ("llvmpipe", "softpipe", "swrast")
 GPU_MS_NOTE = (
-    "GPU ms come from GL timer queries, which are not representative on a software renderer "
-    "({renderer}): it rasterises largely outside the timed span, so compare frame ms (until the "
-    "pixels are read back) instead"
+    "GPU ms n/a (software renderer: {renderer}): GL timer queries are not representative there, "
+    "it rasterises largely outside the timed span, so compare frame ms (until the pixels are read back)"
 )
 
 Progress = Callable[[int, int, str], None]
@@ -273,10 +272,6 @@ def effective_camera(scene: Scene, assets, spec: tuple[float, float, float] | No
 
 
 # ---------------------------------------------------------------------------------- render
-def is_software(gl_renderer: str) -> bool:
-    return any(name in gl_renderer.lower() for name in SOFTWARE_RENDERERS)
-
-
 def make_renderer(ctx, registry, assets=None, anisotropy: float | None = None):
     """A :class:`Renderer` with anisotropic filtering as asked (None: off on software renderers)."""
     from bumptool.render.renderer import Renderer
@@ -452,33 +447,124 @@ def _label(registry, name: str) -> str:
 
 
 # ----------------------------------------------------------------------------------- bench
+FLOOR = "floor"  # bench's row for clear + one full-screen constant quad + read-back
+
+
+def parse_techniques(text: str | None, registry) -> list[str] | None:
+    """``--techniques a,b,...`` → registered names in the given order (None: every one)."""
+    if text is None:
+        return None
+    names = [part.strip() for part in str(text).split(",") if part.strip()]
+    if not names:
+        raise InputError(f"--techniques: expected NAME,NAME,... (known: {', '.join(registry.names())}), got {text!r}")
+    for name in names:
+        if name not in registry.names():
+            raise InputError(f"--techniques: unknown technique {name!r} (known: {', '.join(registry.names())})")
+    return list(dict.fromkeys(names))
+
+
 def bench(
     source: Path | None = None,
     size: tuple[int, int] = DEFAULT_SIZE,
     frames: int = 10,
     *,
     baseline: str = "basic",
+    techniques: Sequence[str] | None = None,
     samples: int = 0,
     anisotropy: float | None = None,
+    vs_pyrender: bool = False,
+    peer_python: Path | None = None,
+    device: int | str | None = None,
     registry=None,
     ctx=None,
     progress: Progress | None = None,
 ) -> list[dict[str, Any]]:
-    """Render ``frames`` frames of the scene with every registered technique (same camera and
-    lights) and return one summary per technique (as ``render --json``) with ``cpu_ratio``,
-    ``gpu_ratio`` and ``frame_ratio``: its median over ``baseline``'s (None without a usable
-    baseline). A technique that cannot run here has ``error`` set and no timings."""
+    """Render ``frames`` frames of the scene with each technique (``techniques``, default every
+    registered one; same camera and lights), then the :data:`FLOOR` row (clear, one full-screen
+    quad with a constant shader, read-back, at ``size``) and with ``vs_pyrender`` the
+    ``pyrender`` and ``pyrender_normal`` rows (:mod:`bumptool.render.peer_pyrender`), all in one
+    run. Returns one summary per row (as ``render --json``: medians, p95, every frame's ms) with
+    ``cpu_ratio``, ``gpu_ratio``, ``frame_ratio`` (its median over ``baseline``'s; None without
+    a usable baseline) and ``floor_ratio`` (frame ms over the floor's). A technique that cannot
+    run here has ``error`` set and no timings. ``progress(done, total, message)`` counts frames.
+    """
+    from bumptool.render import headless
+    from bumptool.render.assets import AssetCache
     from bumptool.render.plugins import default_registry
 
     registry = registry if registry is not None else default_registry()
     request = RenderRequest(source=source, technique=ALL, size=size, frames=frames, samples=samples, anisotropy=anisotropy)
-    outcome = render(request, registry=registry, ctx=ctx, progress=progress)
-    results = outcome.results
+    scene, names = build_scene(request, registry)  # every input checked before GL starts
+    if techniques is not None:
+        names = [name for name in techniques if registry.get(name)]
+    python = None
+    if vs_pyrender:
+        from bumptool.render import peer_pyrender
+
+        python = peer_pyrender.require_python(peer_python)
+    assets = AssetCache()
+    camera = effective_camera(scene, assets, request.camera, request.size)
+    own_context = ctx is None
+    if own_context:
+        ctx = headless.create_context(device=device)
+    renderer = make_renderer(ctx, registry, assets, request.anisotropy)
+    rows = len(names) + 1 + (2 if vs_pyrender else 0)
+    total = rows * frames
+    done = [0]
+
+    def tick(message: str):
+        def on_frame(_index: int) -> None:
+            done[0] += 1
+            if progress is not None:
+                progress(done[0], total, message)
+
+        if progress is not None:
+            progress(done[0], total, message)
+        return on_frame
+
+    results: list[dict[str, Any]] = []
+    try:
+        max_samples = int(getattr(ctx, "max_samples", 0) or 0)
+        if request.samples > max(max_samples, 1):
+            raise InputError(f"--samples: this context supports at most {max_samples} samples, got {request.samples}")
+        for name in names:
+            usable, reason = renderer.technique_status(name)
+            if not usable:
+                results.append(_failed_summary(name, renderer, request, reason))
+                done[0] += frames
+                continue
+            result = headless.render_frames(
+                renderer, scene, request.size, technique=name, camera=camera, frames=frames,
+                samples=samples, on_frame=tick(f"bench {name}"),
+            )
+            results.append(_summary(result, renderer, request))
+        floor = headless.render_floor(ctx, request.size, frames, samples, on_frame=tick(f"bench {FLOOR}"), renderer=renderer)
+        results.append(_summary(floor, renderer, request))
+        if vs_pyrender:
+            from bumptool.render import peer_pyrender
+
+            tick("bench pyrender (peer venv)")
+            device_info = headless.context_device(ctx)
+            rows_peer = peer_pyrender.bench_rows(
+                scene, renderer, camera, request.size, frames, python,
+                device=device_info["index"] if device_info else None,
+            )
+            done[0] += 2 * frames
+            results.extend(rows_peer)
+        if progress is not None:
+            progress(total, total, "done")
+    finally:
+        renderer.release()
+        if own_context:
+            ctx.release()
     base = next((r for r in results if r["technique"] == baseline and not r.get("error")), None)
+    floor_ms = next((r["frame_ms_median"] for r in results if r["technique"] == FLOOR), None)
     for entry in results:
         for key in ("cpu", "gpu", "frame"):
             value, reference = entry.get(f"{key}_ms_median"), base and base.get(f"{key}_ms_median")
             entry[f"{key}_ratio"] = (value / reference) if value is not None and reference else None
+        value = entry.get("frame_ms_median")
+        entry["floor_ratio"] = value / floor_ms if value is not None and floor_ms else None
         entry["baseline"] = baseline if base is not None else None
     return results
 
@@ -533,6 +619,7 @@ __all__ = [
     "make_renderer",
     "orbit_camera",
     "parse_assignments",
+    "parse_techniques",
     "parse_camera",
     "parse_light",
     "parse_lights",
