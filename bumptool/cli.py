@@ -425,6 +425,9 @@ def bench_command(
     techniques: Annotated[
         Optional[str], typer.Option(help="Comma-separated techniques to bench (default: every registered one).", show_default=False)
     ] = None,
+    rounds: Annotated[
+        int, typer.Option(help="Interleaved rounds: every row's frames, then again (medians over all rounds).")
+    ] = 1,
     samples: SamplesOption = 0,
     anisotropy: AnisotropyOption = None,
     vs_pyrender: Annotated[
@@ -449,7 +452,7 @@ def bench_command(
     progress_bar = contextlib.nullcontext(None) if as_json else _stderr_progress()
     with progress_bar as progress:
         results = commands.bench(
-            scene, parsed, frames, baseline=baseline, techniques=names, samples=samples, anisotropy=anisotropy,
+            scene, parsed, frames, baseline=baseline, techniques=names, rounds=rounds, samples=samples, anisotropy=anisotropy,
             vs_pyrender=vs_pyrender, device=device, progress=progress,
         )
     if plot is not None:
@@ -471,7 +474,8 @@ def bench_command(
     renderer = results[0]["gl_renderer"] if results else "?"
     software = commands.is_software(renderer)
     table = Table(
-        title=f"{parsed[0]}x{parsed[1]}, {frames} frame{'s' if frames != 1 else ''}, {renderer}",
+        title=f"{parsed[0]}x{parsed[1]}, {frames} frame{'s' if frames != 1 else ''}"
+        f"{f' x {rounds} interleaved rounds' if rounds > 1 else ''}, {renderer}",
         caption=f"medians and 95th percentiles; x: ratio to {baseline}; floor x: ratio to the floor row",
         box=box.SIMPLE_HEAD,
     )

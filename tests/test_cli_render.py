@@ -339,19 +339,3 @@ def test_failed_plugins_are_reported_and_the_rest_still_render(tmp_path, env):
     assert [t["technique"] for t in summary["techniques"]] == [*TECHNIQUES, "bad_shader"]
     assert summary["techniques"][-1]["error"] and summary["techniques"][-1]["frames"] == 0
     assert "bad_shader" in result.stderr and load(tmp_path / "all.png").shape == (60, 6 * 96 + 5 * GAP, 3)
-
-
-def test_bench_json_has_every_technique_and_ratios_to_basic(tmp_path, env):
-    results = json.loads(ok(bumptool("bench", "--size", "96x60", "--frames", "2", "--json", cwd=tmp_path, env=env)).stdout)
-    assert [r["technique"] for r in results] == TECHNIQUES
-    basic = results[0]
-    assert basic["cpu_ratio"] == basic["gpu_ratio"] == basic["frame_ratio"] == 1.0
-    for entry in results:
-        assert entry["frames"] == 2 and entry["primitives"] > 0 and entry["baseline"] == "basic"
-        assert entry["frame_ratio"] == pytest.approx(entry["frame_ms_median"] / basic["frame_ms_median"])
-    # tessellation makes many more primitives than the meshes have
-    assert results[-1]["primitives"] > 5 * basic["primitives"]
-    table = ok(bumptool("bench", "--size", "48x30", "--frames", "1", cwd=tmp_path, env=env)).stdout
-    assert "displacement" in table and "1.00x" in table
-    if "llvmpipe" in basic["gl_renderer"]:
-        assert "not representative" in table

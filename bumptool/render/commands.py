@@ -470,6 +470,7 @@ def bench(
     *,
     baseline: str = "basic",
     techniques: Sequence[str] | None = None,
+    rounds: int = 1,
     samples: int = 0,
     anisotropy: float | None = None,
     vs_pyrender: bool = False,
@@ -483,16 +484,25 @@ def bench(
     registered one; same camera and lights), then the :data:`FLOOR` row (clear, one full-screen
     quad with a constant shader, read-back, at ``size``) and with ``vs_pyrender`` the
     ``pyrender`` and ``pyrender_normal`` rows (:mod:`bumptool.render.peer_pyrender`), all in one
-    run. Returns one summary per row (as ``render --json``: medians, p95, every frame's ms) with
-    ``cpu_ratio``, ``gpu_ratio``, ``frame_ratio`` (its median over ``baseline``'s; None without
-    a usable baseline) and ``floor_ratio`` (frame ms over the floor's). A technique that cannot
-    run here has ``error`` set and no timings. ``progress(done, total, message)`` counts frames.
+    run; ``rounds`` times over, interleaved (every row's frames of round 1, then of round 2, ...),
+    so a change in the machine's load reaches every row alike.
+
+    Returns one summary per row (as ``render --json``: medians, p95 and every frame's ms over
+    all rounds) with ``cpu_ratio``, ``gpu_ratio``, ``frame_ratio`` (its median over
+    ``baseline``'s; None without a usable baseline), ``floor_ratio`` (frame ms over the
+    floor's) and ``rounds``. A technique that cannot run here has ``error`` set and no timings.
+    ``progress(done, total, message)`` counts frames.
     """
+    import contextlib
+    import tempfile
+
     from bumptool.render import headless
     from bumptool.render.assets import AssetCache
     from bumptool.render.plugins import default_registry
 
     registry = registry if registry is not None else default_registry()
+    if isinstance(rounds, bool) or not isinstance(rounds, int) or not 1 <= rounds <= 1000:
+        raise InputError(f"--rounds: must be an integer in 1..1000, got {rounds!r}")
     request = RenderRequest(source=source, technique=ALL, size=size, frames=frames, samples=samples, anisotropy=anisotropy)
     scene, names = build_scene(request, registry)  # every input checked before GL starts
     if techniques is not None:
@@ -508,55 +518,75 @@ def bench(
     if own_context:
         ctx = headless.create_context(device=device)
     renderer = make_renderer(ctx, registry, assets, request.anisotropy)
-    rows = len(names) + 1 + (2 if vs_pyrender else 0)
-    total = rows * frames
+    total = (len(names) + 1 + (2 if vs_pyrender else 0)) * frames * rounds
     done = [0]
 
     def tick(message: str):
+        if progress is not None:
+            progress(done[0], total, message)
+
         def on_frame(_index: int) -> None:
             done[0] += 1
             if progress is not None:
                 progress(done[0], total, message)
 
-        if progress is not None:
-            progress(done[0], total, message)
         return on_frame
 
-    results: list[dict[str, Any]] = []
-    try:
-        max_samples = int(getattr(ctx, "max_samples", 0) or 0)
-        if request.samples > max(max_samples, 1):
-            raise InputError(f"--samples: this context supports at most {max_samples} samples, got {request.samples}")
-        for name in names:
-            usable, reason = renderer.technique_status(name)
-            if not usable:
-                results.append(_failed_summary(name, renderer, request, reason))
-                done[0] += frames
-                continue
-            result = headless.render_frames(
-                renderer, scene, request.size, technique=name, camera=camera, frames=frames,
-                samples=samples, on_frame=tick(f"bench {name}"),
-            )
-            results.append(_summary(result, renderer, request))
-        floor = headless.render_floor(ctx, request.size, frames, samples, on_frame=tick(f"bench {FLOOR}"), renderer=renderer)
-        results.append(_summary(floor, renderer, request))
-        if vs_pyrender:
-            from bumptool.render import peer_pyrender
+    merged: dict[str, headless.RenderResult] = {}
 
-            tick("bench pyrender (peer venv)")
-            device_info = headless.context_device(ctx)
-            rows_peer = peer_pyrender.bench_rows(
-                scene, renderer, camera, request.size, frames, python,
-                device=device_info["index"] if device_info else None,
-            )
-            done[0] += 2 * frames
-            results.extend(rows_peer)
-        if progress is not None:
-            progress(total, total, "done")
+    def add(name: str, result) -> None:
+        if name not in merged:
+            merged[name] = result
+            return
+        into = merged[name]
+        into.cpu_ms += result.cpu_ms
+        into.gpu_ms = into.gpu_ms + result.gpu_ms if into.gpu_ms and result.gpu_ms else []
+        into.frame_ms += result.frame_ms
+        into.image, into.primitives, into.objects = result.image, result.primitives, result.objects
+
+    failed: dict[str, str] = {}
+    peer = None
+    try:
+        with contextlib.ExitStack() as stack:
+            max_samples = int(getattr(ctx, "max_samples", 0) or 0)
+            if request.samples > max(max_samples, 1):
+                raise InputError(f"--samples: this context supports at most {max_samples} samples, got {request.samples}")
+            if vs_pyrender:
+                folder = Path(stack.enter_context(tempfile.TemporaryDirectory(prefix="bumptool-peer-")))
+                device_info = headless.context_device(ctx)
+                job = peer_pyrender.export_job(scene, renderer, camera, request.size, frames, folder)
+                peer = peer_pyrender.PeerRun(job, python, device_info["index"] if device_info else None)
+            for round_index in range(rounds):
+                of = f" (round {round_index + 1}/{rounds})" if rounds > 1 else ""
+                for name in names:
+                    usable, reason = renderer.technique_status(name)
+                    if not usable:
+                        failed[name] = reason
+                        done[0] += frames
+                        continue
+                    add(name, headless.render_frames(
+                        renderer, scene, request.size, technique=name, camera=camera, frames=frames,
+                        samples=samples, on_frame=tick(f"bench {name}{of}"),
+                    ))
+                add(FLOOR, headless.render_floor(ctx, request.size, frames, samples, on_frame=tick(f"bench {FLOOR}{of}"), renderer=renderer))
+                if peer is not None:
+                    tick(f"bench pyrender, in its venv{of}")
+                    peer.run()
+                    done[0] += 2 * frames
+            if progress is not None:
+                progress(total, total, "done")
     finally:
         renderer.release()
         if own_context:
             ctx.release()
+    results: list[dict[str, Any]] = []
+    for name in [*names, FLOOR]:
+        if name in failed:
+            results.append(_failed_summary(name, renderer, request, failed[name]))
+        else:
+            results.append(_summary(merged[name], renderer, request))
+    if peer is not None:
+        results.extend(peer.rows())
     base = next((r for r in results if r["technique"] == baseline and not r.get("error")), None)
     floor_ms = next((r["frame_ms_median"] for r in results if r["technique"] == FLOOR), None)
     for entry in results:
@@ -566,6 +596,7 @@ def bench(
         value = entry.get("frame_ms_median")
         entry["floor_ratio"] = value / floor_ms if value is not None and floor_ms else None
         entry["baseline"] = baseline if base is not None else None
+        entry["rounds"] = rounds
     return results
 
 

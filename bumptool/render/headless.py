@@ -299,8 +299,7 @@ def render_frames(
         timer.finish()
     finally:
         timer.release()
-    if all(value is not None for value in timer.gpu_ms):
-        result.gpu_ms = [float(v) for v in timer.gpu_ms if v is not None]
+    result.gpu_ms = [float(v) for v in timer.gpu_ms if v is not None]  # saturated frames left out
     result.primitives = timer.primitives[-1] if timer.primitives else 0
     stats = renderer.draw(scene, camera, timing=True, **options)
     result.objects = [
@@ -372,8 +371,7 @@ def render_floor(ctx, size: tuple[int, int], frames: int = 10, samples: int = 0,
             if on_frame is not None:
                 on_frame(index)
         timer.finish()
-        if all(value is not None for value in timer.gpu_ms):
-            result.gpu_ms = [float(v) for v in timer.gpu_ms if v is not None]
+        result.gpu_ms = [float(v) for v in timer.gpu_ms if v is not None]
         result.primitives = timer.primitives[-1] if timer.primitives else 0
     finally:
         timer.release()

@@ -20,11 +20,13 @@ variant is saved there as ``<variant>.npy``).
 from __future__ import annotations
 
 import json
+import math
 import os
 import subprocess
 import sys
 import time
 from pathlib import Path
+from collections.abc import Sequence
 from typing import Any
 
 PEER = "pyrender"
@@ -92,8 +94,10 @@ def export_job(scene, renderer, camera, size: tuple[int, int], frames: int, fold
 
     Meshes come from the renderer's asset cache (the same arrays bumptool draws); the UVs are
     multiplied by each object's repetitions (pyrender has no UV transform). Lights keep their
-    positions and colours; pyrender's point lights fall off as 1/d², bumptool's by their
-    attenuation, so each intensity is scaled to give the same irradiance at the scene centre.
+    positions and colours; pyrender's point lights fall off as 1/d² and its Lambert term is
+    albedo/π, bumptool's lights by their attenuation with albedo·N·L, so each intensity is
+    scaled by π·d²/attenuation(d) at the scene centre's distance d: the same diffuse brightness
+    there. The GGX roughness matching the Blinn-Phong shininess s is (2 / (s + 2))^(1/4).
     """
     import numpy as np
 
@@ -131,7 +135,7 @@ def export_job(scene, renderer, camera, size: tuple[int, int], frames: int, fold
         lights.append({
             "position": list(map(float, light.position)),
             "colour": list(map(float, light.colour)),
-            "intensity": float(light.intensity) * d * d / max(falloff, 1e-9),
+            "intensity": float(light.intensity) * math.pi * d * d / max(falloff, 1e-9),
         })
     lighting = scene.lighting
     job = {
@@ -142,6 +146,7 @@ def export_job(scene, renderer, camera, size: tuple[int, int], frames: int, fold
         "lights": lights,
         "camera": _camera(view, projection),
         "ambient": [float(lighting.ambient * c) for c in lighting.ambient_color],
+        "roughness": float((2.0 / (lighting.shininess + 2.0)) ** 0.25),
         "background": [*map(float, scene.background), 1.0],
     }
     if image_dir is not None:
@@ -167,50 +172,64 @@ def run_job(job: dict[str, Any], python: Path, device: int | None = None, timeou
     return json.loads(result.stdout)
 
 
-def bench_rows(scene, renderer, camera, size: tuple[int, int], frames: int, python: Path,
-               device: int | None = None, image_dir: Path | None = None) -> list[dict[str, Any]]:
-    """The ``pyrender`` and ``pyrender_normal`` rows of ``bench`` (the keys of its other rows;
-    CPU and GPU ms are None: pyrender's ``render`` is timed as a whole, read-back included)."""
+def peer_row(name: str, size: tuple[int, int], frame_ms: Sequence[float], gl_renderer: str = "",
+             version: str | None = None, error: str | None = None) -> dict[str, Any]:
+    """One ``bench`` row for the peer (the keys of its other rows; CPU and GPU ms are None:
+    pyrender's ``render`` is timed as a whole, read-back included)."""
     import statistics
-    import tempfile
 
     from bumptool.render.headless import percentile
 
-    def row(name: str, frame_ms: list[float], gl_renderer: str, version: str | None, error: str | None):
-        return {
-            "technique": name,
-            "size": list(size),
-            "frames": len(frame_ms),
-            "cpu_ms_median": None,
-            "gpu_ms_median": None,
-            "frame_ms_median": statistics.median(frame_ms) if frame_ms else None,
-            "cpu_ms_p95": None,
-            "gpu_ms_p95": None,
-            "frame_ms_p95": percentile(frame_ms, 95),
-            "gpu_ms_note": "n/a (pyrender: timed as a whole)",
-            "frame_ms_frames": [round(v, 4) for v in frame_ms],
-            "primitives": None,
-            "gl_renderer": gl_renderer,
-            "egl_device": None,
-            "objects": [],
-            "samples": PEER_MSAA,
-            "anisotropy": None,
-            "gpu_ms_representative": False,
-            "peer_version": version,
-            "error": error,
-        }
+    return {
+        "technique": name,
+        "size": list(size),
+        "frames": len(frame_ms),
+        "cpu_ms_median": None,
+        "gpu_ms_median": None,
+        "frame_ms_median": statistics.median(frame_ms) if frame_ms else None,
+        "cpu_ms_p95": None,
+        "gpu_ms_p95": None,
+        "frame_ms_p95": percentile(frame_ms, 95),
+        "gpu_ms_note": "n/a (pyrender: timed as a whole)",
+        "frame_ms_frames": [round(v, 4) for v in frame_ms],
+        "primitives": None,
+        "gl_renderer": gl_renderer,
+        "egl_device": None,
+        "objects": [],
+        "samples": PEER_MSAA,
+        "anisotropy": None,
+        "gpu_ms_representative": False,
+        "peer_version": version,
+        "error": error,
+    }
 
-    with tempfile.TemporaryDirectory(prefix="bumptool-peer-") as folder:
-        job = export_job(scene, renderer, camera, size, frames, Path(folder), image_dir=image_dir)
+
+class PeerRun:
+    """The peer's frames over one or more runs of the same job (bench's interleaved rounds)."""
+
+    def __init__(self, job: dict[str, Any], python: Path, device: int | None = None):
+        self.job, self.python, self.device = job, python, device
+        self.frame_ms: dict[str, list[float]] = {name: [] for name in VARIANTS.values()}
+        self.gl_renderer, self.version, self.error = "", None, None
+
+    def run(self) -> None:
+        """Run the job once more and add its frames (after a failure, nothing more is run)."""
+        if self.error is not None:
+            return
         try:
-            answer = run_job(job, python, device)
+            answer = run_job(self.job, self.python, self.device)
         except RuntimeError as error:
-            return [row(name, [], "", None, str(error)) for name in VARIANTS.values()]
-    by_variant = {r["variant"]: r for r in answer["results"]}
-    return [
-        row(name, by_variant[variant]["frame_ms"], answer.get("gl_renderer", ""), answer.get("version"), None)
-        for variant, name in VARIANTS.items()
-    ]
+            self.error = str(error)
+            return
+        self.gl_renderer, self.version = answer.get("gl_renderer", ""), answer.get("version")
+        for result in answer["results"]:
+            self.frame_ms[VARIANTS[result["variant"]]].extend(float(v) for v in result["frame_ms"])
+
+    def rows(self) -> list[dict[str, Any]]:
+        size = tuple(self.job["size"])
+        if self.error is not None:
+            return [peer_row(name, size, [], error=self.error) for name in VARIANTS.values()]
+        return [peer_row(name, size, ms, self.gl_renderer, self.version) for name, ms in self.frame_ms.items()]
 
 
 # ------------------------------------------------------------------------------------- peer
@@ -221,7 +240,7 @@ def _build_scene(job: dict[str, Any], variant: str):
     scene = pyrender.Scene(ambient_light=job["ambient"], bg_color=job["background"])
     for entry in job["objects"]:
         data = np.load(entry["mesh"])
-        material: dict[str, Any] = {"metallicFactor": 0.0, "roughnessFactor": 0.6, "doubleSided": True}
+        material: dict[str, Any] = {"metallicFactor": 0.0, "roughnessFactor": job["roughness"], "doubleSided": True}
         if "diffuse" in entry:
             material["baseColorTexture"] = pyrender.Texture(source=np.load(entry["diffuse"]), source_channels="RGB")
         with_normal = variant == "normal" and "normal" in entry
