@@ -1,75 +1,110 @@
-"""Benchmark every technique through `bumptool render --frames N --json`, each in its own process.
+"""Frame times of every technique, the floor and pyrender in one run, against the goals of issue 11.
 
-    .venv/bin/python benchmarks/bench_render.py [--size 1280x720] [--frames 60] [--anisotropy A] [scene]
+    .venv/bin/python benchmarks/bench_render.py [--size 1280x720] [--frames 10] [--rounds 3]
+        [--no-pyrender] [--small 64x64] [--json] [scene]
 
-For each registered technique (default scene unless a scene or mesh is given) this runs
-``bumptool render --technique NAME --frames N --json --size WxH`` and prints the medians of CPU
-ms (issuing the draw calls), GPU ms (GL timer queries) and frame ms (until the pixels are read
-back), the primitives of the last frame, and each median's ratio to ``basic``. On llvmpipe the
-timer queries do not cover its deferred rasterisation, so GPU ms are not representative there;
-compare frame ms.
+Runs ``bumptool bench`` in this process (``commands.bench``: interleaved rounds, so a change in
+the machine's load reaches every row alike) at ``--size``, with the pyrender peer when its venv
+exists (``make peers``), then once more at ``--small`` for the primitives per object of
+displacement and the CPU ms per frame. Prints the table, then each goal: measured, target, met
+or not. GPU ms are n/a on software renderers (llvmpipe): every ratio here is of frame ms (until
+the pixels are read back). ``--json`` prints {"rows": [...], "small": [...], "goals": [...]}.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
-import subprocess
+import os
 import sys
 
 
-def techniques() -> list[str]:
-    from bumptool.render.plugins import default_registry
+def goals(rows: dict[str, dict], small: dict[str, dict], size: tuple[int, int], small_size: tuple[int, int] = (64, 64)) -> list[dict]:
+    """Each goal of issue 11 that a bench run measures: name, measured, target, met."""
 
-    return default_registry().names()
+    def frame(name: str, table=rows):
+        entry = table.get(name)
+        return None if entry is None or entry.get("error") else entry.get("frame_ms_median")
 
+    def ratio(a: str, b: str, table=rows):
+        x, y = frame(a, table), frame(b, table)
+        return x / y if x is not None and y else None
 
-def run(name: str, args: argparse.Namespace) -> dict:
-    command = [sys.executable, "-m", "bumptool", "render"]
-    if args.scene:
-        command.append(args.scene)
-    command += ["--technique", name, "--frames", str(args.frames), "--size", args.size, "--json"]
-    if args.anisotropy is not None:
-        command += ["--anisotropy", str(args.anisotropy)]
-    result = subprocess.run(command, capture_output=True, text=True)
-    if result.returncode != 0:
-        lines = result.stderr.strip().splitlines()
-        return {"technique": name, "error": lines[-1] if lines else f"exit code {result.returncode}"}
-    return json.loads(result.stdout)
+    out = []
+
+    def goal(name: str, value, target: float, unit: str = "x") -> None:
+        out.append({"goal": name, "measured": value, "target": target, "unit": unit,
+                    "met": None if value is None else value <= target})
+
+    at, little = f"{size[0]}x{size[1]}", f"{small_size[0]}x{small_size[1]}"
+    goal(f"§1 displacement <= 2.5 x basic ({at})", ratio("displacement", "basic"), 2.5)
+    displaced = small.get("displacement")
+    if displaced is not None and not displaced.get("error"):
+        worst = max((o["primitives"] for o in displaced["objects"]), default=None)
+        goal(f"§1 displacement primitives per object at {little} <= 20000 (largest object)", worst, 20000, "primitives")
+    goal(f"§2 basic <= 0.5 x pyrender ({at})", ratio("basic", "pyrender"), 0.5)
+    goal(f"§2 normal <= 0.5 x pyrender_normal ({at})", ratio("normal", "pyrender_normal"), 0.5)
+    goal(f"§2 blinn_bump <= 1.3 x basic ({at})", ratio("blinn_bump", "basic"), 1.3)
+    goal(f"§2 normal <= 1.3 x basic ({at})", ratio("normal", "basic"), 1.3)
+    goal(f"§2 parallax <= 3 x basic ({at})", ratio("parallax", "basic"), 3.0)
+    goal(f"§3 basic frame <= 20 ms ({at})", frame("basic"), 20.0, "ms")
+    goal(f"§3 basic <= 5 x floor ({at})", ratio("basic", "floor"), 5.0)
+    basic_small = small.get("basic")
+    if basic_small is not None and not basic_small.get("error"):
+        goal(f"§4 basic CPU ms per frame at {little} <= 0.5 (an upper bound: driver included)",
+             basic_small["cpu_ms_median"], 0.5, "ms")
+    return out
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("scene", nargs="?", help="scene TOML or mesh file (default: the default scene)")
     parser.add_argument("--size", default="1280x720")
-    parser.add_argument("--frames", type=int, default=60)
-    parser.add_argument("--anisotropy", type=float, default=None, help="passed to render (default: render's own)")
-    parser.add_argument("--baseline", default="basic")
+    parser.add_argument("--small", default="64x64", help="the small size for primitives and CPU ms")
+    parser.add_argument("--frames", type=int, default=10)
+    parser.add_argument("--rounds", type=int, default=3)
+    parser.add_argument("--no-pyrender", action="store_true", help="leave the pyrender peer out")
+    parser.add_argument("--json", action="store_true")
     args = parser.parse_args()
 
-    results = [run(name, args) for name in techniques()]
-    base = next((r for r in results if r.get("technique") == args.baseline and not r.get("error")), None)
-    renderer = next((r["gl_renderer"] for r in results if r.get("gl_renderer")), "?")
-    print(f"bumptool render --frames {args.frames} --json, {args.size}, {renderer}")
-    print(f"{'technique':<14}{'CPU ms':>9}{'GPU ms':>9}{'frame ms':>10}{'primitives':>12}"
-          f"{'CPU x':>8}{'GPU x':>8}{'frame x':>9}")
-    for entry in results:
+    from pathlib import Path
+
+    from bumptool.render import commands, peer_pyrender
+
+    size = commands.parse_size(args.size)
+    peer = not args.no_pyrender and peer_pyrender.find_python() is not None
+    scene = Path(args.scene) if args.scene else None
+    rows = commands.bench(scene, size, args.frames, rounds=args.rounds, vs_pyrender=peer)
+    small_size = commands.parse_size(args.small)
+    small = commands.bench(scene, small_size, args.frames, rounds=1)
+    by_name = {r["technique"]: r for r in rows}
+    result = goals(by_name, {r["technique"]: r for r in small}, size, small_size)
+    load = os.getloadavg()
+    if args.json:
+        print(json.dumps({"rows": rows, "small": small, "goals": result, "loadavg": load}))
+        return
+    renderer = rows[0]["gl_renderer"] if rows else "?"
+    print(f"bumptool bench {args.size}, {args.frames} frames x {args.rounds} interleaved rounds, {renderer}"
+          f"{'' if peer else ' (no pyrender peer: make peers)'}; load average {load[0]:.2f} {load[1]:.2f} {load[2]:.2f}")
+    print(f"{'row':<16}{'frame ms':>10}{'p95':>9}{'CPU ms':>9}{'x basic':>9}{'x floor':>9}{'primitives':>12}")
+    for entry in rows:
         if entry.get("error"):
-            print(f"{entry['technique']:<14} failed: {entry['error']}")
+            print(f"{entry['technique']:<16} failed: {entry['error'].splitlines()[0]}")
             continue
 
-        def ratio(key: str) -> str:
-            if base is None or not base.get(key):
-                return "-"
-            return f"{entry[key] / base[key]:.2f}"
+        def f(value, digits=2):
+            return "-" if value is None else f"{value:.{digits}f}"
 
-        print(
-            f"{entry['technique']:<14}{entry['cpu_ms_median']:>9.2f}{entry['gpu_ms_median']:>9.2f}"
-            f"{entry['frame_ms_median']:>10.2f}{entry['primitives']:>12}"
-            f"{ratio('cpu_ms_median'):>8}{ratio('gpu_ms_median'):>8}{ratio('frame_ms_median'):>9}"
-        )
-    if any(r.get("gpu_ms_representative") is False for r in results):
-        print("note: GPU ms from timer queries are not representative on this software renderer; compare frame ms.")
+        print(f"{entry['technique']:<16}{f(entry['frame_ms_median']):>10}{f(entry['frame_ms_p95']):>9}"
+              f"{f(entry['cpu_ms_median']):>9}{f(entry['frame_ratio']):>9}{f(entry['floor_ratio']):>9}"
+              f"{'-' if entry['primitives'] is None else entry['primitives']:>12}")
+    print("goals (issue 11):")
+    for item in result:
+        value = item["measured"]
+        shown = "-" if value is None else (f"{value:.0f}" if item["unit"] == "primitives" else f"{value:.2f}{item['unit']}")
+        verdict = "not measured" if item["met"] is None else ("met" if item["met"] else "NOT met")
+        print(f"  {item['goal']:<78} {shown:>10}  {verdict}")
+    sys.stdout.flush()
 
 
 if __name__ == "__main__":
