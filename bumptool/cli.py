@@ -475,7 +475,8 @@ def bench_command(
     software = commands.is_software(renderer)
     table = Table(
         title=f"{parsed[0]}x{parsed[1]}, {frames} frame{'s' if frames != 1 else ''}"
-        f"{f' x {rounds} interleaved rounds' if rounds > 1 else ''}, {renderer}",
+        f"{f' x {rounds} interleaved rounds' if rounds > 1 else ''}, {renderer}"
+        f"{'; load average ' + ' '.join(map(str, results[0]['loadavg'])) if results and results[0].get('loadavg') else ''}",
         caption=f"medians and 95th percentiles; x: ratio to {baseline}; floor x: ratio to the floor row",
         box=box.SIMPLE_HEAD,
     )

@@ -71,7 +71,7 @@ def test_bench_rows_ratios_and_percentiles(bench_all):
     assert basic["cpu_ratio"] == basic["frame_ratio"] == 1.0 and floor["floor_ratio"] == 1.0
     for entry in results:
         assert entry["frames"] == 4 and entry["rounds"] == 2 and len(entry["frame_ms_frames"]) == 4
-        assert entry["baseline"] == "basic" and entry["primitives"] > 0
+        assert entry["baseline"] == "basic" and entry["primitives"] > 0 and len(entry["loadavg"]) == 3
         frames = sorted(entry["frame_ms_frames"])
         assert entry["frame_ms_median"] == pytest.approx((frames[1] + frames[2]) / 2, abs=1e-3)
         assert entry["frame_ms_median"] <= entry["frame_ms_p95"] <= frames[-1] + 1e-3

@@ -46,6 +46,8 @@ def bench_chart(results: Sequence[dict[str, Any]], baseline: str = "basic", titl
         first = results[0]
         size = first.get("size") or ["?", "?"]
         title = f"bumptool bench: {size[0]}x{size[1]}, {first.get('frames')} frames, {first.get('gl_renderer', '')}"
+        if first.get("loadavg"):
+            title += f"; load average {first['loadavg'][0]:.2f}"
     draw.text((20, 12), title or "bumptool bench", fill=(0, 0, 0), font=big)
     if failed:
         draw.text((20, 40), "failed: " + ", ".join(failed), fill=(180, 0, 0), font=small)

@@ -10,6 +10,7 @@ option checks run before a GL context is created, so a bad option costs no GL st
 from __future__ import annotations
 
 import math
+import os
 import statistics
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -587,6 +588,7 @@ def bench(
             results.append(_summary(merged[name], renderer, request))
     if peer is not None:
         results.extend(peer.rows())
+    load = [round(v, 2) for v in os.getloadavg()] if hasattr(os, "getloadavg") else None
     base = next((r for r in results if r["technique"] == baseline and not r.get("error")), None)
     floor_ms = next((r["frame_ms_median"] for r in results if r["technique"] == FLOOR), None)
     for entry in results:
@@ -597,6 +599,7 @@ def bench(
         entry["floor_ratio"] = value / floor_ms if value is not None and floor_ms else None
         entry["baseline"] = baseline if base is not None else None
         entry["rounds"] = rounds
+        entry["loadavg"] = load  # the machine's load when the run ended: how noisy its figures are
     return results
 
 
