@@ -8,7 +8,9 @@ the machine's load reaches every row alike) at ``--size``, with the pyrender pee
 exists (``make peers``), then once more at ``--small`` for the primitives per object of
 displacement and the CPU ms per frame. Prints the table, then each goal: measured, target, met
 or not. GPU ms are n/a on software renderers (llvmpipe): every ratio here is of frame ms (until
-the pixels are read back). ``--json`` prints {"rows": [...], "small": [...], "goals": [...]}.
+the pixels are read back), from each row's median and, beside it, from its fastest frame (on a
+loaded machine the least disturbed estimate). ``--json`` prints {"rows": [...], "small":
+[...], "goals": [...], "goals_min": [...], "loadavg": [...]}.
 """
 
 from __future__ import annotations
@@ -19,12 +21,14 @@ import os
 import sys
 
 
-def goals(rows: dict[str, dict], small: dict[str, dict], size: tuple[int, int], small_size: tuple[int, int] = (64, 64)) -> list[dict]:
-    """Each goal of issue 11 that a bench run measures: name, measured, target, met."""
+def goals(rows: dict[str, dict], small: dict[str, dict], size: tuple[int, int], small_size: tuple[int, int] = (64, 64),
+          stat: str = "median") -> list[dict]:
+    """Each goal of issue 11 that a bench run measures: name, measured, target, met; frame
+    times are each row's ``frame_ms_<stat>`` (median, or min: the least disturbed frame)."""
 
     def frame(name: str, table=rows):
         entry = table.get(name)
-        return None if entry is None or entry.get("error") else entry.get("frame_ms_median")
+        return None if entry is None or entry.get("error") else entry.get(f"frame_ms_{stat}")
 
     def ratio(a: str, b: str, table=rows):
         x, y = frame(a, table), frame(b, table)
@@ -78,15 +82,17 @@ def main() -> None:
     small_size = commands.parse_size(args.small)
     small = commands.bench(scene, small_size, args.frames, rounds=1)
     by_name = {r["technique"]: r for r in rows}
-    result = goals(by_name, {r["technique"]: r for r in small}, size, small_size)
+    small_rows = {r["technique"]: r for r in small}
+    result = goals(by_name, small_rows, size, small_size)
+    fastest = {item["goal"]: item for item in goals(by_name, small_rows, size, small_size, "min")}
     load = os.getloadavg()
     if args.json:
-        print(json.dumps({"rows": rows, "small": small, "goals": result, "loadavg": load}))
+        print(json.dumps({"rows": rows, "small": small, "goals": result, "goals_min": list(fastest.values()), "loadavg": load}))
         return
     renderer = rows[0]["gl_renderer"] if rows else "?"
     print(f"bumptool bench {args.size}, {args.frames} frames x {args.rounds} interleaved rounds, {renderer}"
           f"{'' if peer else ' (no pyrender peer: make peers)'}; load average {load[0]:.2f} {load[1]:.2f} {load[2]:.2f}")
-    print(f"{'row':<16}{'frame ms':>10}{'p95':>9}{'CPU ms':>9}{'x basic':>9}{'x floor':>9}{'primitives':>12}")
+    print(f"{'row':<16}{'frame ms':>10}{'p95':>9}{'min':>9}{'CPU ms':>9}{'x basic':>9}{'x floor':>9}{'primitives':>12}")
     for entry in rows:
         if entry.get("error"):
             print(f"{entry['technique']:<16} failed: {entry['error'].splitlines()[0]}")
@@ -95,15 +101,23 @@ def main() -> None:
         def f(value, digits=2):
             return "-" if value is None else f"{value:.{digits}f}"
 
-        print(f"{entry['technique']:<16}{f(entry['frame_ms_median']):>10}{f(entry['frame_ms_p95']):>9}"
+        print(f"{entry['technique']:<16}{f(entry['frame_ms_median']):>10}{f(entry['frame_ms_p95']):>9}{f(entry['frame_ms_min']):>9}"
               f"{f(entry['cpu_ms_median']):>9}{f(entry['frame_ratio']):>9}{f(entry['floor_ratio']):>9}"
               f"{'-' if entry['primitives'] is None else entry['primitives']:>12}")
-    print("goals (issue 11):")
-    for item in result:
+    print("goals (issue 11), from the medians and (last columns) from the fastest frames:")
+
+    def shown(item) -> str:
         value = item["measured"]
-        shown = "-" if value is None else (f"{value:.0f}" if item["unit"] == "primitives" else f"{value:.2f}{item['unit']}")
-        verdict = "not measured" if item["met"] is None else ("met" if item["met"] else "NOT met")
-        print(f"  {item['goal']:<78} {shown:>10}  {verdict}")
+        if value is None:
+            return "-"
+        return f"{value:.0f}" if item["unit"] == "primitives" else f"{value:.2f}{item['unit']}"
+
+    def verdict(item) -> str:
+        return "not measured" if item["met"] is None else ("met" if item["met"] else "NOT met")
+
+    for item in result:
+        other = fastest[item["goal"]]
+        print(f"  {item['goal']:<72} {shown(item):>10} {verdict(item):<8} {shown(other):>10} {verdict(other)}")
     sys.stdout.flush()
 
 

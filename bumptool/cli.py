@@ -430,6 +430,10 @@ def bench_command(
     ] = 1,
     samples: SamplesOption = 0,
     anisotropy: AnisotropyOption = None,
+    throughput: Annotated[
+        bool,
+        typer.Option("--throughput", help="Also draw the frames back to back without read-back: FPS a window without vsync could reach."),
+    ] = False,
     vs_pyrender: Annotated[
         bool, typer.Option("--vs-pyrender", help="Also time pyrender on the same scene (its venv: `make peers`).")
     ] = False,
@@ -452,7 +456,7 @@ def bench_command(
     progress_bar = contextlib.nullcontext(None) if as_json else _stderr_progress()
     with progress_bar as progress:
         results = commands.bench(
-            scene, parsed, frames, baseline=baseline, techniques=names, rounds=rounds, samples=samples, anisotropy=anisotropy,
+            scene, parsed, frames, baseline=baseline, techniques=names, rounds=rounds, samples=samples, anisotropy=anisotropy, throughput=throughput,
             vs_pyrender=vs_pyrender, device=device, progress=progress,
         )
     if plot is not None:
@@ -480,18 +484,22 @@ def bench_command(
         caption=f"medians and 95th percentiles; x: ratio to {baseline}; floor x: ratio to the floor row",
         box=box.SIMPLE_HEAD,
     )
-    for heading in ("technique", "CPU ms", "GPU ms", "frame ms", "frame p95", "primitives", "CPU x", "frame x", "floor x"):
+    headings = ["technique", "CPU ms", "GPU ms", "frame ms", "frame p95", "primitives", "CPU x", "frame x", "floor x"]
+    for heading in headings + (["FPS unread"] if throughput else []):
         table.add_column(heading, justify="left" if heading == "technique" else "right", no_wrap=True)
     for entry in results:
         if entry.get("error"):
-            table.add_row(entry["technique"], "-", "-", "-", "-", "-", "-", "-", "failed: " + entry["error"].splitlines()[0])
+            table.add_row(entry["technique"], *["-"] * 7, "failed: " + entry["error"].splitlines()[0], *(["-"] if throughput else []))
             continue
         gpu = "n/a" if software or entry.get("gpu_ms_note") else ms(entry["gpu_ms_median"])
         primitives = "-" if entry.get("primitives") is None else str(entry["primitives"])
-        table.add_row(
+        cells = [
             entry["technique"], ms(entry["cpu_ms_median"]), gpu, ms(entry["frame_ms_median"]), ms(entry["frame_ms_p95"]),
             primitives, ratio(entry["cpu_ratio"]), ratio(entry["frame_ratio"]), ratio(entry["floor_ratio"]),
-        )
+        ]
+        if throughput:
+            cells.append("-" if entry.get("fps_throughput") is None else f"{entry['fps_throughput']:.0f}")
+        table.add_row(*cells)
     console = _table_console()
     console.print(table)
     note = commands.timing_note(renderer)

@@ -72,6 +72,7 @@ def test_bench_rows_ratios_and_percentiles(bench_all):
     for entry in results:
         assert entry["frames"] == 4 and entry["rounds"] == 2 and len(entry["frame_ms_frames"]) == 4
         assert entry["baseline"] == "basic" and entry["primitives"] > 0 and len(entry["loadavg"]) == 3
+        assert entry["fps_throughput"] is None  # only with --throughput
         frames = sorted(entry["frame_ms_frames"])
         assert entry["frame_ms_median"] == pytest.approx((frames[1] + frames[2]) / 2, abs=1e-3)
         assert entry["frame_ms_median"] <= entry["frame_ms_p95"] <= frames[-1] + 1e-3
@@ -146,8 +147,12 @@ def test_bench_progress_bar_on_a_terminal_but_not_with_json(tmp_path, env):
     args = ["bench", "--size", "32x18", "--frames", "2", "--techniques", "basic"]
     rc, stdout, stderr = _stderr_on_a_terminal(args, tmp_path, env)
     assert rc == 0 and "bench basic" in stderr and "bench floor" in stderr
-    rc, stdout, stderr = _stderr_on_a_terminal([*args, "--json"], tmp_path, env)
-    assert rc == 0 and "bench" not in stderr and [r["technique"] for r in json.loads(stdout)] == ["basic", "floor"]
+    rc, stdout, stderr = _stderr_on_a_terminal([*args, "--json", "--throughput"], tmp_path, env)
+    assert rc == 0 and "bench" not in stderr
+    rows = json.loads(stdout)
+    assert [r["technique"] for r in rows] == ["basic", "floor"]
+    # frames drawn back to back without read-back: a frame rate, the floor's far above basic's
+    assert 0 < rows[0]["fps_throughput"] < rows[1]["fps_throughput"]
 
 
 # ------------------------------------------------------------------------------- peer

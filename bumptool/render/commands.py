@@ -474,6 +474,7 @@ def bench(
     rounds: int = 1,
     samples: int = 0,
     anisotropy: float | None = None,
+    throughput: bool = False,
     vs_pyrender: bool = False,
     peer_python: Path | None = None,
     device: int | str | None = None,
@@ -491,7 +492,10 @@ def bench(
     Returns one summary per row (as ``render --json``: medians, p95 and every frame's ms over
     all rounds) with ``cpu_ratio``, ``gpu_ratio``, ``frame_ratio`` (its median over
     ``baseline``'s; None without a usable baseline), ``floor_ratio`` (frame ms over the
-    floor's) and ``rounds``. A technique that cannot run here has ``error`` set and no timings.
+    floor's), ``rounds`` and ``loadavg``. With ``throughput`` each bumptool row also draws
+    ``frames`` frames back to back without read-back per round: ``fps_throughput`` (what a
+    window without vsync could show; on a real GPU the figure to hold against FPS targets).
+    A technique that cannot run here has ``error`` set and no timings.
     ``progress(done, total, message)`` counts frames.
     """
     import contextlib
@@ -534,6 +538,7 @@ def bench(
         return on_frame
 
     merged: dict[str, headless.RenderResult] = {}
+    extra = frames if throughput else 0
 
     def add(name: str, result) -> None:
         if name not in merged:
@@ -543,6 +548,7 @@ def bench(
         into.cpu_ms += result.cpu_ms
         into.gpu_ms = into.gpu_ms + result.gpu_ms if into.gpu_ms and result.gpu_ms else []
         into.frame_ms += result.frame_ms
+        into.throughput_ms += result.throughput_ms
         into.image, into.primitives, into.objects = result.image, result.primitives, result.objects
 
     failed: dict[str, str] = {}
@@ -567,9 +573,12 @@ def bench(
                         continue
                     add(name, headless.render_frames(
                         renderer, scene, request.size, technique=name, camera=camera, frames=frames,
-                        samples=samples, on_frame=tick(f"bench {name}{of}"),
+                        samples=samples, on_frame=tick(f"bench {name}{of}"), throughput_frames=extra,
                     ))
-                add(FLOOR, headless.render_floor(ctx, request.size, frames, samples, on_frame=tick(f"bench {FLOOR}{of}"), renderer=renderer))
+                add(FLOOR, headless.render_floor(
+                    ctx, request.size, frames, samples, on_frame=tick(f"bench {FLOOR}{of}"), renderer=renderer,
+                    throughput_frames=extra,
+                ))
                 if peer is not None:
                     tick(f"bench pyrender, in its venv{of}")
                     peer.run()

@@ -177,6 +177,7 @@ class RenderResult:
     gl_renderer: str = ""
     objects: list[dict] = field(default_factory=list)
     egl_device: dict | None = None
+    throughput_ms: list[float] = field(default_factory=list)  # per frame, frames drawn back to back unread
 
     @property
     def software(self) -> bool:
@@ -184,7 +185,9 @@ class RenderResult:
 
     def summary(self) -> dict[str, Any]:
         """JSON-ready figures: medians and 95th percentiles of CPU, GPU and frame ms (GPU ms are
-        None and ``gpu_ms_note`` says why on a software renderer), ``frame_ms_frames`` (every
+        None and ``gpu_ms_note`` says why on a software renderer), ``frame_ms_min`` (the fastest
+        frame: on a loaded machine the least disturbed estimate of a frame's own cost),
+        ``fps_throughput`` (with ``throughput_frames``), ``frame_ms_frames`` (every
         timed frame's ms, in order), primitives, the renderer and the EGL device."""
         gpu = [] if self.software else self.gpu_ms
         objects = [dict(o, gpu_ms=None) for o in self.objects] if self.software else self.objects
@@ -198,8 +201,10 @@ class RenderResult:
             "cpu_ms_p95": percentile(self.cpu_ms, 95),
             "gpu_ms_p95": percentile(gpu, 95),
             "frame_ms_p95": percentile(self.frame_ms, 95),
+            "frame_ms_min": min(self.frame_ms) if self.frame_ms else None,
             "gpu_ms_note": GPU_MS_NA if self.software else None,
             "frame_ms_frames": [round(v, 4) for v in self.frame_ms],
+            "fps_throughput": (1000.0 / statistics.median(self.throughput_ms)) if self.throughput_ms else None,
             "primitives": self.primitives,
             "gl_renderer": self.gl_renderer,
             "egl_device": self.egl_device,
@@ -249,6 +254,20 @@ class FrameTimer:
         self._queries = []
 
 
+def throughput(draw: Callable[[], Any], ctx, frames: int) -> float:
+    """ms per frame of ``frames`` frames drawn back to back, nothing read back, until
+    ``ctx.finish()``: the frame rate a window without vsync could reach (CPU and GPU overlap)."""
+    import time
+
+    frames = max(1, int(frames))
+    ctx.finish()
+    start = time.perf_counter()
+    for _ in range(frames):
+        draw()
+    ctx.finish()
+    return (time.perf_counter() - start) * 1000.0 / frames
+
+
 def render_frames(
     renderer,
     scene: Scene,
@@ -260,6 +279,7 @@ def render_frames(
     samples: int = 0,
     gizmos: bool = False,
     on_frame: Callable[[int], None] | None = None,
+    throughput_frames: int = 0,
     **draw_options: Any,
 ) -> RenderResult:
     """Render ``frames`` frames (same camera) offscreen; the image is the last frame.
@@ -269,7 +289,8 @@ def render_frames(
     (:class:`FrameTimer`). One untimed warm-up frame comes first; one untimed frame after the
     timed ones takes the per-object figures with the renderer's own queries (reading those
     waits for the GPU, so they stay out of the timed frames). ``on_frame(i)`` is called after
-    each timed frame.
+    each timed frame. ``throughput_frames`` > 0: that many more frames back to back without
+    read-back (:func:`throughput`), as ``fps_throughput`` in the summary.
     """
     import time
 
@@ -301,6 +322,10 @@ def render_frames(
         timer.release()
     result.gpu_ms = [float(v) for v in timer.gpu_ms if v is not None]  # saturated frames left out
     result.primitives = timer.primitives[-1] if timer.primitives else 0
+    if throughput_frames > 0:
+        result.throughput_ms.append(
+            throughput(lambda: renderer.draw(scene, camera, timing=False, **options), renderer.ctx, throughput_frames)
+        )
     stats = renderer.draw(scene, camera, timing=True, **options)
     result.objects = [
         {"name": o.name, "technique": o.technique, "gpu_ms": o.gpu_ms, "primitives": o.primitives,
@@ -311,7 +336,8 @@ def render_frames(
 
 
 def render_floor(ctx, size: tuple[int, int], frames: int = 10, samples: int = 0,
-                 on_frame: Callable[[int], None] | None = None, renderer=None) -> RenderResult:
+                 on_frame: Callable[[int], None] | None = None, renderer=None,
+                 throughput_frames: int = 0) -> RenderResult:
     """The floor under any frame at ``size``: clear, one full-screen quad with a constant
     shader, read-back, timed like :func:`render_frames` (``technique`` "floor"). With
     ``renderer`` its offscreen framebuffer and read-back are used, so the read-back is the
@@ -373,6 +399,8 @@ def render_floor(ctx, size: tuple[int, int], frames: int = 10, samples: int = 0,
         timer.finish()
         result.gpu_ms = [float(v) for v in timer.gpu_ms if v is not None]
         result.primitives = timer.primitives[-1] if timer.primitives else 0
+        if throughput_frames > 0:
+            result.throughput_ms.append(throughput(frame, ctx, throughput_frames))
     finally:
         timer.release()
         vao.release()

@@ -25,8 +25,8 @@ import os
 import subprocess
 import sys
 import time
-from pathlib import Path
 from collections.abc import Sequence
+from pathlib import Path
 from typing import Any
 
 PEER = "pyrender"
@@ -190,8 +190,10 @@ def peer_row(name: str, size: tuple[int, int], frame_ms: Sequence[float], gl_ren
         "cpu_ms_p95": None,
         "gpu_ms_p95": None,
         "frame_ms_p95": percentile(frame_ms, 95),
+        "frame_ms_min": min(frame_ms) if frame_ms else None,
         "gpu_ms_note": "n/a (pyrender: timed as a whole)",
         "frame_ms_frames": [round(v, 4) for v in frame_ms],
+        "fps_throughput": None,
         "primitives": None,
         "gl_renderer": gl_renderer,
         "egl_device": None,
