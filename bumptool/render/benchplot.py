@@ -82,13 +82,21 @@ def bench_chart(results: Sequence[dict[str, Any]], baseline: str = "basic", titl
 
     # --- lines: every frame's ms
     left2, top2, bottom2 = left, 560, HEIGHT - 50
-    draw.text((left2, top2 - 30), "frame ms of each timed frame", fill=(60, 60, 60), font=font)
+    draw.text((left2, top2 - 30), "frame ms of each timed frame (dashed: a new interleaved round)", fill=(60, 60, 60), font=font)
     series = [(r["technique"], [float(v) for v in r.get("frame_ms_frames") or []]) for r in rows]
     longest = max([len(values) for _, values in series] or [1])
     peak2 = max([max(values) for _, values in series if values] or [1.0])
     axis_top2 = _nice_top(peak2 * 1.05)
     _axis(draw, left2, right, top2, bottom2, axis_top2, small)
     span = max(longest - 1, 1)
+    rounds = int(rows[0].get("rounds") or 1) if rows else 1
+    if rounds > 1 and longest % rounds == 0:  # where each interleaved round begins
+        per_round = longest // rounds
+        for k in range(1, rounds):
+            x = left2 + (right - left2) * (k * per_round - 0.5) / span
+            for y in range(top2, bottom2, 8):
+                draw.line((x, y, x, min(y + 4, bottom2)), fill=(160, 160, 160), width=1)
+            draw.text((x + 4, bottom2 - 16), f"round {k + 1}", fill=(120, 120, 120), font=small)
     for name, values in series:
         points = [(left2 + (right - left2) * i / span, bottom2 - (bottom2 - top2) * v / axis_top2) for i, v in enumerate(values)]
         if len(points) > 1:

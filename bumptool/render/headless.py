@@ -304,8 +304,11 @@ def render_frames(
         egl_device=context_device(renderer.ctx),
     )
     options = dict(framebuffer=fbo, technique=technique, gizmos=gizmos, **draw_options)
-    # One untimed warm-up frame: first draws create VAOs and may compile lazily.
+    # One untimed warm-up frame, read back: first draws create VAOs and may compile lazily, and a
+    # software renderer rasterises (and JIT-compiles its shader variants) only when the pixels
+    # are asked for, so an unread warm-up would land in the first timed frame.
     renderer.draw(scene, camera, timing=False, **options)
+    renderer.read(fbo)
     timer = FrameTimer(renderer.ctx)
     try:
         for index in range(max(1, int(frames))):
