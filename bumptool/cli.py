@@ -310,7 +310,7 @@ RENDER_HELP = """Render SCENE_OR_MESH headless through EGL with the viewer's ren
 
 SCENE_OR_MESH is a scene file (.toml) or a mesh (OBJ, PLY, GLB, glTF: shown with its own material textures and the default lights); without it, the default plane/sphere/teapot scene. Without --technique every object keeps its own technique; --technique all puts every registered technique side by side in one labelled image (--size is each panel's size; panels in one row unless --columns, 4 pixels apart).
 
---frames N --json prints one JSON object: technique, size, frames, cpu_ms_median (issuing the draw calls), gpu_ms_median (GL timer queries), frame_ms_median (until the pixels are read back), primitives (generated in the last frame, GL query), gl_renderer, camera and per-object figures. With --technique all it is one object with technique "all" and a "techniques" list holding one such object per technique. On llvmpipe and other software renderers the timer queries are not representative: compare frame_ms there.
+--frames N --json prints one JSON object: technique, size, frames, cpu_ms_median (issuing the draw calls), gpu_ms_median (GL timer queries), frame_ms_median (until the pixels are read back), primitives (generated in the last frame, GL query), gl_renderer, camera and per-object figures. With --technique all it is one object with technique "all" and a "techniques" list holding one such object per technique. On llvmpipe and other software renderers the timer queries are not representative: gpu_ms_median is null there and gpu_ms_note says "n/a (software renderer)"; compare frame_ms. egl_device names the EGL device used (BUMPTOOL_EGL_DEVICE=N picks one; default: a hardware device before Mesa's software one).
 """
 
 
@@ -409,7 +409,7 @@ def _table_console():
 
 BENCH_HELP = """Render the scene with every registered technique (or --techniques a,b,...) and compare their timings.
 
-Prints each row's median CPU ms (issuing the draws), GPU ms (GL timer queries, read two frames late so they never stall; n/a on software renderers such as llvmpipe, where they are not representative), frame ms (until the pixels are read back) and its 95th percentile, the primitives of the last frame, and the ratios to the baseline technique and to the floor. The "floor" row is a clear, one full-screen quad with a constant shader and the read-back at the same size. --vs-pyrender adds "pyrender" and "pyrender_normal" rows: the same meshes, maps, lights and camera rendered by pyrender in its own venv (`make peers` creates it). --plot FILE.png draws a bar chart of frame ms per row (ratio to the baseline on each bar) and every frame's time. --json prints a list with one object per row (the keys of `render --json`, plus cpu_ratio, gpu_ratio, frame_ratio, floor_ratio, baseline). --device N (or BUMPTOOL_EGL_DEVICE) picks the EGL device; by default a hardware one is preferred.
+Prints each row's median CPU ms (issuing the draws), GPU ms (GL timer queries, read two frames late so they never stall; n/a on software renderers such as llvmpipe, where they are not representative), frame ms (until the pixels are read back) and its 95th percentile, the primitives of the last frame, and the ratios to the baseline technique and to the floor. The "floor" row is a clear, one full-screen quad with a constant shader and the read-back at the same size. --vs-pyrender adds "pyrender" and "pyrender_normal" rows: the same meshes, maps, lights and camera rendered by pyrender in its own venv (`make peers` creates it). --plot FILE.png draws a bar chart of frame ms per row (ratio to the baseline on each bar) and every frame's time. --rounds R repeats every row's frames R times, interleaved, so a change in the machine's load reaches every row alike. --throughput also draws the frames back to back without read-back (FPS unread: what a window without vsync could reach). --json prints a list with one object per row (the keys of `render --json`, plus cpu_ratio, gpu_ratio, frame_ratio, floor_ratio, baseline, rounds, loadavg; frame_ms_min is the least disturbed frame, fps_throughput the FPS unread). --device N (or BUMPTOOL_EGL_DEVICE) picks the EGL device; by default a hardware one is preferred.
 """
 
 
@@ -489,7 +489,9 @@ def bench_command(
         table.add_column(heading, justify="left" if heading == "technique" else "right", no_wrap=True)
     for entry in results:
         if entry.get("error"):
-            table.add_row(entry["technique"], *["-"] * 7, "failed: " + entry["error"].splitlines()[0], *(["-"] if throughput else []))
+            reason = entry["error"].splitlines()[0]
+            reason = reason if len(reason) <= 48 else reason[:47] + "…"  # the whole error is in --json
+            table.add_row(entry["technique"], *["-"] * 7, "failed: " + reason, *(["-"] if throughput else []))
             continue
         gpu = "n/a" if software or entry.get("gpu_ms_note") else ms(entry["gpu_ms_median"])
         primitives = "-" if entry.get("primitives") is None else str(entry["primitives"])

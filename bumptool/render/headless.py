@@ -299,7 +299,7 @@ def render_frames(
     result = RenderResult(
         image=np.zeros((size[1], size[0], 3), np.uint8),
         technique=technique or "scene",
-        size=tuple(size),
+        size=(int(size[0]), int(size[1])),
         gl_renderer=renderer.gl_renderer,
         egl_device=context_device(renderer.ctx),
     )
@@ -373,7 +373,7 @@ def render_floor(ctx, size: tuple[int, int], frames: int = 10, samples: int = 0,
             return np.flipud(np.frombuffer(data, np.uint8).reshape(size[1], size[0], 3)).copy()
 
     result = RenderResult(
-        image=np.zeros((size[1], size[0], 3), np.uint8), technique="floor", size=tuple(size),
+        image=np.zeros((size[1], size[0], 3), np.uint8), technique="floor", size=(int(size[0]), int(size[1])),
         gl_renderer=str(ctx.info.get("GL_RENDERER", "unknown")), egl_device=context_device(ctx),
     )
     timer = FrameTimer(ctx)

@@ -212,7 +212,9 @@ class PeerRun:
     def __init__(self, job: dict[str, Any], python: Path, device: int | None = None):
         self.job, self.python, self.device = job, python, device
         self.frame_ms: dict[str, list[float]] = {name: [] for name in VARIANTS.values()}
-        self.gl_renderer, self.version, self.error = "", None, None
+        self.gl_renderer: str = ""
+        self.version: str | None = None
+        self.error: str | None = None
 
     def run(self) -> None:
         """Run the job once more and add its frames (after a failure, nothing more is run)."""
