@@ -484,20 +484,22 @@ def bench_command(
         caption=f"medians and 95th percentiles; x: ratio to {baseline}; floor x: ratio to the floor row",
         box=box.SIMPLE_HEAD,
     )
-    headings = ["technique", "CPU ms", "GPU ms", "frame ms", "frame p95", "primitives", "CPU x", "frame x", "floor x"]
+    gpu_x = [] if software else ["GPU x"]  # ratios of GPU ms only where they mean something
+    headings = ["technique", "CPU ms", "GPU ms", "frame ms", "frame p95", "primitives", "CPU x", *gpu_x, "frame x", "floor x"]
     for heading in headings + (["FPS unread"] if throughput else []):
         table.add_column(heading, justify="left" if heading == "technique" else "right", no_wrap=True)
     for entry in results:
         if entry.get("error"):
             reason = entry["error"].splitlines()[0]
             reason = reason if len(reason) <= 48 else reason[:47] + "…"  # the whole error is in --json
-            table.add_row(entry["technique"], *["-"] * 7, "failed: " + reason, *(["-"] if throughput else []))
+            table.add_row(entry["technique"], *["-"] * (7 + len(gpu_x)), "failed: " + reason, *(["-"] if throughput else []))
             continue
         gpu = "n/a" if software or entry.get("gpu_ms_note") else ms(entry["gpu_ms_median"])
         primitives = "-" if entry.get("primitives") is None else str(entry["primitives"])
         cells = [
             entry["technique"], ms(entry["cpu_ms_median"]), gpu, ms(entry["frame_ms_median"]), ms(entry["frame_ms_p95"]),
-            primitives, ratio(entry["cpu_ratio"]), ratio(entry["frame_ratio"]), ratio(entry["floor_ratio"]),
+            primitives, ratio(entry["cpu_ratio"]), *[ratio(entry["gpu_ratio"]) for _ in gpu_x],
+            ratio(entry["frame_ratio"]), ratio(entry["floor_ratio"]),
         ]
         if throughput:
             cells.append("-" if entry.get("fps_throughput") is None else f"{entry['fps_throughput']:.0f}")

@@ -501,7 +501,7 @@ def bench(
     import contextlib
     import tempfile
 
-    from bumptool.render import headless
+    from bumptool.render import headless, peer_pyrender
     from bumptool.render.assets import AssetCache
     from bumptool.render.plugins import default_registry
 
@@ -512,11 +512,7 @@ def bench(
     scene, names = build_scene(request, registry)  # every input checked before GL starts
     if techniques is not None:
         names = [name for name in techniques if registry.get(name)]
-    python = None
-    if vs_pyrender:
-        from bumptool.render import peer_pyrender
-
-        python = peer_pyrender.require_python(peer_python)
+    python = peer_pyrender.require_python(peer_python) if vs_pyrender else None
     assets = AssetCache()
     camera = effective_camera(scene, assets, request.camera, request.size)
     own_context = ctx is None
@@ -558,7 +554,7 @@ def bench(
             max_samples = int(getattr(ctx, "max_samples", 0) or 0)
             if request.samples > max(max_samples, 1):
                 raise InputError(f"--samples: this context supports at most {max_samples} samples, got {request.samples}")
-            if vs_pyrender:
+            if python is not None:
                 folder = Path(stack.enter_context(tempfile.TemporaryDirectory(prefix="bumptool-peer-")))
                 device_info = headless.context_device(ctx)
                 job = peer_pyrender.export_job(scene, renderer, camera, request.size, frames, folder)
