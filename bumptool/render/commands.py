@@ -542,7 +542,7 @@ def bench(
             return
         into = merged[name]
         into.cpu_ms += result.cpu_ms
-        into.gpu_ms = into.gpu_ms + result.gpu_ms if into.gpu_ms and result.gpu_ms else []
+        into.gpu_ms += result.gpu_ms  # saturated frames are already left out
         into.frame_ms += result.frame_ms
         into.throughput_ms += result.throughput_ms
         into.image, into.primitives, into.objects = result.image, result.primitives, result.objects
