@@ -538,7 +538,7 @@ RENDER_HELP = """Render SCENE_OR_MESH headless through EGL with the viewer's ren
 
 SCENE_OR_MESH is a scene file (.toml) or a mesh (OBJ, PLY, GLB, glTF: shown with its own material textures and the default lights); without it, the default plane/sphere/teapot scene. Without --technique every object keeps its own technique; --technique all puts every registered technique side by side in one labelled image (--size is each panel's size; panels in one row unless --columns, 4 pixels apart).
 
---frames N --json prints one JSON object: technique, size, frames, cpu_ms_median (issuing the draw calls), gpu_ms_median (GL timer queries), frame_ms_median (until the pixels are read back), primitives (generated in the last frame, GL query), gl_renderer, camera and per-object figures. With --technique all it is one object with technique "all" and a "techniques" list holding one such object per technique. On llvmpipe and other software renderers the timer queries are not representative: compare frame_ms there.
+--frames N --json prints one JSON object: technique, size, frames, cpu_ms_median (issuing the draw calls), gpu_ms_median (GL timer queries), frame_ms_median (until the pixels are read back), primitives (generated in the last frame, GL query), gl_renderer, camera and per-object figures. With --technique all it is one object with technique "all" and a "techniques" list holding one such object per technique. On llvmpipe and other software renderers the timer queries are not representative: gpu_ms_median is null there and gpu_ms_note says "n/a (software renderer)"; compare frame_ms. egl_device names the EGL device used (BUMPTOOL_EGL_DEVICE=N picks one; default: a hardware device before Mesa's software one).
 """
 
 
@@ -643,9 +643,9 @@ def _table_console():
     return console if console.is_terminal else Console(width=120)
 
 
-BENCH_HELP = """Render the scene with every registered technique and compare their timings.
+BENCH_HELP = """Render the scene with every registered technique (or --techniques a,b,...) and compare their timings.
 
-Prints each technique's median CPU ms (issuing the draws), GPU ms (GL timer queries), frame ms (until the pixels are read back), the primitives of the last frame, and each median's ratio to the baseline technique. On llvmpipe and other software renderers the timer queries are not representative: compare frame ms there. --json prints a list with one object per technique (the keys of `render --json`, plus cpu_ratio, gpu_ratio, frame_ratio, baseline).
+Prints each row's median CPU ms (issuing the draws), GPU ms (GL timer queries, read two frames late so they never stall; n/a on software renderers such as llvmpipe, where they are not representative), frame ms (until the pixels are read back) and its 95th percentile, the primitives of the last frame, and the ratios to the baseline technique and to the floor. The "floor" row is a clear, one full-screen quad with a constant shader and the read-back at the same size. --vs-pyrender adds "pyrender" and "pyrender_normal" rows: the same meshes, maps, lights and camera rendered by pyrender in its own venv (`make peers` creates it). --plot FILE.png draws a bar chart of frame ms per row (ratio to the baseline on each bar) and every frame's time. --rounds R repeats every row's frames R times, interleaved, so a change in the machine's load reaches every row alike. --throughput also draws the frames back to back without read-back (FPS unread: what a window without vsync could reach). --json prints a list with one object per row (the keys of `render --json`, plus cpu_ratio, gpu_ratio, frame_ratio, floor_ratio, baseline, rounds, loadavg; frame_ms_min is the least disturbed frame, fps_throughput the FPS unread). --device N (or BUMPTOOL_EGL_DEVICE) picks the EGL device; by default a hardware one is preferred.
 """
 
 
@@ -658,28 +658,58 @@ def bench_command(
     size: Annotated[str, typer.Option(help="Frame size WIDTHxHEIGHT.")] = "1280x720",
     frames: Annotated[int, typer.Option(help="Timed frames per technique (after one warm-up frame).")] = 10,
     baseline: Annotated[str, typer.Option(help="Technique the ratios are relative to.")] = "basic",
+    techniques: Annotated[
+        Optional[str], typer.Option(help="Comma-separated techniques to bench (default: every registered one).", show_default=False)
+    ] = None,
+    rounds: Annotated[
+        int, typer.Option(help="Interleaved rounds: every row's frames, then again (medians over all rounds).")
+    ] = 1,
     samples: SamplesOption = 0,
     anisotropy: AnisotropyOption = None,
-    as_json: Annotated[bool, typer.Option("--json", help="Print a JSON list, one object per technique.")] = False,
+    throughput: Annotated[
+        bool,
+        typer.Option("--throughput", help="Also draw the frames back to back without read-back: FPS a window without vsync could reach."),
+    ] = False,
+    vs_pyrender: Annotated[
+        bool, typer.Option("--vs-pyrender", help="Also time pyrender on the same scene (its venv: `make peers`).")
+    ] = False,
+    plot: Annotated[
+        Optional[Path], typer.Option(help="Write a PNG chart: frame ms per row and per frame.", show_default=False)
+    ] = None,
+    device: Annotated[
+        Optional[int], typer.Option(help="EGL device index (default: $BUMPTOOL_EGL_DEVICE, else the first hardware device).", show_default=False)
+    ] = None,
+    force: Annotated[bool, typer.Option("--force", help="Overwrite an existing --plot file.")] = False,
+    as_json: Annotated[bool, typer.Option("--json", help="Print a JSON list, one object per row.")] = False,
     confine: ConfineOption = True,
     relief: ReliefOption = None,
     preset: PresetOption = None,
     plugin: PluginOption = None,
 ) -> None:
     from bumptool.render import commands
+    from bumptool.render.plugins import default_registry
 
     _apply_confine(confine)
     _use_plugins(plugin)
     parsed = commands.parse_size(size)
     relief_value, preset = commands.parse_relief(relief), commands.parse_preset(preset)
-    with _stderr_progress() as progress:
+    names = commands.parse_techniques(techniques, default_registry())
+    if plot is not None:
+        commands.check_out_path(plot, [scene], force)
+    progress_bar = contextlib.nullcontext(None) if as_json else _stderr_progress()
+    with progress_bar as progress:
         results = commands.bench(
-            scene, parsed, frames, baseline=baseline, samples=samples, anisotropy=anisotropy, progress=progress,
-            relief=relief_value, preset=preset,
+            scene, parsed, frames, baseline=baseline, techniques=names, rounds=rounds, samples=samples, anisotropy=anisotropy, throughput=throughput,
+            vs_pyrender=vs_pyrender, device=device, progress=progress, relief=relief_value, preset=preset,
         )
+    if plot is not None:
+        from bumptool.render.benchplot import write_bench_plot
+
+        write_bench_plot(results, plot, baseline=baseline)
     if as_json:
         typer.echo(json.dumps(results))
         return
+    from rich import box
     from rich.table import Table
 
     def ms(value) -> str:
@@ -688,29 +718,47 @@ def bench_command(
     def ratio(value) -> str:
         return "-" if value is None else f"{value:.2f}x"
 
-    from rich import box
-
     renderer = results[0]["gl_renderer"] if results else "?"
+    software = commands.is_software(renderer)
     table = Table(
-        title=f"{parsed[0]}x{parsed[1]}, {frames} frame{'s' if frames != 1 else ''}, {renderer}",
-        caption=f"medians; x: ratio to {baseline}",
+        title=f"{parsed[0]}x{parsed[1]}, {frames} frame{'s' if frames != 1 else ''}"
+        f"{f' x {rounds} interleaved rounds' if rounds > 1 else ''}, {renderer}"
+        f"{'; load average ' + ' '.join(map(str, results[0]['loadavg'])) if results and results[0].get('loadavg') else ''}",
+        caption=f"medians and 95th percentiles; x: ratio to {baseline}; floor x: ratio to the floor row",
         box=box.SIMPLE_HEAD,
     )
-    for heading in ("technique", "CPU ms", "GPU ms", "frame ms", "primitives", "CPU x", "GPU x", "frame x"):
+    gpu_x = [] if software else ["GPU x"]  # ratios of GPU ms only where they mean something
+    headings = ["technique", "CPU ms", "GPU ms", "frame ms", "frame p95", "primitives", "CPU x", *gpu_x, "frame x", "floor x"]
+    for heading in headings + (["FPS unread"] if throughput else []):
         table.add_column(heading, justify="left" if heading == "technique" else "right", no_wrap=True)
     for entry in results:
         if entry.get("error"):
-            table.add_row(entry["technique"], "-", "-", "-", "-", "-", "-", "failed: " + entry["error"].splitlines()[0])
+            reason = entry["error"].splitlines()[0]
+            reason = reason if len(reason) <= 48 else reason[:47] + "…"  # the whole error is in --json
+            table.add_row(entry["technique"], *["-"] * (7 + len(gpu_x)), "failed: " + reason, *(["-"] if throughput else []))
             continue
-        table.add_row(
-            entry["technique"], ms(entry["cpu_ms_median"]), ms(entry["gpu_ms_median"]), ms(entry["frame_ms_median"]),
-            str(entry["primitives"]), ratio(entry["cpu_ratio"]), ratio(entry["gpu_ratio"]), ratio(entry["frame_ratio"]),
-        )
+        gpu = "n/a" if software or entry.get("gpu_ms_note") else ms(entry["gpu_ms_median"])
+        primitives = "-" if entry.get("primitives") is None else str(entry["primitives"])
+        cells = [
+            entry["technique"], ms(entry["cpu_ms_median"]), gpu, ms(entry["frame_ms_median"]), ms(entry["frame_ms_p95"]),
+            primitives, ratio(entry["cpu_ratio"]), *[ratio(entry["gpu_ratio"]) for _ in gpu_x],
+            ratio(entry["frame_ratio"]), ratio(entry["floor_ratio"]),
+        ]
+        if throughput:
+            cells.append("-" if entry.get("fps_throughput") is None else f"{entry['fps_throughput']:.0f}")
+        table.add_row(*cells)
     console = _table_console()
     console.print(table)
     note = commands.timing_note(renderer)
     if note:
-        console.print(f"note: {note}.")
+        console.print(f"note: {note}.", markup=False, highlight=False)
+    if any(entry["technique"].startswith("pyrender") for entry in results):
+        console.print(
+            "note: pyrender rows: its stock OffscreenRenderer.render (fixed 4x MSAA, colour and depth read back), "
+            "timed as a whole in its own venv.", markup=False, highlight=False,
+        )
+    if plot is not None:
+        console.print(f"wrote {plot}", markup=False, highlight=False)
 
 
 PLUGINS_HELP = """List the technique plugins: distribution, version, the techniques each registered, status, warnings and errors.

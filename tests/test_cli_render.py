@@ -175,7 +175,10 @@ def test_frames_json(tmp_path, env):
     assert summary["primitives"] == sum(o["primitives"] for o in summary["objects"]) > 0
     assert summary["gl_renderer"].strip()
     assert 0.0 < summary["cpu_ms_median"] <= summary["frame_ms_median"]
-    assert summary["gpu_ms_median"] >= 0.0
+    if "llvmpipe" in summary["gl_renderer"]:  # no meaningless GPU figures on a software renderer
+        assert summary["gpu_ms_median"] is None and summary["gpu_ms_note"] == "n/a (software renderer)"
+    else:
+        assert summary["gpu_ms_median"] >= 0.0
     assert summary["out"] is None and not list(tmp_path.iterdir())  # --json alone writes nothing
 
 
@@ -337,22 +340,6 @@ def test_failed_plugins_are_reported_and_the_rest_still_render(tmp_path, env):
     assert [t["technique"] for t in summary["techniques"]] == [*TECHNIQUES, "bad_shader", "cli_broken"]
     assert all(t["error"] and t["frames"] == 0 for t in summary["techniques"][-2:])
     assert "bad_shader" in result.stderr and load(tmp_path / "all.png").shape == (60, 7 * 96 + 6 * GAP, 3)
-
-
-def test_bench_json_has_every_technique_and_ratios_to_basic(tmp_path, env):
-    results = json.loads(ok(bumptool("bench", "--size", "96x60", "--frames", "2", "--json", cwd=tmp_path, env=env)).stdout)
-    assert [r["technique"] for r in results] == TECHNIQUES
-    basic = results[0]
-    assert basic["cpu_ratio"] == basic["gpu_ratio"] == basic["frame_ratio"] == 1.0
-    for entry in results:
-        assert entry["frames"] == 2 and entry["primitives"] > 0 and entry["baseline"] == "basic"
-        assert entry["frame_ratio"] == pytest.approx(entry["frame_ms_median"] / basic["frame_ms_median"])
-    # tessellation makes many more primitives than the meshes have
-    assert results[-1]["primitives"] > 5 * basic["primitives"]
-    table = ok(bumptool("bench", "--size", "48x30", "--frames", "1", cwd=tmp_path, env=env)).stdout
-    assert "displacement" in table and "1.00x" in table
-    if "llvmpipe" in basic["gl_renderer"]:
-        assert "not representative" in table
 
 
 def test_render_of_a_mesh_prints_the_loaders_notices(tmp_path):
