@@ -10,12 +10,15 @@ PYTEST_ARGS ?=
 
 setup: system-packages $(VENV)/.installed node_modules/.installed textures
 
-# Debian packages the viewer and the tests need: Mesa (EGL + llvmpipe) and Xvfb for window tests.
+# Debian packages the viewer and the tests need: Mesa (EGL + llvmpipe) and Xvfb for window tests;
+# node and npm (the glTF-Validator and MikkTSpace reference) and Python's venv when missing.
 SYSTEM_PACKAGES := xvfb xauth libegl1 libegl-mesa0 libgl1-mesa-dri libgl1 libglx-mesa0
 system-packages:
 	@missing=""; for p in $(SYSTEM_PACKAGES); do \
 	  dpkg-query -W -f='$${Status}' $$p 2>/dev/null | grep -q "install ok installed" || missing="$$missing $$p"; \
 	done; \
+	command -v npm >/dev/null 2>&1 || missing="$$missing nodejs npm"; \
+	$(PYTHON) -c "import venv, ensurepip" 2>/dev/null || missing="$$missing python3-venv"; \
 	if [ -n "$$missing" ]; then \
 	  echo "installing Debian packages:$$missing"; \
 	  SUDO=""; [ "$$(id -u)" = 0 ] || SUDO=sudo; \
@@ -32,6 +35,7 @@ $(PY):
 # assets/ module becomes importable); setuptools prints an informational banner about that finder
 # on every install, which is all it would print: filter that one message.
 $(VENV)/.installed: pyproject.toml | $(PY)
+	@$(PY) -c "import pip, sys; sys.exit(tuple(map(int, pip.__version__.split('.')[:2])) < (25, 1))" || $(PIP) install -q --upgrade pip
 	PYTHONWARNINGS="ignore:Editable installation" $(PIP) install -q -e . --group dev
 	touch $@
 
