@@ -272,12 +272,14 @@ def check_png_job(source: str | Path, out: str | Path, force: bool, command: str
     return source, target
 def confined_path(
     base_dir: str | Path, relative: str, source: str | Path | None = None, owner: str = "model",
-    shown: str | None = None,
+    shown: str | None = None, absolute_ok: bool = False,
 ) -> Path:
     """``relative`` (a path a model or scene file names: a glTF URI, already percent-decoded, an
     OBJ ``mtllib``, an MTL map, a scene's mesh or texture) resolved inside ``base_dir``'s folder
     tree, symlinks followed. ``owner`` names the file kind in the messages ("model", "scene");
     ``shown`` is the path as the user wrote it, for the messages (default ``relative``).
+    ``absolute_ok``: an absolute ``relative`` is allowed when it leads into the tree (a scene's
+    own absolute paths); it is resolved like any other, symlinks before ``..``.
 
     Raises ``InputError`` naming ``relative`` (and the file ``source`` that named it) for an
     absolute path, a ``..`` or symlink escape from ``base_dir``, anything under ``/proc``, a NUL
@@ -290,7 +292,9 @@ def confined_path(
     shown = shown or text
     if "\0" in text or not text.strip():
         raise InputError(f"names an invalid path {text!r}; refused", where)
-    if text.startswith(("/", "\\")) or (len(text) > 1 and text[1] == ":" and text[0].isalpha()):
+    if not absolute_ok and (
+        text.startswith(("/", "\\")) or (len(text) > 1 and text[1] == ":" and text[0].isalpha())
+    ):
         raise InputError(
             f"names the absolute path '{shown}'; only paths inside the {owner}'s folder are read",
             where,

@@ -348,6 +348,8 @@ def scene_tree(tmp_path):
     write_png(tmp_path / "outside.png", image)
     write_png(folder / "sub" / "inner.png", image)
     (folder / "out-link.png").symlink_to(tmp_path / "outside.png")
+    (tmp_path / "outdir").mkdir()
+    (folder / "dirlink").symlink_to(tmp_path / "outdir")  # "dirlink/.." is tmp_path, not the folder
     (folder / "in-link.png").symlink_to(folder / "sub" / "inner.png")
     os.mkfifo(folder / "pipe.png")
     return folder
@@ -364,6 +366,7 @@ def test_scene_paths_inside_the_folder_are_allowed(scene_tree, diffuse):
     ("sub/../../outside.png", "lies outside the scene's folder"),
     ("{tmp}/outside.png", "lies outside the scene's folder"),
     ("out-link.png", "resolves to {tmp}/outside.png), which lies outside"),
+    ("dirlink/../outside.png", "resolves to {tmp}/outside.png), which lies outside"),
     ("/etc/hostname", "lies outside the scene's folder"),
     ("/dev/zero", "lies outside the scene's folder"),
     ("pipe.png", "which is a FIFO; refused"),

@@ -317,19 +317,18 @@ def scene_paths_confined(confined: bool) -> Iterator[None]:
 
 
 def _scene_confined_path(reader: _Reader, key: str, path: Path) -> Path:
-    """``path`` if it resolves (symlinks followed) to a regular file inside the folder of the
+    """``path`` resolved (symlinks followed) if that is a regular file inside the folder of the
     scene file (:func:`bumptool.fileio.confined_path`), else InputError naming the key."""
     from bumptool.fileio import confined_path
 
-    root = reader.path.parent
-    relative = os.path.relpath(os.path.abspath(path), os.path.abspath(root))
     try:
-        confined_path(root, relative, reader.path, owner="scene", shown=str(path))
+        # path.absolute() keeps "dir/../x" as written: confined_path resolves it, symlinks first
+        return confined_path(reader.path.parent, str(path.absolute()), reader.path, owner="scene",
+                             shown=str(path), absolute_ok=True)
     except InputError as error:
         raise reader.fail(
             key, f"{error.problem} (a scene may only use files in its own folder tree; pass "
             "--no-confine for a scene you trust)") from None
-    return path
 
 
 def _resolve_path(reader: _Reader, key: str, value: str) -> Path:
