@@ -258,6 +258,11 @@ PresetOption = Annotated[
     Optional[str],
     typer.Option(help="Named technique parameters: 'report' = the source report's literal values.", show_default=False),
 ]
+ShadingOption = Annotated[
+    Optional[str],
+    typer.Option(help="Every object's lighting model: blinn_phong (the report's) or pbr (glTF metallic-roughness: "
+                 "GGX, Smith, Schlick); default: the scene's.", show_default=False),
+]
 
 
 @app.command("view", help=VIEW_HELP)
@@ -306,6 +311,7 @@ def view(
     confine: ConfineOption = True,
     relief: ReliefOption = None,
     preset: PresetOption = None,
+    shading: ShadingOption = None,
 ) -> None:
     import math
 
@@ -341,6 +347,7 @@ def view(
             force=force,
             relief=commands.parse_relief(relief),
             preset=commands.parse_preset(preset),
+            shading=commands.parse_shading(shading),
         )
     )
 
@@ -397,8 +404,9 @@ def render_command(
     texture: Annotated[
         Optional[list[str]],
         typer.Option(
-            help="ROLE=PATH (diffuse, height, normal) overriding every object's map; a height map without "
-            "a normal map gets a normal map derived from it (cached).",
+            help="ROLE=PATH (diffuse, height, normal, metallic_roughness, occlusion, emissive) overriding every "
+            "object's map; a height map without a normal map gets a normal map derived from it (cached); "
+            "normal=PATH:directx for a DirectX-convention (green down) normal map.",
             show_default=False,
         ),
     ] = None,
@@ -413,11 +421,13 @@ def render_command(
     confine: ConfineOption = True,
     relief: ReliefOption = None,
     preset: PresetOption = None,
+    shading: ShadingOption = None,
 ) -> None:
     from bumptool.render import commands
     from bumptool.render.plugins import default_registry
 
     _apply_confine(confine)
+    textures, normal_convention = commands.parse_texture_options(texture or [])
 
     request = commands.RenderRequest(
         source=scene,
@@ -426,13 +436,15 @@ def render_command(
         camera=commands.parse_camera(camera) if camera is not None else None,
         lights=commands.parse_lights(light or []),
         params=commands.parse_assignments(param or [], "--param"),
-        textures=commands.parse_textures(texture or []),
+        textures=textures,
+        normal_convention=normal_convention,
         frames=frames,
         samples=samples,
         columns=columns,
         anisotropy=anisotropy,
         relief=commands.parse_relief(relief),
         preset=commands.parse_preset(preset),
+        shading=commands.parse_shading(shading),
     )
     if out is None and not as_json:
         raise BumptoolError("give --out FILE.png (or --json for the timings alone)")
@@ -485,6 +497,7 @@ def bench_command(
     confine: ConfineOption = True,
     relief: ReliefOption = None,
     preset: PresetOption = None,
+    shading: ShadingOption = None,
 ) -> None:
     from bumptool.render import commands
 
@@ -494,7 +507,7 @@ def bench_command(
     with _stderr_progress() as progress:
         results = commands.bench(
             scene, parsed, frames, baseline=baseline, samples=samples, anisotropy=anisotropy, progress=progress,
-            relief=relief_value, preset=preset,
+            relief=relief_value, preset=preset, shading=commands.parse_shading(shading),
         )
     if as_json:
         typer.echo(json.dumps(results))

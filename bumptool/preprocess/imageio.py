@@ -298,7 +298,7 @@ def open_image(path: str | Path):
     :func:`max_pixels` from the header alone (nothing is allocated for a 60000x60000 PNG),
     refuses a PNG whose image data is shorter than its header declares, and
     turns unrecognised, truncated or corrupt files into one-line errors naming the file.
-    Returns the loaded ``PIL.Image.Image``.
+    Returns the loaded ``PIL.Image.Image``, turned upright as its EXIF orientation tag says.
     """
     from PIL import Image, UnidentifiedImageError
 
@@ -351,7 +351,23 @@ def open_image(path: str | Path):
         except BaseException:
             image.close()
             raise
-    return image
+    return _upright(image)
+
+
+def _upright(image):
+    """``image`` turned as its EXIF orientation tag says (a camera's rotated JPEG), else itself."""
+    try:
+        orientation = image.getexif().get(0x0112, 1)
+    except Exception:  # noqa: BLE001 - a damaged EXIF block: keep the pixels as stored
+        return image
+    if orientation in (None, 1):
+        return image
+    from PIL import ImageOps
+
+    turned = ImageOps.exif_transpose(image)
+    if turned is not image:
+        image.close()
+    return turned
 
 
 def _stream_may_end_early(image, path: Path) -> bool:

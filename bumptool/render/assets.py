@@ -31,11 +31,20 @@ BUILTIN_PLANE_SUBDIVISIONS = 8
 
 @dataclass(frozen=True)
 class TextureSource:
-    """A resolved texture: a file path or an in-memory array, and the key the caches use."""
+    """A resolved texture: a file path or an in-memory array, and the key the caches use.
+    ``convention``: how a normal map stores green ("directx": flipped to OpenGL's when loaded)."""
 
     key: str
     path: Path | None = None
     array: np.ndarray | None = None
+    convention: str = "opengl"
+
+    def with_convention(self, convention: str) -> "TextureSource":
+        if convention == self.convention:
+            return self
+        base = self.key.removesuffix(f"|{self.convention}")
+        key = base if convention == "opengl" else f"{base}|{convention}"
+        return TextureSource(key=key, path=self.path, array=self.array, convention=convention)
 
 
 def _builtin(name: str) -> MeshData:
@@ -180,6 +189,8 @@ class AssetCache:
                 sources[role] = as_source(value)
         if "height" in explicit and "normal" not in explicit:
             sources.pop("normal", None)  # the set's normal map belongs to the set's height map
+        if "normal" in sources and obj.normal_convention != "opengl":
+            sources["normal"] = sources["normal"].with_convention(obj.normal_convention)
         if "normal" in needs and "normal" not in sources and "height" in sources:
             key = f"derived:{sources['height'].key}:{obj.normal_strength}"
             derived = self._files.get(key)
@@ -276,6 +287,90 @@ def load_colour(source: TextureSource) -> np.ndarray:
     if array.dtype != np.uint8 and array.dtype != np.float32:
         array = array.astype(np.float32)
     return np.ascontiguousarray(array)
+
+
+def load_normal(source: TextureSource) -> np.ndarray:
+    """(H, W, 3) uint8 or float32 tangent-space normal map in the OpenGL convention (green =
+    +v), row 0 = top. Two-channel maps (BC5/RG data: LA images, (H, W, 2) arrays, or RGB with
+    a blue channel that is 0 everywhere) get z = sqrt(1 - x^2 - y^2) reconstructed; a DirectX
+    map (``source.convention``) has its green flipped."""
+    if source.array is not None:
+        array = np.asarray(source.array)
+    else:
+        from bumptool.preprocess.imageio import open_image
+
+        image = open_image(source.path)
+        try:
+            if image.mode in ("LA", "La"):
+                array = np.asarray(image.convert("LA"))
+            elif image.mode in ("I;16", "I;16B", "I;16L", "I", "F", "L", "P", "1"):
+                array = load_colour(source)
+            else:
+                array = np.asarray(image if image.mode == "RGB" else image.convert("RGB"))
+        finally:
+            image.close()
+    if array.ndim == 2:
+        array = np.repeat(array[:, :, None], 3, axis=2)
+    scale = 255.0 if array.dtype == np.uint8 else (65535.0 if array.dtype == np.uint16 else 1.0)
+    two_channel = array.shape[2] == 2 or (array.shape[2] >= 3 and not np.any(array[..., 2]))
+    if array.shape[2] == 4 and not two_channel:
+        array = array[..., :3]
+    if two_channel:
+        xy = array[..., :2].astype(np.float32) / scale * 2.0 - 1.0
+        z = np.sqrt(np.clip(1.0 - (xy * xy).sum(axis=2), 0.0, 1.0))
+        array = np.concatenate([xy * 0.5 + 0.5, z[..., None] * 0.5 + 0.5], axis=2).astype(np.float32)
+        scale = 1.0
+    elif array.dtype not in (np.uint8, np.float32):
+        array = (array.astype(np.float32) / scale).astype(np.float32)
+        scale = 1.0
+    array = np.array(array[..., :3], copy=True)
+    if source.convention == "directx":
+        array[..., 1] = (255 - array[..., 1]) if array.dtype == np.uint8 else (1.0 - array[..., 1])
+    return np.ascontiguousarray(array)
+
+
+def texture_transform_matrix(transform: dict) -> np.ndarray:
+    """(3, 3) float64 affine map of bumptool's v-up UVs for a ``KHR_texture_transform``
+    (``offset``, ``rotation`` in radians, ``scale``; defined in glTF's v-down UV space, uv' =
+    T R S uv there, so here F (T R S) F with F: v -> 1 - v). ValueError for malformed values."""
+    def numbers(key: str, default: tuple[float, ...]) -> tuple[float, ...]:
+        value = transform.get(key, default)
+        value = tuple(value) if isinstance(value, (list, tuple)) else (value,)
+        if len(value) != len(default) or not all(
+                isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in value):
+            raise ValueError(f"{key} must be {len(default)} finite numbers, got {transform.get(key)!r}")
+        return tuple(float(v) for v in value)
+
+    (ox, oy), (rotation,), (sx, sy) = numbers("offset", (0.0, 0.0)), numbers("rotation", (0.0,)), numbers("scale", (1.0, 1.0))
+    c, s = math.cos(rotation), math.sin(rotation)
+    t = np.array([[1.0, 0.0, ox], [0.0, 1.0, oy], [0.0, 0.0, 1.0]])
+    r = np.array([[c, s, 0.0], [-s, c, 0.0], [0.0, 0.0, 1.0]])
+    scale = np.diag([sx, sy, 1.0])
+    flip = np.array([[1.0, 0.0, 0.0], [0.0, -1.0, 1.0], [0.0, 0.0, 1.0]])
+    matrix = flip @ t @ r @ scale @ flip
+    if abs(np.linalg.det(matrix[:2, :2])) < 1e-12:
+        raise ValueError(f"scale {[sx, sy]} collapses the UVs")
+    return matrix
+
+
+def transform_uvs(mesh: MeshData, matrix: np.ndarray) -> MeshData:
+    """``mesh`` with its UVs mapped by the affine (3, 3) ``matrix`` (v-up). Tangents given with
+    the mesh follow the new +u: t' = normalize(A^-1[0, 0] t + A^-1[1, 0] b) with A the linear
+    part (exact for rotations and uniform scales), the handedness times sign(det A)."""
+    uvs = mesh.uvs.astype(np.float64) @ matrix[:2, :2].T + matrix[:2, 2]
+    tangents = mesh.tangents
+    if tangents is not None and mesh.normals is not None:
+        linear = matrix[:2, :2]
+        inverse = np.linalg.inv(linear)
+        t = tangents[:, :3].astype(np.float64)
+        w = np.where(tangents[:, 3] < 0.0, -1.0, 1.0)
+        b = w[:, None] * np.cross(mesh.normals.astype(np.float64), t)
+        turned = inverse[0, 0] * t + inverse[1, 0] * b
+        length = np.linalg.norm(turned, axis=1, keepdims=True)
+        turned = np.where(length > 1e-12, turned / np.maximum(length, 1e-12), t)
+        w = w * (1.0 if np.linalg.det(linear) > 0.0 else -1.0)
+        tangents = np.concatenate([turned, w[:, None]], axis=1).astype(np.float32)
+    return mesh.copy(uvs=uvs.astype(np.float32), tangents=tangents)
 
 
 def load_height(source: TextureSource) -> np.ndarray:

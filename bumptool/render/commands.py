@@ -19,7 +19,7 @@ from typing import Any
 import numpy as np
 
 from bumptool.errors import InputError, OutputError
-from bumptool.render.scene import MAX_LIGHTS, TEXTURE_ROLES, Light, Scene
+from bumptool.render.scene import MAX_LIGHTS, TEXTURE_ROLES, Light, Scene, set_shading
 
 ALL = "all"  # --technique all: every registered technique side by side
 DEFAULT_SIZE = (1280, 720)
@@ -132,17 +132,41 @@ def parse_assignments(items: Iterable[str], option: str) -> dict[str, str]:
 
 
 def parse_textures(items: Iterable[str]) -> dict[str, Path]:
-    """``ROLE=PATH`` (role diffuse, height or normal) → {role: existing file}."""
+    """``ROLE=PATH`` (a role of :data:`TEXTURE_ROLES`) → {role: existing file}; see
+    :func:`parse_texture_options` for a normal map's ``:directx`` suffix."""
+    return parse_texture_options(items)[0]
+
+
+def parse_texture_options(items: Iterable[str]) -> tuple[dict[str, Path], str | None]:
+    """``ROLE=PATH`` strings → ({role: existing file}, the normal map's convention or None). A
+    normal map's path may end in ``:directx`` or ``:opengl``, how it stores green (a path that
+    itself ends so and exists is taken as the path)."""
     from bumptool.fileio import check_input_file
+    from bumptool.render.scene import NORMAL_CONVENTIONS
 
     textures: dict[str, Path] = {}
+    convention: str | None = None
     for role, value in parse_assignments(items, "--texture").items():
         if role not in TEXTURE_ROLES:
             raise InputError(f"--texture: unknown role {role!r} (known: {', '.join(TEXTURE_ROLES)})")
+        head, sep, tail = value.rpartition(":")
+        if sep and tail.lower() in NORMAL_CONVENTIONS and not Path(value).expanduser().is_file():
+            if role != "normal":
+                raise InputError(f"--texture {role}=...:{tail}: a convention is given for normal maps only")
+            value, convention = head, tail.lower()
         if not value:
             raise InputError(f"--texture {role}=: no path given")
         textures[role] = check_input_file(Path(value).expanduser())
-    return textures
+    return textures, convention
+
+
+def parse_shading(name: str | None) -> str | None:
+    """A lighting model from :data:`bumptool.render.scene.SHADING_MODELS` (None → None)."""
+    from bumptool.render.scene import SHADING_MODELS
+
+    if name is not None and name not in SHADING_MODELS:
+        raise InputError(f"--shading: unknown lighting model {name!r} (known: {', '.join(SHADING_MODELS)})")
+    return name
 
 
 def check_out_path(out: Path, inputs: Sequence[Path | None], force: bool) -> Path:
@@ -193,6 +217,8 @@ class RenderRequest:
     anisotropy: float | None = None
     relief: tuple[float, float | None] | None = None
     preset: str | None = None
+    shading: str | None = None  # every object's lighting model (SHADING_MODELS); None: the scene's
+    normal_convention: str | None = None  # of the --texture normal map ("opengl" / "directx")
 
     def check(self) -> None:
         if isinstance(self.frames, bool) or not isinstance(self.frames, int) or not 1 <= self.frames <= 100_000:
@@ -274,6 +300,10 @@ def build_scene(request: RenderRequest, registry) -> tuple[Scene, list[str]]:
     for obj in scene.objects:
         for role, path in request.textures.items():
             obj.textures[role] = path  # an explicit height without a normal gets a derived normal map
+        if request.normal_convention is not None and "normal" in request.textures:
+            obj.normal_convention = request.normal_convention
+    if request.shading is not None:
+        set_shading(scene, request.shading)
     if request.lights is not None:
         scene.lights = [light.copy() for light in request.lights]
     apply_relief_options(scene, request.relief, parse_preset(request.preset))
@@ -451,7 +481,7 @@ def render(
         else:
             image = images[0]
         gl_error = str(ctx.error)
-        for notice in renderer.assets.notices:
+        for notice in [*scene.notices, *renderer.assets.notices]:
             if notice not in notices:
                 notices.append(notice)
         return RenderOutcome(
@@ -502,6 +532,7 @@ def bench(
     progress: Progress | None = None,
     relief: tuple[float, float | None] | None = None,
     preset: str | None = None,
+    shading: str | None = None,
 ) -> list[dict[str, Any]]:
     """Render ``frames`` frames of the scene with every registered technique (same camera and
     lights) and return one summary per technique (as ``render --json``) with ``cpu_ratio``,
@@ -514,7 +545,7 @@ def bench(
         raise InputError(f"--baseline {baseline!r} is not a registered technique (known: {', '.join(registry.names())})")
     request = RenderRequest(
         source=source, technique=ALL, size=size, frames=frames, samples=samples, anisotropy=anisotropy,
-        relief=relief, preset=preset,
+        relief=relief, preset=preset, shading=parse_shading(shading),
     )
     outcome = render(request, registry=registry, ctx=ctx, progress=progress)
     results = outcome.results
@@ -582,7 +613,9 @@ __all__ = [
     "parse_lights",
     "parse_preset",
     "parse_relief",
+    "parse_shading",
     "parse_size",
+    "parse_texture_options",
     "parse_textures",
     "plugin_report",
     "render",

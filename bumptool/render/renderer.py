@@ -42,14 +42,15 @@ import numpy as np
 
 from bumptool.errors import InputError
 from bumptool.render import glsl
-from bumptool.render.assets import AssetCache, TextureSource, load_colour, load_height, scene_bounds
+from bumptool.render.assets import AssetCache, TextureSource, load_colour, load_height, load_normal, scene_bounds
 from bumptool.render.camera import Camera, OrbitCamera, as_camera, gl_bytes, perspective
 from bumptool.render.plugins import TechniqueRegistry, default_registry
-from bumptool.render.scene import MAX_LIGHTS, LIGHTING_PARAMS, Scene, SceneObject
+from bumptool.render.scene import MAX_LIGHTS, LIGHTING_PARAMS, SHADING_MODELS, Scene, SceneObject
 from bumptool.render.technique import DEBUG_VIEWS, Technique
 from bumptool.resources import shaders_dir
 
-TEXTURE_UNITS = {"diffuse": 0, "height": 1, "normal": 2}
+TEXTURE_UNITS = {"diffuse": 0, "height": 1, "normal": 2, "metallic_roughness": 3, "occlusion": 4, "emissive": 5}
+SRGB_ROLES = ("diffuse", "emissive")  # colour maps, sRGB-encoded; every other map is linear data
 GL_SRGB8, GL_SRGB8_ALPHA8 = 0x8C41, 0x8C43  # diffuse maps: sRGB-encoded, sampled as linear
 
 
@@ -324,12 +325,12 @@ class Renderer:
             data = np.flipud(load_height(source)).astype("f4")
             components, dtype = 1, "f4"
         else:
-            data = np.flipud(load_colour(source))
+            data = np.flipud(load_normal(source) if role == "normal" else load_colour(source))
             components = data.shape[2]
             dtype = "f1" if data.dtype == np.uint8 else "f4"
-            if role == "diffuse" and dtype == "f1":  # sRGB colour: decoded to linear when sampled
+            if role in SRGB_ROLES and dtype == "f1":  # sRGB colour: decoded to linear when sampled
                 internal = {"internal_format": GL_SRGB8_ALPHA8 if components == 4 else GL_SRGB8}
-            elif role == "diffuse":
+            elif role in SRGB_ROLES:
                 data = srgb_to_linear(data)
             if dtype == "f4":
                 data = data.astype("f4")
@@ -351,6 +352,8 @@ class Renderer:
                 texture = self.ctx.texture((1, 1), 1, np.zeros(1, "f4").tobytes(), dtype="f4")
             elif role == "normal":
                 texture = self.ctx.texture((1, 1), 3, bytes([128, 128, 255]))
+            elif role in TEXTURE_UNITS and role != "diffuse":  # metallic-roughness, occlusion, emissive:
+                texture = self.ctx.texture((1, 1), 3, bytes([255, 255, 255]))  # the factors alone
             else:
                 texture = self.ctx.texture((1, 1), 3, bytes([255, 255, 255]))
             texture.repeat_x = texture.repeat_y = True
@@ -487,6 +490,7 @@ class Renderer:
                 "u_relief_depth": float(obj.relief_depth),
                 "u_relief_midlevel": float(obj.relief_midlevel),
             }
+            values.update(material_uniforms(obj, scene.shading_of(obj)))
             values.update(_light_arrays(lights))
             for param in LIGHTING_PARAMS:
                 values[param.uniform] = param.uniform_value(getattr(scene.lighting, param.name))
@@ -506,6 +510,8 @@ class Renderer:
                 texture.use(TEXTURE_UNITS[role])
                 values[f"u_{role}_map"] = TEXTURE_UNITS[role]
             values["u_normal_map_slope"] = self.assets.normal_map_slope(sources.get("normal"))
+            if "height" in declared.needs and "height" not in sources:
+                self._flat_relief(obj, name, declared, values, entry)
             welded = "welded" in declared.needs
             if welded:
                 self._welded(gpu)
@@ -544,6 +550,19 @@ class Renderer:
             objects=stats,
             viewport=(x, y, w, h),
         )
+
+    def _flat_relief(self, obj: SceneObject, name: str, declared: Technique, values: dict, entry: ObjectStats) -> None:
+        """No height map for a technique that needs one: a flat relief (depth 0, overrides
+        unset) instead of reading the default texture's h = 0 as the deepest point; one notice."""
+        values["u_relief_depth"] = 0.0
+        for param in declared.params:
+            if param.is_override:
+                values[param.uniform] = param.uniform_value(None)
+        entry.relief = {**entry.relief, "depth": 0.0, "overrides": {}}
+        notice = (f"object {obj.name!r} ({name}): no height map, so the relief is flat (depth 0); "
+                  "give one (textures.height, --texture height=PATH) to see it")
+        if notice not in self.assets.notices:
+            self.assets.notices.append(notice)
 
     def _render(self, vao, mode, declared: Technique, gpu: _GpuMesh) -> None:
         """One object's draw; patches go in chunks of :attr:`max_patches_per_draw`."""
@@ -678,6 +697,20 @@ def frame_bounds(
     need = depth + np.maximum(np.abs(corners @ right) / tan_h, np.abs(corners @ up) / tan_v)
     distance = max(float(need.max()), float(np.linalg.norm(hi - lo)) * 0.05, 1e-3)
     return OrbitCamera(target=tuple(float(c) for c in center), azimuth=azimuth, elevation=elevation, distance=distance, fov=fov)
+
+
+def material_uniforms(obj: SceneObject, shading: str) -> dict[str, Any]:
+    """The object's material as the shared library reads it (lib/material.glsl, lib/pbr.glsl)."""
+    if shading not in SHADING_MODELS:
+        raise InputError(f"object {obj.name!r}: unknown shading {shading!r} (known: {', '.join(SHADING_MODELS)})")
+    return {
+        "u_shading": SHADING_MODELS.index(shading),
+        "u_base_color_factor": tuple(float(v) for v in obj.base_color_factor),
+        "u_metallic_factor": float(obj.metallic_factor),
+        "u_roughness_factor": float(obj.roughness_factor),
+        "u_occlusion_strength": float(obj.occlusion_strength),
+        "u_emissive_factor": tuple(float(v) for v in obj.emissive_factor),
+    }
 
 
 def _light_arrays(lights) -> dict[str, bytes]:

@@ -25,7 +25,12 @@ from bumptool.render.technique import DEBUG_VIEWS, Param, TechniqueError
 
 MAX_LIGHTS = 8  # the shader library's MAX_LIGHTS
 BUILTIN_MESHES = ("plane", "sphere", "teapot")
-TEXTURE_ROLES = ("diffuse", "height", "normal")
+TEXTURE_ROLES = ("diffuse", "height", "normal", "metallic_roughness", "occlusion", "emissive")
+# Lighting models of the shared library (lib/lights.glsl): the report's Blinn-Phong (the
+# default) and glTF metallic-roughness PBR (lib/pbr.glsl). The index is the uniform u_shading.
+SHADING_MODELS = ("blinn_phong", "pbr")
+# How a given normal map stores green: "opengl" (glTF, bumptool: +v up) or "directx" (-v).
+NORMAL_CONVENTIONS = ("opengl", "directx")
 MESH_SUFFIXES = (".obj", ".ply", ".stl", ".off", ".glb", ".gltf")
 # The relief every technique shows by default (lib/relief.glsl): depth D in world units and the
 # midlevel m (1: the mesh is the top of the relief, carved in).
@@ -139,6 +144,14 @@ class SceneObject:
     visible: bool = True
     relief_depth: float = DEFAULT_RELIEF_DEPTH  # D: world units (the surface P + (h - m) D N)
     relief_midlevel: float = DEFAULT_RELIEF_MIDLEVEL  # m in [0, 1]
+    # material (lib/material.glsl, lib/pbr.glsl): linear factors multiplying the maps, as glTF
+    base_color_factor: tuple[float, float, float, float] = (1.0, 1.0, 1.0, 1.0)
+    metallic_factor: float = 0.0
+    roughness_factor: float = 0.5
+    occlusion_strength: float = 1.0
+    emissive_factor: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    shading: str | None = None  # a SHADING_MODELS name; None = the scene's
+    normal_convention: str = "opengl"  # of a given normal map (a derived one is always opengl)
 
     def copy(self, **changes: Any) -> "SceneObject":
         return replace(self, **changes)
@@ -154,6 +167,8 @@ class Scene:
     lighting: Lighting = field(default_factory=Lighting)
     background: tuple[float, float, float] = (0.08, 0.09, 0.11)
     source: Path | None = None
+    shading: str = "blinn_phong"  # the objects' default lighting model (SHADING_MODELS)
+    notices: list[str] = field(default_factory=list)  # what loading it could not honour
 
     def copy(self) -> "Scene":
         """A copy whose lists, objects and lights can be changed without touching this one."""
@@ -170,6 +185,24 @@ class Scene:
             if obj.name == name:
                 return obj
         raise KeyError(name)
+
+    def shading_of(self, obj: SceneObject) -> str:
+        """The lighting model ``obj`` is drawn with: its own, else the scene's."""
+        return obj.shading or self.shading
+
+
+def check_choice(value: str, known: tuple[str, ...], what: str) -> str:
+    """``value`` if it is one of ``known``, else ValueError naming them."""
+    if value not in known:
+        raise ValueError(f"unknown {what} {value!r} (known: {', '.join(known)})")
+    return value
+
+
+def set_shading(scene: Scene, shading: str) -> None:
+    """Draw every object with the lighting model ``shading`` (``--shading``)."""
+    scene.shading = check_choice(shading, SHADING_MODELS, "shading")
+    for obj in scene.objects:
+        obj.shading = None
 
 
 def default_lights() -> list[Light]:
@@ -414,7 +447,8 @@ def _read_object(reader: _Reader, index: int, registry, relief=(DEFAULT_RELIEF_D
         (
             "name", "mesh", "mesh_index", "position", "rotation", "scale", "texture_set", "textures",
             "repetitions", "technique", "params", "debug_view", "normal_strength", "visible",
-            "relief_depth", "relief_midlevel",
+            "relief_depth", "relief_midlevel", "shading", "normal_convention", "base_color_factor",
+            "metallic_factor", "roughness_factor", "occlusion_strength", "emissive_factor",
         )
     )
     mesh_value = reader.string("mesh", None)
@@ -431,12 +465,15 @@ def _read_object(reader: _Reader, index: int, registry, relief=(DEFAULT_RELIEF_D
         if texture_set not in TEXTURE_SETS:
             raise reader.fail("texture_set", f"unknown texture set {texture_set!r} (known: {', '.join(TEXTURE_SETS)})")
     textures_reader = reader.table("textures")
-    textures_reader.check_keys(TEXTURE_ROLES)
+    textures_reader.check_keys((*TEXTURE_ROLES, "normal_convention"))
     textures = {
         role: _resolve_path(textures_reader, role, textures_reader.string(role, None))
         for role in TEXTURE_ROLES
         if role in textures_reader.data
     }
+    # the normal map's convention: in the textures table (beside the map) or on the object
+    convention = _read_choice(textures_reader, "normal_convention", None, NORMAL_CONVENTIONS)
+    convention = _read_choice(reader, "normal_convention", convention or "opengl", NORMAL_CONVENTIONS)
     technique = reader.string("technique", "basic")
     params_reader = reader.table("params")
     params = dict(params_reader.data)
@@ -479,7 +516,28 @@ def _read_object(reader: _Reader, index: int, registry, relief=(DEFAULT_RELIEF_D
         visible=visible,
         relief_depth=relief_depth,
         relief_midlevel=relief_midlevel,
+        base_color_factor=reader.vector("base_color_factor", (1.0, 1.0, 1.0, 1.0), length=4, lo=0.0, hi=1.0),
+        metallic_factor=_read_unit(reader, "metallic_factor", 0.0),
+        roughness_factor=_read_unit(reader, "roughness_factor", 0.5),
+        occlusion_strength=_read_unit(reader, "occlusion_strength", 1.0),
+        emissive_factor=reader.vector("emissive_factor", (0.0, 0.0, 0.0), lo=0.0),
+        shading=_read_choice(reader, "shading", None, SHADING_MODELS),
+        normal_convention=convention,
     )
+
+
+def _read_choice(reader: _Reader, key: str, default: str | None, known: tuple[str, ...]) -> str | None:
+    value = reader.string(key, default)
+    if value is not None and value not in known:
+        raise reader.fail(key, f"must be one of {', '.join(repr(k) for k in known)}, got {value!r}")
+    return value
+
+
+def _read_unit(reader: _Reader, key: str, default: float) -> float:
+    value = reader.number(key, default, minimum=0.0)
+    if value > 1.0:
+        raise reader.fail(key, f"must lie in [0, 1], got {value}")
+    return value
 
 
 def load_scene(path: str | Path, registry=None) -> Scene:
@@ -490,7 +548,10 @@ def load_scene(path: str | Path, registry=None) -> Scene:
     constants of :data:`LIGHTING_PARAMS`), ``background = [r, g, b]``, ``[[lights]]`` (position,
     colour, intensity, attenuation) and ``[[objects]]`` (name, mesh, mesh_index, position,
     rotation, scale, texture_set, textures = {diffuse, height, normal}, repetitions, technique,
-    params = {...}, debug_view, normal_strength, visible, relief_depth, relief_midlevel).
+    params = {...}, debug_view, normal_strength, visible, relief_depth, relief_midlevel, shading,
+    normal_convention, base_color_factor, metallic_factor, roughness_factor, occlusion_strength,
+    emissive_factor; ``textures`` may also hold ``normal_convention``). Top-level ``shading``
+    ("blinn_phong" or "pbr") is every object's default lighting model.
     Top-level ``relief_depth`` / ``relief_midlevel`` are the objects' default relief and
     ``preset = "report"`` applies :data:`PRESETS` under each object's params. Relative paths are
     relative to the scene file; mesh and texture files must lie in the scene's folder tree
@@ -501,7 +562,8 @@ def load_scene(path: str | Path, registry=None) -> Scene:
 
     path = check_input_file(path)
     root = _Reader(_toml_load(path), path, "")
-    root.check_keys(("camera", "lighting", "lights", "objects", "background", "relief_depth", "relief_midlevel", "preset"))
+    root.check_keys(("camera", "lighting", "lights", "objects", "background", "relief_depth", "relief_midlevel", "preset",
+                     "shading"))
     relief = _read_relief(root, DEFAULT_RELIEF_DEPTH, DEFAULT_RELIEF_MIDLEVEL)
     preset = root.string("preset", None)
     if preset is not None and preset not in PRESETS:
@@ -532,6 +594,7 @@ def load_scene(path: str | Path, registry=None) -> Scene:
         lighting=lighting,
         background=root.vector("background", (0.08, 0.09, 0.11), lo=0.0, hi=1.0),
         source=path,
+        shading=_read_choice(root, "shading", "blinn_phong", SHADING_MODELS),
     )
     if preset is not None:
         apply_preset(scene, preset)
@@ -540,8 +603,11 @@ def load_scene(path: str | Path, registry=None) -> Scene:
 
 def scene_from_mesh(path: str | Path, technique: str = "normal") -> Scene:
     """A scene showing a mesh file alone: every mesh it holds, with its own glTF material
-    textures (base colour → diffuse, normal texture → normal), the default lights, and a camera
-    that frames it. Tangents come from the file's TANGENT attribute, else from the bake module."""
+    (base colour, normal, metallic-roughness, occlusion and emissive textures and their factors;
+    a height map where the material has one; a ``KHR_texture_transform`` applied to the UVs), the
+    default lights, and a camera that frames it. Tangents come from the file's TANGENT attribute
+    (turned with a texture transform's rotation), else from the bake module. Notices (a texture
+    transform that cannot be honoured) are in ``scene.notices``."""
     from bumptool.fileio import check_input_file
     from bumptool.preprocess import meshio
 
@@ -550,45 +616,115 @@ def scene_from_mesh(path: str | Path, technique: str = "normal") -> Scene:
     if not meshes:
         raise InputError("holds no triangle meshes", path)
     objects = []
+    notices: list[str] = []
     for index, mesh in enumerate(meshes):
-        textures = material_textures(mesh.material)
-        objects.append(
-            SceneObject(
-                name=mesh.name or f"mesh-{index}",
-                mesh=mesh,
-                mesh_index=index,
-                textures=textures,
-                technique=technique if "normal" in textures else "basic",
-            )
-        )
-    return Scene(objects=objects, lights=default_lights(), camera=None, source=path)
+        name = mesh.name or f"mesh-{index}"
+        mesh = _apply_texture_transform(mesh, mesh.material, f"{path.name}: mesh {name!r}", notices.append)
+        obj = object_from_material(name, mesh, mesh.material, technique)
+        obj.mesh_index = index
+        objects.append(obj)
+    scene = Scene(objects=objects, lights=default_lights(), camera=None, source=path)
+    scene.notices = notices
+    return scene
+
+
+def object_from_material(name: str, mesh: Any, material, technique: str = "normal") -> SceneObject:
+    """A :class:`SceneObject` for ``mesh`` with the maps and factors of its material (a
+    :class:`bumptool.preprocess.meshio.Material`, a trimesh material or None)."""
+    textures = material_textures(material)
+    obj = SceneObject(name=name, mesh=mesh, textures=textures,
+                      technique=technique if "normal" in textures else "basic")
+    if material is None:
+        return obj
+    factor = getattr(material, "base_color_factor", None)
+    if factor is not None:
+        obj.base_color_factor = tuple(float(min(max(v, 0.0), 1.0)) for v in (*tuple(factor)[:4], 1.0, 1.0, 1.0)[:4])
+    for field_name in ("metallic_factor", "roughness_factor", "occlusion_strength"):
+        value = getattr(material, field_name, None)
+        if value is not None:
+            setattr(obj, field_name, float(min(max(float(value), 0.0), 1.0)))
+    emissive = getattr(material, "emissive_factor", None)
+    if emissive is not None:
+        obj.emissive_factor = tuple(float(max(v, 0.0)) for v in tuple(emissive)[:3])
+    return obj
+
+
+_MATERIAL_TEXTURES = (
+    ("diffuse", ("base_color_texture", "baseColorTexture", "image")),
+    ("normal", ("normal_texture", "normalTexture")),
+    ("height", ("height_texture",)),
+    ("metallic_roughness", ("metallic_roughness_texture", "metallicRoughnessTexture")),
+    ("occlusion", ("occlusion_texture", "occlusionTexture")),
+    ("emissive", ("emissive_texture", "emissiveTexture")),
+)
+
+
+def _material_texture_objects(material) -> dict[str, Any]:
+    """Role → the material's texture object (a meshio.Texture, or a trimesh image)."""
+    found: dict[str, Any] = {}
+    for role, names in _MATERIAL_TEXTURES:
+        for name in names:
+            value = getattr(material, name, None)
+            if value is not None:
+                found[role] = value
+                break
+    return found
+
+
+def _apply_texture_transform(mesh, material, where: str, notice) -> Any:
+    """``mesh`` with its UVs moved by the material's ``KHR_texture_transform`` (the base colour
+    texture's, else the first texture's that has one): bumptool draws every map of an object
+    with one UV set, so differing transforms and a ``texCoord`` other than 0 are announced."""
+    if material is None or getattr(mesh, "uvs", None) is None:
+        return mesh
+    transforms = {role: getattr(tex, "transform", None) for role, tex in _material_texture_objects(material).items()}
+    transforms = {role: t for role, t in transforms.items() if t}
+    if not transforms:
+        return mesh
+    from bumptool.render.assets import texture_transform_matrix, transform_uvs
+
+    role, chosen = next(iter(transforms.items()))
+    others = sorted(r for r, t in transforms.items() if t != chosen)
+    present = set(_material_texture_objects(material))
+    untransformed = sorted(present - set(transforms))
+    if others or untransformed:
+        notice(f"{where}: the textures have different KHR_texture_transform values; every map is "
+               f"drawn with the {role} texture's ({', '.join(others + untransformed)} differ)")
+    if int(chosen.get("texCoord", 0) or 0) != 0:
+        notice(f"{where}: KHR_texture_transform texCoord {chosen.get('texCoord')} names a second UV set, "
+               "which bumptool does not read: TEXCOORD_0 is used")
+    try:
+        matrix = texture_transform_matrix(chosen)
+    except ValueError as error:
+        notice(f"{where}: KHR_texture_transform ignored: {error}")
+        return mesh
+    return transform_uvs(mesh, matrix)
 
 
 def material_textures(material) -> dict[str, Any]:
     """Role → image array from a mesh's material: a :class:`bumptool.preprocess.meshio.Material`
-    (``base_color_texture`` / ``normal_texture``, each with a PIL ``image``) or a trimesh
-    material (``baseColorTexture`` / ``normalTexture`` / ``image``)."""
+    (``base_color_texture``, ``normal_texture``, ``metallic_roughness_texture``,
+    ``occlusion_texture``, ``emissive_texture``, ``height_texture``, each with a PIL ``image``)
+    or a trimesh material (``baseColorTexture`` / ``normalTexture`` / ``image`` ...). A
+    two-channel normal map (LA) stays two-channel (z is reconstructed when loaded)."""
     textures: dict[str, Any] = {}
     if material is None:
         return textures
-
-    def image_of(*names: str):
-        for name in names:
-            value = getattr(material, name, None)
-            value = getattr(value, "image", value)  # meshio.Texture wraps the PIL image
-            if value is not None:
-                return value
-        return None
-
-    candidates = {
-        "diffuse": image_of("base_color_texture", "baseColorTexture", "image"),
-        "normal": image_of("normal_texture", "normalTexture"),
-    }
-    for role, image in candidates.items():
+    for role, value in _material_texture_objects(material).items():
+        image = getattr(value, "image", value)  # meshio.Texture wraps the PIL image
         if image is None:
             continue
+        mode = getattr(image, "mode", None)
+        if role == "diffuse":
+            wanted = "RGBA"
+        elif role == "normal" and mode in ("LA", "La"):
+            wanted = "LA"
+        elif role == "height" and mode in ("L", "I;16", "I;16B", "I;16L", "I", "F"):
+            wanted = mode
+        else:
+            wanted = "RGB"
         try:
-            array = np.asarray(image.convert("RGBA" if role == "diffuse" else "RGB"))
+            array = np.asarray(image if mode == wanted else image.convert(wanted))
         except AttributeError:
             array = np.asarray(image)
         if array.ndim >= 2 and array.size:

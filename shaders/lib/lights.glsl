@@ -1,6 +1,12 @@
-// Point lights and the Blinn-Phong model for up to MAX_LIGHTS lights, written once for every
+// Point lights and the lighting models for up to MAX_LIGHTS lights, written once for every
 // technique. Directions may be in any space (world or tangent) as long as all are in the same.
+// u_shading picks the model per object: 0 the report's Blinn-Phong, 1 glTF metallic-roughness
+// PBR (lib/pbr.glsl: the material maps are sampled where the base colour was). Both share the
+// lights, their falloff, the terminator fade and the ambient term.
 #include "common.glsl"
+#include "pbr.glsl"
+
+uniform int u_shading;
 
 uniform int u_light_count;
 uniform vec3 u_light_position[MAX_LIGHTS];     // world space
@@ -51,9 +57,35 @@ vec3 blinn_phong_light(int i, vec3 n, vec3 v, vec3 n_geom, vec3 to_light, vec3 a
     return radiance * (u_diffuse * ndl * albedo + u_specular * spec * u_specular_color);
 }
 
+// One light under the PBR model (lib/pbr.glsl), with the same falloff and terminator.
+vec3 pbr_light(int i, vec3 n, vec3 v, vec3 n_geom, vec3 to_light, PbrMaterial m) {
+    float d = length(to_light);
+    vec3 l = to_light / max(d, 1e-6);
+    float ndl_raw = max(dot(n, l), 0.0);
+    float ndl = ndl_raw * terminator(ndl_raw, dot(n_geom, l));
+    if (ndl <= 0.0) return vec3(0.0);
+    vec3 radiance = u_light_color[i] * (u_light_intensity[i] * light_falloff(i, d));
+    return radiance * ndl * pbr_brdf_pi(n, v, l, m);
+}
+
+// PBR without lights: the ambient term (a uniform environment reflecting the base colour,
+// darkened by the occlusion map) and the emission.
+vec3 pbr_unlit(PbrMaterial m) {
+    return u_ambient * u_ambient_color * m.base_color * m.occlusion + m.emissive;
+}
+
 // All lights, world space: p is the world position.
 vec3 shade_world(vec3 n, vec3 n_geom, vec3 p, vec3 albedo) {
     vec3 v = normalize(u_camera_pos - p);
+    if (u_shading == 1) {
+        PbrMaterial m = pbr_material(albedo);
+        vec3 color = pbr_unlit(m);
+        for (int i = 0; i < MAX_LIGHTS; ++i) {
+            if (i >= u_light_count) break;
+            color += pbr_light(i, n, v, n_geom, u_light_position[i] - p, m);
+        }
+        return color;
+    }
     vec3 color = blinn_phong_ambient(albedo);
     for (int i = 0; i < MAX_LIGHTS; ++i) {
         if (i >= u_light_count) break;
@@ -64,10 +96,20 @@ vec3 shade_world(vec3 n, vec3 n_geom, vec3 p, vec3 albedo) {
 
 // All lights, tangent space: to_light[i] and v already in tangent space (geometric normal +Z).
 vec3 shade_tangent(vec3 n, vec3 v, vec3 to_light[MAX_LIGHTS], vec3 albedo) {
+    vec3 n_geom = vec3(0.0, 0.0, 1.0);
+    if (u_shading == 1) {
+        PbrMaterial m = pbr_material(albedo);
+        vec3 color = pbr_unlit(m);
+        for (int i = 0; i < MAX_LIGHTS; ++i) {
+            if (i >= u_light_count) break;
+            color += pbr_light(i, n, v, n_geom, to_light[i], m);
+        }
+        return color;
+    }
     vec3 color = blinn_phong_ambient(albedo);
     for (int i = 0; i < MAX_LIGHTS; ++i) {
         if (i >= u_light_count) break;
-        color += blinn_phong_light(i, n, v, vec3(0.0, 0.0, 1.0), to_light[i], albedo);
+        color += blinn_phong_light(i, n, v, n_geom, to_light[i], albedo);
     }
     return color;
 }

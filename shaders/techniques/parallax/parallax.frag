@@ -74,7 +74,7 @@ void main() {
     vec2 uv = occlusion_parallax_uv(top, v, uv_per_depth, layers);
     g_pom_layers = layers / float(max(u_max_layers, 1));
     vec3 n = relief_map_normal(textureLod(u_normal_map, uv, normal_lod).rgb, wpu, depth, u_strength);
-    vec3 albedo = textureLod(u_diffuse_map, uv, diffuse_lod).rgb;
+    vec3 albedo = sample_diffuse_lod(uv, diffuse_lod);
     vec3 color = shade_tangent(n, v, v_light_ts, albedo);
     vec3 n_geom = normalize(v_normal);
     f_color = surface_output(color, n_geom, v_tangent, tbn_matrix(n_geom, v_tangent) * n, uv);
