@@ -615,17 +615,21 @@ def scene_from_mesh(path: str | Path, technique: str = "normal") -> Scene:
     meshes = meshio.load_meshes(path)
     if not meshes:
         raise InputError("holds no triangle meshes", path)
+    return scene_from_meshes(meshes, path, technique)
+
+
+def scene_from_meshes(meshes: list, source: Path | None = None, technique: str = "normal") -> Scene:
+    """:func:`scene_from_mesh` for meshes already loaded (``MeshData`` with their ``material``)."""
     objects = []
     notices: list[str] = []
+    where = source.name if source is not None else "mesh"
     for index, mesh in enumerate(meshes):
         name = mesh.name or f"mesh-{index}"
-        mesh = _apply_texture_transform(mesh, mesh.material, f"{path.name}: mesh {name!r}", notices.append)
+        mesh = _apply_texture_transform(mesh, mesh.material, f"{where}: mesh {name!r}", notices.append)
         obj = object_from_material(name, mesh, mesh.material, technique)
         obj.mesh_index = index
         objects.append(obj)
-    scene = Scene(objects=objects, lights=default_lights(), camera=None, source=path)
-    scene.notices = notices
-    return scene
+    return Scene(objects=objects, lights=default_lights(), camera=None, source=source, notices=notices)
 
 
 def object_from_material(name: str, mesh: Any, material, technique: str = "normal") -> SceneObject:
