@@ -28,3 +28,31 @@ def xvfb_env(xvfb_display):
     env["DISPLAY"] = xvfb_display
     env.pop("WAYLAND_DISPLAY", None)
     return env
+
+
+@pytest.fixture(scope="module")
+def egl_renderer(tmp_path_factory):
+    """A :class:`bumptool.render.renderer.Renderer` on its own EGL context for one test module,
+    with derived normal maps cached in a temporary folder; after each test that uses it (through
+    ``gl_checked``) no GL error may be left."""
+    from bumptool.render import headless
+    from bumptool.render.renderer import Renderer
+
+    old = os.environ.get("BUMPTOOL_CACHE")
+    os.environ["BUMPTOOL_CACHE"] = str(tmp_path_factory.mktemp("cache"))
+    ctx = headless.create_context()
+    renderer = Renderer(ctx)
+    yield renderer
+    renderer.release()
+    ctx.release()
+    if old is None:
+        os.environ.pop("BUMPTOOL_CACHE", None)
+    else:
+        os.environ["BUMPTOOL_CACHE"] = old
+
+
+@pytest.fixture
+def gl_checked(egl_renderer):
+    """``egl_renderer``, checked to leave no GL error behind when the test ends."""
+    yield egl_renderer
+    assert egl_renderer.ctx.error == "GL_NO_ERROR"

@@ -19,31 +19,9 @@ FAR = 100.0  # a light this far gives one direction over the frame's centre
 WHITE = np.full((4, 4, 3), 255, np.uint8)
 
 
-@pytest.fixture(scope="module")
-def renderer(tmp_path_factory):
-    import os
-
-    from bumptool.render import headless
-    from bumptool.render.renderer import Renderer
-
-    old = os.environ.get("BUMPTOOL_CACHE")
-    os.environ["BUMPTOOL_CACHE"] = str(tmp_path_factory.mktemp("cache"))
-    ctx = headless.create_context()
-    renderer = Renderer(ctx)
-    yield renderer
-    renderer.release()
-    ctx.release()
-    if old is None:
-        os.environ.pop("BUMPTOOL_CACHE", None)
-    else:
-        os.environ["BUMPTOOL_CACHE"] = old
-
-
-@pytest.fixture(autouse=True)
-def no_gl_error_left(request):
-    yield
-    if "renderer" in request.fixturenames:
-        assert request.getfixturevalue("renderer").ctx.error == "GL_NO_ERROR"
+@pytest.fixture
+def renderer(gl_checked):
+    return gl_checked
 
 
 # ------------------------------------------------------------------------------ references

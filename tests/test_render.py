@@ -22,23 +22,8 @@ NO_FALLOFF = (1.0, 0.0, 0.0)
 
 
 @pytest.fixture(scope="module")
-def renderer(tmp_path_factory):
-    import os
-
-    from bumptool.render import headless
-    from bumptool.render.renderer import Renderer
-
-    old = os.environ.get("BUMPTOOL_CACHE")
-    os.environ["BUMPTOOL_CACHE"] = str(tmp_path_factory.mktemp("cache"))  # derived normal maps
-    ctx = headless.create_context()
-    renderer = Renderer(ctx)
-    yield renderer
-    renderer.release()
-    ctx.release()
-    if old is None:
-        os.environ.pop("BUMPTOOL_CACHE", None)
-    else:
-        os.environ["BUMPTOOL_CACHE"] = old
+def renderer(egl_renderer):
+    return egl_renderer  # tests/conftest.py: one EGL context for the module, derived maps cached aside
 
 
 @pytest.fixture(autouse=True)
