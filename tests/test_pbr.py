@@ -9,6 +9,7 @@ import math
 
 import numpy as np
 import pytest
+from colour_check import srgb_decode, srgb_encode
 
 from bumptool.render.camera import OrbitCamera
 from bumptool.render.scene import Light, Lighting, Scene, SceneObject, Transform
@@ -27,22 +28,12 @@ def renderer(gl_checked):
 # ------------------------------------------------------------------------------ references
 
 
-def srgb_encode(linear):
-    linear = np.clip(np.asarray(linear, float), 0.0, 1.0)
-    return np.where(linear <= 0.0031308, 12.92 * linear, 1.055 * linear ** (1.0 / 2.4) - 0.055)
-
-
-def srgb_decode(encoded):
-    encoded = np.asarray(encoded, float)
-    return np.where(encoded <= 0.04045, encoded / 12.92, ((encoded + 0.055) / 1.055) ** 2.4)
-
-
-def brdf_pi(n, v, l, base, metallic, roughness):
+def brdf_pi(n, v, to_light, base, metallic, roughness):
     """pi x the glTF metallic-roughness BRDF (Appendix B), written from the specification."""
-    n, v, l = (np.asarray(x, float) / np.linalg.norm(x) for x in (n, v, l))
+    n, v, w = (np.asarray(x, float) / np.linalg.norm(x) for x in (n, v, to_light))
     base = np.asarray(base, float)
-    h = (l + v) / np.linalg.norm(l + v)
-    n_l, n_v, n_h, v_h = (max(float(np.dot(a, b)), 0.0) for a, b in ((n, l), (n, v), (n, h), (v, h)))
+    h = (w + v) / np.linalg.norm(w + v)
+    n_l, n_v, n_h, v_h = (max(float(np.dot(a, b)), 0.0) for a, b in ((n, w), (n, v), (n, h), (v, h)))
     alpha = roughness ** 2
     a2 = alpha ** 2
     d = a2 / (math.pi * (n_h ** 2 * (a2 - 1.0) + 1.0) ** 2)
@@ -108,8 +99,8 @@ def test_pbr_matches_the_specification_formulas(renderer, base, metallic, roughn
     intensity = 0.4
     obj = wall(base_color_factor=(*base, 1.0), metallic_factor=metallic, roughness_factor=roughness)
     value = centre(renderer, lit_scene(obj, [far_light(direction, intensity)]))
-    l = np.asarray(direction, float) / np.linalg.norm(direction)
-    linear = intensity * l[2] * brdf_pi((0, 0, 1), (0, 0, 1), l, base, metallic, roughness)
+    to_light = np.asarray(direction, float) / np.linalg.norm(direction)
+    linear = intensity * to_light[2] * brdf_pi((0, 0, 1), (0, 0, 1), to_light, base, metallic, roughness)
     expected = 255.0 * srgb_encode(linear)
     assert np.all(np.abs(value - expected) <= 1.5), (value, expected)
 

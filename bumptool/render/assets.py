@@ -353,10 +353,31 @@ def texture_transform_matrix(transform: dict) -> np.ndarray:
     return matrix
 
 
+def uv_stretch(mesh: MeshData) -> np.ndarray:
+    """(N,) float64 |dP/dv| / |dP/du| per vertex: the world length per unit of v over that per
+    unit of u, from each face's exact affine map (area-weighted over the faces at a vertex; 1
+    where the UVs are degenerate)."""
+    p = mesh.positions.astype(np.float64)
+    uv = mesh.uvs.astype(np.float64)
+    f = mesh.faces.astype(np.int64)
+    dp1, dp2 = p[f[:, 1]] - p[f[:, 0]], p[f[:, 2]] - p[f[:, 0]]
+    du1, du2 = uv[f[:, 1]] - uv[f[:, 0]], uv[f[:, 2]] - uv[f[:, 0]]
+    det = du1[:, 0] * du2[:, 1] - du1[:, 1] * du2[:, 0]
+    ok = np.abs(det) > 1e-20
+    safe = np.where(ok, det, 1.0)[:, None]
+    pu = (dp1 * du2[:, 1:2] - dp2 * du1[:, 1:2]) / safe
+    pv = (dp2 * du1[:, 0:1] - dp1 * du2[:, 0:1]) / safe
+    weight = np.where(ok, np.linalg.norm(np.cross(dp1, dp2), axis=1), 0.0)
+    corners = f.reshape(-1)
+    sums = [np.bincount(corners, np.repeat(weight * np.linalg.norm(d, axis=1), 3), minlength=len(p)) for d in (pu, pv)]
+    return np.where(sums[0] > 1e-20, sums[1] / np.maximum(sums[0], 1e-20), 1.0)
+
+
 def transform_uvs(mesh: MeshData, matrix: np.ndarray) -> MeshData:
     """``mesh`` with its UVs mapped by the affine (3, 3) ``matrix`` (v-up). Tangents given with
-    the mesh follow the new +u: t' = normalize(A^-1[0, 0] t + A^-1[1, 0] b) with A the linear
-    part (exact for rotations and uniform scales), the handedness times sign(det A)."""
+    the mesh follow the new +u: with A the linear part, dP/du' = A^-1[0, 0] dP/du + A^-1[1, 0]
+    dP/dv, i.e. t' = normalize(A^-1[0, 0] t + A^-1[1, 0] (|dP/dv| / |dP/du|) b) (:func:`uv_stretch`),
+    and the handedness times sign(det A)."""
     uvs = mesh.uvs.astype(np.float64) @ matrix[:2, :2].T + matrix[:2, 2]
     tangents = mesh.tangents
     if tangents is not None and mesh.normals is not None:
@@ -365,7 +386,8 @@ def transform_uvs(mesh: MeshData, matrix: np.ndarray) -> MeshData:
         t = tangents[:, :3].astype(np.float64)
         w = np.where(tangents[:, 3] < 0.0, -1.0, 1.0)
         b = w[:, None] * np.cross(mesh.normals.astype(np.float64), t)
-        turned = inverse[0, 0] * t + inverse[1, 0] * b
+        stretch = uv_stretch(mesh) if abs(inverse[1, 0]) > 1e-12 else np.ones(len(t))
+        turned = inverse[0, 0] * t + (inverse[1, 0] * stretch)[:, None] * b
         length = np.linalg.norm(turned, axis=1, keepdims=True)
         turned = np.where(length > 1e-12, turned / np.maximum(length, 1e-12), t)
         w = w * (1.0 if np.linalg.det(linear) > 0.0 else -1.0)
