@@ -60,6 +60,7 @@ class ViewerOptions:
     force: bool = False  # --force: --screenshot and --dump-state may replace existing files
     relief: tuple[float, float | None] | None = None  # --relief DEPTH[,MIDLEVEL] for every object
     preset: str | None = None  # --preset NAME (bumptool.render.scene.PRESETS)
+    shading: str | None = None  # --shading NAME for every object (bumptool.render.scene.SHADING_MODELS)
 
 
 def _rss_bytes() -> int | None:

@@ -232,6 +232,7 @@ class Gui:
         for role in scene.texture_roles():
             self._texture_row(index, role, obj["textures"].get(role))
         self._file_row(index)
+        self._material_combos(index, obj)
         imgui.separator_text("mapping")
         changed, reps = imgui.drag_float2("repetitions", list(obj["repetitions"]), 0.05, 0.01, 1000.0, "%.2f")
         self._track(APPEARANCE, "repetitions")
@@ -254,6 +255,20 @@ class Gui:
         if message:
             imgui.text_colored(imgui.ImVec4(1.0, 0.45, 0.35, 1.0), message)
         imgui.pop_id()
+
+    def _material_combos(self, index: int, obj: dict) -> None:
+        """The object's lighting model and its normal map's green convention."""
+        from imgui_bundle import imgui
+
+        from bumptool.render.scene import NORMAL_CONVENTIONS, SHADING_MODELS
+
+        for key, label, choices in (("shading", "shading", SHADING_MODELS),
+                                    ("normal_convention", "normal map", NORMAL_CONVENTIONS)):
+            current = choices.index(obj[key]) if obj[key] in choices else 0
+            changed, current = imgui.combo(label, current, list(choices))
+            self._track(APPEARANCE, label)
+            if changed:
+                self._guarded(index, self.scene.set_material_choice, index, key, choices[current])
 
     def _relief_widgets(self, index: int, obj: dict) -> None:
         """The object's relief (depth, midlevel sliders) and the technique's override parameters:

@@ -31,6 +31,10 @@ def load_scene(options, registry):
 
     scene = load_scene_or_mesh(options.scene, registry)
     apply_relief_options(scene, getattr(options, "relief", None), getattr(options, "preset", None))
+    if getattr(options, "shading", None) is not None:
+        from bumptool.render.scene import set_shading
+
+        set_shading(scene, options.shading)
     if options.technique is not None:
         registry.get(options.technique)  # InputError naming the known techniques
         for obj in scene.objects:
@@ -206,6 +210,8 @@ class SceneView:
             "textures": textures,
             "repetitions": tuple(obj.repetitions),
             "debug_view": view,
+            "shading": self.scene.shading_of(obj),
+            "normal_convention": obj.normal_convention,
         }
 
     def set_technique(self, index: int, name: str) -> None:
@@ -258,6 +264,16 @@ class SceneView:
         obj = self.scene.objects[index]
         for param in self.technique_params(index):
             obj.params.pop(param.name, None)
+
+    def set_material_choice(self, index: int, key: str, value: str) -> None:
+        """The object's ``shading`` (SHADING_MODELS) or ``normal_convention`` (NORMAL_CONVENTIONS)."""
+        from bumptool.render.scene import NORMAL_CONVENTIONS, SHADING_MODELS, check_choice
+
+        known = {"shading": SHADING_MODELS, "normal_convention": NORMAL_CONVENTIONS}[key]
+        try:
+            setattr(self.scene.objects[index], key, check_choice(value, known, key.replace("_", " ")))
+        except ValueError as error:
+            raise InputError(str(error)) from None
 
     def set_repetitions(self, index: int, repetitions) -> None:
         self.scene.objects[index].repetitions = tuple(float(r) for r in repetitions)
