@@ -258,6 +258,15 @@ PresetOption = Annotated[
     Optional[str],
     typer.Option(help="Named technique parameters: 'report' = the source report's literal values.", show_default=False),
 ]
+TextureOption = Annotated[
+    Optional[list[str]],
+    typer.Option(
+        help="ROLE=PATH (diffuse, height, normal, metallic_roughness, occlusion, emissive) overriding every "
+        "object's map; a height map without a normal map gets a normal map derived from it (cached); "
+        "normal=PATH:directx for a DirectX-convention (green down) normal map.",
+        show_default=False,
+    ),
+]
 ShadingOption = Annotated[
     Optional[str],
     typer.Option(help="Every object's lighting model: blinn_phong (the report's) or pbr (glTF metallic-roughness: "
@@ -312,6 +321,7 @@ def view(
     relief: ReliefOption = None,
     preset: PresetOption = None,
     shading: ShadingOption = None,
+    texture: TextureOption = None,
 ) -> None:
     import math
 
@@ -328,6 +338,7 @@ def view(
         raise typer.BadParameter("give 2 to 6 techniques", param_hint="--compare-techniques")
     if fixed_dt is None and input_script is not None:
         fixed_dt = 1.0 / 60.0
+    textures, normal_convention = commands.parse_texture_options(texture or [])
     run_viewer(
         ViewerOptions(
             scene=scene,
@@ -348,6 +359,8 @@ def view(
             relief=commands.parse_relief(relief),
             preset=commands.parse_preset(preset),
             shading=commands.parse_shading(shading),
+            textures=textures,
+            normal_convention=normal_convention,
         )
     )
 
@@ -401,15 +414,7 @@ def render_command(
         Optional[list[str]],
         typer.Option(help="Technique parameter KEY=VALUE; repeatable; checked against the technique's declaration.", show_default=False),
     ] = None,
-    texture: Annotated[
-        Optional[list[str]],
-        typer.Option(
-            help="ROLE=PATH (diffuse, height, normal, metallic_roughness, occlusion, emissive) overriding every "
-            "object's map; a height map without a normal map gets a normal map derived from it (cached); "
-            "normal=PATH:directx for a DirectX-convention (green down) normal map.",
-            show_default=False,
-        ),
-    ] = None,
+    texture: TextureOption = None,
     frames: Annotated[int, typer.Option(help="Frames to render (timings are medians; the image is the last).")] = 1,
     samples: SamplesOption = 0,
     columns: Annotated[
@@ -498,16 +503,19 @@ def bench_command(
     relief: ReliefOption = None,
     preset: PresetOption = None,
     shading: ShadingOption = None,
+    texture: TextureOption = None,
 ) -> None:
     from bumptool.render import commands
 
     _apply_confine(confine)
+    textures, normal_convention = commands.parse_texture_options(texture or [])
     parsed = commands.parse_size(size)
     relief_value, preset = commands.parse_relief(relief), commands.parse_preset(preset)
     with _stderr_progress() as progress:
         results = commands.bench(
             scene, parsed, frames, baseline=baseline, samples=samples, anisotropy=anisotropy, progress=progress,
             relief=relief_value, preset=preset, shading=commands.parse_shading(shading),
+            textures=textures, normal_convention=normal_convention,
         )
     if as_json:
         typer.echo(json.dumps(results))

@@ -160,6 +160,16 @@ def parse_texture_options(items: Iterable[str]) -> tuple[dict[str, Path], str | 
     return textures, convention
 
 
+def apply_texture_options(scene: Scene, textures: Mapping[str, Path], normal_convention: str | None = None) -> None:
+    """``--texture`` maps on every object (an explicit height without a normal map gets a
+    derived normal map), with the given normal map's convention (``:directx``)."""
+    for obj in scene.objects:
+        for role, path in textures.items():
+            obj.textures[role] = path
+        if normal_convention is not None and "normal" in textures:
+            obj.normal_convention = normal_convention
+
+
 def parse_shading(name: str | None) -> str | None:
     """A lighting model from :data:`bumptool.render.scene.SHADING_MODELS` (None → None)."""
     from bumptool.render.scene import SHADING_MODELS
@@ -297,11 +307,7 @@ def build_scene(request: RenderRequest, registry) -> tuple[Scene, list[str]]:
     if request.technique not in (None, ALL):
         for obj in scene.objects:
             obj.technique = request.technique
-    for obj in scene.objects:
-        for role, path in request.textures.items():
-            obj.textures[role] = path  # an explicit height without a normal gets a derived normal map
-        if request.normal_convention is not None and "normal" in request.textures:
-            obj.normal_convention = request.normal_convention
+    apply_texture_options(scene, request.textures, request.normal_convention)
     if request.shading is not None:
         set_shading(scene, request.shading)
     if request.lights is not None:
@@ -533,6 +539,8 @@ def bench(
     relief: tuple[float, float | None] | None = None,
     preset: str | None = None,
     shading: str | None = None,
+    textures: Mapping[str, Path] | None = None,
+    normal_convention: str | None = None,
 ) -> list[dict[str, Any]]:
     """Render ``frames`` frames of the scene with every registered technique (same camera and
     lights) and return one summary per technique (as ``render --json``) with ``cpu_ratio``,
@@ -545,7 +553,8 @@ def bench(
         raise InputError(f"--baseline {baseline!r} is not a registered technique (known: {', '.join(registry.names())})")
     request = RenderRequest(
         source=source, technique=ALL, size=size, frames=frames, samples=samples, anisotropy=anisotropy,
-        relief=relief, preset=preset, shading=parse_shading(shading),
+        relief=relief, preset=preset, shading=parse_shading(shading), textures=dict(textures or {}),
+        normal_convention=normal_convention,
     )
     outcome = render(request, registry=registry, ctx=ctx, progress=progress)
     results = outcome.results

@@ -61,6 +61,8 @@ class ViewerOptions:
     relief: tuple[float, float | None] | None = None  # --relief DEPTH[,MIDLEVEL] for every object
     preset: str | None = None  # --preset NAME (bumptool.render.scene.PRESETS)
     shading: str | None = None  # --shading NAME for every object (bumptool.render.scene.SHADING_MODELS)
+    textures: dict[str, Path] = field(default_factory=dict)  # --texture ROLE=PATH for every object
+    normal_convention: str | None = None  # of the --texture normal map
 
 
 def _rss_bytes() -> int | None:

@@ -35,6 +35,10 @@ def load_scene(options, registry):
         from bumptool.render.scene import set_shading
 
         set_shading(scene, options.shading)
+    if getattr(options, "textures", None):
+        from bumptool.render.commands import apply_texture_options
+
+        apply_texture_options(scene, options.textures, getattr(options, "normal_convention", None))
     if options.technique is not None:
         registry.get(options.technique)  # InputError naming the known techniques
         for obj in scene.objects:
