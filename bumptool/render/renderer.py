@@ -14,8 +14,15 @@ Host contract for technique shaders (what a plugin can rely on):
   Blinn-Phong constants (``u_ambient``, ``u_ambient_color``, ``u_diffuse``, ``u_specular``,
   ``u_specular_color``, ``u_shininess``), ``u_debug_view``, ``u_backface_marker`` (vec4),
   ``u_face_count`` (int), ``u_viewport_size`` (vec2), samplers ``u_diffuse_map`` (unit 0),
-  ``u_height_map`` (1), ``u_normal_map`` (2), and ``u_<param>`` for each declared parameter
-  (an unset override parameter, default None, arrives as -1.0);
+  ``u_height_map`` (1), ``u_normal_map`` (2), ``u_metallic_roughness_map`` (3),
+  ``u_occlusion_map`` (4), ``u_emissive_map`` (5; a missing one is white), and ``u_<param>``
+  for each declared parameter (an unset override parameter, default None, arrives as -1.0);
+- the object's material (lib/material.glsl, lib/pbr.glsl): ``u_shading`` (0 Blinn-Phong, 1
+  metallic-roughness PBR: the scene's SHADING_MODELS), ``u_base_color_factor`` (vec4, linear),
+  ``u_metallic_factor``, ``u_roughness_factor``, ``u_occlusion_strength``, ``u_emissive_factor``;
+  normal maps arrive in the OpenGL convention with z present (DirectX maps flipped, two-channel
+  maps completed when loaded); a technique that needs a height map and has none gets a flat
+  relief (``u_relief_depth`` 0, override parameters unset) and a notice;
 - the object's relief (lib/relief.glsl): ``u_relief_depth`` (D, world units),
   ``u_relief_midlevel`` (m), describing the surface P + (h - m) D N, and
   ``u_normal_map_slope`` (vec4: xy = k when the bound normal map was derived from the height map
