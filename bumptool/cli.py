@@ -26,10 +26,12 @@ app = typer.Typer(
     pretty_exceptions_enable=False,
 )
 bake_app = typer.Typer(
-    help="Preprocess assets: height map → normal map, mesh → GLB with UVs and tangents.",
+    help="Preprocess assets: height map → normal (or AO, cavity, curvature) map, normal map → height map, mesh → GLB with UVs and tangents.",
     no_args_is_help=True,
 )
 app.add_typer(bake_app, name="bake")
+inspect_app = typer.Typer(help="Inspect assets: guess a normal map's convention.", no_args_is_help=True)
+app.add_typer(inspect_app, name="inspect")
 
 _state = {"debug": False}
 
@@ -72,10 +74,33 @@ class Bits(str, enum.Enum):
     b16 = "16"
 
 
+class HeightChannel(str, enum.Enum):
+    luminance = "luminance"
+    r = "r"
+    g = "g"
+    b = "b"
+    a = "a"
+
+
+ChannelOption = Annotated[
+    HeightChannel,
+    typer.Option(help="Take the height from one channel (heights are often packed in alpha), or the luminance."),
+]
+class TemplateName(str, enum.Enum):
+    basic = "basic"
+    normal = "normal"
+    parallax = "parallax"
+
+
 class UnwrapMode(str, enum.Enum):
     auto = "auto"
     always = "always"
     never = "never"
+
+
+class TangentMode(str, enum.Enum):
+    keep = "keep"
+    regenerate = "regenerate"
 
 
 def _notice(message: str) -> None:
@@ -124,6 +149,7 @@ def bake_normal(
         ),
     ] = 0.0,
     force: Annotated[bool, typer.Option("--force", help="Overwrite an existing output.")] = False,
+    channel: ChannelOption = HeightChannel.luminance,
 ) -> None:
     from bumptool.preprocess import normalmap
 
@@ -139,8 +165,132 @@ def bake_normal(
         blur=blur,
         force=force,
         notice=_notice,
+        channel=channel.value,
     )
     typer.echo(f"wrote {out} ({result['width']}x{result['height']}, {result['bits']}-bit)")
+
+
+#: bake height's --filter: the ideal derivative, then bake normal's filters.
+IntegrationFilter = enum.Enum(  # type: ignore[misc]
+    "IntegrationFilter", {name: name for name in ("spectral", *FilterName.__members__)}, type=str
+)
+
+
+class ReliefKind(str, enum.Enum):
+    ao = "ao"
+    cavity = "cavity"
+    curvature = "curvature"
+
+
+HEIGHT_HELP = """Integrate a tangent-space normal map back to a height map (the inverse of bake normal).
+
+The slopes are dh/dx = -nx / (S·nz), dh/dy = -ny / (S·nz) (S = --strength, y up the image,
+--convention as in bake normal), and the height is their least-squares integral: Frankot–Chellappa
+in the Fourier domain for maps that tile (the default), or on the mirrored map with --clamp (no
+wrapping assumed). --filter spectral (the default) assumes ideal derivatives, right for maps from
+any baker; central|sobel|scharr|prewitt invert bake normal's filter of that name exactly. The
+output is normalised to [0, 1]; the report gives the scale: height = value·range + minimum.
+"""
+
+
+@bake_app.command("height", help=HEIGHT_HELP)
+def bake_height(
+    normal: Annotated[Path, typer.Argument(help="Tangent-space normal map (RGB PNG, TIFF, ...).")],
+    out: Annotated[Path, typer.Option("-o", "--out", help="Output height map PNG (grayscale).")],
+    strength: Annotated[float, typer.Option(help="S: the strength the map was baked with.")] = 1.0,
+    convention: Annotated[
+        Convention, typer.Option(help="opengl: green = +Y up; directx: green flipped.")
+    ] = Convention.opengl,
+    clamp: Annotated[
+        bool, typer.Option("--clamp", help="The map does not tile: integrate without wrapping.")
+    ] = False,
+    filter: Annotated[
+        IntegrationFilter, typer.Option(help="The derivative the map was baked with (spectral: ideal).")
+    ] = IntegrationFilter.spectral,  # type: ignore[attr-defined]
+    bits: Annotated[Bits, typer.Option(help="Bits per sample of the output PNG.")] = Bits.b16,
+    force: Annotated[bool, typer.Option("--force", help="Overwrite an existing output.")] = False,
+    as_json: Annotated[bool, typer.Option("--json", help="Print the report as one JSON object.")] = False,
+) -> None:
+    from bumptool.preprocess import heightfield
+
+    report = heightfield.bake_height_file(
+        normal, out, strength=strength, convention=convention.value, wrap=not clamp,
+        filter=filter.value, bits=int(bits.value), force=force, notice=_notice,
+    )
+    if as_json:
+        typer.echo(json.dumps(report))
+    else:
+        typer.echo(f"wrote {out} ({report['width']}x{report['height']}, {report['bits']}-bit; "
+                   f"height = value * {report['range']:.6g} + {report['minimum']:.6g})")
+
+
+AO_HELP = """Bake an ambient-occlusion, cavity or curvature map from a height map.
+
+The height is read as in bake normal (h in [0, 1], y up); --depth says how many texels tall a
+height of 1 is (the --strength you bake normals with). ao: the cosine-weighted open fraction of
+the hemisphere around the normal, from horizons searched --radius texels out along --directions
+directions (1 = open; flat and sloped planes give 1). cavity: height minus its surroundings
+(Gaussian, sigma = radius / 2), curvature: divergence of the normals after that blur; both signed
+and mapped to [0, 1] with 0.5 = flat (tanh), dark = concave. Edges wrap unless --clamp.
+"""
+
+
+@bake_app.command("ao", help=AO_HELP)
+def bake_ao(
+    height: Annotated[Path, typer.Argument(help="Height map image (PNG, TIFF, ...).")],
+    out: Annotated[Path, typer.Option("-o", "--out", help="Output map PNG (grayscale).")],
+    radius: Annotated[float, typer.Option(help="Search radius (ao) or scale (cavity, curvature), texels.")],
+    depth: Annotated[float, typer.Option(help="Texels per height unit (height 1 = DEPTH texels).")] = 1.0,
+    kind: Annotated[ReliefKind, typer.Option(help="Which map to bake.")] = ReliefKind.ao,
+    clamp: Annotated[
+        bool, typer.Option("--clamp", help="Clamp samples to the edge texel instead of wrapping.")
+    ] = False,
+    directions: Annotated[int, typer.Option(help="ao: horizon directions (even, >= 4).")] = 16,
+    invert: Annotated[
+        bool, typer.Option("--invert", help="The input is a depth map (white = deep).")
+    ] = False,
+    bits: Annotated[Bits, typer.Option(help="Bits per sample of the output PNG.")] = Bits.b8,
+    force: Annotated[bool, typer.Option("--force", help="Overwrite an existing output.")] = False,
+    as_json: Annotated[bool, typer.Option("--json", help="Print the report as one JSON object.")] = False,
+    channel: ChannelOption = HeightChannel.luminance,
+) -> None:
+    from bumptool.preprocess import occlusion
+
+    with _stderr_progress() as progress:
+        report = occlusion.bake_relief_file(
+            height, out, kind=kind.value, radius=radius, depth=depth, wrap=not clamp,
+            directions=directions, invert=invert, bits=int(bits.value), force=force, notice=_notice,
+            channel=channel.value, progress=progress,
+        )
+    if as_json:
+        typer.echo(json.dumps(report))
+    else:
+        typer.echo(f"wrote {out} ({report['kind']}, {report['width']}x{report['height']}, "
+                   f"{report['bits']}-bit; values {report['min']:.3f}..{report['max']:.3f})")
+
+
+@inspect_app.command("normal")
+def inspect_normal(
+    normal_map: Annotated[Path, typer.Argument(metavar="MAP", help="Tangent-space normal map.")],
+    as_json: Annotated[bool, typer.Option("--json", help="Print the report as one JSON object.")] = False,
+) -> None:
+    """Guess a normal map's convention (OpenGL or DirectX green) from its curl.
+
+    The slopes of a real height field are curl-free: read with the right convention, a normal
+    map's curl is at the rounding-noise level; read with green flipped it is not. Says
+    "undecided" when the map is too flat or both readings are equally (non-)integrable.
+    """
+    from bumptool.preprocess import heightfield
+
+    report = heightfield.inspect_normal_file(normal_map)
+    for message in report["notices"]:
+        _notice(message)
+    if as_json:
+        typer.echo(json.dumps(report))
+    else:
+        typer.echo(f"{normal_map}: {report['guess']} (confidence {report['confidence']:.2f}; RMS "
+                   f"curl {report['curl_opengl']:.3g} as OpenGL, {report['curl_directx']:.3g} as "
+                   f"DirectX, rounding noise {report['noise']:.2g}): {report['reason']}")
 
 
 @contextlib.contextmanager
@@ -177,7 +327,9 @@ MESH_HELP = (
     "Each mesh of a scene stays a separate mesh, with its node transform applied. UVs are "
     "unusable when they are NaN/Inf, all equal, or when 10 % or more of the surface lies on "
     "zero-area UV triangles; fewer degenerate UV triangles are only counted. Normals are kept, "
-    "else computed (angle-weighted). Materials and textures are carried over."
+    "else computed (angle-weighted). Materials and textures are carried over (JPEG stays JPEG); "
+    "a TANGENT in the file is kept unless --tangents regenerate or the UVs are unwrapped anew; "
+    "a missing texture and material inputs the renderer does not use are listed as notes."
     "\n\n"
     "xatlas runs in a worker process: a crash, or a batch slower than BUMPTOOL_UNWRAP_TIMEOUT "
     "seconds (default 120), is retried on a finer cut of the mesh; BUMPTOOL_UNWRAP_TOTAL_TIMEOUT "
@@ -193,13 +345,19 @@ def bake_mesh(
         UnwrapMode,
         typer.Option(help="auto: unwrap only when UVs are missing or unusable; always; never."),
     ] = UnwrapMode.auto,
+    tangents: Annotated[
+        TangentMode,
+        typer.Option(help="keep: a TANGENT in the file is used as is (new UVs get MikkTSpace); "
+                          "regenerate: always MikkTSpace."),
+    ] = TangentMode.keep,
     force: Annotated[bool, typer.Option("--force", help="Overwrite an existing output.")] = False,
     as_json: Annotated[bool, typer.Option("--json", help="Print the report as one JSON object.")] = False,
 ) -> None:
     from bumptool.preprocess import bake
 
     with _stderr_progress() as progress:
-        report = bake.bake_mesh_file(mesh, out, unwrap=unwrap.value, force=force, progress=progress)
+        report = bake.bake_mesh_file(mesh, out, unwrap=unwrap.value, tangents=tangents.value,
+                                     force=force, progress=progress)
     if as_json:
         typer.echo(json.dumps(report))
     else:
@@ -216,11 +374,28 @@ ConfineOption = Annotated[
 ]
 
 
+# --plugin PATH on render, bench, view and plugins: a plugin module file or package folder
+# loaded without packaging (as BUMPTOOL_PLUGIN_PATH does).
+PluginOption = Annotated[
+    Optional[list[Path]],
+    typer.Option(
+        "--plugin",
+        help="A technique plugin to load without installing it: a module file or package folder; repeatable (also BUMPTOOL_PLUGIN_PATH).",
+        show_default=False,
+    ),
+]
+
+
 def _apply_confine(confine: bool) -> None:
     """Set, for this command, whether scene files are confined to their folder (--confine)."""
     from bumptool.render.scene import confine_scene_paths
 
     confine_scene_paths(confine)
+def _use_plugins(paths: Optional[list[Path]]) -> None:
+    if paths:
+        from bumptool.render.plugins import add_plugin_paths
+
+        add_plugin_paths(paths)
 
 
 VIEW_HELP = """Open the interactive viewer on SCENE_OR_MESH (default: the plane, sphere and teapot scene).
@@ -322,6 +497,7 @@ def view(
     preset: PresetOption = None,
     shading: ShadingOption = None,
     texture: TextureOption = None,
+    plugin: PluginOption = None,
 ) -> None:
     import math
 
@@ -331,6 +507,7 @@ def view(
     if fixed_dt is not None and not (math.isfinite(fixed_dt) and fixed_dt >= 0):
         raise BumptoolError(f"--fixed-dt must be a finite number of seconds >= 0, not {fixed_dt}")
     _apply_confine(confine)
+    _use_plugins(plugin)
 
     width, height = _view_size(size)
     names = [n.strip() for n in compare_techniques.split(",") if n.strip()] if compare_techniques else None
@@ -367,6 +544,7 @@ def view(
 
 # --- render / bench / plugins (issue 3) ---
 
+
 # Options shared by `render` and `bench`.
 SamplesOption = Annotated[int, typer.Option(help="MSAA samples (0 = off).")]
 AnisotropyOption = Annotated[
@@ -380,7 +558,7 @@ RENDER_HELP = """Render SCENE_OR_MESH headless through EGL with the viewer's ren
 
 SCENE_OR_MESH is a scene file (.toml) or a mesh (OBJ, PLY, GLB, glTF: shown with its own material textures and the default lights); without it, the default plane/sphere/teapot scene. Without --technique every object keeps its own technique; --technique all puts every registered technique side by side in one labelled image (--size is each panel's size; panels in one row unless --columns, 4 pixels apart).
 
---frames N --json prints one JSON object: technique, size, frames, cpu_ms_median (issuing the draw calls), gpu_ms_median (GL timer queries), frame_ms_median (until the pixels are read back), primitives (generated in the last frame, GL query), gl_renderer, camera and per-object figures. With --technique all it is one object with technique "all" and a "techniques" list holding one such object per technique. On llvmpipe and other software renderers the timer queries are not representative: compare frame_ms there.
+--frames N --json prints one JSON object: technique, size, frames, cpu_ms_median (issuing the draw calls), gpu_ms_median (GL timer queries), frame_ms_median (until the pixels are read back), primitives (generated in the last frame, GL query), gl_renderer, camera and per-object figures. With --technique all it is one object with technique "all" and a "techniques" list holding one such object per technique. On llvmpipe and other software renderers the timer queries are not representative: gpu_ms_median is null there and gpu_ms_note says "n/a (software renderer)"; compare frame_ms. egl_device names the EGL device used (BUMPTOOL_EGL_DEVICE=N picks one; default: a hardware device before Mesa's software one).
 """
 
 
@@ -427,11 +605,13 @@ def render_command(
     relief: ReliefOption = None,
     preset: PresetOption = None,
     shading: ShadingOption = None,
+    plugin: PluginOption = None,
 ) -> None:
     from bumptool.render import commands
     from bumptool.render.plugins import default_registry
 
     _apply_confine(confine)
+    _use_plugins(plugin)
     textures, normal_convention = commands.parse_texture_options(texture or [])
 
     request = commands.RenderRequest(
@@ -481,9 +661,9 @@ def _table_console():
     return console if console.is_terminal else Console(width=120)
 
 
-BENCH_HELP = """Render the scene with every registered technique and compare their timings.
+BENCH_HELP = """Render the scene with every registered technique (or --techniques a,b,...) and compare their timings.
 
-Prints each technique's median CPU ms (issuing the draws), GPU ms (GL timer queries), frame ms (until the pixels are read back), the primitives of the last frame, and each median's ratio to the baseline technique. On llvmpipe and other software renderers the timer queries are not representative: compare frame ms there. --json prints a list with one object per technique (the keys of `render --json`, plus cpu_ratio, gpu_ratio, frame_ratio, baseline).
+Prints each row's median CPU ms (issuing the draws), GPU ms (GL timer queries, read two frames late so they never stall; n/a on software renderers such as llvmpipe, where they are not representative), frame ms (until the pixels are read back) and its 95th percentile, the primitives of the last frame, and the ratios to the baseline technique and to the floor. The "floor" row is a clear, one full-screen quad with a constant shader and the read-back at the same size. --vs-pyrender adds "pyrender" and "pyrender_normal" rows: the same meshes, maps, lights and camera rendered by pyrender in its own venv (`make peers` creates it). --plot FILE.png draws a bar chart of frame ms per row (ratio to the baseline on each bar) and every frame's time. --rounds R repeats every row's frames R times, interleaved, so a change in the machine's load reaches every row alike. --throughput also draws the frames back to back without read-back (FPS unread: what a window without vsync could reach). --json prints a list with one object per row (the keys of `render --json`, plus cpu_ratio, gpu_ratio, frame_ratio, floor_ratio, baseline, rounds, loadavg; frame_ms_min is the least disturbed frame, fps_throughput the FPS unread). --device N (or BUMPTOOL_EGL_DEVICE) picks the EGL device; by default a hardware one is preferred.
 """
 
 
@@ -496,30 +676,62 @@ def bench_command(
     size: Annotated[str, typer.Option(help="Frame size WIDTHxHEIGHT.")] = "1280x720",
     frames: Annotated[int, typer.Option(help="Timed frames per technique (after one warm-up frame).")] = 10,
     baseline: Annotated[str, typer.Option(help="Technique the ratios are relative to.")] = "basic",
+    techniques: Annotated[
+        Optional[str], typer.Option(help="Comma-separated techniques to bench (default: every registered one).", show_default=False)
+    ] = None,
+    rounds: Annotated[
+        int, typer.Option(help="Interleaved rounds: every row's frames, then again (medians over all rounds).")
+    ] = 1,
     samples: SamplesOption = 0,
     anisotropy: AnisotropyOption = None,
-    as_json: Annotated[bool, typer.Option("--json", help="Print a JSON list, one object per technique.")] = False,
+    throughput: Annotated[
+        bool,
+        typer.Option("--throughput", help="Also draw the frames back to back without read-back: FPS a window without vsync could reach."),
+    ] = False,
+    vs_pyrender: Annotated[
+        bool, typer.Option("--vs-pyrender", help="Also time pyrender on the same scene (its venv: `make peers`).")
+    ] = False,
+    plot: Annotated[
+        Optional[Path], typer.Option(help="Write a PNG chart: frame ms per row and per frame.", show_default=False)
+    ] = None,
+    device: Annotated[
+        Optional[int], typer.Option(help="EGL device index (default: $BUMPTOOL_EGL_DEVICE, else the first hardware device).", show_default=False)
+    ] = None,
+    force: Annotated[bool, typer.Option("--force", help="Overwrite an existing --plot file.")] = False,
+    as_json: Annotated[bool, typer.Option("--json", help="Print a JSON list, one object per row.")] = False,
     confine: ConfineOption = True,
     relief: ReliefOption = None,
     preset: PresetOption = None,
     shading: ShadingOption = None,
     texture: TextureOption = None,
+    plugin: PluginOption = None,
 ) -> None:
     from bumptool.render import commands
+    from bumptool.render.plugins import default_registry
 
     _apply_confine(confine)
+    _use_plugins(plugin)
     textures, normal_convention = commands.parse_texture_options(texture or [])
     parsed = commands.parse_size(size)
     relief_value, preset = commands.parse_relief(relief), commands.parse_preset(preset)
-    with _stderr_progress() as progress:
+    names = commands.parse_techniques(techniques, default_registry())
+    if plot is not None:
+        commands.check_out_path(plot, [scene], force)
+    progress_bar = contextlib.nullcontext(None) if as_json else _stderr_progress()
+    with progress_bar as progress:
         results = commands.bench(
-            scene, parsed, frames, baseline=baseline, samples=samples, anisotropy=anisotropy, progress=progress,
-            relief=relief_value, preset=preset, shading=commands.parse_shading(shading),
-            textures=textures, normal_convention=normal_convention,
+            scene, parsed, frames, baseline=baseline, techniques=names, rounds=rounds, samples=samples, anisotropy=anisotropy, throughput=throughput,
+            vs_pyrender=vs_pyrender, device=device, progress=progress, relief=relief_value, preset=preset,
+            shading=commands.parse_shading(shading), textures=textures, normal_convention=normal_convention,
         )
+    if plot is not None:
+        from bumptool.render.benchplot import write_bench_plot
+
+        write_bench_plot(results, plot, baseline=baseline)
     if as_json:
         typer.echo(json.dumps(results))
         return
+    from rich import box
     from rich.table import Table
 
     def ms(value) -> str:
@@ -528,33 +740,61 @@ def bench_command(
     def ratio(value) -> str:
         return "-" if value is None else f"{value:.2f}x"
 
-    from rich import box
-
     renderer = results[0]["gl_renderer"] if results else "?"
+    software = commands.is_software(renderer)
     table = Table(
-        title=f"{parsed[0]}x{parsed[1]}, {frames} frame{'s' if frames != 1 else ''}, {renderer}",
-        caption=f"medians; x: ratio to {baseline}",
+        title=f"{parsed[0]}x{parsed[1]}, {frames} frame{'s' if frames != 1 else ''}"
+        f"{f' x {rounds} interleaved rounds' if rounds > 1 else ''}, {renderer}"
+        f"{'; load average ' + ' '.join(map(str, results[0]['loadavg'])) if results and results[0].get('loadavg') else ''}",
+        caption=f"medians and 95th percentiles; x: ratio to {baseline}; floor x: ratio to the floor row",
         box=box.SIMPLE_HEAD,
     )
-    for heading in ("technique", "CPU ms", "GPU ms", "frame ms", "primitives", "CPU x", "GPU x", "frame x"):
+    gpu_x = [] if software else ["GPU x"]  # ratios of GPU ms only where they mean something
+    headings = ["technique", "CPU ms", "GPU ms", "frame ms", "frame p95", "primitives", "CPU x", *gpu_x, "frame x", "floor x"]
+    for heading in headings + (["FPS unread"] if throughput else []):
         table.add_column(heading, justify="left" if heading == "technique" else "right", no_wrap=True)
     for entry in results:
         if entry.get("error"):
-            table.add_row(entry["technique"], "-", "-", "-", "-", "-", "-", "failed: " + entry["error"].splitlines()[0])
+            reason = entry["error"].splitlines()[0]
+            reason = reason if len(reason) <= 48 else reason[:47] + "…"  # the whole error is in --json
+            table.add_row(entry["technique"], *["-"] * (7 + len(gpu_x)), "failed: " + reason, *(["-"] if throughput else []))
             continue
-        table.add_row(
-            entry["technique"], ms(entry["cpu_ms_median"]), ms(entry["gpu_ms_median"]), ms(entry["frame_ms_median"]),
-            str(entry["primitives"]), ratio(entry["cpu_ratio"]), ratio(entry["gpu_ratio"]), ratio(entry["frame_ratio"]),
-        )
+        gpu = "n/a" if software or entry.get("gpu_ms_note") else ms(entry["gpu_ms_median"])
+        primitives = "-" if entry.get("primitives") is None else str(entry["primitives"])
+        cells = [
+            entry["technique"], ms(entry["cpu_ms_median"]), gpu, ms(entry["frame_ms_median"]), ms(entry["frame_ms_p95"]),
+            primitives, ratio(entry["cpu_ratio"]), *[ratio(entry["gpu_ratio"]) for _ in gpu_x],
+            ratio(entry["frame_ratio"]), ratio(entry["floor_ratio"]),
+        ]
+        if throughput:
+            cells.append("-" if entry.get("fps_throughput") is None else f"{entry['fps_throughput']:.0f}")
+        table.add_row(*cells)
     console = _table_console()
     console.print(table)
     note = commands.timing_note(renderer)
     if note:
-        console.print(f"note: {note}.")
+        console.print(f"note: {note}.", markup=False, highlight=False)
+    if any(entry["technique"].startswith("pyrender") for entry in results):
+        console.print(
+            "note: pyrender rows: its stock OffscreenRenderer.render (fixed 4x MSAA, colour and depth read back), "
+            "timed as a whole in its own venv.", markup=False, highlight=False,
+        )
+    if plot is not None:
+        console.print(f"wrote {plot}", markup=False, highlight=False)
 
 
-@app.command("plugins")
+PLUGINS_HELP = """List the technique plugins: distribution, version, the techniques each registered, status, warnings and errors.
+
+--check [NAME...] also compiles and links every technique's program (or only those of the techniques or plugins NAMEd), renders one frame of the default scene with each, warns about parameters whose uniform is not active in the linked program, and exits 2 when anything failed. --json then prints one object: ok, techniques (one result each), plugins.
+"""
+
+
+@app.command("plugins", help=PLUGINS_HELP)
 def plugins_command(
+    names: Annotated[
+        Optional[list[str]],
+        typer.Argument(metavar="NAME", help="With --check: the techniques or plugins to check (default: all).", show_default=False),
+    ] = None,
     as_json: Annotated[bool, typer.Option("--json", help="Print a JSON list, one object per plugin.")] = False,
     compile_shaders: Annotated[
         bool,
@@ -563,29 +803,45 @@ def plugins_command(
             help="Also compile every technique's shaders on a headless context (shader errors show as failures).",
         ),
     ] = True,
+    check: Annotated[
+        bool, typer.Option("--check", help="Validate, compile, link and render one frame per technique; exit 2 on any failure.")
+    ] = False,
+    plugin: PluginOption = None,
 ) -> None:
-    """List the technique plugins: distribution, version, the techniques each registered, status and errors."""
     from bumptool.render import commands
 
+    _use_plugins(plugin)
+    if names and not check:
+        raise typer.BadParameter("NAMEs are for --check", param_hint="NAME")
+    if check:
+        _plugins_check(names or [], as_json)
+        return
     records, notices = commands.plugin_report(compile_shaders)
     for notice in notices:
         _notice(notice)
     if as_json:
         typer.echo(json.dumps(records))
         return
+    _print_plugin_table(records)
+
+
+def _print_plugin_table(records: list[dict]) -> None:
     from rich.table import Table
 
     table = Table()
     for heading in ("plugin", "distribution", "version", "techniques", "status"):
         table.add_column(heading)
     for record in records:
+        status = record["status"] + (f" ({record['disabled_by']})" if record.get("disabled_by") else "")
         table.add_row(
             record["name"], record["distribution"] or "-", record["version"] or "-",
-            ", ".join(record["techniques"]) or "-", record["status"],
+            ", ".join(record["techniques"]) or "-", status,
         )
     console = _table_console()
     console.print(table)
     for record in records:
+        for warning in record.get("warnings", []):
+            console.print(f"{record['name']}: warning: {warning}", markup=False, highlight=False)
         for error in record["errors"]:
             where = f" at {error['location']}" if error.get("location") else ""
             what = f" (technique {error['technique']})" if error.get("technique") else ""
@@ -644,6 +900,56 @@ def cache_clear(
         typer.echo(json.dumps(data))
         return
     typer.echo(f"removed {data['removed']} entries ({data['bytes']} bytes) from {data['path']}")
+def _plugins_check(names: list[str], as_json: bool) -> None:
+    from bumptool.render import headless
+    from bumptool.render.check import check_techniques
+    from bumptool.render.commands import make_renderer
+    from bumptool.render.plugins import default_registry
+
+    registry = default_registry()
+    ctx = headless.create_context()
+    renderer = make_renderer(ctx, registry)
+    try:
+        results = check_techniques(renderer, names)
+    finally:
+        renderer.release()
+        ctx.release()
+    failed = [r for r in results if not r.ok]
+    if as_json:
+        typer.echo(json.dumps({"ok": not failed, "techniques": [r.to_dict() for r in results], "plugins": registry.to_list()}))
+    else:
+        for result in results:
+            head = "ok  " if result.ok else "FAIL"
+            detail = f"{result.primitives} primitives" if result.ok else f"{result.phase}: {result.error}"
+            typer.echo(f"{head} {result.name} ({result.plugin or 'no plugin'}): {detail}")
+            for warning in result.warnings:
+                typer.echo(f"     warning: {warning}")
+    if failed:
+        raise BumptoolError(
+            f"plugins --check: {len(failed)} of {len(results)} failed: " + ", ".join(r.name for r in failed)
+        )
+
+
+@app.command("new-technique")
+def new_technique_command(
+    name: Annotated[
+        str,
+        typer.Argument(metavar="NAME", help="Technique name (lowercase letters, digits and _, starting with a letter): also the entry point and the package name's tail.", show_default=False),
+    ],
+    directory: Annotated[
+        Optional[Path], typer.Option("--dir", help="Folder to create the distribution in (default: ./bumptool-NAME).", show_default=False)
+    ] = None,
+    template: Annotated[
+        TemplateName, typer.Option("--from", help="Start from: basic (Blinn-Phong), normal (normal mapping) or parallax (parallax occlusion mapping).")
+    ] = TemplateName.basic,
+    force: Annotated[bool, typer.Option("--force", help="Write into an existing non-empty folder.")] = False,
+) -> None:
+    """Write a complete plugin distribution: pyproject (entry point, package-data), module, shaders, a test, a README."""
+    from bumptool.scaffold import new_technique
+
+    target = directory if directory is not None else Path(f"bumptool-{name.replace('_', '-')}")
+    files = new_technique(name, target, template=template.value, force=force)
+    typer.echo(f"wrote {target} ({len(files)} files); try: bumptool render --plugin {files['package']} --technique {name} --out {name}.png")
 
 
 def main() -> None:

@@ -249,3 +249,79 @@ def _check_output_path(output: Path, inputs: list[str | Path], force: bool) -> P
         raise OutputError("already exists (use --force to overwrite)", output)
     _claims[_key(output)] = not force  # atomic_output creates it exclusively unless forced
     return output
+
+
+def check_png_job(source: str | Path, out: str | Path, force: bool, command: str) -> tuple[Path, Path]:
+    """Validate a one-image-in, one-PNG-out job before any work: ``source`` is a readable
+    non-empty file, ``out`` ends in .png, is not ``source``, its folder exists and it does not
+    exist unless ``force``. ``command`` names the command in the messages (``"bake height"``).
+    Returns ``(source, out)`` as Paths; raises InputError / OutputError."""
+    try:
+        source = check_input_file(source)
+    except OSError as error:  # e.g. a name too long to stat
+        raise InputError(f"cannot be read ({error.strerror or error})", source) from None
+    try:
+        target = check_output_path(out, [source], force)
+    except OSError as error:
+        raise OutputError(f"cannot be written ({error.strerror or error})", out) from None
+    if target.suffix.lower() != ".png":
+        raise OutputError(f"the output must be a .png file ({command} writes PNG)", target)
+    folder = target.parent if str(target.parent) else Path(".")
+    if not folder.is_dir():
+        raise OutputError(f"the output folder {folder} does not exist", target)
+    return source, target
+def confined_path(
+    base_dir: str | Path, relative: str, source: str | Path | None = None, owner: str = "model",
+    shown: str | None = None,
+) -> Path:
+    """``relative`` (a path a model or scene file names: a glTF URI, already percent-decoded, an
+    OBJ ``mtllib``, an MTL map, a scene's mesh or texture) resolved inside ``base_dir``'s folder
+    tree, symlinks followed. ``owner`` names the file kind in the messages ("model", "scene");
+    ``shown`` is the path as the user wrote it, for the messages (default ``relative``).
+
+    Raises ``InputError`` naming ``relative`` (and the file ``source`` that named it) for an
+    absolute path, a ``..`` or symlink escape from ``base_dir``, anything under ``/proc``, a NUL
+    byte, or an existing target that is not a regular file (a device, FIFO, socket, folder).
+    A target that does not exist is returned as is: the caller decides whether that is an
+    error or a notice.
+    """
+    where = source if source is not None else base_dir
+    text = str(relative)
+    shown = shown or text
+    if "\0" in text or not text.strip():
+        raise InputError(f"names an invalid path {text!r}; refused", where)
+    if text.startswith(("/", "\\")) or (len(text) > 1 and text[1] == ":" and text[0].isalpha()):
+        raise InputError(
+            f"names the absolute path '{shown}'; only paths inside the {owner}'s folder are read",
+            where,
+        )
+    base = Path(base_dir).resolve()
+    try:
+        target = (base / text).resolve()
+    except (OSError, RuntimeError) as error:  # a symlink loop
+        raise InputError(f"names '{shown}', which cannot be resolved ({error})", where) from None
+    if target != base and base not in target.parents:
+        plain = Path(os.path.normpath(base / text))
+        via = f" (it resolves to {target})" if plain != target else ""
+        raise InputError(
+            f"names '{shown}'{via}, which lies outside the {owner}'s folder {base}; refused",
+            where,
+        )
+    if target.parts[1:2] == ("proc",):
+        raise InputError(f"names '{shown}', which lies under /proc; refused", where)
+    try:
+        mode = target.stat().st_mode
+    except FileNotFoundError:
+        return target
+    except OSError as error:
+        raise InputError(
+            f"names '{shown}', which cannot be read ({error.strerror or error})", where
+        ) from None
+    import stat
+
+    if not stat.S_ISREG(mode):
+        kind = ("a folder" if stat.S_ISDIR(mode) else "a FIFO" if stat.S_ISFIFO(mode)
+                else "a device file" if stat.S_ISCHR(mode) or stat.S_ISBLK(mode)
+                else "not a regular file")
+        raise InputError(f"names '{shown}', which is {kind}; refused", where)
+    return target

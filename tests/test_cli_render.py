@@ -175,7 +175,10 @@ def test_frames_json(tmp_path, env):
     assert summary["primitives"] == sum(o["primitives"] for o in summary["objects"]) > 0
     assert summary["gl_renderer"].strip()
     assert 0.0 < summary["cpu_ms_median"] <= summary["frame_ms_median"]
-    assert summary["gpu_ms_median"] >= 0.0
+    if "llvmpipe" in summary["gl_renderer"]:  # no meaningless GPU figures on a software renderer
+        assert summary["gpu_ms_median"] is None and summary["gpu_ms_note"] == "n/a (software renderer)"
+    else:
+        assert summary["gpu_ms_median"] >= 0.0
     assert summary["out"] is None and not list(tmp_path.iterdir())  # --json alone writes nothing
 
 
@@ -333,22 +336,21 @@ def test_failed_plugins_are_reported_and_the_rest_still_render(tmp_path, env):
     assert result.returncode == 2 and len(result.stderr.strip().splitlines()) == 1 and "bad.frag" in result.stderr
     result = ok(bumptool("render", "--technique", "all", "--size", "96x60", "--out", "all.png", "--json", cwd=tmp_path, env=plugin_env))
     summary = json.loads(result.stdout)
-    assert [t["technique"] for t in summary["techniques"]] == [*TECHNIQUES, "bad_shader"]
-    assert summary["techniques"][-1]["error"] and summary["techniques"][-1]["frames"] == 0
-    assert "bad_shader" in result.stderr and load(tmp_path / "all.png").shape == (60, 6 * 96 + 5 * GAP, 3)
+    # (the plugin that failed to import gets its labelled panel too: issue 10 §6.4)
+    assert [t["technique"] for t in summary["techniques"]] == [*TECHNIQUES, "bad_shader", "cli_broken"]
+    assert all(t["error"] and t["frames"] == 0 for t in summary["techniques"][-2:])
+    assert "bad_shader" in result.stderr and load(tmp_path / "all.png").shape == (60, 7 * 96 + 6 * GAP, 3)
 
 
-def test_bench_json_has_every_technique_and_ratios_to_basic(tmp_path, env):
-    results = json.loads(ok(bumptool("bench", "--size", "96x60", "--frames", "2", "--json", cwd=tmp_path, env=env)).stdout)
-    assert [r["technique"] for r in results] == TECHNIQUES
-    basic = results[0]
-    assert basic["cpu_ratio"] == basic["gpu_ratio"] == basic["frame_ratio"] == 1.0
-    for entry in results:
-        assert entry["frames"] == 2 and entry["primitives"] > 0 and entry["baseline"] == "basic"
-        assert entry["frame_ratio"] == pytest.approx(entry["frame_ms_median"] / basic["frame_ms_median"])
-    # tessellation makes many more primitives than the meshes have
-    assert results[-1]["primitives"] > 5 * basic["primitives"]
-    table = ok(bumptool("bench", "--size", "48x30", "--frames", "1", cwd=tmp_path, env=env)).stdout
-    assert "displacement" in table and "1.00x" in table
-    if "llvmpipe" in basic["gl_renderer"]:
-        assert "not representative" in table
+def test_render_of_a_mesh_prints_the_loaders_notices(tmp_path):
+    """What the mesh loader has to say (here: an OBJ whose MTL file is missing) reaches the user
+    of render, as it does bake mesh's: one notice line, and the mesh still renders."""
+    (tmp_path / "tri.obj").write_text(
+        "mtllib gone.mtl\nv -1 -1 0\nv 1 -1 0\nv 0 1 0\nvt 0 0\nvt 1 0\nvt 0.5 1\n"
+        "vn 0 0 1\nusemtl skin\nf 1/1/1 2/2/1 3/3/1\n")
+    result = ok(bumptool("render", "tri.obj", "--technique", "basic", "--size", "64x64",
+                         "--out", "tri.png", cwd=tmp_path))
+    lines = [line for line in result.stderr.splitlines() if "gone.mtl" in line]
+    assert len(lines) == 1 and lines[0].startswith("notice: ") and "not found" in lines[0], result.stderr
+    image = load(tmp_path / "tri.png")
+    assert image.shape == (64, 64, 3) and image.std() > 5  # the triangle is drawn

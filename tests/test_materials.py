@@ -156,6 +156,34 @@ def test_khr_texture_transform_moves_the_texture(renderer, transform):
     assert not (wrong & clear).any(), f"{int((wrong & clear).sum())} of {int(clear.sum())} pixels differ"
 
 
+def _reader_keeps_texture_transforms() -> bool:
+    from bumptool.preprocess.meshio import Texture
+
+    return "transform" in getattr(Texture, "__dataclass_fields__", {})
+
+
+@pytest.mark.skipif(not _reader_keeps_texture_transforms(),
+                    reason="this glTF reader does not carry KHR_texture_transform yet (preprocess: Texture.transform)")
+def test_khr_texture_transform_from_a_glb_file(renderer, tmp_path):
+    """The same through a file: a GLB whose baseColorTexture has KHR_texture_transform 4 x 4."""
+    from gltf_check import join_glb, split_glb
+
+    from bumptool.preprocess.meshio import Material, Texture, glb_bytes
+    from bumptool.render.scene import scene_from_mesh
+
+    mesh = facing_plane_mesh(Material(base_color_texture=Texture(image=quadrant_image())), subdivisions=4)
+    doc, binary = split_glb(glb_bytes([mesh]))
+    transform = {"scale": [4.0, 4.0], "offset": [0.5, 0.0]}
+    doc["materials"][0]["pbrMetallicRoughness"]["baseColorTexture"]["extensions"] = {"KHR_texture_transform": transform}
+    doc["extensionsUsed"] = sorted(set(doc.get("extensionsUsed", [])) | {"KHR_texture_transform"})
+    (tmp_path / "tiled.glb").write_bytes(join_glb(doc, binary))
+    scene = scene_from_mesh(tmp_path / "tiled.glb")
+    image = draw(renderer, lit(scene.objects))
+    expected, clear = expected_texture_colours(transform, 160)
+    wrong = np.abs(image.astype(float) - expected).max(axis=2) > 2.0
+    assert clear.sum() > 0.2 * 160 * 160 and not (wrong & clear).any()
+
+
 def test_texture_transform_turns_given_tangents_like_regenerated_ones():
     """A rotation in UV space turns +u on the surface: the file's tangents are turned the way
     MikkTSpace would compute them from the transformed UVs."""

@@ -37,6 +37,7 @@ import zlib
 from collections.abc import Callable, Iterable, Iterator
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -453,8 +454,28 @@ def _tiff_array(path: Path) -> np.ndarray | None:
     return data if data.ndim in (2, 3) and data.size else None
 
 
-def _height_from_array(data: np.ndarray, path: Path, notices: list[str], source: str) -> np.ndarray:
+#: ``read_height``'s ``channel`` choices: one channel of the image, or the Rec. 709 luminance.
+HEIGHT_CHANNELS = ("luminance", "r", "g", "b", "a")
+
+
+def _one_channel(data: np.ndarray, channel: str, path: Path, source: str) -> np.ndarray:
+    """The ``channel`` ("r", "g", "b" or "a") of (H, W[, C]) samples; gray counts as r = g = b."""
+    channels = 1 if data.ndim == 2 else data.shape[2]
+    if channel == "a":
+        if channels not in (2, 4):
+            raise InputError(f"has no alpha channel (a {source} image); choose --channel "
+                             "luminance, r, g or b", path)
+        return data[..., -1]
+    if channels <= 2:
+        return data if data.ndim == 2 else data[..., 0]
+    return data[..., "rgb".index(channel)]
+
+
+def _height_from_array(data: np.ndarray, path: Path, notices: list[str], source: str,
+                       channel: str = "luminance") -> np.ndarray:
     """(H, W[, C]) samples of any supported dtype -> (H, W) float32 heights in [0, 1]."""
+    if channel != "luminance":
+        return _unit(_one_channel(data, channel, path, source), path, notices)
     channels = 1 if data.ndim == 2 else data.shape[2]
     if channels == 2:
         notices.insert(0, f"ignored the alpha channel of the {source} image")
@@ -518,8 +539,12 @@ def _unit(data: np.ndarray, path: Path, notices: list[str] | None = None) -> np.
     return height
 
 
-def read_height(path: str | Path) -> tuple[np.ndarray, list[str]]:
+def read_height(path: str | Path, channel: str = "luminance") -> tuple[np.ndarray, list[str]]:
     """Read a height map: returns ``(height, notices)``, height (H, W) float32 in [0, 1].
+
+    ``channel``: "luminance" (the default, below) or one of "r", "g", "b", "a" to take the
+    height from that channel alone (a gray image's one channel serves as r, g and b; "a" on an
+    image without alpha is an InputError).
 
     * 8-bit and 16-bit grayscale are divided by 255 / 65535 (exactly 0 and 1 at the ends);
       32-bit integers must hold 16-bit data (0..65535).
@@ -535,6 +560,8 @@ def read_height(path: str | Path) -> tuple[np.ndarray, list[str]]:
     ``notices`` are short human sentences (no file name), e.g. ``"converted RGB to luminance ..."``.
     Bad files raise :class:`~bumptool.errors.InputError`.
     """
+    if channel not in HEIGHT_CHANNELS:
+        raise ValueError(f"channel must be one of {', '.join(HEIGHT_CHANNELS)}, not {channel!r}")
     path = Path(path)
     notices: list[str] = []
     data = None
@@ -560,8 +587,57 @@ def read_height(path: str | Path) -> tuple[np.ndarray, list[str]]:
                            "map as 16-bit grayscale to keep all 16 bits")
     elif data.ndim == 3:
         source = {2: "gray+alpha TIFF", 3: "RGB TIFF", 4: "RGBA TIFF"}.get(data.shape[2], "TIFF")
-    height = _height_from_array(data, path, notices, source)
+    height = _height_from_array(data, path, notices, source, channel)
     return np.ascontiguousarray(height, dtype=np.float32), notices
+
+
+def read_png16_colour(path: str | Path) -> np.ndarray | None:
+    """The samples (H, W, 3|4) uint16 of a 16-bit RGB/RGBA, non-interlaced PNG whose rows use
+    the None, Sub or Up filters (what :func:`write_png` writes), which Pillow reads at 8 bits;
+    None for any other PNG (the caller then reads it with Pillow). Checks the chunk CRCs and
+    the pixel limit first (InputError), as :func:`open_image` does."""
+    ihdr = _png_ihdr(Path(path))
+    if ihdr is None or ihdr[2] != 16 or ihdr[3] not in (2, 6):
+        return None
+    width, height = ihdr[0], ihdr[1]
+    check_png_structure(path)
+    if width * height > max_pixels():
+        raise InputError(_bomb_message(Path(path), ""), path)
+    with open(path, "rb") as handle:
+        data = handle.read()
+    if data[28] != 0:  # interlace method
+        return None
+    pieces, position = [], 8
+    while position + 8 <= len(data):
+        length, kind = struct.unpack(">I4s", data[position : position + 8])
+        if kind == b"IDAT":
+            pieces.append(data[position + 8 : position + 8 + length])
+        position += 12 + length
+    channels = 3 if ihdr[3] == 2 else 4
+    stride = width * channels * 2
+    inflater: Any = zlib
+    errors: tuple[Any, ...] = (zlib.error, ValueError)
+    with contextlib.suppress(ImportError):
+        from isal import isal_zlib  # ~3x faster inflate than zlib
+
+        inflater, errors = isal_zlib, (*errors, isal_zlib.error)
+    try:
+        inflate = inflater.decompressobj()
+        raw = np.frombuffer(inflate.decompress(b"".join(pieces), height * (stride + 1)), dtype=np.uint8)
+        rows = raw.reshape(height, stride + 1)
+    except errors:
+        return None
+    kinds = rows[:, 0]
+    if kinds.max() > 2:
+        return None
+    out = np.array(rows[:, 1:])
+    for row in range(height):  # a loop over rows, each one vectorised (uint8 sums wrap mod 256)
+        if kinds[row] == 1:  # Sub: a running sum along the row, per byte of a pixel
+            pixels = out[row].reshape(width, channels * 2)
+            np.cumsum(pixels, axis=0, dtype=np.uint8, out=pixels)
+        elif kinds[row] == 2 and row:  # Up
+            np.add(out[row], out[row - 1], out=out[row])
+    return out.view(">u2").reshape(height, width, channels).astype(np.uint16)
 
 
 # --------------------------------------------------------------------------------------------

@@ -10,6 +10,7 @@ option checks run before a GL context is created, so a bad option costs no GL st
 from __future__ import annotations
 
 import math
+import os
 import statistics
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -19,16 +20,15 @@ from typing import Any
 import numpy as np
 
 from bumptool.errors import InputError, OutputError
+from bumptool.render.headless import is_software
 from bumptool.render.scene import MAX_LIGHTS, TEXTURE_ROLES, Light, Scene, set_shading
 
 ALL = "all"  # --technique all: every registered technique side by side
 DEFAULT_SIZE = (1280, 720)
 FRAMING_FOV = 35.0  # the field of view of the default framing camera (renderer.frame_bounds)
-SOFTWARE_RENDERERS = ("llvmpipe", "softpipe", "swrast")
 GPU_MS_NOTE = (
-    "GPU ms come from GL timer queries, which are not representative on a software renderer "
-    "({renderer}): it rasterises largely outside the timed span, so compare frame ms (until the "
-    "pixels are read back) instead"
+    "GPU ms n/a (software renderer: {renderer}): GL timer queries are not representative there, "
+    "it rasterises largely outside the timed span, so compare frame ms (until the pixels are read back)"
 )
 
 Progress = Callable[[int, int, str], None]
@@ -346,10 +346,6 @@ def effective_camera(scene: Scene, assets, spec: tuple[float, float, float] | No
 
 
 # ---------------------------------------------------------------------------------- render
-def is_software(gl_renderer: str) -> bool:
-    return any(name in gl_renderer.lower() for name in SOFTWARE_RENDERERS)
-
-
 def make_renderer(ctx, registry, assets=None, anisotropy: float | None = None):
     """A :class:`Renderer` with anisotropic filtering as asked (None: off on software renderers)."""
     from bumptool.render.renderer import Renderer
@@ -455,7 +451,7 @@ def render(
             raise InputError(f"--samples: this context supports at most {max_samples} samples, got {request.samples}")
         everything = request.technique == ALL
         draw_as = names if everything else [request.technique]
-        notices: list[str] = []
+        notices: list[str] = list(scene.notices)
         images, labels, results = [], [], []
         for index, name in enumerate(draw_as):
             if progress is not None:
@@ -480,6 +476,12 @@ def render(
             images.append(result.image)
             labels.append(name or "scene")
             results.append(_summary(result, renderer, request))
+        if everything:  # a labelled error panel for every technique whose plugin failed earlier
+            for name, reason in registry.unavailable():
+                notices.append(f"technique {name!r} is unavailable: {one_line(reason)}")
+                images.append(headless.failed_panel(request.size, f"{name}: {reason}"))
+                labels.append(name)
+                results.append(_failed_summary(name, renderer, request, reason))
         if progress is not None:
             progress(len(draw_as), len(draw_as), "done")
         if everything:
@@ -487,7 +489,7 @@ def render(
         else:
             image = images[0]
         gl_error = str(ctx.error)
-        for notice in [*scene.notices, *renderer.assets.notices]:
+        for notice in renderer.assets.notices:
             if notice not in notices:
                 notices.append(notice)
         return RenderOutcome(
@@ -525,14 +527,36 @@ def _label(registry, name: str) -> str:
 
 
 # ----------------------------------------------------------------------------------- bench
+FLOOR = "floor"  # bench's row for clear + one full-screen constant quad + read-back
+
+
+def parse_techniques(text: str | None, registry) -> list[str] | None:
+    """``--techniques a,b,...`` → registered names in the given order (None: every one)."""
+    if text is None:
+        return None
+    names = [part.strip() for part in str(text).split(",") if part.strip()]
+    if not names:
+        raise InputError(f"--techniques: expected NAME,NAME,... (known: {', '.join(registry.names())}), got {text!r}")
+    for name in names:
+        if name not in registry.names():
+            raise InputError(f"--techniques: unknown technique {name!r} (known: {', '.join(registry.names())})")
+    return list(dict.fromkeys(names))
+
+
 def bench(
     source: Path | None = None,
     size: tuple[int, int] = DEFAULT_SIZE,
     frames: int = 10,
     *,
     baseline: str = "basic",
+    techniques: Sequence[str] | None = None,
+    rounds: int = 1,
     samples: int = 0,
     anisotropy: float | None = None,
+    throughput: bool = False,
+    vs_pyrender: bool = False,
+    peer_python: Path | None = None,
+    device: int | str | None = None,
     registry=None,
     ctx=None,
     progress: Progress | None = None,
@@ -542,28 +566,136 @@ def bench(
     textures: Mapping[str, Path] | None = None,
     normal_convention: str | None = None,
 ) -> list[dict[str, Any]]:
-    """Render ``frames`` frames of the scene with every registered technique (same camera and
-    lights) and return one summary per technique (as ``render --json``) with ``cpu_ratio``,
-    ``gpu_ratio`` and ``frame_ratio``: its median over ``baseline``'s (None without a usable
-    baseline). A technique that cannot run here has ``error`` set and no timings."""
+    """Render ``frames`` frames of the scene with each technique (``techniques``, default every
+    registered one; same camera and lights), then the :data:`FLOOR` row (clear, one full-screen
+    quad with a constant shader, read-back, at ``size``) and with ``vs_pyrender`` the
+    ``pyrender`` and ``pyrender_normal`` rows (:mod:`bumptool.render.peer_pyrender`), all in one
+    run; ``rounds`` times over, interleaved (every row's frames of round 1, then of round 2, ...),
+    so a change in the machine's load reaches every row alike.
+
+    Returns one summary per row (as ``render --json``: medians, p95 and every frame's ms over
+    all rounds) with ``cpu_ratio``, ``gpu_ratio``, ``frame_ratio`` (its median over
+    ``baseline``'s; None without a usable baseline), ``floor_ratio`` (frame ms over the
+    floor's), ``rounds`` and ``loadavg``. With ``throughput`` each bumptool row also draws
+    ``frames`` frames back to back without read-back per round: ``fps_throughput`` (what a
+    window without vsync could show; on a real GPU the figure to hold against FPS targets).
+    A technique that cannot run here has ``error`` set and no timings.
+    ``progress(done, total, message)`` counts frames.
+    """
+    import contextlib
+    import tempfile
+
+    from bumptool.render import headless, peer_pyrender
+    from bumptool.render.assets import AssetCache
     from bumptool.render.plugins import default_registry
 
     registry = registry if registry is not None else default_registry()
-    if baseline not in registry:
-        raise InputError(f"--baseline {baseline!r} is not a registered technique (known: {', '.join(registry.names())})")
+    if isinstance(rounds, bool) or not isinstance(rounds, int) or not 1 <= rounds <= 1000:
+        raise InputError(f"--rounds: must be an integer in 1..1000, got {rounds!r}")
+    rows = {*registry.names(), FLOOR, *(("pyrender", "pyrender_normal") if vs_pyrender else ())}
+    if baseline not in rows:
+        raise InputError(f"--baseline {baseline!r} is not a registered technique or a bench row (known: {', '.join(sorted(rows))})")
     request = RenderRequest(
         source=source, technique=ALL, size=size, frames=frames, samples=samples, anisotropy=anisotropy,
         relief=relief, preset=preset, shading=parse_shading(shading), textures=dict(textures or {}),
         normal_convention=normal_convention,
     )
-    outcome = render(request, registry=registry, ctx=ctx, progress=progress)
-    results = outcome.results
+    scene, names = build_scene(request, registry)  # every input checked before GL starts
+    if techniques is not None:
+        names = [name for name in techniques if registry.get(name)]
+    python = peer_pyrender.require_python(peer_python) if vs_pyrender else None
+    assets = AssetCache()
+    camera = effective_camera(scene, assets, request.camera, request.size)
+    own_context = ctx is None
+    if own_context:
+        ctx = headless.create_context(device=device)
+    renderer = make_renderer(ctx, registry, assets, request.anisotropy)
+    total = (len(names) + 1 + (2 if vs_pyrender else 0)) * frames * rounds
+    done = [0]
+
+    def tick(message: str):
+        if progress is not None:
+            progress(done[0], total, message)
+
+        def on_frame(_index: int) -> None:
+            done[0] += 1
+            if progress is not None:
+                progress(done[0], total, message)
+
+        return on_frame
+
+    merged: dict[str, headless.RenderResult] = {}
+    extra = frames if throughput else 0
+
+    def add(name: str, result) -> None:
+        if name not in merged:
+            merged[name] = result
+            return
+        into = merged[name]
+        into.cpu_ms += result.cpu_ms
+        into.gpu_ms += result.gpu_ms  # saturated frames are already left out
+        into.frame_ms += result.frame_ms
+        into.throughput_ms += result.throughput_ms
+        into.image, into.primitives, into.objects = result.image, result.primitives, result.objects
+
+    failed: dict[str, str] = {}
+    peer = None
+    try:
+        with contextlib.ExitStack() as stack:
+            max_samples = int(getattr(ctx, "max_samples", 0) or 0)
+            if request.samples > max(max_samples, 1):
+                raise InputError(f"--samples: this context supports at most {max_samples} samples, got {request.samples}")
+            if python is not None:
+                folder = Path(stack.enter_context(tempfile.TemporaryDirectory(prefix="bumptool-peer-")))
+                device_info = headless.context_device(ctx)
+                job = peer_pyrender.export_job(scene, renderer, camera, request.size, frames, folder)
+                peer = peer_pyrender.PeerRun(job, python, device_info["index"] if device_info else None)
+            for round_index in range(rounds):
+                of = f" (round {round_index + 1}/{rounds})" if rounds > 1 else ""
+                for name in names:
+                    usable, reason = renderer.technique_status(name)
+                    if not usable:
+                        failed[name] = reason
+                        done[0] += frames
+                        continue
+                    add(name, headless.render_frames(
+                        renderer, scene, request.size, technique=name, camera=camera, frames=frames,
+                        samples=samples, on_frame=tick(f"bench {name}{of}"), throughput_frames=extra,
+                    ))
+                add(FLOOR, headless.render_floor(
+                    ctx, request.size, frames, samples, on_frame=tick(f"bench {FLOOR}{of}"), renderer=renderer,
+                    throughput_frames=extra,
+                ))
+                if peer is not None:
+                    tick(f"bench pyrender, in its venv{of}")
+                    peer.run()
+                    done[0] += 2 * frames
+            if progress is not None:
+                progress(total, total, "done")
+    finally:
+        renderer.release()
+        if own_context:
+            ctx.release()
+    results: list[dict[str, Any]] = []
+    for name in [*names, FLOOR]:
+        if name in failed:
+            results.append(_failed_summary(name, renderer, request, failed[name]))
+        else:
+            results.append(_summary(merged[name], renderer, request))
+    if peer is not None:
+        results.extend(peer.rows())
+    load = [round(v, 2) for v in os.getloadavg()] if hasattr(os, "getloadavg") else None
     base = next((r for r in results if r["technique"] == baseline and not r.get("error")), None)
+    floor_ms = next((r["frame_ms_median"] for r in results if r["technique"] == FLOOR), None)
     for entry in results:
         for key in ("cpu", "gpu", "frame"):
             value, reference = entry.get(f"{key}_ms_median"), base and base.get(f"{key}_ms_median")
             entry[f"{key}_ratio"] = (value / reference) if value is not None and reference else None
+        value = entry.get("frame_ms_median")
+        entry["floor_ratio"] = value / floor_ms if value is not None and floor_ms else None
         entry["baseline"] = baseline if base is not None else None
+        entry["rounds"] = rounds
+        entry["loadavg"] = load  # the machine's load when the run ended: how noisy its figures are
     return results
 
 
@@ -617,6 +749,7 @@ __all__ = [
     "make_renderer",
     "orbit_camera",
     "parse_assignments",
+    "parse_techniques",
     "parse_camera",
     "parse_light",
     "parse_lights",

@@ -168,7 +168,7 @@ class Scene:
     background: tuple[float, float, float] = (0.08, 0.09, 0.11)
     source: Path | None = None
     shading: str = "blinn_phong"  # the objects' default lighting model (SHADING_MODELS)
-    notices: list[str] = field(default_factory=list)  # what loading it could not honour
+    notices: list[str] = field(default_factory=list)  # what loading it had to say (missing maps, ...)
 
     def copy(self) -> "Scene":
         """A copy whose lists, objects and lights can be changed without touching this one."""
@@ -350,20 +350,17 @@ def scene_paths_confined(confined: bool) -> Iterator[None]:
 
 def _scene_confined_path(reader: _Reader, key: str, path: Path) -> Path:
     """``path`` if it resolves (symlinks followed) to a regular file inside the folder of the
-    scene file, else InputError naming the key. Private stand-in for the shared
-    ``bumptool.fileio.confined_path`` helper (another branch adds it; merge them)."""
-    root = reader.path.parent.resolve()
+    scene file (:func:`bumptool.fileio.confined_path`), else InputError naming the key."""
+    from bumptool.fileio import confined_path
+
+    root = reader.path.parent
+    relative = os.path.relpath(os.path.abspath(path), os.path.abspath(root))
     try:
-        resolved = path.resolve(strict=True)
-    except (OSError, RuntimeError) as error:  # a symlink loop, a dangling link
-        raise reader.fail(key, f"cannot be resolved: {path} ({getattr(error, 'strerror', None) or error})") from None
-    if not resolved.is_relative_to(root):
-        via = f" (it resolves to {resolved})" if resolved != Path(os.path.abspath(path)) else ""
+        confined_path(root, relative, reader.path, owner="scene", shown=str(path))
+    except InputError as error:
         raise reader.fail(
-            key, f"{path}{via} lies outside the scene's folder {root}; a scene may only use files in "
-            "its own folder tree (pass --no-confine for a scene you trust)")
-    if not resolved.is_file():
-        raise reader.fail(key, f"is not a regular file: {path}")
+            key, f"{error.problem} (a scene may only use files in its own folder tree; pass "
+            "--no-confine for a scene you trust)") from None
     return path
 
 
@@ -479,7 +476,7 @@ def _read_object(reader: _Reader, index: int, registry, relief=(DEFAULT_RELIEF_D
     params = dict(params_reader.data)
     if registry is not None:
         if technique not in registry:
-            raise reader.fail("technique", f"unknown technique {technique!r} (known: {', '.join(registry.names())})")
+            raise reader.fail("technique", registry.explain(technique))  # which plugin failed or is disabled
         declared = registry.get(technique)
         for name, value in params.items():
             try:
@@ -607,21 +604,24 @@ def scene_from_mesh(path: str | Path, technique: str = "normal") -> Scene:
     a height map where the material has one; a ``KHR_texture_transform`` applied to the UVs), the
     default lights, and a camera that frames it. Tangents come from the file's TANGENT attribute
     (turned with a texture transform's rotation), else from the bake module. Notices (a texture
-    transform that cannot be honoured) are in ``scene.notices``."""
+    transform that cannot be honoured, the loader's) are in ``scene.notices``."""
     from bumptool.fileio import check_input_file
     from bumptool.preprocess import meshio
 
     path = check_input_file(path)
-    meshes = meshio.load_meshes(path)
+    notices: list[str] = []
+    meshes = meshio.load_meshes(path, notice=notices.append)
     if not meshes:
         raise InputError("holds no triangle meshes", path)
-    return scene_from_meshes(meshes, path, technique)
+    return scene_from_meshes(meshes, path, technique, notices)
 
 
-def scene_from_meshes(meshes: list, source: Path | None = None, technique: str = "normal") -> Scene:
-    """:func:`scene_from_mesh` for meshes already loaded (``MeshData`` with their ``material``)."""
+def scene_from_meshes(meshes: list, source: Path | None = None, technique: str = "normal",
+                      notices: list[str] | None = None) -> Scene:
+    """:func:`scene_from_mesh` for meshes already loaded (``MeshData`` with their ``material``);
+    ``notices``: the loader's, kept first in ``scene.notices``."""
     objects = []
-    notices: list[str] = []
+    notices = list(notices or [])
     where = source.name if source is not None else "mesh"
     for index, mesh in enumerate(meshes):
         name = mesh.name or f"mesh-{index}"

@@ -9,6 +9,7 @@ come from the technique registry and the renderer's per-draw stats.
 
 from __future__ import annotations
 
+import sys
 from dataclasses import replace
 from pathlib import Path
 from typing import Any
@@ -65,7 +66,7 @@ class SceneView:
         self.software_gl = is_software(self.renderer.gl_renderer)
         self.scene = scene if scene is not None else load_scene(options, self.registry)
         self._initial = self.scene.copy()
-        self.notices = self.renderer.prepare(self.scene)
+        self.notices = [*self.scene.notices, *self.renderer.prepare(self.scene)]
         lo, hi = scene_bounds(self.scene, self.renderer.assets)
         self.center = (lo + hi) / 2.0
         self.radius = max(float(np.linalg.norm(hi - lo)) / 2.0, 1e-3)
@@ -168,10 +169,12 @@ class SceneView:
     def technique_status(self, name: str) -> tuple[bool, str]:
         """(usable, reason) — GL version too low or shaders failed to compile; compiled on first ask."""
         if name not in self.registry:
-            return False, "not registered (its plugin failed to load)"
+            return False, self.registry.explain(name)  # disabled, or which plugin failed and where
         status = self._status.get(name)
         if status is None:
             status = self._status[name] = self.renderer.technique_status(name)
+            if not status[0]:  # the whole log (file:line per message), once
+                sys.stderr.write(f"technique {name!r} cannot run: {status[1]}\n")
         return status
 
     def runnable_techniques(self) -> list[str]:
