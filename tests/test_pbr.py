@@ -219,3 +219,22 @@ def test_render_shading_option(tmp_path):
                          capture_output=True, text=True)
     assert run.returncode == 2
     assert run.stderr.strip().splitlines()[-1].endswith("--shading: unknown lighting model 'phong' (known: blinn_phong, pbr)")
+
+
+def test_a_third_party_technique_shades_under_either_model():
+    """The fixture plugin 'toon' (tests/data/plugins) calls shade_world like the built-ins: a
+    metal (no diffuse lobe under PBR) comes out far darker under pbr than under Blinn-Phong."""
+    from pathlib import Path
+
+    from bumptool.testing import render_technique, use_plugin
+
+    toon = Path(__file__).parent / "data" / "plugins" / "bumptool_fixture_toon"
+    means = {}
+    with use_plugin(toon):
+        for shading in ("blinn_phong", "pbr"):
+            obj = SceneObject(name="ball", mesh="sphere", textures={"diffuse": WHITE}, technique="toon",
+                              shading=shading, metallic_factor=1.0, roughness_factor=0.3)
+            scene = lit_scene(obj, [far_light((0.3, 0.4, 1.0), 1.0)], ambient=0.1)
+            image = render_technique("toon", scene, size=(96, 96))
+            means[shading] = float(image.mean())
+    assert means["pbr"] < 0.6 * means["blinn_phong"], means
