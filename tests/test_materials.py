@@ -345,27 +345,28 @@ def test_exif_orientation_is_honoured(tmp_path):
 
 @pytest.mark.window
 def test_viewer_shading_option_and_appearance_combos(tmp_path, xvfb_env):
-    """`view --shading pbr` draws every object with PBR; the Object appearance panel has the
-    shading and normal-map convention combos; a scene's directx convention is shown."""
+    """`view --shading pbr --texture normal=PATH:directx` draws every object with PBR and that
+    DirectX map; the Object appearance panel has the shading and normal-map convention combos."""
     import json
     import subprocess
     import sys
 
     Image.fromarray(tilted_normal_map(200)).save(tmp_path / "n.png")
     scene = tmp_path / "scene.toml"
-    scene.write_text('[[objects]]\nmesh = "plane"\ntechnique = "normal"\nnormal_convention = "directx"\n'
-                     'textures = { normal = "n.png" }\n')
+    scene.write_text('[[objects]]\nmesh = "plane"\ntechnique = "normal"\n')
     state = tmp_path / "state.json"
     shot = tmp_path / "shot.png"
     run = subprocess.run(
         [sys.executable, "-m", "bumptool", "view", str(scene), "--size", "900x600", "--fps-cap", "0",
-         "--exit-after", "4", "--dump-state", str(state), "--screenshot", str(shot), "--shading", "pbr"],
+         "--exit-after", "4", "--dump-state", str(state), "--screenshot", str(shot), "--shading", "pbr",
+         "--texture", f"normal={tmp_path / 'n.png'}:directx"],
         env=xvfb_env, capture_output=True, text=True, timeout=300, cwd=tmp_path,
     )
     assert run.returncode == 0, run.stderr[-3000:]
     data = json.loads(state.read_text())
     (obj,) = data["objects"]
     assert obj["shading"] == "pbr" and obj["normal_convention"] == "directx"
+    assert obj["textures"]["normal"] == str(tmp_path / "n.png")
     assert {"Object appearance/shading", "Object appearance/normal map"} <= set(data["widgets"])
 
 
