@@ -367,7 +367,7 @@ def test_viewer_shading_option_and_appearance_combos(tmp_path, xvfb_env):
     (obj,) = data["objects"]
     assert obj["shading"] == "pbr" and obj["normal_convention"] == "directx"
     assert obj["textures"]["normal"] == str(tmp_path / "n.png")
-    assert {"Object appearance/shading", "Object appearance/normal map"} <= set(data["widgets"])
+    assert {"Object appearance/shading", "Object appearance/normal convention"} <= set(data["widgets"])
 
 
 def test_texture_option_directx_on_render_and_bench(tmp_path):

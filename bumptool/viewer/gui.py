@@ -263,7 +263,7 @@ class Gui:
         from bumptool.render.scene import NORMAL_CONVENTIONS, SHADING_MODELS
 
         for key, label, choices in (("shading", "shading", SHADING_MODELS),
-                                    ("normal_convention", "normal map", NORMAL_CONVENTIONS)):
+                                    ("normal_convention", "normal convention", NORMAL_CONVENTIONS)):
             current = choices.index(obj[key]) if obj[key] in choices else 0
             changed, current = imgui.combo(label, current, list(choices))
             self._track(APPEARANCE, label)
