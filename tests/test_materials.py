@@ -356,9 +356,17 @@ def test_viewer_shading_option_and_appearance_combos(tmp_path, xvfb_env):
     scene.write_text('[[objects]]\nmesh = "plane"\ntechnique = "normal"\n')
     state = tmp_path / "state.json"
     shot = tmp_path / "shot.png"
+    script = tmp_path / "events.jsonl"  # hold SPACE (GUI mode), click the roughness slider at 90 %
+    events = [{"frame": 2, "type": "key_down", "key": "SPACE"},
+              {"frame": 3, "type": "mouse_move", "widget": "Object appearance/roughness", "fx": 0.9, "fy": 0.5},
+              {"frame": 4, "type": "mouse_button", "button": "left", "action": "press"},
+              {"frame": 5, "type": "mouse_button", "button": "left", "action": "release"},
+              {"frame": 6, "type": "key_up", "key": "SPACE"}]
+    script.write_text("".join(json.dumps(e) + "\n" for e in events))
     run = subprocess.run(
         [sys.executable, "-m", "bumptool", "view", str(scene), "--size", "900x600", "--fps-cap", "0",
-         "--exit-after", "4", "--dump-state", str(state), "--screenshot", str(shot), "--shading", "pbr",
+         "--exit-after", "9", "--input-script", str(script),
+         "--dump-state", str(state), "--screenshot", str(shot), "--shading", "pbr",
          "--texture", f"normal={tmp_path / 'n.png'}:directx"],
         env=xvfb_env, capture_output=True, text=True, timeout=300, cwd=tmp_path,
     )
@@ -367,7 +375,10 @@ def test_viewer_shading_option_and_appearance_combos(tmp_path, xvfb_env):
     (obj,) = data["objects"]
     assert obj["shading"] == "pbr" and obj["normal_convention"] == "directx"
     assert obj["textures"]["normal"] == str(tmp_path / "n.png")
-    assert {"Object appearance/shading", "Object appearance/normal convention"} <= set(data["widgets"])
+    # (ImGui maps the slider minus its grab width: 90 % of the widget lands near 0.93)
+    assert obj["roughness_factor"] == pytest.approx(0.9, abs=0.05)  # was the default 0.5
+    assert {"Object appearance/shading", "Object appearance/normal convention", "Object appearance/metallic",
+            "Object appearance/roughness"} <= set(data["widgets"])
 
 
 def test_texture_option_directx_on_render_and_bench(tmp_path):

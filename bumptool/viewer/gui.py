@@ -257,7 +257,8 @@ class Gui:
         imgui.pop_id()
 
     def _material_combos(self, index: int, obj: dict) -> None:
-        """The object's lighting model and its normal map's green convention."""
+        """The object's lighting model and its normal map's green convention; under PBR its
+        metallic and roughness factors."""
         from imgui_bundle import imgui
 
         from bumptool.render.scene import NORMAL_CONVENTIONS, SHADING_MODELS
@@ -269,6 +270,12 @@ class Gui:
             self._track(APPEARANCE, label)
             if changed:
                 self._guarded(index, self.scene.set_material_choice, index, key, choices[current])
+        if obj["shading"] == "pbr":
+            for key, label in (("metallic_factor", "metallic"), ("roughness_factor", "roughness")):
+                changed, value = imgui.slider_float(label, obj[key], 0.0, 1.0, "%.2f")
+                self._track(APPEARANCE, label)
+                if changed:
+                    self.scene.set_material_factor(index, key, value)
 
     def _relief_widgets(self, index: int, obj: dict) -> None:
         """The object's relief (depth, midlevel sliders) and the technique's override parameters:

@@ -219,6 +219,8 @@ class SceneView:
             "debug_view": view,
             "shading": self.scene.shading_of(obj),
             "normal_convention": obj.normal_convention,
+            "metallic_factor": float(obj.metallic_factor),
+            "roughness_factor": float(obj.roughness_factor),
         }
 
     def set_technique(self, index: int, name: str) -> None:
@@ -281,6 +283,12 @@ class SceneView:
             setattr(self.scene.objects[index], key, check_choice(value, known, key.replace("_", " ")))
         except ValueError as error:
             raise InputError(str(error)) from None
+
+    def set_material_factor(self, index: int, key: str, value: float) -> None:
+        """The object's ``metallic_factor`` or ``roughness_factor``, clamped to [0, 1]."""
+        if key not in ("metallic_factor", "roughness_factor"):
+            raise InputError(f"unknown material factor {key!r}")
+        setattr(self.scene.objects[index], key, min(max(float(value), 0.0), 1.0))
 
     def set_repetitions(self, index: int, repetitions) -> None:
         self.scene.objects[index].repetitions = tuple(float(r) for r in repetitions)
