@@ -212,9 +212,12 @@ def test_render_shading_option(tmp_path):
 
     out = tmp_path / "pbr.png"
     run = subprocess.run([sys.executable, "-m", "bumptool", "render", "--technique", "basic", "--shading", "pbr",
-                          "--size", "96x64", "--out", str(out)], capture_output=True, text=True)
+                          "--size", "96x64", "--out", str(out), "--json"], capture_output=True, text=True)
     assert run.returncode == 0, run.stderr
     assert out.stat().st_size > 0
+    import json
+
+    assert {o["shading"] for o in json.loads(run.stdout)["objects"]} == {"pbr"}
     run = subprocess.run([sys.executable, "-m", "bumptool", "render", "--shading", "phong", "--json"],
                          capture_output=True, text=True)
     assert run.returncode == 2

@@ -39,7 +39,7 @@ class TextureSource:
     array: np.ndarray | None = None
     convention: str = "opengl"
 
-    def with_convention(self, convention: str) -> "TextureSource":
+    def with_convention(self, convention: str) -> TextureSource:
         if convention == self.convention:
             return self
         base = self.key.removesuffix(f"|{self.convention}")

@@ -332,7 +332,8 @@ def render_frames(
     stats = renderer.draw(scene, camera, timing=True, **options)
     result.objects = [
         {"name": o.name, "technique": o.technique, "gpu_ms": o.gpu_ms, "primitives": o.primitives,
-         "info": o.info, "error": o.error, "relief": o.relief}
+         "info": o.info, "error": o.error, "relief": o.relief,
+         "shading": o.shading}
         for o in stats.objects
     ]
     return result

@@ -58,6 +58,7 @@ class ObjectStats:
     # The relief drawn: the object's depth and midlevel, and the technique's override
     # parameters that are set (name -> value; empty: the technique follows the object).
     relief: dict[str, Any] = field(default_factory=dict)
+    shading: str = ""  # the lighting model it was drawn with (SHADING_MODELS)
 
 
 @dataclass
@@ -466,7 +467,8 @@ class Renderer:
                 "u_relief_depth": float(obj.relief_depth),
                 "u_relief_midlevel": float(obj.relief_midlevel),
             }
-            values.update(material_uniforms(obj, scene.shading_of(obj)))
+            entry.shading = scene.shading_of(obj)
+            values.update(material_uniforms(obj, entry.shading))
             values.update(_light_arrays(lights))
             for param in LIGHTING_PARAMS:
                 values[param.uniform] = param.uniform_value(getattr(scene.lighting, param.name))
