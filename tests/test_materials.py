@@ -407,3 +407,20 @@ def test_texture_option_directx_on_render_and_bench(tmp_path):
                           "--texture", f"normal={tmp_path / 'dx.png'}:directx"], capture_output=True, text=True)
     assert run.returncode == 0, run.stderr
     assert {entry["technique"] for entry in json.loads(run.stdout)} >= {"basic", "normal", "parallax"}
+
+
+def test_gltf_normal_scale_is_the_strength_override(renderer):
+    """normalTexture.scale multiplies the map's slope: 0 shows the unperturbed surface, 1 the map."""
+    from bumptool.preprocess.meshio import Material, Texture
+    from bumptool.render.scene import scene_from_meshes
+
+    above = Light(position=(0.0, 70.0, 70.0), intensity=1.0, attenuation=(1.0, 0.0, 0.0))
+    values = {}
+    for scale in (0.0, 1.0):
+        material = Material(normal_texture=Texture(image=Image.fromarray(tilted_normal_map(200))), normal_scale=scale)
+        (obj,) = scene_from_meshes([facing_plane_mesh(material)]).objects
+        assert obj.technique == "normal" and obj.params.get("strength") == (None if scale == 1.0 else 0.0)
+        values[scale] = centre(draw(renderer, lit([obj], [above])))
+    flat = centre(draw(renderer, lit([SceneObject(name="card", mesh=facing_plane_mesh(), technique="basic")], [above])))
+    assert np.all(np.abs(values[0.0] - flat) <= 1.0), (values, flat)
+    assert values[1.0].mean() > flat.mean() + 20  # tilted towards the light above

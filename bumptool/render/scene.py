@@ -650,6 +650,10 @@ def object_from_material(name: str, mesh: Any, material, technique: str = "norma
     emissive = getattr(material, "emissive_factor", None)
     if emissive is not None:
         obj.emissive_factor = tuple(float(max(v, 0.0)) for v in tuple(emissive)[:3])
+    normal_scale = getattr(material, "normal_scale", 1.0)
+    if "normal" in textures and normal_scale is not None and float(normal_scale) != 1.0:
+        # glTF normalTexture.scale multiplies the map's x and y: the techniques' strength override
+        obj.params["strength"] = max(float(normal_scale), 0.0)
     return obj
 
 
