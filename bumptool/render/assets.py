@@ -189,7 +189,7 @@ class AssetCache:
                 sources[role] = as_source(value)
         if "height" in explicit and "normal" not in explicit:
             sources.pop("normal", None)  # the set's normal map belongs to the set's height map
-        if "normal" in sources and obj.normal_convention != "opengl":
+        if "normal" in explicit and obj.normal_convention != "opengl":  # a set's own maps are bumptool's: OpenGL
             sources["normal"] = sources["normal"].with_convention(obj.normal_convention)
         if "normal" in needs and "normal" not in sources and "height" in sources:
             key = f"derived:{sources['height'].key}:{obj.normal_strength}"

@@ -151,7 +151,7 @@ class SceneObject:
     occlusion_strength: float = 1.0
     emissive_factor: tuple[float, float, float] = (0.0, 0.0, 0.0)
     shading: str | None = None  # a SHADING_MODELS name; None = the scene's
-    normal_convention: str = "opengl"  # of a given normal map (a derived one is always opengl)
+    normal_convention: str = "opengl"  # of a given normal map (derived and texture-set maps are opengl)
 
     def copy(self, **changes: Any) -> "SceneObject":
         return replace(self, **changes)
