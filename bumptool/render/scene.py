@@ -648,8 +648,10 @@ def object_from_material(name: str, mesh: Any, material, technique: str = "norma
         if value is not None:
             setattr(obj, field_name, float(min(max(float(value), 0.0), 1.0)))
     emissive = getattr(material, "emissive_factor", None)
-    if emissive is not None:
-        obj.emissive_factor = tuple(float(max(v, 0.0)) for v in tuple(emissive)[:3])
+    if emissive is not None:  # KHR_materials_emissive_strength multiplies it, where the reader carries it
+        strength = getattr(material, "emissive_strength", None)
+        strength = 1.0 if strength is None else max(float(strength), 0.0)
+        obj.emissive_factor = tuple(float(max(v, 0.0)) * strength for v in tuple(emissive)[:3])
     normal_scale = getattr(material, "normal_scale", 1.0)
     if "normal" in textures and normal_scale is not None and float(normal_scale) != 1.0:
         # glTF normalTexture.scale multiplies the map's x and y: the techniques' strength override
