@@ -424,3 +424,17 @@ def test_gltf_normal_scale_is_the_strength_override(renderer):
     flat = centre(draw(renderer, lit([SceneObject(name="card", mesh=facing_plane_mesh(), technique="basic")], [above])))
     assert np.all(np.abs(values[0.0] - flat) <= 1.0), (values, flat)
     assert values[1.0].mean() > flat.mean() + 20  # tilted towards the light above
+
+
+def test_material_factors_reach_the_object():
+    """Every factor of a glTF material lands on the scene object (emissive strength folded in)."""
+    from bumptool.preprocess.meshio import Material
+    from bumptool.render.scene import scene_from_meshes
+
+    material = Material(base_color_factor=(0.2, 0.4, 0.6, 0.8), metallic_factor=0.7, roughness_factor=0.3,
+                        emissive_factor=(0.1, 0.2, 0.0))
+    material.emissive_strength = 3.0  # KHR_materials_emissive_strength, where the reader carries it
+    (obj,) = scene_from_meshes([facing_plane_mesh(material)]).objects
+    assert obj.base_color_factor == pytest.approx((0.2, 0.4, 0.6, 0.8))
+    assert (obj.metallic_factor, obj.roughness_factor) == pytest.approx((0.7, 0.3))
+    assert obj.emissive_factor == pytest.approx((0.3, 0.6, 0.0))
