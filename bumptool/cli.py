@@ -433,6 +433,20 @@ PresetOption = Annotated[
     Optional[str],
     typer.Option(help="Named technique parameters: 'report' = the source report's literal values.", show_default=False),
 ]
+TextureOption = Annotated[
+    Optional[list[str]],
+    typer.Option(
+        help="ROLE=PATH (diffuse, height, normal, metallic_roughness, occlusion, emissive) overriding every "
+        "object's map; a height map without a normal map gets a normal map derived from it (cached); "
+        "normal=PATH:directx for a DirectX-convention (green down) normal map.",
+        show_default=False,
+    ),
+]
+ShadingOption = Annotated[
+    Optional[str],
+    typer.Option(help="Every object's lighting model: blinn_phong (the report's) or pbr (glTF metallic-roughness: "
+                 "GGX, Smith, Schlick); default: the scene's.", show_default=False),
+]
 
 
 @app.command("view", help=VIEW_HELP)
@@ -481,6 +495,8 @@ def view(
     confine: ConfineOption = True,
     relief: ReliefOption = None,
     preset: PresetOption = None,
+    shading: ShadingOption = None,
+    texture: TextureOption = None,
     plugin: PluginOption = None,
 ) -> None:
     import math
@@ -499,6 +515,7 @@ def view(
         raise typer.BadParameter("give 2 to 6 techniques", param_hint="--compare-techniques")
     if fixed_dt is None and input_script is not None:
         fixed_dt = 1.0 / 60.0
+    textures, normal_convention = commands.parse_texture_options(texture or [])
     run_viewer(
         ViewerOptions(
             scene=scene,
@@ -518,6 +535,9 @@ def view(
             force=force,
             relief=commands.parse_relief(relief),
             preset=commands.parse_preset(preset),
+            shading=commands.parse_shading(shading),
+            textures=textures,
+            normal_convention=normal_convention,
         )
     )
 
@@ -572,14 +592,7 @@ def render_command(
         Optional[list[str]],
         typer.Option(help="Technique parameter KEY=VALUE; repeatable; checked against the technique's declaration.", show_default=False),
     ] = None,
-    texture: Annotated[
-        Optional[list[str]],
-        typer.Option(
-            help="ROLE=PATH (diffuse, height, normal) overriding every object's map; a height map without "
-            "a normal map gets a normal map derived from it (cached).",
-            show_default=False,
-        ),
-    ] = None,
+    texture: TextureOption = None,
     frames: Annotated[int, typer.Option(help="Frames to render (timings are medians; the image is the last).")] = 1,
     samples: SamplesOption = 0,
     columns: Annotated[
@@ -591,6 +604,7 @@ def render_command(
     confine: ConfineOption = True,
     relief: ReliefOption = None,
     preset: PresetOption = None,
+    shading: ShadingOption = None,
     plugin: PluginOption = None,
 ) -> None:
     from bumptool.render import commands
@@ -598,6 +612,8 @@ def render_command(
 
     _apply_confine(confine)
     _use_plugins(plugin)
+    textures, normal_convention = commands.parse_texture_options(texture or [])
+
     request = commands.RenderRequest(
         source=scene,
         technique=technique,
@@ -605,13 +621,15 @@ def render_command(
         camera=commands.parse_camera(camera) if camera is not None else None,
         lights=commands.parse_lights(light or []),
         params=commands.parse_assignments(param or [], "--param"),
-        textures=commands.parse_textures(texture or []),
+        textures=textures,
+        normal_convention=normal_convention,
         frames=frames,
         samples=samples,
         columns=columns,
         anisotropy=anisotropy,
         relief=commands.parse_relief(relief),
         preset=commands.parse_preset(preset),
+        shading=commands.parse_shading(shading),
     )
     if out is None and not as_json:
         raise BumptoolError("give --out FILE.png (or --json for the timings alone)")
@@ -684,6 +702,8 @@ def bench_command(
     confine: ConfineOption = True,
     relief: ReliefOption = None,
     preset: PresetOption = None,
+    shading: ShadingOption = None,
+    texture: TextureOption = None,
     plugin: PluginOption = None,
 ) -> None:
     from bumptool.render import commands
@@ -691,6 +711,7 @@ def bench_command(
 
     _apply_confine(confine)
     _use_plugins(plugin)
+    textures, normal_convention = commands.parse_texture_options(texture or [])
     parsed = commands.parse_size(size)
     relief_value, preset = commands.parse_relief(relief), commands.parse_preset(preset)
     names = commands.parse_techniques(techniques, default_registry())
@@ -701,6 +722,7 @@ def bench_command(
         results = commands.bench(
             scene, parsed, frames, baseline=baseline, techniques=names, rounds=rounds, samples=samples, anisotropy=anisotropy, throughput=throughput,
             vs_pyrender=vs_pyrender, device=device, progress=progress, relief=relief_value, preset=preset,
+            shading=commands.parse_shading(shading), textures=textures, normal_convention=normal_convention,
         )
     if plot is not None:
         from bumptool.render.benchplot import write_bench_plot

@@ -104,7 +104,7 @@ def test_renderer_uses_the_contract_and_sets_every_host_uniform():
     from bumptool.render import renderer
 
     assert renderer.TEXTURE_UNITS is contract.TEXTURE_UNITS
-    assert contract.TEXTURE_UNITS == {"diffuse": 0, "height": 1, "normal": 2}
+    assert contract.TEXTURE_UNITS == {"diffuse": 0, "height": 1, "normal": 2, "metallic_roughness": 3, "occlusion": 4, "emissive": 5}
     from bumptool.render.scene import LIGHTING_PARAMS
 
     lighting = {p.uniform for p in LIGHTING_PARAMS}  # set from the scene's lighting parameters

@@ -21,7 +21,7 @@ import numpy as np
 
 from bumptool.errors import InputError, OutputError
 from bumptool.render.headless import is_software
-from bumptool.render.scene import MAX_LIGHTS, TEXTURE_ROLES, Light, Scene
+from bumptool.render.scene import MAX_LIGHTS, TEXTURE_ROLES, Light, Scene, set_shading
 
 ALL = "all"  # --technique all: every registered technique side by side
 DEFAULT_SIZE = (1280, 720)
@@ -132,17 +132,51 @@ def parse_assignments(items: Iterable[str], option: str) -> dict[str, str]:
 
 
 def parse_textures(items: Iterable[str]) -> dict[str, Path]:
-    """``ROLE=PATH`` (role diffuse, height or normal) → {role: existing file}."""
+    """``ROLE=PATH`` (a role of :data:`TEXTURE_ROLES`) → {role: existing file}; see
+    :func:`parse_texture_options` for a normal map's ``:directx`` suffix."""
+    return parse_texture_options(items)[0]
+
+
+def parse_texture_options(items: Iterable[str]) -> tuple[dict[str, Path], str | None]:
+    """``ROLE=PATH`` strings → ({role: existing file}, the normal map's convention or None). A
+    normal map's path may end in ``:directx`` or ``:opengl``, how it stores green (a path that
+    itself ends so and exists is taken as the path)."""
     from bumptool.fileio import check_input_file
+    from bumptool.render.scene import NORMAL_CONVENTIONS
 
     textures: dict[str, Path] = {}
+    convention: str | None = None
     for role, value in parse_assignments(items, "--texture").items():
         if role not in TEXTURE_ROLES:
             raise InputError(f"--texture: unknown role {role!r} (known: {', '.join(TEXTURE_ROLES)})")
+        head, sep, tail = value.rpartition(":")
+        if sep and tail.lower() in NORMAL_CONVENTIONS and not Path(value).expanduser().is_file():
+            if role != "normal":
+                raise InputError(f"--texture {role}=...:{tail}: a convention is given for normal maps only")
+            value, convention = head, tail.lower()
         if not value:
             raise InputError(f"--texture {role}=: no path given")
         textures[role] = check_input_file(Path(value).expanduser())
-    return textures
+    return textures, convention
+
+
+def apply_texture_options(scene: Scene, textures: Mapping[str, Path], normal_convention: str | None = None) -> None:
+    """``--texture`` maps on every object (an explicit height without a normal map gets a
+    derived normal map), with the given normal map's convention (``:directx``)."""
+    for obj in scene.objects:
+        for role, path in textures.items():
+            obj.textures[role] = path
+        if normal_convention is not None and "normal" in textures:
+            obj.normal_convention = normal_convention
+
+
+def parse_shading(name: str | None) -> str | None:
+    """A lighting model from :data:`bumptool.render.scene.SHADING_MODELS` (None → None)."""
+    from bumptool.render.scene import SHADING_MODELS
+
+    if name is not None and name not in SHADING_MODELS:
+        raise InputError(f"--shading: unknown lighting model {name!r} (known: {', '.join(SHADING_MODELS)})")
+    return name
 
 
 def check_out_path(out: Path, inputs: Sequence[Path | None], force: bool) -> Path:
@@ -193,6 +227,8 @@ class RenderRequest:
     anisotropy: float | None = None
     relief: tuple[float, float | None] | None = None
     preset: str | None = None
+    shading: str | None = None  # every object's lighting model (SHADING_MODELS); None: the scene's
+    normal_convention: str | None = None  # of the --texture normal map ("opengl" / "directx")
 
     def check(self) -> None:
         if isinstance(self.frames, bool) or not isinstance(self.frames, int) or not 1 <= self.frames <= 100_000:
@@ -271,9 +307,9 @@ def build_scene(request: RenderRequest, registry) -> tuple[Scene, list[str]]:
     if request.technique not in (None, ALL):
         for obj in scene.objects:
             obj.technique = request.technique
-    for obj in scene.objects:
-        for role, path in request.textures.items():
-            obj.textures[role] = path  # an explicit height without a normal gets a derived normal map
+    apply_texture_options(scene, request.textures, request.normal_convention)
+    if request.shading is not None:
+        set_shading(scene, request.shading)
     if request.lights is not None:
         scene.lights = [light.copy() for light in request.lights]
     apply_relief_options(scene, request.relief, parse_preset(request.preset))
@@ -526,6 +562,9 @@ def bench(
     progress: Progress | None = None,
     relief: tuple[float, float | None] | None = None,
     preset: str | None = None,
+    shading: str | None = None,
+    textures: Mapping[str, Path] | None = None,
+    normal_convention: str | None = None,
 ) -> list[dict[str, Any]]:
     """Render ``frames`` frames of the scene with each technique (``techniques``, default every
     registered one; same camera and lights), then the :data:`FLOOR` row (clear, one full-screen
@@ -558,7 +597,8 @@ def bench(
         raise InputError(f"--baseline {baseline!r} is not a registered technique or a bench row (known: {', '.join(sorted(rows))})")
     request = RenderRequest(
         source=source, technique=ALL, size=size, frames=frames, samples=samples, anisotropy=anisotropy,
-        relief=relief, preset=preset,
+        relief=relief, preset=preset, shading=parse_shading(shading), textures=dict(textures or {}),
+        normal_convention=normal_convention,
     )
     scene, names = build_scene(request, registry)  # every input checked before GL starts
     if techniques is not None:
@@ -715,7 +755,9 @@ __all__ = [
     "parse_lights",
     "parse_preset",
     "parse_relief",
+    "parse_shading",
     "parse_size",
+    "parse_texture_options",
     "parse_textures",
     "plugin_report",
     "render",

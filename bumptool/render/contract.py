@@ -75,6 +75,12 @@ UNIFORMS = (
     HostVariable("u_normal_map_slope", "vec4", "xy: k when the bound normal map was derived from the height map and stores k dh/d(uv) (0 for a given map); zw: the scale a strength override of 1 shows", "per UV unit", "lib/relief.glsl"),
     HostVariable("u_exposure", "float", "the scene's exposure, applied by surface_output before the tone map", "multiplier > 0", "lib/output.glsl"),
     HostVariable("u_tone_map", "int", "1: surface_output tone-maps (identity to 0.6, then a smooth shoulder); 0: clip at 1", "0 or 1", "lib/output.glsl"),
+    HostVariable("u_shading", "int", "the object's lighting model in shade_world / shade_tangent: 0 Blinn-Phong, 1 glTF metallic-roughness PBR", "0 or 1", "lib/lights.glsl"),
+    HostVariable("u_base_color_factor", "vec4", "multiplies the diffuse map in sample_diffuse* (glTF baseColorFactor, MTL Kd)", "linear RGBA [0, 1]", "lib/material.glsl"),
+    HostVariable("u_metallic_factor", "float", "PBR metalness, times the metallic-roughness map's blue", "[0, 1]", "lib/pbr.glsl"),
+    HostVariable("u_roughness_factor", "float", "PBR perceptual roughness, times the map's green (alpha = roughness^2)", "[0, 1]", "lib/pbr.glsl"),
+    HostVariable("u_occlusion_strength", "float", "how much the occlusion map darkens the ambient term", "[0, 1]", "lib/pbr.glsl"),
+    HostVariable("u_emissive_factor", "vec3", "PBR emission, times the emissive map, added before exposure and tone map", "linear RGB >= 0", "lib/pbr.glsl"),
 )
 
 # Reserved for the host: not set today, but a parameter may not take these names either.
@@ -96,13 +102,17 @@ class Sampler:
 SAMPLERS = (
     Sampler("u_diffuse_map", "diffuse", 0, "base colour, sRGB-encoded RGB", "1x1 white (255, 255, 255)", "lib/material.glsl"),
     Sampler("u_height_map", "height", 1, "height in [0, 1] (one float channel, 1 = highest)", "1x1 zero (flat)", "lib/height.glsl"),
-    Sampler("u_normal_map", "normal", 2, "tangent-space normal map, OpenGL convention (green = +Y up), RGB = n * 0.5 + 0.5", "1x1 (128, 128, 255): the unperturbed normal", "lib/material.glsl"),
+    Sampler("u_normal_map", "normal", 2, "tangent-space normal map, OpenGL convention (green = +Y up), RGB = n * 0.5 + 0.5 (DirectX maps flipped, two-channel maps given z when loaded)", "1x1 (128, 128, 255): the unperturbed normal", "lib/material.glsl"),
+    Sampler("u_metallic_roughness_map", "metallic_roughness", 3, "linear: G = roughness, B = metallic (PBR)", "1x1 white: the factors alone", "lib/pbr.glsl"),
+    Sampler("u_occlusion_map", "occlusion", 4, "linear: R = ambient occlusion (PBR)", "1x1 white: no occlusion", "lib/pbr.glsl"),
+    Sampler("u_emissive_map", "emissive", 5, "emitted colour, sRGB-encoded RGB (PBR)", "1x1 white: the emissive factor alone", "lib/pbr.glsl"),
 )
 TEXTURE_UNITS = {sampler.role: sampler.unit for sampler in SAMPLERS}
 TEXTURE_STATE = (
     "Textures repeat, have mipmaps and anisotropic filtering where available, and are flipped so "
     "that UV (0, 0) samples the image's bottom-left corner. Diffuse maps are sRGB textures "
-    "(sampled as linear values); height and normal maps are linear data. Lighting is linear; "
+    "(sampled as linear values), so are emissive maps; height, normal, metallic-roughness and "
+    "occlusion maps are linear data. Lighting is linear; "
     "surface_output applies u_exposure, the tone map and the sRGB encoding (lib/output.glsl)."
 )
 
