@@ -635,7 +635,7 @@ def render_command(
         raise BumptoolError("give --out FILE.png (or --json for the timings alone)")
     prepared = commands.build_scene(request, default_registry())  # every input checked before GL starts
     if out is not None:
-        commands.check_out_path(out, [scene, *request.textures.values()], force)
+        commands.check_out_path(out, commands.scene_inputs(prepared[0], scene), force)
     with _stderr_progress() as progress:
         outcome = commands.render(
             request, prepared=prepared, progress=progress if technique == commands.ALL else None
@@ -716,7 +716,7 @@ def bench_command(
     relief_value, preset = commands.parse_relief(relief), commands.parse_preset(preset)
     names = commands.parse_techniques(techniques, default_registry())
     if plot is not None:
-        commands.check_out_path(plot, [scene], force)
+        commands.check_out_path(plot, commands.scene_inputs(commands.load_source(scene, default_registry()), scene), force)
     progress_bar = contextlib.nullcontext(None) if as_json else _stderr_progress()
     with progress_bar as progress:
         results = commands.bench(

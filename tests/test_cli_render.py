@@ -354,3 +354,19 @@ def test_render_of_a_mesh_prints_the_loaders_notices(tmp_path):
     assert len(lines) == 1 and lines[0].startswith("notice: ") and "not found" in lines[0], result.stderr
     image = load(tmp_path / "tri.png")
     assert image.shape == (64, 64, 3) and image.std() > 5  # the triangle is drawn
+
+
+def test_render_and_bench_refuse_to_write_onto_a_file_the_scene_reads(tmp_path):
+    """--force replaces an existing output, never one of the scene's own inputs (its maps)."""
+    from bumptool.preprocess.imageio import write_png
+
+    write_png(tmp_path / "d.png", np.full((8, 8, 3), 90, np.uint8))
+    (tmp_path / "s.toml").write_text('[[objects]]\nmesh = "plane"\ntextures = { diffuse = "d.png" }\n')
+    before = (tmp_path / "d.png").read_bytes()
+    for args in (["render", "s.toml", "--technique", "basic", "--size", "32x32", "--out", "d.png", "--force"],
+                 ["bench", "s.toml", "--size", "32x32", "--frames", "1", "--plot", "d.png", "--force"]):
+        result = bumptool(*args, cwd=tmp_path)
+        assert result.returncode == 2, (args, result.stderr)
+        lines = result.stderr.strip().splitlines()
+        assert len(lines) == 1 and "d.png" in lines[0] and "input" in lines[0], result.stderr
+        assert (tmp_path / "d.png").read_bytes() == before

@@ -179,6 +179,18 @@ def parse_shading(name: str | None) -> str | None:
     return name
 
 
+def scene_inputs(scene: Scene, *extra: Path | None) -> list[Path]:
+    """Every file ``scene`` reads (its scene file, mesh files and texture files), plus the
+    ``extra`` ones (the command's own inputs): the paths no output may be written to."""
+    from bumptool.render.scene import BUILTIN_MESHES
+
+    inputs = [Path(p) for p in (scene.source, *extra) if p is not None]
+    for obj in scene.objects:
+        mesh = [] if isinstance(obj.mesh, str) and obj.mesh in BUILTIN_MESHES else [obj.mesh]
+        inputs += [Path(v) for v in (*mesh, *obj.textures.values()) if isinstance(v, (str, Path))]
+    return inputs
+
+
 def check_out_path(out: Path, inputs: Sequence[Path | None], force: bool) -> Path:
     """An output PNG path: a ``.png`` name in an existing folder, not an input, new unless ``force``."""
     from bumptool.fileio import check_output_path
@@ -743,6 +755,7 @@ __all__ = [
     "bench",
     "build_scene",
     "check_out_path",
+    "scene_inputs",
     "effective_camera",
     "is_software",
     "load_source",
