@@ -972,7 +972,8 @@ def main() -> None:
     except SystemExit as exit:
         # Typer turns a KeyboardInterrupt (our Interrupted included) into exit code 130.
         signum = interrupts.received()
-        if signum is not None and exit.code == 130:
+        # 130: Typer's code for our Interrupted; 0: a signal some library swallowed on the way
+        if signum is not None and exit.code in (0, None, 130):
             typer.echo(_interrupted_line(), err=True)
             sys.exit(128 + signum)
         raise

@@ -12,6 +12,7 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import BinaryIO
 
+from bumptool import interrupts
 from bumptool.errors import InputError, OutputError
 
 # A temporary output is ``.NAME.XXXXXXXX.part`` (8 random characters, as tempfile.mkstemp's).
@@ -139,6 +140,7 @@ def atomic_output(path: str | Path, exclusive: bool | None = None) -> Iterator[P
     try:
         tmp_path = _create_part(folder, path, held)
         yield tmp_path
+        interrupts.raise_if_received()  # a signal swallowed on the way commits nothing
         if exclusive:
             _link_exclusively(tmp_path, path)
         else:

@@ -49,6 +49,13 @@ def received() -> int | None:
     return _state["received"]  # type: ignore[return-value]
 
 
+def raise_if_received() -> None:
+    """Raise :class:`Interrupted` if a signal arrived since :func:`install`, even one that code
+    catching ``BaseException`` (a library's loader) swallowed: call it before committing a result."""
+    if _state["installed"] and _state["received"] is not None:
+        raise Interrupted(_state["received"])  # type: ignore[arg-type]
+
+
 @contextlib.contextmanager
 def deferred() -> Iterator[Callable[[], None]]:
     """Within the block a signal is only recorded; call the yielded ``check()`` at safe points,

@@ -116,6 +116,7 @@ def test_exclusive_creation_without_hard_links(tmp_path, monkeypatch):
 RACER = """
 import os, sys, time
 import bumptool.cli, bumptool.preprocess.normalmap, bumptool.preprocess.imageio
+open(f"ready-{os.getpid()}", "w").close()
 while not os.path.exists("go"):
     time.sleep(0.001)
 sys.argv = ["bumptool", "bake", "normal", "h.png", "-o", "out.png", "--blur", "2"]
@@ -130,7 +131,10 @@ def test_four_concurrent_bakes_onto_one_new_path_exactly_one_wins(tmp_path):
                          stderr=subprocess.PIPE, text=True)
         for _ in range(4)
     ]
-    time.sleep(3.0)  # let all four finish importing
+    deadline = time.monotonic() + 120
+    while len(list(tmp_path.glob("ready-*"))) < 4:  # all four have imported and are waiting
+        assert time.monotonic() < deadline and all(p.poll() is None for p in racers), "a racer did not start"
+        time.sleep(0.01)
     (tmp_path / "go").touch()
     results = [(p.wait(timeout=120), *p.communicate()) for p in racers]
     codes = sorted(code for code, _, _ in results)
@@ -147,6 +151,31 @@ def test_four_concurrent_bakes_onto_one_new_path_exactly_one_wins(tmp_path):
 
 
 # ------------------------------------------------------------------ signals
+
+
+SWALLOWER = """
+import os, signal, sys
+from bumptool import interrupts
+from bumptool.fileio import atomic_output
+interrupts.install()
+try:
+    with atomic_output(sys.argv[1]) as tmp:
+        tmp.write_bytes(b"half")
+        try:
+            os.kill(os.getpid(), signal.SIGTERM)
+        except BaseException:  # a library that swallows everything, as trimesh's loaders do
+            pass
+        tmp.write_bytes(b"whole")
+except interrupts.Interrupted as interrupted:
+    sys.exit(interrupted.exit_code)
+"""
+
+
+def test_a_signal_swallowed_by_a_library_still_commits_nothing(tmp_path):
+    result = subprocess.run([sys.executable, "-c", SWALLOWER, str(tmp_path / "out.bin")],
+                            capture_output=True, text=True, timeout=60)
+    assert result.returncode == 143, result.stderr
+    assert sorted(p.name for p in tmp_path.iterdir()) == []  # no output, no .part
 
 
 @pytest.fixture(scope="module")
