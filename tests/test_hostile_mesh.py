@@ -50,6 +50,12 @@ def setup_outside(tmp_path: Path) -> Path:
     return tmp_path / "in"
 
 
+# a textured PLY naming {texture} (trimesh reads its texture through our checked resolver only)
+PLY = ("ply\nformat ascii 1.0\ncomment TextureFile {texture}\nelement vertex 3\nproperty float x\n"
+       "property float y\nproperty float z\nproperty float s\nproperty float t\nelement face 1\n"
+       "property list uchar int vertex_indices\nend_header\n0 0 0 0 0\n1 0 0 1 0\n0 1 0 0 1\n3 0 1 2\n")
+
+
 # (id, model file name, model text, extra setup(folder), problem)
 CASES = [
     ("gltf-absolute", "m.gltf", gltf_with_buffer("/etc/passwd"), None,
@@ -70,6 +76,13 @@ CASES = [
     ("gltf-image-bomb", "m.gltf", gltf_with_image("bomb.png"),
      lambda d: (d / "bomb.png").write_bytes(bomb_header_png(13000, 13000)),
      "image 0: image header claims 13000x13000 = 169000000 pixels, over the limit"),
+    ("ply-texture-fifo", "p.ply", PLY.format(texture=" pipe.png"), lambda d: os.mkfifo(d / "pipe.png"),
+     "names 'pipe.png', which is a FIFO"),
+    ("ply-texture-dotdot", "p.ply", PLY.format(texture="../secret.png"), None,
+     "names '../secret.png', which lies outside the model's folder"),
+    ("ply-texture-bomb", "p.ply", PLY.format(texture="bomb.png"),
+     lambda d: (d / "bomb.png").write_bytes(bomb_header_png(13000, 13000)),
+     "texture 'bomb.png': image header claims 13000x13000"),
     ("obj-mtllib-dotdot", "m.obj", "mtllib ../evil.mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n",
      lambda d: (d.parent / "evil.mtl").write_text("newmtl x\n"), "'../evil.mtl', which lies outside"),
     ("obj-mtllib-absolute", "m.obj", "mtllib /etc/passwd\nv 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n", None,

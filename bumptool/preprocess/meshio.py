@@ -226,6 +226,7 @@ def _load_trimesh(path: Path, kind: str, say: Callable[[str], None]) -> list[tup
     # trimesh gives UV'd meshes a placeholder material (a grey 2x2 image) when the file names
     # none; carry a material only when the file has one.
     has_material = False
+    side_files: dict[str, bytes] = {}  # the texture files a PLY names, read and checked here
     if kind == "off":
         file_obj = io.StringIO(_decode_text(data, path, label))
     elif kind == "stl":
@@ -239,19 +240,41 @@ def _load_trimesh(path: Path, kind: str, say: Callable[[str], None]) -> list[tup
         if not data.startswith(b"ply"):
             raise InputError("is not a valid PLY file (no 'ply' header)", path)
         header = data[: data.find(b"end_header")].decode("latin-1")
-        textures = re.findall(r"^comment TextureFile (.+?)\s*$", header, re.M)
-        for name in textures:
-            if not confined_path(path.parent, name, path).is_file():
+        for name in re.findall(r"^comment TextureFile\s+(.+?)\s*$", header, re.M):
+            target = confined_path(path.parent, name, path)
+            if target.is_file():
+                raw = check_input_file(target).read_bytes()
+                texture_from_bytes(raw, f"texture '{name}'", path)  # decodable, within the pixel budget
+                side_files[name] = raw
+            else:
                 say(f"{path.name}: texture file '{name}' not found; no texture")
-        has_material = any(confined_path(path.parent, n, path).is_file() for n in textures)
+        has_material = bool(side_files)
         file_obj = io.BytesIO(data)
     import trimesh  # after the cheap checks: importing trimesh takes about a second
+
+    class CheckedFiles(trimesh.resolvers.Resolver):
+        """trimesh reads only the side files checked above (confined, regular, decodable)."""
+
+        def __init__(self) -> None:
+            pass
+
+        def get(self, key: str) -> bytes:
+            return side_files[str(key).strip()]
+
+        def keys(self):
+            return iter(side_files)
+
+        def namespaced(self, namespace: str) -> "CheckedFiles":
+            raise KeyError(namespace)  # a PLY names single files only
+
+        def write(self, name: str, data) -> None:
+            raise PermissionError("loading never writes")
 
     try:
         loaded = trimesh.load(
             file_obj,
             file_type=kind,
-            resolver=trimesh.resolvers.FilePathResolver(str(path)),
+            resolver=CheckedFiles(),
             # STL is a triangle soup: merge its vertices. Elsewhere keep the file's vertices
             # (UV and normal seams).
             process=kind == "stl",
