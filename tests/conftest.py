@@ -13,7 +13,7 @@ def xvfb_display():
     from bumptool.viewer.xvfb import start_xvfb, stop_xvfb, xvfb_available
 
     if not xvfb_available():
-        pytest.skip("Xvfb is not installed (make setup installs it)")
+        pytest.fail("Xvfb is not installed: run `make setup` (make test installs it)")
     process, display = start_xvfb()
     try:
         yield display

@@ -22,9 +22,13 @@ from bumptool.render.benchplot import PALETTE
 from bumptool.render.headless import EglDevice, FrameTimer, choose_device
 
 TECHNIQUES = ["basic", "blinn_bump", "normal", "parallax", "displacement"]
-NEEDS_PEER = pytest.mark.skipif(
-    peer_pyrender.find_python() is None, reason="the pyrender peer venv is missing: run `make peers`"
-)
+@pytest.fixture
+def peer():
+    """The pyrender peer venv's python; `make test` creates it (`make peers`), so its absence fails."""
+    python = peer_pyrender.find_python()
+    if python is None:
+        pytest.fail("the pyrender peer venv is missing: run `make peers` (make test does)")
+    return python
 
 
 def cli(*args: str, cwd: Path, env: dict | None = None, **options) -> subprocess.CompletedProcess:
@@ -156,8 +160,7 @@ def test_bench_progress_bar_on_a_terminal_but_not_with_json(tmp_path, env):
 
 
 # ------------------------------------------------------------------------------- peer
-@NEEDS_PEER
-def test_vs_pyrender_rows(tmp_path, env):
+def test_vs_pyrender_rows(tmp_path, env, peer):
     results = json.loads(passed(cli(
         "bench", "--size", "64x40", "--frames", "2", "--techniques", "basic,normal", "--vs-pyrender", "--json",
         cwd=tmp_path, env=env,
@@ -174,8 +177,7 @@ def _objects(image: np.ndarray, background) -> np.ndarray:
     return np.abs(image.astype(float) - np.asarray(background, float)).max(axis=2) > 12
 
 
-@NEEDS_PEER
-def test_pyrender_peer_sees_the_same_scene(tmp_path):
+def test_pyrender_peer_sees_the_same_scene(tmp_path, peer):
     """The peer draws the same meshes from the same camera (its silhouettes match bumptool's
     basic render) and applies the normal maps (its normal variant differs inside them)."""
     from bumptool.render import commands

@@ -156,14 +156,6 @@ def test_khr_texture_transform_moves_the_texture(renderer, transform):
     assert not (wrong & clear).any(), f"{int((wrong & clear).sum())} of {int(clear.sum())} pixels differ"
 
 
-def _reader_keeps_texture_transforms() -> bool:
-    from bumptool.preprocess.meshio import Texture
-
-    return "transform" in getattr(Texture, "__dataclass_fields__", {})
-
-
-@pytest.mark.skipif(not _reader_keeps_texture_transforms(),
-                    reason="this glTF reader does not carry KHR_texture_transform yet (preprocess: Texture.transform)")
 def test_khr_texture_transform_from_a_glb_file(renderer, tmp_path):
     """The same through a file: a GLB whose baseColorTexture has KHR_texture_transform 4 x 4."""
     from gltf_check import join_glb, split_glb

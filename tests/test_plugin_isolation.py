@@ -73,11 +73,11 @@ def test_exit_and_interrupt_from_a_plugin_only_fail_that_plugin():
 
 
 def test_a_hanging_import_is_abandoned_after_the_timeout_and_named():
-    result = cli("plugins", "--json", "--no-compile", BUMPTOOL_PLUGINS="basic,hostile_sleep,hostile_print", BUMPTOOL_PLUGIN_TIMEOUT="1")
+    result = cli("plugins", "--json", "--no-compile", BUMPTOOL_PLUGINS="basic,hostile_sleep,hostile_print", BUMPTOOL_PLUGIN_TIMEOUT="4")
     assert result.returncode == 0, result.stderr
     plugins = {p["name"]: p for p in json.loads(result.stdout)}
     (error,) = plugins["hostile_sleep"]["errors"]
-    assert error["phase"] == "timeout" and "did not finish within 1 s" in error["message"]
+    assert error["phase"] == "timeout" and "did not finish within 4 s" in error["message"]
     assert error["location"].endswith("bumptool_hostile_sleep.py:9")  # where it is stuck
     # The plugins after it still loaded, and the process exited although the thread still runs.
     assert plugins["hostile_print"]["status"] == "ok" and plugins["basic"]["status"] == "ok"
@@ -101,6 +101,18 @@ def test_an_abandoned_hook_cannot_register_later():
     result = subprocess.run([sys.executable, "-c", LATE], env=env, capture_output=True, text=True, timeout=120)
     assert result.returncode == 0, result.stderr
     assert result.stdout.split() == ["_Abandoned", "False", "[]", "timeout"]
+
+
+def test_a_plugin_that_hangs_after_registering_leaves_no_technique_behind():
+    result = cli("plugins", "--json", "--no-compile", BUMPTOOL_PLUGINS="basic,hostile_halfway", BUMPTOOL_PLUGIN_TIMEOUT="3")
+    assert result.returncode == 0, result.stderr
+    plugins = {p["name"]: p for p in json.loads(result.stdout)}
+    record = plugins["hostile_halfway"]
+    assert record["status"] == "failed" and record["errors"][0]["phase"] == "timeout", record
+    assert record["techniques"] == []
+    unknown = cli("render", "--technique", "halfway", "--size", "32x32", "--json",
+                  BUMPTOOL_PLUGINS="basic,hostile_halfway", BUMPTOOL_PLUGIN_TIMEOUT="3")
+    assert unknown.returncode == 2 and "halfway" in unknown.stderr
 
 
 @pytest.mark.parametrize("value", ["0", "-1", "nan", "inf", "soon"])

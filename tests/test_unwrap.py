@@ -268,8 +268,6 @@ def test_many_zero_area_faces_through_the_cli(tmp_path):
     result = subprocess.run([sys.executable, "-m", "bumptool", "bake", "mesh", "flat.obj", "-o", "flat.glb",
                              "--unwrap", "always", "--json"], cwd=tmp_path, capture_output=True, text=True,
                             timeout=300)
-    if result.returncode == 2 and "degenerate" in result.stderr:
-        pytest.skip(f"the mesh loader refuses such faces itself: {result.stderr.strip()}")
     assert result.returncode == 0, result.stderr
     import json
 

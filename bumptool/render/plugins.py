@@ -427,8 +427,12 @@ class _Loader:
         done, box = self.worker.submit(function)
         if not done.wait(self.timeout):  # a real Ctrl-C interrupts this wait in the main thread
             thread, self.worker = self.worker.thread, None
-            with self.lock:
+            with self.lock:  # register() checks this under the lock: nothing more gets in
                 record.abandoned = True
+                for name in record.techniques:  # what it registered before it hung goes too
+                    if self.registry.techniques.get(name) is not None and self.registry.techniques[name].plugin == record.name:
+                        del self.registry.techniques[name]
+                record.techniques.clear()
             frame = sys._current_frames().get(thread.ident)
             location = _location_from_frames(traceback.extract_stack(frame)) if frame is not None else None
             self.fail(

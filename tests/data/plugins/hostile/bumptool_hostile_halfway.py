@@ -1,0 +1,13 @@
+"""Registers one technique, then hangs in its hook: what it registered must not stay behind."""
+
+import time
+
+from bumptool import hookimpl
+from _basic_shaders import technique
+
+
+@hookimpl
+def register_techniques(register):
+    register(technique("halfway"))
+    while True:
+        time.sleep(0.05)
