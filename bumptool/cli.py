@@ -245,6 +245,10 @@ def view(
         Optional[str],
         typer.Option(help="Comma-separated techniques for the compare viewports (2-6).", show_default=False),
     ] = None,
+    wipe: Annotated[
+        Optional[str],
+        typer.Option(help="Start with an A/B wipe: technique A left of a draggable divider, B right of it (A,B).", show_default=False),
+    ] = None,
     exit_after: Annotated[
         Optional[int], typer.Option(help="Quit after N frames.", min=1, show_default=False)
     ] = None,
@@ -267,6 +271,9 @@ def view(
         Optional[Path], typer.Option(help="Write the final viewer state as JSON (panels, camera, lights).")
     ] = None,
     show_help: Annotated[bool, typer.Option("--show-help", help="Start with the F1 key help shown.")] = False,
+    hide_gui: Annotated[
+        bool, typer.Option("--hide-gui", help="Start with all GUI hidden (panels, overlay, labels); H toggles it.")
+    ] = False,
     force: Annotated[
         bool, typer.Option("--force", help="Let --screenshot and --dump-state replace existing files.")
     ] = False,
@@ -284,6 +291,14 @@ def view(
         raise typer.BadParameter("give 2 to 6 techniques", param_hint="--compare-techniques")
     if fixed_dt is None and input_script is not None:
         fixed_dt = 1.0 / 60.0
+    wipe_pair = None
+    if wipe is not None:
+        from bumptool.viewer.compare import parse_wipe
+
+        try:
+            wipe_pair = parse_wipe(wipe)
+        except ValueError as error:
+            raise BumptoolError(f"--wipe: {error}") from None
     run_viewer(
         ViewerOptions(
             scene=scene,
@@ -301,6 +316,8 @@ def view(
             fixed_dt=fixed_dt,
             show_help=show_help,
             force=force,
+            wipe=wipe_pair,
+            hide_gui=hide_gui,
         )
     )
 

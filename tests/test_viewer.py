@@ -17,8 +17,11 @@ pytestmark = pytest.mark.window
 SIZE = (960, 600)
 
 
-def run_view(tmp_path: Path, env: dict, events=(), frames: int = 8, args=(), name: str = "run", timeout=300):
-    """Run the viewer in a subprocess; return (state dict, screenshot as (H, W, 3) uint8)."""
+def run_view(
+    tmp_path: Path, env: dict, events=(), frames: int = 8, args=(), name: str = "run", timeout=300, stderr=None
+):
+    """Run the viewer in a subprocess; return (state dict, screenshot as (H, W, 3) uint8).
+    ``stderr``: a list that gets the run's stderr appended."""
     script = tmp_path / f"{name}.jsonl"
     script.write_text("".join(json.dumps(e) + "\n" for e in events))
     shot, state = tmp_path / f"{name}.png", tmp_path / f"{name}.json"
@@ -31,6 +34,8 @@ def run_view(tmp_path: Path, env: dict, events=(), frames: int = 8, args=(), nam
     ]
     result = subprocess.run(command, env=env, capture_output=True, text=True, timeout=timeout, cwd=tmp_path)
     assert result.returncode == 0, result.stderr[-3000:]
+    if stderr is not None:
+        stderr.append(result.stderr)
     data = json.loads(state.read_text())
     assert data["gl_errors"] == [], data["gl_errors"]
     return data, np.asarray(Image.open(shot).convert("RGB"))

@@ -22,6 +22,8 @@ from bumptool.viewer.controls import light_step
 MOVE_MODE = "move_mode"
 GUI_MODE = "GUI_mode"
 TITLE = "bumptool"
+MOD_SHIFT = 0x1
+MODIFIER_BITS = {340: 0x1, 344: 0x1, 341: 0x2, 345: 0x2, 342: 0x4, 346: 0x4, 343: 0x8, 347: 0x8}  # glfw keys -> GLFW_MOD_*
 
 KEY_HELP = (
     ("SPACE (hold)", "GUI_mode: the mouse drives the panels"),
@@ -33,6 +35,10 @@ KEY_HELP = (
     ("arrows", "move the selected light (camera-relative)"),
     ("PAGE_UP / PAGE_DOWN", "move the selected light up / down"),
     ("R", "reset the camera"),
+    ("1 ... 9", "the n-th technique for the selected object (Shift: all objects)"),
+    ("T", "toggle between the last two techniques (after 1 ... 9)"),
+    ("drag the divider", "move the A/B wipe (GUI_mode)"),
+    ("H", "hide / show all GUI (panels, overlay, labels)"),
     ("F1", "show / hide this help"),
     ("F12", "save a screenshot PNG"),
     ("ESCAPE", "quit"),
@@ -58,6 +64,8 @@ class ViewerOptions:
     fixed_dt: float | None = None
     show_help: bool = False
     force: bool = False  # --force: --screenshot and --dump-state may replace existing files
+    wipe: tuple[str, str] | None = None  # --wipe A,B: start with the A/B wipe between these two
+    hide_gui: bool = False  # --hide-gui: start with every panel and overlay hidden (H shows them)
 
 
 def _rss_bytes() -> int | None:
@@ -151,6 +159,7 @@ class Viewer:
         self.cursor: tuple[float, float] | None = None
         self.look_ref: tuple[float, float] | None = None
         self.gui_keys_down: set[int] = set()
+        self.modifiers_down: set[int] = set()
         self.screenshot_requests: list[Path | None] = []
         self.screenshots_written: list[str] = []
         self.gl_errors: list[dict] = []
@@ -233,10 +242,43 @@ class Viewer:
             self.on_char(ord(event.char))
         elif event.type == "resize":
             self.resize(int(event.x), int(event.y))
+        elif event.type == "wipe":
+            if self.gui.wipe is None:
+                self.script_misses.append({"frame": self.frame_index, "wipe": "the A/B wipe is off"})
+                del self.script_misses[:-50]
+            else:
+                self.gui.wipe.set_position(event.x)
 
     # ---------------------------------------------------------------- handlers
+    def _modifiers(self, key: int, action: int, mods: int) -> int:
+        """``mods`` with the modifier keys held now (scripted key events carry no mods of their own)."""
+        if key in MODIFIER_BITS:
+            if action == ev.RELEASE:
+                self.modifiers_down.discard(key)
+            else:
+                self.modifiers_down.add(key)
+        for held in self.modifiers_down:
+            mods |= MODIFIER_BITS[held]
+        return mods
+
+    def _viewer_key(self, key: int, action: int, mods: int) -> bool:
+        """1-9 (Shift: all objects), T and H, in move_mode and in GUI_mode outside text fields."""
+        if action != ev.PRESS or (self.mode == GUI_MODE and self.imgui.get_io().want_text_input):
+            return False
+        if ev.KEY_CODES["1"] <= key <= ev.KEY_CODES["9"]:
+            self.gui.flicker_to(key - ev.KEY_CODES["0"], bool(mods & MOD_SHIFT))
+            return True
+        if key == ev.KEY_CODES["T"]:
+            self.gui.flicker_toggle()
+            return True
+        if key == ev.KEY_CODES["H"]:
+            self.gui.hidden = not self.gui.hidden
+            return True
+        return False
+
     def on_key(self, key: int, action: int, mods: int = 0) -> None:
         """A key event: SPACE switches mode; Esc/F1/F12 act in both modes; others go to one side only."""
+        mods = self._modifiers(key, action, mods)
         if key == ev.KEY_CODES["SPACE"]:
             if action == ev.PRESS:
                 self.set_mode(GUI_MODE)
@@ -251,6 +293,8 @@ class Viewer:
             return
         if action == ev.PRESS and key == ev.KEY_CODES["F12"]:
             self.screenshot_requests.append(None)
+            return
+        if self._viewer_key(key, action, mods):
             return
         if action == ev.RELEASE:
             self.held.discard(key)
@@ -273,6 +317,11 @@ class Viewer:
     def on_cursor_pos(self, x: float, y: float) -> None:
         """Mouse look in move_mode (delta from the previous position); the GUI's pointer in GUI_mode."""
         self.cursor = (float(x), float(y))
+        wipe = self.gui.wipe
+        if self.mode == GUI_MODE and wipe is not None and wipe.dragging:
+            if self.window_size[0]:
+                wipe.set_position(float(x) / self.window_size[0])
+            return
         if self.mode == GUI_MODE:
             self.imgui.get_io().add_mouse_pos_event(float(x), float(y))
             return
@@ -283,6 +332,15 @@ class Viewer:
         self.look_ref = (float(x), float(y))
 
     def on_mouse_button(self, button: int, action: int, mods: int = 0) -> None:
+        wipe = self.gui.wipe
+        if self.mode == GUI_MODE and wipe is not None and button == 0:
+            if action == ev.RELEASE and wipe.dragging:
+                wipe.dragging = False
+                return
+            over_gui = self.imgui.get_io().want_capture_mouse
+            if action == ev.PRESS and self.cursor and not over_gui and wipe.near_divider(self.cursor[0], self.window_size[0]):
+                wipe.dragging = True  # the press grabs the divider; the panels never see it
+                return
         if self.mode == GUI_MODE and 0 <= button < 5:
             self.imgui.get_io().add_mouse_button_event(button, action == ev.PRESS)
 
@@ -331,6 +389,8 @@ class Viewer:
             if self.cursor is not None:
                 io.add_mouse_pos_event(*self.cursor)
         else:
+            if self.gui.wipe is not None:
+                self.gui.wipe.dragging = False
             for key in list(self.gui_keys_down):
                 self.backend.keyboard_callback(self.handle, key, 0, ev.RELEASE, 0)
             self.gui_keys_down.clear()
@@ -418,7 +478,7 @@ class Viewer:
         imgui.render()
         fw, fh = self.fb_size
         if fw > 0 and fh > 0:
-            self.scene.draw(fw, fh, self.gui.compare_layout(fw, fh))
+            self.scene.draw(fw, fh, self.gui.compare_layout(fw, fh), wipe=self.gui.wipe)
             self.ctx.screen.use()
             self.ctx.viewport = (0, 0, fw, fh)
             self.backend.render(imgui.get_draw_data())

@@ -12,6 +12,7 @@ callbacks call::
     {"frame": 13, "type": "scroll", "dy": 1}                           # "dx" too, default 0
     {"frame": 14, "type": "resize", "width": 640, "height": 360}       # 0 x 0 = minimise
     {"frame": 15, "type": "char", "char": "a"}                         # text input for the GUI
+    {"frame": 16, "type": "wipe", "position": 0.25}                    # the A/B wipe's divider (0..1)
 
 Key names are GLFW's without the ``KEY_`` prefix (W, SPACE, F12, ESCAPE, LEFT, PAGE_UP, ...).
 A ``mouse_move`` may name a widget ("panel/label", as ``--dump-state`` lists them under
@@ -34,7 +35,7 @@ from pathlib import Path
 from bumptool.errors import InputError
 from bumptool.fileio import open_input_file
 
-EVENT_TYPES = ("key_down", "key_up", "mouse_move", "mouse_button", "scroll", "resize", "char")
+EVENT_TYPES = ("key_down", "key_up", "mouse_move", "mouse_button", "scroll", "resize", "char", "wipe")
 MOUSE_BUTTONS = {"left": 0, "right": 1, "middle": 2}
 MAX_WINDOW_SIDE = 16384  # --size and scripted resizes: each side 1..16384 pixels
 MAX_SCRIPT_EVENTS = 250_000  # events kept from one script (measured: 67 MiB once parsed)
@@ -176,6 +177,11 @@ def parse_event(obj: object, where: str = "event") -> InputEvent:
         if not isinstance(text, str) or len(text) != 1:
             raise ValueError(f"{where}: 'char' must be a one-character string")
         return InputEvent(frame, kind, char=text)
+    if kind == "wipe":
+        position = _number(obj, "position", where)
+        if not 0.0 <= position <= 1.0:
+            raise ValueError(f"{where}: 'position' must lie in [0, 1] (a fraction of the view's width)")
+        return InputEvent(frame, kind, x=position)
     width, height = _number(obj, "width", where), _number(obj, "height", where)
     if width < 0 or height < 0 or width != int(width) or height != int(height):
         raise ValueError(f"{where}: 'width' and 'height' must be integers >= 0")

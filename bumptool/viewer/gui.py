@@ -12,6 +12,7 @@ from typing import Any
 
 from pathlib import Path
 
+from bumptool.viewer.compare import Flicker, Wipe, label_candidates, place_label
 from bumptool.viewer.widgets import ms_text, param_block
 
 BLINN_PHONG = "Blinn-Phong parameters"
@@ -61,9 +62,16 @@ class Gui:
         self.messages: dict[str, str] = {}
         self._layout_frames = 0
         self._collapse: dict[str, bool] = {}
+        self.wipe: Wipe | None = None
+        self.wipe_choice: list[str] = list(getattr(options, "wipe", None) or [])
+        self.flicker = Flicker()
+        self.hidden = bool(getattr(options, "hide_gui", False))  # H / --hide-gui: no panels, overlay or labels
+        self.labels: list[dict[str, Any]] = []  # the viewport / wipe labels of the last frame
         self.relayout()
         if options.compare is not None:
             self.set_compare(True)
+        if getattr(options, "wipe", None):
+            self.set_wipe(True)
 
     def set_compare(self, on: bool) -> None:
         """Compare mode on/off; the first time, the viewports get every technique that can run (up to 6)."""
@@ -81,6 +89,50 @@ class Gui:
             self._collapse = {name: on for name in PANELS}
             self.relayout()
         self.compare = on
+        if on:
+            self.wipe = None
+
+    def set_wipe(self, on: bool) -> None:
+        """The A/B wipe on/off (compare mode goes off); its two techniques are the last chosen,
+        else the first two that can run."""
+        if not on:
+            self.wipe = None
+            return
+        names = self.scene.runnable_techniques() or self.scene.technique_names()
+        choice = [n for n in self.wipe_choice if n in self.scene.technique_names()]
+        choice += [n for n in names if n not in choice]
+        while len(choice) < 2:
+            choice.append(names[0])
+        self.wipe_choice = choice[:2]
+        if self.compare:
+            self.set_compare(False)
+        position = self.wipe.position if self.wipe is not None else 0.5
+        self.wipe = Wipe(self.wipe_choice[0], self.wipe_choice[1], position)
+
+    def flicker_to(self, n: int, all_objects: bool) -> None:
+        """Key n (1-9): the n-th technique for the selected object (all objects with Shift)."""
+        names = self.scene.technique_names()
+        objects = self.scene.object_names()
+        if not 1 <= n <= len(names) or not objects:
+            return
+        name = names[n - 1]
+        ok, reason = self.scene.technique_status(name)
+        if not ok:
+            self.messages["flicker"] = f"{self.scene.technique_label(name)} cannot run: {reason.splitlines()[0]}"
+            return
+        self.messages.pop("flicker", None)
+        targets = list(range(len(objects))) if all_objects else [min(self.selected_object, len(objects) - 1)]
+        current = [self.scene.object_settings(i)["technique"] for i in range(len(objects))]
+        self._apply_techniques(self.flicker.assign(current, targets, name))
+
+    def flicker_toggle(self) -> None:
+        """Back to the techniques before the last 1-9 switch (and forth again on the next press)."""
+        self._apply_techniques(self.flicker.toggle())
+
+    def _apply_techniques(self, assignment: dict[int, str]) -> None:
+        for index, name in assignment.items():
+            if index < len(self.scene.object_names()):
+                self._guarded(index, self.scene.set_technique, index, name)
 
     # ------------------------------------------------------------------ helpers
     def _begin(self, name: str, pos, width: float, flags: int = 0, pivot=(0.0, 0.0)) -> bool:
@@ -116,6 +168,9 @@ class Gui:
         self._layout_frames = 3  # auto-sized windows settle their size over the first frames
 
     def draw(self) -> None:
+        if self.hidden:
+            self.labels = []
+            return
         width, height = self.viewer.window_size
         rects = self.viewer.last_panel_rects
         right = max(8, width - APPEARANCE_WIDTH - 8)
@@ -389,7 +444,35 @@ class Gui:
                     if chosen is not None:
                         self.compare_techniques[slot] = chosen
                 imgui.pop_item_width()
+            self._wipe_widgets()
         self._end(COMPARE)
+
+    def _wipe_widgets(self) -> None:
+        """A/B wipe: on/off, the technique on each side, the divider's position."""
+        from imgui_bundle import imgui
+
+        changed, on = imgui.checkbox("A/B wipe", self.wipe is not None)
+        imgui.set_item_tooltip("left of the divider one technique, right of it another (drag the divider in GUI mode)")
+        self._track(COMPARE, "A/B wipe")
+        if changed:
+            self.set_wipe(on)
+        if self.wipe is None:
+            return
+        imgui.push_item_width(220)
+        for side, label in ((0, "left (A)"), (1, "right (B)")):
+            current = self.wipe.left if side == 0 else self.wipe.right
+            chosen = self._technique_combo(label, current, label, COMPARE)
+            if chosen is not None:
+                self.wipe_choice[side] = chosen
+                if side == 0:
+                    self.wipe.left = chosen
+                else:
+                    self.wipe.right = chosen
+        changed, position = imgui.slider_float("divider", self.wipe.position, 0.0, 1.0, "%.3f")
+        self._track(COMPARE, "divider")
+        if changed:
+            self.wipe.set_position(position)
+        imgui.pop_item_width()
 
     def _stats_overlay(self, pos, width: float) -> None:
         from imgui_bundle import imgui
@@ -410,7 +493,7 @@ class Gui:
         imgui.push_text_wrap_pos(imgui.get_cursor_pos_x() + width - 16)
         imgui.text(f"{viewer.fps:.1f} FPS  CPU {viewer.cpu_ms:.1f} ms  GPU {ms_text(frame['gpu_ms'])}")
         imgui.text(f"primitives drawn: {frame['primitives']:,}")
-        for line in frame["facts"]:
+        for line in frame["facts"] if not self.compare else []:  # compare mode: in each cell's label
             imgui.text_wrapped(line)
         imgui.text_disabled(f"{viewer.mode}: hold SPACE for the GUI, F1 help")
         imgui.pop_text_wrap_pos()
@@ -441,6 +524,9 @@ class Gui:
         """An outline round each compare viewport and, at its bottom centre, its technique and GPU ms."""
         from imgui_bundle import imgui
 
+        self.labels = []
+        if self.wipe is not None and not self.compare:
+            self._wipe_overlay()
         if not self.compare:
             return
         draw = imgui.get_foreground_draw_list()
@@ -448,27 +534,93 @@ class Gui:
         sx = self.viewer.window_size[0] / fb_w if fb_w else 1.0
         sy = self.viewer.window_size[1] / fb_h if fb_h else 1.0
         stats = self.scene.viewport_stats()
+        facts = self.scene.frame_stats()["facts"]
         white = imgui.get_color_u32(imgui.ImVec4(1, 1, 1, 1))
         for slot, ((x, y, w, h), name) in enumerate(self.compare_layout(fb_w, fb_h) or []):
             top_left = imgui.ImVec2(x * sx, (fb_h - y - h) * sy)
             bottom_right = imgui.ImVec2((x + w) * sx, (fb_h - y) * sy)
             draw.add_rect(top_left, bottom_right, imgui.get_color_u32(imgui.ImVec4(0, 0, 0, 1)), 0.0, 2.0)
             entry = stats[slot] if slot < len(stats) else None
+            label = self.scene.technique_label(name)
             ok, reason = self.scene.technique_status(name)
             if not ok:
-                text = f"{self.scene.technique_label(name)}: cannot run ({reason.splitlines()[0][:60]})"
+                texts = [f"{label}: cannot run ({reason.splitlines()[0][:60]})", f"{label}: cannot run", name]
             elif entry is None:
-                text = self.scene.technique_label(name)
+                texts = [label, name]
             else:
-                text = f"{self.scene.technique_label(name)}  {ms_text(entry['gpu_ms'], 2)} GPU"
+                timing = f"{label}  {ms_text(entry['gpu_ms'], 2)} GPU"
+                detail = facts[slot].split(": ", 1)[-1] if slot < len(facts) else ""
+                texts = [f"{timing}  {detail}", timing, label, f"{name} {ms_text(entry['gpu_ms'], 1)}", name]
+            cell = (top_left.x, top_left.y, bottom_right.x - top_left.x, bottom_right.y - top_left.y)
+            self._label(texts, [cell], white)
+
+    def _label(self, texts, cells, colour, candidates=None) -> None:
+        """A text label with a dark box: the first of ``texts`` (longest first) that fits at a place in
+        ``cells`` overlapping no panel and no other label; where none fits, the shortest goes under
+        the panels (background draw list), clipped to its cell."""
+        from imgui_bundle import imgui
+
+        obstacles = [r[:4] for r in self.viewer.panel_rects.values()] + [lab["rect"] for lab in self.labels]
+        spot = None
+        for text in [texts] if isinstance(texts, str) else texts:
             size = imgui.calc_text_size(text)
-            left = (top_left.x + bottom_right.x) / 2 - size.x / 2
-            top = bottom_right.y - size.y - 8
-            draw.add_rect_filled(
-                imgui.ImVec2(left - 4, top - 2), imgui.ImVec2(left + size.x + 4, top + size.y + 2),
-                imgui.get_color_u32(imgui.ImVec4(0, 0, 0, 0.7)),
-            )
-            draw.add_text(imgui.ImVec2(left, top), white, text)
+            box = (size.x + 8, size.y + 4)
+            for cell in cells:
+                tries = candidates(cell, box) if candidates is not None else label_candidates(cell, box)
+                spot = place_label(tries, box, obstacles, cell)
+                if spot is not None:
+                    break
+            if spot is not None:
+                break
+        hidden = spot is None
+        cell = cells[0]
+        if hidden:
+            spot = (cell[0] + max(0.0, (cell[2] - box[0]) / 2), cell[1] + cell[3] - box[1] - 6)
+        draw = imgui.get_background_draw_list() if hidden else imgui.get_foreground_draw_list()
+        x, y = spot
+        if hidden:
+            draw.push_clip_rect(imgui.ImVec2(cell[0], cell[1]), imgui.ImVec2(cell[0] + cell[2], cell[1] + cell[3]), True)
+        draw.add_rect_filled(
+            imgui.ImVec2(x, y), imgui.ImVec2(x + box[0], y + box[1]), imgui.get_color_u32(imgui.ImVec4(0, 0, 0, 0.7))
+        )
+        draw.add_text(imgui.ImVec2(x + 4, y + 2), colour, text)
+        if hidden:
+            draw.pop_clip_rect()
+            box = (min(box[0], cell[0] + cell[2] - x), box[1])
+        self.labels.append({"text": text, "rect": [float(x), float(y), float(box[0]), float(box[1])], "hidden": hidden})
+
+    def _wipe_overlay(self) -> None:
+        """The wipe's divider (under the panels), its grip, and a label for each side beside it."""
+        from imgui_bundle import imgui
+
+        wipe = self.wipe
+        win_w, win_h = self.viewer.window_size
+        if not win_w or not win_h:
+            return
+        x = wipe.position * win_w
+        draw = imgui.get_background_draw_list()
+        dark = imgui.get_color_u32(imgui.ImVec4(0, 0, 0, 0.8))
+        light = imgui.get_color_u32(imgui.ImVec4(1.0, 0.85, 0.2, 1.0 if wipe.dragging else 0.85))
+        draw.add_line(imgui.ImVec2(x, 0), imgui.ImVec2(x, win_h), dark, 3.0)
+        draw.add_line(imgui.ImVec2(x, 0), imgui.ImVec2(x, win_h), light, 1.0)
+        draw.add_rect_filled(imgui.ImVec2(x - 4, win_h / 2 - 14), imgui.ImVec2(x + 4, win_h / 2 + 14), light, 2.0)
+        white = imgui.get_color_u32(imgui.ImVec4(1, 1, 1, 1))
+        stats = self.scene.viewport_stats()
+        for side, name in enumerate((wipe.left, wipe.right)):
+            entry = stats[side] if side < len(stats) else None
+            short = ("A  " if side == 0 else "B  ") + self.scene.technique_label(name)
+            texts = [short, f"{'AB'[side]} {name}", "AB"[side]]
+            if entry is not None:
+                texts.insert(0, f"{short}  {ms_text(entry['gpu_ms'], 2)} GPU")
+            cell = (0.0, 0.0, x, float(win_h)) if side == 0 else (x, 0.0, win_w - x, float(win_h))
+
+            def beside(cell, box, side=side):
+                # along the divider from the bottom up, on this side of it
+                cx, cy, cw, ch = cell
+                left = cx + cw - box[0] - 8 if side == 0 else cx + 8
+                return [(left, cy + ch - box[1] - 8 - k * (box[1] + 6)) for k in range(int(ch // (box[1] + 6)))]
+
+            self._label(texts, [cell], white, candidates=beside)
 
     def _light_markers(self) -> None:
         """A ring and number beside each light's gizmo; the selected light's ring is bright."""
@@ -504,11 +656,28 @@ class Gui:
         """The compare viewports with their techniques, or None when compare mode is off."""
         if not self.compare:
             return None
-        cells = compare_grid(self.compare_count, width, height)
+        band = self.overlay_band(height)
+        cells = compare_grid(self.compare_count, width, max(1, height - band))
         return [(cell, self.compare_techniques[i]) for i, cell in enumerate(cells)]
+
+    def overlay_band(self, fb_height: int) -> int:
+        """Framebuffer rows at the top that the stats overlay takes (compare cells start below it)."""
+        rect = self.viewer.last_panel_rects.get(STATS)
+        win_h = self.viewer.window_size[1]
+        if rect is None or not win_h or not fb_height:
+            return 0
+        bottom = (rect[1] + rect[3] + 4) * fb_height / win_h
+        return int(min(fb_height * 0.5, max(0.0, bottom)))
 
     def state(self) -> dict[str, Any]:
         return {
+            "wipe": self.wipe.state(self.viewer.fb_size[0]) if self.wipe is not None else None,
+            "labels": [dict(label) for label in self.labels],
+            "gui_hidden": self.hidden,
+            "flicker": {
+                "before": {str(i): n for i, n in self.flicker.before.items()},
+                "after": {str(i): n for i, n in self.flicker.after.items()},
+            },
             "compare": self.compare,
             "compare_techniques": list(self.compare_techniques[: self.compare_count]) if self.compare else [],
             "selected_object": self.selected_object,

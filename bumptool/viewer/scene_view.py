@@ -34,6 +34,9 @@ def load_scene(options, registry):
             obj.technique = options.technique
     for name in options.compare or []:
         registry.get(name)
+    for name in getattr(options, "wipe", None) or []:
+        if name not in registry:
+            raise InputError(f"--wipe: unknown technique {name!r} (known: {', '.join(registry.names())})")
     return scene
 
 
@@ -70,6 +73,7 @@ class SceneView:
         self.last_techniques: list[str | None] = []
         self.gizmos_drawn = 0
         self.last_size = (0, 0)
+        self.frame_size = (0, 0)  # the whole frame of the last draw (compare cells fit their camera to it)
         self._status: dict[str, tuple[bool, str]] = {}
         self._matrices: dict[tuple[int, int], Any] = {}
 
@@ -298,9 +302,14 @@ class SceneView:
         return {}
 
     # ------------------------------------------------------------------ drawing
-    def draw(self, width: int, height: int, layout) -> None:
-        """Draw the scene into the window's framebuffer: whole, or one compare viewport per cell."""
+    def draw(self, width: int, height: int, layout, wipe=None) -> None:
+        """Draw the scene into the window's framebuffer: whole, one compare viewport per cell, or
+        as an A/B wipe (``wipe``: a :class:`bumptool.viewer.compare.Wipe`, when there is no layout)."""
         screen = self.ctx.screen
+        self.frame_size = (width, height)
+        if wipe is not None and not layout:
+            self._draw_wipe(width, height, wipe)
+            return
         cells = [((0, 0, width, height), None)] if not layout else layout
         if layout:  # cells the grid leaves empty get the background too
             screen.use()
@@ -311,8 +320,8 @@ class SceneView:
         for rect, technique in cells:
             stats.append(
                 self.renderer.draw(
-                    self.scene, self.camera, framebuffer=screen, viewport=rect, technique=technique,
-                    gizmos=self.show_gizmos,
+                    self.scene, self.view_camera(rect[2], rect[3]), framebuffer=screen, viewport=rect,
+                    technique=technique, gizmos=self.show_gizmos,
                 )
             )
             techniques.append(technique)
@@ -321,6 +330,50 @@ class SceneView:
         self.last_stats, self.last_techniques = stats, techniques
         self.last_size = (width, height)
         self.gizmos_drawn = min(len(self.scene.lights), self.max_lights()) if self.show_gizmos else 0
+
+    def _draw_wipe(self, width: int, height: int, wipe) -> None:
+        """The left technique over the whole view, then the right one over the columns from the
+        divider on (scissored; same camera, viewport and projection, so each side is exactly
+        what a full draw of its technique gives there)."""
+        screen = self.ctx.screen
+        full = (0, 0, width, height)
+        split = min(width, max(0, wipe.split(width)))
+        stats = [
+            self.renderer.draw(
+                self.scene, self.camera, framebuffer=screen, viewport=full, technique=wipe.left,
+                gizmos=self.show_gizmos,
+            )
+        ]
+        if split < width:
+            right = (split, 0, width - split, height)
+            screen.use()
+            self.ctx.viewport = full
+            screen.clear(*self.scene.background, 1.0, depth=1.0, viewport=right)
+            self.ctx.scissor = right
+            try:
+                stats.append(
+                    self.renderer.draw(
+                        self.scene, self.camera, framebuffer=screen, viewport=full, technique=wipe.right,
+                        gizmos=self.show_gizmos, clear=False,
+                    )
+                )
+            finally:
+                self.ctx.scissor = None
+        if self.seams:
+            self._draw_seams(full)
+        self.last_stats, self.last_techniques = stats, [wipe.left, wipe.right][: len(stats)]
+        self.last_size = (width, height)
+        self.gizmos_drawn = min(len(self.scene.lights), self.max_lights()) if self.show_gizmos else 0
+
+    def view_camera(self, width: int, height: int):
+        """The camera for a viewport of this size: a compare cell narrower than the frame widens
+        its field of view so that it shows all the frame shows (:func:`compare.cell_camera`)."""
+        from bumptool.viewer.compare import cell_camera
+
+        fw, fh = self.frame_size
+        if width <= 0 or height <= 0 or fw <= 0 or fh <= 0:
+            return self.camera
+        return cell_camera(self.camera, fw / fh, width / height)
 
     def _draw_seams(self, rect) -> None:
         from bumptool.viewer.seams import SeamOverlay
@@ -348,7 +401,7 @@ class SceneView:
         """The renderer's (view, projection, eye) for a viewport of this size, cached within a frame."""
         key = (int(width), int(height))
         if key not in self._matrices:
-            self._matrices[key] = self.renderer.camera_matrices(self.scene, self.camera, width / height)
+            self._matrices[key] = self.renderer.camera_matrices(self.scene, self.view_camera(width, height), width / height)
         return self._matrices[key]
 
     def project(self, point, width: int, height: int) -> tuple[float, float, float] | None:

@@ -1,0 +1,104 @@
+"""Comparing techniques in the viewer: the A/B wipe, flicker keys, compare cells that frame their content, labels.
+
+Real glfw windows under Xvfb, driven by --input-script; assertions on --dump-state and on pixels.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from test_viewer import click, key, move, run_view
+
+pytestmark = pytest.mark.window
+
+SMALL = ["--size", "320x240", "--hide-gui"]
+
+
+def test_wipe_halves_are_the_two_techniques_full_renders(tmp_path, xvfb_env):
+    # the divider: set by a script event, then dragged in GUI_mode from 80 % to x = 100 px
+    events = [
+        {"frame": 1, "type": "wipe", "position": 0.8},
+        key(2, "SPACE"), move(3, 256, 120), click(4), move(5, 100, 120), click(6, press=False),
+        key(7, "SPACE", down=False),
+    ]
+    wiped, image = run_view(tmp_path, xvfb_env, events, frames=9, args=[*SMALL, "--wipe", "basic,parallax"], name="wipe")
+    left, left_image = run_view(tmp_path, xvfb_env, frames=3, args=[*SMALL, "--technique", "basic"], name="basic")
+    right, right_image = run_view(tmp_path, xvfb_env, frames=3, args=[*SMALL, "--technique", "parallax"], name="pom")
+    assert wiped["wipe"]["left"] == "basic" and wiped["wipe"]["right"] == "parallax"
+    assert wiped["wipe"]["position"] == pytest.approx(100 / 320)
+    split = wiped["wipe"]["split_px"]
+    assert split == 100
+    assert [v["technique"] for v in wiped["viewports"]] == ["basic", "parallax"]
+    assert wiped["camera"] == left["camera"] == right["camera"]
+    a, b, w = (im.astype(np.int16) for im in (left_image, right_image, image))
+    # each side is exactly what its technique draws there on its own ...
+    assert np.abs(w[:, :split] - a[:, :split]).max() <= 1
+    assert np.abs(w[:, split:] - b[:, split:]).max() <= 1
+    # ... and the two techniques differ on both sides (so the check above could fail)
+    differs = np.abs(a - b).max(axis=2) > 10
+    assert differs[:, :split].sum() > 100 and differs[:, split:].sum() > 100, (differs[:, :split].sum(), differs[:, split:].sum())
+
+
+def test_wipe_needs_two_known_techniques(tmp_path):
+    import subprocess
+    import sys
+
+    for value, problem in (("basic", "--wipe: expected two technique names A,B"), ("basic,nope", "--wipe: unknown technique 'nope'")):
+        result = subprocess.run(
+            [sys.executable, "-m", "bumptool", "view", "--wipe", value, "--exit-after", "1"],
+            capture_output=True, text=True, timeout=60, cwd=tmp_path,
+        )
+        assert result.returncode == 2 and problem in result.stderr, result.stderr
+        assert len(result.stderr.strip().splitlines()) == 1 and "Traceback" not in result.stderr
+
+
+def test_number_keys_switch_techniques_and_t_toggles_back(tmp_path, xvfb_env):
+    # 1: the selected object (the plane) -> the 1st technique; Shift+5: every object -> the 5th; T: back
+    events = [key(1, "1"), key(2, "LEFT_SHIFT"), key(3, "5"), key(4, "LEFT_SHIFT", down=False), key(5, "T")]
+    state, _ = run_view(tmp_path, xvfb_env, events, frames=7, args=SMALL, name="flicker")
+    from bumptool.render.scene import default_scene
+
+    names = list(state["techniques"])
+    original = [o.technique for o in default_scene().objects]
+    assert names[0] != original[0] and names[4] not in original  # each switch changes something
+    final = [o["technique"] for o in state["objects"]]
+    assert final == [names[0], *original[1:]]
+    assert state["flicker"]["before"] == {str(i): names[4] for i in range(len(final))}
+    assert state["flicker"]["after"] == {str(i): t for i, t in enumerate(final)}
+
+
+def background_columns(cell):
+    """How many of the cell's outermost pixel columns (left and right) are plain background."""
+    bg = cell[0, 0].astype(np.int16)
+    plain = np.abs(cell.astype(np.int16) - bg).max(axis=2).max(axis=0) <= 2
+    return int(plain[:3].all()) + int(plain[-3:].all())
+
+
+def test_compare_cells_frame_the_whole_view_and_keep_clear_of_the_overlay(tmp_path, xvfb_env):
+    args = ["--size", "480x240", "--compare-techniques", "basic,normal,parallax", "--hide-gui"]
+    state, image = run_view(tmp_path, xvfb_env, frames=3, args=args, name="cells")
+    height = image.shape[0]
+    for v in state["viewports"]:
+        x, y, w, h = v["rect"]
+        assert (w, h) == (160, 240)
+        cell = image[height - (y + h) : height - y, x : x + w]
+        # nothing of the scene touches the cell's left or right edge: the plane is not cropped
+        assert background_columns(cell) == 2, v["technique"]
+        assert (np.abs(cell.astype(np.int16) - cell[0, 0]).max(axis=2) > 10).mean() > 0.05
+    # with the GUI: labels clear of the panels and of each other, cells below the stats overlay
+    shown, _ = run_view(tmp_path, xvfb_env, frames=6, args=["--size", "640x360", "--compare"], name="cells_gui")
+    panels = {k: v[:4] for k, v in shown["panels"].items()}
+    stats_bottom = panels["Stats"][1] + panels["Stats"][3]
+    for v in shown["viewports"]:
+        x, y, w, h = v["rect"]
+        assert 360 - (y + h) >= stats_bottom  # GL y up: the cell's top edge lies below the overlay
+    labels = [lab["rect"] for lab in shown["labels"] if not lab["hidden"]]
+    assert labels
+
+    def overlap(a, b):
+        return a[0] < b[0] + b[2] and b[0] < a[0] + a[2] and a[1] < b[1] + b[3] and b[1] < a[1] + a[3]
+
+    for i, rect in enumerate(labels):
+        assert not any(overlap(rect, p) for p in panels.values()), rect
+        assert not any(overlap(rect, other) for other in labels[i + 1 :])
