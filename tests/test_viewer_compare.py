@@ -5,9 +5,11 @@ Real glfw windows under Xvfb, driven by --input-script; assertions on --dump-sta
 
 from __future__ import annotations
 
+import json
+from pathlib import Path
+
 import numpy as np
 import pytest
-
 from test_viewer import click, key, move, run_view
 
 pytestmark = pytest.mark.window
@@ -102,3 +104,96 @@ def test_compare_cells_frame_the_whole_view_and_keep_clear_of_the_overlay(tmp_pa
     for i, rect in enumerate(labels):
         assert not any(overlap(rect, p) for p in panels.values()), rect
         assert not any(overlap(rect, other) for other in labels[i + 1 :])
+
+
+def test_input_traps_text_field_spaces_escape_and_f12_confirms(tmp_path, xvfb_env):
+    from PIL import Image
+
+    from test_viewer import SETTLED
+
+    (tmp_path / "my maps").mkdir()
+    Image.new("RGB", (8, 8), (255, 0, 0)).save(tmp_path / "my maps" / "red.png")  # a plain red diffuse map
+    field = {"type": "mouse_move", "widget": "Object appearance/file path"}
+
+    def into_field(frame):
+        # hold SPACE, click into the path field, let go of SPACE: the field keeps GUI_mode
+        return [key(frame, "SPACE"), {**field, "frame": frame + 1}, click(frame + 2), click(frame + 3, press=False),
+                key(frame + 4, "SPACE", down=False)]
+
+    def typed(frame, text):
+        out = []
+        for char in text:
+            if char == " ":  # as a keyboard sends it: the key, its character, the key up
+                out += [key(frame, "SPACE"), {"frame": frame, "type": "char", "char": " "}, key(frame, "SPACE", down=False)]
+            else:
+                out.append({"frame": frame, "type": "char", "char": char})
+            frame += 1
+        return out
+
+    t = SETTLED
+    events = into_field(t) + typed(t + 6, "my maps/red.png") + [key(t + 22, "ENTER"), key(t + 23, "ENTER", down=False)]
+    t += 26  # the texture is loaded; GUI_mode ends with the field
+    events += into_field(t) + typed(t + 6, "xyz") + [key(t + 10, "ESCAPE"), key(t + 11, "ESCAPE", down=False)]
+    events += [key(t + 14, "F12"), key(t + 18, "ESCAPE")]  # the first ESCAPE left the field; this one quits
+    stderr: list[str] = []
+    state, image = run_view(tmp_path, xvfb_env, events, frames=t + 40, name="traps", stderr=stderr)
+    assert state["script_misses"] == []
+    assert state["frames"] == t + 19  # ran past the ESCAPE in the field, stopped at the second one
+    assert state["objects"][0]["textures"]["diffuse"] == "my maps/red.png"
+    history = [frame for frame, mode in state["mode_history"]]
+    modes = dict(state["mode_history"])
+    # SPACE went up at SETTLED + 4, but GUI_mode lasted until ENTER left the field
+    assert modes[SETTLED] == "GUI_mode" and min(f for f in history if f > SETTLED) >= SETTLED + 22
+    assert state["mode"] == "move_mode" and state["typing"] is False
+    assert "xyz" not in json.dumps(state)  # ESCAPE dropped the edit
+    (written,) = state["screenshots"]
+    assert f"screenshot saved: {Path(written).resolve()}" in stderr[0]
+    assert any(n.startswith("screenshot saved: ") for n in state["notices"])
+    red = (image[..., 0] > 120) & (image[..., 1] < 40) & (image[..., 2] < 40)
+    assert red.sum() > 500  # the plane shows the red map
+
+
+QUAD_OBJ = """v -1 -1 0
+v 1 -1 0
+v 1 1 0
+v -1 1 0
+vt 0 0
+vt 1 0
+vt 1 1
+vt 0 1
+vn 0 0 1
+f 1/1/1 2/2/1 3/3/1
+f 1/1/1 3/3/1 4/4/1
+"""
+
+
+def test_files_open_from_the_file_dialog_and_by_dropping(tmp_path, xvfb_env):
+    from PIL import Image
+
+    from test_viewer import SETTLED, gui_click
+
+    (tmp_path / "quad.obj").write_text(QUAD_OBJ)
+    Image.new("RGB", (8, 8), (255, 0, 0)).save(tmp_path / "red diffuse.png")
+    # portable-file-dialogs runs zenity on Linux: a stand-in that answers with the mesh
+    bin_dir = tmp_path / "bin"
+    bin_dir.mkdir()
+    (bin_dir / "zenity").write_text(f"#!/bin/sh\necho \"$@\" > {tmp_path}/dialog-args\necho {tmp_path}/quad.obj\n")
+    (bin_dir / "zenity").chmod(0o755)
+    env = dict(xvfb_env, PATH=f"{bin_dir}:{xvfb_env['PATH']}")
+    events = gui_click(SETTLED, "Object appearance/open")
+    t = SETTLED + 12
+    events += [
+        {"frame": t, "type": "drop", "paths": [str(tmp_path / "red diffuse.png"), "notes.txt", "missing.obj"]},
+    ]
+    stderr: list[str] = []
+    state, image = run_view(tmp_path, env, events, frames=t + 3, name="files", stderr=stderr)
+    assert state["script_misses"] == [] and state["file_dialog"] == "zenity"
+    assert "--file-selection" in (tmp_path / "dialog-args").read_text()
+    assert [o["name"] for o in state["objects"]] == ["quad"]
+    assert state["objects"][0]["textures"]["diffuse"] == str(tmp_path / "red diffuse.png")
+    lines = stderr[0].splitlines()
+    assert f"opened {tmp_path / 'quad.obj'}" in lines
+    assert any(line.startswith("cannot open notes.txt: not a scene") for line in lines)
+    assert any(line.startswith("cannot open missing.obj: no such file") for line in lines), lines
+    red = (image[..., 0] > 120) & (image[..., 1] < 40) & (image[..., 2] < 40)
+    assert red.mean() > 0.05  # the quad, with the dropped map, fills a good part of the view

@@ -59,6 +59,9 @@ def test_parse_script_orders_by_frame_and_keeps_file_order_within_a_frame():
         ('{"frame": 1, "type": "mouse_move", "x": "a", "y": 1}', "'x'"),
         ('{"frame": 1, "type": "mouse_button", "button": "left", "action": "hold"}', "'action'"),
         ('{"frame": 1, "type": "resize", "width": -3, "height": 2}', "'width'"),
+        ('{"frame": 1, "type": "wipe", "position": 1.5}', "'position'"),
+        ('{"frame": 1, "type": "drop", "paths": []}', "'paths'"),
+        ('{"frame": 1, "type": "drop", "paths": "a.png"}', "'paths'"),
         ('[1, 2]', "JSON object"),
         ('{"frame": 1,', "not valid JSON"),
     ],
@@ -228,3 +231,62 @@ def test_a_missing_gpu_timing_is_not_summed_or_formatted_as_a_number():
     assert total_ms([1.5, 2.25]) == 3.75 and total_ms([]) == 0.0
     assert total_ms([1.5, None]) is None  # a saturated timer query: the sum is unknown
     assert ms_text(None) == "n/a" and ms_text(3.14159) == "3.1 ms" and ms_text(3.14159, 2) == "3.14 ms"
+
+
+def test_wipe_and_drop_events_parse():
+    script = ev.parse_script(
+        '{"frame": 3, "type": "wipe", "position": 0.25}\n{"frame": 4, "type": "drop", "paths": ["a b.png", "m.glb"]}'
+    )
+    (wipe,) = script.pop(3)
+    (drop,) = script.pop(4)
+    assert wipe.type == "wipe" and wipe.x == 0.25
+    assert drop.type == "drop" and drop.paths == ("a b.png", "m.glb")
+
+
+def test_compare_cell_camera_keeps_the_frames_horizontal_view():
+    import math
+
+    from bumptool.viewer.compare import cell_camera
+
+    camera = Camera.looking_at((0.0, 0.0, 5.0), (0.0, 0.0, 0.0), fov=40.0)
+    narrow = cell_camera(camera, 16 / 9, 16 / 27)  # a third of the width
+    half_h = math.tan(math.radians(camera.fov) / 2) * 16 / 9
+    assert math.tan(math.radians(narrow.fov) / 2) * 16 / 27 == pytest.approx(half_h)
+    assert narrow.position == camera.position and narrow.yaw == camera.yaw
+    assert cell_camera(camera, 16 / 9, 2.5).fov == camera.fov  # a wider cell keeps the camera
+    assert cell_camera(camera, 16 / 9, 0.01).fov == 150.0  # capped
+
+
+def test_labels_are_placed_clear_of_obstacles():
+    from bumptool.viewer.compare import label_candidates, place_label
+
+    cell = (0.0, 0.0, 200.0, 100.0)
+    size = (60.0, 16.0)
+    first = place_label(label_candidates(cell, size), size, [], cell)
+    assert first == (70.0, 100.0 - 16.0 - 6.0)  # bottom centre when nothing is in the way
+    panel = (50.0, 60.0, 150.0, 40.0)  # covers the bottom centre and bottom right
+    x, y = place_label(label_candidates(cell, size), size, [panel], cell)
+    assert not (x < 200 and 50 < x + 60 and y < 100 and 60 < y + 16)
+    assert place_label(label_candidates(cell, size), size, [cell], cell) is None
+    assert place_label(label_candidates(cell, (300.0, 16.0)), (300.0, 16.0), [], cell) is None  # too wide
+
+
+def test_flicker_toggles_between_the_last_two_assignments():
+    from bumptool.viewer.compare import Flicker
+
+    flicker = Flicker()
+    assert flicker.toggle() == {}
+    assert flicker.assign(["a", "b", "c"], [0, 1, 2], "x") == {0: "x", 1: "x", 2: "x"}
+    assert flicker.toggle() == {0: "a", 1: "b", 2: "c"}
+    assert flicker.toggle() == {0: "x", 1: "x", 2: "x"}
+
+
+def test_dropped_files_are_sorted_by_kind_and_map_role():
+    from bumptool.viewer.files import kind_of, texture_role
+
+    assert [kind_of(p) for p in ("s.TOML", "m.glb", "m.obj", "t.PNG", "x.txt")] == [
+        "scene", "mesh", "mesh", "image", "unknown"
+    ]
+    assert texture_role("bricks_normal.png") == "normal" and texture_role("Rock-NRM.jpg") == "normal"
+    assert texture_role("wall height.png") == "height" and texture_role("disp_4k.tif") == "height"
+    assert texture_role("albedo.png") == "diffuse" and texture_role("normalized.png") == "diffuse"

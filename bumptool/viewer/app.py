@@ -160,6 +160,8 @@ class Viewer:
         self.look_ref: tuple[float, float] | None = None
         self.gui_keys_down: set[int] = set()
         self.modifiers_down: set[int] = set()
+        self.space_held = False
+        self.clock = 0.0  # seconds of (simulated, with --fixed-dt) time since the start
         self.screenshot_requests: list[Path | None] = []
         self.screenshots_written: list[str] = []
         self.gl_errors: list[dict] = []
@@ -220,6 +222,7 @@ class Viewer:
             self.handle, lambda w, width, height: self.on_framebuffer_size(width, height)
         )
         glfw.set_window_close_callback(self.handle, lambda w: self.request_close())
+        glfw.set_drop_callback(self.handle, real(lambda w, paths: self.on_drop(paths)))
 
     def apply_event(self, event: ev.InputEvent) -> None:
         """Feed one scripted event through the same handlers the glfw callbacks call."""
@@ -242,6 +245,8 @@ class Viewer:
             self.on_char(ord(event.char))
         elif event.type == "resize":
             self.resize(int(event.x), int(event.y))
+        elif event.type == "drop":
+            self.on_drop(list(event.paths))
         elif event.type == "wipe":
             if self.gui.wipe is None:
                 self.script_misses.append({"frame": self.frame_index, "wipe": "the A/B wipe is off"})
@@ -263,7 +268,7 @@ class Viewer:
 
     def _viewer_key(self, key: int, action: int, mods: int) -> bool:
         """1-9 (Shift: all objects), T and H, in move_mode and in GUI_mode outside text fields."""
-        if action != ev.PRESS or (self.mode == GUI_MODE and self.imgui.get_io().want_text_input):
+        if action != ev.PRESS or self.typing():
             return False
         if ev.KEY_CODES["1"] <= key <= ev.KEY_CODES["9"]:
             self.gui.flicker_to(key - ev.KEY_CODES["0"], bool(mods & MOD_SHIFT))
@@ -280,13 +285,19 @@ class Viewer:
         """A key event: SPACE switches mode; Esc/F1/F12 act in both modes; others go to one side only."""
         mods = self._modifiers(key, action, mods)
         if key == ev.KEY_CODES["SPACE"]:
-            if action == ev.PRESS:
+            self.space_held = action != ev.RELEASE
+            if self.typing():  # a space in the text field; GUI_mode stays until the field is left
+                self._gui_key(key, action, mods)
+            elif action == ev.PRESS:
                 self.set_mode(GUI_MODE)
             elif action == ev.RELEASE:
                 self.set_mode(MOVE_MODE)
             return
         if action == ev.PRESS and key == ev.KEY_CODES["ESCAPE"]:
-            self.request_close()
+            if self.typing():  # ESCAPE leaves the text field (ImGui drops the edit); it does not quit
+                self._gui_key(key, action, mods)
+            else:
+                self.request_close()
             return
         if action == ev.PRESS and key == ev.KEY_CODES["F1"]:
             self.show_help = not self.show_help
@@ -299,19 +310,27 @@ class Viewer:
         if action == ev.RELEASE:
             self.held.discard(key)
         if self.mode == GUI_MODE:
-            if action == ev.PRESS:
-                self.gui_keys_down.add(key)
-            elif action == ev.RELEASE:
-                self.gui_keys_down.discard(key)
-            self.backend.keyboard_callback(self.handle, key, 0, action, mods)
+            self._gui_key(key, action, mods)
             return
         if action == ev.PRESS:
             self.held.add(key)
             if key == ev.KEY_CODES["R"]:
                 self.scene.reset_camera()
 
+    def _gui_key(self, key: int, action: int, mods: int) -> None:
+        if action == ev.PRESS:
+            self.gui_keys_down.add(key)
+        elif action == ev.RELEASE:
+            self.gui_keys_down.discard(key)
+        self.backend.keyboard_callback(self.handle, key, 0, action, mods)
+
+    def typing(self) -> bool:
+        """A text field has the keyboard (GUI_mode): every key and character goes to it, SPACE and ESCAPE included."""
+        return self.mode == GUI_MODE and bool(self.imgui.get_io().want_text_input or self.gui.text_field_active)
+
     def on_char(self, codepoint: int) -> None:
-        if self.mode == GUI_MODE and codepoint != 32:
+        # the character of the SPACE that holds GUI_mode is not typed; in a text field it is
+        if self.mode == GUI_MODE and (codepoint != 32 or self.typing()):
             self.backend.char_callback(self.handle, codepoint)
 
     def on_cursor_pos(self, x: float, y: float) -> None:
@@ -349,6 +368,56 @@ class Viewer:
             self.imgui.get_io().add_mouse_wheel_event(float(dx), float(dy))
         else:
             self.scene.zoom(float(dy))
+
+    def on_drop(self, paths) -> None:
+        """Files dropped on the window (or chosen in the file dialog): each is opened in turn."""
+        for path in paths:
+            self.open_path(path)
+
+    def open_path(self, path) -> None:
+        """A scene or mesh replaces what is shown; an image becomes a map of the selected object
+        (normal/height by its name, else diffuse). Problems are reported, never fatal."""
+        from bumptool.errors import BumptoolError
+        from bumptool.viewer import files
+
+        path = Path(path)
+        kind = files.kind_of(path)
+        if kind == "image":
+            role = files.texture_role(path)
+            index = self.gui.selected_object
+            if not self.scene.object_names():
+                self.report(f"cannot use {path}: the scene has no object for the {role} map")
+                return
+            try:
+                self.scene.set_texture(index, role, str(path))
+            except BumptoolError as error:
+                self.report(f"cannot open {error}")
+                return
+            self.report(f"{path} is now the {role} map of {self.scene.object_names()[index]}")
+            return
+        if kind == "unknown":
+            self.report(f"cannot open {path}: not a scene (.toml), mesh or image file")
+            return
+        try:
+            self._replace_scene(path)
+        except BumptoolError as error:
+            self.report(f"cannot open {error}")
+            return
+        self.report(f"opened {path}")
+
+    def _replace_scene(self, path: Path) -> None:
+        from dataclasses import replace
+
+        from bumptool.viewer.scene_view import SceneView, load_scene
+
+        width, height = self.fb_size if self.fb_size[0] and self.fb_size[1] else (self.options.width, self.options.height)
+        options = replace(self.options, scene=path, technique=None, width=width, height=height)
+        data = load_scene(options, self.scene.registry)
+        scene = SceneView(self.ctx, options, self.window.gl_version, data)
+        self.scene.release()
+        self.scene = self.gui.scene = scene
+        self.gui.selected_object = 0
+        self.gui.messages.clear()
 
     def on_window_size(self, width: int, height: int) -> None:
         size = (max(0, int(width)), max(0, int(height)))
@@ -463,6 +532,7 @@ class Viewer:
         if glfw.window_should_close(self.handle):
             self.should_close = True
         dt = self._dt()
+        self.clock += dt
         start = time.perf_counter()
         self._apply_held_keys(dt)
         self.scene.begin_frame()
@@ -475,6 +545,8 @@ class Viewer:
         self.panel_rects = {}
         self.widget_rects.clear()
         self.gui.draw()
+        if self.mode == GUI_MODE and not self.space_held and not self.typing():
+            self.set_mode(MOVE_MODE)  # the text field that kept GUI_mode after SPACE went up was left
         imgui.render()
         fw, fh = self.fb_size
         if fw > 0 and fh > 0:
@@ -591,12 +663,21 @@ class Viewer:
             # F12 picks a new name: never replace a file; --screenshot replaces one only with --force.
             with atomic_output(path, exclusive=target is None or not self.options.force) as tmp:
                 image.save(tmp, format="PNG", compress_level=1)
-        except OutputError:
+        except OutputError as error:
             if target is not None:
                 raise
-            return  # F12 into an unusable folder: skip, keep running
+            self.report(f"screenshot not saved: {error}")  # F12 into an unusable folder: keep running
+            return
         if target is None:
             self.screenshots_written.append(str(path))
+            self.report(f"screenshot saved: {path.resolve()}")
+
+    def report(self, text: str) -> None:
+        """One line for the user: on stderr, and for a few seconds on screen."""
+        import sys
+
+        print(text, file=sys.stderr, flush=True)
+        self.gui.notify(text)
 
     def state(self) -> dict[str, Any]:
         """A JSON-ready snapshot: mode, panels and widget rectangles, camera, lights, objects, timings."""

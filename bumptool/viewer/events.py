@@ -13,6 +13,7 @@ callbacks call::
     {"frame": 14, "type": "resize", "width": 640, "height": 360}       # 0 x 0 = minimise
     {"frame": 15, "type": "char", "char": "a"}                         # text input for the GUI
     {"frame": 16, "type": "wipe", "position": 0.25}                    # the A/B wipe's divider (0..1)
+    {"frame": 17, "type": "drop", "paths": ["model.glb", "bricks_normal.png"]}   # files dropped on the window
 
 Key names are GLFW's without the ``KEY_`` prefix (W, SPACE, F12, ESCAPE, LEFT, PAGE_UP, ...).
 A ``mouse_move`` may name a widget ("panel/label", as ``--dump-state`` lists them under
@@ -35,7 +36,7 @@ from pathlib import Path
 from bumptool.errors import InputError
 from bumptool.fileio import open_input_file
 
-EVENT_TYPES = ("key_down", "key_up", "mouse_move", "mouse_button", "scroll", "resize", "char", "wipe")
+EVENT_TYPES = ("key_down", "key_up", "mouse_move", "mouse_button", "scroll", "resize", "char", "wipe", "drop")
 MOUSE_BUTTONS = {"left": 0, "right": 1, "middle": 2}
 MAX_WINDOW_SIDE = 16384  # --size and scripted resizes: each side 1..16384 pixels
 MAX_SCRIPT_EVENTS = 250_000  # events kept from one script (measured: 67 MiB once parsed)
@@ -98,6 +99,7 @@ class InputEvent:
     y: float = 0.0
     char: str = ""
     widget: str = ""
+    paths: tuple[str, ...] = ()
 
 
 @dataclass
@@ -177,6 +179,11 @@ def parse_event(obj: object, where: str = "event") -> InputEvent:
         if not isinstance(text, str) or len(text) != 1:
             raise ValueError(f"{where}: 'char' must be a one-character string")
         return InputEvent(frame, kind, char=text)
+    if kind == "drop":
+        paths = obj.get("paths")
+        if not isinstance(paths, list) or not paths or not all(isinstance(p, str) and p for p in paths):
+            raise ValueError(f"{where}: 'paths' must be a list of file paths")
+        return InputEvent(frame, kind, paths=tuple(paths))
     if kind == "wipe":
         position = _number(obj, "position", where)
         if not 0.0 <= position <= 1.0:

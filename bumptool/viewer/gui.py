@@ -12,6 +12,7 @@ from typing import Any
 
 from pathlib import Path
 
+from bumptool.viewer import files
 from bumptool.viewer.compare import Flicker, Wipe, label_candidates, place_label
 from bumptool.viewer.widgets import ms_text, param_block
 
@@ -21,6 +22,8 @@ LIGHTS = "Lights"
 COMPARE = "Compare"
 STATS = "Stats"
 HELP = "Key help"
+NOTICES = "Notices"
+NOTICE_SECONDS = 4.0
 PANELS = (BLINN_PHONG, APPEARANCE, LIGHTS)
 
 MIN_VIEWPORTS, MAX_VIEWPORTS = 2, 6
@@ -66,6 +69,10 @@ class Gui:
         self.wipe_choice: list[str] = list(getattr(options, "wipe", None) or [])
         self.flicker = Flicker()
         self.hidden = bool(getattr(options, "hide_gui", False))  # H / --hide-gui: no panels, overlay or labels
+        self.text_field_active = False  # a text field of this frame has the keyboard
+        self.dialog = None  # a files.FileDialog while one is open
+        self.dialog_program = files.dialog_program()
+        self.notices: list[tuple[str, float]] = []  # (text, viewer clock when it goes away)
         self.labels: list[dict[str, Any]] = []  # the viewport / wipe labels of the last frame
         self.relayout()
         if options.compare is not None:
@@ -167,7 +174,39 @@ class Gui:
         """Put the panels back in their default places (at start and after a window resize)."""
         self._layout_frames = 3  # auto-sized windows settle their size over the first frames
 
+    def notify(self, text: str, seconds: float = NOTICE_SECONDS) -> None:
+        """Show ``text`` at the bottom of the window for ``seconds`` (newest last, at most four)."""
+        self.notices = [*self.notices, (text, self.viewer.clock + seconds)][-4:]
+
+    def _notices(self, width: float, height: float) -> None:
+        from imgui_bundle import imgui
+
+        self.notices = [(text, until) for text, until in self.notices if until > self.viewer.clock]
+        if not self.notices:
+            return
+        flags = (
+            imgui.WindowFlags_.no_decoration | imgui.WindowFlags_.no_saved_settings
+            | imgui.WindowFlags_.no_focus_on_appearing | imgui.WindowFlags_.no_nav | imgui.WindowFlags_.no_inputs
+        )
+        imgui.set_next_window_bg_alpha(0.8)
+        imgui.set_next_window_pos(imgui.ImVec2(width / 2, height - 8), imgui.Cond_.always, imgui.ImVec2(0.5, 1.0))
+        room = max(100.0, width - 16)
+        widest = max(imgui.calc_text_size(text).x for text, _ in self.notices) + 2 * imgui.get_style().window_padding.x
+        imgui.set_next_window_size_constraints(imgui.ImVec2(min(widest, room), 0), imgui.ImVec2(room, 10_000))
+        imgui.begin(NOTICES, None, flags | imgui.WindowFlags_.always_auto_resize)
+        imgui.push_text_wrap_pos(room - imgui.get_style().window_padding.x)
+        for text, _ in self.notices:
+            imgui.text_wrapped(text)
+        imgui.pop_text_wrap_pos()
+        self._end(NOTICES)
+
     def draw(self) -> None:
+        self.text_field_active = False
+        if self.dialog is not None:
+            chosen = self.dialog.poll()
+            if chosen is not None:
+                self.dialog = None
+                self.viewer.on_drop(chosen)
         if self.hidden:
             self.labels = []
             return
@@ -192,6 +231,7 @@ class Gui:
             self._help_window(width, height)
         self._viewport_labels()
         self._light_markers()
+        self._notices(width, height)
         self._layout_frames = max(0, self._layout_frames - 1)
 
     def _blinn_phong_panel(self, pos) -> None:
@@ -343,13 +383,25 @@ class Gui:
         imgui.same_line()
         path = self.texture_paths.get(index, "")
         imgui.set_next_item_width(150)
-        _, path = imgui.input_text_with_hint("##path", "image file", path)
+        entered, path = imgui.input_text_with_hint(
+            "##path", "image file", path, imgui.InputTextFlags_.enter_returns_true
+        )
+        self.text_field_active |= imgui.is_item_active()
         self._track(APPEARANCE, "file path")
         self.texture_paths[index] = path
         imgui.same_line()
-        if imgui.button("load") and path.strip():
+        if (imgui.button("load") or entered) and path.strip():
             self._set_texture(index, roles[role_index], path.strip())
         self._track(APPEARANCE, "load")
+        imgui.begin_disabled(self.dialog_program is None or self.dialog is not None)
+        if imgui.button("open a scene, mesh or image..."):
+            self.dialog = files.FileDialog(Path.cwd())
+        imgui.end_disabled()
+        imgui.set_item_tooltip(
+            files.NO_DIALOG if self.dialog_program is None
+            else "a file dialog; dropping files on the window opens them too"
+        )
+        self._track(APPEARANCE, "open")
 
     def _set_texture(self, index: int, role: str, value: str | None) -> None:
         self._guarded(index, self.scene.set_texture, index, role, value)
@@ -495,9 +547,18 @@ class Gui:
         imgui.text(f"primitives drawn: {frame['primitives']:,}")
         for line in frame["facts"] if not self.compare else []:  # compare mode: in each cell's label
             imgui.text_wrapped(line)
-        imgui.text_disabled(f"{viewer.mode}: hold SPACE for the GUI, F1 help")
+        imgui.text_disabled(self.mode_hint())
         imgui.pop_text_wrap_pos()
         self._end(STATS)
+
+    def mode_hint(self) -> str:
+        """The overlay's last line: how to get into, and out of, the mode the viewer is in."""
+        viewer = self.viewer
+        if viewer.typing():
+            return "typing in a text field: ENTER or ESCAPE leaves it"
+        if viewer.mode == "GUI_mode":
+            return "GUI_mode: the mouse drives the panels; let go of SPACE for move_mode"
+        return f"{viewer.mode}: hold SPACE for the GUI, F1 help, H hides the GUI"
 
     def _help_window(self, width: int, height: int) -> None:
         from imgui_bundle import imgui
@@ -674,6 +735,10 @@ class Gui:
             "wipe": self.wipe.state(self.viewer.fb_size[0]) if self.wipe is not None else None,
             "labels": [dict(label) for label in self.labels],
             "gui_hidden": self.hidden,
+            "notices": [text for text, _ in self.notices],
+            "hint": self.mode_hint(),
+            "typing": self.viewer.typing(),
+            "file_dialog": self.dialog_program,
             "flicker": {
                 "before": {str(i): n for i, n in self.flicker.before.items()},
                 "after": {str(i): n for i, n in self.flicker.after.items()},
