@@ -108,7 +108,6 @@ def test_compare_cells_frame_the_whole_view_and_keep_clear_of_the_overlay(tmp_pa
 
 def test_input_traps_text_field_spaces_escape_and_f12_confirms(tmp_path, xvfb_env):
     from PIL import Image
-
     from test_viewer import SETTLED
 
     (tmp_path / "my maps").mkdir()
@@ -169,7 +168,6 @@ f 1/1/1 3/3/1 4/4/1
 
 def test_files_open_from_the_file_dialog_and_by_dropping(tmp_path, xvfb_env):
     from PIL import Image
-
     from test_viewer import SETTLED, gui_click
 
     (tmp_path / "quad.obj").write_text(QUAD_OBJ)
