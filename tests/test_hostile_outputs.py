@@ -353,7 +353,10 @@ def test_sigterm_ends_the_viewer_at_a_frame_boundary_and_says_what_it_wrote(tmp_
     process.send_signal(signal.SIGTERM)
     stdout, stderr = process.communicate(timeout=60)
     assert process.returncode == 143, stderr
-    assert stderr.strip().splitlines() == [f"interrupted; nothing more written (finished before: {shot.name})"]
+    assert stderr.strip().splitlines() == [
+        f"screenshot saved: {shot.resolve()}",  # F12 says where it wrote
+        f"interrupted; nothing more written (finished before: {shot.name})",
+    ]
     assert not (tmp_path / "state.json").exists()  # the run did not finish: no state dump
     assert parts(tmp_path) == []
 

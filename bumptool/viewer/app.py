@@ -22,7 +22,9 @@ from bumptool.viewer.controls import light_step
 MOVE_MODE = "move_mode"
 GUI_MODE = "GUI_mode"
 TITLE = "bumptool"
+DOUBLE_CLICK_S = 0.35
 MOD_SHIFT = 0x1
+SHIFT_KEYS = {340, 344}
 MODIFIER_BITS = {340: 0x1, 344: 0x1, 341: 0x2, 345: 0x2, 342: 0x4, 346: 0x4, 343: 0x8, 347: 0x8}  # glfw keys -> GLFW_MOD_*
 
 KEY_HELP = (
@@ -35,6 +37,10 @@ KEY_HELP = (
     ("arrows", "move the selected light (camera-relative)"),
     ("PAGE_UP / PAGE_DOWN", "move the selected light up / down"),
     ("R", "reset the camera"),
+    ("C", "orbit camera / fly camera"),
+    ("orbit: drag", "turn round the target (Shift+drag or middle-drag: pan; scroll: dolly)"),
+    ("orbit: double-click", "orbit round the point under the cursor"),
+    ("F / Shift+F", "frame the selected object / the whole scene"),
     ("1 ... 9", "the n-th technique for the selected object (Shift: all objects)"),
     ("T", "toggle between the last two techniques (after 1 ... 9)"),
     ("drag the divider", "move the A/B wipe (GUI_mode)"),
@@ -161,6 +167,10 @@ class Viewer:
         self.gui_keys_down: set[int] = set()
         self.modifiers_down: set[int] = set()
         self.space_held = False
+        self.buttons_down: set[int] = set()  # mouse buttons held in move_mode
+        self._last_click: tuple[float, float, float] | None = None  # (clock, x, y) of the last left press
+        self.pick_requests: list[tuple[float, float]] = []  # double-clicks waiting for the depth buffer
+        self.picks: list[dict] = []  # what each double-click found (for --dump-state)
         self.clock = 0.0  # seconds of (simulated, with --fixed-dt) time since the start
         self.screenshot_requests: list[Path | None] = []
         self.screenshots_written: list[str] = []
@@ -279,6 +289,13 @@ class Viewer:
         if key == ev.KEY_CODES["H"]:
             self.gui.hidden = not self.gui.hidden
             return True
+        if key == ev.KEY_CODES["C"]:
+            self.set_camera_mode("fly" if self.scene.camera_mode == "orbit" else "orbit")
+            return True
+        if key == ev.KEY_CODES["F"]:
+            fw, fh = self.fb_size
+            self.scene.frame(None if mods & MOD_SHIFT else self.gui.selected_object, fw / fh if fw and fh else 16 / 9)
+            return True
         return False
 
     def on_key(self, key: int, action: int, mods: int = 0) -> None:
@@ -324,6 +341,31 @@ class Viewer:
             self.gui_keys_down.discard(key)
         self.backend.keyboard_callback(self.handle, key, 0, action, mods)
 
+    def set_camera_mode(self, mode: str) -> None:
+        self.scene.set_camera_mode(mode)
+        self.buttons_down.clear()
+        self.look_ref = self.cursor
+        self._set_cursor_mode()
+
+    def _pick(self) -> None:
+        """Double-clicks: the depth under each (read before the GUI is drawn) gives the orbit's new pivot."""
+        from OpenGL import GL
+
+        fw, fh = self.fb_size
+        ww, wh = self.window_size
+        for x, y in self.pick_requests:
+            px, py = int(x * fw / max(ww, 1)), int(y * fh / max(wh, 1))
+            hit = None
+            if 0 <= px < fw and 0 <= py < fh:
+                GL.glReadBuffer(GL.GL_BACK)
+                depth = float(GL.glReadPixels(px, fh - 1 - py, 1, 1, GL.GL_DEPTH_COMPONENT, GL.GL_FLOAT).reshape(-1)[0])
+                hit = self.scene.unproject(px + 0.5, py + 0.5, depth) if depth < 1.0 else None
+            if hit is not None:
+                self.scene.pivot_at(hit)
+            self.picks.append({"frame": self.frame_index, "at": [x, y], "point": None if hit is None else [round(float(c), 6) for c in hit]})
+            del self.picks[:-20]
+        self.pick_requests.clear()
+
     def typing(self) -> bool:
         """A text field has the keyboard (GUI_mode): every key and character goes to it, SPACE and ESCAPE included."""
         return self.mode == GUI_MODE and bool(self.imgui.get_io().want_text_input or self.gui.text_field_active)
@@ -346,9 +388,19 @@ class Viewer:
             return
         if self.look_ref is not None:
             dx, dy = x - self.look_ref[0], y - self.look_ref[1]
-            if dx or dy:
+            if (dx or dy) and self.scene.camera_mode == "fly":
                 self.scene.look(dx, dy)
+            elif dx or dy:
+                self._orbit_drag(dx, dy)
         self.look_ref = (float(x), float(y))
+
+    def _orbit_drag(self, dx: float, dy: float) -> None:
+        """Orbit camera, move_mode: left-drag turns, Shift+left-drag or middle-drag pans."""
+        left, middle = 0 in self.buttons_down, 2 in self.buttons_down
+        if middle or (left and self.modifiers_down & SHIFT_KEYS):
+            self.scene.pan(dx, dy, self.window_size[1])
+        elif left:
+            self.scene.rotate(dx, dy)
 
     def on_mouse_button(self, button: int, action: int, mods: int = 0) -> None:
         wipe = self.gui.wipe
@@ -362,6 +414,16 @@ class Viewer:
                 return
         if self.mode == GUI_MODE and 0 <= button < 5:
             self.imgui.get_io().add_mouse_button_event(button, action == ev.PRESS)
+            return
+        if action == ev.RELEASE:
+            self.buttons_down.discard(button)
+            return
+        self.buttons_down.add(button)
+        if button == 0 and self.cursor is not None and self.scene.camera_mode == "orbit":
+            last, self._last_click = self._last_click, (self.clock, *self.cursor)
+            if last is not None and self.clock - last[0] <= DOUBLE_CLICK_S and math.dist(last[1:], self.cursor) <= 4:
+                self.pick_requests.append(self.cursor)  # orbit round the surface point under the cursor
+                self._last_click = None
 
     def on_scroll(self, dx: float, dy: float) -> None:
         if self.mode == GUI_MODE:
@@ -453,6 +515,7 @@ class Viewer:
         if mode == self.mode:
             return
         io = self.imgui.get_io()
+        self.buttons_down.clear()
         if mode == GUI_MODE:
             self.held.clear()
             if self.cursor is not None:
@@ -475,7 +538,7 @@ class Viewer:
     def _set_cursor_mode(self) -> None:
         import glfw
 
-        hidden = self.mode == MOVE_MODE
+        hidden = self.mode == MOVE_MODE and self.scene.camera_mode == "fly"  # the orbit camera is dragged
         glfw.set_input_mode(self.handle, glfw.CURSOR, glfw.CURSOR_DISABLED if hidden else glfw.CURSOR_NORMAL)
         if hidden and glfw.raw_mouse_motion_supported():
             glfw.set_input_mode(self.handle, glfw.RAW_MOUSE_MOTION, True)
@@ -551,6 +614,8 @@ class Viewer:
         fw, fh = self.fb_size
         if fw > 0 and fh > 0:
             self.scene.draw(fw, fh, self.gui.compare_layout(fw, fh), wipe=self.gui.wipe)
+            if self.pick_requests:
+                self._pick()
             self.ctx.screen.use()
             self.ctx.viewport = (0, 0, fw, fh)
             self.backend.render(imgui.get_draw_data())
@@ -704,6 +769,7 @@ class Viewer:
             "gl_errors": list(self.gl_errors),
             "script_misses": list(self.script_misses),
             "rss_samples": [list(s) for s in self.rss_samples],
+            "picks": list(self.picks),
             **self.scene.state(),
             **self.gui.state(),
         }

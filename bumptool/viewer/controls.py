@@ -1,4 +1,4 @@
-"""Move-mode controls over the renderer's free-look camera: mouse look, W/A/S/D/Q/E flight, scroll zoom, light nudging.
+"""Move-mode controls over the renderer's cameras: fly (mouse look, W/A/S/D/Q/E, scroll zoom), turntable orbit, light nudging.
 
 Pure numpy on :class:`bumptool.render.camera.Camera` (yaw 0 looks along -Z, positive yaw turns
 right, positive pitch looks up; degrees). No window or GL: the viewer feeds key states, mouse
@@ -7,11 +7,12 @@ deltas and time steps.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
-from bumptool.render.camera import UP, Camera
+from bumptool.render.camera import UP, Camera, OrbitCamera
 
 FOV_RANGE = (10.0, 90.0)
 
@@ -59,3 +60,51 @@ def camera_state(camera: Camera) -> dict:
         "fov": round(float(camera.fov), 6),
         "target": [round(float(v), 6) for v in position + camera.forward],
     }
+
+
+@dataclass
+class OrbitControls:
+    """How far input moves a turntable :class:`OrbitCamera`: ``sensitivity`` degrees per dragged
+    pixel, ``dolly_step`` the distance factor per scroll notch (scroll up: closer)."""
+
+    sensitivity: float = 0.3
+    dolly_step: float = 0.9
+
+    def rotate(self, orbit: OrbitCamera, dx: float, dy: float) -> None:
+        """Drag right turns the scene right (the camera goes left round it); drag down looks from higher up."""
+        orbit.rotate(-dx * self.sensitivity, dy * self.sensitivity)
+
+    def pan(self, orbit: OrbitCamera, dx: float, dy: float, viewport_height: float) -> None:
+        """Move the target with the drag so that the point at the target's depth follows the pointer."""
+        camera = orbit.camera()
+        per_pixel = 2.0 * orbit.distance * math.tan(math.radians(orbit.fov) / 2.0) / max(viewport_height, 1.0)
+        shift = (-dx * camera.right + dy * camera.up) * per_pixel
+        orbit.target = tuple(float(c) for c in np.asarray(orbit.target, float) + shift)
+
+    def dolly(self, orbit: OrbitCamera, notches: float) -> None:
+        orbit.zoom(self.dolly_step ** notches)
+
+
+def orbit_from_camera(camera: Camera, distance: float) -> OrbitCamera:
+    """The orbit camera with the same pose as ``camera``, around the point ``distance`` ahead of it."""
+    target = np.asarray(camera.position, float) + max(distance, 1e-3) * camera.forward
+    return OrbitCamera(
+        target=tuple(float(c) for c in target), azimuth=-camera.yaw, elevation=-camera.pitch,
+        distance=max(distance, 1e-3), fov=camera.fov, near=camera.near, far=camera.far,
+    )
+
+
+def orbit_around(camera: Camera, point) -> OrbitCamera:
+    """An orbit camera round ``point`` from where ``camera`` stands (it turns to face the point)."""
+    eye = np.asarray(camera.position, float)
+    offset = eye - np.asarray(point, float)
+    distance = float(np.linalg.norm(offset))
+    if distance < 1e-9:
+        return orbit_from_camera(camera, 1.0)
+    offset /= distance
+    elevation = math.degrees(math.asin(max(-1.0, min(1.0, offset[1]))))
+    azimuth = math.degrees(math.atan2(offset[0], offset[2]))
+    return OrbitCamera(
+        target=tuple(float(c) for c in point), azimuth=azimuth, elevation=max(-89.0, min(89.0, elevation)),
+        distance=distance, fov=camera.fov, near=camera.near, far=camera.far,
+    )

@@ -497,7 +497,34 @@ class Gui:
                         self.compare_techniques[slot] = chosen
                 imgui.pop_item_width()
             self._wipe_widgets()
+            self._camera_widgets()
         self._end(COMPARE)
+
+    def _camera_widgets(self) -> None:
+        """Orbit or fly camera, and framing (the keys C, F and Shift+F do the same)."""
+        from imgui_bundle import imgui
+
+        imgui.separator_text("camera")
+        for mode, label, tip in (
+            ("orbit", "orbit", "turntable: drag turns, Shift/middle-drag pans, scroll dollies, double-click pivots (C)"),
+            ("fly", "fly", "mouse looks, W/A/S/D/Q/E fly, scroll zooms (C)"),
+        ):
+            if imgui.radio_button(f"{label}##camera", self.scene.camera_mode == mode):
+                self.viewer.set_camera_mode(mode)
+            imgui.set_item_tooltip(tip)
+            self._track(COMPARE, f"camera:{mode}")
+            imgui.same_line()
+        fw, fh = self.viewer.fb_size
+        aspect = fw / fh if fw and fh else 16 / 9
+        if imgui.button("frame object"):
+            self.scene.frame(self.selected_object, aspect)
+        imgui.set_item_tooltip("fit the selected object in view (F)")
+        self._track(COMPARE, "frame object")
+        imgui.same_line()
+        if imgui.button("frame scene"):
+            self.scene.frame(None, aspect)
+        imgui.set_item_tooltip("fit the whole scene in view (Shift+F)")
+        self._track(COMPARE, "frame scene")
 
     def _wipe_widgets(self) -> None:
         """A/B wipe: on/off, the technique on each side, the divider's position."""

@@ -16,10 +16,12 @@ from typing import Any
 import numpy as np
 
 from bumptool.errors import InputError
-from bumptool.viewer.controls import FlyControls, camera_state
+from bumptool.viewer.controls import FlyControls, OrbitControls, camera_state, orbit_around, orbit_from_camera
 from bumptool.viewer.widgets import total_ms
 
 SEAMS_VIEW = "uv_seams"  # the viewer's own debug view: the renderer's UV checker + seam lines
+ORBIT, FLY = "orbit", "fly"
+CAMERA_MODES = (ORBIT, FLY)
 
 
 def load_scene(options, registry):
@@ -63,8 +65,10 @@ class SceneView:
         self.radius = max(float(np.linalg.norm(hi - lo)) / 2.0, 1e-3)
         self.light_speed = self.radius * 0.5
         self.controls = FlyControls(speed=self.radius * 0.6)
-        self.home = self._home_camera(options.width / max(options.height, 1), lo, hi)
-        self.camera = self.home.copy()
+        self.orbit_controls = OrbitControls()
+        mesh_alone = options.scene is not None and Path(options.scene).suffix.lower() != ".toml"
+        self.home_mode, self.home = self._home_camera(options.width / max(options.height, 1), lo, hi, mesh_alone)
+        self.reset_camera()
         self.selected_light = 0 if self.scene.lights else -1
         self.show_gizmos = True
         self.seams: set[int] = set()
@@ -77,26 +81,93 @@ class SceneView:
         self._status: dict[str, tuple[bool, str]] = {}
         self._matrices: dict[tuple[int, int], Any] = {}
 
-    def _home_camera(self, aspect: float, lo, hi):
-        from bumptool.render.camera import as_camera
+    def _home_camera(self, aspect: float, lo, hi, mesh_alone: bool = False):
+        """(mode, camera): the scene file's camera in its own mode; else one framing the scene,
+        a turntable orbit for a mesh opened alone and the fly camera for a scene."""
+        from bumptool.render.camera import OrbitCamera
         from bumptool.render.renderer import frame_bounds
 
         if self.scene.camera is not None:
-            return as_camera(self.scene.camera).copy()
-        return frame_bounds(lo, hi, aspect).camera()
+            mode = ORBIT if isinstance(self.scene.camera, OrbitCamera) else FLY
+            return mode, self.scene.camera.copy()
+        return (ORBIT if mesh_alone else FLY), frame_bounds(lo, hi, aspect)
 
     # ------------------------------------------------------------------ camera and lights
+    @property
+    def camera(self):
+        """The free-look :class:`Camera` drawn with: the fly camera, or the orbit camera's pose."""
+        return self.orbit.camera() if self.camera_mode == ORBIT else self.free
+
+    def _set_pose(self, mode: str, camera) -> None:
+        from bumptool.render.camera import OrbitCamera
+
+        self.camera_mode = mode
+        if isinstance(camera, OrbitCamera):
+            self.orbit = camera.copy()
+            self.free = camera.camera()
+        else:
+            self.free = camera.copy()
+            self.orbit = orbit_from_camera(self.free, float(np.linalg.norm(self.center - np.asarray(camera.position))))
+
+    def set_camera_mode(self, mode: str) -> None:
+        """Orbit or fly from the pose shown now (the view does not jump); the orbit goes round the
+        point as far ahead as the scene's centre."""
+        if mode not in CAMERA_MODES:
+            raise InputError(f"unknown camera mode {mode!r} (known: {', '.join(CAMERA_MODES)})")
+        if mode != self.camera_mode:
+            self._set_pose(mode, self.orbit if self.camera_mode == ORBIT else self.free)
+            self.camera_mode = mode
+
     def look(self, dx: float, dy: float) -> None:
-        self.controls.look(self.camera, dx, dy)
+        if self.camera_mode == FLY:
+            self.controls.look(self.free, dx, dy)
+
+    def rotate(self, dx: float, dy: float) -> None:
+        """Orbit: a drag of (dx, dy) window pixels turns the camera round its target."""
+        self.orbit_controls.rotate(self.orbit, dx, dy)
+
+    def pan(self, dx: float, dy: float, viewport_height: float) -> None:
+        self.orbit_controls.pan(self.orbit, dx, dy, viewport_height)
 
     def fly(self, forward: float, strafe: float, up: float, dt: float) -> None:
-        self.controls.fly(self.camera, forward, strafe, up, dt)
+        if self.camera_mode == FLY:
+            self.controls.fly(self.free, forward, strafe, up, dt)
+            return
+        # orbit: W/S dolly, A/D and Q/E slide the target sideways and up
+        step = self.controls.speed * dt
+        self.orbit.zoom(max(0.05, 1.0 - forward * step / max(self.orbit.distance, 1e-3)))
+        camera = self.orbit.camera()
+        shift = strafe * step * camera.right + up * step * camera.up
+        self.orbit.target = tuple(float(c) for c in np.asarray(self.orbit.target, float) + shift)
 
     def zoom(self, notches: float) -> None:
-        self.controls.zoom(self.camera, notches)
+        """Scroll: the fly camera narrows its field of view; the orbit camera dollies in."""
+        if self.camera_mode == FLY:
+            self.controls.zoom(self.free, notches)
+        else:
+            self.orbit_controls.dolly(self.orbit, notches)
 
     def reset_camera(self) -> None:
-        self.camera = self.home.copy()
+        self._set_pose(self.home_mode, self.home)
+
+    def frame(self, index: int | None, aspect: float) -> None:
+        """F: fit object ``index`` (None: the whole scene) in view from the current direction."""
+        from bumptool.render.assets import scene_bounds
+        from bumptool.render.renderer import frame_bounds
+
+        if index is None:
+            lo, hi = scene_bounds(self.scene, self.renderer.assets)
+        elif 0 <= index < len(self.scene.objects):
+            lo, hi = scene_bounds(replace(self.scene, objects=[self.scene.objects[index]]), self.renderer.assets)
+        else:
+            return
+        current = self.orbit if self.camera_mode == ORBIT else orbit_from_camera(self.free, 1.0)
+        fitted = frame_bounds(lo, hi, aspect, azimuth=current.azimuth, elevation=current.elevation, fov=current.fov)
+        self._set_pose(self.camera_mode, fitted if self.camera_mode == ORBIT else fitted.camera())
+
+    def pivot_at(self, point) -> None:
+        """Double-click: orbit round ``point`` (world) from where the camera stands."""
+        self._set_pose(ORBIT, orbit_around(self.camera, point))
 
     def lights(self) -> list:
         return self.scene.lights
@@ -415,6 +486,20 @@ class SceneView:
         ndc = clip[:3] / clip[3]
         return (ndc[0] * 0.5 + 0.5) * width, (0.5 - ndc[1] * 0.5) * height, ndc[2]
 
+    def unproject(self, x: float, y: float, depth: float):
+        """The world point at framebuffer pixel (x from the left, y from the top) with depth-buffer
+        value ``depth`` (0..1), through the viewport of the last frame drawn there; None outside them."""
+        fw, fh = self.frame_size
+        gy = fh - y
+        for stats in self.last_stats:
+            vx, vy, vw, vh = stats.viewport
+            if vw > 0 and vh > 0 and vx <= x < vx + vw and vy <= gy < vy + vh:
+                view, projection, _ = self.matrices(vw, vh)
+                ndc = np.array([(x - vx) / vw * 2 - 1, (gy - vy) / vh * 2 - 1, depth * 2 - 1, 1.0])
+                world = np.linalg.inv(projection.astype(float) @ view.astype(float)) @ ndc
+                return world[:3] / world[3]
+        return None
+
     def gizmo_edge(self, position) -> np.ndarray:
         """A point on the rim of a light's gizmo (the renderer draws spheres of 2.5 % of the scene radius)."""
         return np.asarray(position, float) + 0.025 * self.radius * np.asarray(self.camera.up, float)
@@ -464,6 +549,9 @@ class SceneView:
         frame = self.frame_stats()
         return {
             "camera": camera_state(self.camera),
+            "camera_mode": self.camera_mode,
+            "orbit": {k: ([round(float(c), 6) for c in v] if isinstance(v, list) else round(float(v), 6))
+                      for k, v in self.orbit.to_dict().items() if k != "mode"},
             "lights": [light.to_dict() for light in self.scene.lights],
             "selected_light": self.selected_light,
             "lighting": self.scene.lighting.to_dict(),

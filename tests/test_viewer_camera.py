@@ -1,0 +1,79 @@
+"""The viewer's orbit camera beside the fly camera: drag, pan, dolly, double-click pivot, framing, mode switch.
+
+Real glfw windows under Xvfb driven by --input-script; assertions on --dump-state.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from test_viewer import click, key, move, run_view, scroll
+from test_viewer_compare import QUAD_OBJ
+
+from bumptool.render.camera import OrbitCamera
+
+pytestmark = pytest.mark.window
+
+SIZE = ["--size", "320x240", "--hide-gui"]
+
+ORBIT_SCENE = """
+[camera]
+mode = "orbit"
+target = [0.5, 0.0, 0.0]
+azimuth = 30
+elevation = 20
+distance = 7
+fov = 40
+
+[[objects]]
+name = "floor"
+mesh = "plane"
+texture_set = "bricks"
+"""
+
+
+
+def test_orbit_scene_file_drag_turns_scroll_dollies_shift_drag_pans(tmp_path, xvfb_env):
+    (tmp_path / "orbit.toml").write_text(ORBIT_SCENE)
+    events = [
+        move(1, 100, 100), click(2), move(3, 150, 100), move(4, 150, 120), click(5, press=False),  # turn
+        scroll(6, 1),  # dolly in
+        key(7, "LEFT_SHIFT"), click(8), move(9, 170, 120), click(10, press=False), key(11, "LEFT_SHIFT", down=False),
+    ]
+    state, _ = run_view(tmp_path, xvfb_env, events, frames=13, args=[*SIZE, str(tmp_path / "orbit.toml")], name="orbit")
+    assert state["camera_mode"] == "orbit"
+    orbit = state["orbit"]
+    assert orbit["azimuth"] == pytest.approx(30 - 50 * 0.3)  # drag right: the scene turns right
+    assert orbit["elevation"] == pytest.approx(20 + 20 * 0.3)  # drag down: seen from higher up
+    assert orbit["distance"] == pytest.approx(7 * 0.9)
+    assert orbit["fov"] == 40  # scrolling dollies, it does not zoom
+    camera = OrbitCamera(target=(0.5, 0.0, 0.0), azimuth=orbit["azimuth"], elevation=orbit["elevation"], distance=orbit["distance"]).camera()
+    delta = np.asarray(orbit["target"]) - [0.5, 0.0, 0.0]
+    per_pixel = 2 * orbit["distance"] * math.tan(math.radians(40) / 2) / 240
+    np.testing.assert_allclose(delta, -20 * per_pixel * camera.right, atol=1e-5)  # the pan follows the pointer
+    expected = OrbitCamera(target=tuple(orbit["target"]), azimuth=orbit["azimuth"], elevation=orbit["elevation"], distance=orbit["distance"])
+    np.testing.assert_allclose(state["camera"]["position"], expected.position, atol=1e-5)
+
+
+def test_a_mesh_alone_orbits_double_click_pivots_f_frames_c_switches(tmp_path, xvfb_env):
+    (tmp_path / "quad.obj").write_text(QUAD_OBJ)
+    events = [
+        move(1, 240, 120), click(2), click(3, press=False), click(4), click(5, press=False),  # double-click right of centre
+        key(8, "F"),  # frame the selected object (the quad) again
+        key(10, "C"),  # to the fly camera, from the same pose
+    ]
+    state, _ = run_view(tmp_path, xvfb_env, events, frames=12, args=[*SIZE, str(tmp_path / "quad.obj")], name="quad")
+    trace = {f: np.asarray(p) for f, p in state["camera_trace"]}
+    (pick,) = state["picks"]
+    point = np.asarray(pick["point"])
+    assert abs(point[2]) < 1e-3 and 0.2 < point[0] < 1.0 and abs(point[1]) < 0.3  # on the quad, right of its centre
+    np.testing.assert_allclose(trace[5], trace[3], atol=1e-6)  # the pivot turns the camera, it does not move it
+    assert np.linalg.norm(trace[8] - trace[5]) > 1e-3  # F moved it to frame the quad
+    np.testing.assert_allclose(trace[10], trace[9], atol=1e-6)  # C: the view does not jump
+    assert state["camera_mode"] == "fly"
+    np.testing.assert_allclose(state["orbit"]["target"], [0.0, 0.0, 0.0], atol=1e-4)  # F centred the quad
+    front = np.asarray(state["camera"]["target"]) - state["camera"]["position"]
+    to_centre = -np.asarray(state["camera"]["position"])
+    assert np.dot(front, to_centre) / np.linalg.norm(to_centre) == pytest.approx(1.0, abs=1e-4)
