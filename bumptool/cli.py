@@ -274,6 +274,13 @@ def view(
     hide_gui: Annotated[
         bool, typer.Option("--hide-gui", help="Start with all GUI hidden (panels, overlay, labels); H toggles it.")
     ] = False,
+    layout: Annotated[
+        Optional[Path],
+        typer.Option(
+            help="The panel layout file (Dear ImGui's imgui.ini). Default: imgui.ini in the user's config folder (bumptool/ under XDG_CONFIG_HOME or ~/.config); none with --input-script.",
+            show_default=False,
+        ),
+    ] = None,
     force: Annotated[
         bool, typer.Option("--force", help="Let --screenshot and --dump-state replace existing files.")
     ] = False,
@@ -281,6 +288,7 @@ def view(
     import math
 
     from bumptool.viewer import ViewerOptions, run_viewer
+    from bumptool.viewer.layout import default_layout_file
 
     if fixed_dt is not None and not (math.isfinite(fixed_dt) and fixed_dt >= 0):
         raise BumptoolError(f"--fixed-dt must be a finite number of seconds >= 0, not {fixed_dt}")
@@ -318,6 +326,7 @@ def view(
             force=force,
             wipe=wipe_pair,
             hide_gui=hide_gui,
+            layout_file=layout if layout is not None else (None if input_script is not None else default_layout_file()),
         )
     )
 

@@ -68,6 +68,15 @@ def scene_diff(a, b, *states):
     return float(np.abs(a.astype(np.float64) - b.astype(np.float64))[keep].mean())
 
 
+def object_means(a, b, *states):
+    """Mean brightness of two screenshots over the object pixels no panel covers: pixels of ``b``
+    (the reference) that differ from its background by more than 10."""
+    keep = scene_area(np.ones(a.shape[:2] + (1,)), *states)[..., 0] > 0
+    background = np.median(b[keep].reshape(-1, 3), axis=0)
+    objects = keep & (np.abs(b.astype(np.float64) - background).max(axis=2) > 10)
+    return float(a[objects].mean()), float(b[objects].mean())
+
+
 def scene_area(image, *states):
     """The image with every GUI panel of every given state blacked out: what the scene contributes.
 
@@ -243,8 +252,8 @@ def test_a_gui_slider_changes_the_image(run_dir, xvfb_env, baseline):
     assert after["script_misses"] == []
     assert after["lighting"]["ambient"] > before["lighting"]["ambient"] + 0.3
     assert after["camera"] == before["camera"]  # the click did not reach the camera
-    a, b = scene_area(after_image, after, before), scene_area(before_image, after, before)
-    assert a.mean() > b.mean() + 3.0, (a.mean(), b.mean())
+    a, b = object_means(after_image, before_image, after, before)
+    assert a > b + 10.0, (a, b)
 
 
 def test_adding_a_light_adds_a_gizmo_and_brightens_the_scene(run_dir, xvfb_env, baseline):
@@ -255,8 +264,8 @@ def test_adding_a_light_adds_a_gizmo_and_brightens_the_scene(run_dir, xvfb_env, 
     assert len(after["lights"]) == len(before["lights"]) + 1
     assert after["selected_light"] == len(after["lights"]) - 1
     assert after["gizmos_drawn"] == before["gizmos_drawn"] + 1
-    a, b = scene_area(after_image, after, before), scene_area(before_image, after, before)
-    assert a.mean() > b.mean() + 1.0, (a.mean(), b.mean())
+    a, b = object_means(after_image, before_image, after, before)
+    assert a > b + 5.0, (a, b)
     # the new light's gizmo: a small disc in the light's colour where the light projects
     x, y = after["light_screen"][-1]
     patch = after_image[int(y) - 2 : int(y) + 3, int(x) - 2 : int(x) + 3].astype(float)
@@ -370,8 +379,9 @@ def test_techniques_that_cannot_run_are_greyed_out_with_the_reason(run_dir, xvfb
 def test_debug_views_and_uv_seams(run_dir, xvfb_env, baseline):
     before, before_image = baseline
     views = ["tangent", "handedness", "uv_seams"]
-    # pick the sphere, then each view in turn through the debug-view combo, F12 after each
+    # pick the sphere, frame it (F), then each view in turn through the debug-view combo, F12 after each
     events = gui_click(SETTLED, "Object appearance/object") + gui_click(SETTLED + 6, "Object appearance/object:sphere")
+    events.append(key(SETTLED + 11, "F"))
     frame = SETTLED + 12
     for view in views:
         events += gui_click(frame, "Object appearance/debug view")
@@ -390,7 +400,8 @@ def test_debug_views_and_uv_seams(run_dir, xvfb_env, baseline):
     def red(image):
         return int(((image[..., 0] > 200) & (image[..., 1] < 80) & (image[..., 2] < 80)).sum())
 
-    assert red(images["uv_seams"]) > red(before_image) + 20
+    seams, lit = scene_area(images["uv_seams"], state, before), scene_area(before_image, state, before)
+    assert red(seams) > red(lit) + 20, (red(seams), red(lit))
 
 
 GUI_ACTIONS = [

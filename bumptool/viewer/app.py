@@ -72,6 +72,7 @@ class ViewerOptions:
     force: bool = False  # --force: --screenshot and --dump-state may replace existing files
     wipe: tuple[str, str] | None = None  # --wipe A,B: start with the A/B wipe between these two
     hide_gui: bool = False  # --hide-gui: start with every panel and overlay hidden (H shows them)
+    layout_file: Path | None = None  # imgui.ini: where the panel layout is kept between runs (None: not kept)
 
 
 def _rss_bytes() -> int | None:
@@ -148,9 +149,24 @@ class Viewer:
         self.imgui = imgui
         self._imgui_ctx = imgui.create_context()
         io = imgui.get_io()
-        io.set_ini_filename(None)  # a layout file would make runs depend on the previous one
+        io.config_flags |= imgui.ConfigFlags_.docking_enable
+        # The layout (docking, column widths, floating panels) lives in the user's config folder;
+        # scripted runs use none unless --layout names one, so a replay never depends on the last run.
+        self.layout_file = options.layout_file
+        if self.layout_file is not None:
+            try:
+                Path(self.layout_file).parent.mkdir(parents=True, exist_ok=True)
+            except OSError:
+                self.layout_file = None
+        io.set_ini_filename(str(self.layout_file) if self.layout_file is not None else None)
         style = imgui.get_style()
         style.set_color_(imgui.Col_.window_bg, imgui.ImVec4(0.06, 0.06, 0.07, 0.82))
+        import glfw
+
+        self.dpi_scale = max(1.0, *glfw.get_window_content_scale(self.window.handle))
+        if self.dpi_scale > 1.0:  # a high-DPI monitor: bigger text and widgets
+            style.scale_all_sizes(self.dpi_scale)
+            io.font_global_scale = self.dpi_scale
         from imgui_bundle.python_backends.glfw_backend import GlfwRenderer
 
         self.backend = GlfwRenderer(self.handle, attach_callbacks=False)
@@ -171,6 +187,7 @@ class Viewer:
         self._last_click: tuple[float, float, float] | None = None  # (clock, x, y) of the last left press
         self.pick_requests: list[tuple[float, float]] = []  # double-clicks waiting for the depth buffer
         self.picks: list[dict] = []  # what each double-click found (for --dump-state)
+        self.object_mask = None  # the last frame's surface pixels, read for --dump-state
         self.clock = 0.0  # seconds of (simulated, with --fixed-dt) time since the start
         self.screenshot_requests: list[Path | None] = []
         self.screenshots_written: list[str] = []
@@ -195,6 +212,7 @@ class Viewer:
         self.widget_rects: dict[str, list[float]] = {}
         self.scene = self._make_scene()
         self.gui = self._make_gui()
+        self.gui.scale = self.dpi_scale
         self._install_callbacks()
         self._set_cursor_mode()
 
@@ -294,7 +312,7 @@ class Viewer:
             return True
         if key == ev.KEY_CODES["F"]:
             fw, fh = self.fb_size
-            self.scene.frame(None if mods & MOD_SHIFT else self.gui.selected_object, fw / fh if fw and fh else 16 / 9)
+            self.scene.frame(None if mods & MOD_SHIFT else self.gui.selected_object, self.view_aspect())
             return True
         return False
 
@@ -341,11 +359,55 @@ class Viewer:
             self.gui_keys_down.discard(key)
         self.backend.keyboard_callback(self.handle, key, 0, action, mods)
 
+    def view_aspect(self) -> float:
+        _, _, w, h = self.gui.view_rect()
+        return w / h if w > 0 and h > 0 else 16 / 9
+
     def set_camera_mode(self, mode: str) -> None:
         self.scene.set_camera_mode(mode)
         self.buttons_down.clear()
         self.look_ref = self.cursor
         self._set_cursor_mode()
+
+    def _object_mask(self):
+        """(H, W) bool, top row first: the pixels the scene's surfaces cover (depth < 1), read
+        after the scene is drawn and before the GUI is."""
+        import numpy as np
+
+        from OpenGL import GL
+
+        fw, fh = self.fb_size
+        GL.glReadBuffer(GL.GL_BACK)
+        GL.glPixelStorei(GL.GL_PACK_ALIGNMENT, 1)
+        depth = np.frombuffer(GL.glReadPixels(0, 0, fw, fh, GL.GL_DEPTH_COMPONENT, GL.GL_FLOAT), np.float32)
+        return depth.reshape(fh, fw)[::-1] < 1.0
+
+    def gui_coverage(self) -> dict[str, Any] | None:
+        """How much of the scene's surfaces the GUI windows hide on the last frame: object pixels
+        (from the depth buffer) and those under any panel or overlay, in total and per window."""
+        mask = self.object_mask
+        if mask is None:
+            return None
+        fh, fw = mask.shape
+        ww, wh = self.window_size
+        sx, sy = (fw / ww, fh / wh) if ww and wh else (1.0, 1.0)
+        under = mask.copy()
+        under[:] = False
+        by_window = {}
+        for name, rect in self.panel_rects.items():
+            x0, y0 = max(0, int(rect[0] * sx)), max(0, int(rect[1] * sy))
+            x1, y1 = min(fw, int((rect[0] + rect[2]) * sx)), min(fh, int((rect[1] + rect[3]) * sy))
+            if x1 > x0 and y1 > y0:
+                by_window[name] = int(mask[y0:y1, x0:x1].sum())
+                under[y0:y1, x0:x1] = True
+        total = int(mask.sum())
+        covered = int((mask & under).sum())
+        return {
+            "object_pixels": total,
+            "covered_pixels": covered,
+            "covered_fraction": round(covered / total, 4) if total else 0.0,
+            "by_window": by_window,
+        }
 
     def _pick(self) -> None:
         """Double-clicks: the depth under each (read before the GUI is drawn) gives the orbit's new pivot."""
@@ -381,7 +443,8 @@ class Viewer:
         wipe = self.gui.wipe
         if self.mode == GUI_MODE and wipe is not None and wipe.dragging:
             if self.window_size[0]:
-                wipe.set_position(float(x) / self.window_size[0])
+                vx, _, vw, _ = self.gui.view_rect()
+                wipe.set_position((float(x) - vx) / vw if vw else 0.5)
             return
         if self.mode == GUI_MODE:
             self.imgui.get_io().add_mouse_pos_event(float(x), float(y))
@@ -409,7 +472,8 @@ class Viewer:
                 wipe.dragging = False
                 return
             over_gui = self.imgui.get_io().want_capture_mouse
-            if action == ev.PRESS and self.cursor and not over_gui and wipe.near_divider(self.cursor[0], self.window_size[0]):
+            vx, _, vw, _ = self.gui.view_rect()
+            if action == ev.PRESS and self.cursor and not over_gui and wipe.near_divider(self.cursor[0] - vx, vw):
                 wipe.dragging = True  # the press grabs the divider; the panels never see it
                 return
         if self.mode == GUI_MODE and 0 <= button < 5:
@@ -613,9 +677,13 @@ class Viewer:
         imgui.render()
         fw, fh = self.fb_size
         if fw > 0 and fh > 0:
-            self.scene.draw(fw, fh, self.gui.compare_layout(fw, fh), wipe=self.gui.wipe)
+            view = self.gui.view_rect_fb(fw, fh)
+            self.scene.fit_home(view[2] / view[3])
+            self.scene.draw(fw, fh, self.gui.compare_layout(fw, fh), wipe=self.gui.wipe, view=view)
             if self.pick_requests:
                 self._pick()
+            if last and self.options.dump_state is not None:
+                self.object_mask = self._object_mask()
             self.ctx.screen.use()
             self.ctx.viewport = (0, 0, fw, fh)
             self.backend.render(imgui.get_draw_data())
@@ -770,6 +838,9 @@ class Viewer:
             "script_misses": list(self.script_misses),
             "rss_samples": [list(s) for s in self.rss_samples],
             "picks": list(self.picks),
+            "layout_file": str(self.layout_file) if self.layout_file is not None else None,
+            "dpi_scale": self.dpi_scale,
+            "gui_coverage": self.gui_coverage(),
             **self.scene.state(),
             **self.gui.state(),
         }

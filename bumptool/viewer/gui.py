@@ -14,6 +14,7 @@ from pathlib import Path
 
 from bumptool.viewer import files
 from bumptool.viewer.compare import Flicker, Wipe, label_candidates, place_label
+from bumptool.viewer.layout import DockLayout
 from bumptool.viewer.widgets import ms_text, param_block
 
 BLINN_PHONG = "Blinn-Phong parameters"
@@ -23,8 +24,10 @@ COMPARE = "Compare"
 STATS = "Stats"
 HELP = "Key help"
 NOTICES = "Notices"
+COMPACT_VIEW = (480, 320)  # a 3D view smaller than this gets the two-line stats overlay
 NOTICE_SECONDS = 4.0
 PANELS = (BLINN_PHONG, APPEARANCE, LIGHTS)
+DOCKED = (BLINN_PHONG, APPEARANCE, LIGHTS, COMPARE)  # panels that live in the dock space's columns
 
 MIN_VIEWPORTS, MAX_VIEWPORTS = 2, 6
 PANEL_WIDTH = 330
@@ -72,6 +75,8 @@ class Gui:
         self.text_field_active = False  # a text field of this frame has the keyboard
         self.dialog = None  # a files.FileDialog while one is open
         self.dialog_program = files.dialog_program()
+        self.layout = DockLayout(((BLINN_PHONG, 0.5), (LIGHTS, 0.5)), ((APPEARANCE, 0.68), (COMPARE, 0.32)))
+        self.scale = 1.0  # the monitor's content scale (DPI); the viewer sets it
         self.notices: list[tuple[str, float]] = []  # (text, viewer clock when it goes away)
         self.labels: list[dict[str, Any]] = []  # the viewport / wipe labels of the last frame
         self.relayout()
@@ -145,6 +150,10 @@ class Gui:
     def _begin(self, name: str, pos, width: float, flags: int = 0, pivot=(0.0, 0.0)) -> bool:
         from imgui_bundle import imgui
 
+        if name in DOCKED:  # the dock space places and sizes it (and the user, by dragging)
+            self._collapse.pop(name, None)
+            expanded, _ = imgui.begin(name, None, flags)
+            return expanded
         cond = imgui.Cond_.always if self._layout_frames > 0 else imgui.Cond_.first_use_ever
         imgui.set_next_window_pos(imgui.ImVec2(*pos), cond, imgui.ImVec2(*pivot))
         if name in self._collapse:
@@ -152,6 +161,14 @@ class Gui:
         imgui.set_next_window_size_constraints(imgui.ImVec2(width, 0), imgui.ImVec2(width, 10_000))
         expanded, _ = imgui.begin(name, None, flags | imgui.WindowFlags_.always_auto_resize)
         return expanded
+
+    @staticmethod
+    def _width(preferred: float, share: float = 0.6) -> float:
+        """An item width: ``preferred`` pixels where the panel has room, else ``share`` of its
+        width (the label keeps the rest), so narrow docked panels do not clip their labels."""
+        from imgui_bundle import imgui
+
+        return max(40.0, min(float(preferred), imgui.get_content_region_avail().x * share))
 
     def _end(self, name: str) -> None:
         from imgui_bundle import imgui
@@ -209,8 +226,10 @@ class Gui:
                 self.viewer.on_drop(chosen)
         if self.hidden:
             self.labels = []
+            self.layout.view_rect = None
             return
         width, height = self.viewer.window_size
+        self.layout.begin_frame(width, height, self.scale)
         rects = self.viewer.last_panel_rects
         right = max(8, width - APPEARANCE_WIDTH - 8)
 
@@ -224,9 +243,8 @@ class Gui:
         self._lights_panel((8, below(BLINN_PHONG, 220)))
         self._appearance_panel((right, 8))
         self._compare_panel((max(8, width - 8), max(8, height - 8)))
-        self._stats_overlay(
-            ((PANEL_WIDTH + 8 + right) / 2, 8), max(200.0, right - PANEL_WIDTH - 32)
-        )
+        vx, vy, vw, _ = self.view_rect()
+        self._stats_overlay((vx + vw / 2, vy + 8), max(100.0, vw - 16))
         if self.viewer.show_help:
             self._help_window(width, height)
         self._viewport_labels()
@@ -238,7 +256,7 @@ class Gui:
         from imgui_bundle import imgui
 
         if self._begin(BLINN_PHONG, pos, PANEL_WIDTH):
-            imgui.push_item_width(150)
+            imgui.push_item_width(self._width(150))
             changes = param_block(
                 self.scene.lighting_params(), self.scene.lighting_values(),
                 track=lambda name: self._track(BLINN_PHONG, name),
@@ -283,7 +301,7 @@ class Gui:
                 imgui.text("(no objects)")
             else:
                 self.selected_object = min(self.selected_object, len(objects) - 1)
-                imgui.push_item_width(185)
+                imgui.push_item_width(self._width(185))
                 if imgui.begin_combo("object", objects[self.selected_object], imgui.ComboFlags_.height_largest):
                     for i, name in enumerate(objects):
                         clicked, _ = imgui.selectable(f"{name}##object{i}", i == self.selected_object)
@@ -377,12 +395,12 @@ class Gui:
 
         roles = list(self.scene.texture_roles())
         role_index = self.file_roles.get(index, 0)
-        imgui.set_next_item_width(80)
+        imgui.set_next_item_width(self._width(80, share=0.3))
         changed, role_index = imgui.combo("##filerole", role_index, roles)
         self.file_roles[index] = role_index
         imgui.same_line()
         path = self.texture_paths.get(index, "")
-        imgui.set_next_item_width(150)
+        imgui.set_next_item_width(self._width(150, share=0.6))
         entered, path = imgui.input_text_with_hint(
             "##path", "image file", path, imgui.InputTextFlags_.enter_returns_true
         )
@@ -449,7 +467,7 @@ class Gui:
                 i = scene.selected_light
                 light = lights[i]
                 imgui.separator_text(f"light {i + 1}")
-                imgui.push_item_width(190)
+                imgui.push_item_width(self._width(190))
                 changed, color = imgui.color_edit3("colour", list(light.colour))
                 self._track(LIGHTS, "colour")
                 if changed:
@@ -481,7 +499,7 @@ class Gui:
             if changed:
                 self.set_compare(on)
             if self.compare:
-                imgui.push_item_width(220)
+                imgui.push_item_width(self._width(220))
                 changed, count = imgui.slider_int("viewports", self.compare_count, MIN_VIEWPORTS, MAX_VIEWPORTS)
                 self._track(COMPARE, "viewports")
                 if changed:
@@ -537,7 +555,7 @@ class Gui:
             self.set_wipe(on)
         if self.wipe is None:
             return
-        imgui.push_item_width(220)
+        imgui.push_item_width(self._width(220))
         for side, label in ((0, "left (A)"), (1, "right (B)")):
             current = self.wipe.left if side == 0 else self.wipe.right
             chosen = self._technique_combo(label, current, label, COMPARE)
@@ -563,29 +581,35 @@ class Gui:
             | imgui.WindowFlags_.no_nav
         )
         imgui.set_next_window_bg_alpha(0.55)
-        cond = imgui.Cond_.always if self._layout_frames > 0 else imgui.Cond_.first_use_ever
-        imgui.set_next_window_pos(imgui.ImVec2(*pos), cond, imgui.ImVec2(0.5, 0.0))
+        # anchored to the top of the 3D view (it follows the view when panels or the window resize)
+        imgui.set_next_window_pos(imgui.ImVec2(*pos), imgui.Cond_.always, imgui.ImVec2(0.5, 0.0))
         imgui.set_next_window_size_constraints(imgui.ImVec2(0, 0), imgui.ImVec2(width, 10_000))
-        imgui.begin(STATS, None, flags | imgui.WindowFlags_.always_auto_resize)
+        imgui.begin(STATS, None, flags | imgui.WindowFlags_.always_auto_resize | imgui.WindowFlags_.no_move)
         viewer = self.viewer
         frame = self.scene.frame_stats()
+        _, _, view_w, view_h = self.view_rect()
+        compact = view_w < COMPACT_VIEW[0] or view_h < COMPACT_VIEW[1]  # a small view: two lines, not seven
         imgui.push_text_wrap_pos(imgui.get_cursor_pos_x() + width - 16)
-        imgui.text(f"{viewer.fps:.1f} FPS  CPU {viewer.cpu_ms:.1f} ms  GPU {ms_text(frame['gpu_ms'])}")
-        imgui.text(f"primitives drawn: {frame['primitives']:,}")
-        for line in frame["facts"] if not self.compare else []:  # compare mode: in each cell's label
-            imgui.text_wrapped(line)
-        imgui.text_disabled(self.mode_hint())
+        imgui.text_wrapped(f"{viewer.fps:.1f} FPS  CPU {viewer.cpu_ms:.1f} ms  GPU {ms_text(frame['gpu_ms'])}")
+        if self.scene.software_gl:
+            imgui.text_colored(imgui.ImVec4(1.0, 0.7, 0.3, 1.0), "software renderer: GPU ms not representative")
+        if not compact:
+            imgui.text_disabled(f"renderer: {self.scene.renderer.gl_renderer}")
+            imgui.text(f"primitives drawn: {frame['primitives']:,}")
+            for line in frame["facts"] if not self.compare else []:  # compare mode: in each cell's label
+                imgui.text_wrapped(line)
+        imgui.text_disabled(self.mode_hint(short=compact))
         imgui.pop_text_wrap_pos()
         self._end(STATS)
 
-    def mode_hint(self) -> str:
+    def mode_hint(self, short: bool = False) -> str:
         """The overlay's last line: how to get into, and out of, the mode the viewer is in."""
         viewer = self.viewer
         if viewer.typing():
-            return "typing in a text field: ENTER or ESCAPE leaves it"
+            return "typing: ENTER/ESCAPE leaves the field" if short else "typing in a text field: ENTER or ESCAPE leaves it"
         if viewer.mode == "GUI_mode":
-            return "GUI_mode: the mouse drives the panels; let go of SPACE for move_mode"
-        return f"{viewer.mode}: hold SPACE for the GUI, F1 help, H hides the GUI"
+            return "GUI_mode: let go of SPACE" if short else "GUI_mode: the mouse drives the panels; let go of SPACE for move_mode"
+        return "SPACE: GUI  F1: help" if short else f"{viewer.mode}: hold SPACE for the GUI, F1 help, H hides the GUI"
 
     def _help_window(self, width: int, height: int) -> None:
         from imgui_bundle import imgui
@@ -682,16 +706,17 @@ class Gui:
         from imgui_bundle import imgui
 
         wipe = self.wipe
-        win_w, win_h = self.viewer.window_size
-        if not win_w or not win_h:
+        vx, vy, win_w, win_h = self.view_rect()
+        if win_w < 1 or win_h < 1:
             return
-        x = wipe.position * win_w
+        x = vx + wipe.position * win_w
         draw = imgui.get_background_draw_list()
         dark = imgui.get_color_u32(imgui.ImVec4(0, 0, 0, 0.8))
         light = imgui.get_color_u32(imgui.ImVec4(1.0, 0.85, 0.2, 1.0 if wipe.dragging else 0.85))
-        draw.add_line(imgui.ImVec2(x, 0), imgui.ImVec2(x, win_h), dark, 3.0)
-        draw.add_line(imgui.ImVec2(x, 0), imgui.ImVec2(x, win_h), light, 1.0)
-        draw.add_rect_filled(imgui.ImVec2(x - 4, win_h / 2 - 14), imgui.ImVec2(x + 4, win_h / 2 + 14), light, 2.0)
+        draw.add_line(imgui.ImVec2(x, vy), imgui.ImVec2(x, vy + win_h), dark, 3.0)
+        draw.add_line(imgui.ImVec2(x, vy), imgui.ImVec2(x, vy + win_h), light, 1.0)
+        mid = vy + win_h / 2
+        draw.add_rect_filled(imgui.ImVec2(x - 4, mid - 14), imgui.ImVec2(x + 4, mid + 14), light, 2.0)
         white = imgui.get_color_u32(imgui.ImVec4(1, 1, 1, 1))
         stats = self.scene.viewport_stats()
         for side, name in enumerate((wipe.left, wipe.right)):
@@ -700,7 +725,7 @@ class Gui:
             texts = [short, f"{'AB'[side]} {name}", "AB"[side]]
             if entry is not None:
                 texts.insert(0, f"{short}  {ms_text(entry['gpu_ms'], 2)} GPU")
-            cell = (0.0, 0.0, x, float(win_h)) if side == 0 else (x, 0.0, win_w - x, float(win_h))
+            cell = (vx, vy, x - vx, float(win_h)) if side == 0 else (x, vy, vx + win_w - x, float(win_h))
 
             def beside(cell, box, side=side):
                 # along the divider from the bottom up, on this side of it
@@ -722,7 +747,7 @@ class Gui:
         if not (fb_w and fb_h and win_w and win_h):
             return
         sx, sy = win_w / fb_w, win_h / fb_h
-        cells = [cell for cell, _ in self.compare_layout(fb_w, fb_h) or [((0, 0, fb_w, fb_h), None)]]
+        cells = [cell for cell, _ in self.compare_layout(fb_w, fb_h) or [(self.view_rect_fb(fb_w, fb_h), None)]]
         draw = imgui.get_background_draw_list()
         for x, y, w, h in cells:
             for i, light in enumerate(scene.lights()):
@@ -744,9 +769,32 @@ class Gui:
         """The compare viewports with their techniques, or None when compare mode is off."""
         if not self.compare:
             return None
-        band = self.overlay_band(height)
-        cells = compare_grid(self.compare_count, width, max(1, height - band))
-        return [(cell, self.compare_techniques[i]) for i, cell in enumerate(cells)]
+        vx, vy, vw, vh = self.view_rect_fb(width, height)
+        band = max(0, self.overlay_band(height) - (height - vy - vh))  # rows of the view under the overlay
+        cells = compare_grid(self.compare_count, vw, max(1, vh - band))
+        return [((x + vx, y + vy, w, h), self.compare_techniques[i]) for i, (x, y, w, h) in enumerate(cells)]
+
+    def view_rect(self) -> tuple[float, float, float, float]:
+        """The 3D view in window pixels (x, y from the top-left, w, h): the dock space's free
+        centre, or the whole window when the GUI is hidden."""
+        ww, wh = self.viewer.window_size
+        rect = self.layout.view_rect
+        if rect is None or rect[2] < 1 or rect[3] < 1:
+            return 0.0, 0.0, float(ww), float(wh)
+        return rect
+
+    def view_rect_fb(self, fb_w: int, fb_h: int) -> tuple[int, int, int, int]:
+        """:meth:`view_rect` in framebuffer pixels with GL's origin (bottom-left), as the renderer draws."""
+        ww, wh = self.viewer.window_size
+        if not ww or not wh:
+            return 0, 0, fb_w, fb_h
+        x, y, w, h = self.view_rect()
+        sx, sy = fb_w / ww, fb_h / wh
+        x0, x1 = max(0, round(x * sx)), min(fb_w, round((x + w) * sx))
+        top, bottom = max(0, round(y * sy)), min(fb_h, round((y + h) * sy))
+        if x1 - x0 < 1 or bottom - top < 1:
+            return 0, 0, fb_w, fb_h
+        return x0, fb_h - bottom, x1 - x0, bottom - top
 
     def overlay_band(self, fb_height: int) -> int:
         """Framebuffer rows at the top that the stats overlay takes (compare cells start below it)."""
@@ -762,6 +810,8 @@ class Gui:
             "wipe": self.wipe.state(self.viewer.fb_size[0]) if self.wipe is not None else None,
             "labels": [dict(label) for label in self.labels],
             "gui_hidden": self.hidden,
+            "renderer": self.scene.renderer.gl_renderer,
+            "software_renderer": self.scene.software_gl,
             "notices": [text for text, _ in self.notices],
             "hint": self.mode_hint(),
             "typing": self.viewer.typing(),

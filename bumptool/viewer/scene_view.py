@@ -16,6 +16,7 @@ from typing import Any
 import numpy as np
 
 from bumptool.errors import InputError
+from bumptool.render.camera import as_camera
 from bumptool.viewer.controls import FlyControls, OrbitControls, camera_state, orbit_around, orbit_from_camera
 from bumptool.viewer.widgets import total_ms
 
@@ -67,7 +68,8 @@ class SceneView:
         self.controls = FlyControls(speed=self.radius * 0.6)
         self.orbit_controls = OrbitControls()
         mesh_alone = options.scene is not None and Path(options.scene).suffix.lower() != ".toml"
-        self.home_mode, self.home = self._home_camera(options.width / max(options.height, 1), lo, hi, mesh_alone)
+        self._home_aspect = options.width / max(options.height, 1)
+        self.home_mode, self.home = self._home_camera(self._home_aspect, lo, hi, mesh_alone)
         self.reset_camera()
         self.selected_light = 0 if self.scene.lights else -1
         self.show_gizmos = True
@@ -77,7 +79,9 @@ class SceneView:
         self.last_techniques: list[str | None] = []
         self.gizmos_drawn = 0
         self.last_size = (0, 0)
-        self.frame_size = (0, 0)  # the whole frame of the last draw (compare cells fit their camera to it)
+        self.frame_size = (0, 0)  # the 3D view's size in the last draw (compare cells fit their camera to it)
+        self.fb_total = (0, 0)  # the window's framebuffer size in the last draw
+        self.view = (0, 0, 0, 0)  # the 3D view's rectangle (GL pixels) in the last draw
         self._status: dict[str, tuple[bool, str]] = {}
         self._matrices: dict[tuple[int, int], Any] = {}
 
@@ -149,6 +153,21 @@ class SceneView:
 
     def reset_camera(self) -> None:
         self._set_pose(self.home_mode, self.home)
+
+    def fit_home(self, aspect: float) -> None:
+        """Frame the scene for the 3D view's aspect (once the panels leave it a different shape
+        than the window); a camera the user has not moved yet goes along. Scene-file cameras stay."""
+        from bumptool.render.assets import scene_bounds
+        from bumptool.render.renderer import frame_bounds
+
+        if self.scene.camera is not None or aspect <= 0 or abs(aspect - self._home_aspect) < 0.01 * self._home_aspect:
+            return
+        untouched = camera_state(self.camera) == camera_state(as_camera(self.home))
+        lo, hi = scene_bounds(self.scene, self.renderer.assets)
+        self.home = frame_bounds(lo, hi, aspect)
+        self._home_aspect = aspect
+        if untouched:
+            self.reset_camera()
 
     def frame(self, index: int | None, aspect: float) -> None:
         """F: fit object ``index`` (None: the whole scene) in view from the current direction."""
@@ -373,15 +392,25 @@ class SceneView:
         return {}
 
     # ------------------------------------------------------------------ drawing
-    def draw(self, width: int, height: int, layout, wipe=None) -> None:
-        """Draw the scene into the window's framebuffer: whole, one compare viewport per cell, or
-        as an A/B wipe (``wipe``: a :class:`bumptool.viewer.compare.Wipe`, when there is no layout)."""
+    def draw(self, width: int, height: int, layout, wipe=None, view=None) -> None:
+        """Draw the scene into the window's framebuffer of ``width`` x ``height``: into ``view``
+        (x, y, w, h, GL pixels; default the whole framebuffer; the 3D view beside docked panels)
+        whole, one compare viewport per cell, or as an A/B wipe (``wipe``: a
+        :class:`bumptool.viewer.compare.Wipe`, when there is no layout)."""
         screen = self.ctx.screen
-        self.frame_size = (width, height)
+        view = tuple(int(v) for v in view) if view is not None else (0, 0, width, height)
+        self.fb_total = (width, height)
+        self.view = view
+        self.frame_size = (view[2], view[3])
+        if view != (0, 0, width, height):  # what the 3D view leaves (under docked panels): background
+            screen.use()
+            self.ctx.viewport = (0, 0, width, height)
+            self.ctx.scissor = None
+            screen.clear(*self.scene.background, 1.0, depth=1.0, viewport=(0, 0, width, height))
         if wipe is not None and not layout:
-            self._draw_wipe(width, height, wipe)
+            self._draw_wipe(view, wipe)
             return
-        cells = [((0, 0, width, height), None)] if not layout else layout
+        cells = [(view, None)] if not layout else layout
         if layout:  # cells the grid leaves empty get the background too
             screen.use()
             self.ctx.viewport = (0, 0, width, height)
@@ -399,15 +428,16 @@ class SceneView:
             if self.seams:
                 self._draw_seams(rect)
         self.last_stats, self.last_techniques = stats, techniques
-        self.last_size = (width, height)
+        self.last_size = (view[2], view[3])
         self.gizmos_drawn = min(len(self.scene.lights), self.max_lights()) if self.show_gizmos else 0
 
-    def _draw_wipe(self, width: int, height: int, wipe) -> None:
+    def _draw_wipe(self, view, wipe) -> None:
         """The left technique over the whole view, then the right one over the columns from the
         divider on (scissored; same camera, viewport and projection, so each side is exactly
         what a full draw of its technique gives there)."""
         screen = self.ctx.screen
-        full = (0, 0, width, height)
+        x0, y0, width, height = view
+        full = view
         split = min(width, max(0, wipe.split(width)))
         stats = [
             self.renderer.draw(
@@ -416,7 +446,7 @@ class SceneView:
             )
         ]
         if split < width:
-            right = (split, 0, width - split, height)
+            right = (x0 + split, y0, width - split, height)
             screen.use()
             self.ctx.viewport = full
             screen.clear(*self.scene.background, 1.0, depth=1.0, viewport=right)
@@ -489,8 +519,7 @@ class SceneView:
     def unproject(self, x: float, y: float, depth: float):
         """The world point at framebuffer pixel (x from the left, y from the top) with depth-buffer
         value ``depth`` (0..1), through the viewport of the last frame drawn there; None outside them."""
-        fw, fh = self.frame_size
-        gy = fh - y
+        gy = self.fb_total[1] - y
         for stats in self.last_stats:
             vx, vy, vw, vh = stats.viewport
             if vw > 0 and vh > 0 and vx <= x < vx + vw and vy <= gy < vy + vh:
@@ -560,12 +589,13 @@ class SceneView:
                 for i in range(len(self.scene.objects))
             ],
             "gizmos_drawn": self.gizmos_drawn,
-            "light_screen": [
-                (lambda hit: [round(hit[0], 2), round(hit[1], 2)] if hit else None)(
+            "light_screen": [  # framebuffer pixels from the window's top-left
+                (lambda hit: [round(self.view[0] + hit[0], 2), round(self.fb_total[1] - self.view[1] - self.view[3] + hit[1], 2)] if hit else None)(
                     self.project(light.position, *self.last_size)
                 )
                 for light in self.scene.lights
             ],
+            "view_rect": list(self.view),
             "gpu_ms": frame["gpu_ms"],
             "primitives": frame["primitives"],
             "overlay_facts": frame["facts"],
