@@ -28,6 +28,7 @@ def test_wipe_halves_are_the_two_techniques_full_renders(tmp_path, xvfb_env):
     left, left_image = run_view(tmp_path, xvfb_env, frames=3, args=[*SMALL, "--technique", "basic"], name="basic")
     right, right_image = run_view(tmp_path, xvfb_env, frames=3, args=[*SMALL, "--technique", "parallax"], name="pom")
     assert wiped["wipe"]["left"] == "basic" and wiped["wipe"]["right"] == "parallax"
+    assert wiped["gui_hidden"] is True and wiped["panels"] == {}  # --hide-gui: no panel, no overlay
     assert wiped["wipe"]["position"] == pytest.approx(100 / 320)
     split = wiped["wipe"]["split_px"]
     assert split == 100
@@ -58,7 +59,9 @@ def test_wipe_needs_two_known_techniques(tmp_path):
 def test_number_keys_switch_techniques_and_t_toggles_back(tmp_path, xvfb_env):
     # 1: the selected object (the plane) -> the 1st technique; Shift+5: every object -> the 5th; T: back
     events = [key(1, "1"), key(2, "LEFT_SHIFT"), key(3, "5"), key(4, "LEFT_SHIFT", down=False), key(5, "T")]
+    events.append(key(5, "H"))  # and the GUI hidden by --hide-gui comes back
     state, _ = run_view(tmp_path, xvfb_env, events, frames=7, args=SMALL, name="flicker")
+    assert state["gui_hidden"] is False and {"Lights", "Stats"} <= set(state["panels"])
     from bumptool.render.scene import default_scene
 
     names = list(state["techniques"])
