@@ -90,7 +90,7 @@ def test_compare_cells_frame_the_whole_view_and_keep_clear_of_the_overlay(tmp_pa
         cell = image[height - (y + h) : height - y, x : x + w]
         # nothing of the scene touches the cell's left or right edge: the plane is not cropped
         assert background_columns(cell) == 2, v["technique"]
-        assert (np.abs(cell.astype(np.int16) - cell[0, 0]).max(axis=2) > 10).mean() > 0.05
+        assert (np.abs(cell.astype(np.int16) - cell[0, 0]).max(axis=2) > 10).mean() > 0.01  # the scene is in it
     # with the GUI: labels clear of the panels and of each other, cells below the stats overlay
     shown, _ = run_view(tmp_path, xvfb_env, frames=6, args=["--size", "640x360", "--compare"], name="cells_gui")
     panels = {k: v[:4] for k, v in shown["panels"].items()}

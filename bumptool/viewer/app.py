@@ -36,6 +36,7 @@ KEY_HELP = (
     ("scroll", "zoom (field of view)"),
     ("arrows", "move the selected light (camera-relative)"),
     ("PAGE_UP / PAGE_DOWN", "move the selected light up / down"),
+    ("drag a light's gizmo", "move that light (GUI_mode)"),
     ("R", "reset the camera"),
     ("C", "orbit camera / fly camera"),
     ("orbit: drag", "turn round the target (Shift+drag or middle-drag: pan; scroll: dolly)"),
@@ -183,6 +184,7 @@ class Viewer:
         self.gui_keys_down: set[int] = set()
         self.modifiers_down: set[int] = set()
         self.space_held = False
+        self.dragged_light: int | None = None  # a light whose gizmo is being dragged (GUI_mode)
         self.buttons_down: set[int] = set()  # mouse buttons held in move_mode
         self._last_click: tuple[float, float, float] | None = None  # (clock, x, y) of the last left press
         self.pick_requests: list[tuple[float, float]] = []  # double-clicks waiting for the depth buffer
@@ -197,6 +199,7 @@ class Viewer:
         self.fps = 0.0
         self.fps_history: list[float] = []
         self.camera_trace: list[tuple[int, list[float]]] = []
+        self.light_trace: list[tuple[int, int, list[float]]] = []  # (frame, selected light, its position)
         self.cpu_history: list[float] = []
         self.gpu_history: list[float] = []
         self.minimised_frames = 0
@@ -359,6 +362,24 @@ class Viewer:
             self.gui_keys_down.discard(key)
         self.backend.keyboard_callback(self.handle, key, 0, action, mods)
 
+    def _light_drag(self, action: int) -> bool:
+        """GUI_mode: a press on a light's gizmo (not on a panel) grabs the light; True when the
+        button event is the drag's."""
+        if action == ev.RELEASE and self.dragged_light is not None:
+            self.dragged_light = None
+            return True
+        if action != ev.PRESS or self.cursor is None or self.imgui.get_io().want_capture_mouse:
+            return False
+        ww, wh = self.window_size
+        fw, fh = self.fb_size
+        if not (ww and wh and fw and fh):
+            return False
+        index = self.scene.light_at(self.cursor[0] * fw / ww, self.cursor[1] * fh / wh)
+        if index is None:
+            return False
+        self.dragged_light = self.scene.selected_light = index
+        return True
+
     def view_aspect(self) -> float:
         _, _, w, h = self.gui.view_rect()
         return w / h if w > 0 and h > 0 else 16 / 9
@@ -439,7 +460,13 @@ class Viewer:
 
     def on_cursor_pos(self, x: float, y: float) -> None:
         """Mouse look in move_mode (delta from the previous position); the GUI's pointer in GUI_mode."""
-        self.cursor = (float(x), float(y))
+        previous, self.cursor = self.cursor, (float(x), float(y))
+        if self.mode == GUI_MODE and self.dragged_light is not None and previous is not None:
+            ww, wh = self.window_size
+            fw, fh = self.fb_size
+            sx, sy = (fw / ww, fh / wh) if ww and wh else (1.0, 1.0)
+            self.scene.drag_light(self.dragged_light, (x - previous[0]) * sx, (y - previous[1]) * sy)
+            return
         wipe = self.gui.wipe
         if self.mode == GUI_MODE and wipe is not None and wipe.dragging:
             if self.window_size[0]:
@@ -466,6 +493,8 @@ class Viewer:
             self.scene.rotate(dx, dy)
 
     def on_mouse_button(self, button: int, action: int, mods: int = 0) -> None:
+        if self.mode == GUI_MODE and button == 0 and self._light_drag(action):
+            return
         wipe = self.gui.wipe
         if self.mode == GUI_MODE and wipe is not None and button == 0:
             if action == ev.RELEASE and wipe.dragging:
@@ -590,6 +619,7 @@ class Viewer:
             for key in list(self.gui_keys_down):
                 self.backend.keyboard_callback(self.handle, key, 0, ev.RELEASE, 0)
             self.gui_keys_down.clear()
+            self.dragged_light = None
             for button in range(5):
                 io.add_mouse_button_event(button, False)
             io.add_mouse_pos_event(-math.inf, -math.inf)
@@ -662,6 +692,7 @@ class Viewer:
         self.clock += dt
         start = time.perf_counter()
         self._apply_held_keys(dt)
+        self.scene.animate_lights(dt)
         self.scene.begin_frame()
         last = self.should_close or (
             self.options.exit_after is not None and self.frame_index + 1 >= self.options.exit_after
@@ -711,6 +742,10 @@ class Viewer:
                 self.rss_samples.append((self.frame_index, rss))
         self.camera_trace.append((self.frame_index, list(self.scene.camera.position)))
         del self.camera_trace[:-100]
+        lights, selected = self.scene.lights(), self.scene.selected_light
+        if 0 <= selected < len(lights):
+            self.light_trace.append((self.frame_index, selected, list(lights[selected].position)))
+            del self.light_trace[:-100]
         self.frame_index += 1
         self._update_title()
         if last:
@@ -822,6 +857,7 @@ class Viewer:
             "fps": round(self.fps, 2),
             "fps_history": list(self.fps_history),
             "camera_trace": [[f, [round(float(c), 6) for c in p]] for f, p in self.camera_trace],
+            "light_trace": [[f, i, [round(float(c), 6) for c in p]] for f, i, p in self.light_trace],
             "cpu_ms": round(self.cpu_ms, 3),
             "cpu_ms_median": round(statistics.median(self.cpu_history), 3) if self.cpu_history else None,
             "gpu_ms_median": round(statistics.median(self.gpu_history), 3) if self.gpu_history else None,

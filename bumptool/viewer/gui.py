@@ -450,6 +450,7 @@ class Gui:
                 scene.remove_light(scene.selected_light)
             imgui.end_disabled()
             self._track(LIGHTS, "Remove light")
+            self._light_options()
             imgui.same_line()
             _, scene.show_gizmos = imgui.checkbox("gizmos", scene.show_gizmos)
             self._track(LIGHTS, "gizmos")
@@ -489,6 +490,29 @@ class Gui:
                     scene.set_light(i, attenuation=tuple(max(0.0, a) for a in att))
                 imgui.pop_item_width()
         self._end(LIGHTS)
+
+    def _light_options(self) -> None:
+        """Headlight, and the orbiting-light animation with its speed."""
+        from imgui_bundle import imgui
+
+        scene = self.scene
+        changed, on = imgui.checkbox("headlight", scene.headlight)
+        imgui.set_item_tooltip("a white light at the camera, moving with it (not one of the scene's lights)")
+        self._track(LIGHTS, "headlight")
+        if changed:
+            scene.headlight = on
+        imgui.same_line()
+        changed, on = imgui.checkbox("orbit light", scene.orbit_light)
+        imgui.set_item_tooltip("the selected light circles the scene: the classic way to see relief")
+        self._track(LIGHTS, "orbit light")
+        if changed:
+            scene.orbit_light = on
+        if scene.orbit_light:
+            imgui.set_next_item_width(self._width(150))
+            changed, speed = imgui.slider_float("speed##orbit", scene.orbit_speed, -180.0, 180.0, "%.0f deg/s")
+            self._track(LIGHTS, "orbit speed")
+            if changed:
+                scene.orbit_speed = float(speed)
 
     def _compare_panel(self, pos) -> None:
         from imgui_bundle import imgui

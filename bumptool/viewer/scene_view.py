@@ -23,6 +23,7 @@ from bumptool.viewer.widgets import total_ms
 SEAMS_VIEW = "uv_seams"  # the viewer's own debug view: the renderer's UV checker + seam lines
 ORBIT, FLY = "orbit", "fly"
 CAMERA_MODES = (ORBIT, FLY)
+FRAME_LIGHTS_WITHIN = 2.5  # lights this many object radii from the centre are framed in the start view
 
 
 def load_scene(options, registry):
@@ -69,10 +70,13 @@ class SceneView:
         self.orbit_controls = OrbitControls()
         mesh_alone = options.scene is not None and Path(options.scene).suffix.lower() != ".toml"
         self._home_aspect = options.width / max(options.height, 1)
-        self.home_mode, self.home = self._home_camera(self._home_aspect, lo, hi, mesh_alone)
+        self.home_mode, self.home = self._home_camera(self._home_aspect, *self._framing_bounds(), mesh_alone)
         self.reset_camera()
         self.selected_light = 0 if self.scene.lights else -1
         self.show_gizmos = True
+        self.headlight = False  # a white light just behind the eye, following the camera
+        self.orbit_light = False  # the selected light orbits the scene's vertical axis ...
+        self.orbit_speed = 45.0  # ... at this many degrees per second
         self.seams: set[int] = set()
         self._seam_overlay = None
         self.last_stats: list[Any] = []  # DrawStats of the last frame, one per viewport
@@ -154,6 +158,19 @@ class SceneView:
     def reset_camera(self) -> None:
         self._set_pose(self.home_mode, self.home)
 
+    def _framing_bounds(self):
+        """What the framed start view shows: the visible objects and the lights near them (within
+        :data:`FRAME_LIGHTS_WITHIN` of the objects' radius from their centre), so that the lights'
+        gizmos start in view without a far light shrinking a small mesh to a few pixels."""
+        from bumptool.render.assets import scene_bounds
+
+        lo, hi = scene_bounds(self.scene, self.renderer.assets)
+        centre, radius = (lo + hi) / 2.0, max(float(np.linalg.norm(hi - lo)) / 2.0, 1e-3)
+        for light in self.scene.lights:
+            if np.linalg.norm(np.asarray(light.position) - centre) <= FRAME_LIGHTS_WITHIN * radius:
+                lo, hi = np.minimum(lo, light.position), np.maximum(hi, light.position)
+        return lo, hi
+
     def fit_home(self, aspect: float) -> None:
         """Frame the scene for the 3D view's aspect (once the panels leave it a different shape
         than the window); a camera the user has not moved yet goes along. Scene-file cameras stay."""
@@ -163,8 +180,7 @@ class SceneView:
         if self.scene.camera is not None or aspect <= 0 or abs(aspect - self._home_aspect) < 0.01 * self._home_aspect:
             return
         untouched = camera_state(self.camera) == camera_state(as_camera(self.home))
-        lo, hi = scene_bounds(self.scene, self.renderer.assets)
-        self.home = frame_bounds(lo, hi, aspect)
+        self.home = frame_bounds(*self._framing_bounds(), aspect)
         self._home_aspect = aspect
         if untouched:
             self.reset_camera()
@@ -197,17 +213,48 @@ class SceneView:
         return MAX_LIGHTS
 
     def add_light(self) -> None:
-        """A white light half-way along the view towards the scene's centre, a little above the
-        line of sight (so it is in view and lights what is seen); it becomes the selected light."""
+        """A white light half-way along the view towards the scene's centre, on a ring round the
+        line of sight, as far from the other lights as the ring allows (so it is in view, lights
+        what is seen and never lands on another); it becomes the selected light."""
         from bumptool.render.scene import Light
+        from bumptool.viewer.lights import place_apart
 
         if len(self.scene.lights) >= self.max_lights():
             return
-        eye = np.asarray(self.camera.position, float)
-        distance = max(float(np.linalg.norm(self.center - eye)), self.radius)
-        position = eye + 0.5 * distance * self.camera.forward + 0.1 * self.radius * self.camera.up
+        position = place_apart(self.camera, self.center, self.radius, [light.position for light in self.scene.lights])
         self.scene.lights.append(Light(position=tuple(float(c) for c in position)))
         self.selected_light = len(self.scene.lights) - 1
+
+    def animate_lights(self, dt: float) -> None:
+        """The orbiting-light animation: the selected light turns round the scene's vertical axis."""
+        from bumptool.viewer.lights import orbit_position
+
+        if self.orbit_light and 0 <= self.selected_light < len(self.scene.lights) and dt > 0:
+            light = self.scene.lights[self.selected_light]
+            turned = orbit_position(light.position, self.center, self.orbit_speed * dt)
+            light.position = tuple(float(c) for c in turned)
+
+    def light_at(self, x: float, y: float, reach: float = 12.0) -> int | None:
+        """The light whose gizmo is nearest window-framebuffer pixel (x, y from the top-left), within ``reach`` pixels."""
+        vx, vy, vw, vh = self.view
+        top = self.fb_total[1] - vy - vh
+        best, index = reach, None
+        for i, light in enumerate(self.scene.lights):
+            hit = self.project(light.position, vw, vh)
+            if hit is None or not -1.0 <= hit[2] <= 1.0:
+                continue
+            d = float(np.hypot(vx + hit[0] - x, top + hit[1] - y))
+            if d <= best:
+                best, index = d, i
+        return index
+
+    def drag_light(self, index: int, dx: float, dy: float) -> None:
+        """Move light ``index`` so that its gizmo follows a drag of (dx, dy) framebuffer pixels."""
+        from bumptool.viewer.lights import drag_on_screen
+
+        light = self.scene.lights[index]
+        moved = drag_on_screen(light.position, self.view_camera(self.view[2], self.view[3]), dx, dy, self.view[3])
+        light.position = tuple(float(c) for c in moved)
 
     def remove_light(self, index: int) -> None:
         lights = self.scene.lights
@@ -393,6 +440,22 @@ class SceneView:
 
     # ------------------------------------------------------------------ drawing
     def draw(self, width: int, height: int, layout, wipe=None, view=None) -> None:
+        """:meth:`_draw_frame`, with the headlight (when on) among the lights for this frame only."""
+        from bumptool.render.scene import Light
+        from bumptool.viewer.lights import headlight_position
+
+        if not self.headlight or len(self.scene.lights) >= self.max_lights():
+            self._draw_frame(width, height, layout, wipe, view)
+            return
+        position = headlight_position(self.camera, self.radius)
+        self.scene.lights.append(Light(position=tuple(float(c) for c in position), colour=(1.0, 1.0, 1.0), intensity=1.0))
+        try:
+            self._draw_frame(width, height, layout, wipe, view)
+        finally:
+            self.scene.lights.pop()
+        self.gizmos_drawn = min(len(self.scene.lights), self.max_lights()) if self.show_gizmos else 0
+
+    def _draw_frame(self, width: int, height: int, layout, wipe=None, view=None) -> None:
         """Draw the scene into the window's framebuffer of ``width`` x ``height``: into ``view``
         (x, y, w, h, GL pixels; default the whole framebuffer; the 3D view beside docked panels)
         whole, one compare viewport per cell, or as an A/B wipe (``wipe``: a
@@ -583,6 +646,8 @@ class SceneView:
                       for k, v in self.orbit.to_dict().items() if k != "mode"},
             "lights": [light.to_dict() for light in self.scene.lights],
             "selected_light": self.selected_light,
+            "headlight": self.headlight,
+            "orbit_light": {"on": self.orbit_light, "speed": self.orbit_speed},
             "lighting": self.scene.lighting.to_dict(),
             "objects": [
                 {k: (list(v) if isinstance(v, tuple) else v) for k, v in self.object_settings(i).items()}
