@@ -77,3 +77,48 @@ def test_a_mesh_alone_orbits_double_click_pivots_f_frames_c_switches(tmp_path, x
     front = np.asarray(state["camera"]["target"]) - state["camera"]["position"]
     to_centre = -np.asarray(state["camera"]["position"])
     assert np.dot(front, to_centre) / np.linalg.norm(to_centre) == pytest.approx(1.0, abs=1e-4)
+
+
+def test_a_saved_scene_renders_as_the_viewer_showed_it_and_reopens_in_the_same_pose(tmp_path, xvfb_env):
+    import subprocess
+    import sys
+
+    from PIL import Image
+    from test_viewer import gui_click
+
+    events = gui_click(4, "Lights/gizmos") + [key(10, "W"), key(16, "W", down=False)]  # no gizmos; fly forward
+    events += [key(18, "SPACE"), {"frame": 19, "type": "mouse_move", "widget": "Compare/save path"}, click(20), click(21, press=False),
+               key(22, "SPACE", down=False)]
+    frame = 24
+    for char in "saved scene.toml":
+        events += [key(frame, "SPACE"), {"frame": frame, "type": "char", "char": " "}, key(frame, "SPACE", down=False)] if char == " " \
+            else [{"frame": frame, "type": "char", "char": char}]
+        frame += 1
+    events += [key(frame + 1, "ENTER"), key(frame + 2, "ENTER", down=False)]
+    stderr: list[str] = []
+    shown, image = run_view(tmp_path, xvfb_env, events, frames=frame + 6, args=["--size", "1280x720"], name="shown", stderr=stderr)
+    saved = tmp_path / "saved scene.toml"
+    assert f"scene saved: {saved.resolve()}" in stderr[0] and saved.is_file()
+    assert shown["camera_mode"] == "fly" and shown["gizmos_drawn"] == 0
+    # bumptool render of the saved file, at the 3D view's size, gives the viewer's pixels there
+    x, y, w, h = shown["view_rect"]
+    out = tmp_path / "rendered.png"
+    result = subprocess.run(
+        [sys.executable, "-m", "bumptool", "render", str(saved), "--size", f"{w}x{h}", "--out", str(out)],
+        capture_output=True, text=True, timeout=300, cwd=tmp_path,
+    )
+    assert result.returncode == 0, result.stderr
+    rendered = np.asarray(Image.open(out).convert("RGB")).astype(np.int16)
+    view = image[720 - (y + h) : 720 - y, x : x + w].astype(np.int16)
+    keep = np.ones((h, w), bool)
+    for px, py, pw, ph, _ in shown["panels"].values():  # the overlay and notices float over the view
+        keep[max(0, int(py) - 2) : int(py + ph) + 2, max(0, int(px) - x - 2) : max(0, int(px + pw) - x + 2)] = False
+    assert keep.mean() > 0.6
+    diff = np.abs(view - rendered).max(axis=2)[keep]
+    assert diff.max() <= 4 and (diff > 0).mean() < 0.005, (diff.max(), (diff > 0).mean())  # a few rounding-level pixels
+    assert (np.abs(view - view[0, 0]).max(axis=2)[keep] > 10).mean() > 0.02  # and there is a scene in it
+    # the pose and mode come back with the file
+    reopened, _ = run_view(tmp_path, xvfb_env, frames=2, args=["--size", "1280x720", "--hide-gui", str(saved)], name="reopened")
+    assert reopened["camera_mode"] == "fly"
+    np.testing.assert_allclose(reopened["camera"]["position"], shown["camera"]["position"], atol=1e-6)
+    assert reopened["camera"]["yaw"] == pytest.approx(shown["camera"]["yaw"]) and reopened["objects"] == shown["objects"]

@@ -380,6 +380,18 @@ class Viewer:
         self.dragged_light = self.scene.selected_light = index
         return True
 
+    def save_scene(self, path) -> None:
+        from bumptool.errors import BumptoolError
+
+        try:
+            notices = self.scene.save_scene(path)
+        except BumptoolError as error:
+            self.report(f"scene not saved: {error}")
+            return
+        self.report(f"scene saved: {Path(path).resolve()}")
+        for notice in notices:
+            self.report(f"notice: {notice}")
+
     def view_aspect(self) -> float:
         _, _, w, h = self.gui.view_rect()
         return w / h if w > 0 and h > 0 else 16 / 9

@@ -74,6 +74,7 @@ class Gui:
         self.hidden = bool(getattr(options, "hide_gui", False))  # H / --hide-gui: no panels, overlay or labels
         self.text_field_active = False  # a text field of this frame has the keyboard
         self.dialog = None  # a files.FileDialog while one is open
+        self.save_path = ""
         self.dialog_program = files.dialog_program()
         self.layout = DockLayout(((BLINN_PHONG, 0.5), (LIGHTS, 0.5)), ((APPEARANCE, 0.68), (COMPARE, 0.32)))
         self.scale = 1.0  # the monitor's content scale (DPI); the viewer sets it
@@ -540,7 +541,25 @@ class Gui:
                 imgui.pop_item_width()
             self._wipe_widgets()
             self._camera_widgets()
+            self._save_widgets()
         self._end(COMPARE)
+
+    def _save_widgets(self) -> None:
+        """Save the scene as shown to a TOML file (``bumptool render`` of it gives this view)."""
+        from imgui_bundle import imgui
+
+        imgui.separator_text("scene file")
+        imgui.set_next_item_width(self._width(200, share=0.65))
+        entered, self.save_path = imgui.input_text_with_hint(
+            "##save", "scene.toml", self.save_path, imgui.InputTextFlags_.enter_returns_true
+        )
+        self.text_field_active |= imgui.is_item_active()
+        self._track(COMPARE, "save path")
+        imgui.same_line()
+        if (imgui.button("save scene") or entered) and self.save_path.strip():
+            self.viewer.save_scene(self.save_path.strip())
+        imgui.set_item_tooltip("write the scene, lights and camera as a new TOML file (never replaces one)")
+        self._track(COMPARE, "save scene")
 
     def _camera_widgets(self) -> None:
         """Orbit or fly camera, and framing (the keys C, F and Shift+F do the same)."""

@@ -225,6 +225,19 @@ class SceneView:
         self.scene.lights.append(Light(position=tuple(float(c) for c in position)))
         self.selected_light = len(self.scene.lights) - 1
 
+    def save_scene(self, path) -> list[str]:
+        """Write the scene as shown (camera in its mode) to a new TOML file ``path``; returns
+        notices about what a scene file cannot hold. OutputError when ``path`` exists."""
+        from bumptool.fileio import atomic_output
+        from bumptool.viewer.scene_file import camera_fields, scene_toml
+
+        text, notices = scene_toml(self.scene, camera_fields(self.camera_mode, self.orbit, self.free), self.registry)
+        if self.headlight:
+            notices.append("the headlight is a viewer setting; not saved")
+        with atomic_output(Path(path), exclusive=True) as tmp:
+            tmp.write_text(text, encoding="utf-8")
+        return notices
+
     def animate_lights(self, dt: float) -> None:
         """The orbiting-light animation: the selected light turns round the scene's vertical axis."""
         from bumptool.viewer.lights import orbit_position
