@@ -198,3 +198,16 @@ def test_files_open_from_the_file_dialog_and_by_dropping(tmp_path, xvfb_env):
     assert any(line.startswith("cannot open missing.obj: no such file") for line in lines), lines
     red = (image[..., 0] > 120) & (image[..., 1] < 40) & (image[..., 2] < 40)
     assert red.mean() > 0.05  # the quad, with the dropped map, fills a good part of the view
+
+
+def test_a_heat_map_debug_view_gets_a_legend_with_its_colours(tmp_path, xvfb_env):
+    from test_viewer import SETTLED, gui_click
+
+    events = gui_click(SETTLED, "Object appearance/debug view") + gui_click(SETTLED + 6, "Object appearance/debug view:pom_layers")
+    state, image = run_view(tmp_path, xvfb_env, events, frames=SETTLED + 14, args=["--size", "1280x720"], name="legend")
+    assert state["script_misses"] == [] and state["objects"][0]["debug_view"] == "pom_layers"
+    x, y, w, h, _ = state["widgets"]["Object appearance/legend"]
+    bar = image[int(y) + 2 : int(y) + 6, int(x) : int(x + w)].astype(int)
+    left, right = bar[:, 2].mean(axis=0), bar[:, -3].mean(axis=0)
+    assert left[2] > 180 and left[0] < 80, left  # blue: fewest layers
+    assert right[0] > 180 and right[2] < 80, right  # red: most

@@ -290,3 +290,24 @@ def test_dropped_files_are_sorted_by_kind_and_map_role():
     assert texture_role("bricks_normal.png") == "normal" and texture_role("Rock-NRM.jpg") == "normal"
     assert texture_role("wall height.png") == "height" and texture_role("disp_4k.tif") == "height"
     assert texture_role("albedo.png") == "diffuse" and texture_role("normalized.png") == "diffuse"
+
+
+def test_int_values_land_on_their_step():
+    from bumptool.render.technique import Param
+    from bumptool.viewer.widgets import clamp_value
+
+    layers = Param("layers", "int", 8, min=4, max=62, step=4)
+    assert [clamp_value(layers, v) for v in (4, 5, 6, 9, 61, 62, 100)] == [4, 4, 8, 8, 60, 60, 60]
+    assert clamp_value(Param("n", "int", 3, min=1, max=8, step=1), 5.4) == 5  # step 1: plain rounding
+
+
+def test_every_debug_view_and_lighting_constant_is_explained():
+    from bumptool.render.scene import LIGHTING_PARAMS
+    from bumptool.render.technique import DEBUG_VIEWS
+    from bumptool.viewer.legends import DEBUG_LEGENDS, LIGHTING_HELP, legend
+    from bumptool.viewer.scene_view import SEAMS_VIEW
+
+    assert set(DEBUG_VIEWS) | {SEAMS_VIEW} == set(DEBUG_LEGENDS)
+    assert {p.name for p in LIGHTING_PARAMS} == set(LIGHTING_HELP)
+    assert legend("pom_layers")[1] and not legend("tangent")[1]
+    assert legend("a_future_view") == ("a future view", False)

@@ -162,6 +162,10 @@ class Viewer:
         io.set_ini_filename(str(self.layout_file) if self.layout_file is not None else None)
         style = imgui.get_style()
         style.set_color_(imgui.Col_.window_bg, imgui.ImVec4(0.06, 0.06, 0.07, 0.82))
+        # a slim, half-transparent slider grab, so the value it sits on stays readable
+        style.grab_min_size = 6.0
+        grab = style.color_(imgui.Col_.slider_grab)
+        style.set_color_(imgui.Col_.slider_grab, imgui.ImVec4(grab.x, grab.y, grab.z, 0.55))
         import glfw
 
         self.dpi_scale = max(1.0, *glfw.get_window_content_scale(self.window.handle))

@@ -8,6 +8,7 @@ technique's ``describe``. The panels talk to the scene only through :class:`Scen
 
 from __future__ import annotations
 
+from dataclasses import replace
 from typing import Any
 
 from pathlib import Path
@@ -15,6 +16,7 @@ from pathlib import Path
 from bumptool.viewer import files
 from bumptool.viewer.compare import Flicker, Wipe, label_candidates, place_label
 from bumptool.viewer.layout import DockLayout
+from bumptool.viewer.legends import HEAT_STOPS, LIGHTING_HELP, legend
 from bumptool.viewer.widgets import ms_text, param_block
 
 BLINN_PHONG = "Blinn-Phong parameters"
@@ -259,7 +261,8 @@ class Gui:
         if self._begin(BLINN_PHONG, pos, PANEL_WIDTH):
             imgui.push_item_width(self._width(150))
             changes = param_block(
-                self.scene.lighting_params(), self.scene.lighting_values(),
+                [replace(p, help=p.help or LIGHTING_HELP.get(p.name, "")) for p in self.scene.lighting_params()],
+                self.scene.lighting_values(),
                 track=lambda name: self._track(BLINN_PHONG, name),
             )
             imgui.pop_item_width()
@@ -286,6 +289,8 @@ class Gui:
                 self._track(panel, f"{track_key}:{name}")
                 if not ok:
                     imgui.set_item_tooltip(reason)
+                elif self.scene.technique_description(name):
+                    imgui.set_item_tooltip(self.scene.technique_description(name))
                 if clicked and ok:
                     chosen = name
             imgui.end_combo()
@@ -336,6 +341,7 @@ class Gui:
                     scene.set_debug_view(index, view)
             imgui.end_combo()
         self._track(APPEARANCE, "debug view")
+        self._legend(obj["debug_view"])
         imgui.separator_text("textures")
         sets = ["(none)"] + scene.texture_sets()
         current = sets.index(obj["texture_set"]) if obj["texture_set"] in sets else 0
@@ -367,6 +373,26 @@ class Gui:
         if message:
             imgui.text_colored(imgui.ImVec4(1.0, 0.45, 0.35, 1.0), message)
         imgui.pop_id()
+
+    def _legend(self, view: str) -> None:
+        """What the debug view's colours mean; a colour bar for the heat-map views."""
+        from imgui_bundle import imgui
+
+        text, heat = legend(view)
+        imgui.push_text_wrap_pos(0.0)
+        imgui.text_disabled(text)
+        imgui.pop_text_wrap_pos()
+        if heat:
+            draw = imgui.get_window_draw_list()
+            lo = imgui.get_cursor_screen_pos()
+            width = imgui.get_content_region_avail().x
+            for (t0, c0), (t1, c1) in zip(HEAT_STOPS, HEAT_STOPS[1:], strict=False):
+                a, b = (imgui.get_color_u32(imgui.ImVec4(*c, 1.0)) for c in (c0, c1))
+                draw.add_rect_filled_multi_color(
+                    imgui.ImVec2(lo.x + t0 * width, lo.y), imgui.ImVec2(lo.x + t1 * width, lo.y + 8), a, b, b, a
+                )
+            imgui.dummy(imgui.ImVec2(width, 10))
+        self._track(APPEARANCE, "legend")
 
     def _texture_row(self, index: int, role: str, current: str | None) -> None:
         """One map: "(from set)", another set's map of this role, or a file typed in and loaded."""

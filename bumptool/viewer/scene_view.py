@@ -308,6 +308,9 @@ class SceneView:
     def technique_label(self, name: str) -> str:
         return self.registry.get(name).label if name in self.registry else name
 
+    def technique_description(self, name: str) -> str:
+        return self.registry.get(name).description if name in self.registry else ""
+
     def technique_status(self, name: str) -> tuple[bool, str]:
         """(usable, reason) — GL version too low or shaders failed to compile; compiled on first ask."""
         if name not in self.registry:

@@ -87,13 +87,20 @@ def param_widget(param, value: Any, label: str | None = None) -> tuple[bool, Any
 
 
 def clamp_value(param, value: Any) -> Any:
-    """``value`` clamped into the declaration's [min, max] (ctrl+click text entry can leave it)."""
+    """``value`` clamped into the declaration's [min, max] (ctrl+click text entry can leave it);
+    an int lands on the declared ``step`` (counted from ``min``, else 0)."""
     if param.type in ("float", "int"):
         lo, hi = getattr(param, "min", None), getattr(param, "max", None)
+        step = getattr(param, "step", None)
         if lo is not None:
             value = max(lo, value)
         if hi is not None:
             value = min(hi, value)
+        if param.type == "int" and step and step > 1:
+            base = lo if lo is not None else 0
+            value = base + math.floor((value - base) / step + 0.5) * step  # halves go up
+            if hi is not None and value > hi:
+                value -= step
         return int(round(value)) if param.type == "int" else float(value)
     return value
 
