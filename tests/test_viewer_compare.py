@@ -211,3 +211,26 @@ def test_a_heat_map_debug_view_gets_a_legend_with_its_colours(tmp_path, xvfb_env
     left, right = bar[:, 2].mean(axis=0), bar[:, -3].mean(axis=0)
     assert left[2] > 180 and left[0] < 80, left  # blue: fewest layers
     assert right[0] > 180 and right[2] < 80, right  # red: most
+
+
+def test_the_frame_time_plot_has_a_line_per_compared_technique(tmp_path, xvfb_env):
+    from test_viewer import SETTLED, scroll
+
+    args = ["--size", "1280x720", "--compare-techniques", "basic,normal"]
+    t = SETTLED
+    events = [  # scroll the Compare panel down to its last section, open it
+        key(t, "SPACE"), move(t + 1, 1100, 600), scroll(t + 2, -20),
+        {"frame": t + 4, "type": "mouse_move", "widget": "Compare/frame times"}, click(t + 5), click(t + 6, press=False),
+        move(t + 7, 1100, 600), scroll(t + 8, -20), key(t + 10, "SPACE", down=False),
+    ]
+    state, image = run_view(tmp_path, xvfb_env, events, frames=t + 14, args=args, name="plot")
+    assert state["script_misses"] == []
+    assert list(state["timing_lines"]) == ["frame ms", "GPU basic", "GPU normal"]
+    assert all(n >= SETTLED for n in state["timing_lines"].values())
+    x, y, w, h, _ = state["widgets"]["Compare/frame plot"]
+    assert w > 150 and h > 100
+    r, g, b = image[int(y) : int(y + h), int(x) : int(x + w)].reshape(-1, 3).astype(int).T
+    # implot's 2nd and 3rd default colours (orange, green): the two techniques' lines, far more
+    # pixels than their legend swatches (~60 each)
+    orange, green = ((r > b + 80) & (r > g + 20)).sum(), ((g > r + 40) & (g > b + 40)).sum()
+    assert orange > 150 and green > 150, (orange, green)

@@ -23,6 +23,7 @@ MOVE_MODE = "move_mode"
 GUI_MODE = "GUI_mode"
 TITLE = "bumptool"
 DOUBLE_CLICK_S = 0.35
+TIMING_SAMPLES = 240  # frames in the frame-time plot
 MOD_SHIFT = 0x1
 SHIFT_KEYS = {340, 344}
 MODIFIER_BITS = {340: 0x1, 344: 0x1, 341: 0x2, 345: 0x2, 342: 0x4, 346: 0x4, 343: 0x8, 347: 0x8}  # glfw keys -> GLFW_MOD_*
@@ -149,6 +150,9 @@ class Viewer:
         self.handle = self.window.handle
         self.imgui = imgui
         self._imgui_ctx = imgui.create_context()
+        from imgui_bundle import implot
+
+        self._implot_ctx = implot.create_context()  # the frame-time plot
         io = imgui.get_io()
         io.config_flags |= imgui.ConfigFlags_.docking_enable
         # The layout (docking, column widths, floating panels) lives in the user's config folder;
@@ -205,6 +209,7 @@ class Viewer:
         self.camera_trace: list[tuple[int, list[float]]] = []
         self.light_trace: list[tuple[int, int, list[float]]] = []  # (frame, selected light, its position)
         self.cpu_history: list[float] = []
+        self.timing_history: dict[str, list[float]] = {}  # plot line -> its last TIMING_SAMPLES ms
         self.gpu_history: list[float] = []
         self.minimised_frames = 0
         self.title = TITLE
@@ -751,6 +756,7 @@ class Viewer:
             if gpu_ms is not None:  # None: a timer query saturated (a draw over 4.29 s)
                 self.gpu_history.append(gpu_ms)
             del self.cpu_history[:-300], self.gpu_history[:-300]
+            self._record_timings()
         glfw.swap_buffers(self.handle)
         if self.frame_index % 100 == 0:
             rss = _rss_bytes()
@@ -767,6 +773,21 @@ class Viewer:
         if last:
             self.should_close = True
         self._cap_fps(minimised=not (fw > 0 and fh > 0))
+
+    def _record_timings(self) -> None:
+        """The frame-time plot's data: the whole frame's ms, and each viewport's GPU ms (one line
+        per technique in compare mode and in the wipe); it starts over when the lines change."""
+        samples = {"frame ms": self.cpu_ms}
+        stats = self.scene.viewport_stats()
+        for entry in stats:
+            name = "GPU" if len(stats) == 1 else f"GPU {entry['technique']}"
+            samples[name] = float("nan") if entry["gpu_ms"] is None else float(entry["gpu_ms"])
+        if list(samples) != list(self.timing_history):
+            self.timing_history = {name: [] for name in samples}
+        for name, value in samples.items():
+            series = self.timing_history[name]
+            series.append(value)
+            del series[:-TIMING_SAMPLES]
 
     def _check_gl_error(self) -> None:
         error = self.ctx.error
@@ -890,6 +911,7 @@ class Viewer:
             "script_misses": list(self.script_misses),
             "rss_samples": [list(s) for s in self.rss_samples],
             "picks": list(self.picks),
+            "timing_lines": {name: len(values) for name, values in self.timing_history.items()},
             "layout_file": str(self.layout_file) if self.layout_file is not None else None,
             "dpi_scale": self.dpi_scale,
             "gui_coverage": self.gui_coverage(),
@@ -927,6 +949,9 @@ class Viewer:
         try:
             self.scene.release()
             self.backend.shutdown()
+            from imgui_bundle import implot
+
+            implot.destroy_context(self._implot_ctx)
             self.imgui.destroy_context(self._imgui_ctx)
         finally:
             self.window.close()

@@ -568,7 +568,30 @@ class Gui:
             self._wipe_widgets()
             self._camera_widgets()
             self._save_widgets()
+            self._timing_plot()
         self._end(COMPARE)
+
+    def _timing_plot(self) -> None:
+        """Frame times (implot): the whole frame's ms and each viewport's GPU ms, one line per technique."""
+        import numpy as np
+        from imgui_bundle import imgui, implot
+
+        opened = imgui.collapsing_header("frame times")
+        self._track(COMPARE, "frame times")
+        if not opened:
+            return
+        if self.scene.software_gl:
+            imgui.text_colored(imgui.ImVec4(1.0, 0.7, 0.3, 1.0), "software renderer: GPU ms not representative")
+        width = imgui.get_content_region_avail().x
+        if implot.begin_plot("##frame times", imgui.ImVec2(width, max(120.0, width * 0.6))):
+            auto = implot.AxisFlags_.auto_fit
+            implot.setup_axes("frame", "ms", auto, auto)
+            for name, values in self.viewer.timing_history.items():
+                if values:
+                    ys = np.asarray(values, dtype=np.float64)
+                    implot.plot_line(name, np.arange(len(ys), dtype=np.float64), ys)
+            implot.end_plot()
+        self._track(COMPARE, "frame plot")
 
     def _save_widgets(self) -> None:
         """Save the scene as shown to a TOML file (``bumptool render`` of it gives this view)."""
