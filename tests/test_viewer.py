@@ -160,7 +160,7 @@ def test_window_opens_with_the_three_panels(baseline):
         assert expanded and w > 200 and h > 100, (name, state["panels"][name])
         assert 0 <= x and x + w <= SIZE[0] + 1 and 0 <= y
         # the panel is drawn: its pixels differ from the scene around it
-        pixels = region(image, (x, y, w, min(h, SIZE[1] - y)))
+        pixels = region(image, (x, y, w, min(h, 120, SIZE[1] - y)))  # title bar and first rows (docked panels fill their column)
         assert np.abs(pixels.mean(axis=(0, 1)) - background).max() > 10, name
     rects = [state["panels"][n] for n in names]
     for i in range(3):
@@ -379,10 +379,12 @@ def test_techniques_that_cannot_run_are_greyed_out_with_the_reason(run_dir, xvfb
 def test_debug_views_and_uv_seams(run_dir, xvfb_env, baseline):
     before, before_image = baseline
     views = ["tangent", "handedness", "uv_seams"]
-    # pick the sphere, frame it (F), then each view in turn through the debug-view combo, F12 after each
+    # pick the sphere, frame it (F), orbit (C) half way round to face its seam meridian (at -z),
+    # then each view in turn through the debug-view combo, F12 after each
     events = gui_click(SETTLED, "Object appearance/object") + gui_click(SETTLED + 6, "Object appearance/object:sphere")
-    events.append(key(SETTLED + 11, "F"))
-    frame = SETTLED + 12
+    events += [key(SETTLED + 11, "F"), key(SETTLED + 11, "C"), move(SETTLED + 12, 100, 300), click(SETTLED + 13),
+               move(SETTLED + 14, 700, 300), click(SETTLED + 15, press=False)]
+    frame = SETTLED + 18
     for view in views:
         events += gui_click(frame, "Object appearance/debug view")
         events += gui_click(frame + 6, f"Object appearance/debug view:{view}")

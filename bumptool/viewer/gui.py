@@ -271,6 +271,7 @@ class Gui:
             if imgui.button("Defaults##lighting"):
                 self.scene.reset_lighting()
             self._track(BLINN_PHONG, "Defaults")
+            imgui.set_item_tooltip("back to the scene's Blinn-Phong constants")
         self._end(BLINN_PHONG)
 
     def _technique_combo(self, label: str, current: str, track_key: str, panel: str) -> str | None:
@@ -316,6 +317,7 @@ class Gui:
                             self.selected_object = i
                     imgui.end_combo()
                 self._track(APPEARANCE, "object")
+                imgui.set_item_tooltip('the object these settings apply to (keys 1-9 switch its technique)')
                 self._object_widgets(self.selected_object)
                 imgui.pop_item_width()
         self._end(APPEARANCE)
@@ -347,6 +349,7 @@ class Gui:
         current = sets.index(obj["texture_set"]) if obj["texture_set"] in sets else 0
         changed, current = imgui.combo("texture set", current, sets)
         self._track(APPEARANCE, "texture set")
+        imgui.set_item_tooltip('all three maps (diffuse, height, normal) from one generated set')
         if changed:
             self._guarded(index, scene.set_texture_set, index, None if current == 0 else sets[current])
         for role in scene.texture_roles():
@@ -355,6 +358,7 @@ class Gui:
         imgui.separator_text("mapping")
         changed, reps = imgui.drag_float2("repetitions", list(obj["repetitions"]), 0.05, 0.01, 1000.0, "%.2f")
         self._track(APPEARANCE, "repetitions")
+        imgui.set_item_tooltip("how often the maps repeat across the object's UVs (u, v)")
         if changed:
             scene.set_repetitions(index, (max(0.01, reps[0]), max(0.01, reps[1])))
         params = list(scene.technique_params(index))
@@ -366,6 +370,7 @@ class Gui:
             if imgui.button("Defaults##params"):
                 scene.reset_params(index)
             self._track(APPEARANCE, "Defaults")
+            imgui.set_item_tooltip("back to the technique's declared defaults")
         facts = scene.describe(index)
         for key, value in facts.items():
             imgui.text_disabled(f"{key}: {value}")
@@ -433,11 +438,13 @@ class Gui:
         )
         self.text_field_active |= imgui.is_item_active()
         self._track(APPEARANCE, "file path")
+        imgui.set_item_tooltip('an image file for the chosen map; ENTER or load reads it (dropping a file on the window works too)')
         self.texture_paths[index] = path
         imgui.same_line()
         if (imgui.button("load") or entered) and path.strip():
             self._set_texture(index, roles[role_index], path.strip())
         self._track(APPEARANCE, "load")
+        imgui.set_item_tooltip('read the image file as the chosen map')
         imgui.begin_disabled(self.dialog_program is None or self.dialog is not None)
         if imgui.button("open a scene, mesh or image..."):
             self.dialog = files.FileDialog(Path.cwd())
@@ -471,16 +478,19 @@ class Gui:
                 scene.add_light()
             imgui.end_disabled()
             self._track(LIGHTS, "Add light")
+            imgui.set_item_tooltip('a white light in view, away from the others (up to 8)')
             imgui.same_line()
             imgui.begin_disabled(not scene.lights())
             if imgui.button("Remove light"):
                 scene.remove_light(scene.selected_light)
             imgui.end_disabled()
             self._track(LIGHTS, "Remove light")
+            imgui.set_item_tooltip('remove the selected light')
             self._light_options()
             imgui.same_line()
             _, scene.show_gizmos = imgui.checkbox("gizmos", scene.show_gizmos)
             self._track(LIGHTS, "gizmos")
+            imgui.set_item_tooltip('draw each light as a small sphere with its number; drag one in GUI_mode to move it')
             lights = scene.lights()
             imgui.text_disabled(f"{len(lights)} light(s); arrows move the selected one")
             for i, light in enumerate(lights):
@@ -498,14 +508,17 @@ class Gui:
                 imgui.push_item_width(self._width(190))
                 changed, color = imgui.color_edit3("colour", list(light.colour))
                 self._track(LIGHTS, "colour")
+                imgui.set_item_tooltip("the light's colour")
                 if changed:
                     scene.set_light(i, colour=tuple(min(1.0, max(0.0, c)) for c in color))
                 changed, value = imgui.slider_float("intensity", float(light.intensity), 0.0, 10.0, "%.2f")
                 self._track(LIGHTS, "intensity")
+                imgui.set_item_tooltip("the light's brightness (scales its colour)")
                 if changed:
                     scene.set_light(i, intensity=max(0.0, value))
                 changed, position = imgui.drag_float3("position", list(light.position), 0.02, 0.0, 0.0, "%.2f")
                 self._track(LIGHTS, "position")
+                imgui.set_item_tooltip('world position (x, y, z); the arrow keys and PAGE_UP/DOWN move it too')
                 if changed:
                     scene.set_light(i, position=tuple(position))
                 changed, att = imgui.drag_float3(
@@ -547,12 +560,14 @@ class Gui:
         if self._begin(COMPARE, pos, PANEL_WIDTH, pivot=(1.0, 1.0)):
             changed, on = imgui.checkbox("compare mode", self.compare)
             self._track(COMPARE, "compare mode")
+            imgui.set_item_tooltip('2-6 viewports side by side, one technique each, same camera and lights')
             if changed:
                 self.set_compare(on)
             if self.compare:
                 imgui.push_item_width(self._width(220))
                 changed, count = imgui.slider_int("viewports", self.compare_count, MIN_VIEWPORTS, MAX_VIEWPORTS)
                 self._track(COMPARE, "viewports")
+                imgui.set_item_tooltip('how many viewports')
                 if changed:
                     self.compare_count = count
                 names = self.scene.runnable_techniques() or self.scene.technique_names()

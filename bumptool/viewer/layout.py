@@ -15,8 +15,8 @@ import sys
 from pathlib import Path
 
 DOCKSPACE = "bumptool-dockspace"
-LEFT_RATIO, RIGHT_RATIO = 0.24, 0.30  # the default columns' share of the window (and of what is left)
-MIN_COLUMN, MAX_COLUMN = 200.0, 420.0  # window pixels (times the DPI scale)
+LEFT_RATIO, RIGHT_RATIO = 0.20, 0.27  # the default columns' share of the window (and of what is left)
+MIN_COLUMN, MAX_COLUMN = 210.0, 420.0  # window pixels (times the DPI scale)
 MAX_SHARE = 0.3  # of the window width per column, so the 3D view keeps at least 40 %
 
 
