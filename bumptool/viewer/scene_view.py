@@ -158,7 +158,7 @@ class SceneView:
     def reset_camera(self) -> None:
         self._set_pose(self.home_mode, self.home)
 
-    def _framing_bounds(self):
+    def _framing_bounds(self) -> tuple[np.ndarray, np.ndarray]:
         """What the framed start view shows: the visible objects and the lights near them (within
         :data:`FRAME_LIGHTS_WITHIN` of the objects' radius from their centre), so that the lights'
         gizmos start in view without a far light shrinking a small mesh to a few pixels."""
