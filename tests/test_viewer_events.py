@@ -311,3 +311,14 @@ def test_every_debug_view_and_lighting_constant_is_explained():
     assert {p.name for p in LIGHTING_PARAMS} == set(LIGHTING_HELP)
     assert legend("pom_layers")[1] and not legend("tangent")[1]
     assert legend("a_future_view") == ("a future view", False)
+
+
+def test_layout_columns_and_file(monkeypatch, tmp_path):
+    from bumptool.viewer.layout import MAX_SHARE, MIN_COLUMN, column_ratio, default_layout_file
+
+    assert column_ratio(0.2, 1280) == pytest.approx(256 / 1280)
+    assert column_ratio(0.2, 640) * 640 == pytest.approx(MAX_SHARE * 640)  # 3D view keeps >= 40 %
+    assert column_ratio(0.1, 1280) * 1280 == pytest.approx(MIN_COLUMN)
+    assert column_ratio(0.1, 2560, scale=2.0) * 2560 == pytest.approx(2 * MIN_COLUMN)  # a high-DPI monitor
+    monkeypatch.setenv("XDG_CONFIG_HOME", str(tmp_path))
+    assert default_layout_file() == tmp_path / "bumptool" / "imgui.ini"
