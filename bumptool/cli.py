@@ -467,6 +467,10 @@ def view(
         Optional[str],
         typer.Option(help="Comma-separated techniques for the compare viewports (2-6).", show_default=False),
     ] = None,
+    wipe: Annotated[
+        Optional[str],
+        typer.Option(help="Start with an A/B wipe: technique A left of a draggable divider, B right of it (A,B).", show_default=False),
+    ] = None,
     exit_after: Annotated[
         Optional[int], typer.Option(help="Quit after N frames.", min=1, show_default=False)
     ] = None,
@@ -489,6 +493,16 @@ def view(
         Optional[Path], typer.Option(help="Write the final viewer state as JSON (panels, camera, lights).")
     ] = None,
     show_help: Annotated[bool, typer.Option("--show-help", help="Start with the F1 key help shown.")] = False,
+    hide_gui: Annotated[
+        bool, typer.Option("--hide-gui", help="Start with all GUI hidden (panels, overlay, labels); H toggles it.")
+    ] = False,
+    layout: Annotated[
+        Optional[Path],
+        typer.Option(
+            help="The panel layout file (Dear ImGui's imgui.ini). Default: imgui.ini in the user's config folder (bumptool/ under XDG_CONFIG_HOME or ~/.config); none with --input-script.",
+            show_default=False,
+        ),
+    ] = None,
     force: Annotated[
         bool, typer.Option("--force", help="Let --screenshot and --dump-state replace existing files.")
     ] = False,
@@ -503,6 +517,7 @@ def view(
 
     from bumptool.render import commands
     from bumptool.viewer import ViewerOptions, run_viewer
+    from bumptool.viewer.layout import default_layout_file
 
     if fixed_dt is not None and not (math.isfinite(fixed_dt) and fixed_dt >= 0):
         raise BumptoolError(f"--fixed-dt must be a finite number of seconds >= 0, not {fixed_dt}")
@@ -516,6 +531,14 @@ def view(
     if fixed_dt is None and input_script is not None:
         fixed_dt = 1.0 / 60.0
     textures, normal_convention = commands.parse_texture_options(texture or [])
+    wipe_pair = None
+    if wipe is not None:
+        from bumptool.viewer.compare import parse_wipe
+
+        try:
+            wipe_pair = parse_wipe(wipe)
+        except ValueError as error:
+            raise BumptoolError(f"--wipe: {error}") from None
     run_viewer(
         ViewerOptions(
             scene=scene,
@@ -538,6 +561,9 @@ def view(
             shading=commands.parse_shading(shading),
             textures=textures,
             normal_convention=normal_convention,
+            wipe=wipe_pair,
+            hide_gui=hide_gui,
+            layout_file=layout if layout is not None else (None if input_script is not None else default_layout_file()),
         )
     )
 

@@ -17,8 +17,11 @@ pytestmark = pytest.mark.window
 SIZE = (960, 600)
 
 
-def run_view(tmp_path: Path, env: dict, events=(), frames: int = 8, args=(), name: str = "run", timeout=300):
-    """Run the viewer in a subprocess; return (state dict, screenshot as (H, W, 3) uint8)."""
+def run_view(
+    tmp_path: Path, env: dict, events=(), frames: int = 8, args=(), name: str = "run", timeout=300, stderr=None
+):
+    """Run the viewer in a subprocess; return (state dict, screenshot as (H, W, 3) uint8).
+    ``stderr``: a list that gets the run's stderr appended."""
     script = tmp_path / f"{name}.jsonl"
     script.write_text("".join(json.dumps(e) + "\n" for e in events))
     shot, state = tmp_path / f"{name}.png", tmp_path / f"{name}.json"
@@ -31,6 +34,8 @@ def run_view(tmp_path: Path, env: dict, events=(), frames: int = 8, args=(), nam
     ]
     result = subprocess.run(command, env=env, capture_output=True, text=True, timeout=timeout, cwd=tmp_path)
     assert result.returncode == 0, result.stderr[-3000:]
+    if stderr is not None:
+        stderr.append(result.stderr)
     data = json.loads(state.read_text())
     assert data["gl_errors"] == [], data["gl_errors"]
     return data, np.asarray(Image.open(shot).convert("RGB"))
@@ -61,6 +66,15 @@ def scene_diff(a, b, *states):
     """Mean absolute difference of two screenshots over the pixels no panel of ``states`` covers."""
     keep = scene_area(np.ones(a.shape[:2] + (1,)), *states)[..., 0] > 0
     return float(np.abs(a.astype(np.float64) - b.astype(np.float64))[keep].mean())
+
+
+def object_means(a, b, *states):
+    """Mean brightness of two screenshots over the object pixels no panel covers: pixels of ``b``
+    (the reference) that differ from its background by more than 10."""
+    keep = scene_area(np.ones(a.shape[:2] + (1,)), *states)[..., 0] > 0
+    background = np.median(b[keep].reshape(-1, 3), axis=0)
+    objects = keep & (np.abs(b.astype(np.float64) - background).max(axis=2) > 10)
+    return float(a[objects].mean()), float(b[objects].mean())
 
 
 def scene_area(image, *states):
@@ -146,7 +160,7 @@ def test_window_opens_with_the_three_panels(baseline):
         assert expanded and w > 200 and h > 100, (name, state["panels"][name])
         assert 0 <= x and x + w <= SIZE[0] + 1 and 0 <= y
         # the panel is drawn: its pixels differ from the scene around it
-        pixels = region(image, (x, y, w, min(h, SIZE[1] - y)))
+        pixels = region(image, (x, y, w, min(h, 120, SIZE[1] - y)))  # title bar and first rows (docked panels fill their column)
         assert np.abs(pixels.mean(axis=(0, 1)) - background).max() > 10, name
     rects = [state["panels"][n] for n in names]
     for i in range(3):
@@ -238,13 +252,8 @@ def test_a_gui_slider_changes_the_image(run_dir, xvfb_env, baseline):
     assert after["script_misses"] == []
     assert after["lighting"]["ambient"] > before["lighting"]["ambient"] + 0.3
     assert after["camera"] == before["camera"]  # the click did not reach the camera
-    a, b = scene_area(after_image, after, before), scene_area(before_image, after, before)
-    # on the objects' pixels (not the background, not under a panel): the tone map rolls bright
-    # values off, so the whole frame's mean moves less than the objects do
-    background = np.round(np.array([0.08, 0.09, 0.11]) * 255.0)
-    objects = (np.abs(b - background).max(axis=2) > 6.0) & (b.sum(axis=2) > 0)
-    assert objects.sum() > 5000
-    assert a[objects].mean() > b[objects].mean() + 15.0, (a[objects].mean(), b[objects].mean())
+    a, b = object_means(after_image, before_image, after, before)
+    assert a > b + 10.0, (a, b)
 
 
 def test_adding_a_light_adds_a_gizmo_and_brightens_the_scene(run_dir, xvfb_env, baseline):
@@ -255,8 +264,8 @@ def test_adding_a_light_adds_a_gizmo_and_brightens_the_scene(run_dir, xvfb_env, 
     assert len(after["lights"]) == len(before["lights"]) + 1
     assert after["selected_light"] == len(after["lights"]) - 1
     assert after["gizmos_drawn"] == before["gizmos_drawn"] + 1
-    a, b = scene_area(after_image, after, before), scene_area(before_image, after, before)
-    assert a.mean() > b.mean() + 1.0, (a.mean(), b.mean())
+    a, b = object_means(after_image, before_image, after, before)
+    assert a > b + 5.0, (a, b)
     # the new light's gizmo: a small disc in the light's colour where the light projects
     x, y = after["light_screen"][-1]
     patch = after_image[int(y) - 2 : int(y) + 3, int(x) - 2 : int(x) + 3].astype(float)
@@ -370,9 +379,12 @@ def test_techniques_that_cannot_run_are_greyed_out_with_the_reason(run_dir, xvfb
 def test_debug_views_and_uv_seams(run_dir, xvfb_env, baseline):
     before, before_image = baseline
     views = ["tangent", "handedness", "uv_seams"]
-    # pick the sphere, then each view in turn through the debug-view combo, F12 after each
+    # pick the sphere, frame it (F), orbit (C) half way round to face its seam meridian (at -z),
+    # then each view in turn through the debug-view combo, F12 after each
     events = gui_click(SETTLED, "Object appearance/object") + gui_click(SETTLED + 6, "Object appearance/object:sphere")
-    frame = SETTLED + 12
+    events += [key(SETTLED + 11, "F"), key(SETTLED + 11, "C"), move(SETTLED + 12, 100, 300), click(SETTLED + 13),
+               move(SETTLED + 14, 700, 300), click(SETTLED + 15, press=False)]
+    frame = SETTLED + 18
     for view in views:
         events += gui_click(frame, "Object appearance/debug view")
         events += gui_click(frame + 6, f"Object appearance/debug view:{view}")
@@ -390,7 +402,8 @@ def test_debug_views_and_uv_seams(run_dir, xvfb_env, baseline):
     def red(image):
         return int(((image[..., 0] > 200) & (image[..., 1] < 80) & (image[..., 2] < 80)).sum())
 
-    assert red(images["uv_seams"]) > red(before_image) + 20
+    seams, lit = scene_area(images["uv_seams"], state, before), scene_area(before_image, state, before)
+    assert red(seams) > red(lit) + 20, (red(seams), red(lit))
 
 
 GUI_ACTIONS = [

@@ -59,6 +59,9 @@ def test_parse_script_orders_by_frame_and_keeps_file_order_within_a_frame():
         ('{"frame": 1, "type": "mouse_move", "x": "a", "y": 1}', "'x'"),
         ('{"frame": 1, "type": "mouse_button", "button": "left", "action": "hold"}', "'action'"),
         ('{"frame": 1, "type": "resize", "width": -3, "height": 2}', "'width'"),
+        ('{"frame": 1, "type": "wipe", "position": 1.5}', "'position'"),
+        ('{"frame": 1, "type": "drop", "paths": []}', "'paths'"),
+        ('{"frame": 1, "type": "drop", "paths": "a.png"}', "'paths'"),
         ('[1, 2]', "JSON object"),
         ('{"frame": 1,', "not valid JSON"),
     ],
@@ -228,3 +231,94 @@ def test_a_missing_gpu_timing_is_not_summed_or_formatted_as_a_number():
     assert total_ms([1.5, 2.25]) == 3.75 and total_ms([]) == 0.0
     assert total_ms([1.5, None]) is None  # a saturated timer query: the sum is unknown
     assert ms_text(None) == "n/a" and ms_text(3.14159) == "3.1 ms" and ms_text(3.14159, 2) == "3.14 ms"
+
+
+def test_wipe_and_drop_events_parse():
+    script = ev.parse_script(
+        '{"frame": 3, "type": "wipe", "position": 0.25}\n{"frame": 4, "type": "drop", "paths": ["a b.png", "m.glb"]}'
+    )
+    (wipe,) = script.pop(3)
+    (drop,) = script.pop(4)
+    assert wipe.type == "wipe" and wipe.x == 0.25
+    assert drop.type == "drop" and drop.paths == ("a b.png", "m.glb")
+
+
+def test_compare_cell_camera_keeps_the_frames_horizontal_view():
+    import math
+
+    from bumptool.viewer.compare import cell_camera
+
+    camera = Camera.looking_at((0.0, 0.0, 5.0), (0.0, 0.0, 0.0), fov=40.0)
+    narrow = cell_camera(camera, 16 / 9, 16 / 27)  # a third of the width
+    half_h = math.tan(math.radians(camera.fov) / 2) * 16 / 9
+    assert math.tan(math.radians(narrow.fov) / 2) * 16 / 27 == pytest.approx(half_h)
+    assert narrow.position == camera.position and narrow.yaw == camera.yaw
+    assert cell_camera(camera, 16 / 9, 2.5).fov == camera.fov  # a wider cell keeps the camera
+    assert cell_camera(camera, 16 / 9, 0.01).fov == 150.0  # capped
+
+
+def test_labels_are_placed_clear_of_obstacles():
+    from bumptool.viewer.compare import label_candidates, place_label
+
+    cell = (0.0, 0.0, 200.0, 100.0)
+    size = (60.0, 16.0)
+    first = place_label(label_candidates(cell, size), size, [], cell)
+    assert first == (70.0, 100.0 - 16.0 - 6.0)  # bottom centre when nothing is in the way
+    panel = (50.0, 60.0, 150.0, 40.0)  # covers the bottom centre and bottom right
+    x, y = place_label(label_candidates(cell, size), size, [panel], cell)
+    assert not (x < 200 and 50 < x + 60 and y < 100 and 60 < y + 16)
+    assert place_label(label_candidates(cell, size), size, [cell], cell) is None
+    assert place_label(label_candidates(cell, (300.0, 16.0)), (300.0, 16.0), [], cell) is None  # too wide
+
+
+def test_flicker_toggles_between_the_last_two_assignments():
+    from bumptool.viewer.compare import Flicker
+
+    flicker = Flicker()
+    assert flicker.toggle() == {}
+    assert flicker.assign(["a", "b", "c"], [0, 1, 2], "x") == {0: "x", 1: "x", 2: "x"}
+    assert flicker.toggle() == {0: "a", 1: "b", 2: "c"}
+    assert flicker.toggle() == {0: "x", 1: "x", 2: "x"}
+
+
+def test_dropped_files_are_sorted_by_kind_and_map_role():
+    from bumptool.viewer.files import kind_of, texture_role
+
+    assert [kind_of(p) for p in ("s.TOML", "m.glb", "m.obj", "t.PNG", "x.txt")] == [
+        "scene", "mesh", "mesh", "image", "unknown"
+    ]
+    assert texture_role("bricks_normal.png") == "normal" and texture_role("Rock-NRM.jpg") == "normal"
+    assert texture_role("wall height.png") == "height" and texture_role("disp_4k.tif") == "height"
+    assert texture_role("albedo.png") == "diffuse" and texture_role("normalized.png") == "diffuse"
+
+
+def test_int_values_land_on_their_step():
+    from bumptool.render.technique import Param
+    from bumptool.viewer.widgets import clamp_value
+
+    layers = Param("layers", "int", 8, min=4, max=62, step=4)
+    assert [clamp_value(layers, v) for v in (4, 5, 6, 9, 61, 62, 100)] == [4, 4, 8, 8, 60, 60, 60]
+    assert clamp_value(Param("n", "int", 3, min=1, max=8, step=1), 5.4) == 5  # step 1: plain rounding
+
+
+def test_every_debug_view_and_lighting_constant_is_explained():
+    from bumptool.render.scene import LIGHTING_PARAMS
+    from bumptool.render.technique import DEBUG_VIEWS
+    from bumptool.viewer.legends import DEBUG_LEGENDS, LIGHTING_HELP, legend
+    from bumptool.viewer.scene_view import SEAMS_VIEW
+
+    assert set(DEBUG_VIEWS) | {SEAMS_VIEW} == set(DEBUG_LEGENDS)
+    assert {p.name for p in LIGHTING_PARAMS} == set(LIGHTING_HELP)
+    assert legend("pom_layers")[1] and not legend("tangent")[1]
+    assert legend("a_future_view") == ("a future view", False)
+
+
+def test_layout_columns_and_file(monkeypatch, tmp_path):
+    from bumptool.viewer.layout import MAX_SHARE, MIN_COLUMN, column_ratio, default_layout_file
+
+    assert column_ratio(0.2, 1280) == pytest.approx(256 / 1280)
+    assert column_ratio(0.2, 640) * 640 == pytest.approx(MAX_SHARE * 640)  # 3D view keeps >= 40 %
+    assert column_ratio(0.1, 1280) * 1280 == pytest.approx(MIN_COLUMN)
+    assert column_ratio(0.1, 2560, scale=2.0) * 2560 == pytest.approx(2 * MIN_COLUMN)  # a high-DPI monitor
+    monkeypatch.setenv("XDG_CONFIG_HOME", str(tmp_path))
+    assert default_layout_file() == tmp_path / "bumptool" / "imgui.ini"

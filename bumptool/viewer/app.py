@@ -22,6 +22,11 @@ from bumptool.viewer.controls import light_step
 MOVE_MODE = "move_mode"
 GUI_MODE = "GUI_mode"
 TITLE = "bumptool"
+DOUBLE_CLICK_S = 0.35
+TIMING_SAMPLES = 240  # frames in the frame-time plot
+MOD_SHIFT = 0x1
+SHIFT_KEYS = {340, 344}
+MODIFIER_BITS = {340: 0x1, 344: 0x1, 341: 0x2, 345: 0x2, 342: 0x4, 346: 0x4, 343: 0x8, 347: 0x8}  # glfw keys -> GLFW_MOD_*
 
 KEY_HELP = (
     ("SPACE (hold)", "GUI_mode: the mouse drives the panels"),
@@ -32,7 +37,16 @@ KEY_HELP = (
     ("scroll", "zoom (field of view)"),
     ("arrows", "move the selected light (camera-relative)"),
     ("PAGE_UP / PAGE_DOWN", "move the selected light up / down"),
+    ("drag a light's gizmo", "move that light (GUI_mode)"),
     ("R", "reset the camera"),
+    ("C", "orbit camera / fly camera"),
+    ("orbit: drag", "turn round the target (Shift+drag or middle-drag: pan; scroll: dolly)"),
+    ("orbit: double-click", "orbit round the point under the cursor"),
+    ("F / Shift+F", "frame the selected object / the whole scene"),
+    ("1 ... 9", "the n-th technique for the selected object (Shift: all objects)"),
+    ("T", "toggle between the last two techniques (after 1 ... 9)"),
+    ("drag the divider", "move the A/B wipe (GUI_mode)"),
+    ("H", "hide / show all GUI (panels, overlay, labels)"),
     ("F1", "show / hide this help"),
     ("F12", "save a screenshot PNG"),
     ("ESCAPE", "quit"),
@@ -63,6 +77,9 @@ class ViewerOptions:
     shading: str | None = None  # --shading NAME for every object (bumptool.render.scene.SHADING_MODELS)
     textures: dict[str, Path] = field(default_factory=dict)  # --texture ROLE=PATH for every object
     normal_convention: str | None = None  # of the --texture normal map
+    wipe: tuple[str, str] | None = None  # --wipe A,B: start with the A/B wipe between these two
+    hide_gui: bool = False  # --hide-gui: start with every panel and overlay hidden (H shows them)
+    layout_file: Path | None = None  # imgui.ini: where the panel layout is kept between runs (None: not kept)
 
 
 def _rss_bytes() -> int | None:
@@ -138,10 +155,32 @@ class Viewer:
         self.handle = self.window.handle
         self.imgui = imgui
         self._imgui_ctx = imgui.create_context()
+        from imgui_bundle import implot
+
+        self._implot_ctx = implot.create_context()  # the frame-time plot
         io = imgui.get_io()
-        io.set_ini_filename(None)  # a layout file would make runs depend on the previous one
+        io.config_flags |= imgui.ConfigFlags_.docking_enable
+        # The layout (docking, column widths, floating panels) lives in the user's config folder;
+        # scripted runs use none unless --layout names one, so a replay never depends on the last run.
+        self.layout_file = options.layout_file
+        if self.layout_file is not None:
+            try:
+                Path(self.layout_file).parent.mkdir(parents=True, exist_ok=True)
+            except OSError:
+                self.layout_file = None
+        io.set_ini_filename(str(self.layout_file) if self.layout_file is not None else None)
         style = imgui.get_style()
         style.set_color_(imgui.Col_.window_bg, imgui.ImVec4(0.06, 0.06, 0.07, 0.82))
+        # a slim, half-transparent slider grab, so the value it sits on stays readable
+        style.grab_min_size = 6.0
+        grab = style.color_(imgui.Col_.slider_grab)
+        style.set_color_(imgui.Col_.slider_grab, imgui.ImVec4(grab.x, grab.y, grab.z, 0.55))
+        import glfw
+
+        self.dpi_scale = max(1.0, *glfw.get_window_content_scale(self.window.handle))
+        if self.dpi_scale > 1.0:  # a high-DPI monitor: bigger text and widgets
+            style.scale_all_sizes(self.dpi_scale)
+            io.font_global_scale = self.dpi_scale
         from imgui_bundle.python_backends.glfw_backend import GlfwRenderer
 
         self.backend = GlfwRenderer(self.handle, attach_callbacks=False)
@@ -156,6 +195,15 @@ class Viewer:
         self.cursor: tuple[float, float] | None = None
         self.look_ref: tuple[float, float] | None = None
         self.gui_keys_down: set[int] = set()
+        self.modifiers_down: set[int] = set()
+        self.space_held = False
+        self.dragged_light: int | None = None  # a light whose gizmo is being dragged (GUI_mode)
+        self.buttons_down: set[int] = set()  # mouse buttons held in move_mode
+        self._last_click: tuple[float, float, float] | None = None  # (clock, x, y) of the last left press
+        self.pick_requests: list[tuple[float, float]] = []  # double-clicks waiting for the depth buffer
+        self.picks: list[dict] = []  # what each double-click found (for --dump-state)
+        self.object_mask = None  # the last frame's surface pixels, read for --dump-state
+        self.clock = 0.0  # seconds of (simulated, with --fixed-dt) time since the start
         self.screenshot_requests: list[Path | None] = []
         self.screenshots_written: list[str] = []
         self.gl_errors: list[dict] = []
@@ -164,7 +212,9 @@ class Viewer:
         self.fps = 0.0
         self.fps_history: list[float] = []
         self.camera_trace: list[tuple[int, list[float]]] = []
+        self.light_trace: list[tuple[int, int, list[float]]] = []  # (frame, selected light, its position)
         self.cpu_history: list[float] = []
+        self.timing_history: dict[str, list[float]] = {}  # plot line -> its last TIMING_SAMPLES ms
         self.gpu_history: list[float] = []
         self.minimised_frames = 0
         self.title = TITLE
@@ -179,6 +229,7 @@ class Viewer:
         self.widget_rects: dict[str, list[float]] = {}
         self.scene = self._make_scene()
         self.gui = self._make_gui()
+        self.gui.scale = self.dpi_scale
         self._install_callbacks()
         self._set_cursor_mode()
 
@@ -216,6 +267,7 @@ class Viewer:
             self.handle, lambda w, width, height: self.on_framebuffer_size(width, height)
         )
         glfw.set_window_close_callback(self.handle, lambda w: self.request_close())
+        glfw.set_drop_callback(self.handle, real(lambda w, paths: self.on_drop(paths)))
 
     def apply_event(self, event: ev.InputEvent) -> None:
         """Feed one scripted event through the same handlers the glfw callbacks call."""
@@ -238,18 +290,66 @@ class Viewer:
             self.on_char(ord(event.char))
         elif event.type == "resize":
             self.resize(int(event.x), int(event.y))
+        elif event.type == "drop":
+            self.on_drop(list(event.paths))
+        elif event.type == "wipe":
+            if self.gui.wipe is None:
+                self.script_misses.append({"frame": self.frame_index, "wipe": "the A/B wipe is off"})
+                del self.script_misses[:-50]
+            else:
+                self.gui.wipe.set_position(event.x)
 
     # ---------------------------------------------------------------- handlers
+    def _modifiers(self, key: int, action: int, mods: int) -> int:
+        """``mods`` with the modifier keys held now (scripted key events carry no mods of their own)."""
+        if key in MODIFIER_BITS:
+            if action == ev.RELEASE:
+                self.modifiers_down.discard(key)
+            else:
+                self.modifiers_down.add(key)
+        for held in self.modifiers_down:
+            mods |= MODIFIER_BITS[held]
+        return mods
+
+    def _viewer_key(self, key: int, action: int, mods: int) -> bool:
+        """1-9 (Shift: all objects), T and H, in move_mode and in GUI_mode outside text fields."""
+        if action != ev.PRESS or self.typing():
+            return False
+        if ev.KEY_CODES["1"] <= key <= ev.KEY_CODES["9"]:
+            self.gui.flicker_to(key - ev.KEY_CODES["0"], bool(mods & MOD_SHIFT))
+            return True
+        if key == ev.KEY_CODES["T"]:
+            self.gui.flicker_toggle()
+            return True
+        if key == ev.KEY_CODES["H"]:
+            self.gui.hidden = not self.gui.hidden
+            return True
+        if key == ev.KEY_CODES["C"]:
+            self.set_camera_mode("fly" if self.scene.camera_mode == "orbit" else "orbit")
+            return True
+        if key == ev.KEY_CODES["F"]:
+            fw, fh = self.fb_size
+            self.scene.frame(None if mods & MOD_SHIFT else self.gui.selected_object, self.view_aspect())
+            return True
+        return False
+
     def on_key(self, key: int, action: int, mods: int = 0) -> None:
         """A key event: SPACE switches mode; Esc/F1/F12 act in both modes; others go to one side only."""
+        mods = self._modifiers(key, action, mods)
         if key == ev.KEY_CODES["SPACE"]:
-            if action == ev.PRESS:
+            self.space_held = action != ev.RELEASE
+            if self.typing():  # a space in the text field; GUI_mode stays until the field is left
+                self._gui_key(key, action, mods)
+            elif action == ev.PRESS:
                 self.set_mode(GUI_MODE)
             elif action == ev.RELEASE:
                 self.set_mode(MOVE_MODE)
             return
         if action == ev.PRESS and key == ev.KEY_CODES["ESCAPE"]:
-            self.request_close()
+            if self.typing():  # ESCAPE leaves the text field (ImGui drops the edit); it does not quit
+                self._gui_key(key, action, mods)
+            else:
+                self.request_close()
             return
         if action == ev.PRESS and key == ev.KEY_CODES["F1"]:
             self.show_help = not self.show_help
@@ -257,45 +357,248 @@ class Viewer:
         if action == ev.PRESS and key == ev.KEY_CODES["F12"]:
             self.screenshot_requests.append(None)
             return
+        if self._viewer_key(key, action, mods):
+            return
         if action == ev.RELEASE:
             self.held.discard(key)
         if self.mode == GUI_MODE:
-            if action == ev.PRESS:
-                self.gui_keys_down.add(key)
-            elif action == ev.RELEASE:
-                self.gui_keys_down.discard(key)
-            self.backend.keyboard_callback(self.handle, key, 0, action, mods)
+            self._gui_key(key, action, mods)
             return
         if action == ev.PRESS:
             self.held.add(key)
             if key == ev.KEY_CODES["R"]:
                 self.scene.reset_camera()
 
+    def _gui_key(self, key: int, action: int, mods: int) -> None:
+        if action == ev.PRESS:
+            self.gui_keys_down.add(key)
+        elif action == ev.RELEASE:
+            self.gui_keys_down.discard(key)
+        self.backend.keyboard_callback(self.handle, key, 0, action, mods)
+
+    def _light_drag(self, action: int) -> bool:
+        """GUI_mode: a press on a light's gizmo (not on a panel) grabs the light; True when the
+        button event is the drag's."""
+        if action == ev.RELEASE and self.dragged_light is not None:
+            self.dragged_light = None
+            return True
+        if action != ev.PRESS or self.cursor is None or self.imgui.get_io().want_capture_mouse:
+            return False
+        ww, wh = self.window_size
+        fw, fh = self.fb_size
+        if not (ww and wh and fw and fh):
+            return False
+        index = self.scene.light_at(self.cursor[0] * fw / ww, self.cursor[1] * fh / wh)
+        if index is None:
+            return False
+        self.dragged_light = self.scene.selected_light = index
+        return True
+
+    def save_scene(self, path) -> None:
+        from bumptool.errors import BumptoolError
+
+        try:
+            notices = self.scene.save_scene(path)
+        except BumptoolError as error:
+            self.report(f"scene not saved: {error}")
+            return
+        self.report(f"scene saved: {Path(path).resolve()}")
+        for notice in notices:
+            self.report(f"notice: {notice}")
+
+    def view_aspect(self) -> float:
+        _, _, w, h = self.gui.view_rect()
+        return w / h if w > 0 and h > 0 else 16 / 9
+
+    def set_camera_mode(self, mode: str) -> None:
+        self.scene.set_camera_mode(mode)
+        self.buttons_down.clear()
+        self.look_ref = self.cursor
+        self._set_cursor_mode()
+
+    def _object_mask(self):
+        """(H, W) bool, top row first: the pixels the scene's surfaces cover (depth < 1), read
+        after the scene is drawn and before the GUI is."""
+        import numpy as np
+
+        from OpenGL import GL
+
+        fw, fh = self.fb_size
+        GL.glReadBuffer(GL.GL_BACK)
+        GL.glPixelStorei(GL.GL_PACK_ALIGNMENT, 1)
+        depth = np.frombuffer(GL.glReadPixels(0, 0, fw, fh, GL.GL_DEPTH_COMPONENT, GL.GL_FLOAT), np.float32)
+        return depth.reshape(fh, fw)[::-1] < 1.0
+
+    def gui_coverage(self) -> dict[str, Any] | None:
+        """How much of the scene's surfaces the GUI windows hide on the last frame: object pixels
+        (from the depth buffer) and those under any panel or overlay, in total and per window."""
+        mask = self.object_mask
+        if mask is None:
+            return None
+        fh, fw = mask.shape
+        ww, wh = self.window_size
+        sx, sy = (fw / ww, fh / wh) if ww and wh else (1.0, 1.0)
+        under = mask.copy()
+        under[:] = False
+        by_window = {}
+        for name, rect in self.panel_rects.items():
+            x0, y0 = max(0, int(rect[0] * sx)), max(0, int(rect[1] * sy))
+            x1, y1 = min(fw, int((rect[0] + rect[2]) * sx)), min(fh, int((rect[1] + rect[3]) * sy))
+            if x1 > x0 and y1 > y0:
+                by_window[name] = int(mask[y0:y1, x0:x1].sum())
+                under[y0:y1, x0:x1] = True
+        total = int(mask.sum())
+        covered = int((mask & under).sum())
+        return {
+            "object_pixels": total,
+            "covered_pixels": covered,
+            "covered_fraction": round(covered / total, 4) if total else 0.0,
+            "by_window": by_window,
+        }
+
+    def _pick(self) -> None:
+        """Double-clicks: the depth under each (read before the GUI is drawn) gives the orbit's new pivot."""
+        from OpenGL import GL
+
+        fw, fh = self.fb_size
+        ww, wh = self.window_size
+        for x, y in self.pick_requests:
+            px, py = int(x * fw / max(ww, 1)), int(y * fh / max(wh, 1))
+            hit = None
+            if 0 <= px < fw and 0 <= py < fh:
+                GL.glReadBuffer(GL.GL_BACK)
+                depth = float(GL.glReadPixels(px, fh - 1 - py, 1, 1, GL.GL_DEPTH_COMPONENT, GL.GL_FLOAT).reshape(-1)[0])
+                hit = self.scene.unproject(px + 0.5, py + 0.5, depth) if depth < 1.0 else None
+            if hit is not None:
+                self.scene.pivot_at(hit)
+            self.picks.append({"frame": self.frame_index, "at": [x, y], "point": None if hit is None else [round(float(c), 6) for c in hit]})
+            del self.picks[:-20]
+        self.pick_requests.clear()
+
+    def typing(self) -> bool:
+        """A text field has the keyboard (GUI_mode): every key and character goes to it, SPACE and ESCAPE included."""
+        return self.mode == GUI_MODE and bool(self.imgui.get_io().want_text_input or self.gui.text_field_active)
+
     def on_char(self, codepoint: int) -> None:
-        if self.mode == GUI_MODE and codepoint != 32:
+        # the character of the SPACE that holds GUI_mode is not typed; in a text field it is
+        if self.mode == GUI_MODE and (codepoint != 32 or self.typing()):
             self.backend.char_callback(self.handle, codepoint)
 
     def on_cursor_pos(self, x: float, y: float) -> None:
         """Mouse look in move_mode (delta from the previous position); the GUI's pointer in GUI_mode."""
-        self.cursor = (float(x), float(y))
+        previous, self.cursor = self.cursor, (float(x), float(y))
+        if self.mode == GUI_MODE and self.dragged_light is not None and previous is not None:
+            ww, wh = self.window_size
+            fw, fh = self.fb_size
+            sx, sy = (fw / ww, fh / wh) if ww and wh else (1.0, 1.0)
+            self.scene.drag_light(self.dragged_light, (x - previous[0]) * sx, (y - previous[1]) * sy)
+            return
+        wipe = self.gui.wipe
+        if self.mode == GUI_MODE and wipe is not None and wipe.dragging:
+            if self.window_size[0]:
+                vx, _, vw, _ = self.gui.view_rect()
+                wipe.set_position((float(x) - vx) / vw if vw else 0.5)
+            return
         if self.mode == GUI_MODE:
             self.imgui.get_io().add_mouse_pos_event(float(x), float(y))
             return
         if self.look_ref is not None:
             dx, dy = x - self.look_ref[0], y - self.look_ref[1]
-            if dx or dy:
+            if (dx or dy) and self.scene.camera_mode == "fly":
                 self.scene.look(dx, dy)
+            elif dx or dy:
+                self._orbit_drag(dx, dy)
         self.look_ref = (float(x), float(y))
 
+    def _orbit_drag(self, dx: float, dy: float) -> None:
+        """Orbit camera, move_mode: left-drag turns, Shift+left-drag or middle-drag pans."""
+        left, middle = 0 in self.buttons_down, 2 in self.buttons_down
+        if middle or (left and self.modifiers_down & SHIFT_KEYS):
+            self.scene.pan(dx, dy, self.window_size[1])
+        elif left:
+            self.scene.rotate(dx, dy)
+
     def on_mouse_button(self, button: int, action: int, mods: int = 0) -> None:
+        if self.mode == GUI_MODE and button == 0 and self._light_drag(action):
+            return
+        wipe = self.gui.wipe
+        if self.mode == GUI_MODE and wipe is not None and button == 0:
+            if action == ev.RELEASE and wipe.dragging:
+                wipe.dragging = False
+                return
+            over_gui = self.imgui.get_io().want_capture_mouse
+            vx, _, vw, _ = self.gui.view_rect()
+            if action == ev.PRESS and self.cursor and not over_gui and wipe.near_divider(self.cursor[0] - vx, vw):
+                wipe.dragging = True  # the press grabs the divider; the panels never see it
+                return
         if self.mode == GUI_MODE and 0 <= button < 5:
             self.imgui.get_io().add_mouse_button_event(button, action == ev.PRESS)
+            return
+        if action == ev.RELEASE:
+            self.buttons_down.discard(button)
+            return
+        self.buttons_down.add(button)
+        if button == 0 and self.cursor is not None and self.scene.camera_mode == "orbit":
+            last, self._last_click = self._last_click, (self.clock, *self.cursor)
+            if last is not None and self.clock - last[0] <= DOUBLE_CLICK_S and math.dist(last[1:], self.cursor) <= 4:
+                self.pick_requests.append(self.cursor)  # orbit round the surface point under the cursor
+                self._last_click = None
 
     def on_scroll(self, dx: float, dy: float) -> None:
         if self.mode == GUI_MODE:
             self.imgui.get_io().add_mouse_wheel_event(float(dx), float(dy))
         else:
             self.scene.zoom(float(dy))
+
+    def on_drop(self, paths) -> None:
+        """Files dropped on the window (or chosen in the file dialog): each is opened in turn."""
+        for path in paths:
+            self.open_path(path)
+
+    def open_path(self, path) -> None:
+        """A scene or mesh replaces what is shown; an image becomes a map of the selected object
+        (normal/height by its name, else diffuse). Problems are reported, never fatal."""
+        from bumptool.errors import BumptoolError
+        from bumptool.viewer import files
+
+        path = Path(path)
+        kind = files.kind_of(path)
+        if kind == "image":
+            role = files.texture_role(path)
+            index = self.gui.selected_object
+            if not self.scene.object_names():
+                self.report(f"cannot use {path}: the scene has no object for the {role} map")
+                return
+            try:
+                self.scene.set_texture(index, role, str(path))
+            except BumptoolError as error:
+                self.report(f"cannot open {error}")
+                return
+            self.report(f"{path} is now the {role} map of {self.scene.object_names()[index]}")
+            return
+        if kind == "unknown":
+            self.report(f"cannot open {path}: not a scene (.toml), mesh or image file")
+            return
+        try:
+            self._replace_scene(path)
+        except BumptoolError as error:
+            self.report(f"cannot open {error}")
+            return
+        self.report(f"opened {path}")
+
+    def _replace_scene(self, path: Path) -> None:
+        from dataclasses import replace
+
+        from bumptool.viewer.scene_view import SceneView, load_scene
+
+        width, height = self.fb_size if self.fb_size[0] and self.fb_size[1] else (self.options.width, self.options.height)
+        options = replace(self.options, scene=path, technique=None, width=width, height=height)
+        data = load_scene(options, self.scene.registry)
+        scene = SceneView(self.ctx, options, self.window.gl_version, data)
+        self.scene.release()
+        self.scene = self.gui.scene = scene
+        self.gui.selected_object = 0
+        self.gui.messages.clear()
 
     def on_window_size(self, width: int, height: int) -> None:
         size = (max(0, int(width)), max(0, int(height)))
@@ -331,14 +634,18 @@ class Viewer:
         if mode == self.mode:
             return
         io = self.imgui.get_io()
+        self.buttons_down.clear()
         if mode == GUI_MODE:
             self.held.clear()
             if self.cursor is not None:
                 io.add_mouse_pos_event(*self.cursor)
         else:
+            if self.gui.wipe is not None:
+                self.gui.wipe.dragging = False
             for key in list(self.gui_keys_down):
                 self.backend.keyboard_callback(self.handle, key, 0, ev.RELEASE, 0)
             self.gui_keys_down.clear()
+            self.dragged_light = None
             for button in range(5):
                 io.add_mouse_button_event(button, False)
             io.add_mouse_pos_event(-math.inf, -math.inf)
@@ -351,7 +658,7 @@ class Viewer:
     def _set_cursor_mode(self) -> None:
         import glfw
 
-        hidden = self.mode == MOVE_MODE
+        hidden = self.mode == MOVE_MODE and self.scene.camera_mode == "fly"  # the orbit camera is dragged
         glfw.set_input_mode(self.handle, glfw.CURSOR, glfw.CURSOR_DISABLED if hidden else glfw.CURSOR_NORMAL)
         if hidden and glfw.raw_mouse_motion_supported():
             glfw.set_input_mode(self.handle, glfw.RAW_MOUSE_MOTION, True)
@@ -408,8 +715,10 @@ class Viewer:
         if glfw.window_should_close(self.handle):
             self.should_close = True
         dt = self._dt()
+        self.clock += dt
         start = time.perf_counter()
         self._apply_held_keys(dt)
+        self.scene.animate_lights(dt)
         self.scene.begin_frame()
         last = self.should_close or (
             self.options.exit_after is not None and self.frame_index + 1 >= self.options.exit_after
@@ -420,10 +729,18 @@ class Viewer:
         self.panel_rects = {}
         self.widget_rects.clear()
         self.gui.draw()
+        if self.mode == GUI_MODE and not self.space_held and not self.typing():
+            self.set_mode(MOVE_MODE)  # the text field that kept GUI_mode after SPACE went up was left
         imgui.render()
         fw, fh = self.fb_size
         if fw > 0 and fh > 0:
-            self.scene.draw(fw, fh, self.gui.compare_layout(fw, fh))
+            view = self.gui.view_rect_fb(fw, fh)
+            self.scene.fit_home(view[2] / view[3])
+            self.scene.draw(fw, fh, self.gui.compare_layout(fw, fh), wipe=self.gui.wipe, view=view)
+            if self.pick_requests:
+                self._pick()
+            if last and self.options.dump_state is not None:
+                self.object_mask = self._object_mask()
             self.ctx.screen.use()
             self.ctx.viewport = (0, 0, fw, fh)
             self.backend.render(imgui.get_draw_data())
@@ -444,6 +761,7 @@ class Viewer:
             if gpu_ms is not None:  # None: a timer query saturated (a draw over 4.29 s)
                 self.gpu_history.append(gpu_ms)
             del self.cpu_history[:-300], self.gpu_history[:-300]
+            self._record_timings()
         glfw.swap_buffers(self.handle)
         if self.frame_index % 100 == 0:
             rss = _rss_bytes()
@@ -451,11 +769,30 @@ class Viewer:
                 self.rss_samples.append((self.frame_index, rss))
         self.camera_trace.append((self.frame_index, list(self.scene.camera.position)))
         del self.camera_trace[:-100]
+        lights, selected = self.scene.lights(), self.scene.selected_light
+        if 0 <= selected < len(lights):
+            self.light_trace.append((self.frame_index, selected, list(lights[selected].position)))
+            del self.light_trace[:-100]
         self.frame_index += 1
         self._update_title()
         if last:
             self.should_close = True
         self._cap_fps(minimised=not (fw > 0 and fh > 0))
+
+    def _record_timings(self) -> None:
+        """The frame-time plot's data: the whole frame's ms, and each viewport's GPU ms (one line
+        per technique in compare mode and in the wipe); it starts over when the lines change."""
+        samples = {"frame ms": self.cpu_ms}
+        stats = self.scene.viewport_stats()
+        for entry in stats:
+            name = "GPU" if len(stats) == 1 else f"GPU {entry['technique']}"
+            samples[name] = float("nan") if entry["gpu_ms"] is None else float(entry["gpu_ms"])
+        if list(samples) != list(self.timing_history):
+            self.timing_history = {name: [] for name in samples}
+        for name, value in samples.items():
+            series = self.timing_history[name]
+            series.append(value)
+            del series[:-TIMING_SAMPLES]
 
     def _check_gl_error(self) -> None:
         error = self.ctx.error
@@ -536,12 +873,21 @@ class Viewer:
             # F12 picks a new name: never replace a file; --screenshot replaces one only with --force.
             with atomic_output(path, exclusive=target is None or not self.options.force) as tmp:
                 image.save(tmp, format="PNG", compress_level=1)
-        except OutputError:
+        except OutputError as error:
             if target is not None:
                 raise
-            return  # F12 into an unusable folder: skip, keep running
+            self.report(f"screenshot not saved: {error}")  # F12 into an unusable folder: keep running
+            return
         if target is None:
             self.screenshots_written.append(str(path))
+            self.report(f"screenshot saved: {path.resolve()}")
+
+    def report(self, text: str) -> None:
+        """One line for the user: on stderr, and for a few seconds on screen."""
+        import sys
+
+        print(text, file=sys.stderr, flush=True)
+        self.gui.notify(text)
 
     def state(self) -> dict[str, Any]:
         """A JSON-ready snapshot: mode, panels and widget rectangles, camera, lights, objects, timings."""
@@ -553,6 +899,7 @@ class Viewer:
             "fps": round(self.fps, 2),
             "fps_history": list(self.fps_history),
             "camera_trace": [[f, [round(float(c), 6) for c in p]] for f, p in self.camera_trace],
+            "light_trace": [[f, i, [round(float(c), 6) for c in p]] for f, i, p in self.light_trace],
             "cpu_ms": round(self.cpu_ms, 3),
             "cpu_ms_median": round(statistics.median(self.cpu_history), 3) if self.cpu_history else None,
             "gpu_ms_median": round(statistics.median(self.gpu_history), 3) if self.gpu_history else None,
@@ -568,6 +915,11 @@ class Viewer:
             "gl_errors": list(self.gl_errors),
             "script_misses": list(self.script_misses),
             "rss_samples": [list(s) for s in self.rss_samples],
+            "picks": list(self.picks),
+            "timing_lines": {name: len(values) for name, values in self.timing_history.items()},
+            "layout_file": str(self.layout_file) if self.layout_file is not None else None,
+            "dpi_scale": self.dpi_scale,
+            "gui_coverage": self.gui_coverage(),
             **self.scene.state(),
             **self.gui.state(),
         }
@@ -602,6 +954,9 @@ class Viewer:
         try:
             self.scene.release()
             self.backend.shutdown()
+            from imgui_bundle import implot
+
+            implot.destroy_context(self._implot_ctx)
             self.imgui.destroy_context(self._imgui_ctx)
         finally:
             self.window.close()

@@ -8,10 +8,15 @@ technique's ``describe``. The panels talk to the scene only through :class:`Scen
 
 from __future__ import annotations
 
+from dataclasses import replace
 from typing import Any
 
 from pathlib import Path
 
+from bumptool.viewer import files
+from bumptool.viewer.compare import Flicker, Wipe, label_candidates, place_label
+from bumptool.viewer.layout import DockLayout
+from bumptool.viewer.legends import HEAT_STOPS, LIGHTING_HELP, legend
 from bumptool.viewer.widgets import ms_text, param_block
 
 BLINN_PHONG = "Blinn-Phong parameters"
@@ -20,7 +25,11 @@ LIGHTS = "Lights"
 COMPARE = "Compare"
 STATS = "Stats"
 HELP = "Key help"
+NOTICES = "Notices"
+COMPACT_VIEW = (480, 320)  # a 3D view smaller than this gets the two-line stats overlay
+NOTICE_SECONDS = 4.0
 PANELS = (BLINN_PHONG, APPEARANCE, LIGHTS)
+DOCKED = (BLINN_PHONG, APPEARANCE, LIGHTS, COMPARE)  # panels that live in the dock space's columns
 
 MIN_VIEWPORTS, MAX_VIEWPORTS = 2, 6
 PANEL_WIDTH = 330
@@ -61,9 +70,23 @@ class Gui:
         self.messages: dict[str, str] = {}
         self._layout_frames = 0
         self._collapse: dict[str, bool] = {}
+        self.wipe: Wipe | None = None
+        self.wipe_choice: list[str] = list(getattr(options, "wipe", None) or [])
+        self.flicker = Flicker()
+        self.hidden = bool(getattr(options, "hide_gui", False))  # H / --hide-gui: no panels, overlay or labels
+        self.text_field_active = False  # a text field of this frame has the keyboard
+        self.dialog = None  # a files.FileDialog while one is open
+        self.save_path = ""
+        self.dialog_program = files.dialog_program()
+        self.layout = DockLayout(((BLINN_PHONG, 0.5), (LIGHTS, 0.5)), ((APPEARANCE, 0.68), (COMPARE, 0.32)))
+        self.scale = 1.0  # the monitor's content scale (DPI); the viewer sets it
+        self.notices: list[tuple[str, float]] = []  # (text, viewer clock when it goes away)
+        self.labels: list[dict[str, Any]] = []  # the viewport / wipe labels of the last frame
         self.relayout()
         if options.compare is not None:
             self.set_compare(True)
+        if getattr(options, "wipe", None):
+            self.set_wipe(True)
 
     def set_compare(self, on: bool) -> None:
         """Compare mode on/off; the first time, the viewports get every technique that can run (up to 6)."""
@@ -81,11 +104,59 @@ class Gui:
             self._collapse = {name: on for name in PANELS}
             self.relayout()
         self.compare = on
+        if on:
+            self.wipe = None
+
+    def set_wipe(self, on: bool) -> None:
+        """The A/B wipe on/off (compare mode goes off); its two techniques are the last chosen,
+        else the first two that can run."""
+        if not on:
+            self.wipe = None
+            return
+        names = self.scene.runnable_techniques() or self.scene.technique_names()
+        choice = [n for n in self.wipe_choice if n in self.scene.technique_names()]
+        choice += [n for n in names if n not in choice]
+        while len(choice) < 2:
+            choice.append(names[0])
+        self.wipe_choice = choice[:2]
+        if self.compare:
+            self.set_compare(False)
+        position = self.wipe.position if self.wipe is not None else 0.5
+        self.wipe = Wipe(self.wipe_choice[0], self.wipe_choice[1], position)
+
+    def flicker_to(self, n: int, all_objects: bool) -> None:
+        """Key n (1-9): the n-th technique for the selected object (all objects with Shift)."""
+        names = self.scene.technique_names()
+        objects = self.scene.object_names()
+        if not 1 <= n <= len(names) or not objects:
+            return
+        name = names[n - 1]
+        ok, reason = self.scene.technique_status(name)
+        if not ok:
+            self.messages["flicker"] = f"{self.scene.technique_label(name)} cannot run: {reason.splitlines()[0]}"
+            return
+        self.messages.pop("flicker", None)
+        targets = list(range(len(objects))) if all_objects else [min(self.selected_object, len(objects) - 1)]
+        current = [self.scene.object_settings(i)["technique"] for i in range(len(objects))]
+        self._apply_techniques(self.flicker.assign(current, targets, name))
+
+    def flicker_toggle(self) -> None:
+        """Back to the techniques before the last 1-9 switch (and forth again on the next press)."""
+        self._apply_techniques(self.flicker.toggle())
+
+    def _apply_techniques(self, assignment: dict[int, str]) -> None:
+        for index, name in assignment.items():
+            if index < len(self.scene.object_names()):
+                self._guarded(index, self.scene.set_technique, index, name)
 
     # ------------------------------------------------------------------ helpers
     def _begin(self, name: str, pos, width: float, flags: int = 0, pivot=(0.0, 0.0)) -> bool:
         from imgui_bundle import imgui
 
+        if name in DOCKED:  # the dock space places and sizes it (and the user, by dragging)
+            self._collapse.pop(name, None)
+            expanded, _ = imgui.begin(name, None, flags)
+            return expanded
         cond = imgui.Cond_.always if self._layout_frames > 0 else imgui.Cond_.first_use_ever
         imgui.set_next_window_pos(imgui.ImVec2(*pos), cond, imgui.ImVec2(*pivot))
         if name in self._collapse:
@@ -93,6 +164,14 @@ class Gui:
         imgui.set_next_window_size_constraints(imgui.ImVec2(width, 0), imgui.ImVec2(width, 10_000))
         expanded, _ = imgui.begin(name, None, flags | imgui.WindowFlags_.always_auto_resize)
         return expanded
+
+    @staticmethod
+    def _width(preferred: float, share: float = 0.6) -> float:
+        """An item width: ``preferred`` pixels where the panel has room, else ``share`` of its
+        width (the label keeps the rest), so narrow docked panels do not clip their labels."""
+        from imgui_bundle import imgui
+
+        return max(40.0, min(float(preferred), imgui.get_content_region_avail().x * share))
 
     def _end(self, name: str) -> None:
         from imgui_bundle import imgui
@@ -115,8 +194,45 @@ class Gui:
         """Put the panels back in their default places (at start and after a window resize)."""
         self._layout_frames = 3  # auto-sized windows settle their size over the first frames
 
+    def notify(self, text: str, seconds: float = NOTICE_SECONDS) -> None:
+        """Show ``text`` at the bottom of the window for ``seconds`` (newest last, at most four)."""
+        self.notices = [*self.notices, (text, self.viewer.clock + seconds)][-4:]
+
+    def _notices(self, width: float, height: float) -> None:
+        from imgui_bundle import imgui
+
+        self.notices = [(text, until) for text, until in self.notices if until > self.viewer.clock]
+        if not self.notices:
+            return
+        flags = (
+            imgui.WindowFlags_.no_decoration | imgui.WindowFlags_.no_saved_settings
+            | imgui.WindowFlags_.no_focus_on_appearing | imgui.WindowFlags_.no_nav | imgui.WindowFlags_.no_inputs
+        )
+        imgui.set_next_window_bg_alpha(0.8)
+        imgui.set_next_window_pos(imgui.ImVec2(width / 2, height - 8), imgui.Cond_.always, imgui.ImVec2(0.5, 1.0))
+        room = max(100.0, width - 16)
+        widest = max(imgui.calc_text_size(text).x for text, _ in self.notices) + 2 * imgui.get_style().window_padding.x
+        imgui.set_next_window_size_constraints(imgui.ImVec2(min(widest, room), 0), imgui.ImVec2(room, 10_000))
+        imgui.begin(NOTICES, None, flags | imgui.WindowFlags_.always_auto_resize)
+        imgui.push_text_wrap_pos(room - imgui.get_style().window_padding.x)
+        for text, _ in self.notices:
+            imgui.text_wrapped(text)
+        imgui.pop_text_wrap_pos()
+        self._end(NOTICES)
+
     def draw(self) -> None:
+        self.text_field_active = False
+        if self.dialog is not None:
+            chosen = self.dialog.poll()
+            if chosen is not None:
+                self.dialog = None
+                self.viewer.on_drop(chosen)
+        if self.hidden:
+            self.labels = []
+            self.layout.view_rect = None
+            return
         width, height = self.viewer.window_size
+        self.layout.begin_frame(width, height, self.scale)
         rects = self.viewer.last_panel_rects
         right = max(8, width - APPEARANCE_WIDTH - 8)
 
@@ -130,22 +246,23 @@ class Gui:
         self._lights_panel((8, below(BLINN_PHONG, 220)))
         self._appearance_panel((right, 8))
         self._compare_panel((max(8, width - 8), max(8, height - 8)))
-        self._stats_overlay(
-            ((PANEL_WIDTH + 8 + right) / 2, 8), max(200.0, right - PANEL_WIDTH - 32)
-        )
+        vx, vy, vw, _ = self.view_rect()
+        self._stats_overlay((vx + vw / 2, vy + 8), max(100.0, vw - 16))
         if self.viewer.show_help:
             self._help_window(width, height)
         self._viewport_labels()
         self._light_markers()
+        self._notices(width, height)
         self._layout_frames = max(0, self._layout_frames - 1)
 
     def _blinn_phong_panel(self, pos) -> None:
         from imgui_bundle import imgui
 
         if self._begin(BLINN_PHONG, pos, PANEL_WIDTH):
-            imgui.push_item_width(150)
+            imgui.push_item_width(self._width(150))
             changes = param_block(
-                self.scene.lighting_params(), self.scene.lighting_values(),
+                [replace(p, help=p.help or LIGHTING_HELP.get(p.name, "")) for p in self.scene.lighting_params()],
+                self.scene.lighting_values(),
                 track=lambda name: self._track(BLINN_PHONG, name),
             )
             imgui.pop_item_width()
@@ -154,6 +271,7 @@ class Gui:
             if imgui.button("Defaults##lighting"):
                 self.scene.reset_lighting()
             self._track(BLINN_PHONG, "Defaults")
+            imgui.set_item_tooltip("back to the scene's Blinn-Phong constants")
         self._end(BLINN_PHONG)
 
     def _technique_combo(self, label: str, current: str, track_key: str, panel: str) -> str | None:
@@ -172,6 +290,8 @@ class Gui:
                 self._track(panel, f"{track_key}:{name}")
                 if not ok:
                     imgui.set_item_tooltip(reason)
+                elif self.scene.technique_description(name):
+                    imgui.set_item_tooltip(self.scene.technique_description(name))
                 if clicked and ok:
                     chosen = name
             imgui.end_combo()
@@ -188,7 +308,7 @@ class Gui:
                 imgui.text("(no objects)")
             else:
                 self.selected_object = min(self.selected_object, len(objects) - 1)
-                imgui.push_item_width(185)
+                imgui.push_item_width(self._width(185))
                 if imgui.begin_combo("object", objects[self.selected_object], imgui.ComboFlags_.height_largest):
                     for i, name in enumerate(objects):
                         clicked, _ = imgui.selectable(f"{name}##object{i}", i == self.selected_object)
@@ -197,6 +317,7 @@ class Gui:
                             self.selected_object = i
                     imgui.end_combo()
                 self._track(APPEARANCE, "object")
+                imgui.set_item_tooltip('the object these settings apply to (keys 1-9 switch its technique)')
                 self._object_widgets(self.selected_object)
                 imgui.pop_item_width()
         self._end(APPEARANCE)
@@ -222,11 +343,13 @@ class Gui:
                     scene.set_debug_view(index, view)
             imgui.end_combo()
         self._track(APPEARANCE, "debug view")
+        self._legend(obj["debug_view"])
         imgui.separator_text("textures")
         sets = ["(none)"] + scene.texture_sets()
         current = sets.index(obj["texture_set"]) if obj["texture_set"] in sets else 0
         changed, current = imgui.combo("texture set", current, sets)
         self._track(APPEARANCE, "texture set")
+        imgui.set_item_tooltip('all three maps (diffuse, height, normal) from one generated set')
         if changed:
             self._guarded(index, scene.set_texture_set, index, None if current == 0 else sets[current])
         for role in scene.texture_roles():
@@ -236,6 +359,7 @@ class Gui:
         imgui.separator_text("mapping")
         changed, reps = imgui.drag_float2("repetitions", list(obj["repetitions"]), 0.05, 0.01, 1000.0, "%.2f")
         self._track(APPEARANCE, "repetitions")
+        imgui.set_item_tooltip("how often the maps repeat across the object's UVs (u, v)")
         if changed:
             scene.set_repetitions(index, (max(0.01, reps[0]), max(0.01, reps[1])))
         self._relief_widgets(index, obj)
@@ -248,6 +372,7 @@ class Gui:
             if imgui.button("Defaults##params"):
                 scene.reset_params(index)
             self._track(APPEARANCE, "Defaults")
+            imgui.set_item_tooltip("back to the technique's declared defaults")
         facts = scene.describe(index)
         for key, value in facts.items():
             imgui.text_disabled(f"{key}: {value}")
@@ -321,6 +446,26 @@ class Gui:
             elif changed:
                 scene.set_param(index, param.name, new)
 
+    def _legend(self, view: str) -> None:
+        """What the debug view's colours mean; a colour bar for the heat-map views."""
+        from imgui_bundle import imgui
+
+        text, heat = legend(view)
+        imgui.push_text_wrap_pos(0.0)
+        imgui.text_disabled(text)
+        imgui.pop_text_wrap_pos()
+        if heat:
+            draw = imgui.get_window_draw_list()
+            lo = imgui.get_cursor_screen_pos()
+            width = imgui.get_content_region_avail().x
+            for (t0, c0), (t1, c1) in zip(HEAT_STOPS, HEAT_STOPS[1:], strict=False):
+                a, b = (imgui.get_color_u32(imgui.ImVec4(*c, 1.0)) for c in (c0, c1))
+                draw.add_rect_filled_multi_color(
+                    imgui.ImVec2(lo.x + t0 * width, lo.y), imgui.ImVec2(lo.x + t1 * width, lo.y + 8), a, b, b, a
+                )
+            imgui.dummy(imgui.ImVec2(width, 10))
+        self._track(APPEARANCE, "legend")
+
     def _texture_row(self, index: int, role: str, current: str | None) -> None:
         """One map: "(from set)", another set's map of this role, or a file typed in and loaded."""
         from imgui_bundle import imgui
@@ -349,19 +494,33 @@ class Gui:
 
         roles = list(self.scene.texture_roles())
         role_index = self.file_roles.get(index, 0)
-        imgui.set_next_item_width(80)
+        imgui.set_next_item_width(self._width(80, share=0.3))
         changed, role_index = imgui.combo("##filerole", role_index, roles)
         self.file_roles[index] = role_index
         imgui.same_line()
         path = self.texture_paths.get(index, "")
-        imgui.set_next_item_width(150)
-        _, path = imgui.input_text_with_hint("##path", "image file", path)
+        imgui.set_next_item_width(self._width(150, share=0.6))
+        entered, path = imgui.input_text_with_hint(
+            "##path", "image file", path, imgui.InputTextFlags_.enter_returns_true
+        )
+        self.text_field_active |= imgui.is_item_active()
         self._track(APPEARANCE, "file path")
+        imgui.set_item_tooltip('an image file for the chosen map; ENTER or load reads it (dropping a file on the window works too)')
         self.texture_paths[index] = path
         imgui.same_line()
-        if imgui.button("load") and path.strip():
+        if (imgui.button("load") or entered) and path.strip():
             self._set_texture(index, roles[role_index], path.strip())
         self._track(APPEARANCE, "load")
+        imgui.set_item_tooltip('read the image file as the chosen map')
+        imgui.begin_disabled(self.dialog_program is None or self.dialog is not None)
+        if imgui.button("open a scene, mesh or image..."):
+            self.dialog = files.FileDialog(Path.cwd())
+        imgui.end_disabled()
+        imgui.set_item_tooltip(
+            files.NO_DIALOG if self.dialog_program is None
+            else "a file dialog; dropping files on the window opens them too"
+        )
+        self._track(APPEARANCE, "open")
 
     def _set_texture(self, index: int, role: str, value: str | None) -> None:
         self._guarded(index, self.scene.set_texture, index, role, value)
@@ -386,15 +545,19 @@ class Gui:
                 scene.add_light()
             imgui.end_disabled()
             self._track(LIGHTS, "Add light")
+            imgui.set_item_tooltip('a white light in view, away from the others (up to 8)')
             imgui.same_line()
             imgui.begin_disabled(not scene.lights())
             if imgui.button("Remove light"):
                 scene.remove_light(scene.selected_light)
             imgui.end_disabled()
             self._track(LIGHTS, "Remove light")
+            imgui.set_item_tooltip('remove the selected light')
+            self._light_options()
             imgui.same_line()
             _, scene.show_gizmos = imgui.checkbox("gizmos", scene.show_gizmos)
             self._track(LIGHTS, "gizmos")
+            imgui.set_item_tooltip('draw each light as a small sphere with its number; drag one in GUI_mode to move it')
             lights = scene.lights()
             imgui.text_disabled(f"{len(lights)} light(s); arrows move the selected one")
             for i, light in enumerate(lights):
@@ -409,17 +572,20 @@ class Gui:
                 i = scene.selected_light
                 light = lights[i]
                 imgui.separator_text(f"light {i + 1}")
-                imgui.push_item_width(190)
+                imgui.push_item_width(self._width(190))
                 changed, color = imgui.color_edit3("colour", list(light.colour))
                 self._track(LIGHTS, "colour")
+                imgui.set_item_tooltip("the light's colour")
                 if changed:
                     scene.set_light(i, colour=tuple(min(1.0, max(0.0, c)) for c in color))
                 changed, value = imgui.slider_float("intensity", float(light.intensity), 0.0, 10.0, "%.2f")
                 self._track(LIGHTS, "intensity")
+                imgui.set_item_tooltip("the light's brightness (scales its colour)")
                 if changed:
                     scene.set_light(i, intensity=max(0.0, value))
                 changed, position = imgui.drag_float3("position", list(light.position), 0.02, 0.0, 0.0, "%.2f")
                 self._track(LIGHTS, "position")
+                imgui.set_item_tooltip('world position (x, y, z); the arrow keys and PAGE_UP/DOWN move it too')
                 if changed:
                     scene.set_light(i, position=tuple(position))
                 changed, att = imgui.drag_float3(
@@ -432,18 +598,43 @@ class Gui:
                 imgui.pop_item_width()
         self._end(LIGHTS)
 
+    def _light_options(self) -> None:
+        """Headlight, and the orbiting-light animation with its speed."""
+        from imgui_bundle import imgui
+
+        scene = self.scene
+        changed, on = imgui.checkbox("headlight", scene.headlight)
+        imgui.set_item_tooltip("a white light at the camera, moving with it (not one of the scene's lights)")
+        self._track(LIGHTS, "headlight")
+        if changed:
+            scene.headlight = on
+        imgui.same_line()
+        changed, on = imgui.checkbox("orbit light", scene.orbit_light)
+        imgui.set_item_tooltip("the selected light circles the scene: the classic way to see relief")
+        self._track(LIGHTS, "orbit light")
+        if changed:
+            scene.orbit_light = on
+        if scene.orbit_light:
+            imgui.set_next_item_width(self._width(150))
+            changed, speed = imgui.slider_float("speed##orbit", scene.orbit_speed, -180.0, 180.0, "%.0f deg/s")
+            self._track(LIGHTS, "orbit speed")
+            if changed:
+                scene.orbit_speed = float(speed)
+
     def _compare_panel(self, pos) -> None:
         from imgui_bundle import imgui
 
         if self._begin(COMPARE, pos, PANEL_WIDTH, pivot=(1.0, 1.0)):
             changed, on = imgui.checkbox("compare mode", self.compare)
             self._track(COMPARE, "compare mode")
+            imgui.set_item_tooltip('2-6 viewports side by side, one technique each, same camera and lights')
             if changed:
                 self.set_compare(on)
             if self.compare:
-                imgui.push_item_width(220)
+                imgui.push_item_width(self._width(220))
                 changed, count = imgui.slider_int("viewports", self.compare_count, MIN_VIEWPORTS, MAX_VIEWPORTS)
                 self._track(COMPARE, "viewports")
+                imgui.set_item_tooltip('how many viewports')
                 if changed:
                     self.compare_count = count
                 names = self.scene.runnable_techniques() or self.scene.technique_names()
@@ -456,7 +647,103 @@ class Gui:
                     if chosen is not None:
                         self.compare_techniques[slot] = chosen
                 imgui.pop_item_width()
+            self._wipe_widgets()
+            self._camera_widgets()
+            self._save_widgets()
+            self._timing_plot()
         self._end(COMPARE)
+
+    def _timing_plot(self) -> None:
+        """Frame times (implot): the whole frame's ms and each viewport's GPU ms, one line per technique."""
+        import numpy as np
+        from imgui_bundle import imgui, implot
+
+        opened = imgui.collapsing_header("frame times")
+        self._track(COMPARE, "frame times")
+        if not opened:
+            return
+        if self.scene.software_gl:
+            imgui.text_colored(imgui.ImVec4(1.0, 0.7, 0.3, 1.0), "software renderer: GPU ms not representative")
+        width = imgui.get_content_region_avail().x
+        if implot.begin_plot("##frame times", imgui.ImVec2(width, max(120.0, width * 0.6))):
+            auto = implot.AxisFlags_.auto_fit
+            implot.setup_axes("frame", "ms", auto, auto)
+            for name, values in self.viewer.timing_history.items():
+                if values:
+                    ys = np.asarray(values, dtype=np.float64)
+                    implot.plot_line(name, np.arange(len(ys), dtype=np.float64), ys)
+            implot.end_plot()
+        self._track(COMPARE, "frame plot")
+
+    def _save_widgets(self) -> None:
+        """Save the scene as shown to a TOML file (``bumptool render`` of it gives this view)."""
+        from imgui_bundle import imgui
+
+        imgui.separator_text("scene file")
+        imgui.set_next_item_width(self._width(200, share=0.65))
+        entered, self.save_path = imgui.input_text_with_hint(
+            "##save", "scene.toml", self.save_path, imgui.InputTextFlags_.enter_returns_true
+        )
+        self.text_field_active |= imgui.is_item_active()
+        self._track(COMPARE, "save path")
+        imgui.same_line()
+        if (imgui.button("save scene") or entered) and self.save_path.strip():
+            self.viewer.save_scene(self.save_path.strip())
+        imgui.set_item_tooltip("write the scene, lights and camera as a new TOML file (never replaces one)")
+        self._track(COMPARE, "save scene")
+
+    def _camera_widgets(self) -> None:
+        """Orbit or fly camera, and framing (the keys C, F and Shift+F do the same)."""
+        from imgui_bundle import imgui
+
+        imgui.separator_text("camera")
+        for mode, label, tip in (
+            ("orbit", "orbit", "turntable: drag turns, Shift/middle-drag pans, scroll dollies, double-click pivots (C)"),
+            ("fly", "fly", "mouse looks, W/A/S/D/Q/E fly, scroll zooms (C)"),
+        ):
+            if imgui.radio_button(f"{label}##camera", self.scene.camera_mode == mode):
+                self.viewer.set_camera_mode(mode)
+            imgui.set_item_tooltip(tip)
+            self._track(COMPARE, f"camera:{mode}")
+            imgui.same_line()
+        fw, fh = self.viewer.fb_size
+        aspect = fw / fh if fw and fh else 16 / 9
+        if imgui.button("frame object"):
+            self.scene.frame(self.selected_object, aspect)
+        imgui.set_item_tooltip("fit the selected object in view (F)")
+        self._track(COMPARE, "frame object")
+        imgui.same_line()
+        if imgui.button("frame scene"):
+            self.scene.frame(None, aspect)
+        imgui.set_item_tooltip("fit the whole scene in view (Shift+F)")
+        self._track(COMPARE, "frame scene")
+
+    def _wipe_widgets(self) -> None:
+        """A/B wipe: on/off, the technique on each side, the divider's position."""
+        from imgui_bundle import imgui
+
+        changed, on = imgui.checkbox("A/B wipe", self.wipe is not None)
+        imgui.set_item_tooltip("left of the divider one technique, right of it another (drag the divider in GUI mode)")
+        self._track(COMPARE, "A/B wipe")
+        if changed:
+            self.set_wipe(on)
+        if self.wipe is None:
+            return
+        imgui.push_item_width(self._width(220))
+        for side, label in ((0, "left (A)"), (1, "right (B)")):
+            current = self.wipe.left if side == 0 else self.wipe.right
+            chosen = self._technique_combo(label, current, label, COMPARE)
+            if chosen is not None:
+                self.wipe_choice[side] = chosen
+                if side == 0:
+                    self.wipe.left = chosen
+                else:
+                    self.wipe.right = chosen
+        changed, position = imgui.slider_float("divider", self.wipe.position, 0.0, 1.0, "%.3f")
+        self._track(COMPARE, "divider")
+        if changed:
+            self.wipe.set_position(position)
+        imgui.pop_item_width()
 
     def _stats_overlay(self, pos, width: float) -> None:
         from imgui_bundle import imgui
@@ -468,20 +755,35 @@ class Gui:
             | imgui.WindowFlags_.no_nav
         )
         imgui.set_next_window_bg_alpha(0.55)
-        cond = imgui.Cond_.always if self._layout_frames > 0 else imgui.Cond_.first_use_ever
-        imgui.set_next_window_pos(imgui.ImVec2(*pos), cond, imgui.ImVec2(0.5, 0.0))
+        # anchored to the top of the 3D view (it follows the view when panels or the window resize)
+        imgui.set_next_window_pos(imgui.ImVec2(*pos), imgui.Cond_.always, imgui.ImVec2(0.5, 0.0))
         imgui.set_next_window_size_constraints(imgui.ImVec2(0, 0), imgui.ImVec2(width, 10_000))
-        imgui.begin(STATS, None, flags | imgui.WindowFlags_.always_auto_resize)
+        imgui.begin(STATS, None, flags | imgui.WindowFlags_.always_auto_resize | imgui.WindowFlags_.no_move)
         viewer = self.viewer
         frame = self.scene.frame_stats()
+        _, _, view_w, view_h = self.view_rect()
+        compact = view_w < COMPACT_VIEW[0] or view_h < COMPACT_VIEW[1]  # a small view: two lines, not seven
         imgui.push_text_wrap_pos(imgui.get_cursor_pos_x() + width - 16)
-        imgui.text(f"{viewer.fps:.1f} FPS  CPU {viewer.cpu_ms:.1f} ms  GPU {ms_text(frame['gpu_ms'])}")
-        imgui.text(f"primitives drawn: {frame['primitives']:,}")
-        for line in frame["facts"]:
-            imgui.text_wrapped(line)
-        imgui.text_disabled(f"{viewer.mode}: hold SPACE for the GUI, F1 help")
+        imgui.text_wrapped(f"{viewer.fps:.1f} FPS  CPU {viewer.cpu_ms:.1f} ms  GPU {ms_text(frame['gpu_ms'])}")
+        if self.scene.software_gl:
+            imgui.text_colored(imgui.ImVec4(1.0, 0.7, 0.3, 1.0), "software renderer: GPU ms not representative")
+        if not compact:
+            imgui.text_disabled(f"renderer: {self.scene.renderer.gl_renderer}")
+            imgui.text(f"primitives drawn: {frame['primitives']:,}")
+            for line in frame["facts"] if not self.compare else []:  # compare mode: in each cell's label
+                imgui.text_wrapped(line)
+        imgui.text_disabled(self.mode_hint(short=compact))
         imgui.pop_text_wrap_pos()
         self._end(STATS)
+
+    def mode_hint(self, short: bool = False) -> str:
+        """The overlay's last line: how to get into, and out of, the mode the viewer is in."""
+        viewer = self.viewer
+        if viewer.typing():
+            return "typing: ENTER/ESCAPE leaves the field" if short else "typing in a text field: ENTER or ESCAPE leaves it"
+        if viewer.mode == "GUI_mode":
+            return "GUI_mode: let go of SPACE" if short else "GUI_mode: the mouse drives the panels; let go of SPACE for move_mode"
+        return "SPACE: GUI  F1: help" if short else f"{viewer.mode}: hold SPACE for the GUI, F1 help, H hides the GUI"
 
     def _help_window(self, width: int, height: int) -> None:
         from imgui_bundle import imgui
@@ -508,6 +810,9 @@ class Gui:
         """An outline round each compare viewport and, at its bottom centre, its technique and GPU ms."""
         from imgui_bundle import imgui
 
+        self.labels = []
+        if self.wipe is not None and not self.compare:
+            self._wipe_overlay()
         if not self.compare:
             return
         draw = imgui.get_foreground_draw_list()
@@ -515,27 +820,94 @@ class Gui:
         sx = self.viewer.window_size[0] / fb_w if fb_w else 1.0
         sy = self.viewer.window_size[1] / fb_h if fb_h else 1.0
         stats = self.scene.viewport_stats()
+        facts = self.scene.frame_stats()["facts"]
         white = imgui.get_color_u32(imgui.ImVec4(1, 1, 1, 1))
         for slot, ((x, y, w, h), name) in enumerate(self.compare_layout(fb_w, fb_h) or []):
             top_left = imgui.ImVec2(x * sx, (fb_h - y - h) * sy)
             bottom_right = imgui.ImVec2((x + w) * sx, (fb_h - y) * sy)
             draw.add_rect(top_left, bottom_right, imgui.get_color_u32(imgui.ImVec4(0, 0, 0, 1)), 0.0, 2.0)
             entry = stats[slot] if slot < len(stats) else None
+            label = self.scene.technique_label(name)
             ok, reason = self.scene.technique_status(name)
             if not ok:
-                text = f"{self.scene.technique_label(name)}: cannot run ({reason.splitlines()[0][:60]})"
+                texts = [f"{label}: cannot run ({reason.splitlines()[0][:60]})", f"{label}: cannot run", name]
             elif entry is None:
-                text = self.scene.technique_label(name)
+                texts = [label, name]
             else:
-                text = f"{self.scene.technique_label(name)}  {ms_text(entry['gpu_ms'], 2)} GPU"
+                timing = f"{label}  {ms_text(entry['gpu_ms'], 2)} GPU"
+                detail = facts[slot].split(": ", 1)[-1] if slot < len(facts) else ""
+                texts = [f"{timing}  {detail}", timing, label, f"{name} {ms_text(entry['gpu_ms'], 1)}", name]
+            cell = (top_left.x, top_left.y, bottom_right.x - top_left.x, bottom_right.y - top_left.y)
+            self._label(texts, [cell], white)
+
+    def _label(self, texts, cells, colour, candidates=None) -> None:
+        """A text label with a dark box: the first of ``texts`` (longest first) that fits at a place in
+        ``cells`` overlapping no panel and no other label; where none fits, the shortest goes under
+        the panels (background draw list), clipped to its cell."""
+        from imgui_bundle import imgui
+
+        obstacles = [r[:4] for r in self.viewer.panel_rects.values()] + [lab["rect"] for lab in self.labels]
+        spot = None
+        for text in [texts] if isinstance(texts, str) else texts:
             size = imgui.calc_text_size(text)
-            left = (top_left.x + bottom_right.x) / 2 - size.x / 2
-            top = bottom_right.y - size.y - 8
-            draw.add_rect_filled(
-                imgui.ImVec2(left - 4, top - 2), imgui.ImVec2(left + size.x + 4, top + size.y + 2),
-                imgui.get_color_u32(imgui.ImVec4(0, 0, 0, 0.7)),
-            )
-            draw.add_text(imgui.ImVec2(left, top), white, text)
+            box = (size.x + 8, size.y + 4)
+            for cell in cells:
+                tries = candidates(cell, box) if candidates is not None else label_candidates(cell, box)
+                spot = place_label(tries, box, obstacles, cell)
+                if spot is not None:
+                    break
+            if spot is not None:
+                break
+        hidden = spot is None
+        cell = cells[0]
+        if hidden:
+            spot = (cell[0] + max(0.0, (cell[2] - box[0]) / 2), cell[1] + cell[3] - box[1] - 6)
+        draw = imgui.get_background_draw_list() if hidden else imgui.get_foreground_draw_list()
+        x, y = spot
+        if hidden:
+            draw.push_clip_rect(imgui.ImVec2(cell[0], cell[1]), imgui.ImVec2(cell[0] + cell[2], cell[1] + cell[3]), True)
+        draw.add_rect_filled(
+            imgui.ImVec2(x, y), imgui.ImVec2(x + box[0], y + box[1]), imgui.get_color_u32(imgui.ImVec4(0, 0, 0, 0.7))
+        )
+        draw.add_text(imgui.ImVec2(x + 4, y + 2), colour, text)
+        if hidden:
+            draw.pop_clip_rect()
+            box = (min(box[0], cell[0] + cell[2] - x), box[1])
+        self.labels.append({"text": text, "rect": [float(x), float(y), float(box[0]), float(box[1])], "hidden": hidden})
+
+    def _wipe_overlay(self) -> None:
+        """The wipe's divider (under the panels), its grip, and a label for each side beside it."""
+        from imgui_bundle import imgui
+
+        wipe = self.wipe
+        vx, vy, win_w, win_h = self.view_rect()
+        if win_w < 1 or win_h < 1:
+            return
+        x = vx + wipe.position * win_w
+        draw = imgui.get_background_draw_list()
+        dark = imgui.get_color_u32(imgui.ImVec4(0, 0, 0, 0.8))
+        light = imgui.get_color_u32(imgui.ImVec4(1.0, 0.85, 0.2, 1.0 if wipe.dragging else 0.85))
+        draw.add_line(imgui.ImVec2(x, vy), imgui.ImVec2(x, vy + win_h), dark, 3.0)
+        draw.add_line(imgui.ImVec2(x, vy), imgui.ImVec2(x, vy + win_h), light, 1.0)
+        mid = vy + win_h / 2
+        draw.add_rect_filled(imgui.ImVec2(x - 4, mid - 14), imgui.ImVec2(x + 4, mid + 14), light, 2.0)
+        white = imgui.get_color_u32(imgui.ImVec4(1, 1, 1, 1))
+        stats = self.scene.viewport_stats()
+        for side, name in enumerate((wipe.left, wipe.right)):
+            entry = stats[side] if side < len(stats) else None
+            short = ("A  " if side == 0 else "B  ") + self.scene.technique_label(name)
+            texts = [short, f"{'AB'[side]} {name}", "AB"[side]]
+            if entry is not None:
+                texts.insert(0, f"{short}  {ms_text(entry['gpu_ms'], 2)} GPU")
+            cell = (vx, vy, x - vx, float(win_h)) if side == 0 else (x, vy, vx + win_w - x, float(win_h))
+
+            def beside(cell, box, side=side):
+                # along the divider from the bottom up, on this side of it
+                cx, cy, cw, ch = cell
+                left = cx + cw - box[0] - 8 if side == 0 else cx + 8
+                return [(left, cy + ch - box[1] - 8 - k * (box[1] + 6)) for k in range(int(ch // (box[1] + 6)))]
+
+            self._label(texts, [cell], white, candidates=beside)
 
     def _light_markers(self) -> None:
         """A ring and number beside each light's gizmo; the selected light's ring is bright."""
@@ -549,7 +921,7 @@ class Gui:
         if not (fb_w and fb_h and win_w and win_h):
             return
         sx, sy = win_w / fb_w, win_h / fb_h
-        cells = [cell for cell, _ in self.compare_layout(fb_w, fb_h) or [((0, 0, fb_w, fb_h), None)]]
+        cells = [cell for cell, _ in self.compare_layout(fb_w, fb_h) or [(self.view_rect_fb(fb_w, fb_h), None)]]
         draw = imgui.get_background_draw_list()
         for x, y, w, h in cells:
             for i, light in enumerate(scene.lights()):
@@ -571,11 +943,57 @@ class Gui:
         """The compare viewports with their techniques, or None when compare mode is off."""
         if not self.compare:
             return None
-        cells = compare_grid(self.compare_count, width, height)
-        return [(cell, self.compare_techniques[i]) for i, cell in enumerate(cells)]
+        vx, vy, vw, vh = self.view_rect_fb(width, height)
+        band = max(0, self.overlay_band(height) - (height - vy - vh))  # rows of the view under the overlay
+        cells = compare_grid(self.compare_count, vw, max(1, vh - band))
+        return [((x + vx, y + vy, w, h), self.compare_techniques[i]) for i, (x, y, w, h) in enumerate(cells)]
+
+    def view_rect(self) -> tuple[float, float, float, float]:
+        """The 3D view in window pixels (x, y from the top-left, w, h): the dock space's free
+        centre, or the whole window when the GUI is hidden."""
+        ww, wh = self.viewer.window_size
+        rect = self.layout.view_rect
+        if rect is None or rect[2] < 1 or rect[3] < 1:
+            return 0.0, 0.0, float(ww), float(wh)
+        return rect
+
+    def view_rect_fb(self, fb_w: int, fb_h: int) -> tuple[int, int, int, int]:
+        """:meth:`view_rect` in framebuffer pixels with GL's origin (bottom-left), as the renderer draws."""
+        ww, wh = self.viewer.window_size
+        if not ww or not wh:
+            return 0, 0, fb_w, fb_h
+        x, y, w, h = self.view_rect()
+        sx, sy = fb_w / ww, fb_h / wh
+        x0, x1 = max(0, round(x * sx)), min(fb_w, round((x + w) * sx))
+        top, bottom = max(0, round(y * sy)), min(fb_h, round((y + h) * sy))
+        if x1 - x0 < 1 or bottom - top < 1:
+            return 0, 0, fb_w, fb_h
+        return x0, fb_h - bottom, x1 - x0, bottom - top
+
+    def overlay_band(self, fb_height: int) -> int:
+        """Framebuffer rows at the top that the stats overlay takes (compare cells start below it)."""
+        rect = self.viewer.last_panel_rects.get(STATS)
+        win_h = self.viewer.window_size[1]
+        if rect is None or not win_h or not fb_height:
+            return 0
+        bottom = (rect[1] + rect[3] + 4) * fb_height / win_h
+        return int(min(fb_height * 0.5, max(0.0, bottom)))
 
     def state(self) -> dict[str, Any]:
         return {
+            "wipe": self.wipe.state(self.viewer.fb_size[0]) if self.wipe is not None else None,
+            "labels": [dict(label) for label in self.labels],
+            "gui_hidden": self.hidden,
+            "renderer": self.scene.renderer.gl_renderer,
+            "software_renderer": self.scene.software_gl,
+            "notices": [text for text, _ in self.notices],
+            "hint": self.mode_hint(),
+            "typing": self.viewer.typing(),
+            "file_dialog": self.dialog_program,
+            "flicker": {
+                "before": {str(i): n for i, n in self.flicker.before.items()},
+                "after": {str(i): n for i, n in self.flicker.after.items()},
+            },
             "compare": self.compare,
             "compare_techniques": list(self.compare_techniques[: self.compare_count]) if self.compare else [],
             "selected_object": self.selected_object,

@@ -17,10 +17,14 @@ from typing import Any
 import numpy as np
 
 from bumptool.errors import InputError
-from bumptool.viewer.controls import FlyControls, camera_state
+from bumptool.render.camera import as_camera
+from bumptool.viewer.controls import FlyControls, OrbitControls, camera_state, orbit_around, orbit_from_camera
 from bumptool.viewer.widgets import total_ms
 
 SEAMS_VIEW = "uv_seams"  # the viewer's own debug view: the renderer's UV checker + seam lines
+ORBIT, FLY = "orbit", "fly"
+CAMERA_MODES = (ORBIT, FLY)
+FRAME_LIGHTS_WITHIN = 2.5  # lights this many object radii from the centre are framed in the start view
 
 
 def load_scene(options, registry):
@@ -46,6 +50,9 @@ def load_scene(options, registry):
             obj.technique = options.technique
     for name in options.compare or []:
         registry.get(name)
+    for name in getattr(options, "wipe", None) or []:
+        if name not in registry:
+            raise InputError(f"--wipe: unknown technique {name!r} (known: {', '.join(registry.names())})")
     return scene
 
 
@@ -72,39 +79,142 @@ class SceneView:
         self.radius = max(float(np.linalg.norm(hi - lo)) / 2.0, 1e-3)
         self.light_speed = self.radius * 0.5
         self.controls = FlyControls(speed=self.radius * 0.6)
-        self.home = self._home_camera(options.width / max(options.height, 1), lo, hi)
-        self.camera = self.home.copy()
+        self.orbit_controls = OrbitControls()
+        mesh_alone = options.scene is not None and Path(options.scene).suffix.lower() != ".toml"
+        self._home_aspect = options.width / max(options.height, 1)
+        self.home_mode, self.home = self._home_camera(self._home_aspect, *self._framing_bounds(), mesh_alone)
+        self.reset_camera()
         self.selected_light = 0 if self.scene.lights else -1
         self.show_gizmos = True
+        self.headlight = False  # a white light just behind the eye, following the camera
+        self.orbit_light = False  # the selected light orbits the scene's vertical axis ...
+        self.orbit_speed = 45.0  # ... at this many degrees per second
         self.seams: set[int] = set()
         self._seam_overlay = None
         self.last_stats: list[Any] = []  # DrawStats of the last frame, one per viewport
         self.last_techniques: list[str | None] = []
         self.gizmos_drawn = 0
         self.last_size = (0, 0)
+        self.frame_size = (0, 0)  # the 3D view's size in the last draw (compare cells fit their camera to it)
+        self.fb_total = (0, 0)  # the window's framebuffer size in the last draw
+        self.view = (0, 0, 0, 0)  # the 3D view's rectangle (GL pixels) in the last draw
         self._status: dict[str, tuple[bool, str]] = {}
         self._matrices: dict[tuple[int, int], Any] = {}
 
-    def _home_camera(self, aspect: float, lo, hi):
-        from bumptool.render.camera import as_camera
+    def _home_camera(self, aspect: float, lo, hi, mesh_alone: bool = False):
+        """(mode, camera): the scene file's camera in its own mode; else one framing the scene,
+        a turntable orbit for a mesh opened alone and the fly camera for a scene."""
+        from bumptool.render.camera import OrbitCamera
         from bumptool.render.renderer import frame_bounds
 
         if self.scene.camera is not None:
-            return as_camera(self.scene.camera).copy()
-        return frame_bounds(lo, hi, aspect).camera()
+            mode = ORBIT if isinstance(self.scene.camera, OrbitCamera) else FLY
+            return mode, self.scene.camera.copy()
+        return (ORBIT if mesh_alone else FLY), frame_bounds(lo, hi, aspect)
 
     # ------------------------------------------------------------------ camera and lights
+    @property
+    def camera(self):
+        """The free-look :class:`Camera` drawn with: the fly camera, or the orbit camera's pose."""
+        return self.orbit.camera() if self.camera_mode == ORBIT else self.free
+
+    def _set_pose(self, mode: str, camera) -> None:
+        from bumptool.render.camera import OrbitCamera
+
+        self.camera_mode = mode
+        if isinstance(camera, OrbitCamera):
+            self.orbit = camera.copy()
+            self.free = camera.camera()
+        else:
+            self.free = camera.copy()
+            self.orbit = orbit_from_camera(self.free, float(np.linalg.norm(self.center - np.asarray(camera.position))))
+
+    def set_camera_mode(self, mode: str) -> None:
+        """Orbit or fly from the pose shown now (the view does not jump); the orbit goes round the
+        point as far ahead as the scene's centre."""
+        if mode not in CAMERA_MODES:
+            raise InputError(f"unknown camera mode {mode!r} (known: {', '.join(CAMERA_MODES)})")
+        if mode != self.camera_mode:
+            self._set_pose(mode, self.orbit if self.camera_mode == ORBIT else self.free)
+            self.camera_mode = mode
+
     def look(self, dx: float, dy: float) -> None:
-        self.controls.look(self.camera, dx, dy)
+        if self.camera_mode == FLY:
+            self.controls.look(self.free, dx, dy)
+
+    def rotate(self, dx: float, dy: float) -> None:
+        """Orbit: a drag of (dx, dy) window pixels turns the camera round its target."""
+        self.orbit_controls.rotate(self.orbit, dx, dy)
+
+    def pan(self, dx: float, dy: float, viewport_height: float) -> None:
+        self.orbit_controls.pan(self.orbit, dx, dy, viewport_height)
 
     def fly(self, forward: float, strafe: float, up: float, dt: float) -> None:
-        self.controls.fly(self.camera, forward, strafe, up, dt)
+        if self.camera_mode == FLY:
+            self.controls.fly(self.free, forward, strafe, up, dt)
+            return
+        # orbit: W/S dolly, A/D and Q/E slide the target sideways and up
+        step = self.controls.speed * dt
+        self.orbit.zoom(max(0.05, 1.0 - forward * step / max(self.orbit.distance, 1e-3)))
+        camera = self.orbit.camera()
+        shift = strafe * step * camera.right + up * step * camera.up
+        self.orbit.target = tuple(float(c) for c in np.asarray(self.orbit.target, float) + shift)
 
     def zoom(self, notches: float) -> None:
-        self.controls.zoom(self.camera, notches)
+        """Scroll: the fly camera narrows its field of view; the orbit camera dollies in."""
+        if self.camera_mode == FLY:
+            self.controls.zoom(self.free, notches)
+        else:
+            self.orbit_controls.dolly(self.orbit, notches)
 
     def reset_camera(self) -> None:
-        self.camera = self.home.copy()
+        self._set_pose(self.home_mode, self.home)
+
+    def _framing_bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """What the framed start view shows: the visible objects and the lights near them (within
+        :data:`FRAME_LIGHTS_WITHIN` of the objects' radius from their centre), so that the lights'
+        gizmos start in view without a far light shrinking a small mesh to a few pixels."""
+        from bumptool.render.assets import scene_bounds
+
+        lo, hi = scene_bounds(self.scene, self.renderer.assets)
+        centre, radius = (lo + hi) / 2.0, max(float(np.linalg.norm(hi - lo)) / 2.0, 1e-3)
+        for light in self.scene.lights:
+            if np.linalg.norm(np.asarray(light.position) - centre) <= FRAME_LIGHTS_WITHIN * radius:
+                lo, hi = np.minimum(lo, light.position), np.maximum(hi, light.position)
+        return lo, hi
+
+    def fit_home(self, aspect: float) -> None:
+        """Frame the scene for the 3D view's aspect (once the panels leave it a different shape
+        than the window); a camera the user has not moved yet goes along. Scene-file cameras stay."""
+        from bumptool.render.assets import scene_bounds
+        from bumptool.render.renderer import frame_bounds
+
+        if self.scene.camera is not None or aspect <= 0 or abs(aspect - self._home_aspect) < 0.01 * self._home_aspect:
+            return
+        untouched = camera_state(self.camera) == camera_state(as_camera(self.home))
+        self.home = frame_bounds(*self._framing_bounds(), aspect)
+        self._home_aspect = aspect
+        if untouched:
+            self.reset_camera()
+
+    def frame(self, index: int | None, aspect: float) -> None:
+        """F: fit object ``index`` (None: the whole scene) in view from the current direction."""
+        from bumptool.render.assets import scene_bounds
+        from bumptool.render.renderer import frame_bounds
+
+        if index is None:
+            lo, hi = scene_bounds(self.scene, self.renderer.assets)
+        elif 0 <= index < len(self.scene.objects):
+            lo, hi = scene_bounds(replace(self.scene, objects=[self.scene.objects[index]]), self.renderer.assets)
+        else:
+            return
+        current = self.orbit if self.camera_mode == ORBIT else orbit_from_camera(self.free, 1.0)
+        fitted = frame_bounds(lo, hi, aspect, azimuth=current.azimuth, elevation=current.elevation, fov=current.fov)
+        self._set_pose(self.camera_mode, fitted if self.camera_mode == ORBIT else fitted.camera())
+
+    def pivot_at(self, point) -> None:
+        """Double-click: orbit round ``point`` (world) from where the camera stands."""
+        self._set_pose(ORBIT, orbit_around(self.camera, point))
 
     def lights(self) -> list:
         return self.scene.lights
@@ -115,17 +225,61 @@ class SceneView:
         return MAX_LIGHTS
 
     def add_light(self) -> None:
-        """A white light half-way along the view towards the scene's centre, a little above the
-        line of sight (so it is in view and lights what is seen); it becomes the selected light."""
+        """A white light half-way along the view towards the scene's centre, on a ring round the
+        line of sight, as far from the other lights as the ring allows (so it is in view, lights
+        what is seen and never lands on another); it becomes the selected light."""
         from bumptool.render.scene import Light
+        from bumptool.viewer.lights import place_apart
 
         if len(self.scene.lights) >= self.max_lights():
             return
-        eye = np.asarray(self.camera.position, float)
-        distance = max(float(np.linalg.norm(self.center - eye)), self.radius)
-        position = eye + 0.5 * distance * self.camera.forward + 0.1 * self.radius * self.camera.up
+        position = place_apart(self.camera, self.center, self.radius, [light.position for light in self.scene.lights])
         self.scene.lights.append(Light(position=tuple(float(c) for c in position)))
         self.selected_light = len(self.scene.lights) - 1
+
+    def save_scene(self, path) -> list[str]:
+        """Write the scene as shown (camera in its mode) to a new TOML file ``path``; returns
+        notices about what a scene file cannot hold. OutputError when ``path`` exists."""
+        from bumptool.fileio import atomic_output
+        from bumptool.viewer.scene_file import camera_fields, scene_toml
+
+        text, notices = scene_toml(self.scene, camera_fields(self.camera_mode, self.orbit, self.free), self.registry)
+        if self.headlight:
+            notices.append("the headlight is a viewer setting; not saved")
+        with atomic_output(Path(path), exclusive=True) as tmp:
+            tmp.write_text(text, encoding="utf-8")
+        return notices
+
+    def animate_lights(self, dt: float) -> None:
+        """The orbiting-light animation: the selected light turns round the scene's vertical axis."""
+        from bumptool.viewer.lights import orbit_position
+
+        if self.orbit_light and 0 <= self.selected_light < len(self.scene.lights) and dt > 0:
+            light = self.scene.lights[self.selected_light]
+            turned = orbit_position(light.position, self.center, self.orbit_speed * dt)
+            light.position = tuple(float(c) for c in turned)
+
+    def light_at(self, x: float, y: float, reach: float = 12.0) -> int | None:
+        """The light whose gizmo is nearest window-framebuffer pixel (x, y from the top-left), within ``reach`` pixels."""
+        vx, vy, vw, vh = self.view
+        top = self.fb_total[1] - vy - vh
+        best, index = reach, None
+        for i, light in enumerate(self.scene.lights):
+            hit = self.project(light.position, vw, vh)
+            if hit is None or not -1.0 <= hit[2] <= 1.0:
+                continue
+            d = float(np.hypot(vx + hit[0] - x, top + hit[1] - y))
+            if d <= best:
+                best, index = d, i
+        return index
+
+    def drag_light(self, index: int, dx: float, dy: float) -> None:
+        """Move light ``index`` so that its gizmo follows a drag of (dx, dy) framebuffer pixels."""
+        from bumptool.viewer.lights import drag_on_screen
+
+        light = self.scene.lights[index]
+        moved = drag_on_screen(light.position, self.view_camera(self.view[2], self.view[3]), dx, dy, self.view[3])
+        light.position = tuple(float(c) for c in moved)
 
     def remove_light(self, index: int) -> None:
         lights = self.scene.lights
@@ -165,6 +319,9 @@ class SceneView:
 
     def technique_label(self, name: str) -> str:
         return self.registry.get(name).label if name in self.registry else name
+
+    def technique_description(self, name: str) -> str:
+        return self.registry.get(name).description if name in self.registry else ""
 
     def technique_status(self, name: str) -> tuple[bool, str]:
         """(usable, reason) — GL version too low or shaders failed to compile; compiled on first ask."""
@@ -350,10 +507,41 @@ class SceneView:
         return {}
 
     # ------------------------------------------------------------------ drawing
-    def draw(self, width: int, height: int, layout) -> None:
-        """Draw the scene into the window's framebuffer: whole, or one compare viewport per cell."""
+    def draw(self, width: int, height: int, layout, wipe=None, view=None) -> None:
+        """:meth:`_draw_frame`, with the headlight (when on) among the lights for this frame only."""
+        from bumptool.render.scene import Light
+        from bumptool.viewer.lights import headlight_position
+
+        if not self.headlight or len(self.scene.lights) >= self.max_lights():
+            self._draw_frame(width, height, layout, wipe, view)
+            return
+        position = headlight_position(self.camera, self.radius)
+        self.scene.lights.append(Light(position=tuple(float(c) for c in position), colour=(1.0, 1.0, 1.0), intensity=1.0))
+        try:
+            self._draw_frame(width, height, layout, wipe, view)
+        finally:
+            self.scene.lights.pop()
+        self.gizmos_drawn = min(len(self.scene.lights), self.max_lights()) if self.show_gizmos else 0
+
+    def _draw_frame(self, width: int, height: int, layout, wipe=None, view=None) -> None:
+        """Draw the scene into the window's framebuffer of ``width`` x ``height``: into ``view``
+        (x, y, w, h, GL pixels; default the whole framebuffer; the 3D view beside docked panels)
+        whole, one compare viewport per cell, or as an A/B wipe (``wipe``: a
+        :class:`bumptool.viewer.compare.Wipe`, when there is no layout)."""
         screen = self.ctx.screen
-        cells = [((0, 0, width, height), None)] if not layout else layout
+        view = tuple(int(v) for v in view) if view is not None else (0, 0, width, height)
+        self.fb_total = (width, height)
+        self.view = view
+        self.frame_size = (view[2], view[3])
+        if view != (0, 0, width, height):  # what the 3D view leaves (under docked panels): background
+            screen.use()
+            self.ctx.viewport = (0, 0, width, height)
+            self.ctx.scissor = None
+            screen.clear(*self.scene.background, 1.0, depth=1.0, viewport=(0, 0, width, height))
+        if wipe is not None and not layout:
+            self._draw_wipe(view, wipe)
+            return
+        cells = [(view, None)] if not layout else layout
         if layout:  # cells the grid leaves empty get the background too
             screen.use()
             self.ctx.viewport = (0, 0, width, height)
@@ -363,16 +551,61 @@ class SceneView:
         for rect, technique in cells:
             stats.append(
                 self.renderer.draw(
-                    self.scene, self.camera, framebuffer=screen, viewport=rect, technique=technique,
-                    gizmos=self.show_gizmos,
+                    self.scene, self.view_camera(rect[2], rect[3]), framebuffer=screen, viewport=rect,
+                    technique=technique, gizmos=self.show_gizmos,
                 )
             )
             techniques.append(technique)
             if self.seams:
                 self._draw_seams(rect)
         self.last_stats, self.last_techniques = stats, techniques
+        self.last_size = (view[2], view[3])
+        self.gizmos_drawn = min(len(self.scene.lights), self.max_lights()) if self.show_gizmos else 0
+
+    def _draw_wipe(self, view, wipe) -> None:
+        """The left technique over the whole view, then the right one over the columns from the
+        divider on (scissored; same camera, viewport and projection, so each side is exactly
+        what a full draw of its technique gives there)."""
+        screen = self.ctx.screen
+        x0, y0, width, height = view
+        full = view
+        split = min(width, max(0, wipe.split(width)))
+        stats = [
+            self.renderer.draw(
+                self.scene, self.camera, framebuffer=screen, viewport=full, technique=wipe.left,
+                gizmos=self.show_gizmos,
+            )
+        ]
+        if split < width:
+            right = (x0 + split, y0, width - split, height)
+            screen.use()
+            self.ctx.viewport = full
+            screen.clear(*self.scene.background, 1.0, depth=1.0, viewport=right)
+            self.ctx.scissor = right
+            try:
+                stats.append(
+                    self.renderer.draw(
+                        self.scene, self.camera, framebuffer=screen, viewport=full, technique=wipe.right,
+                        gizmos=self.show_gizmos, clear=False,
+                    )
+                )
+            finally:
+                self.ctx.scissor = None
+        if self.seams:
+            self._draw_seams(full)
+        self.last_stats, self.last_techniques = stats, [wipe.left, wipe.right][: len(stats)]
         self.last_size = (width, height)
         self.gizmos_drawn = min(len(self.scene.lights), self.max_lights()) if self.show_gizmos else 0
+
+    def view_camera(self, width: int, height: int):
+        """The camera for a viewport of this size: a compare cell narrower than the frame widens
+        its field of view so that it shows all the frame shows (:func:`compare.cell_camera`)."""
+        from bumptool.viewer.compare import cell_camera
+
+        fw, fh = self.frame_size
+        if width <= 0 or height <= 0 or fw <= 0 or fh <= 0:
+            return self.camera
+        return cell_camera(self.camera, fw / fh, width / height)
 
     def _draw_seams(self, rect) -> None:
         from bumptool.viewer.seams import SeamOverlay
@@ -400,7 +633,7 @@ class SceneView:
         """The renderer's (view, projection, eye) for a viewport of this size, cached within a frame."""
         key = (int(width), int(height))
         if key not in self._matrices:
-            self._matrices[key] = self.renderer.camera_matrices(self.scene, self.camera, width / height)
+            self._matrices[key] = self.renderer.camera_matrices(self.scene, self.view_camera(width, height), width / height)
         return self._matrices[key]
 
     def project(self, point, width: int, height: int) -> tuple[float, float, float] | None:
@@ -413,6 +646,19 @@ class SceneView:
             return None
         ndc = clip[:3] / clip[3]
         return (ndc[0] * 0.5 + 0.5) * width, (0.5 - ndc[1] * 0.5) * height, ndc[2]
+
+    def unproject(self, x: float, y: float, depth: float):
+        """The world point at framebuffer pixel (x from the left, y from the top) with depth-buffer
+        value ``depth`` (0..1), through the viewport of the last frame drawn there; None outside them."""
+        gy = self.fb_total[1] - y
+        for stats in self.last_stats:
+            vx, vy, vw, vh = stats.viewport
+            if vw > 0 and vh > 0 and vx <= x < vx + vw and vy <= gy < vy + vh:
+                view, projection, _ = self.matrices(vw, vh)
+                ndc = np.array([(x - vx) / vw * 2 - 1, (gy - vy) / vh * 2 - 1, depth * 2 - 1, 1.0])
+                world = np.linalg.inv(projection.astype(float) @ view.astype(float)) @ ndc
+                return world[:3] / world[3]
+        return None
 
     def gizmo_edge(self, position) -> np.ndarray:
         """A point on the rim of a light's gizmo (the renderer draws spheres of 2.5 % of the scene radius)."""
@@ -463,20 +709,26 @@ class SceneView:
         frame = self.frame_stats()
         return {
             "camera": camera_state(self.camera),
+            "camera_mode": self.camera_mode,
+            "orbit": {k: ([round(float(c), 6) for c in v] if isinstance(v, list) else round(float(v), 6))
+                      for k, v in self.orbit.to_dict().items() if k != "mode"},
             "lights": [light.to_dict() for light in self.scene.lights],
             "selected_light": self.selected_light,
+            "headlight": self.headlight,
+            "orbit_light": {"on": self.orbit_light, "speed": self.orbit_speed},
             "lighting": self.scene.lighting.to_dict(),
             "objects": [
                 {k: (list(v) if isinstance(v, tuple) else v) for k, v in self.object_settings(i).items()}
                 for i in range(len(self.scene.objects))
             ],
             "gizmos_drawn": self.gizmos_drawn,
-            "light_screen": [
-                (lambda hit: [round(hit[0], 2), round(hit[1], 2)] if hit else None)(
+            "light_screen": [  # framebuffer pixels from the window's top-left
+                (lambda hit: [round(self.view[0] + hit[0], 2), round(self.fb_total[1] - self.view[1] - self.view[3] + hit[1], 2)] if hit else None)(
                     self.project(light.position, *self.last_size)
                 )
                 for light in self.scene.lights
             ],
+            "view_rect": list(self.view),
             "gpu_ms": frame["gpu_ms"],
             "primitives": frame["primitives"],
             "overlay_facts": frame["facts"],
