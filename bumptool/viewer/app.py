@@ -91,17 +91,6 @@ def _rss_bytes() -> int | None:
         return None
 
 
-def _scene_inputs(options: ViewerOptions, scene) -> list[Path]:
-    """Every file the session reads: the scene or mesh, the input script, the scene's meshes and maps."""
-    from bumptool.render.scene import BUILTIN_MESHES
-
-    inputs = [p for p in (options.scene, options.input_script) if p is not None]
-    for obj in getattr(scene, "objects", []):
-        mesh = [] if isinstance(obj.mesh, str) and obj.mesh in BUILTIN_MESHES else [obj.mesh]
-        inputs += [Path(v) for v in (*mesh, *obj.textures.values()) if isinstance(v, (str, Path))]
-    return inputs
-
-
 def _check_outputs(options: ViewerOptions, inputs: list[Path]) -> None:
     """Fail before the window opens, not after the last frame, when an output cannot be written:
     a missing folder, a directory, one of the inputs, an existing file without ``--force``, a
@@ -140,7 +129,9 @@ class Viewer:
             ev.load_script(options.input_script, stop_frame=options.exit_after) if options.input_script else None
         )
         self._scene_data = load_scene(options, default_registry())  # file errors before any window
-        _check_outputs(options, _scene_inputs(options, self._scene_data))
+        from bumptool.render.commands import scene_inputs
+
+        _check_outputs(options, scene_inputs(self._scene_data, options.scene, options.input_script))
         self.window = open_window(options.width, options.height, TITLE, vsync=options.vsync)
         try:
             self._setup(imgui)
