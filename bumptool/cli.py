@@ -408,18 +408,6 @@ Needs a display; without one, use `bumptool render`.
 """
 
 
-def _view_size(text: str) -> tuple[int, int]:
-    try:
-        width, height = (int(part) for part in text.lower().split("x"))
-    except ValueError:
-        raise typer.BadParameter(f"expected WIDTHxHEIGHT such as 1280x720, got {text!r}") from None
-    from bumptool.viewer.events import MAX_WINDOW_SIDE
-
-    if not (1 <= width <= MAX_WINDOW_SIDE and 1 <= height <= MAX_WINDOW_SIDE):
-        raise typer.BadParameter(f"size out of range: {text!r}")
-    return width, height
-
-
 # Options shared by `view`, `render` and `bench`: the relief every object gets, and presets.
 ReliefOption = Annotated[
     Optional[str],
@@ -524,7 +512,7 @@ def view(
     _apply_confine(confine)
     _use_plugins(plugin)
 
-    width, height = _view_size(size)
+    width, height = commands.parse_size(size)
     names = [n.strip() for n in compare_techniques.split(",") if n.strip()] if compare_techniques else None
     if names is not None and not 2 <= len(names) <= 6:
         raise typer.BadParameter("give 2 to 6 techniques", param_hint="--compare-techniques")

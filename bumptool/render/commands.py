@@ -46,15 +46,18 @@ def _numbers(text: str, option: str, counts: Sequence[int], form: str) -> list[f
     return values
 
 
+MAX_SIDE = 16384  # --size of render, bench and view (and the viewer's scripted resizes), per side
+
+
 def parse_size(text: str, option: str = "--size") -> tuple[int, int]:
-    """``"WxH"`` → (w, h), each in 1..16384."""
+    """``"WxH"`` → (w, h), each in 1..:data:`MAX_SIDE`."""
     parts = str(text).strip().lower().split("x")
     try:
         width, height = (int(part) for part in parts)
     except ValueError:
         raise InputError(f"{option}: expected WIDTHxHEIGHT such as 1280x720, got {text!r}") from None
-    if not (1 <= width <= 16384 and 1 <= height <= 16384):
-        raise InputError(f"{option}: width and height must lie in 1..16384, got {text!r}")
+    if not (1 <= width <= MAX_SIDE and 1 <= height <= MAX_SIDE):
+        raise InputError(f"{option}: width and height must lie in 1..{MAX_SIDE}, got {text!r}")
     return width, height
 
 

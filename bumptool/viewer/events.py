@@ -35,10 +35,10 @@ from pathlib import Path
 
 from bumptool.errors import InputError
 from bumptool.fileio import open_input_file
+from bumptool.render.commands import MAX_SIDE as MAX_WINDOW_SIDE  # --size and scripted resizes, per side
 
 EVENT_TYPES = ("key_down", "key_up", "mouse_move", "mouse_button", "scroll", "resize", "char", "wipe", "drop")
 MOUSE_BUTTONS = {"left": 0, "right": 1, "middle": 2}
-MAX_WINDOW_SIDE = 16384  # --size and scripted resizes: each side 1..16384 pixels
 MAX_SCRIPT_EVENTS = 250_000  # events kept from one script (measured: 67 MiB once parsed)
 MAX_LINE_BYTES = 64 * 1024  # one event is a short JSON object; a longer line is not a script
 
