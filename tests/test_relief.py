@@ -373,6 +373,7 @@ def test_report_preset_is_the_old_relief_semantics(bench, grid):
         apply_preset(preset, "report")
         preset.objects[0].params.pop("strength", None)  # parallax: compare the march alone
         follow = grid_scene(field(512), checker(512), depth=0.04, midlevel=midlevel)
+        follow.objects[0].params.update(lod_mode="distance", cull_patches=False)  # the preset's LOD
         a = bench.render(preset, technique, camera, f"preset-{technique}")
         b = bench.render(follow, technique, camera, f"follow-0.04-{technique}")
         assert np.abs(a.astype(int) - b.astype(int)).max() <= 1

@@ -450,13 +450,15 @@ def test_displacement_changes_the_silhouette(gl, maps):
 
 @pytest.mark.parametrize("mesh", ("plane", "sphere", "teapot"))
 def test_displacement_primitive_count_stays_in_budget_near_and_far(gl, mesh):
-    """Primitives generated (GL query) with the camera 1.5 units from the object's centre (all
-    or most edges nearer than lod_near = 2: the maximum level) and 60 units away (beyond
-    lod_far = 20: the minimum level); both within [5 000, 500 000], near > far. Far, every
-    level is the minimum, so the count is faces x T(level_min) exactly (plugins.displacement)."""
+    """The report's distance LOD (lod_mode "distance", every patch drawn): primitives generated
+    (GL query) with the camera 1.5 units from the object's centre (all or most edges nearer than
+    lod_near = 2: the maximum level) and 60 units away (beyond lod_far = 20: the minimum level);
+    both within [5 000, 500 000], near > far. Far, every level is the minimum, so the count is
+    faces x T(level_min) exactly (plugins.displacement)."""
     from bumptool.plugins.displacement import level_range, tess_triangles
 
     obj = _alone(default_scene().object(mesh))
+    obj.params.update(lod_mode="distance", cull_patches=False)
     faces = gl.renderer.assets.mesh(obj).face_count
     lo, hi = level_range(faces, 5_000, 500_000)
     counts = {}

@@ -357,12 +357,15 @@ class WeldedAttributes:
     - ``normal``: (N, 3) float32, the area-weighted normal of all vertices at that position;
     - ``edge_uvs``: (M, 3, 2, 2) float32: for face f and edge i (opposite corner i, from corner
       (i+1)%3 to (i+2)%3), the UVs of its two endpoints as seen by the edge's first face (its
-      "owner"), so both faces along an edge sample the same heights.
+      "owner"), so both faces along an edge sample the same heights;
+    - ``closed``: every welded edge is shared by exactly two faces (a closed surface: seen from
+      outside, its back faces are hidden behind its front).
     """
 
     uv: np.ndarray
     normal: np.ndarray
     edge_uvs: np.ndarray
+    closed: bool = False
 
 
 def welded_attributes(mesh: MeshData, tolerance: float = 1e-6) -> WeldedAttributes:
@@ -407,4 +410,5 @@ def welded_attributes(mesh: MeshData, tolerance: float = 1e-6) -> WeldedAttribut
     dom_a = np.where(a_is_min[:, None], dom_min, dom_max)
     dom_b = np.where(a_is_min[:, None], dom_max, dom_min)
     edge_uvs = np.stack([dom_a, dom_b], axis=1).reshape(len(faces), 3, 2, 2).astype(np.float32)
-    return WeldedAttributes(weld_uv, weld_normal, edge_uvs)
+    closed = bool(len(faces)) and bool(np.all(np.bincount(inverse.reshape(-1)) == 2))
+    return WeldedAttributes(weld_uv, weld_normal, edge_uvs, closed)

@@ -13,7 +13,9 @@ Host contract for technique shaders (what a plugin can rely on):
   ``u_light_color``, ``u_light_intensity``, ``u_light_attenuation``, arrays of MAX_LIGHTS), the
   Blinn-Phong constants (``u_ambient``, ``u_ambient_color``, ``u_diffuse``, ``u_specular``,
   ``u_specular_color``, ``u_shininess``), ``u_debug_view``, ``u_backface_marker`` (vec4),
-  ``u_face_count`` (int), ``u_viewport_size`` (vec2), samplers ``u_diffuse_map`` (unit 0),
+  ``u_face_count`` (int), ``u_viewport_size`` (vec2), ``u_back_faces_hidden`` (int: 1 when the
+  object's back faces cannot be seen: GL culls them, or a closed mesh (known for techniques
+  needing "welded") is seen from outside with no back-face marker), samplers ``u_diffuse_map`` (unit 0),
   ``u_height_map`` (1), ``u_normal_map`` (2), and ``u_<param>`` for each declared parameter
   (an unset override parameter, default None, arrives as -1.0);
 - the object's relief (lib/relief.glsl): ``u_relief_depth`` (D, world units),
@@ -109,6 +111,7 @@ class _GpuMesh:
     mesh: Any = None
     vaos: dict[Any, Any] = field(default_factory=dict)
     welded: dict[str, Any] | None = None
+    closed: bool = False  # every welded edge shared by two faces (known once `welded` is built)
 
     def release(self) -> None:
         for buffer in (self.welded or {}).values():
@@ -173,11 +176,15 @@ class Renderer:
         available = float(getattr(ctx, "max_anisotropy", 0.0) or 0.0)
         # Anisotropic filtering level for new textures (0 or 1 = off); default the context's maximum, capped at 16.
         self._anisotropy = min(available, 16.0) if anisotropy is None else min(float(anisotropy), available)
-        # Tessellated draws are split into chunks of this many patches (None = one draw). Mesa's
-        # llvmpipe drops and garbles triangles when one draw tessellates tens of thousands of
-        # vertices from high-level patches (e.g. 32 patches at level 64), so chunk there.
+        # Tessellated draws are split into chunks (None = one draw). Mesa's llvmpipe drops and
+        # garbles triangles when one draw tessellates more than ~64 k vertices (64 patches at
+        # level 51 break, 32 do not) and slows down well before (4 k vertices a draw measured
+        # fastest, 16 k already 2-4x slower), so there a draw holds at most
+        # max_tess_vertices_per_draw vertices by the technique's max_patch_vertices bound, or
+        # max_patches_per_draw patches when it declares none (benchmarks/bench_tess.py).
         software = any(name in self.gl_renderer.lower() for name in ("llvmpipe", "softpipe", "swrast"))
         self.max_patches_per_draw: int | None = 8 if software else None
+        self.max_tess_vertices_per_draw: int | None = 4096 if software else None
 
     @property
     def anisotropy(self) -> float:
@@ -295,6 +302,7 @@ class Renderer:
             "a_edge_uv": welded.edge_uvs.reshape(-1, 4),
         }
         gpu.welded = {name: self.ctx.buffer(np.ascontiguousarray(a, dtype="f4").tobytes()) for name, a in arrays.items()}
+        gpu.closed = welded.closed
 
     def _vao(self, gpu: _GpuMesh, program, welded: bool = False):
         key = (program.glo, welded)
@@ -509,6 +517,8 @@ class Renderer:
             welded = "welded" in declared.needs
             if welded:
                 self._welded(gpu)
+            values["u_back_faces_hidden"] = int(cull_back_faces or (
+                backface_marker is None and gpu.closed and not self._eye_near(obj, model, eye)))
             _set_uniforms(program, values)
             vao = self._vao(gpu, program, welded)
             if declared.primitive == "patches":
@@ -516,13 +526,14 @@ class Renderer:
                 mode = moderngl.PATCHES
             else:
                 mode = moderngl.TRIANGLES
+            chunk = self._patches_per_draw(declared, params, gpu)
             if timing:
                 query = self._query(len(pending))
                 with query:
-                    self._render(vao, mode, declared, gpu)
+                    self._render(vao, mode, declared, gpu, chunk)
                 pending.append((entry, query))
             else:
-                self._render(vao, mode, declared, gpu)
+                self._render(vao, mode, declared, gpu, chunk)
         if gizmos and lights:
             lo, hi = scene_bounds(scene, self.assets)
             radius = max(float(np.linalg.norm(hi - lo)) / 2.0, 1e-3)
@@ -545,9 +556,29 @@ class Renderer:
             viewport=(x, y, w, h),
         )
 
-    def _render(self, vao, mode, declared: Technique, gpu: _GpuMesh) -> None:
-        """One object's draw; patches go in chunks of :attr:`max_patches_per_draw`."""
-        chunk = self.max_patches_per_draw
+    def _eye_near(self, obj: SceneObject, model: np.ndarray, eye: np.ndarray) -> bool:
+        """True when the eye lies in the object's bounding box grown by a quarter of its diagonal
+        and the relief depth: there a closed mesh's back faces may be what is seen."""
+        lo, hi = self.assets.mesh_bounds(obj)
+        local = np.linalg.solve(model, np.append(np.asarray(eye, float), 1.0))[:3]
+        scale = float(np.linalg.norm(np.linalg.inv(model[:3, :3])))  # >= 1 / the smallest scale factor
+        margin = 0.25 * float(np.linalg.norm(np.asarray(hi) - np.asarray(lo))) + float(obj.relief_depth) * scale
+        return bool(np.all(local >= np.asarray(lo) - margin) and np.all(local <= np.asarray(hi) + margin))
+
+    def _patches_per_draw(self, declared: Technique, params: dict[str, Any], gpu: _GpuMesh) -> int | None:
+        """How many patches one draw may hold (None: no limit); see :attr:`max_patches_per_draw`."""
+        if declared.primitive != "patches" or self.max_patches_per_draw is None:
+            return None
+        if declared.max_patch_vertices is not None and self.max_tess_vertices_per_draw:
+            try:
+                per_patch = int(declared.max_patch_vertices(params, gpu.face_count))
+            except Exception:  # noqa: BLE001 - a plugin's bound must not stop drawing
+                return self.max_patches_per_draw
+            return max(1, self.max_tess_vertices_per_draw // max(per_patch, 1))
+        return self.max_patches_per_draw
+
+    def _render(self, vao, mode, declared: Technique, gpu: _GpuMesh, chunk: int | None = None) -> None:
+        """One object's draw; patches go in chunks of ``chunk`` patches (None: one draw)."""
         if declared.primitive != "patches" or not chunk or gpu.face_count <= chunk:
             vao.render(mode)
             return

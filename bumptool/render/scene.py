@@ -659,6 +659,8 @@ PRESETS: dict[str, dict[str, Any]] = {
         "max_triangles": 500_000,
         "lod_near": 2.0,
         "lod_far": 20.0,
+        "lod_mode": "distance",  # the report's LOD: levels by camera distance, every patch drawn
+        "cull_patches": False,
     },
 }
 

@@ -43,7 +43,7 @@ HOST_UNIFORMS = frozenset(
         "light_count", "light_position", "light_color", "light_intensity", "light_attenuation",
         "ambient", "ambient_color", "diffuse", "specular", "shininess", "specular_color",
         "diffuse_map", "height_map", "normal_map", "repetitions", "debug_view",
-        "backface_marker", "face_count", "viewport_size", "time", "model_scale",
+        "backface_marker", "back_faces_hidden", "face_count", "viewport_size", "time", "model_scale",
         # the object's relief (lib/relief.glsl): depth D, midlevel m, and the slope scale of a
         # normal map derived from the height map (0 for a given map)
         "relief_depth", "relief_midlevel", "normal_map_slope",
@@ -214,7 +214,10 @@ class Technique:
     Stage paths are relative to ``shader_dir``; ``#include "lib/..."`` resolves against the
     including file's folder, then ``shader_dir``, then :func:`bumptool.resources.shaders_dir`.
     ``describe`` (optional) returns short facts for overlays, e.g. the POM layer range, from the
-    current parameter values and the object's face count.
+    current parameter values and the object's face count. ``max_patch_vertices`` (optional,
+    for patches) returns an upper bound on the vertices one patch tessellates into, from the
+    same two inputs; software GL, which garbles draws that tessellate more than ~64 k vertices,
+    then draws as many patches at once as that bound allows (else 8 at a time).
     """
 
     name: str
@@ -232,6 +235,7 @@ class Technique:
     min_gl: int = 330
     debug_views: tuple[str, ...] = ()
     describe: Callable[[Mapping[str, Any], int], dict[str, str]] | None = None
+    max_patch_vertices: Callable[[Mapping[str, Any], int], int] | None = None
     order: int = 1000  # listing order (lower first; ties by name)
     plugin: str = ""  # filled in by the plugin manager
 
@@ -318,6 +322,8 @@ class Technique:
                 )
         if self.describe is not None and not callable(self.describe):
             raise TechniqueError(f"{where}: describe must be callable")
+        if self.max_patch_vertices is not None and not callable(self.max_patch_vertices):
+            raise TechniqueError(f"{where}: max_patch_vertices must be callable")
 
     def to_dict(self) -> dict:
         return {

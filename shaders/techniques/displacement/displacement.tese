@@ -3,16 +3,19 @@
 // relief surface, by (h - m) D (lib/relief.glsl; height_scale / midlevel override D / m).
 //
 // Watertight by construction: a vertex on a patch edge is computed from that edge's two
-// endpoints only, in an order fixed by their positions and with the parameter snapped to k / L
-// (equal spacing, integer level L), so both patches along the edge produce bit-identical
-// positions; its height is sampled at the edge owner's UVs and it moves along the welded normal,
-// so UV seams (the sphere's poles, the teapot's charts) do not crack either. Corners use the
-// welded UV and normal of their position.
+// endpoints only, walking from the one with the smaller position by the tessellation weight of
+// the other. Both patches along the edge have the same outer level (levels come from the edge
+// alone), and the primitive generator's edge vertices depend only on that level and the spacing
+// and come in exactly mirrored pairs (GL 4.x, tessellation invariance rules 3 and 4), so both
+// patches see the same weight for the same endpoint and produce bit-identical positions; the
+// height is sampled at the edge owner's UVs and the vertex moves along the welded normal, so UV
+// seams (the sphere's poles, the teapot's charts) do not crack either. Corners use the welded UV
+// and normal of their position.
 #include "lib/common.glsl"
 #include "lib/height.glsl"
 #include "lib/relief.glsl"
 
-layout(triangles, equal_spacing, ccw) in;
+layout(triangles, fractional_odd_spacing, ccw) in;
 
 in vec3 tc_world_pos[];
 in vec3 tc_normal[];
@@ -25,7 +28,6 @@ patch in vec4 tc_edge_uv1;
 patch in vec4 tc_edge_uv2;
 patch in vec2 tc_world_per_uv;
 patch in float tc_level;
-patch in vec3 tc_outer;   // the outer levels the control stage chose (integers, equal spacing)
 
 out vec3 v_world_pos;
 out vec3 v_normal;
@@ -55,17 +57,17 @@ void main() {
     // Which edge (if any) holds this vertex; constant indices only.
     vec3 pa = vec3(0.0), pb = vec3(0.0), na = vec3(0.0), nb = vec3(0.0);
     vec4 edge_uv = vec4(0.0);
-    float wb = 0.0, level = 1.0;
+    float wa = 0.0, wb = 0.0;
     bool on_edge = true;
     if (b.x < 1e-6) {
         pa = tc_world_pos[1]; pb = tc_world_pos[2]; na = tc_weld_normal[1]; nb = tc_weld_normal[2];
-        edge_uv = tc_edge_uv0; wb = b.z; level = tc_outer.x;
+        edge_uv = tc_edge_uv0; wa = b.y; wb = b.z;
     } else if (b.y < 1e-6) {
         pa = tc_world_pos[2]; pb = tc_world_pos[0]; na = tc_weld_normal[2]; nb = tc_weld_normal[0];
-        edge_uv = tc_edge_uv1; wb = b.x; level = tc_outer.y;
+        edge_uv = tc_edge_uv1; wa = b.z; wb = b.x;
     } else if (b.z < 1e-6) {
         pa = tc_world_pos[0]; pb = tc_world_pos[1]; na = tc_weld_normal[0]; nb = tc_weld_normal[1];
-        edge_uv = tc_edge_uv2; wb = b.y; level = tc_outer.z;
+        edge_uv = tc_edge_uv2; wa = b.x; wb = b.y;
     } else {
         on_edge = false;
     }
@@ -76,18 +78,17 @@ void main() {
     } else if (b.z > 0.999999) {
         base = tc_world_pos[2]; direction = tc_weld_normal[2]; height_uv = tc_weld_uv[2];
     } else if (on_edge) {
-        // From the edge's data alone: walk from the endpoint with the smaller position, with
-        // the parameter snapped to k / level, so both patches get bit-identical results.
-        float k = floor(wb * level + 0.5);
+        // From the edge's data alone: walk from the endpoint with the smaller position by the
+        // other endpoint's weight, so both patches get bit-identical results.
         vec2 uv_a = edge_uv.xy * u_repetitions;
         vec2 uv_b = edge_uv.zw * u_repetitions;
+        float s = wb;
         if (position_less(pb, pa)) {
             vec3 sp = pa; pa = pb; pb = sp;
             vec3 sn = na; na = nb; nb = sn;
             vec2 su = uv_a; uv_a = uv_b; uv_b = su;
-            k = level - k;
+            s = wa;
         }
-        float s = k / level;
         base = pa + (pb - pa) * s;
         direction = normalize(na + (nb - na) * s);
         height_uv = uv_a + (uv_b - uv_a) * s;
@@ -105,5 +106,5 @@ void main() {
     v_uv = uv;
     v_world_per_uv = tc_world_per_uv;
     v_tess_level = tc_level;
-    gl_Position = u_projection * u_view * vec4(displaced, 1.0);
+    gl_Position = u_projection * (u_view * vec4(displaced, 1.0));
 }
