@@ -557,12 +557,12 @@ class Renderer:
         )
 
     def _eye_near(self, obj: SceneObject, model: np.ndarray, eye: np.ndarray) -> bool:
-        """True when the eye lies in the object's bounding box grown by a quarter of its diagonal
-        and the relief depth: there a closed mesh's back faces may be what is seen."""
+        """True when the eye lies in the object's bounding box grown by 1 % of its diagonal and
+        the relief depth: there it may be inside a closed mesh, whose back faces it then sees."""
         lo, hi = self.assets.mesh_bounds(obj)
         local = np.linalg.solve(model, np.append(np.asarray(eye, float), 1.0))[:3]
         scale = float(np.linalg.norm(np.linalg.inv(model[:3, :3])))  # >= 1 / the smallest scale factor
-        margin = 0.25 * float(np.linalg.norm(np.asarray(hi) - np.asarray(lo))) + float(obj.relief_depth) * scale
+        margin = 0.01 * float(np.linalg.norm(np.asarray(hi) - np.asarray(lo))) + float(obj.relief_depth) * scale
         return bool(np.all(local >= np.asarray(lo) - margin) and np.all(local <= np.asarray(hi) + margin))
 
     def _patches_per_draw(self, declared: Technique, params: dict[str, Any], gpu: _GpuMesh) -> int | None:
