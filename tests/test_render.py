@@ -381,6 +381,7 @@ def test_displacement_triangle_budget_near_and_far(renderer, mesh_name):
     obj = scene.objects[0]
     obj.transform = Transform()
     obj.technique = "displacement"
+    obj.params.update(lod_mode="distance", cull_patches=False)  # the report's LOD: the budget exactly
     faces = renderer.assets.mesh(obj).face_count
     counts = {}
     for label, distance in (("near", 1.2 if mesh_name != "plane" else 1.0), ("far", 40.0)):
