@@ -173,6 +173,13 @@ class Renderer:
         self._fbos: dict[tuple, Any] = {}
         self._queries: list[Any] = []
         self._gizmo: tuple[Any, Any, Any] | None = None
+        # Per-frame work done once (issue 11 section 4): uniform handles per program and the
+        # values last written to them, matrices per transform / camera, light arrays per lights.
+        self._uniforms: dict[int, _ProgramUniforms] = {}
+        self._camera_cache: dict[Any, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
+        self._model_cache: dict[Any, tuple[np.ndarray, bytes, bytes]] = {}
+        self._frame_cache: dict[Any, dict[str, Any]] = {}
+        self._sources_cache: dict[Any, tuple[float, dict[str, TextureSource], tuple]] = {}
         available = float(getattr(ctx, "max_anisotropy", 0.0) or 0.0)
         # Anisotropic filtering level for new textures (0 or 1 = off); default the context's maximum, capped at 16.
         self._anisotropy = min(available, 16.0) if anisotropy is None else min(float(anisotropy), available)
@@ -388,6 +395,11 @@ class Renderer:
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(view, projection, eye) for a camera (None: the scene's, else one framing it)."""
         camera = camera if camera is not None else scene.camera
+        bounds_key = tuple((self.assets.mesh_key(o), _transform_key(o.transform)) for o in scene.objects if o.visible)
+        key = (bounds_key, _state_key(camera), float(aspect))
+        cached = self._camera_cache.get(key)
+        if cached is not None:
+            return cached
         lo, hi = scene_bounds(scene, self.assets)
         center = (lo + hi) / 2.0
         radius = max(float(np.linalg.norm(hi - lo)) / 2.0, 1e-3)
@@ -398,7 +410,11 @@ class Renderer:
         distance = float(np.linalg.norm(eye - center))
         near = free.near or max(radius * 1e-3, min(radius * 0.05, (distance - radius) * 0.5) if distance > radius else radius * 1e-3)
         far = free.far or (distance + radius * 4.0)
-        return free.view_matrix(), perspective(free.fov, aspect, near, far), eye
+        result = (free.view_matrix(), perspective(free.fov, aspect, near, far), eye)
+        if len(self._camera_cache) > 64:
+            self._camera_cache.clear()
+        self._camera_cache[key] = result
+        return result
 
     def draw(
         self,
@@ -447,6 +463,8 @@ class Renderer:
         view, projection, eye = self.camera_matrices(scene, camera, w / h)
         lights = scene.lights[:MAX_LIGHTS]
         marker = (*backface_marker, 1.0) if backface_marker is not None else (0.0, 0.0, 0.0, 0.0)
+        shared = self._frame_values(scene, lights, view, projection, eye, marker, (w, h))
+        bound: dict[int, Any] = {}  # texture unit -> texture bound during this draw
         for obj in scene.objects:
             if not obj.visible:
                 continue
@@ -477,49 +495,42 @@ class Renderer:
                 "midlevel": float(obj.relief_midlevel),
                 "overrides": {p.name: params[p.name] for p in declared.params if p.is_override and params[p.name] is not None},
             }
-            model = obj.transform.matrix()
-            normal_matrix = np.linalg.inv(model[:3, :3]).T
+            model, model_bytes, normal_bytes = self._model(obj.transform)
             view_name = debug_view or obj.debug_view
-            values: dict[str, Any] = {
-                "u_model": gl_bytes(model),
-                "u_view": gl_bytes(view),
-                "u_projection": gl_bytes(projection),
-                "u_normal_matrix": gl_bytes(normal_matrix),
-                "u_camera_pos": tuple(float(c) for c in eye),
-                "u_repetitions": tuple(float(r) for r in obj.repetitions),
-                "u_debug_view": DEBUG_VIEWS.get(view_name, 0) if view_name in declared.all_debug_views else 0,
-                "u_backface_marker": marker,
-                "u_face_count": int(gpu.face_count),
-                "u_viewport_size": (float(w), float(h)),
-                "u_light_count": len(lights),
-                "u_relief_depth": float(obj.relief_depth),
-                "u_relief_midlevel": float(obj.relief_midlevel),
-            }
-            values.update(_light_arrays(lights))
-            for param in LIGHTING_PARAMS:
-                values[param.uniform] = param.uniform_value(getattr(scene.lighting, param.name))
+            values: dict[str, Any] = dict(shared)
+            values["u_model"] = model_bytes
+            values["u_normal_matrix"] = normal_bytes
+            values["u_repetitions"] = tuple(float(r) for r in obj.repetitions)
+            values["u_debug_view"] = DEBUG_VIEWS.get(view_name, 0) if view_name in declared.all_debug_views else 0
+            values["u_face_count"] = int(gpu.face_count)
+            values["u_relief_depth"] = float(obj.relief_depth)
+            values["u_relief_midlevel"] = float(obj.relief_midlevel)
             for param in declared.params:
                 values[param.uniform] = param.uniform_value(params[param.name])
             try:  # a bad texture (e.g. picked in the viewer) skips this object, not the frame
-                sources = self.assets.texture_sources(obj, declared.needs)
+                sources = self._texture_sources(obj, declared.needs)
+                members = self._program_uniforms(program).members
                 textures = {
                     role: (self._texture(sources[role], role) if role in sources else self._default_texture(role))
                     for role in TEXTURE_UNITS
-                    if f"u_{role}_map" in program
+                    if f"u_{role}_map" in members
                 }
             except InputError as error:
                 entry.error = str(error)
                 continue
             for role, texture in textures.items():
-                texture.use(TEXTURE_UNITS[role])
-                values[f"u_{role}_map"] = TEXTURE_UNITS[role]
+                unit = TEXTURE_UNITS[role]
+                if bound.get(unit) is not texture:  # bindings made in this draw stay until changed
+                    texture.use(unit)
+                    bound[unit] = texture
+                values[f"u_{role}_map"] = unit
             values["u_normal_map_slope"] = self.assets.normal_map_slope(sources.get("normal"))
             welded = "welded" in declared.needs
             if welded:
                 self._welded(gpu)
             values["u_back_faces_hidden"] = int(cull_back_faces or (
                 backface_marker is None and gpu.closed and not self._eye_near(obj, model, eye)))
-            _set_uniforms(program, values)
+            self._program_uniforms(program).set(values)
             vao = self._vao(gpu, program, welded)
             if declared.primitive == "patches":
                 ctx.patch_vertices = declared.patch_vertices
@@ -555,6 +566,64 @@ class Renderer:
             objects=stats,
             viewport=(x, y, w, h),
         )
+
+    def _program_uniforms(self, program) -> _ProgramUniforms:
+        uniforms = self._uniforms.get(program.glo)
+        if uniforms is None:
+            uniforms = self._uniforms[program.glo] = _ProgramUniforms(program)
+        return uniforms
+
+    def _model(self, transform) -> tuple[np.ndarray, bytes, bytes]:
+        """(model matrix, its GL bytes, the normal matrix's GL bytes), cached per transform."""
+        key = _transform_key(transform)
+        cached = self._model_cache.get(key)
+        if cached is None:
+            model = transform.matrix()
+            cached = (model, gl_bytes(model), gl_bytes(np.linalg.inv(model[:3, :3]).T))
+            if len(self._model_cache) > 256:
+                self._model_cache.clear()
+            self._model_cache[key] = cached
+        return cached
+
+    def _frame_values(self, scene: Scene, lights, view, projection, eye, marker, size) -> dict[str, Any]:
+        """The uniforms every object of a frame shares, rebuilt only when one of them changes."""
+        key = (id(view), id(projection), tuple(_state_key(light) for light in lights), _state_key(scene.lighting),
+               tuple(marker), tuple(size))
+        values = self._frame_cache.get(key)
+        if values is None:
+            values = {
+                "u_view": gl_bytes(view),
+                "u_projection": gl_bytes(projection),
+                "u_camera_pos": tuple(float(c) for c in eye),
+                "u_backface_marker": tuple(float(c) for c in marker),
+                "u_viewport_size": (float(size[0]), float(size[1])),
+                "u_light_count": len(lights),
+            }
+            values.update(_light_arrays(lights))
+            for param in LIGHTING_PARAMS:
+                values[param.uniform] = param.uniform_value(getattr(scene.lighting, param.name))
+            # view and projection are the camera cache's arrays (keyed by id above): keep them alive
+            values["_keep"] = (view, projection)
+            if len(self._frame_cache) > 16:
+                self._frame_cache.clear()
+            self._frame_cache[key] = values
+        return values
+
+    def _texture_sources(self, obj: SceneObject, needs: frozenset[str]) -> dict[str, TextureSource]:
+        """:meth:`AssetCache.texture_sources`, re-resolved (a file stat per map) at most every
+        half second per object and whenever its textures change."""
+        textures = tuple(obj.textures.items())
+        key = (obj.texture_set, tuple((role, id(value)) for role, value in textures), obj.normal_strength, needs)
+        now = time.monotonic()
+        cached = self._sources_cache.get(key)
+        if cached is not None and now - cached[0] < 0.5:
+            return cached[1]
+        sources = self.assets.texture_sources(obj, needs)
+        if len(self._sources_cache) > 32:
+            self._sources_cache.clear()
+        # the entry holds the texture values, so their ids in the key cannot be reused meanwhile
+        self._sources_cache[key] = (now, sources, textures)
+        return sources
 
     def _eye_near(self, obj: SceneObject, model: np.ndarray, eye: np.ndarray) -> bool:
         """True when the eye lies in the object's bounding box grown by 1 % of its diagonal and
@@ -678,6 +747,11 @@ class Renderer:
             for buffer in buffers:
                 buffer.release()
         self._programs.clear()
+        self._uniforms.clear()
+        self._camera_cache.clear()
+        self._model_cache.clear()
+        self._frame_cache.clear()
+        self._sources_cache.clear()
         self._meshes.clear()
         self._textures.clear()
         self._defaults.clear()
@@ -726,20 +800,54 @@ def _light_arrays(lights) -> dict[str, bytes]:
     }
 
 
-def _set_uniforms(program, values: dict[str, Any]) -> None:
-    for name, value in values.items():
-        if name not in program:
-            continue
-        uniform = program[name]
-        if isinstance(value, np.ndarray):  # an array uniform: only the elements kept by the linker
-            length = max(int(getattr(uniform, "array_length", 1)), 1)
-            uniform.write(np.ascontiguousarray(value[:length]).tobytes())
-        elif isinstance(value, bytes):
-            uniform.write(value)
-        else:
-            if isinstance(value, bool):
-                value = int(value)
-            uniform.value = value
+def _state_key(state: Any) -> Any:
+    """A hashable key of a small dataclass's fields (a camera, a light, the lighting)."""
+    if state is None:
+        return None
+    return (type(state).__name__, *(tuple(v) if isinstance(v, list) else v for v in vars(state).values()))
+
+
+def _transform_key(transform: Any) -> tuple:
+    return (tuple(transform.position), tuple(transform.rotation), tuple(transform.scale))
+
+
+class _ProgramUniforms:
+    """One program's active uniforms, looked up once, and the values last written to them: a
+    value equal to the last one is not written again (the program keeps it)."""
+
+    def __init__(self, program) -> None:
+        import moderngl
+
+        self.members: dict[str, Any] = {}
+        self.lengths: dict[str, int] = {}
+        for name in program:
+            member = program[name]
+            if isinstance(member, moderngl.Uniform):
+                self.members[name] = member
+                self.lengths[name] = max(int(getattr(member, "array_length", 1)), 1)
+        self.last: dict[str, Any] = {}
+
+    def set(self, values: dict[str, Any]) -> None:
+        last = self.last
+        for name, value in values.items():
+            uniform = self.members.get(name)
+            if uniform is None:
+                continue
+            if isinstance(value, np.ndarray):  # an array uniform: only the elements kept by the linker
+                if last.get(name) is value:
+                    continue
+                uniform.write(np.ascontiguousarray(value[: self.lengths[name]]).tobytes())
+            else:
+                if isinstance(value, bool):
+                    value = int(value)
+                previous = last.get(name)
+                if previous is not None and type(previous) is type(value) and previous == value:
+                    continue
+                if isinstance(value, bytes):
+                    uniform.write(value)
+                else:
+                    uniform.value = value
+            last[name] = value
 
 
 def _map_compile_error(message: str, sources: dict[str, glsl.ShaderSource]) -> str:
