@@ -8,8 +8,8 @@ negligible there), without timer queries, and reports per frame: the wall time o
 C extension (``mgl.*``: the GL calls and the driver under them) and the rest, the Python side
 (issue 11 goal: <= 0.5 ms), with
 the functions that cost the most Python time. cProfile slows Python down (its per-call overhead
-lands on the Python side), so its Python figure is an upper bound; the estimate printed last is
-this thread's CPU time per frame without the profiler minus the profiled GL calls' time.
+lands on the Python side), so its Python figure is an upper bound; the figure printed last takes
+off that cost, measured in the same process on a loop of tiny calls (calls x cost per call).
 """
 
 from __future__ import annotations
@@ -20,6 +20,29 @@ import os
 import pstats
 import statistics
 import time
+
+
+def profiler_cost_per_call() -> float:
+    """Seconds of thread CPU time cProfile adds per profiled call (a Python function calling a
+    builtin), measured here: subtracted from the profiled Python time."""
+    table = {1: 2}
+
+    def tiny():
+        return table.get(1)
+
+    calls = 50_000
+    start = time.thread_time()
+    for _ in range(calls):
+        tiny()
+    plain = time.thread_time() - start
+    profile = cProfile.Profile(time.thread_time)
+    start = time.thread_time()
+    profile.enable()
+    for _ in range(calls):
+        tiny()
+    profile.disable()
+    profiled = time.thread_time() - start
+    return max(profiled - plain, 0.0) / (2 * calls)
 
 
 def main() -> None:
@@ -68,22 +91,26 @@ def main() -> None:
             profile.disable()
             ctx.finish()  # as above: each frame starts with the GPU idle
         gl = python = 0.0
+        events = 0
         rows = []
         for (filename, _, name), (_, calls, tottime, _, _) in pstats.Stats(profile).stats.items():
             if "mgl." in name:
                 gl += tottime
             else:
                 python += tottime
+                events += calls
                 rows.append((tottime, calls, f"{os.path.basename(filename)}:{name}"))
-        batches.append((python, gl, rows))
-    python, gl, rows = sorted(batches, key=lambda b: b[0])[2]
+        batches.append((python, gl, events, rows))
+    python, gl, events, rows = sorted(batches, key=lambda b: b[0])[2]
+    cost = profiler_cost_per_call()
     per = 1000.0 / (args.frames // 5)
     print(f"default scene, technique {args.technique or 'per object'}, {size[0]}x{size[1]}, {renderer.gl_renderer}, "
           f"{args.frames} frames; load average " + " ".join(f"{v:.2f}" for v in os.getloadavg()))
     print(f"draw() per frame, no profiler: wall {wall:.3f} ms, this thread's CPU {cpu:.3f} ms")
     print(f"under cProfile (thread CPU time, median of 5 batches), per frame: GL calls (mgl.*) {gl * per:.3f} ms, "
           f"Python {python * per:.3f} ms (inflated by the profiler's own per-call cost)")
-    print(f"Python side = CPU without profiler - GL calls: {cpu - gl * per:.3f} ms per frame (goal <= 0.5 ms)")
+    print(f"Python side, the profiled time less the profiler's own cost ({cost * 1e6:.2f} us x "
+          f"{events / (args.frames // 5):.0f} calls): {(python - events * cost) * per:.3f} ms per frame (goal <= 0.5 ms)")
     print("most Python time per frame:")
     for tottime, calls, where in sorted(rows, reverse=True)[: args.top]:
         print(f"  {tottime * per:8.4f} ms  {calls / (args.frames // 5):7.1f} calls  {where}")

@@ -497,7 +497,7 @@ class Renderer:
             }
             model, model_bytes, normal_bytes = self._model(obj.transform)
             view_name = debug_view or obj.debug_view
-            values: dict[str, Any] = dict(shared)
+            values: dict[str, Any] = {}
             values["u_model"] = model_bytes
             values["u_normal_matrix"] = normal_bytes
             values["u_repetitions"] = tuple(float(r) for r in obj.repetitions)
@@ -530,7 +530,9 @@ class Renderer:
                 self._welded(gpu)
             values["u_back_faces_hidden"] = int(cull_back_faces or (
                 backface_marker is None and gpu.closed and not self._eye_near(obj, model, eye)))
-            self._program_uniforms(program).set(values)
+            uniforms = self._program_uniforms(program)
+            uniforms.set_shared(shared)
+            uniforms.set(values)
             vao = self._vao(gpu, program, welded)
             if declared.primitive == "patches":
                 ctx.patch_vertices = declared.patch_vertices
@@ -826,6 +828,13 @@ class _ProgramUniforms:
                 self.members[name] = member
                 self.lengths[name] = max(int(getattr(member, "array_length", 1)), 1)
         self.last: dict[str, Any] = {}
+        self.shared: Any = None
+
+    def set_shared(self, values: dict[str, Any]) -> None:
+        """:meth:`set` for a frame's shared values: skipped when this very dict was set last."""
+        if self.shared is not values:
+            self.set(values)
+            self.shared = values
 
     def set(self, values: dict[str, Any]) -> None:
         last = self.last
