@@ -358,8 +358,9 @@ class WeldedAttributes:
     - ``edge_uvs``: (M, 3, 2, 2) float32: for face f and edge i (opposite corner i, from corner
       (i+1)%3 to (i+2)%3), the UVs of its two endpoints as seen by the edge's first face (its
       "owner"), so both faces along an edge sample the same heights;
-    - ``closed``: every welded edge is shared by exactly two faces (a closed surface: seen from
-      outside, its back faces are hidden behind its front).
+    - ``closed``: every welded edge is shared by exactly two faces that traverse it in opposite
+      directions, and the faces enclose a positive volume: a closed surface wound outwards, whose
+      back faces, seen from outside, are hidden behind its front.
     """
 
     uv: np.ndarray
@@ -410,5 +411,12 @@ def welded_attributes(mesh: MeshData, tolerance: float = 1e-6) -> WeldedAttribut
     dom_a = np.where(a_is_min[:, None], dom_min, dom_max)
     dom_b = np.where(a_is_min[:, None], dom_max, dom_min)
     edge_uvs = np.stack([dom_a, dom_b], axis=1).reshape(len(faces), 3, 2, 2).astype(np.float32)
+    # Closed: every welded edge in exactly two faces, traversed once each way (consistently
+    # wound), enclosing a positive volume (wound outwards, counter-clockwise seen from outside).
     closed = bool(len(faces)) and bool(np.all(np.bincount(inverse.reshape(-1)) == 2))
+    if closed:
+        directed = (pa.astype(np.int64) * groups + pb).reshape(-1)
+        p0, p1, p2 = positions[faces[:, 0]], positions[faces[:, 1]], positions[faces[:, 2]]
+        volume = float(np.einsum("ij,ij->", p0, np.cross(p1, p2))) / 6.0
+        closed = len(np.unique(directed)) == len(directed) and volume > 0.0
     return WeldedAttributes(weld_uv, weld_normal, edge_uvs, closed)

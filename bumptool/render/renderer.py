@@ -14,8 +14,8 @@ Host contract for technique shaders (what a plugin can rely on):
   Blinn-Phong constants (``u_ambient``, ``u_ambient_color``, ``u_diffuse``, ``u_specular``,
   ``u_specular_color``, ``u_shininess``), ``u_debug_view``, ``u_backface_marker`` (vec4),
   ``u_face_count`` (int), ``u_viewport_size`` (vec2), ``u_back_faces_hidden`` (int: 1 when the
-  object's back faces cannot be seen: GL culls them, or a closed mesh (known for techniques
-  needing "welded") is seen from outside with no back-face marker), samplers ``u_diffuse_map`` (unit 0),
+  object's back faces cannot be seen and GL culls them: ``cull_back_faces``, or a closed mesh
+  wound outwards seen from outside, with no back-face marker), samplers ``u_diffuse_map`` (unit 0),
   ``u_height_map`` (1), ``u_normal_map`` (2), and ``u_<param>`` for each declared parameter
   (an unset override parameter, default None, arrives as -1.0);
 - the object's relief (lib/relief.glsl): ``u_relief_depth`` (D, world units),
@@ -111,7 +111,9 @@ class _GpuMesh:
     mesh: Any = None
     vaos: dict[Any, Any] = field(default_factory=dict)
     welded: dict[str, Any] | None = None
-    closed: bool = False  # every welded edge shared by two faces (known once `welded` is built)
+    key: Any = None
+    weld: Any = None  # the mesh's WeldedAttributes (assets.welded_attributes), computed once
+    closed: bool = False  # a closed surface wound outwards (WeldedAttributes.closed)
 
     def release(self) -> None:
         for buffer in (self.welded or {}).values():
@@ -180,6 +182,7 @@ class Renderer:
         self._model_cache: dict[Any, tuple[np.ndarray, bytes, bytes]] = {}
         self._frame_cache: dict[Any, dict[str, Any]] = {}
         self._sources_cache: dict[Any, tuple[float, dict[str, TextureSource], tuple]] = {}
+        self._box_cache: dict[Any, tuple[np.ndarray, np.ndarray, float]] = {}
         available = float(getattr(ctx, "max_anisotropy", 0.0) or 0.0)
         # Anisotropic filtering level for new textures (0 or 1 = off); default the context's maximum, capped at 16.
         self._anisotropy = min(available, 16.0) if anisotropy is None else min(float(anisotropy), available)
@@ -283,7 +286,10 @@ class Renderer:
                 "a_tangent": ctx.buffer(mesh.tangents.astype("f4").tobytes()),
             }
             index = ctx.buffer(mesh.faces.astype("u4").tobytes())
-            gpu = _GpuMesh(buffers, index, mesh.face_count, mesh)
+            from bumptool.render.assets import welded_attributes
+
+            weld = welded_attributes(mesh)
+            gpu = _GpuMesh(buffers, index, mesh.face_count, mesh, key=key, weld=weld, closed=weld.closed)
             self._meshes[key] = gpu
         return gpu, mesh
 
@@ -294,10 +300,8 @@ class Renderer:
         gl_PrimitiveID nor a lookup texture."""
         if gpu.welded is not None:
             return
-        from bumptool.render.assets import welded_attributes
-
         mesh = gpu.mesh
-        welded = welded_attributes(mesh)
+        welded = gpu.weld
         corners = mesh.faces.reshape(-1)
         arrays = {
             "a_position": mesh.positions[corners],
@@ -309,7 +313,6 @@ class Renderer:
             "a_edge_uv": welded.edge_uvs.reshape(-1, 4),
         }
         gpu.welded = {name: self.ctx.buffer(np.ascontiguousarray(a, dtype="f4").tobytes()) for name, a in arrays.items()}
-        gpu.closed = welded.closed
 
     def _vao(self, gpu: _GpuMesh, program, welded: bool = False):
         key = (program.glo, welded)
@@ -465,6 +468,7 @@ class Renderer:
         marker = (*backface_marker, 1.0) if backface_marker is not None else (0.0, 0.0, 0.0, 0.0)
         shared = self._frame_values(scene, lights, view, projection, eye, marker, (w, h))
         bound: dict[int, Any] = {}  # texture unit -> texture bound during this draw
+        culling = bool(cull_back_faces)
         for obj in scene.objects:
             if not obj.visible:
                 continue
@@ -528,8 +532,14 @@ class Renderer:
             welded = "welded" in declared.needs
             if welded:
                 self._welded(gpu)
-            values["u_back_faces_hidden"] = int(cull_back_faces or (
-                backface_marker is None and gpu.closed and not self._eye_near(obj, model, eye)))
+            # Back faces of a closed mesh seen from outside are hidden behind its front: GL culls
+            # them (the same image, a third less fragment work for the default scene's sphere)
+            # and the technique is told (u_back_faces_hidden). Not with the back-face marker.
+            hidden = cull_back_faces or (backface_marker is None and gpu.closed and not self._eye_near(obj, gpu, model, eye))
+            values["u_back_faces_hidden"] = int(hidden)
+            if hidden != culling:
+                (ctx.enable if hidden else ctx.disable)(moderngl.CULL_FACE)
+                culling = hidden
             uniforms = self._program_uniforms(program)
             uniforms.set_shared(shared)
             uniforms.set(values)
@@ -547,6 +557,8 @@ class Renderer:
                 pending.append((entry, query))
             else:
                 self._render(vao, mode, declared, gpu, chunk)
+        if culling != bool(cull_back_faces):  # leave the state as the flags above set it
+            (ctx.enable if cull_back_faces else ctx.disable)(moderngl.CULL_FACE)
         if gizmos and lights:
             lo, hi = scene_bounds(scene, self.assets)
             radius = max(float(np.linalg.norm(hi - lo)) / 2.0, 1e-3)
@@ -627,14 +639,23 @@ class Renderer:
         self._sources_cache[key] = (now, sources, textures)
         return sources
 
-    def _eye_near(self, obj: SceneObject, model: np.ndarray, eye: np.ndarray) -> bool:
-        """True when the eye lies in the object's bounding box grown by 1 % of its diagonal and
-        the relief depth: there it may be inside a closed mesh, whose back faces it then sees."""
-        lo, hi = self.assets.mesh_bounds(obj)
-        local = np.linalg.solve(model, np.append(np.asarray(eye, float), 1.0))[:3]
-        scale = float(np.linalg.norm(np.linalg.inv(model[:3, :3])))  # >= 1 / the smallest scale factor
-        margin = 0.01 * float(np.linalg.norm(np.asarray(hi) - np.asarray(lo))) + float(obj.relief_depth) * scale
-        return bool(np.all(local >= np.asarray(lo) - margin) and np.all(local <= np.asarray(hi) + margin))
+    def _eye_near(self, obj: SceneObject, gpu: _GpuMesh, model: np.ndarray, eye: np.ndarray) -> bool:
+        """True when the eye lies in the object's world bounding box grown by 1 % of its diagonal
+        and the relief depth: there it may be inside a closed mesh, whose back faces it then sees."""
+        key = (gpu.key, _transform_key(obj.transform))
+        box = self._box_cache.get(key)
+        if box is None:
+            lo, hi = self.assets.mesh_bounds(obj)
+            corners = np.array([[x, y, z, 1.0] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])])
+            world = (model @ corners.T).T[:, :3]
+            low, high = world.min(axis=0), world.max(axis=0)
+            box = (low, high, 0.01 * float(np.linalg.norm(high - low)))
+            if len(self._box_cache) > 256:
+                self._box_cache.clear()
+            self._box_cache[key] = box
+        low, high, margin = box
+        margin += float(obj.relief_depth)
+        return bool(np.all(eye >= low - margin) and np.all(eye <= high + margin))
 
     def _patches_per_draw(self, declared: Technique, params: dict[str, Any], gpu: _GpuMesh) -> int | None:
         """How many patches one draw may hold (None: no limit); see :attr:`max_patches_per_draw`."""
@@ -754,6 +775,7 @@ class Renderer:
         self._model_cache.clear()
         self._frame_cache.clear()
         self._sources_cache.clear()
+        self._box_cache.clear()
         self._meshes.clear()
         self._textures.clear()
         self._defaults.clear()
