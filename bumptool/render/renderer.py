@@ -10,7 +10,8 @@ Host contract for technique shaders (what a plugin can rely on):
   (vec4, w = handedness);
 - uniforms ``u_model``, ``u_view``, ``u_projection`` (mat4), ``u_normal_matrix`` (mat3),
   ``u_camera_pos``, ``u_repetitions`` (vec2), the lights (``u_light_count``, ``u_light_position``,
-  ``u_light_color``, ``u_light_intensity``, ``u_light_attenuation``, arrays of MAX_LIGHTS), the
+  ``u_light_color``, ``u_light_intensity``, ``u_light_attenuation``, arrays of MAX_LIGHTS; a
+  program is compiled per light count with MAX_LIGHTS defined as that count, at least 1), the
   Blinn-Phong constants (``u_ambient``, ``u_ambient_color``, ``u_diffuse``, ``u_specular``,
   ``u_specular_color``, ``u_shininess``), ``u_debug_view``, ``u_backface_marker`` (vec4),
   ``u_face_count`` (int), ``u_viewport_size`` (vec2), ``u_back_faces_hidden`` (int: 1 when the
@@ -168,6 +169,7 @@ class Renderer:
         self.gl_version = int(ctx.version_code)
         self.gl_renderer = str(ctx.info.get("GL_RENDERER", "unknown"))
         self._programs: dict[str, Any] = {}
+        self._variants: dict[tuple[str, int], Any] = {}  # (technique, light count) -> program
         self._failures: dict[str, str] = {}
         self._meshes: dict[Any, _GpuMesh] = {}
         self._textures: dict[str, Any] = {}
@@ -249,7 +251,26 @@ class Renderer:
         self._programs[name] = program
         return program
 
-    def _compile(self, technique: Technique):
+    def _draw_program(self, name: str, light_count: int):
+        """The program that draws ``light_count`` lights: compiled with MAX_LIGHTS defined as
+        that count (at least 1), so the shared light loop has a constant bound. llvmpipe runs
+        every iteration of a loop up to its bound, masked, whatever ``u_light_count`` says: the
+        default scene's 2 lights in a loop to 8 cost basic ~40 % of its frame. Falls back to
+        :meth:`program` (MAX_LIGHTS lights) when the variant does not compile."""
+        program = self.program(name)
+        count = max(1, min(int(light_count), MAX_LIGHTS))
+        if count == MAX_LIGHTS:
+            return program
+        variant = self._variants.get((name, count))
+        if variant is None:
+            try:
+                variant = self._compile(self.registry.get(name), count)
+            except TechniqueUnavailable:
+                variant = program
+            self._variants[(name, count)] = variant
+        return variant
+
+    def _compile(self, technique: Technique, max_lights: int = MAX_LIGHTS):
         import moderngl
 
         if technique.min_gl > self.gl_version:
@@ -261,7 +282,7 @@ class Renderer:
         sources: dict[str, glsl.ShaderSource] = {}
         try:
             for stage, path in technique.stages.items():
-                sources[stage] = glsl.preprocess_file(path, search, {"MAX_LIGHTS": MAX_LIGHTS})
+                sources[stage] = glsl.preprocess_file(path, search, {"MAX_LIGHTS": max_lights})
         except glsl.GLSLError as error:
             raise TechniqueUnavailable(f"technique {technique.name!r}: {error}") from None
         try:
@@ -385,7 +406,7 @@ class Renderer:
             self._mesh(obj)
             try:
                 declared = self.registry.get(name)
-                self.program(name)
+                self._draw_program(name, len(scene.lights))
             except InputError:
                 continue
             for role, source in self.assets.texture_sources(obj, declared.needs).items():
@@ -477,7 +498,7 @@ class Renderer:
             stats.append(entry)
             try:
                 declared = self.registry.get(name)
-                program = self.program(name)
+                program = self._draw_program(name, len(lights))
             except InputError as error:
                 entry.error = str(error)
                 continue
@@ -747,6 +768,11 @@ class Renderer:
 
     def release(self) -> None:
         """Free every GL object this renderer made."""
+        canonical = {program.glo for program in self._programs.values()}
+        for program in self._variants.values():
+            if program.glo not in canonical:
+                program.release()
+        self._variants.clear()
         for program in self._programs.values():
             program.release()
         for mesh in self._meshes.values():
