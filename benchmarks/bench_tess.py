@@ -6,9 +6,11 @@ On one EGL context and one renderer (anisotropy as `bumptool render` sets it), t
 is drawn and read back with basic, displacement (its defaults: screen LOD, target_edge_px,
 culling) and displacement with the report's distance LOD and every patch drawn ("dense", what
 displacement drew before the screen LOD), interleaved for ``--rounds`` rounds of ``--frames``
-frames. Prints the median frame ms of each, the ratio to basic (issue 11: <= 2.5), the
-primitives per object at the size and at 64 x 64 (goal: <= 20 000 per object), the SSIM of the
-displacement image against the dense one at the size (goal: >= 0.98), and the load average,
+frames, and displacement at other target_edge_px (``--also``: the cost/quality trade-off; 64 px
+puts every level at the budget's minimum, the cost of tessellating at all). Prints the median
+frame ms of each, the ratio to basic (issue 11: <= 2.5), the SSIM of each image against the dense
+one at the size (goal: >= 0.98), the primitives per object at the size and at 64 x 64 (goal:
+<= 20 000 per object), and the load average,
 since timings on a shared machine are only comparable within one run.
 """
 
@@ -26,6 +28,7 @@ def main() -> None:
     parser.add_argument("--frames", type=int, default=5)
     parser.add_argument("--rounds", type=int, default=3)
     parser.add_argument("--target", type=float, default=None, help="target_edge_px (default: the plugin's)")
+    parser.add_argument("--also", default="6,12,64", help="more target_edge_px rows, comma-separated ('' for none)")
     args = parser.parse_args()
     size = tuple(int(v) for v in args.size.lower().split("x"))
 
@@ -45,6 +48,8 @@ def main() -> None:
         "displacement": ("displacement", screen),
         "dense": ("displacement", {"lod_mode": "distance", "cull_patches": False}),
     }
+    for value in filter(None, args.also.split(",")):
+        runs[f"  {float(value):g} px"] = ("displacement", {"target_edge_px": float(value)})
 
     def frame(label: str, frame_size) -> tuple[float, object, object]:
         technique, params = runs[label]
@@ -75,18 +80,18 @@ def main() -> None:
         images[label], counts[label] = image, [o.primitives for o in stats.objects]
         _, stats = renderer.render_image(scene, (64, 64), technique=technique)
         small[label] = [o.primitives for o in stats.objects]
-    ssim = structural_similarity(images["displacement"], images["dense"], channel_axis=2)
+    ssim = {label: structural_similarity(images[label], images["dense"], channel_axis=2) for label in runs}
 
     base = statistics.median(times["basic"])
     names = [o.name for o in scene.objects]
     print(f"default scene, {size[0]}x{size[1]}, {renderer.gl_renderer}, anisotropy {renderer.anisotropy:g}, "
           f"{args.rounds} interleaved rounds of {args.frames} frames; load average "
           + " ".join(f"{v:.2f}" for v in os.getloadavg()))
-    print(f"{'':<14}{'frame ms':>10}{'x basic':>9}   primitives per object ({', '.join(names)})   at 64x64")
+    print(f"{'':<14}{'frame ms':>10}{'x basic':>9}{'SSIM':>8}   primitives per object ({', '.join(names)})   at 64x64")
     for label in runs:
         median = statistics.median(times[label])
-        print(f"{label:<14}{median:>10.1f}{median / base:>9.2f}   {counts[label]!s:<36}{small[label]}")
-    print(f"SSIM displacement vs dense at {size[0]}x{size[1]}: {ssim:.4f} (goal >= 0.98); "
+        print(f"{label:<14}{median:>10.1f}{median / base:>9.2f}{ssim[label]:>8.4f}   {counts[label]!s:<36}{small[label]}")
+    print(f"SSIM displacement vs dense at {size[0]}x{size[1]}: {ssim['displacement']:.4f} (goal >= 0.98); "
           f"displacement / basic {statistics.median(times['displacement']) / base:.2f} (goal <= 2.5); "
           f"max per object at 64x64 {max(small['displacement'])} (goal <= 20000)")
 
