@@ -184,7 +184,8 @@ class Renderer:
         self._model_cache: dict[Any, tuple[np.ndarray, bytes, bytes]] = {}
         self._frame_cache: dict[Any, dict[str, Any]] = {}
         self._sources_cache: dict[Any, tuple[float, dict[str, TextureSource], tuple]] = {}
-        self._box_cache: dict[Any, tuple[np.ndarray, np.ndarray, float]] = {}
+        self._box_cache: dict[Any, tuple[tuple[float, ...], tuple[float, ...], float]] = {}
+        self._params_cache: dict[Any, tuple] = {}
         available = float(getattr(ctx, "max_anisotropy", 0.0) or 0.0)
         # Anisotropic filtering level for new textures (0 or 1 = off); default the context's maximum, capped at 16.
         self._anisotropy = min(available, 16.0) if anisotropy is None else min(float(anisotropy), available)
@@ -503,22 +504,14 @@ class Renderer:
                 entry.error = str(error)
                 continue
             gpu, mesh = self._mesh(obj)
-            params = {p.name: p.default for p in declared.params}
-            for key, value in obj.params.items():
-                if key in params:
-                    try:
-                        params[key] = declared.param(key).coerce(value)
-                    except InputError as error:
-                        entry.error = str(error)
-            if declared.describe is not None:
-                try:
-                    entry.info = dict(declared.describe(params, gpu.face_count))
-                except Exception as error:  # noqa: BLE001 - a plugin's overlay text must not stop drawing
-                    entry.info = {"error": f"{type(error).__name__}: {error}"}
+            params, info, overrides, param_values, error = self._object_params(declared, obj, gpu.face_count)
+            if error is not None:
+                entry.error = error
+            entry.info = dict(info)
             entry.relief = {
                 "depth": float(obj.relief_depth),
                 "midlevel": float(obj.relief_midlevel),
-                "overrides": {p.name: params[p.name] for p in declared.params if p.is_override and params[p.name] is not None},
+                "overrides": dict(overrides),
             }
             model, model_bytes, normal_bytes = self._model(obj.transform)
             view_name = debug_view or obj.debug_view
@@ -530,8 +523,7 @@ class Renderer:
             values["u_face_count"] = int(gpu.face_count)
             values["u_relief_depth"] = float(obj.relief_depth)
             values["u_relief_midlevel"] = float(obj.relief_midlevel)
-            for param in declared.params:
-                values[param.uniform] = param.uniform_value(params[param.name])
+            values.update(param_values)
             try:  # a bad texture (e.g. picked in the viewer) skips this object, not the frame
                 sources = self._texture_sources(obj, declared.needs)
                 members = self._program_uniforms(program).members
@@ -602,6 +594,40 @@ class Renderer:
             viewport=(x, y, w, h),
         )
 
+    def _object_params(self, declared: Technique, obj: SceneObject, face_count: int):
+        """(params, describe's info, set overrides, uniform values, error) of an object's
+        parameters for a technique, cached per technique, parameter values and face count."""
+        key = (declared.name, id(declared), face_count,
+               tuple((k, tuple(v) if isinstance(v, list) else v) for k, v in obj.params.items()))
+        try:
+            cached = self._params_cache.get(key)
+        except TypeError:  # an unhashable value: no caching
+            key, cached = None, None
+        if cached is not None:
+            return cached
+        error = None
+        params = {p.name: p.default for p in declared.params}
+        for name, value in obj.params.items():
+            if name in params:
+                try:
+                    params[name] = declared.param(name).coerce(value)
+                except InputError as problem:
+                    error = str(problem)
+        info: dict[str, str] = {}
+        if declared.describe is not None:
+            try:
+                info = dict(declared.describe(params, face_count))
+            except Exception as problem:  # noqa: BLE001 - a plugin's overlay text must not stop drawing
+                info = {"error": f"{type(problem).__name__}: {problem}"}
+        overrides = {p.name: params[p.name] for p in declared.params if p.is_override and params[p.name] is not None}
+        values = {p.uniform: p.uniform_value(params[p.name]) for p in declared.params}
+        result = (params, info, overrides, values, error)
+        if key is not None:
+            if len(self._params_cache) > 256:
+                self._params_cache.clear()
+            self._params_cache[key] = result
+        return result
+
     def _program_uniforms(self, program) -> _ProgramUniforms:
         uniforms = self._uniforms.get(program.glo)
         if uniforms is None:
@@ -670,13 +696,13 @@ class Renderer:
             corners = np.array([[x, y, z, 1.0] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])])
             world = (model @ corners.T).T[:, :3]
             low, high = world.min(axis=0), world.max(axis=0)
-            box = (low, high, 0.01 * float(np.linalg.norm(high - low)))
+            box = (tuple(map(float, low)), tuple(map(float, high)), 0.01 * float(np.linalg.norm(high - low)))
             if len(self._box_cache) > 256:
                 self._box_cache.clear()
             self._box_cache[key] = box
         low, high, margin = box
         margin += float(obj.relief_depth)
-        return bool(np.all(eye >= low - margin) and np.all(eye <= high + margin))
+        return all(lo - margin <= float(e) <= hi + margin for lo, e, hi in zip(low, eye, high))
 
     def _patches_per_draw(self, declared: Technique, params: dict[str, Any], gpu: _GpuMesh) -> int | None:
         """How many patches one draw may hold (None: no limit); see :attr:`max_patches_per_draw`."""
@@ -802,6 +828,7 @@ class Renderer:
         self._frame_cache.clear()
         self._sources_cache.clear()
         self._box_cache.clear()
+        self._params_cache.clear()
         self._meshes.clear()
         self._textures.clear()
         self._defaults.clear()
