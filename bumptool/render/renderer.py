@@ -702,7 +702,7 @@ class Renderer:
             self._box_cache[key] = box
         low, high, margin = box
         margin += float(obj.relief_depth)
-        return all(lo - margin <= float(e) <= hi + margin for lo, e, hi in zip(low, eye, high))
+        return all(lo - margin <= float(e) <= hi + margin for lo, e, hi in zip(low, eye, high, strict=True))
 
     def _patches_per_draw(self, declared: Technique, params: dict[str, Any], gpu: _GpuMesh) -> int | None:
         """How many patches one draw may hold (None: no limit); see :attr:`max_patches_per_draw`."""
