@@ -70,6 +70,24 @@ def main() -> None:
             for _ in range(args.frames):
                 times[label].append(frame(label, size)[0])
 
+    # Geometry alone: the same viewport (so the same levels) drawn onto a 16 x 16 framebuffer,
+    # where almost nothing is rasterised or shaded.
+    tiny = renderer.offscreen((16, 16))
+    geometry: dict[str, float] = {}
+    for label in ("basic", "displacement"):
+        technique, params = runs[label]
+        for obj in scene.objects:
+            obj.params.clear()
+            obj.params.update(params)
+        samples = []
+        for _ in range(args.frames):
+            ctx.finish()
+            start = time.perf_counter()
+            renderer.draw(scene, framebuffer=tiny, viewport=(0, 0, *size), technique=technique, timing=False)
+            ctx.finish()
+            samples.append((time.perf_counter() - start) * 1000.0)
+        geometry[label] = statistics.median(samples)
+
     images, counts, small = {}, {}, {}
     for label in runs:
         technique, params = runs[label]
@@ -91,6 +109,9 @@ def main() -> None:
     for label in runs:
         median = statistics.median(times[label])
         print(f"{label:<14}{median:>10.1f}{median / base:>9.2f}{ssim[label]:>8.4f}   {counts[label]!s:<36}{small[label]}")
+    for label, value in geometry.items():
+        print(f"{label}: geometry alone (vertex/tessellation stages, same viewport onto 16x16) {value:.1f} ms, "
+              f"the rest (rasterising, shading, read-back) {statistics.median(times[label]) - value:.1f} ms")
     print(f"SSIM displacement vs dense at {size[0]}x{size[1]}: {ssim['displacement']:.4f} (goal >= 0.98); "
           f"displacement / basic {statistics.median(times['displacement']) / base:.2f} (goal <= 2.5); "
           f"max per object at 64x64 {max(small['displacement'])} (goal <= 20000)")
