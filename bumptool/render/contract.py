@@ -70,6 +70,7 @@ UNIFORMS = (
     HostVariable("u_backface_marker", "vec4", "alpha > 0: back faces are drawn in this colour", "RGBA [0, 1]", "lib/debug.glsl"),
     HostVariable("u_face_count", "int", "triangles of the mesh being drawn", "count", ""),
     HostVariable("u_viewport_size", "vec2", "the viewport being drawn", "pixels", ""),
+    HostVariable("u_back_faces_hidden", "int", "1 when the object's back faces cannot be seen (a closed mesh wound outwards seen from outside, no back-face marker) and GL culls them", "0 or 1", ""),
     HostVariable("u_relief_depth", "float", "the object's relief depth D: the surface is P + (h - m) D N", "world units >= 0", "lib/relief.glsl"),
     HostVariable("u_relief_midlevel", "float", "the object's relief midlevel m (1: carved in, 0: raised out)", "[0, 1]", "lib/relief.glsl"),
     HostVariable("u_normal_map_slope", "vec4", "xy: k when the bound normal map was derived from the height map and stores k dh/d(uv) (0 for a given map); zw: the scale a strength override of 1 shows", "per UV unit", "lib/relief.glsl"),

@@ -89,6 +89,9 @@ class _GpuMesh:
     mesh: Any = None
     vaos: dict[Any, Any] = field(default_factory=dict)
     welded: dict[str, Any] | None = None
+    key: Any = None
+    weld: Any = None  # the mesh's WeldedAttributes (assets.welded_attributes), computed once
+    closed: bool = False  # a closed surface wound outwards (WeldedAttributes.closed)
 
     def release(self) -> None:
         for buffer in (self.welded or {}).values():
@@ -143,6 +146,7 @@ class Renderer:
         self.gl_version = int(ctx.version_code)
         self.gl_renderer = str(ctx.info.get("GL_RENDERER", "unknown"))
         self._programs: dict[str, Any] = {}
+        self._variants: dict[tuple[str, int], Any] = {}  # (technique, light count) -> program
         self._failures: dict[str, str] = {}
         self._meshes: dict[Any, _GpuMesh] = {}
         self._textures: dict[str, Any] = {}
@@ -150,14 +154,27 @@ class Renderer:
         self._fbos: dict[tuple, Any] = {}
         self._queries: list[Any] = []
         self._gizmo: tuple[Any, Any, Any] | None = None
+        # Per-frame work done once (issue 11 section 4): uniform handles per program and the
+        # values last written to them, matrices per transform / camera, light arrays per lights.
+        self._uniforms: dict[int, _ProgramUniforms] = {}
+        self._camera_cache: dict[Any, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
+        self._model_cache: dict[Any, tuple[np.ndarray, bytes, bytes]] = {}
+        self._frame_cache: dict[Any, dict[str, Any]] = {}
+        self._sources_cache: dict[Any, tuple[float, dict[str, TextureSource], tuple]] = {}
+        self._box_cache: dict[Any, tuple[tuple[float, ...], tuple[float, ...], float]] = {}
+        self._params_cache: dict[Any, tuple] = {}
         available = float(getattr(ctx, "max_anisotropy", 0.0) or 0.0)
         # Anisotropic filtering level for new textures (0 or 1 = off); default the context's maximum, capped at 16.
         self._anisotropy = min(available, 16.0) if anisotropy is None else min(float(anisotropy), available)
-        # Tessellated draws are split into chunks of this many patches (None = one draw). Mesa's
-        # llvmpipe drops and garbles triangles when one draw tessellates tens of thousands of
-        # vertices from high-level patches (e.g. 32 patches at level 64), so chunk there.
+        # Tessellated draws are split into chunks (None = one draw). Mesa's llvmpipe drops and
+        # garbles triangles when one draw tessellates more than ~64 k vertices (64 patches at
+        # level 51 break, 32 do not) and slows down well before (4 k vertices a draw measured
+        # fastest, 16 k already 2-4x slower), so there a draw holds at most
+        # max_tess_vertices_per_draw vertices by the technique's max_patch_vertices bound, or
+        # max_patches_per_draw patches when it declares none (benchmarks/bench_tess.py).
         software = any(name in self.gl_renderer.lower() for name in ("llvmpipe", "softpipe", "swrast"))
         self.max_patches_per_draw: int | None = 8 if software else None
+        self.max_tess_vertices_per_draw: int | None = 4096 if software else None
 
     @property
     def anisotropy(self) -> float:
@@ -212,7 +229,26 @@ class Renderer:
         self._programs[name] = program
         return program
 
-    def _compile(self, technique: Technique):
+    def _draw_program(self, name: str, light_count: int):
+        """The program that draws ``light_count`` lights: compiled with MAX_LIGHTS defined as
+        that count (at least 1), so the shared light loop has a constant bound. llvmpipe runs
+        every iteration of a loop up to its bound, masked, whatever ``u_light_count`` says: the
+        default scene's 2 lights in a loop to 8 cost basic ~40 % of its frame. Falls back to
+        :meth:`program` (MAX_LIGHTS lights) when the variant does not compile."""
+        program = self.program(name)
+        count = max(1, min(int(light_count), MAX_LIGHTS))
+        if count == MAX_LIGHTS:
+            return program
+        variant = self._variants.get((name, count))
+        if variant is None:
+            try:
+                variant = self._compile(self.registry.get(name), count)
+            except TechniqueUnavailable:
+                variant = program
+            self._variants[(name, count)] = variant
+        return variant
+
+    def _compile(self, technique: Technique, max_lights: int = MAX_LIGHTS):
         import moderngl
 
         if technique.min_gl > self.gl_version:
@@ -224,7 +260,7 @@ class Renderer:
         sources: dict[str, glsl.ShaderSource] = {}
         try:
             for stage, path in technique.stages.items():
-                sources[stage] = glsl.preprocess_file(path, search, DEFINES)
+                sources[stage] = glsl.preprocess_file(path, search, {**DEFINES, "MAX_LIGHTS": max_lights})
         except glsl.GLSLError as error:
             raise TechniqueUnavailable(f"technique {technique.name!r}: {error}") from None
         try:
@@ -249,7 +285,10 @@ class Renderer:
                 "a_tangent": ctx.buffer(mesh.tangents.astype("f4").tobytes()),
             }
             index = ctx.buffer(mesh.faces.astype("u4").tobytes())
-            gpu = _GpuMesh(buffers, index, mesh.face_count, mesh)
+            from bumptool.render.assets import welded_attributes
+
+            weld = welded_attributes(mesh)
+            gpu = _GpuMesh(buffers, index, mesh.face_count, mesh, key=key, weld=weld, closed=weld.closed)
             self._meshes[key] = gpu
         return gpu, mesh
 
@@ -260,10 +299,8 @@ class Renderer:
         gl_PrimitiveID nor a lookup texture."""
         if gpu.welded is not None:
             return
-        from bumptool.render.assets import welded_attributes
-
         mesh = gpu.mesh
-        welded = welded_attributes(mesh)
+        welded = gpu.weld
         corners = mesh.faces.reshape(-1)
         arrays = {
             "a_position": mesh.positions[corners],
@@ -347,7 +384,7 @@ class Renderer:
             self._mesh(obj)
             try:
                 declared = self.registry.get(name)
-                self.program(name)
+                self._draw_program(name, len(scene.lights))
             except InputError:
                 continue
             for role, source in self.assets.texture_sources(obj, declared.needs).items():
@@ -360,6 +397,11 @@ class Renderer:
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(view, projection, eye) for a camera (None: the scene's, else one framing it)."""
         camera = camera if camera is not None else scene.camera
+        bounds_key = tuple((self.assets.mesh_key(o), _transform_key(o.transform)) for o in scene.objects if o.visible)
+        key = (bounds_key, _state_key(camera), float(aspect))
+        cached = self._camera_cache.get(key)
+        if cached is not None:
+            return cached
         lo, hi = scene_bounds(scene, self.assets)
         center = (lo + hi) / 2.0
         radius = max(float(np.linalg.norm(hi - lo)) / 2.0, 1e-3)
@@ -370,7 +412,11 @@ class Renderer:
         distance = float(np.linalg.norm(eye - center))
         near = free.near or max(radius * 1e-3, min(radius * 0.05, (distance - radius) * 0.5) if distance > radius else radius * 1e-3)
         far = free.far or (distance + radius * 4.0)
-        return free.view_matrix(), perspective(free.fov, aspect, near, far), eye
+        result = (free.view_matrix(), perspective(free.fov, aspect, near, far), eye)
+        if len(self._camera_cache) > 64:
+            self._camera_cache.clear()
+        self._camera_cache[key] = result
+        return result
 
     def draw(
         self,
@@ -419,6 +465,9 @@ class Renderer:
         view, projection, eye = self.camera_matrices(scene, camera, w / h)
         lights = scene.lights[:MAX_LIGHTS]
         marker = (*backface_marker, 1.0) if backface_marker is not None else (0.0, 0.0, 0.0, 0.0)
+        shared = self._frame_values(scene, lights, view, projection, eye, marker, (w, h))
+        bound: dict[int, Any] = {}  # texture unit -> texture bound during this draw
+        culling = bool(cull_back_faces)
         for obj in scene.objects:
             if not obj.visible:
                 continue
@@ -427,86 +476,83 @@ class Renderer:
             stats.append(entry)
             try:
                 declared = self.registry.get(name)
-                program = self.program(name)
+                program = self._draw_program(name, len(lights))
             except InputError as error:
                 entry.error = str(error)
                 continue
             gpu, mesh = self._mesh(obj)
-            params = {p.name: p.default for p in declared.params}
-            for key, value in obj.params.items():
-                if key in params:
-                    try:
-                        params[key] = declared.param(key).coerce(value)
-                    except InputError as error:
-                        entry.error = str(error)
-            if declared.describe is not None:
-                try:
-                    entry.info = dict(declared.describe(params, gpu.face_count))
-                except Exception as error:  # noqa: BLE001 - a plugin's overlay text must not stop drawing
-                    entry.info = {"error": f"{type(error).__name__}: {error}"}
+            params, info, overrides, param_values, error = self._object_params(declared, obj, gpu.face_count)
+            if error is not None:
+                entry.error = error
+            entry.info = dict(info)
             entry.relief = {
                 "depth": float(obj.relief_depth),
                 "midlevel": float(obj.relief_midlevel),
-                "overrides": {p.name: params[p.name] for p in declared.params if p.is_override and params[p.name] is not None},
+                "overrides": dict(overrides),
             }
-            model = obj.transform.matrix()
-            normal_matrix = np.linalg.inv(model[:3, :3]).T
+            model, model_bytes, normal_bytes = self._model(obj.transform)
             view_name = debug_view or obj.debug_view
-            values: dict[str, Any] = {
-                "u_model": gl_bytes(model),
-                "u_view": gl_bytes(view),
-                "u_projection": gl_bytes(projection),
-                "u_normal_matrix": gl_bytes(normal_matrix),
-                "u_camera_pos": tuple(float(c) for c in eye),
-                "u_repetitions": tuple(float(r) for r in obj.repetitions),
-                "u_debug_view": DEBUG_VIEWS.get(view_name, 0) if view_name in declared.all_debug_views else 0,
-                "u_backface_marker": marker,
-                "u_face_count": int(gpu.face_count),
-                "u_viewport_size": (float(w), float(h)),
-                "u_light_count": len(lights),
-                "u_relief_depth": float(obj.relief_depth),
-                "u_relief_midlevel": float(obj.relief_midlevel),
-            }
+            values: dict[str, Any] = {}
+            values["u_model"] = model_bytes
+            values["u_normal_matrix"] = normal_bytes
+            values["u_repetitions"] = tuple(float(r) for r in obj.repetitions)
+            values["u_debug_view"] = DEBUG_VIEWS.get(view_name, 0) if view_name in declared.all_debug_views else 0
+            values["u_face_count"] = int(gpu.face_count)
+            values["u_relief_depth"] = float(obj.relief_depth)
+            values["u_relief_midlevel"] = float(obj.relief_midlevel)
+            values.update(param_values)
             entry.shading = scene.shading_of(obj)
             values.update(material_uniforms(obj, entry.shading))
-            values.update(_light_arrays(lights))
-            for param in LIGHTING_PARAMS:
-                values[param.uniform] = param.uniform_value(getattr(scene.lighting, param.name))
-            for param in declared.params:
-                values[param.uniform] = param.uniform_value(params[param.name])
             try:  # a bad texture (e.g. picked in the viewer) skips this object, not the frame
-                sources = self.assets.texture_sources(obj, declared.needs)
+                sources = self._texture_sources(obj, declared.needs)
+                members = self._program_uniforms(program).members
                 textures = {
                     role: (self._texture(sources[role], role) if role in sources else self._default_texture(role))
                     for role in TEXTURE_UNITS
-                    if f"u_{role}_map" in program
+                    if f"u_{role}_map" in members
                 }
             except InputError as error:
                 entry.error = str(error)
                 continue
             for role, texture in textures.items():
-                texture.use(TEXTURE_UNITS[role])
-                values[f"u_{role}_map"] = TEXTURE_UNITS[role]
+                unit = TEXTURE_UNITS[role]
+                if bound.get(unit) is not texture:  # bindings made in this draw stay until changed
+                    texture.use(unit)
+                    bound[unit] = texture
+                values[f"u_{role}_map"] = unit
             values["u_normal_map_slope"] = self.assets.normal_map_slope(sources.get("normal"))
             if "height" in declared.needs and "height" not in sources:
                 self._flat_relief(obj, name, declared, values, entry)
             welded = "welded" in declared.needs
             if welded:
                 self._welded(gpu)
-            _set_uniforms(program, values)
+            # Back faces of a closed mesh seen from outside are hidden behind its front: GL culls
+            # them (the same image, a third less fragment work for the default scene's sphere)
+            # and the technique is told (u_back_faces_hidden). Not with the back-face marker.
+            hidden = cull_back_faces or (backface_marker is None and gpu.closed and not self._eye_near(obj, gpu, model, eye))
+            values["u_back_faces_hidden"] = int(hidden)
+            if hidden != culling:
+                (ctx.enable if hidden else ctx.disable)(moderngl.CULL_FACE)
+                culling = hidden
+            uniforms = self._program_uniforms(program)
+            uniforms.set_shared(shared)
+            uniforms.set(values)
             vao = self._vao(gpu, program, welded)
             if declared.primitive == "patches":
                 ctx.patch_vertices = declared.patch_vertices
                 mode = moderngl.PATCHES
             else:
                 mode = moderngl.TRIANGLES
+            chunk = self._patches_per_draw(declared, params, gpu)
             if timing:
                 query = self._query(len(pending))
                 with query:
-                    self._render(vao, mode, declared, gpu)
+                    self._render(vao, mode, declared, gpu, chunk)
                 pending.append((entry, query))
             else:
-                self._render(vao, mode, declared, gpu)
+                self._render(vao, mode, declared, gpu, chunk)
+        if culling != bool(cull_back_faces):  # leave the state as the flags above set it
+            (ctx.enable if cull_back_faces else ctx.disable)(moderngl.CULL_FACE)
         if gizmos and lights:
             lo, hi = scene_bounds(scene, self.assets)
             radius = max(float(np.linalg.norm(hi - lo)) / 2.0, 1e-3)
@@ -542,9 +588,130 @@ class Renderer:
         if notice not in self.assets.notices:
             self.assets.notices.append(notice)
 
-    def _render(self, vao, mode, declared: Technique, gpu: _GpuMesh) -> None:
-        """One object's draw; patches go in chunks of :attr:`max_patches_per_draw`."""
-        chunk = self.max_patches_per_draw
+    def _object_params(self, declared: Technique, obj: SceneObject, face_count: int):
+        """(params, describe's info, set overrides, uniform values, error) of an object's
+        parameters for a technique, cached per technique, parameter values and face count."""
+        key = (declared.name, id(declared), face_count,
+               tuple((k, tuple(v) if isinstance(v, list) else v) for k, v in obj.params.items()))
+        try:
+            cached = self._params_cache.get(key)
+        except TypeError:  # an unhashable value: no caching
+            key, cached = None, None
+        if cached is not None:
+            return cached
+        error = None
+        params = {p.name: p.default for p in declared.params}
+        for name, value in obj.params.items():
+            if name in params:
+                try:
+                    params[name] = declared.param(name).coerce(value)
+                except InputError as problem:
+                    error = str(problem)
+        info: dict[str, str] = {}
+        if declared.describe is not None:
+            try:
+                info = dict(declared.describe(params, face_count))
+            except Exception as problem:  # noqa: BLE001 - a plugin's overlay text must not stop drawing
+                info = {"error": f"{type(problem).__name__}: {problem}"}
+        overrides = {p.name: params[p.name] for p in declared.params if p.is_override and params[p.name] is not None}
+        values = {p.uniform: p.uniform_value(params[p.name]) for p in declared.params}
+        result = (params, info, overrides, values, error)
+        if key is not None:
+            if len(self._params_cache) > 256:
+                self._params_cache.clear()
+            self._params_cache[key] = result
+        return result
+
+    def _program_uniforms(self, program) -> _ProgramUniforms:
+        uniforms = self._uniforms.get(program.glo)
+        if uniforms is None:
+            uniforms = self._uniforms[program.glo] = _ProgramUniforms(program)
+        return uniforms
+
+    def _model(self, transform) -> tuple[np.ndarray, bytes, bytes]:
+        """(model matrix, its GL bytes, the normal matrix's GL bytes), cached per transform."""
+        key = _transform_key(transform)
+        cached = self._model_cache.get(key)
+        if cached is None:
+            model = transform.matrix()
+            cached = (model, gl_bytes(model), gl_bytes(np.linalg.inv(model[:3, :3]).T))
+            if len(self._model_cache) > 256:
+                self._model_cache.clear()
+            self._model_cache[key] = cached
+        return cached
+
+    def _frame_values(self, scene: Scene, lights, view, projection, eye, marker, size) -> dict[str, Any]:
+        """The uniforms every object of a frame shares, rebuilt only when one of them changes."""
+        key = (id(view), id(projection), tuple(_state_key(light) for light in lights), _state_key(scene.lighting),
+               tuple(marker), tuple(size))
+        values = self._frame_cache.get(key)
+        if values is None:
+            values = {
+                "u_view": gl_bytes(view),
+                "u_projection": gl_bytes(projection),
+                "u_camera_pos": tuple(float(c) for c in eye),
+                "u_backface_marker": tuple(float(c) for c in marker),
+                "u_viewport_size": (float(size[0]), float(size[1])),
+                "u_light_count": len(lights),
+            }
+            values.update(_light_arrays(lights))
+            for param in LIGHTING_PARAMS:
+                values[param.uniform] = param.uniform_value(getattr(scene.lighting, param.name))
+            # view and projection are the camera cache's arrays (keyed by id above): keep them alive
+            values["_keep"] = (view, projection)
+            if len(self._frame_cache) > 16:
+                self._frame_cache.clear()
+            self._frame_cache[key] = values
+        return values
+
+    def _texture_sources(self, obj: SceneObject, needs: frozenset[str]) -> dict[str, TextureSource]:
+        """:meth:`AssetCache.texture_sources`, re-resolved (a file stat per map) at most every
+        half second per object and whenever its textures change."""
+        textures = tuple(obj.textures.items())
+        key = (obj.texture_set, tuple((role, id(value)) for role, value in textures), obj.normal_strength, needs)
+        now = time.monotonic()
+        cached = self._sources_cache.get(key)
+        if cached is not None and now - cached[0] < 0.5:
+            return cached[1]
+        sources = self.assets.texture_sources(obj, needs)
+        if len(self._sources_cache) > 32:
+            self._sources_cache.clear()
+        # the entry holds the texture values, so their ids in the key cannot be reused meanwhile
+        self._sources_cache[key] = (now, sources, textures)
+        return sources
+
+    def _eye_near(self, obj: SceneObject, gpu: _GpuMesh, model: np.ndarray, eye: np.ndarray) -> bool:
+        """True when the eye lies in the object's world bounding box grown by 1 % of its diagonal
+        and the relief depth: there it may be inside a closed mesh, whose back faces it then sees."""
+        key = (gpu.key, _transform_key(obj.transform))
+        box = self._box_cache.get(key)
+        if box is None:
+            lo, hi = self.assets.mesh_bounds(obj)
+            corners = np.array([[x, y, z, 1.0] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])])
+            world = (model @ corners.T).T[:, :3]
+            low, high = world.min(axis=0), world.max(axis=0)
+            box = (tuple(map(float, low)), tuple(map(float, high)), 0.01 * float(np.linalg.norm(high - low)))
+            if len(self._box_cache) > 256:
+                self._box_cache.clear()
+            self._box_cache[key] = box
+        low, high, margin = box
+        margin += float(obj.relief_depth)
+        return all(lo - margin <= float(e) <= hi + margin for lo, e, hi in zip(low, eye, high, strict=True))
+
+    def _patches_per_draw(self, declared: Technique, params: dict[str, Any], gpu: _GpuMesh) -> int | None:
+        """How many patches one draw may hold (None: no limit); see :attr:`max_patches_per_draw`."""
+        if declared.primitive != "patches" or self.max_patches_per_draw is None:
+            return None
+        if declared.max_patch_vertices is not None and self.max_tess_vertices_per_draw:
+            try:
+                per_patch = int(declared.max_patch_vertices(params, gpu.face_count))
+            except Exception:  # noqa: BLE001 - a plugin's bound must not stop drawing
+                return self.max_patches_per_draw
+            return max(1, self.max_tess_vertices_per_draw // max(per_patch, 1))
+        return self.max_patches_per_draw
+
+    def _render(self, vao, mode, declared: Technique, gpu: _GpuMesh, chunk: int | None = None) -> None:
+        """One object's draw; patches go in chunks of ``chunk`` patches (None: one draw)."""
         if declared.primitive != "patches" or not chunk or gpu.face_count <= chunk:
             vao.render(mode)
             return
@@ -621,6 +788,11 @@ class Renderer:
 
     def release(self) -> None:
         """Free every GL object this renderer made."""
+        canonical = {program.glo for program in self._programs.values()}
+        for program in self._variants.values():
+            if program.glo not in canonical:
+                program.release()
+        self._variants.clear()
         for program in self._programs.values():
             program.release()
         for mesh in self._meshes.values():
@@ -644,6 +816,13 @@ class Renderer:
             for buffer in buffers:
                 buffer.release()
         self._programs.clear()
+        self._uniforms.clear()
+        self._camera_cache.clear()
+        self._model_cache.clear()
+        self._frame_cache.clear()
+        self._sources_cache.clear()
+        self._box_cache.clear()
+        self._params_cache.clear()
         self._meshes.clear()
         self._textures.clear()
         self._defaults.clear()
@@ -706,20 +885,61 @@ def _light_arrays(lights) -> dict[str, bytes]:
     }
 
 
-def _set_uniforms(program, values: dict[str, Any]) -> None:
-    for name, value in values.items():
-        if name not in program:
-            continue
-        uniform = program[name]
-        if isinstance(value, np.ndarray):  # an array uniform: only the elements kept by the linker
-            length = max(int(getattr(uniform, "array_length", 1)), 1)
-            uniform.write(np.ascontiguousarray(value[:length]).tobytes())
-        elif isinstance(value, bytes):
-            uniform.write(value)
-        else:
-            if isinstance(value, bool):
-                value = int(value)
-            uniform.value = value
+def _state_key(state: Any) -> Any:
+    """A hashable key of a small dataclass's fields (a camera, a light, the lighting)."""
+    if state is None:
+        return None
+    return (type(state).__name__, *(tuple(v) if isinstance(v, list) else v for v in vars(state).values()))
+
+
+def _transform_key(transform: Any) -> tuple:
+    return (tuple(transform.position), tuple(transform.rotation), tuple(transform.scale))
+
+
+class _ProgramUniforms:
+    """One program's active uniforms, looked up once, and the values last written to them: a
+    value equal to the last one is not written again (the program keeps it)."""
+
+    def __init__(self, program) -> None:
+        import moderngl
+
+        self.members: dict[str, Any] = {}
+        self.lengths: dict[str, int] = {}
+        for name in program:
+            member = program[name]
+            if isinstance(member, moderngl.Uniform):
+                self.members[name] = member
+                self.lengths[name] = max(int(getattr(member, "array_length", 1)), 1)
+        self.last: dict[str, Any] = {}
+        self.shared: Any = None
+
+    def set_shared(self, values: dict[str, Any]) -> None:
+        """:meth:`set` for a frame's shared values: skipped when this very dict was set last."""
+        if self.shared is not values:
+            self.set(values)
+            self.shared = values
+
+    def set(self, values: dict[str, Any]) -> None:
+        last = self.last
+        for name, value in values.items():
+            uniform = self.members.get(name)
+            if uniform is None:
+                continue
+            if isinstance(value, np.ndarray):  # an array uniform: only the elements kept by the linker
+                if last.get(name) is value:
+                    continue
+                uniform.write(np.ascontiguousarray(value[: self.lengths[name]]).tobytes())
+            else:
+                if isinstance(value, bool):
+                    value = int(value)
+                previous = last.get(name)
+                if previous is not None and type(previous) is type(value) and previous == value:
+                    continue
+                if isinstance(value, bytes):
+                    uniform.write(value)
+                else:
+                    uniform.value = value
+            last[name] = value
 
 
 def _map_compile_error(message: str, sources: dict[str, glsl.ShaderSource]) -> str:

@@ -211,7 +211,10 @@ class Technique:
     Stage paths are relative to ``shader_dir``; ``#include "lib/..."`` resolves against the
     including file's folder, then ``shader_dir``, then :func:`bumptool.resources.shaders_dir`.
     ``describe`` (optional) returns short facts for overlays, e.g. the POM layer range, from the
-    current parameter values and the object's face count.
+    current parameter values and the object's face count. ``max_patch_vertices`` (optional,
+    for patches) returns an upper bound on the vertices one patch tessellates into, from the
+    same two inputs; software GL, which garbles draws that tessellate more than ~64 k vertices,
+    then draws as many patches at once as that bound allows (else 8 at a time).
     """
 
     name: str
@@ -229,6 +232,7 @@ class Technique:
     min_gl: int = 330
     debug_views: tuple[str, ...] = ()
     describe: Callable[[Mapping[str, Any], int], dict[str, str]] | None = None
+    max_patch_vertices: Callable[[Mapping[str, Any], int], int] | None = None
     order: int = 1000  # listing order (lower first; ties by name)
     plugin_api: int | None = None  # the bumptool.PLUGIN_API it was written for (a mismatch is reported)
     plugin: str = ""  # filled in by the plugin manager
@@ -320,6 +324,8 @@ class Technique:
                 )
         if self.describe is not None and not callable(self.describe):
             raise TechniqueError(f"{where}: describe must be callable")
+        if self.max_patch_vertices is not None and not callable(self.max_patch_vertices):
+            raise TechniqueError(f"{where}: max_patch_vertices must be callable")
 
     def to_dict(self) -> dict:
         return {
