@@ -3,7 +3,9 @@
 The new technique is a copy of a built-in one (``basic``, ``normal`` or ``parallax``): its
 declaration is read from the registry and written out as Python (public API only), its shader
 folder is copied with the stage files renamed after the new technique, so the result renders
-exactly like the original until it is edited. Written: ``pyproject.toml`` (the ``bumptool``
+exactly like the original until it is edited. The built-in templates name no vertex stage (they
+use the host's standard one, ``lib/standard.vert``), so neither does the copy: it ships only a
+fragment stage. Written: ``pyproject.toml`` (the ``bumptool``
 entry point, package-data for the shaders), ``src/bumptool_NAME/__init__.py``, the shaders,
 ``tests/test_NAME.py`` and ``tests/conftest.py`` (through :mod:`bumptool.testing`) and a README.
 """
@@ -37,6 +39,8 @@ def module_source(name: str, package: str, base: Technique, stages: dict[str, st
     """The plugin module: one hook registering ``name``, declared like ``base``."""
     params = "".join(f"\n                {_param_source(p)}," for p in base.params)
     stage_lines = "".join(f"\n            {stage}={file!r}," for stage, file in stages.items())
+    if "vertex" not in stages:
+        stage_lines = "\n            # no vertex=: the host's standard vertex stage (lib/standard.vert)" + stage_lines
     optional = ""
     if base.primitive != "triangles":
         optional += f"\n            primitive={base.primitive!r},\n            patch_vertices={base.patch_vertices!r},"
@@ -172,11 +176,14 @@ def new_technique(name: str, directory: str | Path, template: str = "basic", for
     try:
         shaders = staging / "src" / package / "shaders"
         shaders.mkdir(parents=True)
-        renamed = {path.name: f"{name}{path.suffix}" for path in base.stages.values()}
+        # The template's own stage files (not the host's standard vertex stage, which the copy
+        # keeps using by naming no vertex stage either).
+        own = {stage: path for stage, path in base.stages.items() if not (stage == "vertex" and base.uses_standard_vertex)}
+        renamed = {path.name: f"{name}{path.suffix}" for path in own.values()}
         for source in sorted(base.shader_dir.iterdir()):
             if source.is_file() and source.suffix in SHADER_SUFFIXES:
                 shutil.copyfile(source, shaders / renamed.get(source.name, source.name))
-        stages = {stage: renamed[path.name] for stage, path in base.stages.items()}
+        stages = {stage: renamed[path.name] for stage, path in own.items()}
         files = {
             "pyproject": staging / "pyproject.toml",
             "readme": staging / "README.md",

@@ -18,7 +18,6 @@ def register_techniques(register):
                 "lights with colour, intensity and attenuation; a diffuse texture with repetitions."
             ),
             shader_dir=shaders_dir() / "techniques" / "basic",
-            vertex="basic.vert",
             fragment="basic.frag",
             needs=frozenset({"uvs", "diffuse"}),
             min_gl=410,

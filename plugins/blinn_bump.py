@@ -21,7 +21,6 @@ def register_techniques(register):
                 "shows the same slopes as displacement; a set scale uses the report's b = dh x scale."
             ),
             shader_dir=shaders_dir() / "techniques" / "blinn_bump",
-            vertex="blinn_bump.vert",
             fragment="blinn_bump.frag",
             params=(
                 Param(

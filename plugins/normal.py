@@ -21,7 +21,6 @@ def register_techniques(register):
                 "length per UV unit); a given map is used as it is; a set strength scales its slope."
             ),
             shader_dir=shaders_dir() / "techniques" / "normal",
-            vertex="normal.vert",
             fragment="normal.frag",
             params=(
                 Param(

@@ -25,7 +25,6 @@ def register_techniques(register):
                 "1), so it matches displacement; it cannot show silhouettes or the relief's outline."
             ),
             shader_dir=shaders_dir() / "techniques" / "parallax",
-            vertex="parallax.vert",
             fragment="parallax.frag",
             params=(
                 Param(

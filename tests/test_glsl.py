@@ -104,7 +104,11 @@ def test_every_builtin_stage_preprocesses():
     for technique in registry:
         for stage, path in technique.stages.items():
             source = glsl.preprocess_file(path, [technique.shader_dir, shaders_dir()])
-            assert source.text.startswith("#version 410 core"), (technique.name, stage)
+            # the techniques' own stages are GLSL 4.10; the host's standard vertex stage is 3.30
+            # (so that a technique of any min_gl can use it)
+            standard = stage == "vertex" and technique.uses_standard_vertex
+            expected = "#version 330 core\n" if standard else "#version 410 core\n"
+            assert source.text.startswith(expected), (technique.name, stage)
             assert "#include" not in source.text
     # Lighting is written once, in the library: no technique stage defines it.
     for technique in registry:

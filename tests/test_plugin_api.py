@@ -60,7 +60,7 @@ def test_plugin_api_is_an_integer_and_a_technique_may_declare_it():
     assert isinstance(bumptool.PLUGIN_API, int) and bumptool.PLUGIN_API >= 1
     technique = bumptool.Technique(
         name="probe", label="Probe", description="", shader_dir=shaders_dir() / "techniques" / "basic",
-        vertex="basic.vert", fragment="basic.frag", plugin_api=bumptool.PLUGIN_API,
+        fragment="basic.frag", plugin_api=bumptool.PLUGIN_API,
     )
     technique.validate()
     assert technique.to_dict()["plugin_api"] == bumptool.PLUGIN_API

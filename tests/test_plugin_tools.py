@@ -90,7 +90,7 @@ def test_plugin_path_loads_a_package_folder_or_a_module_file(tmp_path):
         "@hookimpl\n"
         "def register_techniques(register):\n"
         "    register(Technique(name='flat_probe', label='Flat probe', description='', shader_dir=SHADERS,\n"
-        "                       vertex='basic.vert', fragment='basic.frag'))\n"
+        "                       fragment='basic.frag'))\n"
     )
     listed = cli("plugins", "--json", "--no-compile", BUMPTOOL_PLUGIN_PATH=str(module))
     assert listed.returncode == 0, listed.stderr
@@ -135,7 +135,7 @@ def test_use_plugin_registers_a_plugin_for_one_block_only():
     @hookimpl
     def register_techniques(register):
         register(Technique(name="one_test", label="One test", description="", shader_dir=shaders_dir() / "techniques" / "basic",
-                           vertex="basic.vert", fragment="basic.frag"))
+                           fragment="basic.frag"))
 
     plugin.register_techniques = register_techniques
     before = default_registry()
@@ -157,7 +157,9 @@ def test_scaffold_writes_a_distribution_that_loads_and_renders(tmp_path, templat
     assert made.returncode == 0, made.stderr
     root = tmp_path / "dist"
     package = root / "src" / f"bumptool_{name}"
-    assert sorted(p.name for p in (package / "shaders").iterdir()) == [f"{name}.frag", f"{name}.vert"]
+    # only a fragment stage: the copy, like its template, uses the host's standard vertex stage
+    assert sorted(p.name for p in (package / "shaders").iterdir()) == [f"{name}.frag"]
+    assert "vertex=" not in (package / "__init__.py").read_text().replace("# no vertex=", "")
     pyproject = (root / "pyproject.toml").read_text()
     assert f'{name} = "bumptool_{name}"' in pyproject and '"shaders/*"' in pyproject
     assert "from bumptool import Param, Technique, hookimpl" in (package / "__init__.py").read_text()
@@ -226,7 +228,7 @@ def test_a_wheel_built_from_the_scaffold_carries_its_shaders_and_renders(tmp_pat
     import zipfile
 
     names = zipfile.ZipFile(wheel).namelist()
-    assert {"bumptool_wheeled/shaders/wheeled.frag", "bumptool_wheeled/shaders/wheeled.vert"} <= set(names)
+    assert "bumptool_wheeled/shaders/wheeled.frag" in names
     site = tmp_path / "site"
     installed = subprocess.run([sys.executable, "-m", "pip", "install", "--no-deps", "--no-index", "-q", "--target",
                                 str(site), str(wheel)], capture_output=True, text=True, timeout=300)

@@ -178,7 +178,6 @@ def basic_technique(**changes) -> Technique:
         label="Probe",
         description="",
         shader_dir=shaders_dir() / "techniques" / "basic",
-        vertex="basic.vert",
         fragment="basic.frag",
     )
     fields.update(changes)
@@ -221,6 +220,14 @@ def test_builtin_declarations_validate_and_serialise():
     displacement = registry.get("displacement")
     assert displacement.primitive == "patches" and displacement.min_gl >= 400
     assert set(displacement.stages) == {"vertex", "tess_control", "tess_evaluation", "fragment"}
+    # four built-ins ship only a fragment stage (the host's standard vertex stage); displacement
+    # has its own (it adds the welded varyings for its tessellation stages)
+    for name in ("basic", "blinn_bump", "normal", "parallax"):
+        technique = registry.get(name)
+        assert technique.uses_standard_vertex and technique.to_dict()["standard_vertex"] is True
+        assert technique.stages["vertex"] == shaders_dir() / "lib" / "standard.vert"
+        assert sorted(p.suffix for p in technique.shader_dir.iterdir()) == [".frag"]
+    assert not displacement.uses_standard_vertex and displacement.stages["vertex"].name == "displacement.vert"
     assert "tess_level" in displacement.all_debug_views
     assert "pom_layers" in registry.get("parallax").all_debug_views
     # an override: unset (None) follows the object's relief; the report's 100 is the "report" preset

@@ -313,7 +313,7 @@ def register_techniques(register):
     basic = shaders_dir() / "techniques" / "basic"
     register(Technique(
         name="future_gl", label="Future GL", description="needs a newer OpenGL than any here",
-        shader_dir=basic, vertex="basic.vert", fragment="basic.frag", min_gl=460, order=900,
+        shader_dir=basic, fragment="basic.frag", min_gl=460, order=900,
         params=(Param("glow", "float", 0.5, min=0.0, max=1.0, step=0.01, label="Glow"),),
     ))
     register(Technique(

@@ -113,6 +113,16 @@ VERSION_RULE = (
     "technique's min_gl); included files must not have one. The host inserts the DEFINES right "
     "after it."
 )
+# The host's standard vertex stage, relative to bumptool.resources.shaders_dir().
+STANDARD_VERTEX = "lib/standard.vert"
+STANDARD_VERTEX_RULE = (
+    "A technique that names no vertex stage (vertex=None, the default) gets the host's standard "
+    "one, lib/standard.vert (GLSL 3.30 core, so any min_gl can use it): it calls tangent_vertex(), "
+    "so it writes gl_Position (clip space) and every varying below, v_view_ts and v_light_ts "
+    "included. The fragment stage declares the ones it reads by including lib/fragment.glsl or "
+    "lib/tangent_fragment.glsl; the linker drops the rest. Write your own vertex stage only to "
+    "change the geometry or to add varyings (displacement does, for its tessellation stages)."
+)
 INCLUDE_ORDER = (
     "the including file's folder",
     "the technique's shader_dir",
@@ -146,6 +156,8 @@ __all__ = [
     "OUTPUTS",
     "RESERVED_UNIFORMS",
     "SAMPLERS",
+    "STANDARD_VERTEX",
+    "STANDARD_VERTEX_RULE",
     "TEXTURE_STATE",
     "TEXTURE_UNITS",
     "UNIFORMS",

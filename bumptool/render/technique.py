@@ -210,6 +210,9 @@ class Technique:
 
     Stage paths are relative to ``shader_dir``; ``#include "lib/..."`` resolves against the
     including file's folder, then ``shader_dir``, then :func:`bumptool.resources.shaders_dir`.
+    ``vertex=None`` (the default) uses the host's standard vertex stage, ``lib/standard.vert``
+    (:data:`bumptool.render.contract.STANDARD_VERTEX`): a technique that only changes shading
+    ships only a fragment stage.
     ``describe`` (optional) returns short facts for overlays, e.g. the POM layer range, from the
     current parameter values and the object's face count.
     """
@@ -218,8 +221,8 @@ class Technique:
     label: str
     description: str
     shader_dir: Path
-    vertex: str
-    fragment: str
+    vertex: str | None = None  # None: the host's standard vertex stage (contract.STANDARD_VERTEX)
+    fragment: str = ""
     tess_control: str | None = None
     tess_evaluation: str | None = None
     params: tuple[Param, ...] = ()
@@ -240,15 +243,27 @@ class Technique:
         self.debug_views = tuple(self.debug_views)
 
     @property
+    def uses_standard_vertex(self) -> bool:
+        """True when the technique names no vertex stage and gets the host's standard one."""
+        return self.vertex is None
+
+    @property
     def stages(self) -> dict[str, Path]:
-        """Stage name (moderngl keyword prefix) → absolute file path, for the stages present."""
+        """Stage name (moderngl keyword prefix) → absolute file path, for the stages present
+        (the vertex stage is the host's standard one when ``vertex`` is None)."""
+        from bumptool.render.contract import STANDARD_VERTEX  # contract -> scene -> technique: late
+        from bumptool.resources import shaders_dir
+
         pairs = {
             "vertex": self.vertex,
             "tess_control": self.tess_control,
             "tess_evaluation": self.tess_evaluation,
             "fragment": self.fragment,
         }
-        return {stage: self.shader_dir / rel for stage, rel in pairs.items() if rel}
+        stages = {stage: self.shader_dir / rel for stage, rel in pairs.items() if rel}
+        if self.vertex is None:
+            stages = {"vertex": shaders_dir() / STANDARD_VERTEX, **stages}
+        return stages
 
     @property
     def all_debug_views(self) -> tuple[str, ...]:
@@ -287,8 +302,10 @@ class Technique:
         unknown = self.needs - NEEDS
         if unknown:
             raise TechniqueError(f"{where}: unknown needs {sorted(unknown)} (known: {sorted(NEEDS)})")
-        if not self.vertex or not self.fragment:
-            raise TechniqueError(f"{where}: a vertex and a fragment stage are required")
+        if not self.fragment or not isinstance(self.fragment, str):
+            raise TechniqueError(f"{where}: a fragment stage is required")
+        if self.vertex is not None and (not self.vertex or not isinstance(self.vertex, str)):
+            raise TechniqueError(f"{where}: vertex must be a stage file name, or None for the host's standard vertex stage")
         if (self.tess_control is None) != (self.tess_evaluation is None):
             raise TechniqueError(f"{where}: tessellation needs both tess_control and tess_evaluation")
         if self.primitive == "patches" and self.tess_evaluation is None:
@@ -328,6 +345,7 @@ class Technique:
             "description": self.description,
             "plugin": self.plugin,
             "stages": {k: str(v) for k, v in self.stages.items()},
+            "standard_vertex": self.uses_standard_vertex,
             "params": [p.to_dict() for p in self.params],
             "needs": sorted(self.needs),
             "primitive": self.primitive,

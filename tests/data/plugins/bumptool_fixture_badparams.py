@@ -15,7 +15,6 @@ def register_techniques(register):
             label="Bad params",
             description="Declares a parameter of an unknown type.",
             shader_dir=BASIC,
-            vertex="basic.vert",
             fragment="basic.frag",
             params=(Param("depth", "vector", (0.0, 0.0)),),
         )
@@ -26,7 +25,6 @@ def register_techniques(register):
             label="Valid",
             description="Reuses the basic stages.",
             shader_dir=BASIC,
-            vertex="basic.vert",
             fragment="basic.frag",
             params=(Param("unused", "float", 1.0, min=0.0, max=2.0),),
         )

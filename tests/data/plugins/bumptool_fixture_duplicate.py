@@ -13,7 +13,6 @@ def register_techniques(register):
             label="Another basic",
             description="Clashes with the built-in.",
             shader_dir=shaders_dir() / "techniques" / "basic",
-            vertex="basic.vert",
             fragment="basic.frag",
         )
     )

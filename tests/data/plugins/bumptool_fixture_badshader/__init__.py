@@ -4,7 +4,6 @@ from pathlib import Path
 
 from bumptool import hookimpl
 from bumptool.render.technique import Technique
-from bumptool.resources import shaders_dir
 
 
 @hookimpl
@@ -15,7 +14,6 @@ def register_techniques(register):
             label="Bad shader",
             description="Its fragment stage has a compile error.",
             shader_dir=Path(__file__).parent,
-            vertex=str(shaders_dir() / "techniques" / "basic" / "basic.vert"),
             fragment="bad.frag",
         )
     )

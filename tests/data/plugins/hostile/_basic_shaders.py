@@ -7,7 +7,7 @@ from bumptool.resources import shaders_dir
 def technique(name: str, **changes) -> Technique:
     fields = dict(
         name=name, label=name.title(), description="fixture",
-        shader_dir=shaders_dir() / "techniques" / "basic", vertex="basic.vert", fragment="basic.frag",
+        shader_dir=shaders_dir() / "techniques" / "basic", fragment="basic.frag",
     )
     fields.update(changes)
     return Technique(**fields)
