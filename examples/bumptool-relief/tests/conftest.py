@@ -1,0 +1,1 @@
+pytest_plugins = ["bumptool.testing"]  # bumptool_context, bumptool_plugin
