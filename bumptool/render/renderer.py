@@ -608,6 +608,11 @@ class Renderer:
             mesh.release()
         for texture in list(self._textures.values()) + list(self._defaults.values()):
             texture.release()
+        if any(self.ctx.fbo is fbo for fbo in self._fbos.values()):
+            # moderngl rebinds its last-used framebuffer (ctx.fbo) whenever it makes a new one:
+            # bind framebuffer 0 instead of one released here, else the context's next
+            # framebuffer (the next renderer's) raises GL_INVALID_OPERATION
+            self.ctx.detect_framebuffer(0).use()
         for fbo in self._fbos.values():
             for attachment in (*fbo.color_attachments, fbo.depth_attachment):
                 if attachment is not None:

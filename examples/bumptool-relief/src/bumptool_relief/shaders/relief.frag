@@ -47,13 +47,15 @@ vec2 uv_per_depth_along(vec3 d, vec2 uv_per_depth) {
 }
 
 // Steps the view ray (entering the top plane at `top`, moving `step_uv` per unit of depth) down
-// to the height field: linear search, then binary refinement. Returns the hit's depth; its UV is
-// top - step_uv * depth. `steps`: the linear steps taken (for the pom_layers debug view).
-float relief_hit(vec2 top, vec2 step_uv, float count, out float steps) {
+// to the height field: linear search, then binary refinement. Returns the hit's depth (the middle
+// of the last bracket); its UV is top - step_uv * depth. `steps`: the linear steps taken (for the
+// pom_layers debug view); `error`: the bracket's half width, the hit's depth uncertainty.
+float relief_hit(vec2 top, vec2 step_uv, float count, out float steps, out float error) {
     float delta = 1.0 / count;
     float above = 0.0;   // the last depth known to be above the surface
     float below = 1.0;   // the first depth known to be on or below it (s = 1 always is)
     steps = 0.0;
+    error = 0.0;
     if (depth_at(top) <= 0.0) return 0.0;  // the ray meets the relief's top at the entry point
     steps = count;
     for (int i = 1; i <= 256; ++i) {
@@ -71,14 +73,17 @@ float relief_hit(vec2 top, vec2 step_uv, float count, out float steps) {
         float mid = 0.5 * (above + below);
         if (mid >= depth_at(top - step_uv * mid)) below = mid; else above = mid;
     }
-    return below;
+    error = 0.5 * (below - above);
+    return 0.5 * (above + below);
 }
 
 // The share of light i visible from the hit (depth s at uv), light direction l (unit, tangent
 // space). The ray toward the light rises from depth s to the top plane (depth 0): beyond it
 // nothing occludes. Each sample's horizon is the angle at which the relief there is seen from
-// the hit, against the light's elevation.
-float self_shadow(vec2 uv, float s, vec3 l, vec2 uv_per_depth) {
+// the hit, against the light's elevation. `tolerance`: the hit's depth uncertainty; the relief
+// must rise by more than that to count (else the surface shadows itself near peaks, where the
+// march is short: shadow acne).
+float self_shadow(vec2 uv, float s, float tolerance, vec3 l, vec2 uv_per_depth) {
     if (u_self_shadow == 0 || s <= 0.0 || l.z <= 0.0) return 1.0;
     vec2 step_uv = uv_per_depth_along(l, uv_per_depth);
     float horizontal = length(l.xy) / max(l.z, 0.05);  // horizontal distance per unit of rise
@@ -89,7 +94,7 @@ float self_shadow(vec2 uv, float s, vec3 l, vec2 uv_per_depth) {
     for (int j = 1; j <= 128; ++j) {
         if (float(j) > n) break;
         float t = s * float(j) / n;  // rise of the ray above the hit, in depth units
-        float rise = s - depth_at(uv + step_uv * t);  // the relief's rise above the hit there
+        float rise = s - tolerance - depth_at(uv + step_uv * t);  // the relief's rise above the hit
         float horizon = atan(rise, t * horizontal);   // the angle it is seen at from the hit
         float margin = horizon - light_angle;          // > 0: it covers the light's centre
         float share = radius > 0.0 ? clamp(0.5 - 0.5 * margin / radius, 0.0, 1.0)
@@ -114,9 +119,9 @@ void main() {
     vec2 top = v_uv + step_uv * (1.0 - midlevel);  // where the view ray crosses the top plane
     float count = mix(float(u_linear_steps_max), float(u_linear_steps_min), clamp(v.z, 0.0, 1.0));
     count = max(floor(count + 0.5), 1.0);
-    float steps;
-    float s = depth > 0.0 ? relief_hit(top, step_uv, count, steps) : 1.0 - midlevel;
-    if (depth <= 0.0) steps = 0.0;
+    float steps = 0.0;
+    float error = 0.0;
+    float s = depth > 0.0 ? relief_hit(top, step_uv, count, steps, error) : 1.0 - midlevel;
     vec2 uv = depth > 0.0 ? top - step_uv * s : v_uv;
     g_pom_layers = steps / float(max(u_linear_steps_max, 1));
 
@@ -129,7 +134,7 @@ void main() {
     for (int i = 0; i < MAX_LIGHTS; ++i) {
         if (i >= u_light_count) break;
         vec3 to_light = v_light_ts[i] - offset;
-        float lit = self_shadow(uv, s, normalize(to_light), uv_per_depth);
+        float lit = self_shadow(uv, s, 2.0 * error + 1e-3, normalize(to_light), uv_per_depth);
         color += lit * blinn_phong_light(i, n, to_eye, vec3(0.0, 0.0, 1.0), to_light, albedo);
     }
     vec3 n_geom = normalize(v_normal);
