@@ -31,8 +31,11 @@ $(PY):
 # The editable install uses setuptools' meta-path finder (so no top-level plugins/, shaders/ or
 # assets/ module becomes importable); setuptools prints an informational banner about that finder
 # on every install, which is all it would print: filter that one message.
-$(VENV)/.installed: pyproject.toml | $(PY)
+# The example third-party plugin (examples/bumptool-relief) is installed beside it, as its users
+# would install it: it shows in `bumptool plugins`, the viewer and `--technique all`.
+$(VENV)/.installed: pyproject.toml examples/bumptool-relief/pyproject.toml | $(PY)
 	PYTHONWARNINGS="ignore:Editable installation" $(PIP) install -q -e . --group dev
+	PYTHONWARNINGS="ignore:Editable installation" $(PIP) install -q --no-deps --no-build-isolation -e examples/bumptool-relief
 	touch $@
 
 node_modules/.installed: package.json package-lock.json

@@ -11,7 +11,7 @@ import math
 
 import numpy as np
 import pytest
-from conftest import save, scene_file, ssim, texel_uv
+from relief_scenes import save, scene_file, ssim, texel_uv
 
 from bumptool.testing import render_technique
 
