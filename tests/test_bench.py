@@ -21,7 +21,20 @@ from bumptool.render import headless, peer_pyrender
 from bumptool.render.benchplot import PALETTE
 from bumptool.render.headless import EglDevice, FrameTimer, choose_device
 
-TECHNIQUES = ["basic", "blinn_bump", "normal", "parallax", "displacement"]
+BUILTINS = ["basic", "blinn_bump", "normal", "parallax", "displacement"]
+
+
+def installed_techniques() -> list[str]:
+    """What bench times by default, in its order: the built-ins first, then every third-party
+    technique installed here (make setup installs examples/bumptool-relief)."""
+    from bumptool.render.plugins import load_plugins
+
+    names = load_plugins(entry_points=None).names()
+    assert names[: len(BUILTINS)] == BUILTINS, names
+    return names
+
+
+TECHNIQUES = installed_techniques()
 NEEDS_PEER = pytest.mark.skipif(
     peer_pyrender.find_python() is None, reason="the pyrender peer venv is missing: run `make peers`"
 )

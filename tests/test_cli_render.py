@@ -18,7 +18,24 @@ from PIL import Image
 
 W, H = 256, 160
 SIZE = f"{W}x{H}"
-TECHNIQUES = ["basic", "blinn_bump", "normal", "parallax", "displacement"]
+BUILTINS = ["basic", "blinn_bump", "normal", "parallax", "displacement"]
+
+
+def installed_techniques() -> list[str]:
+    """What `--technique all` draws here, in its order: the built-ins first, then every
+    third-party technique installed in this environment (make setup installs the example
+    plugin examples/bumptool-relief; a bare `pip install -e .` has none)."""
+    from bumptool.render.plugins import load_plugins
+
+    registry = load_plugins(entry_points=None)
+    names = registry.names()
+    assert names[: len(BUILTINS)] == BUILTINS, names
+    ORDER.update({name: registry.get(name).order for name in names})
+    return names
+
+
+ORDER: dict[str, int] = {}  # technique -> Technique.order
+TECHNIQUES = installed_techniques()
 GAP = 4  # pixels between the panels of --technique all (headless.side_by_side)
 LABEL_ROWS = 24  # the label band at the top of each panel, left out of panel comparisons
 
@@ -62,7 +79,7 @@ def env(tmp_path_factory) -> dict:
 
 @pytest.fixture(scope="module")
 def renders(tmp_path_factory, env) -> dict:
-    """Each built-in technique rendered over the default scene: name → (image, JSON summary)."""
+    """Each installed technique rendered over the default scene: name → (image, JSON summary)."""
     folder = tmp_path_factory.mktemp("renders")
     out = {}
     for name in TECHNIQUES:
@@ -107,8 +124,13 @@ def test_technique_all_is_the_single_renders_side_by_side(tmp_path, env, renders
         # same camera and lights as the single renders; the label band differs
         assert np.abs(panel[LABEL_ROWS:] - renders[name][0][LABEL_ROWS:]).mean() < 0.5, name
         assert panel[:LABEL_ROWS, :40].max() > 200  # white label text on the dark band
-    for i in range(n):
-        for j in range(i + 1, n):
+    # the built-ins differ pairwise; a third-party technique may legitimately look like one of
+    # them (the example relief mapping marches the same relief as parallax, adding only
+    # self-shadows, which the default scene's high lights barely cast): its panel is checked
+    # against its own single render above
+    b = len(BUILTINS)
+    for i in range(b):
+        for j in range(i + 1, b):
             assert changed(panels[i][LABEL_ROWS:], panels[j][LABEL_ROWS:]) > 0.02, (TECHNIQUES[i], TECHNIQUES[j])
 
 
@@ -271,7 +293,7 @@ def test_no_egl_is_one_line_exit_2(tmp_path, env):
 def test_plugins_json_lists_the_built_ins(tmp_path, env):
     records = json.loads(ok(bumptool("plugins", "--json", cwd=tmp_path, env=env)).stdout)
     by_name = {r["name"]: r for r in records}
-    for name in TECHNIQUES:
+    for name in BUILTINS:
         record = by_name[name]
         assert record["techniques"] == [name] and record["status"] == "ok" and record["error"] is None
         assert record["distribution"] == "bumptool" and record["version"]
@@ -337,9 +359,15 @@ def test_failed_plugins_are_reported_and_the_rest_still_render(tmp_path, env):
     result = ok(bumptool("render", "--technique", "all", "--size", "96x60", "--out", "all.png", "--json", cwd=tmp_path, env=plugin_env))
     summary = json.loads(result.stdout)
     # (the plugin that failed to import gets its labelled panel too: issue 10 §6.4)
-    assert [t["technique"] for t in summary["techniques"]] == [*TECHNIQUES, "bad_shader", "cli_broken"]
-    assert all(t["error"] and t["frames"] == 0 for t in summary["techniques"][-2:])
-    assert "bad_shader" in result.stderr and load(tmp_path / "all.png").shape == (60, 7 * 96 + 6 * GAP, 3)
+    # in listing order (Technique.order, then name): bad_shader's order is 950; the import
+    # failure has no technique to order and comes last
+    ranked = sorted([(ORDER[name], name) for name in TECHNIQUES] + [(950, "bad_shader")])
+    assert [t["technique"] for t in summary["techniques"]] == [name for _, name in ranked] + ["cli_broken"]
+    by_name = {t["technique"]: t for t in summary["techniques"]}
+    assert all(by_name[n]["error"] and by_name[n]["frames"] == 0 for n in ("bad_shader", "cli_broken"))
+    assert all(by_name[n]["error"] is None for n in TECHNIQUES)
+    n = len(TECHNIQUES) + 2
+    assert "bad_shader" in result.stderr and load(tmp_path / "all.png").shape == (60, n * 96 + (n - 1) * GAP, 3)
 
 
 def test_render_of_a_mesh_prints_the_loaders_notices(tmp_path):
