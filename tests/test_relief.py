@@ -348,13 +348,22 @@ def test_report_preset_sets_exactly_its_parameters_in_json(tmp_path):
     run = _cli("render", "--technique", "all", "--preset", "report", "--size", "48x32", "--json")
     assert run.returncode == 0, run.stderr
     overrides = {t["technique"]: t["objects"][0]["relief"]["overrides"] for t in json.loads(run.stdout)["techniques"]}
-    assert overrides == {
+    builtins = {
         "basic": {},
         "blinn_bump": {"scale": 100.0},
         "normal": {"strength": 1.0},
         "parallax": {"height_scale": 0.04, "strength": 1.0},
         "displacement": {"height_scale": 0.04, "midlevel": 0.0},
     }
+    assert {name: overrides[name] for name in builtins} == builtins
+    # an installed third-party technique (make setup installs the example relief mapping) takes
+    # the preset's values of the relief overrides it declares, by name, and nothing else
+    from bumptool.render.plugins import load_plugins
+
+    registry = load_plugins()
+    for name in set(overrides) - set(builtins):
+        declared = {p.name for p in registry.get(name).params if p.is_override}
+        assert overrides[name] == {k: v for k, v in PRESETS["report"].items() if k in declared}, name
     # a scene's own params win over the preset, --param over both
     path = tmp_path / "preset.toml"
     path.write_text("preset = \"report\"\n[[objects]]\nmesh = \"plane\"\ntechnique = \"blinn_bump\"\nparams = { scale = 7 }\n")
