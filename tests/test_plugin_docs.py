@@ -57,7 +57,7 @@ def test_the_host_contract_is_documented_whole():
         assert f"| `{variable.name}` | `{variable.glsl_type}` |" in DOC, variable.name
     for sampler in contract.SAMPLERS:
         assert f"| `{sampler.name}` | `{sampler.role}` | {sampler.unit} |" in DOC, sampler.name
-    for text in (contract.VERSION_RULE, contract.INCLUDE_RULE, contract.TEXTURE_STATE):
+    for text in (contract.VERSION_RULE, contract.INCLUDE_RULE, contract.TEXTURE_STATE, contract.STANDARD_VERTEX_RULE):
         assert text in DOC
     assert f"`MAX_LIGHTS` = {contract.MAX_LIGHTS}" in DOC
     assert f"`bumptool.PLUGIN_API` is {bumptool.PLUGIN_API}." in DOC

@@ -176,3 +176,40 @@ def test_a_flat_height_map_renders_like_basic(tmp_path, bumptool_context):
         difference = np.abs(relief.astype(int) - basic.astype(int))
         print(f"flat map at {off_normal:g} deg: max difference {difference.max()}, SSIM {ssim(relief, basic):.4f}")
         assert difference.max() <= 2 and ssim(relief, basic) >= 0.995
+
+
+# ------------------------------------------------------------------------------ installed
+
+
+def _installed() -> bool:
+    from importlib.metadata import entry_points
+
+    return any(ep.name == "relief" and ep.value == "bumptool_relief" for ep in entry_points(group="bumptool"))
+
+
+@pytest.mark.skipif(not _installed(), reason="bumptool-relief is not installed (pip install -e examples/bumptool-relief)")
+def test_installed_it_is_listed_and_drawn_by_technique_all(tmp_path):
+    """As installed by pip: `bumptool plugins --json` lists it with its distribution, and
+    `render --technique all` draws a relief panel without error."""
+    import json
+    import os
+    import subprocess
+    import sys
+
+    env = {k: v for k, v in os.environ.items() if not k.startswith("BUMPTOOL_PLUGIN")}
+    env["BUMPTOOL_CACHE"] = str(tmp_path / "cache")
+
+    def bumptool(*args):
+        result = subprocess.run([sys.executable, "-m", "bumptool", *args], cwd=tmp_path, env=env,
+                                capture_output=True, text=True, timeout=300)
+        assert result.returncode == 0, result.stderr
+        return json.loads(result.stdout)
+
+    record = {r["name"]: r for r in bumptool("plugins", "--json")}["relief"]
+    assert record["distribution"] == "bumptool-relief" and record["version"] == "0.1.0"
+    assert record["techniques"] == ["relief"] and record["status"] == "ok" and not record["warnings"]
+    summary = bumptool("render", "--technique", "all", "--size", "96x60", "--out", "all.png", "--json")
+    panels = {t["technique"]: t for t in summary["techniques"]}
+    assert panels["relief"]["error"] is None and panels["relief"]["primitives"] > 0
+    names = list(panels)  # listing order: relief (order 1000) after the built-ins (10..50)
+    assert names.index("relief") > max(names.index(b) for b in ("basic", "normal", "parallax", "displacement"))

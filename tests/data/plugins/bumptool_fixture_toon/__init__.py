@@ -13,7 +13,6 @@ def register_techniques(register):
             label="Toon (fixture)",
             description="Diffuse lighting quantised into bands.",
             shader_dir=Path(__file__).parent / "shaders",
-            vertex="toon.vert",
             fragment="toon.frag",
             params=(
                 Param("bands", "int", 3, min=1, max=8, step=1, label="Bands"),
