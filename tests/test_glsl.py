@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 import pytest
@@ -110,7 +111,11 @@ def test_every_builtin_stage_preprocesses():
             expected = "#version 330 core\n" if standard else "#version 410 core\n"
             assert source.text.startswith(expected), (technique.name, stage)
             assert "#include" not in source.text
-    # Lighting is written once, in the library: no technique stage defines it.
+    # Lighting is written once, in the library: no technique stage defines it (calling the
+    # library's per-light function is fine: the example relief plugin weights each light by its
+    # self-shadow that way).
+    defines_lighting = re.compile(r"\bvec3\s+(blinn_phong_light|blinn_phong_ambient|shade_world|shade_tangent)\s*\(")
     for technique in registry:
         for path in technique.stages.values():
-            assert "blinn_phong_light(" not in path.read_text() or path.parent.name == "lib"
+            assert not defines_lighting.search(path.read_text()) or path.parent.name == "lib", path
+    assert defines_lighting.search((shaders_dir() / "lib" / "lights.glsl").read_text())  # the regex finds one
