@@ -125,6 +125,19 @@ def test_render_technique_returns_the_image_and_applies_params():
         render_technique("nosuch")
 
 
+def test_render_technique_twice_on_one_context_leaves_no_gl_error():
+    """Each call makes and releases its own renderer; the released one must not stay the bound
+    framebuffer (moderngl rebinds it when the next renderer makes its framebuffer)."""
+    from bumptool.testing import headless_context, render_technique
+
+    ctx = headless_context()
+    ctx.error  # noqa: B018 - reading clears a stale error
+    first = render_technique("basic", size=(48, 32), ctx=ctx)
+    second = render_technique("basic", size=(48, 32), ctx=ctx)
+    assert ctx.error == "GL_NO_ERROR"
+    assert np.array_equal(first, second)
+
+
 def test_use_plugin_registers_a_plugin_for_one_block_only():
     from bumptool.render.plugins import default_registry
     from bumptool.testing import render_technique, use_plugin
