@@ -38,7 +38,9 @@ print(json.dumps({
     "site": site.getsitepackages(),
     "top_level": {n: importlib.util.find_spec(n) is not None for n in ("plugins", "shaders", "assets")},
     "entry_points": {ep.name: ep.value for ep in eps},
-    "entry_point_files": {ep.name: ep.load().__file__ for ep in eps},
+    # bumptool's own: the dev venv's other plugins (the editable example relief) are visible
+    # through the dependency path, but their editable finders are not
+    "entry_point_files": {ep.name: ep.load().__file__ for ep in eps if ep.dist.name == "bumptool"},
 }))
 """
 
@@ -154,6 +156,7 @@ def test_wheel_installs_and_bakes_from_a_throwaway_venv(tmp_path):
     assert (Path(probe["assets"]) / "teapot" / "teapot_newell_32patches_306cp.txt").is_file()
     # the built-in techniques are entry points of the installed distribution, loaded from the wheel
     assert {"basic", "blinn_bump", "normal", "parallax", "displacement"} <= set(probe["entry_points"])
+    assert {"basic", "blinn_bump", "normal", "parallax", "displacement"} <= set(probe["entry_point_files"])
     for name, file in probe["entry_point_files"].items():
         assert Path(file).resolve().is_relative_to(installed.resolve()), (name, file)
 

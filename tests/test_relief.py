@@ -288,9 +288,10 @@ def test_override_parameters_are_unset_by_default_and_reach_the_shader_as_minus_
     from bumptool.render.technique import Param, TechniqueError
 
     registry = default_registry()
-    overrides = {name: sorted(p.name for p in registry.get(name).params if p.is_override) for name in registry.names()}
-    assert overrides == {"basic": [], "blinn_bump": ["scale"], "normal": ["strength"],
-                         "parallax": ["height_scale", "strength"], "displacement": ["height_scale", "midlevel"]}
+    builtins = {"basic": [], "blinn_bump": ["scale"], "normal": ["strength"],
+                "parallax": ["height_scale", "strength"], "displacement": ["height_scale", "midlevel"]}
+    overrides = {name: sorted(p.name for p in registry.get(name).params if p.is_override) for name in builtins}
+    assert overrides == builtins
     depth = registry.get("parallax").param("height_scale")
     assert depth.coerce(None) is None and depth.coerce("follow") is None and depth.coerce("0.1") == 0.1
     assert depth.uniform_value(None) == -1.0 and depth.uniform_value(0.1) == 0.1
