@@ -79,7 +79,8 @@ float relief_hit(vec2 top, vec2 step_uv, float count, out float steps, out float
 
 // The share of light i visible from the hit (depth s at uv), light direction l (unit, tangent
 // space). The ray toward the light rises from depth s to the top plane (depth 0): beyond it
-// nothing occludes. Each sample's horizon is the angle at which the relief there is seen from
+// nothing covers the light's centre (relief further out could still dim the lower rim of a large
+// light: not sampled, an approximation). Each sample's horizon is the angle at which the relief there is seen from
 // the hit, against the light's elevation. `tolerance`: the hit's depth uncertainty; the relief
 // must rise by more than that to count (else the surface shadows itself near peaks, where the
 // march is short: shadow acne).
