@@ -7,7 +7,15 @@ from pathlib import Path
 
 import pytest
 
-pytest_plugins = ["bumptool.testing"]  # bumptool_context, bumptool_plugin
+
+
+def pytest_configure(config):
+    """bumptool's fixtures (``bumptool_context``, ``bumptool_plugin``). The scaffold's
+    ``pytest_plugins = ["bumptool.testing"]`` does the same in a distribution of one's own; here
+    bumptool's suite also collects this folder (``pytest .`` from its root), and pytest refuses
+    ``pytest_plugins`` in a conftest below the root directory."""
+    if not config.pluginmanager.has_plugin("bumptool.testing"):
+        config.pluginmanager.import_plugin("bumptool.testing")
 
 PLUGIN = Path(__file__).resolve().parents[1] / "src" / "bumptool_relief"
 
