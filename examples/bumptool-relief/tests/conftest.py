@@ -8,7 +8,6 @@ from pathlib import Path
 import pytest
 
 
-
 def pytest_configure(config):
     """bumptool's fixtures (``bumptool_context``, ``bumptool_plugin``). The scaffold's
     ``pytest_plugins = ["bumptool.testing"]`` does the same in a distribution of one's own; here
