@@ -16,6 +16,7 @@ def pytest_configure(config):
     if not config.pluginmanager.has_plugin("bumptool.testing"):
         config.pluginmanager.import_plugin("bumptool.testing")
 
+
 PLUGIN = Path(__file__).resolve().parents[1] / "src" / "bumptool_relief"
 
 
