@@ -103,6 +103,17 @@ class TangentMode(str, enum.Enum):
     regenerate = "regenerate"
 
 
+class OutFormat(str, enum.Enum):
+    png = "png"
+    exr = "exr"
+
+
+JobsOption = Annotated[
+    Optional[int],
+    typer.Option("--jobs", "-j", min=1, help="Batches: worker processes (default: the CPU count).", show_default=False),
+]
+
+
 def _notice(message: str) -> None:
     typer.echo(f"notice: {message}", err=True)
 
@@ -122,8 +133,12 @@ flips green. Derivatives wrap around the edges (tileable) unless --clamp.
 
 @bake_app.command("normal", help=NORMAL_HELP)
 def bake_normal(
-    height: Annotated[Path, typer.Argument(help="Height map image (PNG, TIFF, ...).")],
-    out: Annotated[Path, typer.Option("-o", "--out", help="Output normal map PNG.")],
+    heights: Annotated[
+        list[Path],
+        typer.Argument(metavar="HEIGHT...", help="Height map images (PNG, TIFF, EXR, ...), folders or quoted globs.",
+                       show_default=False),
+    ],
+    out: Annotated[Path, typer.Option("-o", "--out", help="Output normal map (PNG, or EXR for float normals); with several inputs, the output folder.")],
     strength: Annotated[float, typer.Option(help="S: slope multiplier.")] = 1.0,
     filter: Annotated[
         FilterName, typer.Option(help="Derivative filter, each scaled to the same slope on a ramp.")
@@ -150,24 +165,99 @@ def bake_normal(
     ] = 0.0,
     force: Annotated[bool, typer.Option("--force", help="Overwrite an existing output.")] = False,
     channel: ChannelOption = HeightChannel.luminance,
+    jobs: JobsOption = None,
+    fmt: Annotated[
+        OutFormat, typer.Option("--format", help="Batches: the outputs' format (OUTDIR/<stem>_normal.png or .exr).")
+    ] = OutFormat.png,
+    as_json: Annotated[bool, typer.Option("--json", help="Print the report (a batch: results and errors) as one JSON object.")] = False,
 ) -> None:
-    from bumptool.preprocess import normalmap
+    from bumptool.preprocess import batch, normalmap
 
-    result = normalmap.bake_normal_file(
-        height,
-        out,
-        strength=strength,
-        filter=filter.value,
-        wrap=not clamp,
-        convention=convention.value,
-        invert=invert,
-        bits=int(bits.value),
-        blur=blur,
-        force=force,
-        notice=_notice,
-        channel=channel.value,
-    )
+    options = dict(strength=strength, filter=filter.value, wrap=not clamp, convention=convention.value,
+                   invert=invert, bits=int(bits.value), blur=blur, force=force, channel=channel.value)
+    if batch.is_batch(heights, out):
+        plan = batch.plan_batch(heights, out, batch.IMAGE_SUFFIXES, batch.normal_output_name(fmt.value))
+        _run_batch(plan, batch.bake_normal_job, options, jobs, as_json, "normal maps", threads=True)
+        return
+    result = normalmap.bake_normal_file(heights[0], out, notice=_notice, **options)
+    if as_json:
+        typer.echo(json.dumps(result))
+        return
     typer.echo(f"wrote {out} ({result['width']}x{result['height']}, {result['bits']}-bit)")
+
+
+def _run_batch(plan, work, options: dict, jobs: int | None, as_json: bool, what: str,
+               threads: bool = False) -> None:
+    """Run a batch plan (bumptool.preprocess.batch): one progress bar unless --json, each
+    failure one ``error:`` line on stderr, notices per file, a summary line; exit 2 if any input
+    was bad, 1 if any job failed internally."""
+    import time
+
+    from bumptool.preprocess import batch
+
+    start = time.perf_counter()
+    if threads:
+        options = dict(options, threads=batch.worker_threads(jobs or _cpu_count()))
+    with _batch_progress(not as_json) as progress:
+        results = batch.run_batch(plan, work, options, jobs=jobs, progress=progress)
+    seconds = time.perf_counter() - start
+    code = batch.exit_code(results)
+    line = batch.summary(results, what, plan.outdir, seconds)
+    if as_json:
+        typer.echo(json.dumps({
+            "inputs": len(results), "written": sum(1 for r in results if r["ok"]),
+            "failed": sum(1 for r in results if not r["ok"]), "outdir": str(plan.outdir),
+            "seconds": round(seconds, 3), "exit_code": code, "summary": line,
+            "results": results,
+            "errors": [{"input": r["input"], "error": r["error"], "exit_code": r["exit_code"]}
+                       for r in results if not r["ok"]],
+        }))
+    else:
+        for result in results:
+            if result["ok"]:
+                for message in result["report"].get("notices", []) + result["report"].get("notes", []):
+                    typer.echo(f"notice: {result['input']}: {message}", err=True)
+            else:
+                typer.echo(f"error: {result['error']}", err=True)
+        typer.echo(line)
+    if code:
+        raise typer.Exit(code)
+
+
+def _cpu_count() -> int:
+    import os
+
+    return os.cpu_count() or 1
+
+
+@contextlib.contextmanager
+def _batch_progress(enabled: bool):
+    """Yield a ``progress(done, total, message)`` callback for a batch: one rich bar on stderr
+    (terminals only), started at the first update, i.e. after the worker processes were forked,
+    so no drawing thread exists when they are."""
+    from rich.console import Console
+
+    console = Console(stderr=True)
+    if not enabled or not console.is_terminal:
+        yield None
+        return
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+    state: dict = {}
+
+    def update(done: int, total: int, message: str) -> None:
+        if "bar" not in state:
+            state["bar"] = Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
+                                    TimeElapsedColumn(), console=console, transient=True)
+            state["bar"].start()
+            state["task"] = state["bar"].add_task("baking", total=total)
+        state["bar"].update(state["task"], completed=done, total=total, description=message)
+
+    try:
+        yield update
+    finally:
+        if "bar" in state:
+            state["bar"].stop()
 
 
 #: bake height's --filter: the ideal derivative, then bake normal's filters.
@@ -339,8 +429,12 @@ MESH_HELP = (
 
 @bake_app.command("mesh", help=MESH_HELP)
 def bake_mesh(
-    mesh: Annotated[Path, typer.Argument(help="Input mesh: OBJ, PLY, STL, OFF, GLB or glTF.")],
-    out: Annotated[Path, typer.Option("-o", "--out", help="Output GLB file.")],
+    meshes: Annotated[
+        list[Path],
+        typer.Argument(metavar="MESH...", help="Input meshes: OBJ, PLY, STL, OFF, GLB or glTF; folders or quoted globs.",
+                       show_default=False),
+    ],
+    out: Annotated[Path, typer.Option("-o", "--out", help="Output GLB file; with several inputs, the output folder (OUTDIR/<stem>.glb).")],
     unwrap: Annotated[
         UnwrapMode,
         typer.Option(help="auto: unwrap only when UVs are missing or unusable; always; never."),
@@ -352,11 +446,17 @@ def bake_mesh(
     ] = TangentMode.keep,
     force: Annotated[bool, typer.Option("--force", help="Overwrite an existing output.")] = False,
     as_json: Annotated[bool, typer.Option("--json", help="Print the report as one JSON object.")] = False,
+    jobs: JobsOption = None,
 ) -> None:
-    from bumptool.preprocess import bake
+    from bumptool.preprocess import bake, batch
 
+    if batch.is_batch(meshes, out):
+        plan = batch.plan_batch(meshes, out, batch.MESH_SUFFIXES, batch.mesh_output_name)
+        _run_batch(plan, batch.bake_mesh_job, dict(unwrap=unwrap.value, tangents=tangents.value, force=force),
+                   jobs, as_json, "meshes")
+        return
     with _stderr_progress() as progress:
-        report = bake.bake_mesh_file(mesh, out, unwrap=unwrap.value, tangents=tangents.value,
+        report = bake.bake_mesh_file(meshes[0], out, unwrap=unwrap.value, tangents=tangents.value,
                                      force=force, progress=progress)
     if as_json:
         typer.echo(json.dumps(report))
