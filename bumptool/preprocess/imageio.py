@@ -558,6 +558,10 @@ def read_height(path: str | Path, channel: str = "luminance") -> tuple[np.ndarra
     except OSError as error:
         raise InputError(f"cannot be read ({error.strerror or error})", path) from None
     if data is None:
+        data = read_png_simple(path)  # grayscale PNGs with simple row filters: ISA-L and numpy
+        if data is not None:
+            source = "L" if data.dtype == np.uint8 else "I;16"
+    if data is None:
         image = open_image(path)
         try:
             if getattr(image, "n_frames", 1) > 1:
@@ -580,8 +584,21 @@ def read_png16_colour(path: str | Path) -> np.ndarray | None:
     the None, Sub or Up filters (what :func:`write_png` writes), which Pillow reads at 8 bits;
     None for any other PNG (the caller then reads it with Pillow). Checks the chunk CRCs and
     the pixel limit first (InputError), as :func:`open_image` does."""
+    return read_png_simple(path, colours=(2, 6), depths=(16,))
+
+
+def read_png_simple(
+    path: str | Path, colours: tuple[int, ...] = (0,), depths: tuple[int, ...] = (8, 16)
+) -> np.ndarray | None:
+    """The samples, (H, W) or (H, W, C) uint8/uint16, of a non-interlaced PNG of one of the
+    colour types ``colours`` and bit depths ``depths`` whose rows all use the None, Sub or Up
+    filters (what :func:`write_png` writes), inflated with ISA-L when installed (~3x zlib) and
+    unfiltered with numpy: the same samples as Pillow, in a third of its time for bumptool's own
+    height maps. None for any other PNG (the caller then reads it with Pillow, which reports
+    any damage). Checks the chunk CRCs and the pixel limit first (InputError), as
+    :func:`open_image` does; a stream shorter than the header declares gives None too."""
     ihdr = _png_ihdr(Path(path))
-    if ihdr is None or ihdr[2] != 16 or ihdr[3] not in (2, 6):
+    if ihdr is None or ihdr[2] not in depths or ihdr[3] not in colours:
         return None
     width, height = ihdr[0], ihdr[1]
     check_png_structure(path)
@@ -597,8 +614,10 @@ def read_png16_colour(path: str | Path) -> np.ndarray | None:
         if kind == b"IDAT":
             pieces.append(data[position + 8 : position + 8 + length])
         position += 12 + length
-    channels = 3 if ihdr[3] == 2 else 4
-    stride = width * channels * 2
+    del data
+    channels = _PNG_CHANNELS[ihdr[3]]
+    sample = ihdr[2] // 8
+    stride = width * channels * sample
     inflater: Any = zlib
     errors: tuple[Any, ...] = (zlib.error, ValueError)
     with contextlib.suppress(ImportError):
@@ -615,13 +634,18 @@ def read_png16_colour(path: str | Path) -> np.ndarray | None:
     if kinds.max() > 2:
         return None
     out = np.array(rows[:, 1:])
-    for row in range(height):  # a loop over rows, each one vectorised (uint8 sums wrap mod 256)
+    # A loop over rows, each one vectorised (uint8 sums wrap mod 256): 13 ms for 2048 rows of
+    # 4096 bytes, where one np.cumsum down the columns takes 260 ms (strided).
+    for row in range(height):
         if kinds[row] == 1:  # Sub: a running sum along the row, per byte of a pixel
-            pixels = out[row].reshape(width, channels * 2)
+            pixels = out[row].reshape(width, channels * sample)
             np.cumsum(pixels, axis=0, dtype=np.uint8, out=pixels)
         elif kinds[row] == 2 and row:  # Up
             np.add(out[row], out[row - 1], out=out[row])
-    return out.view(">u2").reshape(height, width, channels).astype(np.uint16)
+    shape = (height, width) if channels == 1 else (height, width, channels)
+    if sample == 1:
+        return out.reshape(shape)
+    return out.view(">u2").reshape(shape).astype(np.uint16)
 
 
 # --------------------------------------------------------------------------------------------
