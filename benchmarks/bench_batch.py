@@ -37,10 +37,14 @@ def digests(folder: Path) -> dict[str, str]:
     return {p.name: hashlib.sha256(p.read_bytes()).hexdigest() for p in sorted(folder.glob("*.png"))}
 
 
-def run(command: list[str]) -> float:
+def run(command: list[str]) -> tuple[float, float]:
+    """Wall seconds and CPU seconds (user + system, the process and its workers) of a command."""
+    before = os.times()
     start = time.perf_counter()
     subprocess.run(command, check=True, stdout=subprocess.DEVNULL)
-    return time.perf_counter() - start
+    wall = time.perf_counter() - start
+    after = os.times()
+    return wall, (after.children_user - before.children_user) + (after.children_system - before.children_system)
 
 
 def main() -> None:
@@ -68,13 +72,13 @@ def main() -> None:
         loop = root / "loop"
         loop.mkdir()
         before = load()
-        start = time.perf_counter()
+        seconds = cpu = 0.0
         for path in sorted(maps.iterdir()):
-            subprocess.run([*bumptool, "bake", "normal", str(path), "-o",
-                            str(loop / f"{path.stem}_normal.png"), "--strength", str(args.strength)],
-                           check=True, stdout=subprocess.DEVNULL)
-        seconds = time.perf_counter() - start
-        print(f"shell loop ({args.count} processes): {seconds:.2f} s  (load {before} -> {load()})")
+            wall, used = run([*bumptool, "bake", "normal", str(path), "-o",
+                              str(loop / f"{path.stem}_normal.png"), "--strength", str(args.strength)])
+            seconds, cpu = seconds + wall, cpu + used
+        print(f"shell loop ({args.count} processes): {seconds:.2f} s, CPU {cpu:.2f} s  "
+              f"(load {before} -> {load()})")
         expected = digests(loop)
 
         for jobs in [int(j) for j in args.jobs.split(",")]:
@@ -82,13 +86,19 @@ def main() -> None:
             for attempt in range(args.repeat):
                 out = root / f"batch_j{jobs}_{attempt}"
                 before = load()
-                times.append(run([*bumptool, "bake", "normal", str(maps), "-o", str(out),
-                                  "--strength", str(args.strength), "--jobs", str(jobs)]))
+                wall, cpu = run([*bumptool, "bake", "normal", str(maps), "-o", str(out),
+                                 "--strength", str(args.strength), "--jobs", str(jobs)])
+                times.append(wall)
                 same = digests(out) == expected
-                print(f"batch --jobs {jobs}: {times[-1]:.2f} s  (load {before} -> {load()}); "
+                print(f"batch --jobs {jobs}: {wall:.2f} s, CPU {cpu:.2f} s (at least "
+                      f"{cpu / min(jobs, os.cpu_count() or 1):.2f} s on idle cores)  "
+                      f"(load {before} -> {load()}); "
                       f"outputs {'identical to the loop' if same else 'DIFFER from the loop'}")
             if args.repeat > 1:
                 print(f"batch --jobs {jobs}: median {statistics.median(times):.2f} s")
+
+        wall, cpu = run([*bumptool, "--version"])
+        print(f"start-up (bumptool --version): {wall:.2f} s, CPU {cpu:.2f} s  (load {load()})")
 
         # where one map's time goes, in this process (single-threaded, as in a 2-job batch)
         from bumptool.preprocess import normalmap
