@@ -251,9 +251,10 @@ def _check_output_path(output: Path, inputs: list[str | Path], force: bool) -> P
     return output
 
 
-def check_png_job(source: str | Path, out: str | Path, force: bool, command: str) -> tuple[Path, Path]:
+def check_png_job(source: str | Path, out: str | Path, force: bool, command: str,
+                  suffixes: tuple[str, ...] = (".png",)) -> tuple[Path, Path]:
     """Validate a one-image-in, one-PNG-out job before any work: ``source`` is a readable
-    non-empty file, ``out`` ends in .png, is not ``source``, its folder exists and it does not
+    non-empty file, ``out`` ends in .png (or one of ``suffixes``), is not ``source``, its folder exists and it does not
     exist unless ``force``. ``command`` names the command in the messages (``"bake height"``).
     Returns ``(source, out)`` as Paths; raises InputError / OutputError."""
     try:
@@ -264,8 +265,9 @@ def check_png_job(source: str | Path, out: str | Path, force: bool, command: str
         target = check_output_path(out, [source], force)
     except OSError as error:
         raise OutputError(f"cannot be written ({error.strerror or error})", out) from None
-    if target.suffix.lower() != ".png":
-        raise OutputError(f"the output must be a .png file ({command} writes PNG)", target)
+    if target.suffix.lower() not in suffixes:
+        more = "".join(f", or {suffix[1:].upper()} to a {suffix} path" for suffix in suffixes[1:])
+        raise OutputError(f"the output must be a {suffixes[0]} file ({command} writes PNG{more})", target)
     folder = target.parent if str(target.parent) else Path(".")
     if not folder.is_dir():
         raise OutputError(f"the output folder {folder} does not exist", target)

@@ -63,7 +63,7 @@ def read_normal_map(path: str | Path) -> tuple[np.ndarray, int, list[str]]:
     """Read a tangent-space normal map: returns ``(encoded, bits, notices)``.
 
     ``encoded`` is (H, W, 3) float32 in [0, 1], the stored RGB (n * 0.5 + 0.5) as read; ``bits``
-    the sample depth (8, 16, or 32 for float TIFFs). Alpha is dropped (with a notice); grayscale
+    the sample depth (8, 16, or 32 for float TIFFs and OpenEXR files). Alpha is dropped (with a notice); grayscale
     images are refused, as are float images with values outside [0, 1]. TIFFs are read with
     tifffile and 16-bit colour PNGs with :func:`~bumptool.preprocess.imageio.read_png16_colour`
     (16 bits kept; where it cannot, Pillow reads them at 8 bits and a notice says so), everything
@@ -78,6 +78,8 @@ def read_normal_map(path: str | Path) -> tuple[np.ndarray, int, list[str]]:
         path = check_input_file(path)
         if imageio._head(path, 4) in _TIFF_MAGIC:
             data = imageio._tiff_array(path)
+        elif imageio.is_exr(path):
+            data = imageio.read_exr(path)
         ihdr = imageio._png_ihdr(path)
     except OSError as error:
         raise InputError(f"cannot be read ({error.strerror or error})", path) from None
@@ -300,7 +302,8 @@ def bake_height_file(
     force: bool = False,
     notice: Callable[[str], None] | None = None,
 ) -> dict:
-    """Read the normal map ``normal``, integrate it to a height map and write it to the PNG ``out``.
+    """Read the normal map ``normal``, integrate it to a height map and write it to the PNG ``out``
+    (or, for a ``.exr`` path, a float32 OpenEXR ``Y`` channel; ``bits`` 32 in the report).
 
     Validates first (see :func:`bumptool.fileio.check_png_job`), reads (:func:`read_normal_map`,
     :func:`decode_normals`; notices go to ``notice``), integrates (:func:`normal_to_height`) and
@@ -318,7 +321,7 @@ def bake_height_file(
         raise ValueError(f"bits must be 8 or 16, not {bits}")
     if not math.isfinite(strength) or strength <= 0:
         raise InputError(f"--strength must be a finite number > 0, not {strength}")
-    source, target = check_png_job(normal, out, force, "bake height")
+    source, target = check_png_job(normal, out, force, "bake height", (".png", ".exr"))
     encoded, _, notices = read_normal_map(source)
     normals = decode_normals(encoded, convention, notices)
     dhdx, dhdy, clamped = normal_slopes(normals, strength)
@@ -338,8 +341,15 @@ def bake_height_file(
     for message in notices:
         if notice is not None:
             notice(message)
-    write_unit_png(target, height, bits, f"height map integrated from a {convention} normal map; "
-                   f"height = value * {span:.6g} + {low:.6g}")
+    comment = (f"height map integrated from a {convention} normal map; "
+               f"height = value * {span:.6g} + {low:.6g}")
+    if target.suffix.lower() == ".exr":  # float32, unquantised
+        from bumptool.preprocess import imageio
+
+        imageio.write_exr(target, height, comment)
+        bits = 32
+    else:
+        write_unit_png(target, height, bits, comment)
     rows, cols = height.shape
     return {
         "width": cols,

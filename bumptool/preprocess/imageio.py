@@ -438,6 +438,120 @@ def _tiff_array(path: Path) -> np.ndarray | None:
     return data if data.ndim in (2, 3) and data.size else None
 
 
+# --------------------------------------------------------------------------------------------
+# OpenEXR (the OpenEXR binding from PyPI, imported only when an EXR is read or written)
+
+EXR_MAGIC = b"\x76\x2f\x31\x01"
+
+
+def is_exr(path: str | Path) -> bool:
+    """Whether ``path`` starts with the OpenEXR magic number."""
+    return _head(Path(path), 4) == EXR_MAGIC
+
+
+@contextlib.contextmanager
+def _quiet_fds() -> Iterator[None]:
+    """Silence file descriptors 1 and 2 for the duration: OpenEXR prints its complaints there
+    from C++ (bumptool reports the problem itself, as one line)."""
+    with contextlib.ExitStack() as stack:
+        try:
+            sys.stdout.flush()
+            saved = os.dup(1)
+        except (OSError, ValueError, AttributeError):
+            saved = None
+        if saved is not None:
+            devnull = os.open(os.devnull, os.O_WRONLY)
+            os.dup2(devnull, 1)
+            os.close(devnull)
+
+            def restore() -> None:
+                os.dup2(saved, 1)
+                os.close(saved)
+
+            stack.callback(restore)
+        stack.enter_context(_quiet_stderr())
+        yield
+
+
+def read_exr(path: str | Path) -> np.ndarray:
+    """The pixels of an OpenEXR file's first part: (H, W) for one channel (``Y``, or the only
+    one), else (H, W, 3|4) from ``R``, ``G``, ``B`` (and ``A``); half floats become float32
+    (exactly), float32 is kept bit for bit, UINT stays uint32. The size is checked against
+    :func:`max_pixels` from the header before any pixel is decoded; an unreadable, truncated or
+    corrupt file, or one without usable channels, is an InputError naming it."""
+    path = check_input_file(path)
+    try:
+        import OpenEXR
+    except ImportError:  # pragma: no cover - a dependency
+        raise InputError("is an OpenEXR file, and the OpenEXR package is not installed "
+                         "(pip install OpenEXR)", path) from None
+    try:
+        with _quiet_fds():
+            header = OpenEXR.File(str(path), header_only=True).header()
+    except Exception as error:  # noqa: BLE001 - the binding raises RuntimeError, ValueError, ...
+        raise InputError(f"is truncated or corrupt: OpenEXR cannot read its header ({error})", path) from None
+    try:
+        (x0, y0), (x1, y1) = (tuple(int(v) for v in corner) for corner in header["dataWindow"])
+    except (KeyError, TypeError, ValueError):
+        raise InputError("is corrupt: its OpenEXR header has no usable dataWindow", path) from None
+    width, height = x1 - x0 + 1, y1 - y0 + 1
+    if width <= 0 or height <= 0:
+        raise InputError(f"image has no pixels ({width}x{height})", path)
+    check_pixel_budget(width, height, path)
+    try:
+        with _quiet_fds():
+            channels = {name: np.asarray(channel.pixels) for name, channel in
+                        OpenEXR.File(str(path), separate_channels=True).channels().items()}
+    except MemoryError:
+        raise InputError("is too large to decode in the available memory", path) from None
+    except Exception as error:  # noqa: BLE001
+        raise InputError(f"is truncated or corrupt: OpenEXR cannot decode its pixels ({error})", path) from None
+    names = set(channels)
+    if "Y" in names:
+        chosen = ["Y"]
+    elif {"R", "G", "B"} <= names:
+        chosen = ["R", "G", "B"] + (["A"] if "A" in names else [])
+    elif len(names) == 1:
+        chosen = list(names)
+    else:
+        raise InputError(f"has the EXR channels {', '.join(sorted(names)) or 'none'}; bumptool reads Y, "
+                         "R/G/B(/A) or a single channel", path)
+    planes = [channels[name] for name in chosen]
+    if any(plane.shape != (height, width) for plane in planes):
+        raise InputError("is corrupt: its EXR channels do not match its dataWindow", path)
+    planes = [plane.astype(np.float32) if plane.dtype == np.float16 else plane for plane in planes]
+    if len({plane.dtype for plane in planes}) > 1:
+        planes = [plane.astype(np.float32) for plane in planes]
+    return planes[0] if len(planes) == 1 else np.stack(planes, axis=-1)
+
+
+def write_exr(path: str | Path, pixels: np.ndarray, comment: str = "") -> Path:
+    """Write float32 ``pixels``, (H, W) as channel ``Y`` or (H, W, 3|4) as ``R``, ``G``, ``B``
+    (``A``), to the OpenEXR file ``path`` (ZIP compression, lossless), atomically."""
+    import OpenEXR
+
+    path = Path(path)
+    pixels = np.asarray(pixels, dtype=np.float32)
+    if pixels.ndim == 2:
+        channels = {"Y": pixels}
+    elif pixels.ndim == 3 and pixels.shape[2] in (3, 4):
+        channels = {name: np.ascontiguousarray(pixels[..., i]) for i, name in enumerate("RGBA"[: pixels.shape[2]])}
+    else:
+        raise ValueError(f"write_exr takes (H, W), (H, W, 3) or (H, W, 4) arrays, not {pixels.shape}")
+    header: dict[str, Any] = {"compression": OpenEXR.ZIP_COMPRESSION, "type": OpenEXR.scanlineimage}
+    if comment:
+        header["comments"] = comment
+    try:
+        with atomic_output(path) as tmp:
+            OpenEXR.File(header, channels).write(str(tmp))
+            os.chmod(tmp, 0o666 & ~_umask())
+    except OSError as error:
+        raise OutputError(f"cannot be written ({error.strerror or error})", path) from None
+    except RuntimeError as error:
+        raise OutputError(f"cannot be written ({error})", path) from None
+    return path
+
+
 #: ``read_height``'s ``channel`` choices: one channel of the image, or the Rec. 709 luminance.
 HEIGHT_CHANNELS = ("luminance", "r", "g", "b", "a")
 
@@ -537,6 +651,8 @@ def read_height(path: str | Path, channel: str = "luminance") -> tuple[np.ndarra
     * Float images (e.g. a 32-bit float TIFF): NaN or infinite values are an InputError naming
       the file; values inside [0, 1] are kept as they are, others are rescaled min..max -> 0..1
       with a notice.
+    * OpenEXR files are read with the OpenEXR binding (:func:`read_exr`): 32-bit float heights
+      in [0, 1] come through bit for bit, half floats exactly.
     * TIFFs are read with tifffile when it can (float16/float64 and 16-bit RGB, which Pillow
       cannot read or reads at 8 bits), everything else with Pillow (see :func:`open_image` for
       the checks and error messages).
@@ -554,6 +670,9 @@ def read_height(path: str | Path, channel: str = "luminance") -> tuple[np.ndarra
         if _head(path, 4) in (b"II*\x00", b"MM\x00*"):
             data = _tiff_array(path)
             source = "TIFF"
+        elif is_exr(path):
+            data = read_exr(path)
+            source = "EXR"
         ihdr = _png_ihdr(path)
     except OSError as error:
         raise InputError(f"cannot be read ({error.strerror or error})", path) from None
@@ -574,7 +693,8 @@ def read_height(path: str | Path, channel: str = "luminance") -> tuple[np.ndarra
             notices.append("Pillow reads 16-bit colour PNGs at 8-bit precision; save the height "
                            "map as 16-bit grayscale to keep all 16 bits")
     elif data.ndim == 3:
-        source = {2: "gray+alpha TIFF", 3: "RGB TIFF", 4: "RGBA TIFF"}.get(data.shape[2], "TIFF")
+        source = {2: "gray+alpha", 3: "RGB", 4: "RGBA"}.get(data.shape[2], "") + f" {source}"
+        source = source.strip()
     height = _height_from_array(data, path, notices, source, channel)
     return np.ascontiguousarray(height, dtype=np.float32), notices
 

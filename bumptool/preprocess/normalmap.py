@@ -438,6 +438,30 @@ def write_normal_png(
     )
 
 
+def encode_normal_float(normals: np.ndarray, convention: str = "opengl") -> np.ndarray:
+    """Unit normals (..., 3) -> float32 RGB = n * 0.5 + 0.5 (unquantised, for EXR); DirectX
+    stores -n.y in green, as :func:`encode_normal` does."""
+    _encode_scale(8, convention)
+    rgb = np.asarray(normals, dtype=np.float32) * np.float32(0.5)
+    if convention == "directx":
+        rgb[..., 1] *= np.float32(-1.0)
+    rgb += np.float32(0.5)
+    return rgb
+
+
+def write_normal_exr(
+    height: np.ndarray, out: str | Path, *, strength: float = 1.0, filter: str = "central",
+    wrap: bool = True, convention: str = "opengl", threads: int | None = None,
+) -> Path:
+    """Write the normal map of an (H, W) height field to the OpenEXR file ``out`` as float32
+    R, G, B = n * 0.5 + 0.5 (:func:`encode_normal_float`), atomically."""
+    from bumptool.preprocess import imageio
+
+    normals = height_to_normal(height, strength, filter, wrap, threads=threads)
+    return imageio.write_exr(out, encode_normal_float(normals, convention),
+                             comment=f"tangent-space normal map, {convention} convention, RGB = n * 0.5 + 0.5")
+
+
 def bake_normal_file(
     height: str | Path,
     out: str | Path,
@@ -454,7 +478,8 @@ def bake_normal_file(
     threads: int | None = None,
     channel: str = "luminance",
 ) -> dict:
-    """Read the height map ``height``, bake its normal map and write it to the PNG ``out``.
+    """Read the height map ``height``, bake its normal map and write it to ``out``: a PNG of
+    ``bits`` per channel, or, for a ``.exr`` path, float32 OpenEXR (``bits`` 32 in the report).
 
     Validates first (the input is a readable non-empty file; ``out`` ends in .png, is not the
     input, its folder exists, and it does not exist unless ``force``), then reads (see
@@ -476,7 +501,7 @@ def bake_normal_file(
         raise InputError(f"--strength must be a finite number, not {strength}")
     if not math.isfinite(blur) or blur < 0:
         raise InputError(f"--blur must be a finite number >= 0, not {blur}")
-    source, target = check_png_job(height, out, force, "bake normal")
+    source, target = check_png_job(height, out, force, "bake normal", (".png", ".exr"))
 
     field, notices = imageio.read_height(source, channel)
     for message in notices:
@@ -484,8 +509,13 @@ def bake_normal_file(
             notice(message)
     field = _prepare_height(field, invert, blur, wrap)
     rows, cols = field.shape
-    write_normal_png(field, target, strength=strength, filter=filter, wrap=wrap, convention=convention,
-                     bits=bits, threads=threads)
+    if target.suffix.lower() == ".exr":
+        write_normal_exr(field, target, strength=strength, filter=filter, wrap=wrap,
+                         convention=convention, threads=threads)
+        bits = 32
+    else:
+        write_normal_png(field, target, strength=strength, filter=filter, wrap=wrap,
+                         convention=convention, bits=bits, threads=threads)
     return {
         "width": cols,
         "height": rows,

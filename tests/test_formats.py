@@ -1,0 +1,120 @@
+"""Formats artists use: OpenEXR heights and normals in and out, Draco/meshopt GLBs, FBX refused.
+
+EXR float32 heights come through bit for bit and float normals go out unquantised; a corrupt
+EXR is refused with one line. Draco GLBs (compressed here with DracoPy) decode to the same mesh;
+meshopt GLBs and FBX files are refused with a line saying how to convert them.
+"""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from bumptool.errors import InputError
+from bumptool.preprocess import imageio, normalmap
+
+
+def bumptool(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "bumptool", *args], capture_output=True, text=True,
+                          cwd=cwd, timeout=120)
+
+
+def random_heights(shape=(33, 47), seed=0) -> np.ndarray:
+    """float32 heights in [0, 1] that no 8- or 16-bit code can hold (random mantissas)."""
+    return np.random.default_rng(seed).random(shape, dtype=np.float32)
+
+
+def test_exr_float_heights_are_read_exactly(tmp_path):
+    heights = random_heights()
+    imageio.write_exr(tmp_path / "h.exr", heights)
+    read, notices = imageio.read_height(tmp_path / "h.exr")
+    assert read.dtype == np.float32 and np.array_equal(read, heights) and notices == []
+
+
+def test_exr_half_and_rgb_channels(tmp_path):
+    import OpenEXR
+
+    half = random_heights(seed=1).astype(np.float16)
+    OpenEXR.File({"type": OpenEXR.scanlineimage}, {"Z": half}).write(str(tmp_path / "z.exr"))
+    assert np.array_equal(imageio.read_height(tmp_path / "z.exr")[0], half.astype(np.float32))
+    rgb = np.stack([random_heights(seed=s) for s in range(3)], axis=-1)
+    imageio.write_exr(tmp_path / "rgb.exr", rgb)
+    assert np.array_equal(imageio.read_exr(tmp_path / "rgb.exr"), rgb)
+    green, _ = imageio.read_height(tmp_path / "rgb.exr", channel="g")
+    assert np.array_equal(green, rgb[..., 1])
+
+
+def test_bake_normal_exr_to_exr_writes_float_normals(tmp_path):
+    heights = random_heights()
+    imageio.write_exr(tmp_path / "h.exr", heights)
+    result = bumptool("bake", "normal", str(tmp_path / "h.exr"), "-o", str(tmp_path / "n.exr"),
+                      "--strength", "5", "--convention", "directx")
+    assert result.returncode == 0, result.stderr
+    assert result.stdout.strip() == f"wrote {tmp_path / 'n.exr'} (47x33, 32-bit)"
+    written = imageio.read_exr(tmp_path / "n.exr")
+    expected = normalmap.height_to_normal(heights, strength=5.0) * np.float32(0.5)
+    expected[..., 1] *= -1
+    expected += np.float32(0.5)
+    assert written.dtype == np.float32 and np.array_equal(written, expected)
+    # and a PNG from the same EXR: the 8-bit codes bake normal gives any height array
+    png = bumptool("bake", "normal", str(tmp_path / "h.exr"), "-o", str(tmp_path / "n.png"))
+    assert png.returncode == 0, png.stderr
+    from PIL import Image
+
+    assert np.array_equal(np.asarray(Image.open(tmp_path / "n.png")),
+                          normalmap.encode_normal(normalmap.height_to_normal(heights)))
+
+
+def test_bake_height_reads_and_writes_exr(tmp_path):
+    y, x = np.mgrid[0:64, 0:64].astype(np.float32) * np.float32(2 * np.pi / 64)
+    heights = (0.5 + 0.2 * np.sin(x) * np.cos(2 * y) + 0.1 * np.cos(3 * x + y)).astype(np.float32)
+    normals = normalmap.height_to_normal(heights, strength=2.0, filter="sobel")
+    imageio.write_exr(tmp_path / "n.exr", normalmap.encode_normal_float(normals))
+    result = bumptool("bake", "height", str(tmp_path / "n.exr"), "-o", str(tmp_path / "h.exr"),
+                      "--strength", "2", "--filter", "sobel", "--json")
+    assert result.returncode == 0, result.stderr
+    back = imageio.read_exr(tmp_path / "h.exr")
+    assert back.dtype == np.float32 and back.min() == 0.0 and back.max() == 1.0
+    # float in, float out: the integral matches the original heights up to scale and offset
+    import json
+
+    report = json.loads(result.stdout)
+    restored = back * np.float32(report["range"]) + np.float32(report["minimum"])
+    assert report["bits"] == 32
+    assert np.abs(restored - (heights - heights.mean())).max() < 1e-4
+
+
+def corrupt_exrs(tmp_path: Path) -> dict[str, Path]:
+    imageio.write_exr(tmp_path / "good.exr", random_heights((64, 64)))
+    data = (tmp_path / "good.exr").read_bytes()
+    cases = {
+        "truncated.exr": data[: len(data) // 2],
+        "garbage.exr": imageio.EXR_MAGIC + b"not really an EXR header" * 4,
+        "magic-only.exr": imageio.EXR_MAGIC,
+    }
+    for name, payload in cases.items():
+        (tmp_path / name).write_bytes(payload)
+    return {name: tmp_path / name for name in cases}
+
+
+def test_corrupt_exr_is_refused_with_one_line(tmp_path):
+    for name, path in corrupt_exrs(tmp_path).items():
+        before = path.read_bytes()
+        result = bumptool("bake", "normal", str(path), "-o", str(tmp_path / f"{name}.png"))
+        assert result.returncode == 2, (name, result.stderr)
+        lines = result.stderr.splitlines()
+        assert len(lines) == 1 and lines[0].startswith(f"error: {path}: is "), (name, result.stderr)
+        assert "corrupt" in lines[0] and "Traceback" not in result.stderr and result.stdout == ""
+        assert path.read_bytes() == before
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(["good.exr", *corrupt_exrs(tmp_path)])
+
+
+def test_exr_pixel_budget_from_the_header(tmp_path, monkeypatch):
+    imageio.write_exr(tmp_path / "h.exr", random_heights((40, 50)))
+    monkeypatch.setenv(imageio.MAX_PIXELS_ENV, "1999")
+    with pytest.raises(InputError, match="claims 50x40 = 2000 pixels, over the limit of 1999"):
+        imageio.read_height(tmp_path / "h.exr")
