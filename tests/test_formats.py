@@ -118,3 +118,112 @@ def test_exr_pixel_budget_from_the_header(tmp_path, monkeypatch):
     monkeypatch.setenv(imageio.MAX_PIXELS_ENV, "1999")
     with pytest.raises(InputError, match="claims 50x40 = 2000 pixels, over the limit of 1999"):
         imageio.read_height(tmp_path / "h.exr")
+
+
+# ------------------------------------------------------------------------------ compressed GLBs
+
+
+def quad_mesh():
+    from bumptool.preprocess.mesh import MeshData
+
+    positions = np.array([[0, 0, 0], [2, 0, 0], [2, 1, 0], [0, 1, 0], [0, 0, 1]], np.float64)
+    faces = np.array([[0, 1, 2], [0, 2, 3], [0, 3, 4]], np.int64)
+    uvs = np.array([[0, 0], [1, 0], [1, 1], [0, 1], [0.25, 0.75]], np.float64)
+    normals = np.array([[0, 0, 1]] * 4 + [[-1, 0, 0]], np.float64)
+    return MeshData(positions=positions, faces=faces, normals=normals, uvs=uvs, name="quad")
+
+
+def draco_glb(mesh) -> bytes:
+    """A GLB whose one primitive is KHR_draco_mesh_compression data encoded here with DracoPy;
+    its accessors keep count/type/min/max but no bufferView (the data is only in Draco)."""
+    import DracoPy
+    from gltf_check import join_glb, split_glb
+
+    from bumptool.preprocess.gltf import glb_bytes
+
+    doc, binary = split_glb(glb_bytes([mesh]))
+    uv = mesh.uvs.astype(np.float64)
+    uv[:, 1] = 1.0 - uv[:, 1]  # stored as glTF stores it
+    encoded = DracoPy.encode(mesh.positions.astype(np.float64), mesh.faces.astype(np.uint32), quantization_bits=16,
+                             tex_coord=uv, normals=mesh.normals.astype(np.float64), preserve_order=True)
+    decoded = DracoPy.decode(encoded)
+    ids = {attribute["attribute_type"]: attribute["unique_id"] for attribute in decoded.attributes}
+    binary = binary + b"\0" * (-len(binary) % 4)
+    doc["bufferViews"].append({"buffer": 0, "byteOffset": len(binary), "byteLength": len(encoded)})
+    binary += encoded
+    doc["buffers"][0]["byteLength"] = len(binary)
+    prim = doc["meshes"][0]["primitives"][0]
+    for name in ("POSITION", "NORMAL", "TEXCOORD_0", "TANGENT"):
+        if name in prim["attributes"]:
+            doc["accessors"][prim["attributes"][name]].pop("bufferView", None)
+    prim["attributes"].pop("TANGENT", None)
+    doc["accessors"][prim["indices"]].pop("bufferView", None)
+    prim["extensions"] = {"KHR_draco_mesh_compression": {
+        "bufferView": len(doc["bufferViews"]) - 1,
+        "attributes": {"POSITION": ids[0], "NORMAL": ids[1], "TEXCOORD_0": ids[3]}}}
+    doc["extensionsUsed"] = doc["extensionsRequired"] = ["KHR_draco_mesh_compression"]
+    return join_glb(doc, binary)
+
+
+def test_draco_glb_is_decoded(tmp_path):
+    from bumptool.preprocess import meshio
+
+    mesh = quad_mesh()
+    (tmp_path / "draco.glb").write_bytes(draco_glb(mesh))
+    [loaded] = meshio.load_meshes(tmp_path / "draco.glb")
+    assert np.array_equal(loaded.faces, mesh.faces)
+    assert np.abs(loaded.positions - mesh.positions).max() <= 2.0 / (2**16 - 1)  # 16-bit quantisation
+    assert np.allclose(loaded.uvs, mesh.uvs, atol=1e-6) and np.allclose(loaded.normals, mesh.normals, atol=1e-6)
+    result = bumptool("bake", "mesh", str(tmp_path / "draco.glb"), "-o", str(tmp_path / "out.glb"), "--json")
+    assert result.returncode == 0, result.stderr
+    import json
+
+    report = json.loads(result.stdout)
+    assert (report["faces"], report["unwrapped"]) == (3, False)
+    [baked] = meshio.load_meshes(tmp_path / "out.glb")
+    assert np.allclose(baked.uvs[baked.faces], loaded.uvs[loaded.faces], atol=1e-6)
+
+
+def test_broken_draco_data_is_refused(tmp_path):
+    data = bytearray(draco_glb(quad_mesh()))
+    from gltf_check import join_glb, split_glb
+
+    doc, binary = split_glb(bytes(data))
+    view = doc["bufferViews"][doc["meshes"][0]["primitives"][0]["extensions"]["KHR_draco_mesh_compression"]["bufferView"]]
+    binary = bytearray(binary)
+    binary[view["byteOffset"] : view["byteOffset"] + 8] = b"notdraco"
+    (tmp_path / "bad.glb").write_bytes(join_glb(doc, bytes(binary)))
+    result = bumptool("bake", "mesh", str(tmp_path / "bad.glb"), "-o", str(tmp_path / "out.glb"))
+    assert result.returncode == 2
+    line, = result.stderr.splitlines()
+    assert line.startswith(f"error: {tmp_path / 'bad.glb'}: mesh 0 primitive 0: its KHR_draco_mesh_compression "
+                           "data cannot be decoded")
+    assert "gltf-transform" in line and not (tmp_path / "out.glb").exists()
+
+
+def test_meshopt_fallback_buffer_is_refused_with_how_to_decompress(tmp_path):
+    from gltf_check import join_glb, split_glb
+
+    from bumptool.preprocess.gltf import glb_bytes
+
+    doc, binary = split_glb(glb_bytes([quad_mesh()]))
+    doc["buffers"].append({"byteLength": 64, "extensions": {"EXT_meshopt_compression": {"fallback": True}}})
+    doc["bufferViews"][0]["buffer"] = 1
+    doc["extensionsUsed"] = ["EXT_meshopt_compression"]  # used, not required: a fallback file
+    (tmp_path / "m.glb").write_bytes(join_glb(doc, binary))
+    result = bumptool("bake", "mesh", str(tmp_path / "m.glb"), "-o", str(tmp_path / "out.glb"))
+    assert result.returncode == 2
+    line, = result.stderr.splitlines()
+    assert "EXT_meshopt_compression, which bumptool does not decode" in line
+    assert "`gltfpack -noq -i IN.glb -o OUT.glb`" in line
+
+
+def test_fbx_is_refused_with_how_to_convert(tmp_path):
+    (tmp_path / "model.fbx").write_bytes(b"Kaydara FBX Binary  \x00\x1a\x00" + b"\0" * 40)
+    result = bumptool("bake", "mesh", str(tmp_path / "model.fbx"), "-o", str(tmp_path / "model.glb"))
+    assert result.returncode == 2
+    assert result.stderr.splitlines() == [f"error: {tmp_path / 'model.fbx'}: is an FBX file, which bumptool "
+                                          "does not read (a closed format without a maintained Python reader); "
+                                          "convert it to glTF first, e.g. in Blender: File > Import > FBX (.fbx), "
+                                          "then File > Export > glTF 2.0 (.glb)"]
+    assert not (tmp_path / "model.glb").exists()

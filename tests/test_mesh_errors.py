@@ -59,8 +59,8 @@ def empty_indices(doc, binary):
     doc["accessors"][doc["meshes"][0]["primitives"][0]["indices"]]["count"] = 0
 
 
-def draco(doc, binary):
-    doc["extensionsUsed"] = doc["extensionsRequired"] = ["KHR_draco_mesh_compression"]
+def meshopt(doc, binary):
+    doc["extensionsUsed"] = doc["extensionsRequired"] = ["EXT_meshopt_compression"]
 
 
 def broken_image(doc, binary):
@@ -126,7 +126,7 @@ CASES = [
     ("inf-obj", "inf.obj", obj_text("v inf 0 0", *TRIANGLE[1:], "f 1 2 3"), "NaN or infinite"),
     ("nan-glb", "nan.glb", lambda: patched_glb(nan_positions), "NaN or infinite"),
     ("bad-index-glb", "index.glb", lambda: patched_glb(index_out_of_range), "face indices past"),
-    ("draco-glb", "draco.glb", lambda: patched_glb(draco), "KHR_draco_mesh_compression"),
+    ("meshopt-glb", "meshopt.glb", lambda: patched_glb(meshopt), "EXT_meshopt_compression"),  # Draco: test_formats.py
     ("broken-texture-glb", "texture.glb", lambda: patched_glb(broken_image), "image 0 could not be decoded"),
     ("missing-buffer-gltf", "ext.gltf",
      json.dumps({"asset": {"version": "2.0"}, "buffers": [{"uri": "gone.bin", "byteLength": 36}],

@@ -46,7 +46,14 @@ _COMPONENT = {
 _NCOMP = {"SCALAR": 1, "VEC2": 2, "VEC3": 3, "VEC4": 4, "MAT2": 4, "MAT3": 9, "MAT4": 16}
 _SUPPORTED_REQUIRED = {
     "KHR_mesh_quantization", "KHR_materials_emissive_strength", "KHR_texture_transform",
+    "KHR_draco_mesh_compression",
 }
+_DRACO = "KHR_draco_mesh_compression"
+_MESHOPT = ("EXT_meshopt_compression", "KHR_meshopt_compression")
+#: How to get an uncompressed copy that bumptool reads (gltfpack >= 0.21 decodes meshopt without
+#: -c; glTF-Transform decodes Draco and meshopt when it reads a file and writes plain buffers).
+DECOMPRESS_HINT = ("decompress it first, e.g. `npx @gltf-transform/cli copy IN.glb OUT.glb` or "
+                   "`gltfpack -noq -i IN.glb -o OUT.glb`")
 
 
 class _Gltf:
@@ -74,7 +81,12 @@ class _Gltf:
         version = str(self.doc.get("asset", {}).get("version", ""))
         if not version.startswith("2"):
             raise InputError(f"is glTF version '{version}', only 2.x is supported", path)
-        unsupported = set(self.doc.get("extensionsRequired", [])) - _SUPPORTED_REQUIRED
+        required = set(self.doc.get("extensionsRequired", []))
+        meshopt = sorted(required.intersection(_MESHOPT))
+        if meshopt:
+            raise InputError(f"is compressed with {meshopt[0]}, which bumptool does not decode; "
+                             f"{DECOMPRESS_HINT}", path)
+        unsupported = required - _SUPPORTED_REQUIRED
         if unsupported:
             raise InputError(
                 f"requires unsupported glTF extensions: {', '.join(sorted(unsupported))}", path
@@ -148,6 +160,10 @@ class _Gltf:
                 data = self._read_uri(info["uri"], f"buffer {index}")
             elif index == 0 and self.bin_chunk is not None:
                 data = self.bin_chunk
+            elif set(info.get("extensions") or {}).intersection(_MESHOPT):
+                raise InputError(f"buffer {index} is a meshopt fallback without data (the file is "
+                                 f"compressed with EXT_meshopt_compression, which bumptool does not "
+                                 f"decode); {DECOMPRESS_HINT}", self.path)
             else:
                 raise InputError(f"buffer {index} has no data (no uri, no GLB BIN chunk)", self.path)
             if len(data) < int(info.get("byteLength", 0)):
@@ -375,6 +391,44 @@ def read_gltf(path: Path, say: Callable[[str], None]) -> list[tuple[MeshData, bo
         ) from None
 
 
+def _draco_primitive(gltf: _Gltf, draco: dict, prim: dict, what: str) -> tuple[dict, np.ndarray | None]:
+    """A KHR_draco_mesh_compression primitive decoded with DracoPy: its attributes (POSITION,
+    NORMAL, TEXCOORD_0, TANGENT, float64, by the extension's attribute ids) and faces (None for
+    point clouds). Draco dequantises; what the accessors declare (count) is checked."""
+    try:
+        import DracoPy
+    except ImportError:  # pragma: no cover - a dependency
+        raise InputError(f"{what} is compressed with {_DRACO} and DracoPy is not installed; "
+                         f"{DECOMPRESS_HINT}", gltf.path) from None
+    data, offset, length, _ = gltf.buffer_view(draco.get("bufferView", -1))
+    try:
+        decoded = DracoPy.decode(bytes(data[offset : offset + length]))
+    except Exception as error:  # noqa: BLE001 - DracoPy raises its own and RuntimeErrors
+        raise InputError(f"{what}: its {_DRACO} data cannot be decoded ({error or type(error).__name__}); "
+                         f"{DECOMPRESS_HINT}", gltf.path) from None
+    ids = draco.get("attributes") or {}
+    values: dict[str, np.ndarray] = {}
+    for name in ("POSITION", "NORMAL", "TEXCOORD_0", "TANGENT"):
+        if name not in ids:
+            continue
+        attribute = decoded.get_attribute_by_unique_id(int(ids[name]))
+        if attribute is None:
+            raise InputError(f"{what}: its {_DRACO} data has no attribute {ids[name]} ({name})", gltf.path)
+        values[name] = np.asarray(attribute["data"], dtype=np.float64).reshape(len(attribute["data"]), -1)
+    if "POSITION" not in values:
+        raise InputError(f"{what}: its {_DRACO} data names no POSITION attribute", gltf.path)
+    count = len(values["POSITION"])
+    declared = gltf._get("accessors", prim["attributes"]["POSITION"]).get("count")
+    if declared is not None and int(declared) != count:
+        raise InputError(f"{what}: its {_DRACO} data has {count} vertices, its accessor says "
+                         f"{declared}", gltf.path)
+    faces = getattr(decoded, "faces", None)
+    if faces is None or prim.get("mode", 4) != 4:
+        return values, None
+    faces = np.asarray(faces, dtype=np.int64).reshape(-1, 3)
+    return values, faces
+
+
 def _check_no_cycle(parent_of: dict[int, int], count: int, path: Path) -> None:
     """Refuse a node hierarchy with a loop (each node has at most one parent here): pointer
     jumping, ancestors 2**k up, until 2**k >= count; a node still with an ancestor is in a loop."""
@@ -437,20 +491,28 @@ def _read_gltf_meshes(gltf: _Gltf) -> list[tuple[MeshData, bool]]:
             attrs = prim.get("attributes", {})
             if "POSITION" not in attrs:
                 continue
-            positions = gltf.accessor(attrs["POSITION"])
-            faces = _primitive_faces(gltf, prim, len(positions))
+            draco = (prim.get("extensions") or {}).get(_DRACO)
+            if draco is not None:
+                values, faces = _draco_primitive(gltf, draco, prim, f"mesh {node['mesh']} primitive {p_index}")
+                positions = values["POSITION"]
+            else:
+                positions = gltf.accessor(attrs["POSITION"])
+                faces = _primitive_faces(gltf, prim, len(positions))
             if faces is None:
                 if prim.get("mode", 4) == 0:
                     points += len(positions)
                 else:
                     faceless += 1
                 continue
-            normals = gltf.accessor(attrs["NORMAL"]) if "NORMAL" in attrs else None
+            if draco is None:
+                values = {name: gltf.accessor(attrs[name]) for name in ("NORMAL", "TEXCOORD_0", "TANGENT")
+                          if name in attrs}
+            normals = values.get("NORMAL")
             uvs = None
-            if "TEXCOORD_0" in attrs:
-                uvs = gltf.accessor(attrs["TEXCOORD_0"])[:, :2].copy()
+            if "TEXCOORD_0" in values:
+                uvs = values["TEXCOORD_0"][:, :2].copy()
                 uvs[:, 1] = 1.0 - uvs[:, 1]  # glTF v runs down; MeshData v runs up
-            tangents = gltf.accessor(attrs["TANGENT"]) if "TANGENT" in attrs else None
+            tangents = values.get("TANGENT")
             material = gltf.material(prim["material"]) if "material" in prim else None
             name = base if len(prims) == 1 else f"{base}.{p_index}"
             mesh = MeshData(

@@ -173,6 +173,14 @@ def _unique_names(meshes: list[MeshData]) -> list[MeshData]:
 # Loading
 
 
+#: Why an FBX is refused, and how to convert it (the README gives Blender's command line too).
+FBX_MESSAGE = (
+    "is an FBX file, which bumptool does not read (a closed format without a maintained Python "
+    "reader); convert it to glTF first, e.g. in Blender: File > Import > FBX (.fbx), then "
+    "File > Export > glTF 2.0 (.glb)"
+)
+
+
 def load_meshes(path: str | Path, notice: Callable[[str], None] | None = None) -> list[MeshData]:
     """Load every triangle mesh of a mesh file as separate ``MeshData`` records.
 
@@ -186,6 +194,8 @@ def load_meshes(path: str | Path, notice: Callable[[str], None] | None = None) -
     """
     path = check_input_file(path)
     suffix = path.suffix.lower()
+    if suffix == ".fbx":
+        raise InputError(FBX_MESSAGE, path)
     if suffix not in MESH_SUFFIXES:
         raise InputError(
             f"unsupported mesh format '{path.suffix}' (use OBJ, PLY, STL, OFF, GLB or glTF)", path
