@@ -120,14 +120,18 @@ def _notice(message: str) -> None:
 
 NORMAL_HELP = """Bake a tangent-space normal map from a height map.
 
-h in [0, 1] is read from HEIGHT (8- or 16-bit grayscale, or a float TIFF; RGB/RGBA is converted
-to luminance with a notice). x runs right along the columns and y runs UP the image (decreasing
+h in [0, 1] is read from HEIGHT (8- or 16-bit grayscale, a float TIFF or OpenEXR; RGB/RGBA is
+converted to luminance with a notice). A .exr output holds float RGB = n·0.5 + 0.5. x runs right along the columns and y runs UP the image (decreasing
 row index); derivatives are in height units per texel. The normal is
 
     n = normalize(-S·∂h/∂x, -S·∂h/∂y, 1),   S = --strength
 
 stored as RGB = n·0.5 + 0.5: the OpenGL / glTF convention (green = +Y up). --convention directx
 flips green. Derivatives wrap around the edges (tileable) unless --clamp.
+
+Batches: several HEIGHTs, folders or quoted globs, with -o OUTDIR, write OUTDIR/<stem>_normal.png
+(--format exr: .exr) each, over --jobs worker processes; two inputs with one output name are
+refused; a bad file is listed and the others go on (exit 2 if any input was bad, 1 if internal).
 """
 
 
@@ -135,7 +139,7 @@ flips green. Derivatives wrap around the edges (tileable) unless --clamp.
 def bake_normal(
     heights: Annotated[
         list[Path],
-        typer.Argument(metavar="HEIGHT...", help="Height map images (PNG, TIFF, EXR, ...), folders or quoted globs.",
+        typer.Argument(metavar="HEIGHT", help="Height map images (PNG, TIFF, EXR, ...), folders or quoted globs.",
                        show_default=False),
     ],
     out: Annotated[Path, typer.Option("-o", "--out", help="Output normal map (PNG, or EXR for float normals); with several inputs, the output folder.")],
@@ -286,7 +290,7 @@ output is normalised to [0, 1]; the report gives the scale: height = value·rang
 @bake_app.command("height", help=HEIGHT_HELP)
 def bake_height(
     normal: Annotated[Path, typer.Argument(help="Tangent-space normal map (RGB PNG, TIFF, ...).")],
-    out: Annotated[Path, typer.Option("-o", "--out", help="Output height map PNG (grayscale).")],
+    out: Annotated[Path, typer.Option("-o", "--out", help="Output height map: grayscale PNG, or float EXR for a .exr path.")],
     strength: Annotated[float, typer.Option(help="S: the strength the map was baked with.")] = 1.0,
     convention: Annotated[
         Convention, typer.Option(help="opengl: green = +Y up; directx: green flipped.")
@@ -424,6 +428,10 @@ MESH_HELP = (
     "xatlas runs in a worker process: a crash, or a batch slower than BUMPTOOL_UNWRAP_TIMEOUT "
     "seconds (default 120), is retried on a finer cut of the mesh; BUMPTOOL_UNWRAP_TOTAL_TIMEOUT "
     "(default 600) bounds the whole unwrap. Zero-area faces are left out of xatlas, with a note."
+    "\n\n"
+    "Draco-compressed GLBs are decoded; meshopt ones and FBX files are refused with how to convert them. "
+    "Batches: several MESHes, folders or quoted globs, with -o OUTDIR, write OUTDIR/<stem>.glb each over "
+    "--jobs worker processes; a bad file is listed and the others go on (exit 2 if any input was bad)."
 )
 
 
@@ -431,7 +439,7 @@ MESH_HELP = (
 def bake_mesh(
     meshes: Annotated[
         list[Path],
-        typer.Argument(metavar="MESH...", help="Input meshes: OBJ, PLY, STL, OFF, GLB or glTF; folders or quoted globs.",
+        typer.Argument(metavar="MESH", help="Input meshes: OBJ, PLY, STL, OFF, GLB or glTF; folders or quoted globs.",
                        show_default=False),
     ],
     out: Annotated[Path, typer.Option("-o", "--out", help="Output GLB file; with several inputs, the output folder (OUTDIR/<stem>.glb).")],

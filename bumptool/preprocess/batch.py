@@ -34,7 +34,7 @@ from bumptool.errors import BumptoolError, InputError, OutputError
 
 #: Input suffixes a folder contributes, per command.
 IMAGE_SUFFIXES = (".png", ".tif", ".tiff", ".exr", ".jpg", ".jpeg", ".bmp", ".tga", ".webp")
-MESH_SUFFIXES = (".obj", ".ply", ".stl", ".off", ".glb", ".gltf")
+MESH_SUFFIXES = (".obj", ".ply", ".stl", ".off", ".glb", ".gltf", ".fbx")  # FBX: listed as refused, with how to convert
 _GLOB_CHARS = frozenset("*?[")
 
 #: progress(done, total, message) after each finished job.
