@@ -36,6 +36,12 @@ def finished_outputs() -> list[Path]:
     return list(_finished)
 
 
+def record_finished(path: str | Path) -> None:
+    """Count ``path`` among :func:`finished_outputs`: an output another process (a batch worker)
+    finished for this one."""
+    _finished.append(Path(path))
+
+
 def sweep_stale_parts(folder: Path, name: str, older_than: float = STALE_PART_SECONDS) -> list[Path]:
     """Remove ``.NAME.XXXXXXXX.part`` files of our own naming in ``folder`` left by a killed write.
 

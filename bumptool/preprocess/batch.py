@@ -31,6 +31,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from bumptool.errors import BumptoolError, InputError, OutputError
+from bumptool.fileio import record_finished
 
 #: Input suffixes a folder contributes, per command.
 IMAGE_SUFFIXES = (".png", ".tif", ".tiff", ".exr", ".jpg", ".jpeg", ".bmp", ".tga", ".webp")
@@ -250,6 +251,8 @@ def run_batch(
                                       "error": f"{job.input}: internal error: the worker process "
                                                f"failed ({type(error).__name__}: {error})",
                                       "exit_code": 1}
+                if results[index]["ok"]:  # type: ignore[index]
+                    record_finished(plan.jobs[index].output)  # for the interrupted line
                 done += 1
                 if progress is not None:
                     progress(done, total, plan.jobs[index].input.name)
