@@ -37,6 +37,18 @@ def digests(folder: Path) -> dict[str, str]:
     return {p.name: hashlib.sha256(p.read_bytes()).hexdigest() for p in sorted(folder.glob("*.png"))}
 
 
+def differing(folder: Path, expected: dict[str, str], reference: Path) -> str:
+    """Which outputs differ from the reference bytes, and whether their pixels do."""
+    from PIL import Image
+
+    names = [name for name, digest in digests(folder).items() if expected.get(name) != digest]
+    names += [name for name in expected if not (folder / name).exists()]
+    same = all((folder / n).exists() and np.array_equal(np.asarray(Image.open(folder / n)),
+                                                         np.asarray(Image.open(reference / n)))
+               for n in names)
+    return f"{', '.join(names)} ({'pixels identical' if same else 'PIXELS DIFFER'})"
+
+
 def run(command: list[str]) -> tuple[float, float]:
     """Wall seconds and CPU seconds (user + system, the process and its workers) of a command."""
     before = os.times()
@@ -93,7 +105,7 @@ def main() -> None:
                 print(f"batch --jobs {jobs}: {wall:.2f} s, CPU {cpu:.2f} s (at least "
                       f"{cpu / min(jobs, os.cpu_count() or 1):.2f} s on idle cores)  "
                       f"(load {before} -> {load()}); "
-                      f"outputs {'identical to the loop' if same else 'DIFFER from the loop'}")
+                      f"outputs {'identical to the loop' if same else 'DIFFER from the loop: ' + differing(out, expected, loop)}")
             if args.repeat > 1:
                 print(f"batch --jobs {jobs}: median {statistics.median(times):.2f} s")
 
