@@ -183,6 +183,9 @@ def bake_normal(
         plan = batch.plan_batch(heights, out, batch.IMAGE_SUFFIXES, batch.normal_output_name(fmt.value))
         _run_batch(plan, batch.bake_normal_job, options, jobs, as_json, "normal maps", threads=True)
         return
+    if fmt is not OutFormat.png and out.suffix.lower() != f".{fmt.value}":
+        raise typer.BadParameter("is for batches; a single output's suffix chooses its format "
+                                 f"(-o {out.with_suffix('.' + fmt.value)})", param_hint="--format")
     result = normalmap.bake_normal_file(heights[0], out, notice=_notice, **options)
     if as_json:
         typer.echo(json.dumps(result))

@@ -227,3 +227,41 @@ def test_fbx_is_refused_with_how_to_convert(tmp_path):
                                           "convert it to glTF first, e.g. in Blender: File > Import > FBX (.fbx), "
                                           "then File > Export > glTF 2.0 (.glb)"]
     assert not (tmp_path / "model.glb").exists()
+
+
+# ------------------------------------------------------------------------------ 16-bit PNG
+
+
+def sub_filtered_png(codes: np.ndarray) -> bytes:
+    """A grayscale PNG whose every row uses filter 1 (Sub), built by hand."""
+    import struct
+    import zlib
+
+    raw = codes.astype(">u2").view(np.uint8).reshape(codes.shape[0], -1) if codes.dtype == np.uint16 else codes
+    step = codes.dtype.itemsize
+    sub = raw.copy()
+    sub[:, step:] = raw[:, step:] - raw[:, :-step]  # uint8 arithmetic wraps, as PNG's does
+    stream = zlib.compress(np.hstack([np.ones((len(raw), 1), np.uint8), sub]).tobytes())
+
+    def chunk(kind: bytes, data: bytes) -> bytes:
+        return struct.pack(">I", len(data)) + kind + data + struct.pack(">I", zlib.crc32(kind + data))
+
+    ihdr = struct.pack(">IIBBBBB", codes.shape[1], codes.shape[0], 8 * step, 0, 0, 0, 0)
+    return b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", ihdr) + chunk(b"IDAT", stream) + chunk(b"IEND", b"")
+
+
+@pytest.mark.parametrize("dtype", [np.uint8, np.uint16])
+def test_grayscale_png_fast_path_matches_pillow(tmp_path, dtype):
+    from PIL import Image
+
+    top = np.iinfo(dtype).max
+    codes = np.random.default_rng(3).integers(0, top + 1, (29, 31), dtype=dtype)
+    (tmp_path / "sub.png").write_bytes(sub_filtered_png(codes))
+    imageio.write_png(tmp_path / "up.png", codes)
+    Image.fromarray(codes).save(tmp_path / "pillow.png")  # adaptive filters (Paeth...): Pillow reads it
+    for name in ("sub.png", "up.png", "pillow.png"):
+        assert np.array_equal(np.asarray(Image.open(tmp_path / name)).astype(dtype), codes), name
+        height, notices = imageio.read_height(tmp_path / name)
+        assert np.array_equal(height, codes.astype(np.float32) / np.float32(top)) and notices == [], name
+    assert np.array_equal(imageio.read_png_simple(tmp_path / "sub.png"), codes)
+    assert np.array_equal(imageio.read_png_simple(tmp_path / "up.png"), codes)
