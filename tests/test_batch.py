@@ -13,6 +13,7 @@ import sys
 from pathlib import Path
 
 import numpy as np
+import pytest
 from PIL import Image
 
 from bumptool.preprocess import batch, imageio, normalmap
@@ -168,3 +169,40 @@ def test_exit_code_folds_failures():
     assert batch.exit_code([{"ok": True}, {"ok": False, "exit_code": 2}]) == 2
     assert batch.exit_code([{"ok": False, "exit_code": 2}, {"ok": False, "exit_code": 1}]) == 1
     assert batch.worker_threads(2, cores=2) == 1 and batch.worker_threads(1, cores=4) == 4
+
+
+def test_sigterm_stops_the_workers_and_leaves_no_partial_file(tmp_path):
+    """SIGTERM once the first output exists: exit 143, the interrupted line names what was
+    finished, every output there is complete, no temporary file is left, no worker lives on."""
+    import os
+    import signal
+    import time
+
+    maps = tmp_path / "maps"
+    maps.mkdir()
+    rng = np.random.default_rng(0)
+    for index in range(24):  # white noise: slow to encode, so most are unfinished at the signal
+        imageio.write_png(maps / f"n{index:02d}.png", rng.integers(0, 65536, (1024, 1024), dtype=np.uint16))
+    out = tmp_path / "out"
+    process = subprocess.Popen([sys.executable, "-m", "bumptool", "bake", "normal", str(maps), "-o", str(out),
+                                "--jobs", "2"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline and process.poll() is None:
+        if out.is_dir() and any(not p.name.startswith(".") for p in out.iterdir()):
+            break
+        time.sleep(0.01)
+    children = [int(pid) for pid in Path(f"/proc/{process.pid}/task/{process.pid}/children").read_text().split()]
+    process.send_signal(signal.SIGTERM)
+    _, stderr = process.communicate(timeout=60)
+    if process.returncode == 0:
+        pytest.skip("the batch finished before the signal arrived")
+    assert process.returncode == 143, stderr
+    assert stderr.startswith("interrupted; nothing more written (finished before: "), stderr
+    written = [p for p in out.iterdir()]
+    assert written and not [p for p in written if p.name.startswith(".")]
+    for path in written:  # every output that is there is complete
+        assert np.asarray(Image.open(path)).shape == (1024, 1024, 3)
+        assert str(path) in stderr
+    assert len(written) < 24
+    for pid in children:
+        assert not Path(f"/proc/{pid}").exists() or "zombie" in Path(f"/proc/{pid}/status").read_text()

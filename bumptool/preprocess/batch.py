@@ -230,6 +230,7 @@ def run_batch(
     # fork: a worker starts with what this process has imported (numpy, the bake modules), so it
     # imports nothing new. Workers are created at the first submit, before the caller draws a
     # progress bar (whose refresh thread starts only when its first update arrives).
+    before = [_identity(job.output) for job in plan.jobs]
     context = multiprocessing.get_context("fork")
     pool = ProcessPoolExecutor(max_workers=workers, mp_context=context, initializer=_worker_init)
     done = 0
@@ -258,9 +259,22 @@ def run_batch(
                     progress(done, total, plan.jobs[index].input.name)
     except BaseException:
         _stop(pool)
+        # outputs a worker linked into place whose result had not arrived yet count as finished
+        for index, job in enumerate(plan.jobs):
+            if results[index] is None and _identity(job.output) not in (None, before[index]):
+                record_finished(job.output)
         raise
     pool.shutdown(wait=True)
     return [r for r in results if r is not None]
+
+
+def _identity(path: Path) -> tuple[int, int] | None:
+    """(inode, mtime in ns) of ``path``, or None when nothing is there."""
+    try:
+        info = os.lstat(path)
+    except OSError:
+        return None
+    return info.st_ino, info.st_mtime_ns
 
 
 def _stop(pool: ProcessPoolExecutor) -> None:
