@@ -174,7 +174,6 @@ def test_exit_code_folds_failures():
 def test_sigterm_stops_the_workers_and_leaves_no_partial_file(tmp_path):
     """SIGTERM once the first output exists: exit 143, the interrupted line names what was
     finished, every output there is complete, no temporary file is left, no worker lives on."""
-    import os
     import signal
     import time
 
@@ -198,7 +197,7 @@ def test_sigterm_stops_the_workers_and_leaves_no_partial_file(tmp_path):
         pytest.skip("the batch finished before the signal arrived")
     assert process.returncode == 143, stderr
     assert stderr.startswith("interrupted; nothing more written (finished before: "), stderr
-    written = [p for p in out.iterdir()]
+    written = list(out.iterdir())
     assert written and not [p for p in written if p.name.startswith(".")]
     for path in written:  # every output that is there is complete
         assert np.asarray(Image.open(path)).shape == (1024, 1024, 3)
