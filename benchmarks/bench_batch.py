@@ -8,7 +8,9 @@ figure (the development machine is shared, so figures are noisy).
 
     .venv/bin/python benchmarks/bench_batch.py [--count 20] [--size 2048] [--jobs 1,2] [--repeat 1]
 
-Goal (issue 7 section 5): <= 3 s for the batch on the 2-core development machine.
+Goal (issue 7 section 5): <= 3 s for the batch on the 2-core development machine. The machine is
+shared, so wall times follow the load; the CPU seconds (user + system of the command and its
+workers) divided by the cores are the wall time an idle machine could reach at best.
 """
 
 from __future__ import annotations
@@ -102,8 +104,8 @@ def main() -> None:
                                  "--strength", str(args.strength), "--jobs", str(jobs)])
                 times.append(wall)
                 same = digests(out) == expected
-                print(f"batch --jobs {jobs}: {wall:.2f} s, CPU {cpu:.2f} s (at least "
-                      f"{cpu / min(jobs, os.cpu_count() or 1):.2f} s on idle cores)  "
+                print(f"batch --jobs {jobs}: {wall:.2f} s, CPU {cpu:.2f} s (CPU / cores: "
+                      f"{cpu / (os.cpu_count() or 1):.2f} s, the floor on idle cores)  "
                       f"(load {before} -> {load()}); "
                       f"outputs {'identical to the loop' if same else 'DIFFER from the loop: ' + differing(out, expected, loop)}")
             if args.repeat > 1:
