@@ -180,6 +180,8 @@ def bake_normal(
     options = dict(strength=strength, filter=filter.value, wrap=not clamp, convention=convention.value,
                    invert=invert, bits=int(bits.value), blur=blur, force=force, channel=channel.value)
     if batch.is_batch(heights, out):
+        from bumptool.preprocess import imageio  # noqa: F401 - imported once, before the workers fork
+
         plan = batch.plan_batch(heights, out, batch.IMAGE_SUFFIXES, batch.normal_output_name(fmt.value))
         _run_batch(plan, batch.bake_normal_job, options, jobs, as_json, "normal maps", threads=True)
         return
@@ -462,6 +464,8 @@ def bake_mesh(
     from bumptool.preprocess import bake, batch
 
     if batch.is_batch(meshes, out):
+        from bumptool.preprocess import meshio  # noqa: F401 - imported once, before the workers fork
+
         plan = batch.plan_batch(meshes, out, batch.MESH_SUFFIXES, batch.mesh_output_name)
         _run_batch(plan, batch.bake_mesh_job, dict(unwrap=unwrap.value, tangents=tangents.value, force=force),
                    jobs, as_json, "meshes")
