@@ -121,13 +121,14 @@ def _notice(message: str) -> None:
 NORMAL_HELP = """Bake a tangent-space normal map from a height map.
 
 h in [0, 1] is read from HEIGHT (8- or 16-bit grayscale, a float TIFF or OpenEXR; RGB/RGBA is
-converted to luminance with a notice). A .exr output holds float RGB = n·0.5 + 0.5. x runs right along the columns and y runs UP the image (decreasing
-row index); derivatives are in height units per texel. The normal is
+converted to luminance with a notice). x runs right along the columns and y runs UP the image
+(decreasing row index); derivatives are in height units per texel. The normal is
 
     n = normalize(-S·∂h/∂x, -S·∂h/∂y, 1),   S = --strength
 
 stored as RGB = n·0.5 + 0.5: the OpenGL / glTF convention (green = +Y up). --convention directx
-flips green. Derivatives wrap around the edges (tileable) unless --clamp.
+flips green. Derivatives wrap around the edges (tileable) unless --clamp. A .exr output holds
+float RGB = n·0.5 + 0.5, unquantised.
 
 Batches: several HEIGHTs, folders or quoted globs, with -o OUTDIR, write OUTDIR/<stem>_normal.png
 (--format exr: .exr) each, over --jobs worker processes; two inputs with one output name are
@@ -205,22 +206,11 @@ def _run_batch(plan, work, options: dict, jobs: int | None, as_json: bool, what:
     from bumptool.preprocess import batch
 
     start = time.perf_counter()
-    if threads:
-        options = dict(options, threads=batch.worker_threads(jobs or _cpu_count()))
     with _batch_progress(not as_json) as progress:
-        results = batch.run_batch(plan, work, options, jobs=jobs, progress=progress)
-    seconds = time.perf_counter() - start
-    code = batch.exit_code(results)
-    line = batch.summary(results, what, plan.outdir, seconds)
+        results = batch.run_batch(plan, work, options, jobs=jobs, progress=progress, threads=threads)
+    report = batch.batch_report(results, plan, what, time.perf_counter() - start)
     if as_json:
-        typer.echo(json.dumps({
-            "inputs": len(results), "written": sum(1 for r in results if r["ok"]),
-            "failed": sum(1 for r in results if not r["ok"]), "outdir": str(plan.outdir),
-            "seconds": round(seconds, 3), "exit_code": code, "summary": line,
-            "results": results,
-            "errors": [{"input": r["input"], "error": r["error"], "exit_code": r["exit_code"]}
-                       for r in results if not r["ok"]],
-        }))
+        typer.echo(json.dumps(report))
     else:
         for result in results:
             if result["ok"]:
@@ -228,15 +218,9 @@ def _run_batch(plan, work, options: dict, jobs: int | None, as_json: bool, what:
                     typer.echo(f"notice: {result['input']}: {message}", err=True)
             else:
                 typer.echo(f"error: {result['error']}", err=True)
-        typer.echo(line)
-    if code:
-        raise typer.Exit(code)
-
-
-def _cpu_count() -> int:
-    import os
-
-    return os.cpu_count() or 1
+        typer.echo(report["summary"])
+    if report["exit_code"]:
+        raise typer.Exit(report["exit_code"])
 
 
 @contextlib.contextmanager

@@ -199,13 +199,15 @@ def run_batch(
     *,
     jobs: int | None = None,
     progress: ProgressCallback | None = None,
+    threads: bool = False,
 ) -> list[dict]:
     """Run ``work(input, output, **options)`` for every job of ``plan`` and return the results
     in the plan's order (see the module docstring). ``work`` must be a module-level function
     (it is sent to worker processes) that returns a JSON-ready report and raises
     BumptoolError for bad input. ``jobs``: worker processes (default: the CPU count; never more
-    than the jobs). The output folder is created (one level) if missing. An interrupt stops
-    the workers (each removes its temporary file) and is re-raised."""
+    than the jobs). ``threads``: ``work`` takes a ``threads`` option, set to
+    :func:`worker_threads` of the pool. The output folder is created (one level) if missing.
+    An interrupt stops the workers (each removes its temporary file) and is re-raised."""
     if not plan.jobs:
         return []
     if not plan.outdir.exists():
@@ -217,6 +219,8 @@ def run_batch(
             raise OutputError(f"the output folder cannot be created ({error.strerror or error})",
                               plan.outdir) from None
     workers = max(1, min(jobs or os.cpu_count() or 1, len(plan.jobs)))
+    if threads:
+        options = dict(options, threads=worker_threads(workers))
     results: list[dict | None] = [None] * len(plan.jobs)
     total = len(plan.jobs)
     if workers == 1:
@@ -299,6 +303,20 @@ def exit_code(results: Sequence[dict]) -> int:
     if not codes:
         return 0
     return 1 if 1 in codes else 2
+
+
+def batch_report(results: Sequence[dict], plan: BatchPlan, what: str, seconds: float) -> dict:
+    """The JSON-ready report of a batch: ``inputs``, ``written``, ``failed``, ``outdir``,
+    ``seconds``, ``exit_code`` (:func:`exit_code`), ``summary`` (:func:`summary`), ``results``
+    (one per input, in order) and ``errors`` (input, error, exit_code of each failure)."""
+    written = sum(1 for r in results if r.get("ok"))
+    return {
+        "inputs": len(results), "written": written, "failed": len(results) - written,
+        "outdir": str(plan.outdir), "seconds": round(seconds, 3), "exit_code": exit_code(results),
+        "summary": summary(results, what, plan.outdir, seconds), "results": list(results),
+        "errors": [{"input": r["input"], "error": r["error"], "exit_code": r["exit_code"]}
+                   for r in results if not r.get("ok")],
+    }
 
 
 def summary(results: Sequence[dict], what: str, outdir: Path, seconds: float) -> str:
