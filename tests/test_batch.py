@@ -205,3 +205,13 @@ def test_sigterm_stops_the_workers_and_leaves_no_partial_file(tmp_path):
     assert len(written) < 24
     for pid in children:
         assert not Path(f"/proc/{pid}").exists() or "zombie" in Path(f"/proc/{pid}/status").read_text()
+
+
+def test_a_batch_into_a_file_name_is_refused(tmp_path):
+    height_png(tmp_path / "a_height.png", 0)
+    result = bumptool("bake", "normal", "*_height.png", "-o", "normal.png", cwd=tmp_path)
+    assert result.returncode == 2
+    assert result.stderr.splitlines() == [
+        "error: normal.png: names a file, but a batch (several inputs, a folder or a glob) writes "
+        "into a folder: give -o a folder"]
+    assert listing(tmp_path) == ["a_height.png"]

@@ -37,6 +37,8 @@ from bumptool.fileio import record_finished
 IMAGE_SUFFIXES = (".png", ".tif", ".tiff", ".exr", ".jpg", ".jpeg", ".bmp", ".tga", ".webp")
 MESH_SUFFIXES = (".obj", ".ply", ".stl", ".off", ".glb", ".gltf", ".fbx")  # FBX: listed as refused, with how to convert
 _GLOB_CHARS = frozenset("*?[")
+#: An -o with one of these suffixes that does not exist is taken for a mistyped file, not a folder.
+_FILE_SUFFIXES = frozenset((*IMAGE_SUFFIXES, *MESH_SUFFIXES))
 
 #: progress(done, total, message) after each finished job.
 ProgressCallback = Callable[[int, int, str], None]
@@ -126,6 +128,9 @@ def plan_batch(
     folder = Path(outdir)
     if folder.exists() and not folder.is_dir():
         raise OutputError("is not a folder (with several inputs, -o names the output folder)", folder)
+    if not folder.exists() and folder.suffix.lower() in _FILE_SUFFIXES:
+        raise OutputError("names a file, but a batch (several inputs, a folder or a glob) writes "
+                          "into a folder: give -o a folder", folder)
     parent = folder.parent if str(folder.parent) else Path(".")
     if not folder.exists() and not parent.is_dir():
         raise OutputError(f"the output folder's parent {parent} does not exist", folder)
