@@ -52,6 +52,13 @@ LUMA_WEIGHTS = (0.2126, 0.7152, 0.0722)
 BAND_BYTES = 1 << 20
 
 _PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
+
+# CRC-32 and Adler-32: ISA-L's (SIMD: ~12x and ~5x zlib's here, the same values) when installed.
+try:
+    from isal.isal_zlib import adler32 as _adler32
+    from isal.isal_zlib import crc32 as _crc32
+except ImportError:  # pragma: no cover - isal is a dependency
+    _adler32, _crc32 = zlib.adler32, zlib.crc32
 _COLOR_TYPES = {1: 0, 2: 4, 3: 2, 4: 6}  # channels -> PNG colour type (gray, gray+alpha, RGB, RGBA)
 
 
@@ -246,11 +253,11 @@ def check_png_structure(path: str | Path, stream: bool = False) -> None:
                 raise InputError(
                     f"is truncated or corrupt: its {name} chunk at byte {position} needs "
                     f"{end} bytes, the file has {size}", path)
-            crc = zlib.crc32(kind)
+            crc = _crc32(kind)
             remaining = length
             while remaining:
                 piece = handle.read(min(remaining, 1 << 20))
-                crc = zlib.crc32(piece, crc)
+                crc = _crc32(piece, crc)
                 remaining -= len(piece)
                 if kind == b"IHDR" and counter is None and len(piece) >= 13:
                     width, height, depth, colour, _, _, interlace = struct.unpack(">IIBBBBB", piece[:13])
@@ -797,7 +804,7 @@ def adler32_combine(adler1: int, adler2: int, len2: int) -> int:
 
 
 def _chunk(kind: bytes, data: bytes) -> bytes:
-    return struct.pack(">I", len(data)) + kind + data + struct.pack(">I", zlib.crc32(data, zlib.crc32(kind)))
+    return struct.pack(">I", len(data)) + kind + data + struct.pack(">I", _crc32(data, _crc32(kind)))
 
 
 def _check_array(array: np.ndarray) -> tuple[int, int, int, int]:
@@ -878,7 +885,7 @@ def _compress_band(
         np.subtract(raw[0], _raw_rows(previous[None])[0], out=filtered[0, 1:])
     np.subtract(raw[1:], raw[:-1], out=filtered[1:, 1:])
     data = filtered.data
-    return _chunk(b"IDAT", deflate(data, last)), zlib.adler32(data), filtered.nbytes
+    return _chunk(b"IDAT", deflate(data, last)), _adler32(data), filtered.nbytes
 
 
 def _band_rows(height: int, row_bytes: int, band_bytes: int | None) -> int:
