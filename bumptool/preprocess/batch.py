@@ -27,7 +27,7 @@ import os
 import time
 from collections.abc import Callable, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 from bumptool.errors import BumptoolError, InputError, OutputError
@@ -58,7 +58,6 @@ class BatchPlan:
 
     jobs: list[Job]
     outdir: Path
-    notes: list[str] = field(default_factory=list)
 
 
 def is_glob(text: str) -> bool:
@@ -78,14 +77,12 @@ def is_batch(inputs: Sequence[str | Path], out: str | Path) -> bool:
     return bool(inputs) and os.path.isdir(inputs[0]) and not Path(text).suffix
 
 
-def expand_inputs(inputs: Sequence[str | Path], suffixes: Sequence[str]) -> tuple[list[Path], list[str]]:
+def expand_inputs(inputs: Sequence[str | Path], suffixes: Sequence[str]) -> list[Path]:
     """The files ``inputs`` name, in order, each once: a folder gives its regular files whose
     suffix is in ``suffixes`` (not recursive, sorted by name), a glob its matches (sorted, any
-    suffix), a file itself. Returns ``(files, notes)``; a folder or glob that gives nothing is an
-    InputError naming it. A path that does not exist is kept: its job reports it."""
+    suffix), a file itself. A folder or glob that gives nothing is an InputError naming it. A path that does not exist is kept: its job reports it."""
     files: list[Path] = []
     seen: set[str] = set()
-    notes: list[str] = []
 
     def add(path: Path) -> None:
         key = os.path.abspath(path)
@@ -112,7 +109,7 @@ def expand_inputs(inputs: Sequence[str | Path], suffixes: Sequence[str]) -> tupl
                 add(entry)
         else:
             add(Path(text))
-    return files, notes
+    return files
 
 
 def plan_batch(
@@ -124,7 +121,7 @@ def plan_batch(
     """Expand ``inputs`` and derive each output ``outdir / name(input)``; refuse (OutputError,
     before any work) two inputs with one output, an output that is an input, or an ``outdir``
     that is a file or whose parent folder does not exist."""
-    files, notes = expand_inputs(inputs, suffixes)
+    files = expand_inputs(inputs, suffixes)
     folder = Path(outdir)
     if folder.exists() and not folder.is_dir():
         raise OutputError("is not a folder (with several inputs, -o names the output folder)", folder)
@@ -147,7 +144,7 @@ def plan_batch(
             raise OutputError(f"is an input of this batch and would also be the output of "
                               f"{job.input}; choose another -o folder", job.output)
         by_output[key] = job
-    return BatchPlan(jobs, folder, notes)
+    return BatchPlan(jobs, folder)
 
 
 _worker_state = {"busy": False}
