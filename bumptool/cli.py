@@ -103,27 +103,47 @@ class TangentMode(str, enum.Enum):
     regenerate = "regenerate"
 
 
+class OutFormat(str, enum.Enum):
+    png = "png"
+    exr = "exr"
+
+
+JobsOption = Annotated[
+    Optional[int],
+    typer.Option("--jobs", "-j", min=1, help="Batches: worker processes (default: the CPU count).", show_default=False),
+]
+
+
 def _notice(message: str) -> None:
     typer.echo(f"notice: {message}", err=True)
 
 
 NORMAL_HELP = """Bake a tangent-space normal map from a height map.
 
-h in [0, 1] is read from HEIGHT (8- or 16-bit grayscale, or a float TIFF; RGB/RGBA is converted
-to luminance with a notice). x runs right along the columns and y runs UP the image (decreasing
-row index); derivatives are in height units per texel. The normal is
+h in [0, 1] is read from HEIGHT (8- or 16-bit grayscale, a float TIFF or OpenEXR; RGB/RGBA is
+converted to luminance with a notice). x runs right along the columns and y runs UP the image
+(decreasing row index); derivatives are in height units per texel. The normal is
 
     n = normalize(-S·∂h/∂x, -S·∂h/∂y, 1),   S = --strength
 
 stored as RGB = n·0.5 + 0.5: the OpenGL / glTF convention (green = +Y up). --convention directx
-flips green. Derivatives wrap around the edges (tileable) unless --clamp.
+flips green. Derivatives wrap around the edges (tileable) unless --clamp. A .exr output holds
+float RGB = n·0.5 + 0.5, unquantised.
+
+Batches: several HEIGHTs, folders or quoted globs, with -o OUTDIR, write OUTDIR/<stem>_normal.png
+(--format exr: .exr) each, over --jobs worker processes; two inputs with one output name are
+refused; a bad file is listed and the others go on (exit 2 if any input was bad, 1 if internal).
 """
 
 
 @bake_app.command("normal", help=NORMAL_HELP)
 def bake_normal(
-    height: Annotated[Path, typer.Argument(help="Height map image (PNG, TIFF, ...).")],
-    out: Annotated[Path, typer.Option("-o", "--out", help="Output normal map PNG.")],
+    heights: Annotated[
+        list[Path],
+        typer.Argument(metavar="HEIGHT", help="Height map images (PNG, TIFF, EXR, ...), folders or quoted globs.",
+                       show_default=False),
+    ],
+    out: Annotated[Path, typer.Option("-o", "--out", help="Output normal map (PNG, or EXR for float normals); with several inputs, the output folder.")],
     strength: Annotated[float, typer.Option(help="S: slope multiplier.")] = 1.0,
     filter: Annotated[
         FilterName, typer.Option(help="Derivative filter, each scaled to the same slope on a ramp.")
@@ -150,24 +170,87 @@ def bake_normal(
     ] = 0.0,
     force: Annotated[bool, typer.Option("--force", help="Overwrite an existing output.")] = False,
     channel: ChannelOption = HeightChannel.luminance,
+    jobs: JobsOption = None,
+    fmt: Annotated[
+        OutFormat, typer.Option("--format", help="Batches: the outputs' format (OUTDIR/<stem>_normal.png or .exr).")
+    ] = OutFormat.png,
+    as_json: Annotated[bool, typer.Option("--json", help="Print the report (a batch: results and errors) as one JSON object.")] = False,
 ) -> None:
-    from bumptool.preprocess import normalmap
+    from bumptool.preprocess import batch, normalmap
 
-    result = normalmap.bake_normal_file(
-        height,
-        out,
-        strength=strength,
-        filter=filter.value,
-        wrap=not clamp,
-        convention=convention.value,
-        invert=invert,
-        bits=int(bits.value),
-        blur=blur,
-        force=force,
-        notice=_notice,
-        channel=channel.value,
-    )
+    options = dict(strength=strength, filter=filter.value, wrap=not clamp, convention=convention.value,
+                   invert=invert, bits=int(bits.value), blur=blur, force=force, channel=channel.value)
+    if batch.is_batch(heights, out):
+        from bumptool.preprocess import imageio  # noqa: F401 - imported once, before the workers fork
+
+        plan = batch.plan_batch(heights, out, batch.IMAGE_SUFFIXES, batch.normal_output_name(fmt.value))
+        _run_batch(plan, batch.bake_normal_job, options, jobs, as_json, "normal maps", threads=True)
+        return
+    if fmt is not OutFormat.png and out.suffix.lower() != f".{fmt.value}":
+        raise typer.BadParameter("is for batches; a single output's suffix chooses its format "
+                                 f"(-o {out.with_suffix('.' + fmt.value)})", param_hint="--format")
+    result = normalmap.bake_normal_file(heights[0], out, notice=_notice, **options)
+    if as_json:
+        typer.echo(json.dumps(result))
+        return
     typer.echo(f"wrote {out} ({result['width']}x{result['height']}, {result['bits']}-bit)")
+
+
+def _run_batch(plan, work, options: dict, jobs: int | None, as_json: bool, what: str,
+               threads: bool = False) -> None:
+    """Run a batch plan (bumptool.preprocess.batch): one progress bar unless --json, each
+    failure one ``error:`` line on stderr, notices per file, a summary line; exit 2 if any input
+    was bad, 1 if any job failed internally."""
+    import time
+
+    from bumptool.preprocess import batch
+
+    start = time.perf_counter()
+    with _batch_progress(not as_json) as progress:
+        results = batch.run_batch(plan, work, options, jobs=jobs, progress=progress, threads=threads)
+    report = batch.batch_report(results, plan, what, time.perf_counter() - start)
+    if as_json:
+        typer.echo(json.dumps(report))
+    else:
+        for result in results:
+            if result["ok"]:
+                for message in result["report"].get("notices", []) + result["report"].get("notes", []):
+                    typer.echo(f"notice: {result['input']}: {message}", err=True)
+            else:
+                typer.echo(f"error: {result['error']}", err=True)
+        typer.echo(report["summary"])
+    if report["exit_code"]:
+        raise typer.Exit(report["exit_code"])
+
+
+@contextlib.contextmanager
+def _batch_progress(enabled: bool):
+    """Yield a ``progress(done, total, message)`` callback for a batch: one rich bar on stderr
+    (terminals only), started at the first update, i.e. after the worker processes were forked,
+    so no drawing thread exists when they are."""
+    from rich.console import Console
+
+    console = Console(stderr=True)
+    if not enabled or not console.is_terminal:
+        yield None
+        return
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+    state: dict = {}
+
+    def update(done: int, total: int, message: str) -> None:
+        if "bar" not in state:
+            state["bar"] = Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
+                                    TimeElapsedColumn(), console=console, transient=True)
+            state["bar"].start()
+            state["task"] = state["bar"].add_task("baking", total=total)
+        state["bar"].update(state["task"], completed=done, total=total, description=message)
+
+    try:
+        yield update
+    finally:
+        if "bar" in state:
+            state["bar"].stop()
 
 
 #: bake height's --filter: the ideal derivative, then bake normal's filters.
@@ -196,7 +279,7 @@ output is normalised to [0, 1]; the report gives the scale: height = value·rang
 @bake_app.command("height", help=HEIGHT_HELP)
 def bake_height(
     normal: Annotated[Path, typer.Argument(help="Tangent-space normal map (RGB PNG, TIFF, ...).")],
-    out: Annotated[Path, typer.Option("-o", "--out", help="Output height map PNG (grayscale).")],
+    out: Annotated[Path, typer.Option("-o", "--out", help="Output height map: grayscale PNG, or float EXR for a .exr path.")],
     strength: Annotated[float, typer.Option(help="S: the strength the map was baked with.")] = 1.0,
     convention: Annotated[
         Convention, typer.Option(help="opengl: green = +Y up; directx: green flipped.")
@@ -334,13 +417,21 @@ MESH_HELP = (
     "xatlas runs in a worker process: a crash, or a batch slower than BUMPTOOL_UNWRAP_TIMEOUT "
     "seconds (default 120), is retried on a finer cut of the mesh; BUMPTOOL_UNWRAP_TOTAL_TIMEOUT "
     "(default 600) bounds the whole unwrap. Zero-area faces are left out of xatlas, with a note."
+    "\n\n"
+    "Draco-compressed GLBs are decoded; meshopt ones and FBX files are refused with how to convert them. "
+    "Batches: several MESHes, folders or quoted globs, with -o OUTDIR, write OUTDIR/<stem>.glb each over "
+    "--jobs worker processes; a bad file is listed and the others go on (exit 2 if any input was bad)."
 )
 
 
 @bake_app.command("mesh", help=MESH_HELP)
 def bake_mesh(
-    mesh: Annotated[Path, typer.Argument(help="Input mesh: OBJ, PLY, STL, OFF, GLB or glTF.")],
-    out: Annotated[Path, typer.Option("-o", "--out", help="Output GLB file.")],
+    meshes: Annotated[
+        list[Path],
+        typer.Argument(metavar="MESH", help="Input meshes: OBJ, PLY, STL, OFF, GLB or glTF; folders or quoted globs.",
+                       show_default=False),
+    ],
+    out: Annotated[Path, typer.Option("-o", "--out", help="Output GLB file; with several inputs, the output folder (OUTDIR/<stem>.glb).")],
     unwrap: Annotated[
         UnwrapMode,
         typer.Option(help="auto: unwrap only when UVs are missing or unusable; always; never."),
@@ -352,11 +443,19 @@ def bake_mesh(
     ] = TangentMode.keep,
     force: Annotated[bool, typer.Option("--force", help="Overwrite an existing output.")] = False,
     as_json: Annotated[bool, typer.Option("--json", help="Print the report as one JSON object.")] = False,
+    jobs: JobsOption = None,
 ) -> None:
-    from bumptool.preprocess import bake
+    from bumptool.preprocess import bake, batch
 
+    if batch.is_batch(meshes, out):
+        from bumptool.preprocess import meshio  # noqa: F401 - imported once, before the workers fork
+
+        plan = batch.plan_batch(meshes, out, batch.MESH_SUFFIXES, batch.mesh_output_name)
+        _run_batch(plan, batch.bake_mesh_job, dict(unwrap=unwrap.value, tangents=tangents.value, force=force),
+                   jobs, as_json, "meshes")
+        return
     with _stderr_progress() as progress:
-        report = bake.bake_mesh_file(mesh, out, unwrap=unwrap.value, tangents=tangents.value,
+        report = bake.bake_mesh_file(meshes[0], out, unwrap=unwrap.value, tangents=tangents.value,
                                      force=force, progress=progress)
     if as_json:
         typer.echo(json.dumps(report))
