@@ -30,6 +30,8 @@ LIGHTING_HELP = {
     "specular": "highlight weight (k_s) of the Blinn-Phong half-vector term",
     "specular_color": "the colour of the highlights",
     "shininess": "highlight exponent: higher is a smaller, sharper highlight (a glossier surface)",
+    "exposure": "multiplies the linear lit colour before the tone map: brighter or darker, like a camera",
+    "tone_map": "roll bright values off smoothly towards white (identity up to 0.6) instead of clipping at 1",
 }
 
 
