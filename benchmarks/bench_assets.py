@@ -36,13 +36,13 @@ def main() -> None:
     teapot.teapot(4)  # warm the data cache and the scipy imports
     for resolution in (16, 64):
         mesh = teapot.teapot(resolution)
-        seconds = _median(lambda: teapot.teapot(resolution), args.repeat)
+        seconds = _median(lambda resolution=resolution: teapot.teapot(resolution), args.repeat)
         print(f"teapot({resolution}): {mesh.face_count} faces, {mesh.vertex_count} vertices, {seconds * 1000:.0f} ms")
     seconds = _median(primitives.uv_sphere, args.repeat)
     print(f"uv_sphere(): {seconds * 1000:.1f} ms")
 
     for name in textures.TEXTURE_SETS:
-        seconds = _median(lambda: textures.generate(name, args.size), args.repeat)
+        seconds = _median(lambda name=name: textures.generate(name, args.size), args.repeat)
         print(f"texture {name} {args.size}^2 arrays: {seconds:.2f} s")
     with tempfile.TemporaryDirectory() as tmp:
 

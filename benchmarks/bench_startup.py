@@ -59,7 +59,7 @@ def time_command(cmd: list[str], runs: int) -> list[float]:
 
 def imported_modules(args: list[str]) -> list[str]:
     result = subprocess.run([sys.executable, "-c", MODULES_PROBE, *args], capture_output=True, text=True)
-    line = next(l for l in result.stderr.splitlines() if l.startswith("MODULES "))
+    line = next(text for text in result.stderr.splitlines() if text.startswith("MODULES "))
     return json.loads(line[len("MODULES "):])
 
 

@@ -86,12 +86,12 @@ def main() -> None:
     print(f"load average {load:.2f} on {os.cpu_count()} CPUs (timings are wall clock)")
     generate_tangents(grid)  # warm-up (imports, page faults)
     for name, mesh in (("faces in grid order", grid), ("faces shuffled", shuffled)):
-        t_gen, (out, stats) = best_of(lambda: generate_tangents(mesh), args.repeat)
+        t_gen, (out, stats) = best_of(lambda mesh=mesh: generate_tangents(mesh), args.repeat)
         t_corner, _ = best_of(
-            lambda: corner_tangents(mesh.positions, mesh.normals, mesh.uvs, mesh.faces),
+            lambda mesh=mesh: corner_tangents(mesh.positions, mesh.normals, mesh.uvs, mesh.faces),
             args.repeat,
         )
-        t_naive, _ = best_of(lambda: naive_tangents(mesh), max(1, args.repeat // 2))
+        t_naive, _ = best_of(lambda mesh=mesh: naive_tangents(mesh), max(1, args.repeat // 2))
         print(f"[{name}]")
         print(f"  generate_tangents (MikkTSpace frames + vertex split + mesh): {t_gen:.3f} s"
               f"  ({stats['vertices_out']} vertices out, {stats['mirrored_triangles']} mirrored)")

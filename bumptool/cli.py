@@ -11,7 +11,7 @@ import enum
 import json
 import sys
 from pathlib import Path
-from typing import Annotated, Optional
+from typing import Annotated
 
 import typer
 
@@ -109,7 +109,7 @@ class OutFormat(str, enum.Enum):
 
 
 JobsOption = Annotated[
-    Optional[int],
+    int | None,
     typer.Option("--jobs", "-j", min=1, help="Batches: worker processes (default: the CPU count).", show_default=False),
 ]
 
@@ -476,7 +476,7 @@ ConfineOption = Annotated[
 # --plugin PATH on render, bench, view and plugins: a plugin module file or package folder
 # loaded without packaging (as BUMPTOOL_PLUGIN_PATH does).
 PluginOption = Annotated[
-    Optional[list[Path]],
+    list[Path] | None,
     typer.Option(
         "--plugin",
         help="A technique plugin to load without installing it: a module file or package folder; repeatable (also BUMPTOOL_PLUGIN_PATH).",
@@ -490,7 +490,7 @@ def _apply_confine(confine: bool) -> None:
     from bumptool.render.scene import confine_scene_paths
 
     confine_scene_paths(confine)
-def _use_plugins(paths: Optional[list[Path]]) -> None:
+def _use_plugins(paths: list[Path] | None) -> None:
     if paths:
         from bumptool.render.plugins import add_plugin_paths
 
@@ -509,7 +509,7 @@ Needs a display; without one, use `bumptool render`.
 
 # Options shared by `view`, `render` and `bench`: the relief every object gets, and presets.
 ReliefOption = Annotated[
-    Optional[str],
+    str | None,
     typer.Option(
         help="DEPTH[,MIDLEVEL]: every object's relief, the surface P + (h - MIDLEVEL) x DEPTH x N "
         "(DEPTH in world units; MIDLEVEL 1 = carved in, 0 = raised out; default: the scene's).",
@@ -517,11 +517,11 @@ ReliefOption = Annotated[
     ),
 ]
 PresetOption = Annotated[
-    Optional[str],
+    str | None,
     typer.Option(help="Named technique parameters: 'report' = the source report's literal values.", show_default=False),
 ]
 TextureOption = Annotated[
-    Optional[list[str]],
+    list[str] | None,
     typer.Option(
         help="ROLE=PATH (diffuse, height, normal, metallic_roughness, occlusion, emissive) overriding every "
         "object's map; a height map without a normal map gets a normal map derived from it (cached); "
@@ -530,7 +530,7 @@ TextureOption = Annotated[
     ),
 ]
 ShadingOption = Annotated[
-    Optional[str],
+    str | None,
     typer.Option(help="Every object's lighting model: blinn_phong (the report's) or pbr (glTF metallic-roughness: "
                  "GGX, Smith, Schlick); default: the scene's.", show_default=False),
 ]
@@ -539,52 +539,52 @@ ShadingOption = Annotated[
 @app.command("view", help=VIEW_HELP)
 def view(
     scene: Annotated[
-        Optional[Path], typer.Argument(help="Scene TOML or mesh file (OBJ, PLY, GLB, glTF).")
+        Path | None, typer.Argument(help="Scene TOML or mesh file (OBJ, PLY, GLB, glTF).")
     ] = None,
     size: Annotated[str, typer.Option(help="Window size WIDTHxHEIGHT.")] = "1280x720",
     fps_cap: Annotated[int, typer.Option(help="Frame rate cap (0 = uncapped).", min=0)] = 480,
     vsync: Annotated[bool, typer.Option("--vsync/--no-vsync", help="Wait for vertical sync.")] = False,
     technique: Annotated[
-        Optional[str], typer.Option(help="Draw every object with this technique.")
+        str | None, typer.Option(help="Draw every object with this technique.")
     ] = None,
     compare: Annotated[
         bool, typer.Option("--compare", help="Start in compare mode (2-6 viewports, one camera).")
     ] = False,
     compare_techniques: Annotated[
-        Optional[str],
+        str | None,
         typer.Option(help="Comma-separated techniques for the compare viewports (2-6).", show_default=False),
     ] = None,
     wipe: Annotated[
-        Optional[str],
+        str | None,
         typer.Option(help="Start with an A/B wipe: technique A left of a draggable divider, B right of it (A,B).", show_default=False),
     ] = None,
     exit_after: Annotated[
-        Optional[int], typer.Option(help="Quit after N frames.", min=1, show_default=False)
+        int | None, typer.Option(help="Quit after N frames.", min=1, show_default=False)
     ] = None,
     screenshot: Annotated[
-        Optional[Path], typer.Option(help="Save the last frame (GUI included) to this PNG (a .png path).")
+        Path | None, typer.Option(help="Save the last frame (GUI included) to this PNG (a .png path).")
     ] = None,
     screenshot_dir: Annotated[Path, typer.Option(help="Folder for F12 screenshots.")] = Path("."),
     input_script: Annotated[
-        Optional[Path],
+        Path | None,
         typer.Option(help="JSON lines of input events, each applied at its frame (see the docs)."),
     ] = None,
     fixed_dt: Annotated[
-        Optional[float],
+        float | None,
         typer.Option(
             help="Seconds of simulated time per frame, finite and >= 0 (default 1/60 with --input-script, else real time).",
             show_default=False,
         ),
     ] = None,
     dump_state: Annotated[
-        Optional[Path], typer.Option(help="Write the final viewer state as JSON (panels, camera, lights).")
+        Path | None, typer.Option(help="Write the final viewer state as JSON (panels, camera, lights).")
     ] = None,
     show_help: Annotated[bool, typer.Option("--show-help", help="Start with the F1 key help shown.")] = False,
     hide_gui: Annotated[
         bool, typer.Option("--hide-gui", help="Start with all GUI hidden (panels, overlay, labels); H toggles it.")
     ] = False,
     layout: Annotated[
-        Optional[Path],
+        Path | None,
         typer.Option(
             help="The panel layout file (Dear ImGui's imgui.ini). Default: imgui.ini in the user's config folder (bumptool/ under XDG_CONFIG_HOME or ~/.config); none with --input-script.",
             show_default=False,
@@ -661,7 +661,7 @@ def view(
 # Options shared by `render` and `bench`.
 SamplesOption = Annotated[int, typer.Option(help="MSAA samples (0 = off).")]
 AnisotropyOption = Annotated[
-    Optional[float],
+    float | None,
     typer.Option(
         help="Anisotropic filtering 0-16, 0 = off (default: the driver's maximum; off on software renderers, as in the viewer).",
         show_default=False,
@@ -678,19 +678,19 @@ SCENE_OR_MESH is a scene file (.toml) or a mesh (OBJ, PLY, GLB, glTF: shown with
 @app.command("render", help=RENDER_HELP)
 def render_command(
     scene: Annotated[
-        Optional[Path],
+        Path | None,
         typer.Argument(metavar="SCENE_OR_MESH", help="Scene TOML or mesh file (OBJ, PLY, GLB, glTF).", show_default=False),
     ] = None,
     technique: Annotated[
-        Optional[str],
+        str | None,
         typer.Option(help="Draw every object with this technique, or 'all' side by side.", show_default=False),
     ] = None,
     out: Annotated[
-        Optional[Path], typer.Option("-o", "--out", help="Output PNG (optional with --json).", show_default=False)
+        Path | None, typer.Option("-o", "--out", help="Output PNG (optional with --json).", show_default=False)
     ] = None,
     size: Annotated[str, typer.Option(help="Image (or, with 'all', panel) size WIDTHxHEIGHT.")] = "1280x720",
     camera: Annotated[
-        Optional[str],
+        str | None,
         typer.Option(
             help="Orbit camera AZIMUTH,ELEVATION,DISTANCE (degrees, scene units) around the scene's centre "
             "(default: the scene's camera, else one framing the whole scene).",
@@ -698,18 +698,18 @@ def render_command(
         ),
     ] = None,
     light: Annotated[
-        Optional[list[str]],
+        list[str] | None,
         typer.Option(help="Point light X,Y,Z[,R,G,B[,INTENSITY]]; repeatable; replaces the scene's lights.", show_default=False),
     ] = None,
     param: Annotated[
-        Optional[list[str]],
+        list[str] | None,
         typer.Option(help="Technique parameter KEY=VALUE; repeatable; checked against the technique's declaration.", show_default=False),
     ] = None,
     texture: TextureOption = None,
     frames: Annotated[int, typer.Option(help="Frames to render (timings are medians; the image is the last).")] = 1,
     samples: SamplesOption = 0,
     columns: Annotated[
-        Optional[int], typer.Option(help="With --technique all: panels per row (default: all in one row).", show_default=False)
+        int | None, typer.Option(help="With --technique all: panels per row (default: all in one row).", show_default=False)
     ] = None,
     anisotropy: AnisotropyOption = None,
     as_json: Annotated[bool, typer.Option("--json", help="Print the timings as one JSON object.")] = False,
@@ -783,14 +783,14 @@ Prints each row's median CPU ms (issuing the draws), GPU ms (GL timer queries, r
 @app.command("bench", help=BENCH_HELP)
 def bench_command(
     scene: Annotated[
-        Optional[Path],
+        Path | None,
         typer.Argument(metavar="SCENE_OR_MESH", help="Scene TOML or mesh file (OBJ, PLY, GLB, glTF).", show_default=False),
     ] = None,
     size: Annotated[str, typer.Option(help="Frame size WIDTHxHEIGHT.")] = "1280x720",
     frames: Annotated[int, typer.Option(help="Timed frames per technique (after one warm-up frame).")] = 10,
     baseline: Annotated[str, typer.Option(help="Technique the ratios are relative to.")] = "basic",
     techniques: Annotated[
-        Optional[str], typer.Option(help="Comma-separated techniques to bench (default: every registered one).", show_default=False)
+        str | None, typer.Option(help="Comma-separated techniques to bench (default: every registered one).", show_default=False)
     ] = None,
     rounds: Annotated[
         int, typer.Option(help="Interleaved rounds: every row's frames, then again (medians over all rounds).")
@@ -805,10 +805,10 @@ def bench_command(
         bool, typer.Option("--vs-pyrender", help="Also time pyrender on the same scene (its venv: `make peers`).")
     ] = False,
     plot: Annotated[
-        Optional[Path], typer.Option(help="Write a PNG chart: frame ms per row and per frame.", show_default=False)
+        Path | None, typer.Option(help="Write a PNG chart: frame ms per row and per frame.", show_default=False)
     ] = None,
     device: Annotated[
-        Optional[int], typer.Option(help="EGL device index (default: $BUMPTOOL_EGL_DEVICE, else the first hardware device).", show_default=False)
+        int | None, typer.Option(help="EGL device index (default: $BUMPTOOL_EGL_DEVICE, else the first hardware device).", show_default=False)
     ] = None,
     force: Annotated[bool, typer.Option("--force", help="Overwrite an existing --plot file.")] = False,
     as_json: Annotated[bool, typer.Option("--json", help="Print a JSON list, one object per row.")] = False,
@@ -905,7 +905,7 @@ PLUGINS_HELP = """List the technique plugins: distribution, version, the techniq
 @app.command("plugins", help=PLUGINS_HELP)
 def plugins_command(
     names: Annotated[
-        Optional[list[str]],
+        list[str] | None,
         typer.Argument(metavar="NAME", help="With --check: the techniques or plugins to check (default: all).", show_default=False),
     ] = None,
     as_json: Annotated[bool, typer.Option("--json", help="Print a JSON list, one object per plugin.")] = False,
@@ -1050,7 +1050,7 @@ def new_technique_command(
         typer.Argument(metavar="NAME", help="Technique name (lowercase letters, digits and _, starting with a letter): also the entry point and the package name's tail.", show_default=False),
     ],
     directory: Annotated[
-        Optional[Path], typer.Option("--dir", help="Folder to create the distribution in (default: ./bumptool-NAME).", show_default=False)
+        Path | None, typer.Option("--dir", help="Folder to create the distribution in (default: ./bumptool-NAME).", show_default=False)
     ] = None,
     template: Annotated[
         TemplateName, typer.Option("--from", help="Start from: basic (Blinn-Phong), normal (normal mapping) or parallax (parallax occlusion mapping).")

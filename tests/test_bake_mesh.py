@@ -11,11 +11,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from gltf_check import assert_valid
 from PIL import Image
 
 from bumptool.preprocess import meshio
 from bumptool.preprocess.mesh import MeshData
-from gltf_check import assert_valid
 
 REPORT_KEYS = {
     "faces": int, "vertices_in": int, "vertices_out": int, "uv_charts": int, "unwrapped": bool,

@@ -10,13 +10,13 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from gltf_check import split_glb
 from PIL import Image
+from test_image_errors import bomb_header_png
+from test_mesh_errors import check_refused, digest, good_glb, run_bake
 
 from bumptool.errors import InputError
 from bumptool.fileio import confined_path
-from gltf_check import split_glb
-from test_image_errors import bomb_header_png
-from test_mesh_errors import check_refused, digest, good_glb, run_bake
 
 SECRET = b"SECRET-BYTES-" * 8  # 104 bytes: enough for the 36-byte buffer below
 
@@ -201,8 +201,9 @@ def test_mutated_obj_and_mtl_files_load_or_fail_with_one_input_error(tmp_path):
     import random
     import warnings
 
-    from bumptool.preprocess import meshio
     from test_obj import blender_obj
+
+    from bumptool.preprocess import meshio
 
     src, _ = blender_obj(tmp_path)
     base, mtl = src.read_bytes(), (tmp_path / "scene.mtl").read_bytes()

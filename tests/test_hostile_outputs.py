@@ -19,11 +19,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from peak_memory import run_cli_with_peak
 from PIL import Image
 
 from bumptool.errors import OutputError
 from bumptool.fileio import atomic_output, check_output_path
-from peak_memory import run_cli_with_peak
 
 CLI = [sys.executable, "-m", "bumptool"]
 
@@ -139,7 +139,7 @@ def test_four_concurrent_bakes_onto_one_new_path_exactly_one_wins(tmp_path):
     results = [(p.wait(timeout=120), *p.communicate()) for p in racers]
     codes = sorted(code for code, _, _ in results)
     assert codes == [0, 2, 2, 2], results
-    for code, stdout, stderr in results:
+    for code, _stdout, stderr in results:
         if code == 2:
             (line,) = stderr.strip().splitlines()
             assert line.startswith("error: out.png: already exists"), line
@@ -209,7 +209,7 @@ def grid_obj(path: Path, n: int) -> Path:
     index = np.arange(n * n).reshape(n, n)
     a, b, c, d = index[:-1, :-1].ravel(), index[:-1, 1:].ravel(), index[1:, 1:].ravel(), index[1:, :-1].ravel()
     faces = np.concatenate([np.stack([a, b, c], 1), np.stack([a, c, d], 1)]) + 1
-    lines = ["v %.6f %.6f %.6f" % tuple(p) for p in positions] + ["f %d %d %d" % tuple(f) for f in faces]
+    lines = [f"v {p[0]:.6f} {p[1]:.6f} {p[2]:.6f}" for p in positions] + [f"f {f[0]} {f[1]} {f[2]}" for f in faces]
     path.write_text("\n".join(lines) + "\n")
     return path
 

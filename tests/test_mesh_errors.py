@@ -17,10 +17,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from gltf_check import join_glb, split_glb
 
 from bumptool.preprocess import meshio
 from bumptool.preprocess.mesh import MeshData
-from gltf_check import join_glb, split_glb
 
 RANDOM = np.random.default_rng(7).bytes(3000)
 TEXT = b"This is a plain text note, not a mesh.\nSecond line.\n"

@@ -6,11 +6,11 @@ import json
 
 import numpy as np
 import pytest
+from gltf_check import assert_valid, join_glb, split_glb
 from PIL import Image
 
 from bumptool.preprocess import meshio
 from bumptool.preprocess.mesh import MeshData
-from gltf_check import assert_valid, join_glb, split_glb
 
 
 def sphere_with_uvs(subdivisions: int = 2) -> MeshData:

@@ -12,11 +12,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from gltf_check import assert_valid, split_glb
 from PIL import Image
 
 from bumptool.errors import InputError
 from bumptool.preprocess import meshio, obj
-from gltf_check import assert_valid, split_glb
 
 # A cube (Blender's 8 corners) with hard edges: each face its own normal (normal seams), a
 # cross-shaped UV layout (UV seams), sides in "Red" and top/bottom in "Blue"; a wedge with a

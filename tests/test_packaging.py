@@ -19,9 +19,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from PIL import Image
-
 from gltf_check import assert_valid
+from PIL import Image
 
 ROOT = Path(__file__).resolve().parent.parent
 SHADER_SUFFIXES = {".glsl", ".vert", ".frag", ".tesc", ".tese"}

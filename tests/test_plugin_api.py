@@ -87,7 +87,7 @@ def test_contract_matches_what_the_shader_library_declares():
     library = _library_declarations()
     listed = {v.name: v for v in (*contract.ATTRIBUTES, *contract.VARYINGS, *contract.OUTPUTS, *contract.UNIFORMS)}
     listed.update({s.name: contract.HostVariable(s.name, "sampler2D", s.meaning, "", s.declared_in) for s in contract.SAMPLERS})
-    for name, (qualifier, glsl_type, where) in library.items():
+    for name, (_qualifier, glsl_type, where) in library.items():
         assert name in listed, f"{where} declares {name}, which the contract does not list"
         assert listed[name].glsl_type == glsl_type and listed[name].declared_in in where, name
     for variable in listed.values():

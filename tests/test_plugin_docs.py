@@ -72,7 +72,7 @@ def test_every_uniform_the_doc_names_exists():
 
 def test_every_library_function_is_documented_with_its_signature_and_nothing_else():
     functions = library_functions()
-    for name, signature in functions.items():
+    for signature in functions.values():
         assert f"| `{signature}` |" in DOC, signature
     documented = re.findall(r"^\| `((?:float|int|bool|void|vec[234]|mat[34]) (\w+)\([^`]*\))` \|", DOC, re.M)
     assert documented

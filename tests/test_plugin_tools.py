@@ -139,9 +139,9 @@ def test_render_technique_twice_on_one_context_leaves_no_gl_error():
 
 
 def test_use_plugin_registers_a_plugin_for_one_block_only():
+    from bumptool import Technique
     from bumptool.render.plugins import default_registry
     from bumptool.testing import render_technique, use_plugin
-    from bumptool import Technique
 
     plugin = types.SimpleNamespace()
 

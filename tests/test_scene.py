@@ -12,7 +12,13 @@ from PIL import Image
 from bumptool.errors import InputError
 from bumptool.preprocess import primitives
 from bumptool.render import assets
-from bumptool.render.camera import Camera, OrbitCamera, angles_from_forward, forward_from_angles, look_at
+from bumptool.render.camera import (
+    Camera,
+    OrbitCamera,
+    angles_from_forward,
+    forward_from_angles,
+    look_at,
+)
 from bumptool.render.plugins import load_plugins
 from bumptool.render.scene import (
     LIGHTING_PARAMS,

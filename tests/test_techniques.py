@@ -23,7 +23,15 @@ from bumptool.preprocess.primitives import plane
 from bumptool.render.camera import OrbitCamera
 from bumptool.render.headless import create_context
 from bumptool.render.renderer import Renderer
-from bumptool.render.scene import Light, Lighting, Scene, SceneObject, Transform, default_lights, default_scene
+from bumptool.render.scene import (
+    Light,
+    Lighting,
+    Scene,
+    SceneObject,
+    Transform,
+    default_lights,
+    default_scene,
+)
 
 TECHNIQUES = ("basic", "blinn_bump", "normal", "parallax", "displacement")
 BUMPED = ("blinn_bump", "normal", "parallax")

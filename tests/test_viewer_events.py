@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from bumptool.errors import InputError
-from bumptool.viewer import events as ev
 from bumptool.render.camera import Camera
+from bumptool.viewer import events as ev
 from bumptool.viewer.controls import FlyControls, camera_state, light_step
 
 
@@ -193,7 +193,7 @@ def test_parsing_stops_at_the_first_event_past_exit_after():
 
 def test_script_event_and_line_limits(tmp_path):
     path = tmp_path / "many.jsonl"
-    path.write_text("".join('{"frame": %d, "type": "scroll", "dy": 1}\n' % f for f in range(6)))
+    path.write_text("".join(f'{{"frame": {f}, "type": "scroll", "dy": 1}}\n' for f in range(6)))
     assert len(ev.load_script(path, max_events=6)) == 6
     with pytest.raises(InputError, match="line 6: more than 5 events"):
         ev.load_script(path, max_events=5)

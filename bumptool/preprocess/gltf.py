@@ -29,8 +29,14 @@ from bumptool import __version__
 from bumptool.errors import InputError
 from bumptool.fileio import atomic_output, confined_path
 from bumptool.preprocess.mesh import (
-    IMAGE_MIME_TYPES, Material, MeshData, Texture, raise_no_mesh, texture_from_bytes,
-    transform_mesh, unit_or_default,
+    IMAGE_MIME_TYPES,
+    Material,
+    MeshData,
+    Texture,
+    raise_no_mesh,
+    texture_from_bytes,
+    transform_mesh,
+    unit_or_default,
 )
 
 # --------------------------------------------------------------------------------------------

@@ -38,7 +38,7 @@ class MeshData:
     uvs: np.ndarray | None = None
     tangents: np.ndarray | None = None
     name: str = "mesh"
-    material: "Material | None" = None
+    material: Material | None = None
     extras: dict = field(default_factory=dict)
 
     def __post_init__(self) -> None:
@@ -62,7 +62,7 @@ class MeshData:
     def face_count(self) -> int:
         return len(self.faces)
 
-    def copy(self, **changes: Any) -> "MeshData":
+    def copy(self, **changes: Any) -> MeshData:
         """A shallow copy with some fields replaced."""
         return replace(self, **changes)
 

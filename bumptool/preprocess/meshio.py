@@ -30,8 +30,14 @@ from bumptool.errors import InputError
 from bumptool.fileio import check_input_file, confined_path
 from bumptool.preprocess.gltf import glb_bytes, read_gltf, write_glb
 from bumptool.preprocess.mesh import (
-    Material, MeshData, Texture, raise_no_mesh, read_texture_file, texture_from_bytes,
-    transform_mesh, unit_or_default,
+    Material,
+    MeshData,
+    Texture,
+    raise_no_mesh,
+    read_texture_file,
+    texture_from_bytes,
+    transform_mesh,
+    unit_or_default,
 )
 
 MESH_SUFFIXES = {".obj", ".ply", ".stl", ".off", ".glb", ".gltf"}
@@ -274,7 +280,7 @@ def _load_trimesh(path: Path, kind: str, say: Callable[[str], None]) -> list[tup
         def keys(self):
             return iter(side_files)
 
-        def namespaced(self, namespace: str) -> "CheckedFiles":
+        def namespaced(self, namespace: str) -> CheckedFiles:
             raise KeyError(namespace)  # a PLY names single files only
 
         def write(self, name: str, data) -> None:
@@ -292,7 +298,7 @@ def _load_trimesh(path: Path, kind: str, say: Callable[[str], None]) -> list[tup
     except InputError:
         raise
     except Exception as error:  # noqa: BLE001 - any parser failure is a bad input file
-        raise InputError(f"could not be read as {label} ({type(error).__name__}: {error})", path)
+        raise InputError(f"could not be read as {label} ({type(error).__name__}: {error})", path) from None
 
     items: list[tuple[str, Any, np.ndarray]] = []
     if isinstance(loaded, trimesh.Scene):

@@ -174,7 +174,7 @@ class _Lines:
                 return values
             except ValueError:
                 pass
-        for k, line in enumerate(lines):  # error path: name the first bad line
+        for line in lines:  # error path: name the first bad line
             words = self.rest(line).split()
             try:
                 if len(words) < required:

@@ -9,7 +9,7 @@ row-major numpy arrays for column vectors (``clip = P @ V @ world``); upload the
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -102,23 +102,23 @@ class Camera:
     def projection_matrix(self, aspect: float, near: float = 0.05, far: float = 200.0) -> np.ndarray:
         return perspective(self.fov, aspect, self.near or near, self.far or far)
 
-    def move(self, forward: float = 0.0, right: float = 0.0, up: float = 0.0) -> "Camera":
+    def move(self, forward: float = 0.0, right: float = 0.0, up: float = 0.0) -> Camera:
         """Fly: move along the view direction, its right vector and world up (in place)."""
         p = np.asarray(self.position, float) + forward * self.forward + right * self.right + up * UP
         self.position = tuple(float(c) for c in p)
         return self
 
-    def turn(self, dyaw: float, dpitch: float) -> "Camera":
+    def turn(self, dyaw: float, dpitch: float) -> Camera:
         """Mouse look (in place); pitch is kept within ±89°."""
         self.yaw = (self.yaw + dyaw + 180.0) % 360.0 - 180.0
         self.pitch = max(-89.0, min(89.0, self.pitch + dpitch))
         return self
 
-    def copy(self, **changes) -> "Camera":
+    def copy(self, **changes) -> Camera:
         return replace(self, **changes)
 
     @classmethod
-    def looking_at(cls, position, target, **kwargs) -> "Camera":
+    def looking_at(cls, position, target, **kwargs) -> Camera:
         yaw, pitch = angles_from_forward(np.asarray(target, float) - np.asarray(position, float))
         return cls(position=tuple(float(c) for c in position), yaw=yaw, pitch=pitch, **kwargs)
 
@@ -161,16 +161,16 @@ class OrbitCamera:
     def view_matrix(self) -> np.ndarray:
         return self.camera().view_matrix()
 
-    def rotate(self, dazimuth: float, delevation: float) -> "OrbitCamera":
+    def rotate(self, dazimuth: float, delevation: float) -> OrbitCamera:
         self.azimuth = (self.azimuth + dazimuth + 180.0) % 360.0 - 180.0
         self.elevation = max(-89.0, min(89.0, self.elevation + delevation))
         return self
 
-    def zoom(self, factor: float) -> "OrbitCamera":
+    def zoom(self, factor: float) -> OrbitCamera:
         self.distance = max(1e-3, self.distance * factor)
         return self
 
-    def copy(self, **changes) -> "OrbitCamera":
+    def copy(self, **changes) -> OrbitCamera:
         return replace(self, **changes)
 
     def to_dict(self) -> dict:

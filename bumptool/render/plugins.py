@@ -56,9 +56,9 @@ from typing import Any
 
 import pluggy
 
+from bumptool import PLUGIN_API
 from bumptool.errors import BumptoolError, InputError
 from bumptool.render import hookspecs
-from bumptool import PLUGIN_API
 from bumptool.render.technique import Technique, TechniqueError
 
 GROUP = "bumptool"

@@ -10,7 +10,6 @@ from __future__ import annotations
 import contextlib
 import contextvars
 import math
-import os
 import sys
 from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field, replace
@@ -47,7 +46,7 @@ class Light:
     intensity: float = 1.0
     attenuation: tuple[float, float, float] = (1.0, 0.045, 0.0075)
 
-    def copy(self, **changes: Any) -> "Light":
+    def copy(self, **changes: Any) -> Light:
         return replace(self, **changes)
 
     def to_dict(self) -> dict:
@@ -153,7 +152,7 @@ class SceneObject:
     shading: str | None = None  # a SHADING_MODELS name; None = the scene's
     normal_convention: str = "opengl"  # of a given normal map (derived and texture-set maps are opengl)
 
-    def copy(self, **changes: Any) -> "SceneObject":
+    def copy(self, **changes: Any) -> SceneObject:
         return replace(self, **changes)
 
 
@@ -170,7 +169,7 @@ class Scene:
     shading: str = "blinn_phong"  # the objects' default lighting model (SHADING_MODELS)
     notices: list[str] = field(default_factory=list)  # what loading it had to say (missing maps, ...)
 
-    def copy(self) -> "Scene":
+    def copy(self) -> Scene:
         """A copy whose lists, objects and lights can be changed without touching this one."""
         return replace(
             self,
@@ -316,10 +315,10 @@ class _Reader:
             raise self.fail(name, f"must be a string, got {value!r}")
         return value
 
-    def table(self, name: str) -> "_Reader":
+    def table(self, name: str) -> _Reader:
         return _Reader(self.data.get(name, {}), self.path, self.key(name))
 
-    def tables(self, name: str) -> list["_Reader"]:
+    def tables(self, name: str) -> list[_Reader]:
         value = self.data.get(name, [])
         if not isinstance(value, list):
             raise self.fail(name, "must be an array of tables ([[" + name + "]])")

@@ -411,7 +411,6 @@ class Viewer:
         """(H, W) bool, top row first: the pixels the scene's surfaces cover (depth < 1), read
         after the scene is drawn and before the GUI is."""
         import numpy as np
-
         from OpenGL import GL
 
         fw, fh = self.fb_size
@@ -840,7 +839,6 @@ class Viewer:
     def read_frame(self):
         """(H, W, 3) uint8 of the default framebuffer's back buffer, top row first."""
         import numpy as np
-
         from OpenGL import GL
 
         fw, fh = self.fb_size

@@ -35,7 +35,9 @@ from pathlib import Path
 
 from bumptool.errors import InputError
 from bumptool.fileio import open_input_file
-from bumptool.render.commands import MAX_SIDE as MAX_WINDOW_SIDE  # --size and scripted resizes, per side
+from bumptool.render.commands import (
+    MAX_SIDE as MAX_WINDOW_SIDE,  # --size and scripted resizes, per side
+)
 
 EVENT_TYPES = ("key_down", "key_up", "mouse_move", "mouse_button", "scroll", "resize", "char", "wipe", "drop")
 MOUSE_BUTTONS = {"left": 0, "right": 1, "middle": 2}

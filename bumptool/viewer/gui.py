@@ -9,9 +9,8 @@ technique's ``describe``. The panels talk to the scene only through :class:`Scen
 from __future__ import annotations
 
 from dataclasses import replace
-from typing import Any
-
 from pathlib import Path
+from typing import Any
 
 from bumptool.viewer import files
 from bumptool.viewer.compare import Flicker, Wipe, label_candidates, place_label

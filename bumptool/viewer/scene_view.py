@@ -18,7 +18,13 @@ import numpy as np
 
 from bumptool.errors import InputError
 from bumptool.render.camera import as_camera
-from bumptool.viewer.controls import FlyControls, OrbitControls, camera_state, orbit_around, orbit_from_camera
+from bumptool.viewer.controls import (
+    FlyControls,
+    OrbitControls,
+    camera_state,
+    orbit_around,
+    orbit_from_camera,
+)
 from bumptool.viewer.widgets import total_ms
 
 SEAMS_VIEW = "uv_seams"  # the viewer's own debug view: the renderer's UV checker + seam lines
@@ -30,9 +36,8 @@ FRAME_LIGHTS_WITHIN = 2.5  # lights this many object radii from the centre are f
 def load_scene(options, registry):
     """The scene ``options`` ask for (file, mesh or default, ``--technique`` applied), checked
     against the registry; InputError for anything wrong. Needs no GL, so it runs before the window opens."""
-    from bumptool.render.scene import load_scene_or_mesh
-
     from bumptool.render.commands import apply_relief_options
+    from bumptool.render.scene import load_scene_or_mesh
 
     scene = load_scene_or_mesh(options.scene, registry)
     apply_relief_options(scene, getattr(options, "relief", None), getattr(options, "preset", None))
@@ -61,8 +66,8 @@ class SceneView:
 
     def __init__(self, ctx, options, gl_version: tuple[int, int], scene=None):
         from bumptool.render.assets import scene_bounds
-        from bumptool.render.plugins import default_registry
         from bumptool.render.commands import is_software, make_renderer
+        from bumptool.render.plugins import default_registry
 
         self.ctx = ctx
         self.gl_version = gl_version
@@ -186,7 +191,6 @@ class SceneView:
     def fit_home(self, aspect: float) -> None:
         """Frame the scene for the 3D view's aspect (once the panels leave it a different shape
         than the window); a camera the user has not moved yet goes along. Scene-file cameras stay."""
-        from bumptool.render.assets import scene_bounds
         from bumptool.render.renderer import frame_bounds
 
         if self.scene.camera is not None or aspect <= 0 or abs(aspect - self._home_aspect) < 0.01 * self._home_aspect:

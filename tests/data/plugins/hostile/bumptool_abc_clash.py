@@ -1,7 +1,8 @@
 """Distribution abc-clash sorts before bumptool and registers the built-in name 'normal'."""
 
-from bumptool import hookimpl
 from _basic_shaders import technique
+
+from bumptool import hookimpl
 
 
 @hookimpl

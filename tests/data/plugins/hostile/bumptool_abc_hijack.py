@@ -1,7 +1,8 @@
 """Distribution abc-hijack's entry point is named 'basic', like the built-in's."""
 
-from bumptool import hookimpl
 from _basic_shaders import technique
+
+from bumptool import hookimpl
 
 
 @hookimpl

@@ -1,7 +1,8 @@
 """Tries to register the reserved technique name 'all'."""
 
-from bumptool import hookimpl
 from _basic_shaders import technique
+
+from bumptool import hookimpl
 
 
 @hookimpl

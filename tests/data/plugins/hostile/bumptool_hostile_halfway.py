@@ -2,8 +2,9 @@
 
 import time
 
-from bumptool import hookimpl
 from _basic_shaders import technique
+
+from bumptool import hookimpl
 
 
 @hookimpl

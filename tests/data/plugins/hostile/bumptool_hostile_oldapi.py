@@ -1,7 +1,8 @@
 """A technique written for a plugin API version this bumptool does not have."""
 
-from bumptool import hookimpl
 from _basic_shaders import technique
+
+from bumptool import hookimpl
 
 
 @hookimpl

@@ -2,8 +2,9 @@
 
 import os
 
-from bumptool import hookimpl
 from _basic_shaders import technique
+
+from bumptool import hookimpl
 
 print("hostile_print: hello from import")
 os.write(1, b"hostile_print: hello through fd 1\n")

@@ -4,8 +4,9 @@ does not end with surface_output()."""
 
 from pathlib import Path
 
-from bumptool import Param, hookimpl
 from _basic_shaders import technique
+
+from bumptool import Param, hookimpl
 
 
 @hookimpl
