@@ -360,9 +360,10 @@ def test_texture_transform_is_kept_and_unused_inputs_are_named_once(tmp_path):
     info = out_doc["materials"][0]["pbrMetallicRoughness"]["baseColorTexture"]
     assert info["extensions"]["KHR_texture_transform"] == transform
     assert out_doc["extensionsUsed"] == ["KHR_texture_transform"]
-    (note,) = [n for n in report["notes"] if "does not use" in n]
+    (note,) = [n for n in report["notes"] if "tiled.glb:" in n and "pbr" in n]  # one notice for the file
+    pbr_part = note.split('used only with shading = "pbr": ', 1)[1]
     for part in ("metallic-roughness texture (tiled)", "occlusion texture (tiled)", "emissive (tiled)"):
-        assert part in note
+        assert part in pbr_part
 
 
 def test_a_missing_gltf_image_is_a_notice_and_the_mesh_still_bakes(tmp_path):

@@ -211,8 +211,9 @@ def test_each_material_keeps_its_own_maps_and_the_height_map_survives_the_glb(tm
                                      "usemtl B\nf 1/1/1 3/3/1 4/4/1\n")
     (a, b), notices = load(src)
     assert (a.name, b.name) == ("P.A", "P.B")
-    assert notices == ["two.obj: material inputs the renderer does not use: height map (kept in "
-                       "the GLB as extras.bumptool.heightTexture) in B"]
+    # the height map is used (the relief's h); its -bm scale is not (the relief depth is the scene's)
+    assert notices == ["two.obj: material inputs the renderer does not use: height map scale -bm "
+                       "0.25 (the renderer takes the relief depth from relief_depth) in B"]
     assert a.material.normal_texture is not None and a.material.height_texture is None
     assert a.material.base_color_texture is not None
     assert b.material.height_texture is not None and b.material.normal_texture is None

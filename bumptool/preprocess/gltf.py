@@ -303,20 +303,24 @@ class _Gltf:
             )
         return self._materials[index]
 
-    def unused_inputs(self) -> list[str]:
-        """What the file's materials and primitives hold that the renderer does not use."""
+    def unused_inputs(self) -> tuple[list[str], list[str]]:
+        """What the file's materials and primitives hold that the renderer does not use, and
+        what it uses only with ``shading = "pbr"`` (metallic-roughness, occlusion, emissive)."""
         found: dict[str, list[str]] = {}
+        pbr_only: dict[str, list[str]] = {}
         for i, info in enumerate(self.doc.get("materials", [])):
             name = str(info.get("name") or f"material {i}")
             pbr = info.get("pbrMetallicRoughness", {})
+            for label, present in (
+                ("metallic-roughness texture", "metallicRoughnessTexture" in pbr),
+                ("occlusion texture", "occlusionTexture" in info),
+                ("emissive", "emissiveTexture" in info or any(info.get("emissiveFactor", [0]))),
+            ):
+                if present:
+                    pbr_only.setdefault(label, []).append(name)
             checks = {
-                "metallic-roughness texture": "metallicRoughnessTexture" in pbr,
-                "occlusion texture": "occlusionTexture" in info,
-                "emissive": "emissiveTexture" in info or any(info.get("emissiveFactor", [0])),
                 f"alpha mode {info.get('alphaMode')}": info.get("alphaMode", "OPAQUE") != "OPAQUE",
             }
-            checks["height map (extras.bumptool.heightTexture)"] = bool(
-                ((info.get("extras") or {}).get("bumptool") or {}).get("heightTexture"))
             for ext in info.get("extensions", {}):
                 checks[ext] = True
             refs = [pbr.get("baseColorTexture"), info.get("normalTexture")]
@@ -334,8 +338,10 @@ class _Gltf:
                 found.setdefault(f"vertex attribute {attribute}", [])
         if self.doc.get("animations"):
             found.setdefault("animations", [])
-        return [f"{label} ({', '.join(names)})" if names else label
-                for label, names in found.items()]
+        def listed(items: dict[str, list[str]]) -> list[str]:
+            return [f"{label} ({', '.join(names)})" if names else label for label, names in items.items()]
+
+        return listed(found), listed(pbr_only)
 
 
 def _node_matrix(node: dict) -> np.ndarray:
@@ -383,9 +389,12 @@ def read_gltf(path: Path, say: Callable[[str], None]) -> list[tuple[MeshData, bo
     try:
         gltf = _Gltf(path, say)
         meshes = _read_gltf_meshes(gltf)
-        unused = gltf.unused_inputs()
-        if unused:
-            say(f"{path.name}: inputs the renderer does not use: {'; '.join(unused)}")
+        unused, pbr_only = gltf.unused_inputs()
+        parts = [f"inputs the renderer does not use: {'; '.join(unused)}"] if unused else []
+        if pbr_only:
+            parts.append(f'used only with shading = "pbr": {"; ".join(pbr_only)}')
+        if parts:
+            say(f"{path.name}: {'; '.join(parts)}")
         return meshes
     except InputError:
         raise

@@ -475,7 +475,7 @@ _UNUSED = {
     "refl": "reflection map (refl)", "decal": "decal map (decal)", "Ni": "index of refraction (Ni)",
     "Tf": "transmission filter (Tf)",
 }
-_HEIGHT_UNUSED = "height map (kept in the GLB as extras.bumptool.heightTexture)"
+_HEIGHT_SCALE_UNUSED = "height map scale -bm {scale:g} (the renderer takes the relief depth from relief_depth)"
 _MAP_KEYS = {"map_kd": "map_Kd", "map_bump": "map_Bump", "bump": "bump", "norm": "norm",
              "disp": "disp"}
 
@@ -570,8 +570,9 @@ def _materials(path: Path, libs: list[str], used: set[str], say: Notice) -> dict
     for name in sorted(used & set(statements)):
         mtl_path, body = statements[name]
         out[name] = _material(name, mtl_path, body, say, images)
-        if out[name].height_texture is not None:
-            unused.setdefault(_HEIGHT_UNUSED, []).append(name)
+        material = out[name]
+        if material.height_texture is not None and material.height_scale != 1.0:
+            unused.setdefault(_HEIGHT_SCALE_UNUSED.format(scale=material.height_scale), []).append(name)
         for keyword, label in _UNUSED.items():
             if keyword in body and not _is_default(keyword, body[keyword]):
                 unused.setdefault(label, []).append(name)
