@@ -132,7 +132,9 @@ def test_the_reserved_name_all_is_refused():
     record = plugins_json(BUMPTOOL_PLUGINS="bumptool,hostile_all")["hostile_all"]
     assert record["status"] == "failed" and record["techniques"] == []
     assert "reserved" in record["errors"][0]["message"]
-    assert record["technique_errors"]["all"].startswith(str(HOSTILE / "bumptool_hostile_all.py") + ":9")
+    source = HOSTILE / "bumptool_hostile_all.py"
+    line = next(i for i, text in enumerate(source.read_text().splitlines(), 1) if "register(technique(" in text)
+    assert record["technique_errors"]["all"].startswith(f"{source}:{line}")  # the register() call
 
 
 def test_a_real_ctrl_c_during_loading_still_stops_bumptool():

@@ -74,6 +74,18 @@ vec3 pbr_unlit(PbrMaterial m) {
     return u_ambient * u_ambient_color * m.base_color * m.occlusion + m.emissive;
 }
 
+// The object's own model (u_shading), one term at a time, for techniques that weight each light
+// themselves (self-shadowing): shade_unlit() once, then shade_light() per light.
+vec3 shade_unlit(vec3 albedo) {
+    if (u_shading == 1) return pbr_unlit(pbr_material(albedo));
+    return blinn_phong_ambient(albedo);
+}
+
+vec3 shade_light(int i, vec3 n, vec3 v, vec3 n_geom, vec3 to_light, vec3 albedo) {
+    if (u_shading == 1) return pbr_light(i, n, v, n_geom, to_light, pbr_material(albedo));
+    return blinn_phong_light(i, n, v, n_geom, to_light, albedo);
+}
+
 // All lights, world space: p is the world position.
 vec3 shade_world(vec3 n, vec3 n_geom, vec3 p, vec3 albedo) {
     vec3 v = normalize(u_camera_pos - p);

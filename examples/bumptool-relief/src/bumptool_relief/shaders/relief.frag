@@ -129,14 +129,14 @@ void main() {
     // The hit in tangent space, relative to the mesh point (world units): lights and eye from there.
     vec3 offset = vec3((uv - v_uv) * wpu, (1.0 - s - midlevel) * depth);
     vec3 n = relief_map_normal(textureLod(u_normal_map, uv, normal_lod).rgb, wpu, depth, u_strength);
-    vec3 albedo = textureLod(u_diffuse_map, uv, diffuse_lod).rgb;
+    vec3 albedo = sample_diffuse_lod(uv, diffuse_lod);  // the base-colour factor included
     vec3 to_eye = normalize(v_view_ts - offset);
-    vec3 color = blinn_phong_ambient(albedo);
+    vec3 color = shade_unlit(albedo);  // the object's lighting model: Blinn-Phong or PBR
     for (int i = 0; i < MAX_LIGHTS; ++i) {
         if (i >= u_light_count) break;
         vec3 to_light = v_light_ts[i] - offset;
         float lit = self_shadow(uv, s, 2.0 * error + 1e-3, normalize(to_light), uv_per_depth);
-        color += lit * blinn_phong_light(i, n, to_eye, vec3(0.0, 0.0, 1.0), to_light, albedo);
+        color += lit * shade_light(i, n, to_eye, vec3(0.0, 0.0, 1.0), to_light, albedo);
     }
     vec3 n_geom = normalize(v_normal);
     f_color = surface_output(color, n_geom, v_tangent, tbn_matrix(n_geom, v_tangent) * n, uv);
