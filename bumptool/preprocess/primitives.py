@@ -1,4 +1,4 @@
-"""Built-in primitive meshes for the default scene: a ground plane and a UV sphere (Y up).
+"""Built-in primitive meshes: a ground plane and a UV sphere (Y up), and the light gizmos' icosphere.
 
 Both follow the :class:`~bumptool.preprocess.mesh.MeshData` conventions: counter-clockwise front
 faces, unit normals, OpenGL v-up UVs laid out so the MikkTSpace frame has handedness w = +1
@@ -76,6 +76,33 @@ def uv_sphere(radius: float = 1.0, rings: int = 48, segments: int = 96) -> MeshD
     cap_n = np.stack([top + j, top + j + 1, north], axis=1)
     faces = np.concatenate([cap_s, inner, cap_n])
     return MeshData(positions=positions, faces=faces, normals=normals, uvs=uv, name="sphere")
+
+
+def icosphere(subdivisions: int = 2) -> tuple[np.ndarray, np.ndarray]:
+    """A unit icosphere centred on the origin (the light gizmos' sphere): (N, 3) float32 positions,
+    (M, 3) uint32 counter-clockwise faces; each subdivision splits every triangle into four."""
+    t = (1.0 + 5 ** 0.5) / 2.0
+    verts = np.array(
+        [[-1, t, 0], [1, t, 0], [-1, -t, 0], [1, -t, 0], [0, -1, t], [0, 1, t],
+         [0, -1, -t], [0, 1, -t], [t, 0, -1], [t, 0, 1], [-t, 0, -1], [-t, 0, 1]], float)
+    faces = np.array(
+        [[0, 11, 5], [0, 5, 1], [0, 1, 7], [0, 7, 10], [0, 10, 11], [1, 5, 9], [5, 11, 4],
+         [11, 10, 2], [10, 7, 6], [7, 1, 8], [3, 9, 4], [3, 4, 2], [3, 2, 6], [3, 6, 8],
+         [3, 8, 9], [4, 9, 5], [2, 4, 11], [6, 2, 10], [8, 6, 7], [9, 8, 1]])
+    for _ in range(subdivisions):
+        a, b, c = faces[:, 0], faces[:, 1], faces[:, 2]
+        edges = np.concatenate([np.stack([a, b], 1), np.stack([b, c], 1), np.stack([c, a], 1)])
+        edges.sort(axis=1)
+        unique, inverse = np.unique(edges, axis=0, return_inverse=True)
+        mids = (verts[unique[:, 0]] + verts[unique[:, 1]]) / 2.0
+        base = len(verts)
+        verts = np.concatenate([verts, mids])
+        m = inverse.reshape(3, -1) + base
+        ab, bc, ca = m[0], m[1], m[2]
+        faces = np.concatenate([np.stack([a, ab, ca], 1), np.stack([b, bc, ab], 1),
+                                np.stack([c, ca, bc], 1), np.stack([ab, bc, ca], 1)])
+    verts /= np.linalg.norm(verts, axis=1, keepdims=True)
+    return verts.astype(np.float32), faces.astype(np.uint32)
 
 
 def analytic_tangents(mesh: MeshData) -> np.ndarray:

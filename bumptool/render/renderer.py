@@ -103,32 +103,6 @@ class _GpuMesh:
         self.index.release()
 
 
-def _gizmo_sphere(subdivisions: int = 2) -> tuple[np.ndarray, np.ndarray]:
-    """A unit icosphere: (N, 3) float32 positions, (M, 3) uint32 faces."""
-    t = (1.0 + 5 ** 0.5) / 2.0
-    verts = np.array(
-        [[-1, t, 0], [1, t, 0], [-1, -t, 0], [1, -t, 0], [0, -1, t], [0, 1, t],
-         [0, -1, -t], [0, 1, -t], [t, 0, -1], [t, 0, 1], [-t, 0, -1], [-t, 0, 1]], float)
-    faces = np.array(
-        [[0, 11, 5], [0, 5, 1], [0, 1, 7], [0, 7, 10], [0, 10, 11], [1, 5, 9], [5, 11, 4],
-         [11, 10, 2], [10, 7, 6], [7, 1, 8], [3, 9, 4], [3, 4, 2], [3, 2, 6], [3, 6, 8],
-         [3, 8, 9], [4, 9, 5], [2, 4, 11], [6, 2, 10], [8, 6, 7], [9, 8, 1]])
-    for _ in range(subdivisions):
-        a, b, c = faces[:, 0], faces[:, 1], faces[:, 2]
-        edges = np.concatenate([np.stack([a, b], 1), np.stack([b, c], 1), np.stack([c, a], 1)])
-        edges.sort(axis=1)
-        unique, inverse = np.unique(edges, axis=0, return_inverse=True)
-        mids = (verts[unique[:, 0]] + verts[unique[:, 1]]) / 2.0
-        base = len(verts)
-        verts = np.concatenate([verts, mids])
-        m = inverse.reshape(3, -1) + base
-        ab, bc, ca = m[0], m[1], m[2]
-        faces = np.concatenate([np.stack([a, ab, ca], 1), np.stack([b, bc, ab], 1),
-                                np.stack([c, ca, bc], 1), np.stack([ab, bc, ca], 1)])
-    verts /= np.linalg.norm(verts, axis=1, keepdims=True)
-    return verts.astype(np.float32), faces.astype(np.uint32)
-
-
 class Renderer:
     """Draws :class:`~bumptool.render.scene.Scene` objects with their techniques on one context."""
 
@@ -733,7 +707,9 @@ class Renderer:
             vertex = glsl.preprocess_file(shaders_dir() / "lib" / "gizmo.vert", [shaders_dir()])
             fragment = glsl.preprocess_file(shaders_dir() / "lib" / "gizmo.frag", [shaders_dir()])
             program = self.ctx.program(vertex_shader=vertex.text, fragment_shader=fragment.text)
-            positions, faces = _gizmo_sphere()
+            from bumptool.preprocess.primitives import icosphere
+
+            positions, faces = icosphere()
             vbo = self.ctx.buffer(positions.tobytes())
             ibo = self.ctx.buffer(faces.tobytes())
             vao = self.ctx.vertex_array(program, [(vbo, "3f", "a_position")], ibo, index_element_size=4)
