@@ -318,9 +318,9 @@ def test_progress_bar_on_a_terminal(tmp_path):
 
 def test_a_files_tangents_are_kept_unless_regenerate(tmp_path):
     g = grid()
-    from bumptool.preprocess.meshio import angle_weighted_normals
+    from bumptool.preprocess.geometry import vertex_normals
 
-    normals = angle_weighted_normals(g.positions, g.faces)
+    normals = vertex_normals(g.positions, g.faces)
     along_v = np.cross(normals, [1.0, 0.0, 0.0])  # deliberately not MikkTSpace's +u tangent
     along_v /= np.linalg.norm(along_v, axis=1, keepdims=True)
     tangents = np.c_[along_v, -np.ones(len(along_v))]

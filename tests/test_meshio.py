@@ -184,27 +184,6 @@ def test_formats_through_trimesh_keep_normals_uvs_and_materials(tmp_path):
     assert meshio.load_meshes(tmp_path / "bare.obj")[0].material is None
 
 
-def test_computed_normals_are_angle_weighted_and_smooth_across_seams():
-    import trimesh
-
-    s = trimesh.creation.icosphere(3)
-    normals = meshio.angle_weighted_normals(s.vertices, s.faces)
-    cos = np.einsum("ij,ij->i", normals, s.vertices / np.linalg.norm(s.vertices, axis=1, keepdims=True))
-    assert cos.min() > np.cos(np.radians(1.0))
-    # a cube corner: equal angles from its three sides -> the diagonal, not a face-count bias
-    box = trimesh.creation.box()
-    n = meshio.angle_weighted_normals(box.vertices, box.faces)
-    np.testing.assert_allclose(np.abs(n), 1 / np.sqrt(3), atol=1e-6)
-    # a duplicated (seam) vertex gets the same normal as its twin
-    p = np.r_[box.vertices, box.vertices[:1]]
-    f = box.faces.copy()
-    first = np.flatnonzero((f == 0).any(axis=1))[0]
-    f[first][f[first] == 0] = len(p) - 1
-    n2 = meshio.angle_weighted_normals(p, f)
-    np.testing.assert_allclose(n2[-1], n2[0], atol=1e-6)
-    np.testing.assert_allclose(n2[0], n[0], atol=1e-6)
-
-
 def test_gltf_with_external_buffer_and_image(tmp_path):
     """A .gltf whose buffer and texture are separate files next to it."""
     import base64

@@ -6,7 +6,7 @@ Per mesh of the file (a scene's meshes stay separate):
   unusable (see :func:`uv_problem`); ``"always"`` unwraps every mesh; ``"never"`` keeps the
   file's UVs and raises ``InputError`` for a mesh without UVs (or with NaN/Inf UVs, which no
   valid file can carry); other UV problems become a note in the report.
-- Normals: the file's when present, else angle-weighted (``meshio.angle_weighted_normals``).
+- Normals: the file's when present, else ``geometry.vertex_normals`` (angle-weighted, the default ``render`` uses too).
 - Tangents: a TANGENT attribute of the file is kept as it is (``tangents="keep"``, the default)
   unless the UVs are unwrapped anew or the tangents are unusable (non-finite or zero); otherwise,
   and with ``tangents="regenerate"``, MikkTSpace (``tangents.generate_tangents``), fed the v-up
@@ -30,6 +30,7 @@ import numpy as np
 
 from bumptool.errors import InputError, OutputError
 from bumptool.fileio import check_input_file, check_output_path
+from bumptool.preprocess.geometry import face_areas
 from bumptool.preprocess.mesh import MeshData
 
 #: progress(done, total, message); ``done``/``total`` in faces of the current mesh's unwrap.
@@ -41,14 +42,6 @@ TANGENT_MODES = ("keep", "regenerate")
 DEGENERATE_AREA_LIMIT = 0.10
 #: a UV triangle is "zero-area" below this fraction of the UV bounding box's area.
 ZERO_UV_AREA = 1e-10
-
-
-def _areas(points: np.ndarray, faces: np.ndarray) -> np.ndarray:
-    tri = points.astype(np.float64)[faces.astype(np.int64)]
-    e1, e2 = tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]
-    if points.shape[1] == 2:
-        return 0.5 * np.abs(e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0])
-    return 0.5 * np.linalg.norm(np.cross(e1, e2), axis=1)
 
 
 def uv_problem(mesh: MeshData) -> str | None:
@@ -69,8 +62,8 @@ def uv_problem(mesh: MeshData) -> str | None:
     extent = np.ptp(used.astype(np.float64), axis=0)
     if extent.max() <= 0:
         return "all UVs are equal"
-    uv_area = _areas(mesh.uvs, mesh.faces)
-    area = _areas(mesh.positions, mesh.faces)
+    uv_area = face_areas(mesh.uvs, mesh.faces)
+    area = face_areas(mesh.positions, mesh.faces)
     total = area.sum()
     zero = uv_area <= ZERO_UV_AREA * max(extent[0] * extent[1], extent.max() ** 2 * 1e-6)
     fraction = float(area[zero].sum() / total) if total > 0 else float(zero.mean())
@@ -86,12 +79,12 @@ def count_uv_charts(mesh: MeshData) -> int:
 
     if mesh.uvs is None or mesh.face_count == 0:
         return 0
-    from bumptool.preprocess.meshio import weld_rows
+    from bumptool.preprocess.geometry import weld
 
-    weld = weld_rows(np.concatenate([mesh.positions, mesh.uvs], axis=1))
+    ids = weld(np.concatenate([mesh.positions, mesh.uvs], axis=1))
     m = mesh.face_count
-    corner_vertex = weld[mesh.faces.reshape(-1).astype(np.int64)]
-    n = m + int(weld.max()) + 1
+    corner_vertex = ids[mesh.faces.reshape(-1).astype(np.int64)]
+    n = m + int(ids.max()) + 1
     rows = np.repeat(np.arange(m), 3)
     graph = coo_matrix((np.ones(3 * m, dtype=np.int8), (rows, m + corner_vertex)), shape=(n, n))
     _, labels = connected_components(graph, directed=False)
@@ -134,9 +127,9 @@ def bake_mesh(
         else "computed (angle-weighted)",
     }
     if mesh.normals is None:
-        from bumptool.preprocess.meshio import angle_weighted_normals
+        from bumptool.preprocess.geometry import vertex_normals
 
-        mesh = mesh.copy(normals=angle_weighted_normals(mesh.positions, mesh.faces))
+        mesh = mesh.copy(normals=vertex_normals(mesh.positions, mesh.faces))
     problem = uv_problem(mesh)
     if unwrap == "never" and problem is not None:
         if mesh.uvs is None or not np.isfinite(mesh.uvs).all():
@@ -192,8 +185,8 @@ def bake_mesh(
         out = mesh.copy(tangents=kept)
         stats = {
             "mirrored_triangles": int((kept[mesh.faces.astype(np.int64), 3] < 0).all(axis=1).sum()),
-            "degenerate_uv_triangles": int((_areas(mesh.uvs, mesh.faces) == 0).sum()),
-            "degenerate_triangles": int((_areas(mesh.positions, mesh.faces) == 0).sum()),
+            "degenerate_uv_triangles": int((face_areas(mesh.uvs, mesh.faces) == 0).sum()),
+            "degenerate_triangles": int((face_areas(mesh.positions, mesh.faces) == 0).sum()),
         }
         entry["tangents"] = "file"
     else:

@@ -28,6 +28,7 @@ import numpy as np
 
 from bumptool.errors import InputError
 from bumptool.fileio import check_input_file, confined_path
+from bumptool.preprocess.geometry import vertex_normals
 from bumptool.preprocess.gltf import glb_bytes, read_gltf, write_glb
 from bumptool.preprocess.mesh import (
     Material, MeshData, Texture, raise_no_mesh, read_texture_file, texture_from_bytes,
@@ -42,60 +43,6 @@ MAX_COORDINATE = 1e12
 #: 2**23 * 2**-16 = 128 float32 steps at its distance from the origin; below that its faces
 #: collapse onto a coarse grid.
 MIN_RELATIVE_EXTENT = 2.0**-16
-
-
-# --------------------------------------------------------------------------------------------
-# Geometry helpers
-
-
-def weld_rows(values: np.ndarray) -> np.ndarray:
-    """(N,) int64 ids, equal for bit-equal rows of ``values`` (N, C) (-0.0 equals 0.0).
-
-    A lexsort and a comparison of neighbours: much faster than ``np.unique(axis=0)``.
-    """
-    values = np.asarray(values)
-    n = len(values)
-    if n == 0:
-        return np.zeros(0, dtype=np.int64)
-    order = np.lexsort(values.T[::-1])
-    ordered = values[order]
-    new = np.empty(n, dtype=bool)
-    new[0] = True
-    new[1:] = np.any(ordered[1:] != ordered[:-1], axis=1)
-    ids = np.empty(n, dtype=np.int64)
-    ids[order] = np.cumsum(new) - 1
-    return ids
-
-
-def angle_weighted_normals(positions: np.ndarray, faces: np.ndarray) -> np.ndarray:
-    """(N, 3) float32 unit vertex normals: face normals weighted by the corner angles.
-
-    Vertices at the same position (UV seams) are accumulated together, so shading stays smooth
-    across seams. A vertex without any non-degenerate face gets (0, 0, 1).
-    """
-    p = np.asarray(positions, dtype=np.float64)
-    f = np.asarray(faces, dtype=np.int64)
-    weld = weld_rows(p)
-    tri = p[f]
-    fn = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
-    fn /= np.maximum(np.linalg.norm(fn, axis=1, keepdims=True), 1e-300)
-    angles = np.empty((len(f), 3))
-    for corner in range(3):  # three corners, vectorised over faces
-        a = tri[:, (corner + 1) % 3] - tri[:, corner]
-        b = tri[:, (corner + 2) % 3] - tri[:, corner]
-        cos = np.einsum("ij,ij->i", a, b) / np.maximum(
-            np.linalg.norm(a, axis=1) * np.linalg.norm(b, axis=1), 1e-300
-        )
-        angles[:, corner] = np.arccos(np.clip(cos, -1.0, 1.0))
-    welded_corner = weld[f].reshape(-1)
-    n_weld = int(weld.max()) + 1 if len(weld) else 0
-    acc = np.stack(
-        [np.bincount(welded_corner, (angles * fn[:, k : k + 1]).reshape(-1), n_weld)
-         for k in range(3)],
-        axis=1,
-    )
-    normals = acc[weld]
-    return unit_or_default(normals, (0.0, 0.0, 1.0))
 
 
 def _check_mesh(mesh: MeshData, path: Path) -> None:
@@ -137,7 +84,7 @@ def _finish(mesh: MeshData, path: Path, had_normals: bool,
             "computed (angle-weighted)")
         normals, had_normals = None, False
     if normals is None:
-        normals = angle_weighted_normals(mesh.positions, mesh.faces)
+        normals = vertex_normals(mesh.positions, mesh.faces)
         had_normals = False
     else:
         normals = unit_or_default(normals, (0.0, 0.0, 1.0))
@@ -386,7 +333,7 @@ def _from_trimesh_material(material: Any) -> Material | None:
 
 
 __all__ = [
-    "Material", "Texture", "load_meshes", "write_glb", "glb_bytes", "angle_weighted_normals",
+    "Material", "Texture", "load_meshes", "write_glb", "glb_bytes",
     "read_texture_file", "texture_from_bytes",
     "MESH_SUFFIXES",
 ]

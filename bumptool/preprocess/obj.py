@@ -46,8 +46,9 @@ import numpy as np
 
 from bumptool.errors import InputError
 from bumptool.fileio import check_input_file, confined_path
+from bumptool.preprocess.geometry import first_of_each, vertex_normals, weld
 from bumptool.preprocess.mesh import Material, MeshData, Texture, read_texture_file
-from bumptool.preprocess.meshio import _decode_text, angle_weighted_normals, weld_rows
+from bumptool.preprocess.meshio import _decode_text
 
 Notice = Callable[[str], None]
 
@@ -401,7 +402,7 @@ def read_obj(path: Path, data: bytes, notice: Notice | None = None) -> list[tupl
 
     # Meshes: one per (object, group, material) name triple.
     key = np.stack(codes, axis=1)
-    group_of_face = weld_rows(key)
+    group_of_face = weld(key)
     materials_per_base: dict[str, set[str]] = {}
     order = np.unique(group_of_face, return_index=True)[1]
     groups = []
@@ -422,9 +423,8 @@ def read_obj(path: Path, data: bytes, notice: Notice | None = None) -> list[tupl
         if len(corners) == 0:
             continue
         triples = resolved[corners]
-        vertex = weld_rows(triples)
-        first = np.full(int(vertex.max()) + 1, len(vertex), dtype=np.int64)
-        np.minimum.at(first, vertex, np.arange(len(vertex)))
+        vertex = weld(triples)
+        first = first_of_each(vertex)
         rank = np.empty_like(first)
         rank[np.argsort(first)] = np.arange(len(first))
         faces = rank[vertex].reshape(-1, 3)
@@ -442,7 +442,7 @@ def read_obj(path: Path, data: bytes, notice: Notice | None = None) -> list[tupl
         if has_n.any():
             mesh_normals = normals[np.maximum(vn_idx, 0)]
             if not has_n.all():
-                computed = angle_weighted_normals(positions[v_idx], faces)
+                computed = vertex_normals(positions[v_idx], faces)
                 mesh_normals = np.where(has_n[:, None], mesh_normals, computed)
                 say(f"mesh '{name}': {int((~has_n).sum())} of {len(has_n)} vertices have no "
                     "normal in the file; computed (angle-weighted)")

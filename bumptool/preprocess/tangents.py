@@ -509,7 +509,16 @@ def _coherent(F: np.ndarray) -> bool:
 
 def _weld(VT: np.ndarray) -> np.ndarray | None:
     """Welded vertex id of each column of VT (8, N): the smallest index with bit-equal
-    attributes; None when all columns differ (the id is the index)."""
+    attributes; None when all columns differ (the id is the index).
+
+    Not :func:`bumptool.preprocess.geometry.weld`, on purpose: the MikkTSpace reference welds
+    vertices whose whole 8-float record (position, normal, UV) is ``memcmp``-equal and names a
+    group by its smallest index, which the solver's tie-breaking depends on; a tolerance would
+    merge vertices the reference keeps apart and change the tangents. ``geometry.weld(VT.T, 0)``
+    gives the same groups (the caller turns -0.0 into 0.0) but numbered in sorted order and by an
+    8-key lexsort, several times slower on this hot path than the hash below, which mostly proves
+    that no two vertices are equal and returns without sorting.
+    """
     n = VT.shape[1]
     if n == 0:
         return None

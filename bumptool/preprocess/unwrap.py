@@ -54,6 +54,7 @@ from pathlib import Path
 import numpy as np
 
 from bumptool.errors import InputError
+from bumptool.preprocess.geometry import edge_keys, face_areas, face_cross, weld
 
 #: progress(done_faces, total_faces, message)
 ProgressCallback = Callable[[int, int, str], None]
@@ -76,19 +77,7 @@ class UnwrapError(InputError):
 
 def _weld(positions: np.ndarray, faces: np.ndarray) -> np.ndarray:
     """(M, 3) int64 faces over vertices welded by exact position (UV/normal seams closed)."""
-    from bumptool.preprocess.meshio import weld_rows
-
-    return weld_rows(positions)[faces.astype(np.int64)]
-
-
-def _edges(welded: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(3M,) int64 undirected edge keys and the (3M,) face each edge-use belongs to."""
-    a = welded[:, [0, 1, 2]].reshape(-1)
-    b = welded[:, [1, 2, 0]].reshape(-1)
-    n = int(welded.max()) + 1 if welded.size else 1
-    keys = np.minimum(a, b) * n + np.maximum(a, b)
-    face_of = np.repeat(np.arange(len(welded), dtype=np.int64), 3)
-    return keys, face_of
+    return weld(positions)[faces.astype(np.int64)]
 
 
 def face_adjacency(welded: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -97,7 +86,8 @@ def face_adjacency(welded: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     Returns ``pairs`` (P, 2) int64 (consecutive uses of one edge; a non-manifold edge gives a
     chain) and ``boundary`` (M,) bool, True where a face has an edge used only once.
     """
-    keys, face_of = _edges(welded)
+    keys = edge_keys(welded).reshape(-1)
+    face_of = np.repeat(np.arange(len(welded), dtype=np.int64), 3)
     order = np.argsort(keys, kind="stable")
     sk = keys[order]
     same = sk[1:] == sk[:-1]
@@ -120,12 +110,6 @@ def _components(n: int, pairs: np.ndarray) -> np.ndarray:
     )
     _, labels = connected_components(graph, directed=False)
     return labels.astype(np.int64)
-
-
-def _face_normals(positions: np.ndarray, faces: np.ndarray) -> np.ndarray:
-    p = positions.astype(np.float64)
-    f = faces.astype(np.int64)
-    return np.cross(p[f[:, 1]] - p[f[:, 0]], p[f[:, 2]] - p[f[:, 0]])
 
 
 def _smoothed_normals(
@@ -206,7 +190,7 @@ def cut_into_pieces(
     open_component[component[boundary]] = True
     closed_count = int((~open_component).sum())
 
-    classes = _direction_labels(_smoothed_normals(_face_normals(positions, faces), pairs))
+    classes = _direction_labels(_smoothed_normals(face_cross(positions, faces), pairs))
     if level == 0:
         classes = np.where(open_component[component], -1, classes)
     keep = classes[pairs[:, 0]] == classes[pairs[:, 1]]
@@ -385,7 +369,7 @@ DEGENERATE_RELATIVE_EDGE = 1e-7
 def degenerate_faces(positions: np.ndarray, faces: np.ndarray) -> np.ndarray:
     """(M,) bool: faces whose area is zero at float32 resolution (twice the area at most
     ``(DEGENERATE_RELATIVE_EDGE * diagonal)^2``; repeated corners included)."""
-    doubled = np.linalg.norm(_face_normals(positions, faces), axis=1)
+    doubled = 2.0 * face_areas(positions, faces)
     p = np.asarray(positions, dtype=np.float64)
     diagonal = float(np.linalg.norm(p.max(axis=0) - p.min(axis=0))) if len(p) else 0.0
     return doubled <= (DEGENERATE_RELATIVE_EDGE * diagonal) ** 2
@@ -485,7 +469,7 @@ def _unwrap_faces(
         info.update(pieces=int(labels.max()) + 1, closed_components=closed, attempts=0,
                     failures=failures)
     batches = _make_batches(labels, np.arange(m, dtype=np.int64), level=0)
-    area = 0.5 * np.linalg.norm(_face_normals(positions, faces), axis=1).sum()
+    area = face_areas(positions, faces).sum()
     tpu = ATLAS_TEXELS * 0.75 / np.sqrt(area) if area > 0 else 1.0
 
     results: list[dict] = []

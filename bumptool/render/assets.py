@@ -1,7 +1,8 @@
 """CPU-side resolution of scene objects: meshes ready to draw, texture images, derived normal maps.
 
-No GL here. Meshes get normals (area-weighted when missing) and tangents (the file's TANGENT
-when present, else MikkTSpace from :mod:`bumptool.preprocess.tangents`). Texture images come
+No GL here. Meshes get normals (``geometry.vertex_normals`` when missing, as ``bake``) and
+tangents (the file's TANGENT when present, else MikkTSpace from
+:mod:`bumptool.preprocess.tangents`). Texture images come
 back as numpy arrays with row 0 at the top of the image (flip them for GL). A normal map a
 technique needs but no file provides is derived from the height map with the bake module and
 cached by content hash in the derived cache (:mod:`bumptool.render.cache`).
@@ -20,6 +21,7 @@ from typing import Any
 import numpy as np
 
 from bumptool.errors import InputError
+from bumptool.preprocess.geometry import NORMAL_WEIGHTING, Weighting, face_areas
 from bumptool.preprocess.mesh import MeshData
 from bumptool.render.scene import BUILTIN_MESHES, Scene, SceneObject
 
@@ -66,27 +68,14 @@ def _builtin(name: str) -> MeshData:
     raise InputError(f"unknown built-in mesh {name!r} (known: {', '.join(BUILTIN_MESHES)})")
 
 
-def vertex_normals(positions: np.ndarray, faces: np.ndarray) -> np.ndarray:
-    """(N, 3) float32 area-weighted unit vertex normals of an indexed triangle mesh."""
-    p = positions.astype(np.float64)
-    f = faces.astype(np.int64)
-    face_normals = np.cross(p[f[:, 1]] - p[f[:, 0]], p[f[:, 2]] - p[f[:, 0]])  # length = 2 x area
-    normals = np.zeros_like(p)
-    corners = f.reshape(-1)
-    for axis in range(3):
-        normals[:, axis] = np.bincount(corners, np.repeat(face_normals[:, axis], 3), minlength=len(p))
-    length = np.linalg.norm(normals, axis=1, keepdims=True)
-    fallback = np.array([0.0, 1.0, 0.0])
-    normals = np.where(length > 1e-20, normals / np.maximum(length, 1e-20), fallback)
-    return normals.astype(np.float32)
-
-
 def prepare_mesh(mesh: MeshData) -> tuple[MeshData, list[str]]:
     """The mesh with normals, UVs and tangents filled in, and notices about what was made up."""
     notices: list[str] = []
     if mesh.face_count == 0:
         raise InputError(f"mesh {mesh.name!r} has no faces")
     if mesh.normals is None:
+        from bumptool.preprocess.geometry import vertex_normals
+
         mesh = mesh.copy(normals=vertex_normals(mesh.positions, mesh.faces))
         notices.append(f"mesh {mesh.name!r}: computed vertex normals")
     if mesh.uvs is None:
@@ -367,7 +356,7 @@ def uv_stretch(mesh: MeshData) -> np.ndarray:
     safe = np.where(ok, det, 1.0)[:, None]
     pu = (dp1 * du2[:, 1:2] - dp2 * du1[:, 1:2]) / safe
     pv = (dp2 * du1[:, 0:1] - dp1 * du2[:, 0:1]) / safe
-    weight = np.where(ok, np.linalg.norm(np.cross(dp1, dp2), axis=1), 0.0)
+    weight = np.where(ok, face_areas(p, f), 0.0)
     corners = f.reshape(-1)
     sums = [np.bincount(corners, np.repeat(weight * np.linalg.norm(d, axis=1), 3), minlength=len(p)) for d in (pu, pv)]
     return np.where(sums[0] > 1e-20, sums[1] / np.maximum(sums[0], 1e-20), 1.0)
@@ -471,7 +460,8 @@ class WeldedAttributes:
     open cracks; these give every copy of a position the same data:
 
     - ``uv``: (N, 2) float32, the UV of the first vertex at the same position (for corners);
-    - ``normal``: (N, 3) float32, the area-weighted normal of all vertices at that position;
+    - ``normal``: (N, 3) float32, the weighted (angle, by default) normal of all vertices at
+      that position;
     - ``edge_uvs``: (M, 3, 2, 2) float32: for face f and edge i (opposite corner i, from corner
       (i+1)%3 to (i+2)%3), the UVs of its two endpoints as seen by the edge's first face (its
       "owner"), so both faces along an edge sample the same heights;
@@ -486,37 +476,36 @@ class WeldedAttributes:
     closed: bool = False
 
 
-def welded_attributes(mesh: MeshData, tolerance: float = 1e-6) -> WeldedAttributes:
+def welded_attributes(mesh: MeshData, tolerance: float | None = None,
+                      weighting: Weighting = NORMAL_WEIGHTING) -> WeldedAttributes:
     """Compute :class:`WeldedAttributes`; positions within ``tolerance`` x the bounding-box
-    diagonal count as the same."""
+    diagonal (``geometry.SEAM_TOLERANCE`` by default, as the viewer's seam overlay) count as
+    the same, and each group's normal is the ``weighting``-weighted sum of its corners' normals."""
+    from bumptool.preprocess import geometry
+
     positions = mesh.positions.astype(np.float64)
     faces = mesh.faces.astype(np.int64)
     uvs = mesh.uvs if mesh.uvs is not None else np.zeros((mesh.vertex_count, 2), np.float32)
-    diagonal = float(np.linalg.norm(positions.max(axis=0) - positions.min(axis=0))) if len(positions) else 1.0
-    step = max(diagonal * tolerance, 1e-12)
-    quantized = np.round((positions - positions.min(axis=0)) / step).astype(np.int64)
-    _, first_vertex, pid = np.unique(quantized, axis=0, return_index=True, return_inverse=True)
-    pid = pid.reshape(-1)
+    pid = geometry.weld(positions, geometry.SEAM_TOLERANCE if tolerance is None else tolerance)
+    first_vertex = geometry.first_of_each(pid)
     weld_uv = uvs[first_vertex[pid]].astype(np.float32)
-    normals = mesh.normals if mesh.normals is not None else vertex_normals(mesh.positions, mesh.faces)
-    face_normals = np.cross(positions[faces[:, 1]] - positions[faces[:, 0]], positions[faces[:, 2]] - positions[faces[:, 0]])
-    area = np.linalg.norm(face_normals, axis=1)
     groups = len(first_vertex)
-    summed = np.zeros((groups, 3))
-    corner_pid = pid[faces].reshape(-1)
-    corner_normals = normals[faces].reshape(-1, 3).astype(np.float64) * np.repeat(area, 3)[:, None]
-    for axis in range(3):
-        summed[:, axis] = np.bincount(corner_pid, corner_normals[:, axis], minlength=groups)
-    length = np.linalg.norm(summed, axis=1, keepdims=True)
-    group_normal = np.where(length > 1e-20, summed / np.maximum(length, 1e-20), normals[first_vertex])
-    weld_normal = group_normal[pid].astype(np.float32)
+    if mesh.normals is None:
+        weld_normal = geometry.vertex_normals(positions, faces, weighting, weld=pid)
+    else:
+        normals = mesh.normals.astype(np.float64)
+        summed = geometry.vertex_normals(positions, faces, weighting, weld=pid,
+                                         corner_normals=normals[faces], default=(0.0, 0.0, 0.0))
+        # a group whose corners cancel (or a lone vertex) keeps its first vertex's normal
+        vanished = ~summed.any(axis=1)
+        summed[vanished] = normals[first_vertex[pid[vanished]]]
+        weld_normal = summed.astype(np.float32)
 
     # Edges: edge i of face f runs from corner (i+1)%3 to (i+2)%3.
     a_corner = faces[:, [1, 2, 0]]  # (M, 3) vertex at the edge's start
     b_corner = faces[:, [2, 0, 1]]
     pa, pb = pid[a_corner], pid[b_corner]
-    kmin, kmax = np.minimum(pa, pb), np.maximum(pa, pb)
-    keys = (kmin.astype(np.int64) * groups + kmax).reshape(-1)
+    keys = np.roll(geometry.edge_keys(pid[faces]), -1, axis=1).reshape(-1)  # edge i: (i+1, i+2)
     _, owner, inverse = np.unique(keys, return_index=True, return_inverse=True)
     uv_a = uvs[a_corner].reshape(-1, 2)
     uv_b = uvs[b_corner].reshape(-1, 2)

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from bumptool.preprocess.geometry import SEAM_TOLERANCE, edge_keys, weld
 from bumptool.render.camera import gl_bytes
 
 _VERTEX = """
@@ -27,29 +28,30 @@ void main() { f_color = vec4(u_color, 1.0); }
 """
 
 
-def uv_seam_edges(positions: np.ndarray, faces: np.ndarray, uvs: np.ndarray, decimals: int = 6) -> np.ndarray:
+def uv_seam_edges(positions: np.ndarray, faces: np.ndarray, uvs: np.ndarray,
+                  tolerance: float = SEAM_TOLERANCE) -> np.ndarray:
     """(E, 2, 3) float32 endpoints of the seam edges.
 
-    ``positions`` (N, 3), ``faces`` (M, 3) and ``uvs`` (N, 2). Vertices at the same position
-    (rounded to ``decimals``) are one surface point; an edge between two surface points used by
-    exactly two triangles is a seam when the two triangles' UVs at its ends differ.
+    ``positions`` (N, 3), ``faces`` (M, 3) and ``uvs`` (N, 2). Vertices that
+    :func:`~bumptool.preprocess.geometry.weld` joins at ``tolerance`` (the one displacement's
+    ``welded_attributes`` uses) are one surface point; an edge between two surface points used
+    by exactly two triangles is a seam when the two triangles' UVs at its ends differ.
     """
     positions = np.asarray(positions, dtype=np.float64)
     faces = np.asarray(faces, dtype=np.int64).reshape(-1, 3)
     uvs = np.asarray(uvs, dtype=np.float64)
     if len(faces) == 0:
         return np.zeros((0, 2, 3), np.float32)
-    _, point = np.unique(np.round(positions, decimals), axis=0, return_inverse=True)
-    point = point.reshape(-1)
+    point = weld(positions, tolerance)
     a = faces.reshape(-1)
     b = np.roll(faces, -1, axis=1).reshape(-1)
     pa, pb = point[a], point[b]
     swap = pa > pb
     lo_v, hi_v = np.where(swap, b, a), np.where(swap, a, b)  # vertex indices, ordered by point id
-    keys = np.stack([np.minimum(pa, pb), np.maximum(pa, pb)], axis=1)
-    keep = keys[:, 0] != keys[:, 1]  # degenerate (pole) edges
+    keys = edge_keys(point[faces]).reshape(-1)
+    keep = pa != pb  # degenerate (pole) edges
     keys, lo_v, hi_v = keys[keep], lo_v[keep], hi_v[keep]
-    _, edge, counts = np.unique(keys, axis=0, return_inverse=True, return_counts=True)
+    _, edge, counts = np.unique(keys, return_inverse=True, return_counts=True)
     edge = edge.reshape(-1)
     pairs = counts[edge] == 2
     order = np.argsort(edge[pairs], kind="stable")
