@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 
 from bumptool.errors import InputError
-from bumptool.preprocess.geometry import NORMAL_WEIGHTING, Weighting, face_areas
+from bumptool.preprocess.geometry import NORMAL_WEIGHTING, SEAM_TOLERANCE, Weighting, face_areas
 from bumptool.preprocess.mesh import MeshData
 from bumptool.render.scene import BUILTIN_MESHES, Scene, SceneObject
 
@@ -476,7 +476,7 @@ class WeldedAttributes:
     closed: bool = False
 
 
-def welded_attributes(mesh: MeshData, tolerance: float | None = None,
+def welded_attributes(mesh: MeshData, tolerance: float = SEAM_TOLERANCE,
                       weighting: Weighting = NORMAL_WEIGHTING) -> WeldedAttributes:
     """Compute :class:`WeldedAttributes`; positions within ``tolerance`` x the bounding-box
     diagonal (``geometry.SEAM_TOLERANCE`` by default, as the viewer's seam overlay) count as
@@ -486,7 +486,7 @@ def welded_attributes(mesh: MeshData, tolerance: float | None = None,
     positions = mesh.positions.astype(np.float64)
     faces = mesh.faces.astype(np.int64)
     uvs = mesh.uvs if mesh.uvs is not None else np.zeros((mesh.vertex_count, 2), np.float32)
-    pid = geometry.weld(positions, geometry.SEAM_TOLERANCE if tolerance is None else tolerance)
+    pid = geometry.weld(positions, tolerance)
     first_vertex = geometry.first_of_each(pid)
     weld_uv = uvs[first_vertex[pid]].astype(np.float32)
     groups = len(first_vertex)
