@@ -593,6 +593,13 @@ def view(
     force: Annotated[
         bool, typer.Option("--force", help="Let --screenshot and --dump-state replace existing files.")
     ] = False,
+    watch: Annotated[
+        bool,
+        typer.Option(
+            "--watch/--no-watch",
+            help="Watch the techniques' shader files (and their includes) and recompile on change; F5 recompiles by hand.",
+        ),
+    ] = True,
     confine: ConfineOption = True,
     relief: ReliefOption = None,
     preset: PresetOption = None,
@@ -650,6 +657,7 @@ def view(
             normal_convention=normal_convention,
             wipe=wipe_pair,
             hide_gui=hide_gui,
+            watch=watch,
             layout_file=layout if layout is not None else (None if input_script is not None else default_layout_file()),
         )
     )

@@ -14,6 +14,7 @@ import re
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -235,6 +236,49 @@ class Renderer:
             raise
         self._programs[name] = program
         return program
+
+    def technique_files(self, name: str) -> set[Path]:
+        """Every file the technique's programs are built from: its stage files and each file
+        they include, through the whole chain (what a hot reload watches)."""
+        technique = self.registry.get(name)
+        search = include_search_paths(technique.shader_dir)
+        files: set[Path] = set()
+        for path in technique.stages.values():
+            files.add(Path(path).resolve())
+            try:
+                files.update(glsl.preprocess_file(path, search, DEFINES).files)
+            except glsl.GLSLError:
+                continue  # a missing include: the stage file itself is still watched
+        return files
+
+    def compiled_techniques(self) -> list[str]:
+        """The techniques compiled so far, or tried and failed (the ones in use)."""
+        return [*self._programs, *(name for name in self._failures if name not in self._programs)]
+
+    def reload(self, name: str) -> str | None:
+        """Recompile a technique from its files now. On success the new program replaces the old
+        one (and its light-count variants) and None is returned; on failure the last good
+        program stays in use and the whole file:line log is returned."""
+        try:
+            program = self._compile(self.registry.get(name))
+        except TechniqueUnavailable as error:
+            return error.problem
+        stale = [self._programs.pop(name, None)]
+        for key in [key for key in self._variants if key[0] == name]:
+            stale.append(self._variants.pop(key))
+        self._failures.pop(name, None)
+        self._programs[name] = program
+        for old in {p.glo: p for p in stale if p is not None}.values():
+            self._forget_program(old)
+        return None
+
+    def _forget_program(self, program) -> None:
+        """Release a program and what is cached by its GL name (a new program may reuse it)."""
+        self._uniforms.pop(program.glo, None)
+        for gpu in self._meshes.values():
+            for key in [key for key in gpu.vaos if key[0] == program.glo]:
+                gpu.vaos.pop(key).release()
+        program.release()
 
     def _draw_program(self, name: str, light_count: int):
         """The program that draws ``light_count`` lights: compiled with MAX_LIGHTS defined as

@@ -48,6 +48,7 @@ KEY_HELP = (
     ("drag the divider", "move the A/B wipe (GUI_mode)"),
     ("H", "hide / show all GUI (panels, overlay, labels)"),
     ("F1", "show / hide this help"),
+    ("F5", "recompile the shaders of the techniques in use (edits are picked up by themselves unless --no-watch)"),
     ("F12", "save a screenshot PNG"),
     ("ESCAPE", "quit"),
 )
@@ -80,6 +81,7 @@ class ViewerOptions:
     wipe: tuple[str, str] | None = None  # --wipe A,B: start with the A/B wipe between these two
     hide_gui: bool = False  # --hide-gui: start with every panel and overlay hidden (H shows them)
     layout_file: Path | None = None  # imgui.ini: where the panel layout is kept between runs (None: not kept)
+    watch: bool = True  # hot reload: watch the shader files and recompile on change (--no-watch: off)
 
 
 def _rss_bytes() -> int | None:
@@ -221,6 +223,9 @@ class Viewer:
         self.scene = self._make_scene()
         self.gui = self._make_gui()
         self.gui.scale = self.dpi_scale
+        from bumptool.viewer.hot_reload import HotReload
+
+        self.hot_reload = HotReload(self, options.watch)
         self._install_callbacks()
         self._set_cursor_mode()
 
@@ -283,6 +288,10 @@ class Viewer:
             self.resize(int(event.x), int(event.y))
         elif event.type == "drop":
             self.on_drop(list(event.paths))
+        elif event.type == "wait_reload":
+            if not self.hot_reload.wait_for_change(event.x):
+                self.script_misses.append({"frame": self.frame_index, "wait_reload": "no shader change"})
+                del self.script_misses[:-50]
         elif event.type == "wipe":
             if self.gui.wipe is None:
                 self.script_misses.append({"frame": self.frame_index, "wipe": "the A/B wipe is off"})
@@ -344,6 +353,9 @@ class Viewer:
             return
         if action == ev.PRESS and key == ev.KEY_CODES["F1"]:
             self.show_help = not self.show_help
+            return
+        if action == ev.PRESS and key == ev.KEY_CODES["F5"]:
+            self.hot_reload.reload()
             return
         if action == ev.PRESS and key == ev.KEY_CODES["F12"]:
             self.screenshot_requests.append(None)
@@ -702,6 +714,7 @@ class Viewer:
         if self.script is not None:
             for event in self.script.pop(self.frame_index):
                 self.apply_event(event)
+        self.hot_reload.poll()  # shader files changed: recompile before this frame draws
         if glfw.window_should_close(self.handle):
             self.should_close = True
         dt = self._dt()
@@ -911,6 +924,7 @@ class Viewer:
             "gui_coverage": self.gui_coverage(),
             **self.scene.state(),
             **self.gui.state(),
+            **self.hot_reload.state(),
         }
 
     def write_state(self, path: Path) -> None:
@@ -941,6 +955,9 @@ class Viewer:
         if self.handle is None:
             return
         try:
+            hot_reload = getattr(self, "hot_reload", None)
+            if hot_reload is not None:
+                hot_reload.close()
             self.scene.release()
             self.backend.shutdown()
             from imgui_bundle import implot

@@ -14,6 +14,7 @@ callbacks call::
     {"frame": 15, "type": "char", "char": "a"}                         # text input for the GUI
     {"frame": 16, "type": "wipe", "position": 0.25}                    # the A/B wipe's divider (0..1)
     {"frame": 17, "type": "drop", "paths": ["model.glb", "bricks_normal.png"]}   # files dropped on the window
+    {"frame": 18, "type": "wait_reload", "timeout": 30}                # block until a watched shader changes
 
 Key names are GLFW's without the ``KEY_`` prefix (W, SPACE, F12, ESCAPE, LEFT, PAGE_UP, ...).
 A ``mouse_move`` may name a widget ("panel/label", as ``--dump-state`` lists them under
@@ -39,7 +40,9 @@ from bumptool.render.commands import (
     MAX_SIDE as MAX_WINDOW_SIDE,  # --size and scripted resizes, per side
 )
 
-EVENT_TYPES = ("key_down", "key_up", "mouse_move", "mouse_button", "scroll", "resize", "char", "wipe", "drop")
+EVENT_TYPES = (
+    "key_down", "key_up", "mouse_move", "mouse_button", "scroll", "resize", "char", "wipe", "drop", "wait_reload",
+)
 MOUSE_BUTTONS = {"left": 0, "right": 1, "middle": 2}
 MAX_SCRIPT_EVENTS = 250_000  # events kept from one script (measured: 67 MiB once parsed)
 MAX_LINE_BYTES = 64 * 1024  # one event is a short JSON object; a longer line is not a script
@@ -186,6 +189,11 @@ def parse_event(obj: object, where: str = "event") -> InputEvent:
         if not isinstance(paths, list) or not paths or not all(isinstance(p, str) and p for p in paths):
             raise ValueError(f"{where}: 'paths' must be a list of file paths")
         return InputEvent(frame, kind, paths=tuple(paths))
+    if kind == "wait_reload":
+        timeout = _number(obj, "timeout", where, 30.0)
+        if not 0.0 <= timeout <= 600.0:
+            raise ValueError(f"{where}: 'timeout' must lie in [0, 600] seconds")
+        return InputEvent(frame, kind, x=timeout)
     if kind == "wipe":
         position = _number(obj, "position", where)
         if not 0.0 <= position <= 1.0:
