@@ -96,7 +96,7 @@ def test_every_switch_is_documented_and_exists():
         (["plugins"], ["--check", "--json", "--compile", "--plugin"]),
         (["render"], ["--plugin"]),
         (["bench"], ["--plugin"]),
-        (["view"], ["--plugin"]),
+        (["view"], ["--plugin", "--no-watch"]),
     ],
 )
 def test_every_documented_option_exists(command, options):

@@ -104,3 +104,21 @@ def test_shader_edit_reloads_and_a_broken_edit_keeps_the_last_good_program(tmp_p
     assert "hot reload of 'toon' failed" in stderr
     assert f"toon.frag:{BROKEN_LINE}" in stderr
     assert "reloaded technique 'toon'" in stderr
+
+
+def test_no_watch_turns_watching_off(tmp_path, xvfb_env):
+    ready = tmp_path / "watching.txt"
+    state_path = tmp_path / "state.json"
+    command = [
+        sys.executable, "-m", "bumptool", "view", "--no-watch", "--size", "160x120", "--fps-cap", "0",
+        "--hide-gui", "--fixed-dt", "0.016", "--exit-after", "2", "--dump-state", str(state_path),
+    ]
+    result = subprocess.run(
+        command, env={**xvfb_env, "BUMPTOOL_WATCH_READY": str(ready)}, cwd=tmp_path,
+        capture_output=True, text=True, timeout=120,
+    )
+    assert result.returncode == 0, result.stderr[-3000:]
+    state = json.loads(state_path.read_text())
+    assert state["hot_reload"]["watching"] is False
+    assert state["hot_reload"]["files"] == 0
+    assert not ready.exists()
