@@ -27,6 +27,7 @@ _LAZY = {
     "hookimpl": ("bumptool.render.hookspecs", "hookimpl"),
     "Technique": ("bumptool.render.technique", "Technique"),
     "Param": ("bumptool.render.technique", "Param"),
+    "DebugView": ("bumptool.render.technique", "DebugView"),
     "TechniqueError": ("bumptool.render.technique", "TechniqueError"),
     "BumptoolError": ("bumptool.errors", "BumptoolError"),
     "contract": ("bumptool.render.contract", None),
@@ -38,7 +39,7 @@ if TYPE_CHECKING:  # pragma: no cover - for type checkers and IDEs
     from bumptool.errors import BumptoolError
     from bumptool.render import contract
     from bumptool.render.hookspecs import hookimpl
-    from bumptool.render.technique import Param, Technique, TechniqueError
+    from bumptool.render.technique import DebugView, Param, Technique, TechniqueError
 
 
 def __getattr__(name: str) -> Any:
@@ -59,6 +60,7 @@ def __dir__() -> list[str]:
 __all__ = [
     "PLUGIN_API",
     "BumptoolError",
+    "DebugView",
     "Param",
     "Technique",
     "TechniqueError",

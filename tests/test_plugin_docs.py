@@ -14,7 +14,7 @@ import bumptool
 from bumptool import testing
 from bumptool.cli import app
 from bumptool.render import contract
-from bumptool.render.technique import NEEDS, PARAM_TYPES, Param, Technique
+from bumptool.render.technique import NEEDS, PARAM_TYPES, DebugView, Param, Technique
 from bumptool.resources import shaders_dir
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -39,7 +39,7 @@ def test_every_public_name_is_documented():
         assert any(name in code for code in CODE), name
 
 
-@pytest.mark.parametrize("cls", [Technique, Param])
+@pytest.mark.parametrize("cls", [Technique, Param, DebugView])
 def test_every_field_is_documented(cls):
     for field in dataclasses.fields(cls):
         assert any(re.search(rf"\b{field.name}\b", code) for code in CODE), f"{cls.__name__}.{field.name}"

@@ -33,7 +33,7 @@ from bumptool.render.camera import Camera, OrbitCamera, as_camera, gl_bytes, per
 from bumptool.render.contract import DEFINES, TEXTURE_UNITS, include_search_paths
 from bumptool.render.plugins import TechniqueRegistry, default_registry
 from bumptool.render.scene import LIGHTING_PARAMS, MAX_LIGHTS, SHADING_MODELS, Scene, SceneObject
-from bumptool.render.technique import DEBUG_VIEWS, Technique
+from bumptool.render.technique import Technique
 from bumptool.resources import shaders_dir
 
 SRGB_ROLES = ("diffuse", "emissive")  # colour maps, sRGB-encoded; every other map is linear data
@@ -311,7 +311,8 @@ class Renderer:
         sources: dict[str, glsl.ShaderSource] = {}
         try:
             for stage, path in technique.stages.items():
-                sources[stage] = glsl.preprocess_file(path, search, {**DEFINES, "MAX_LIGHTS": max_lights})
+                defines = {**DEFINES, **technique.debug_view_defines(), "MAX_LIGHTS": max_lights}
+                sources[stage] = glsl.preprocess_file(path, search, defines)
         except glsl.GLSLError as error:
             raise TechniqueUnavailable(f"technique {technique.name!r}: {error}") from None
         try:
@@ -547,7 +548,7 @@ class Renderer:
             values["u_model"] = model_bytes
             values["u_normal_matrix"] = normal_bytes
             values["u_repetitions"] = tuple(float(r) for r in obj.repetitions)
-            values["u_debug_view"] = DEBUG_VIEWS.get(view_name, 0) if view_name in declared.all_debug_views else 0
+            values["u_debug_view"] = declared.debug_view_ids().get(view_name, 0)
             values["u_face_count"] = int(gpu.face_count)
             values["u_relief_depth"] = float(obj.relief_depth)
             values["u_relief_midlevel"] = float(obj.relief_midlevel)

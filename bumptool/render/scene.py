@@ -482,8 +482,10 @@ def _read_object(reader: _Reader, index: int, registry, relief=(DEFAULT_RELIEF_D
             except TechniqueError as error:
                 raise params_reader.fail(name, str(error)) from None
     debug_view = reader.string("debug_view", "none")
-    if debug_view not in DEBUG_VIEWS:
-        raise reader.fail("debug_view", f"unknown debug view {debug_view!r} (known: {', '.join(DEBUG_VIEWS)})")
+    own = registry.get(technique).all_debug_views if registry is not None else ()
+    if debug_view not in DEBUG_VIEWS and debug_view not in own:
+        known = ", ".join(dict.fromkeys((*DEBUG_VIEWS, *own)))
+        raise reader.fail("debug_view", f"unknown debug view {debug_view!r} (known: {known})")
     strength = reader.data.get("normal_strength")
     if strength is not None:
         strength = reader.number("normal_strength", 1.0, minimum=0.0)

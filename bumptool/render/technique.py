@@ -35,6 +35,9 @@ COMMON_DEBUG_VIEWS = {
 }
 OPTIONAL_DEBUG_VIEWS = {"pom_layers": 7, "tess_level": 8}
 DEBUG_VIEWS = {**COMMON_DEBUG_VIEWS, **OPTIONAL_DEBUG_VIEWS}
+# A technique's own debug views (DebugView entries) get ids from here, in declaration order; ids
+# are per technique (each technique is its own program), so two techniques' views never clash.
+OWN_DEBUG_VIEW_BASE = 100
 
 # Technique names with a meaning of their own on the command line (``--technique all``).
 RESERVED_NAMES = frozenset({"all"})
@@ -204,6 +207,43 @@ class Param:
         return data
 
 
+@dataclass(frozen=True)
+class DebugView:
+    """A debug view a technique declares for itself, as data: the host gives it an id, defines
+    ``DEBUG_<NAME>`` (the name in upper case) as that id in every stage, and lists it in the
+    viewer with ``meaning`` as its legend. The fragment stage shows it while
+    ``u_debug_view == DEBUG_<NAME>`` (e.g. ``f_color = vec4(heat_map(t), 1.0); return;``).
+    ``heat``: the value is drawn with the library's ``heat_map`` (the legend shows its colour bar).
+    """
+
+    name: str
+    label: str = ""
+    meaning: str = ""
+    heat: bool = False
+
+    @property
+    def define(self) -> str:
+        return f"DEBUG_{self.name.upper()}"
+
+    @property
+    def display_label(self) -> str:
+        return self.label or self.name.replace("_", " ")
+
+    def validate(self) -> None:
+        """Raise TechniqueError if the declaration is inconsistent."""
+        if not isinstance(self.name, str) or not _NAME.match(self.name):
+            raise TechniqueError(f"debug view name {self.name!r} must match [a-z][a-z0-9_]*")
+        if self.name in DEBUG_VIEWS:
+            raise TechniqueError(f"debug view {self.name!r} is one of the library's: name it as a string instead")
+        if not isinstance(self.label, str) or not isinstance(self.meaning, str):
+            raise TechniqueError(f"debug view {self.name!r}: label and meaning must be strings")
+        if not isinstance(self.heat, bool):
+            raise TechniqueError(f"debug view {self.name!r}: heat must be true or false")
+
+    def to_dict(self) -> dict:
+        return {"name": self.name, "label": self.display_label, "meaning": self.meaning, "heat": self.heat}
+
+
 @dataclass
 class Technique:
     """A technique: what the host needs to compile, feed and draw it, as data.
@@ -233,7 +273,7 @@ class Technique:
     primitive: str = "triangles"
     patch_vertices: int = 3
     min_gl: int = 330
-    debug_views: tuple[str, ...] = ()
+    debug_views: tuple[str | DebugView, ...] = ()  # library views by name, or the technique's own
     describe: Callable[[Mapping[str, Any], int], dict[str, str]] | None = None
     max_patch_vertices: Callable[[Mapping[str, Any], int], int] | None = None
     order: int = 1000  # listing order (lower first; ties by name)
@@ -271,7 +311,30 @@ class Technique:
 
     @property
     def all_debug_views(self) -> tuple[str, ...]:
-        return tuple(COMMON_DEBUG_VIEWS) + tuple(v for v in self.debug_views if v not in COMMON_DEBUG_VIEWS)
+        """Every debug view's name: the common ones, then those declared, in order."""
+        names = [v.name if isinstance(v, DebugView) else v for v in self.debug_views]
+        return tuple(COMMON_DEBUG_VIEWS) + tuple(n for n in names if n not in COMMON_DEBUG_VIEWS)
+
+    @property
+    def own_debug_views(self) -> tuple[DebugView, ...]:
+        """The debug views this technique declares itself (not the library's)."""
+        return tuple(v for v in self.debug_views if isinstance(v, DebugView))
+
+    def debug_view_ids(self) -> dict[str, int]:
+        """Debug view name -> its ``u_debug_view`` value for this technique's programs."""
+        ids = {name: DEBUG_VIEWS[name] for name in self.all_debug_views if name in DEBUG_VIEWS}
+        for number, view in enumerate(self.own_debug_views):
+            ids[view.name] = OWN_DEBUG_VIEW_BASE + number
+        return ids
+
+    def debug_view_defines(self) -> dict[str, int]:
+        """``DEBUG_<NAME>`` -> id for the technique's own views (defined in every stage)."""
+        ids = self.debug_view_ids()
+        return {view.define: ids[view.name] for view in self.own_debug_views}
+
+    def debug_view(self, name: str) -> DebugView | None:
+        """The technique's own declaration of debug view ``name`` (None for the library's)."""
+        return next((v for v in self.own_debug_views if v.name == name), None)
 
     def param(self, name: str) -> Param:
         for param in self.params:
@@ -335,10 +398,20 @@ class Technique:
                 raise TechniqueError(f"{where}: duplicate parameter {param.name!r}")
             seen.add(param.name)
         for view in self.debug_views:
-            if view not in DEBUG_VIEWS:
+            if isinstance(view, DebugView):
+                try:
+                    view.validate()
+                except TechniqueError as error:
+                    raise TechniqueError(f"{where}: {error}") from None
+            elif view not in DEBUG_VIEWS:
                 raise TechniqueError(
-                    f"{where}: unknown debug view {view!r} (known: {', '.join(DEBUG_VIEWS)})"
+                    f"{where}: unknown debug view {view!r} (known: {', '.join(DEBUG_VIEWS)};"
+                    " declare a view of the technique's own with DebugView)"
                 )
+        names = [v.name if isinstance(v, DebugView) else v for v in self.debug_views]
+        duplicate = next((n for n in names if names.count(n) > 1), None)
+        if duplicate is not None:
+            raise TechniqueError(f"{where}: duplicate debug view {duplicate!r}")
         if self.describe is not None and not callable(self.describe):
             raise TechniqueError(f"{where}: describe must be callable")
         if self.max_patch_vertices is not None and not callable(self.max_patch_vertices):
@@ -359,4 +432,5 @@ class Technique:
             "order": self.order,
             "plugin_api": self.plugin_api,
             "debug_views": list(self.all_debug_views),
+            "own_debug_views": [v.to_dict() for v in self.own_debug_views],
         }

@@ -342,7 +342,7 @@ class Gui:
                     scene.set_debug_view(index, view)
             imgui.end_combo()
         self._track(APPEARANCE, "debug view")
-        self._legend(obj["debug_view"])
+        self._legend(obj["debug_view"], obj["technique"])
         imgui.separator_text("textures")
         sets = ["(none)"] + scene.texture_sets()
         current = sets.index(obj["texture_set"]) if obj["texture_set"] in sets else 0
@@ -445,11 +445,12 @@ class Gui:
             elif changed:
                 scene.set_param(index, param.name, new)
 
-    def _legend(self, view: str) -> None:
+    def _legend(self, view: str, technique: str = "") -> None:
         """What the debug view's colours mean; a colour bar for the heat-map views."""
         from imgui_bundle import imgui
 
-        text, heat = legend(view)
+        registry = self.viewer.scene.registry
+        text, heat = legend(view, registry.get(technique) if technique in registry else None)
         imgui.push_text_wrap_pos(0.0)
         imgui.text_disabled(text)
         imgui.pop_text_wrap_pos()

@@ -1,8 +1,9 @@
 """What the viewer says about things that have no words of their own: debug-view colours and the Blinn-Phong constants.
 
-Debug views and lighting constants belong to the host (``bumptool.render.technique.DEBUG_VIEWS``,
-``bumptool.render.scene.LIGHTING_PARAMS``), not to a technique, so their explanations live here;
-a technique's own words (its ``description``, each parameter's ``help``) come from its declaration.
+The library's debug views and the lighting constants belong to the host
+(``bumptool.render.technique.DEBUG_VIEWS``, ``bumptool.render.scene.LIGHTING_PARAMS``), not to a
+technique, so their explanations live here; a technique's own words (its ``description``, each
+parameter's ``help``, each ``DebugView``'s ``meaning``) come from its declaration.
 """
 
 from __future__ import annotations
@@ -35,6 +36,10 @@ LIGHTING_HELP = {
 }
 
 
-def legend(view: str) -> tuple[str, bool]:
-    """(text, heat map?) for a debug view; a view without a legend here gets its own name."""
+def legend(view: str, technique=None) -> tuple[str, bool]:
+    """(text, heat map?) for a debug view: a technique's own view (a ``DebugView`` of
+    ``technique``) is explained by its ``meaning``; a view without a legend gets its own name."""
+    own = technique.debug_view(view) if technique is not None else None
+    if own is not None:
+        return own.meaning or own.display_label, own.heat
     return DEBUG_LEGENDS.get(view, (view.replace("_", " "), False))

@@ -1,4 +1,6 @@
-// Debug views (u_debug_view, the numbers of bumptool.render.technique.DEBUG_VIEWS) and the
+// The library's debug views (u_debug_view, the numbers of bumptool.render.technique.DEBUG_VIEWS;
+// a technique's own DebugView entries are numbered from 100 and drawn by its own shader, which
+// the host gives a DEBUG_<NAME> define for each) and the
 // back-face marker. A technique ends its fragment main with
 //     f_color = surface_output(lit_colour, geometric_normal, tangent, shading_normal, uv);
 // lit_colour is linear; the lit view is exposed, tone-mapped and sRGB-encoded (lib/output.glsl).
