@@ -94,6 +94,8 @@ def test_shader_edit_reloads_and_a_broken_edit_keeps_the_last_good_program(tmp_p
     assert state["hot_reload"]["reloads"] == 1
     assert state["hot_reload"]["failures"] == 1
     assert state["objects"][0]["technique"] == "toon"
+    assert f"toon.frag:{BROKEN_LINE}" in state["hot_reload"]["errors"][0]["log"]
+    assert any(f"toon.frag:{BROKEN_LINE}" in notice for notice in state["notices"])  # on screen too
 
     before, edited, after = (np.asarray(Image.open(p).convert("RGB")).astype(int) for p in sorted(shots.glob("*.png")))
     magenta_pixels = (edited[..., 0] > 200) & (edited[..., 1] < 40) & (edited[..., 2] > 200)
