@@ -14,6 +14,7 @@ import re
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -32,7 +33,7 @@ from bumptool.render.camera import Camera, OrbitCamera, as_camera, gl_bytes, per
 from bumptool.render.contract import DEFINES, TEXTURE_UNITS, include_search_paths
 from bumptool.render.plugins import TechniqueRegistry, default_registry
 from bumptool.render.scene import LIGHTING_PARAMS, MAX_LIGHTS, SHADING_MODELS, Scene, SceneObject
-from bumptool.render.technique import DEBUG_VIEWS, Technique
+from bumptool.render.technique import Technique
 from bumptool.resources import shaders_dir
 
 SRGB_ROLES = ("diffuse", "emissive")  # colour maps, sRGB-encoded; every other map is linear data
@@ -210,6 +211,49 @@ class Renderer:
         self._programs[name] = program
         return program
 
+    def technique_files(self, name: str) -> set[Path]:
+        """Every file the technique's programs are built from: its stage files and each file
+        they include, through the whole chain (what a hot reload watches)."""
+        technique = self.registry.get(name)
+        search = include_search_paths(technique.shader_dir)
+        files: set[Path] = set()
+        for path in technique.stages.values():
+            files.add(Path(path).resolve())
+            try:
+                files.update(glsl.preprocess_file(path, search, DEFINES).files)
+            except glsl.GLSLError:
+                continue  # a missing include: the stage file itself is still watched
+        return files
+
+    def compiled_techniques(self) -> list[str]:
+        """The techniques compiled so far, or tried and failed (the ones in use)."""
+        return [*self._programs, *(name for name in self._failures if name not in self._programs)]
+
+    def reload(self, name: str) -> str | None:
+        """Recompile a technique from its files now. On success the new program replaces the old
+        one (and its light-count variants) and None is returned; on failure the last good
+        program stays in use and the whole file:line log is returned."""
+        try:
+            program = self._compile(self.registry.get(name))
+        except TechniqueUnavailable as error:
+            return error.problem
+        stale = [self._programs.pop(name, None)]
+        for key in [key for key in self._variants if key[0] == name]:
+            stale.append(self._variants.pop(key))
+        self._failures.pop(name, None)
+        self._programs[name] = program
+        for old in {p.glo: p for p in stale if p is not None}.values():
+            self._forget_program(old)
+        return None
+
+    def _forget_program(self, program) -> None:
+        """Release a program and what is cached by its GL name (a new program may reuse it)."""
+        self._uniforms.pop(program.glo, None)
+        for gpu in self._meshes.values():
+            for key in [key for key in gpu.vaos if key[0] == program.glo]:
+                gpu.vaos.pop(key).release()
+        program.release()
+
     def _draw_program(self, name: str, light_count: int):
         """The program that draws ``light_count`` lights: compiled with MAX_LIGHTS defined as
         that count (at least 1), so the shared light loop has a constant bound. llvmpipe runs
@@ -241,7 +285,8 @@ class Renderer:
         sources: dict[str, glsl.ShaderSource] = {}
         try:
             for stage, path in technique.stages.items():
-                sources[stage] = glsl.preprocess_file(path, search, {**DEFINES, "MAX_LIGHTS": max_lights})
+                defines = {**DEFINES, **technique.debug_view_defines(), "MAX_LIGHTS": max_lights}
+                sources[stage] = glsl.preprocess_file(path, search, defines)
         except glsl.GLSLError as error:
             raise TechniqueUnavailable(f"technique {technique.name!r}: {error}") from None
         try:
@@ -477,7 +522,7 @@ class Renderer:
             values["u_model"] = model_bytes
             values["u_normal_matrix"] = normal_bytes
             values["u_repetitions"] = tuple(float(r) for r in obj.repetitions)
-            values["u_debug_view"] = DEBUG_VIEWS.get(view_name, 0) if view_name in declared.all_debug_views else 0
+            values["u_debug_view"] = declared.debug_view_ids().get(view_name, 0)
             values["u_face_count"] = int(gpu.face_count)
             values["u_relief_depth"] = float(obj.relief_depth)
             values["u_relief_midlevel"] = float(obj.relief_midlevel)
