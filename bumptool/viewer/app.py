@@ -270,7 +270,10 @@ class Viewer:
                 self.script_misses.append({"frame": self.frame_index, "widget": event.widget})
                 del self.script_misses[:-50]
                 return
-            self.on_cursor_pos(rect[0] + event.x * rect[4], rect[1] + event.y * rect[3])
+            # a widget scrolled out of its panel's visible part is scrolled into it first (the
+            # panel scrolls this frame, the pointer goes where the widget will be)
+            shift = self.gui.scroll_into_view(event.widget.split("/", 1)[0], rect[1], rect[1] + rect[3])
+            self.on_cursor_pos(rect[0] + event.x * rect[4], rect[1] - shift + event.y * rect[3])
         elif event.type == "mouse_move":
             self.on_cursor_pos(event.x, event.y)
         elif event.type == "mouse_button":

@@ -18,7 +18,9 @@ callbacks call::
 Key names are GLFW's without the ``KEY_`` prefix (W, SPACE, F12, ESCAPE, LEFT, PAGE_UP, ...).
 A ``mouse_move`` may name a widget ("panel/label", as ``--dump-state`` lists them under
 ``widgets``) instead of x/y: the pointer goes to the widget as laid out in the previous frame,
-at fractions ``fx``, ``fy`` (default 0.5) of its frame (a slider's track, without the label); an
+at fractions ``fx``, ``fy`` (default 0.5) of its frame (a slider's track, without the label); a
+widget scrolled out of its docked panel's visible part is first scrolled into it (the panel
+scrolls in that frame, as a user would scroll it, and the pointer goes where the widget then is); an
 unknown widget skips the event (counted in the state's ``script_misses``).
 Blank lines and lines starting with ``#`` are skipped. A script file is streamed, never read
 whole: with ``--exit-after N`` reading stops at the first event at frame N or later (the rest of

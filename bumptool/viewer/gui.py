@@ -82,6 +82,10 @@ class Gui:
         self.scale = 1.0  # the monitor's content scale (DPI); the viewer sets it
         self.notices: list[tuple[str, float]] = []  # (text, viewer clock when it goes away)
         self.labels: list[dict[str, Any]] = []  # the viewport / wipe labels of the last frame
+        # per docked panel, as of the last frame: (top, bottom) of its visible content in window
+        # pixels, its scroll and its largest scroll; and the scrolls asked for this frame
+        self.panel_views: dict[str, tuple[float, float, float, float]] = {}
+        self.scroll_requests: dict[str, float] = {}
         self.relayout()
         if options.compare is not None:
             self.set_compare(True)
@@ -155,6 +159,9 @@ class Gui:
 
         if name in DOCKED:  # the dock space places and sizes it (and the user, by dragging)
             self._collapse.pop(name, None)
+            scroll = self.scroll_requests.pop(name, None)
+            if scroll is not None:
+                imgui.set_next_window_scroll(imgui.ImVec2(-1.0, scroll))  # x < 0: left as it is
             expanded, _ = imgui.begin(name, None, flags)
             return expanded
         cond = imgui.Cond_.always if self._layout_frames > 0 else imgui.Cond_.first_use_ever
@@ -178,6 +185,8 @@ class Gui:
 
         p, s = imgui.get_window_pos(), imgui.get_window_size()
         self.viewer.panel_rects[name] = [p.x, p.y, s.x, s.y, not imgui.is_window_collapsed()]
+        clip = imgui.internal.get_current_window().inner_clip_rect
+        self.panel_views[name] = (clip.min.y, clip.max.y, imgui.get_scroll_y(), imgui.get_scroll_max_y())
         imgui.end()
 
     def _track(self, panel: str, label: str) -> None:
@@ -188,6 +197,20 @@ class Gui:
         # or box without the label), for scripted clicks at a given fraction of a slider
         frame = min(hi.x - lo.x, imgui.calc_item_width())
         self.viewer.widget_rects[f"{panel}/{label}"] = [lo.x, lo.y, hi.x - lo.x, hi.y - lo.y, frame]
+
+    def scroll_into_view(self, panel: str, top: float, bottom: float) -> float:
+        """Scroll ``panel`` (this frame) so that the rows ``top``..``bottom`` (window pixels, as laid
+        out in the last frame) lie in its visible part, as a user scrolling it would; return how far
+        its content moves up (0 where they are in view already or the panel cannot scroll)."""
+        view = self.panel_views.get(panel)
+        if view is None:
+            return 0.0
+        lo, hi, scroll, most = view
+        if top >= lo and bottom <= hi:
+            return 0.0
+        target = min(max(0.0, scroll + (top + bottom) / 2 - (lo + hi) / 2), most)  # centred where it can be
+        self.scroll_requests[panel] = target
+        return target - scroll
 
     # ------------------------------------------------------------------ frame
     def relayout(self) -> None:
