@@ -458,10 +458,14 @@ class Gui:
                     hi = param.max if param.max is not None else lo + 1.0
                     scene.set_param(index, param.name, clamp_value(param, lo + 0.1 * (hi - lo)))
                 continue
-            imgui.text_colored(imgui.ImVec4(1.0, 0.75, 0.3, 1.0), f"{param.name} overrides the object's relief")
-            imgui.same_line()
+            # the button first, the note wrapped after it: a note wider than a docked column would
+            # push a button after it out of the panel, where nothing can reach it
             followed = imgui.small_button(f"follow##{param.name}")
             self._track(APPEARANCE, f"follow:{param.name}")
+            imgui.same_line()
+            imgui.push_style_color(imgui.Col_.text, imgui.ImVec4(1.0, 0.75, 0.3, 1.0))
+            imgui.text_wrapped(f"{param.name} overrides the object's relief")
+            imgui.pop_style_color()
             changed, new = param_widget(param, value)
             self._track(APPEARANCE, param.name)
             if followed:
