@@ -413,15 +413,8 @@ class Viewer:
     def _object_mask(self):
         """(H, W) bool, top row first: the pixels the scene's surfaces cover (depth < 1), read
         after the scene is drawn and before the GUI is."""
-        import numpy as np
-
-        from OpenGL import GL
-
         fw, fh = self.fb_size
-        GL.glReadBuffer(GL.GL_BACK)
-        GL.glPixelStorei(GL.GL_PACK_ALIGNMENT, 1)
-        depth = np.frombuffer(GL.glReadPixels(0, 0, fw, fh, GL.GL_DEPTH_COMPONENT, GL.GL_FLOAT), np.float32)
-        return depth.reshape(fh, fw)[::-1] < 1.0
+        return self.scene.depth_image(fw, fh)[::-1] < 1.0
 
     def gui_coverage(self) -> dict[str, Any] | None:
         """How much of the scene's surfaces the GUI windows hide on the last frame: object pixels
@@ -452,16 +445,13 @@ class Viewer:
 
     def _pick(self) -> None:
         """Double-clicks: the depth under each (read before the GUI is drawn) gives the orbit's new pivot."""
-        from OpenGL import GL
-
         fw, fh = self.fb_size
         ww, wh = self.window_size
         for x, y in self.pick_requests:
             px, py = int(x * fw / max(ww, 1)), int(y * fh / max(wh, 1))
             hit = None
             if 0 <= px < fw and 0 <= py < fh:
-                GL.glReadBuffer(GL.GL_BACK)
-                depth = float(GL.glReadPixels(px, fh - 1 - py, 1, 1, GL.GL_DEPTH_COMPONENT, GL.GL_FLOAT).reshape(-1)[0])
+                depth = self.scene.depth_at(px, fh - 1 - py)  # the viewports' own depth buffers
                 hit = self.scene.unproject(px + 0.5, py + 0.5, depth) if depth < 1.0 else None
             if hit is not None:
                 self.scene.pivot_at(hit)

@@ -98,6 +98,10 @@ class SceneView:
         self.frame_size = (0, 0)  # the 3D view's size in the last draw (compare cells fit their camera to it)
         self.fb_total = (0, 0)  # the window's framebuffer size in the last draw
         self.view = (0, 0, 0, 0)  # the 3D view's rectangle (GL pixels) in the last draw
+        # the offscreen framebuffers the last draw went through, one per viewport, with the
+        # window rectangle (GL pixels) each was copied to
+        self._targets: list[tuple[tuple[int, int, int, int], Any]] = []
+        self._target_pool: dict[tuple[int, int, int], Any] = {}
         self._status: dict[str, tuple[bool, str]] = {}
         self._matrices: dict[tuple[int, int], Any] = {}
 
@@ -548,16 +552,19 @@ class SceneView:
             self.ctx.scissor = None
             screen.clear(*self.scene.background, 1.0, depth=1.0, viewport=(0, 0, width, height))
         stats, techniques = [], []
-        for rect, technique in cells:
-            stats.append(
-                self.renderer.draw(
-                    self.scene, self.view_camera(rect[2], rect[3]), framebuffer=screen, viewport=rect,
-                    technique=technique, gizmos=self.show_gizmos,
-                )
+        self._targets = []
+        for k, (rect, technique) in enumerate(cells):
+            target, own = self._target(k, rect)
+            drawn = self.renderer.draw(
+                self.scene, self.view_camera(rect[2], rect[3]), framebuffer=target, viewport=own,
+                technique=technique, gizmos=self.show_gizmos,
             )
+            stats.append(replace(drawn, viewport=tuple(int(v) for v in rect)))  # where it shows in the window
             techniques.append(technique)
             if self.seams:
-                self._draw_seams(rect)
+                self._draw_seams(own)
+            self._show(target, rect)
+        self._release_targets(lambda k: k[0] >= len(cells))  # compare viewports no longer shown
         self.last_stats, self.last_techniques = stats, techniques
         self.last_size = (view[2], view[3])
         self.gizmos_drawn = min(len(self.scene.lights), self.max_lights()) if self.show_gizmos else 0
@@ -566,26 +573,26 @@ class SceneView:
         """The left technique over the whole view, then the right one over the columns from the
         divider on (scissored; same camera, viewport and projection, so each side is exactly
         what a full draw of its technique gives there)."""
-        screen = self.ctx.screen
-        x0, y0, width, height = view
-        full = view
+        _, _, width, height = view
+        self._targets = []
+        target, full = self._target(0, view)
         split = min(width, max(0, wipe.split(width)))
         stats = [
             self.renderer.draw(
-                self.scene, self.camera, framebuffer=screen, viewport=full, technique=wipe.left,
+                self.scene, self.camera, framebuffer=target, viewport=full, technique=wipe.left,
                 gizmos=self.show_gizmos,
             )
         ]
         if split < width:
-            right = (x0 + split, y0, width - split, height)
-            screen.use()
+            right = (split, 0, width - split, height)
+            target.use()
             self.ctx.viewport = full
-            screen.clear(*self.scene.background, 1.0, depth=1.0, viewport=right)
+            target.clear(*self.scene.background, 1.0, depth=1.0, viewport=right)
             self.ctx.scissor = right
             try:
                 stats.append(
                     self.renderer.draw(
-                        self.scene, self.camera, framebuffer=screen, viewport=full, technique=wipe.right,
+                        self.scene, self.camera, framebuffer=target, viewport=full, technique=wipe.right,
                         gizmos=self.show_gizmos, clear=False,
                     )
                 )
@@ -593,9 +600,72 @@ class SceneView:
                 self.ctx.scissor = None
         if self.seams:
             self._draw_seams(full)
+        self._show(target, view)
+        stats = [replace(drawn, viewport=tuple(int(v) for v in view)) for drawn in stats]  # in the window
         self.last_stats, self.last_techniques = stats, [wipe.left, wipe.right][: len(stats)]
         self.last_size = (width, height)
         self.gizmos_drawn = min(len(self.scene.lights), self.max_lights()) if self.show_gizmos else 0
+
+    def _target(self, index: int, rect) -> tuple[Any, tuple[int, int, int, int]]:
+        """The offscreen framebuffer viewport ``index`` is drawn into, the size of ``rect``, and its
+        whole area as a viewport. Each viewport is drawn at the origin of a framebuffer of its own
+        size, as `bumptool render` draws: a rasteriser's pixel quads (the derivatives texture
+        filtering and the techniques use) and tiles then line up the same way, which they do not
+        at the 3D view's place in the window (beside a docked column, at an odd x), nor in a
+        window system's framebuffer; so the viewer shows exactly what a render of the saved scene
+        gives."""
+        x, y, w, h = (int(v) for v in rect)
+        if w <= 0 or h <= 0:  # nothing to draw (the renderer returns at once): the window itself
+            return self.ctx.screen, (x, y, w, h)
+        key = (index, w, h)
+        fbo = self._target_pool.get(key)
+        if fbo is None:
+            self._release_targets(lambda k: k[0] == index)  # this viewport's, at its old size
+            fbo = self.ctx.framebuffer(self.ctx.renderbuffer((w, h), 4), self.ctx.depth_renderbuffer((w, h)))
+            self._target_pool[key] = fbo
+        return fbo, (0, 0, w, h)
+
+    def _release_targets(self, which) -> None:
+        for key in [k for k in self._target_pool if which(k)]:
+            fbo = self._target_pool.pop(key)
+            for attachment in (*fbo.color_attachments, fbo.depth_attachment):
+                attachment.release()
+            fbo.release()
+
+    def _show(self, target, rect) -> None:
+        """Copy ``target``'s colour into ``rect`` (GL pixels) of the window's framebuffer."""
+        from OpenGL import GL
+
+        x, y, w, h = (int(v) for v in rect)
+        if target is self.ctx.screen:
+            return
+        self.ctx.scissor = None  # the scissor test clips blits too
+        GL.glBindFramebuffer(GL.GL_READ_FRAMEBUFFER, target.glo)
+        GL.glBindFramebuffer(GL.GL_DRAW_FRAMEBUFFER, self.ctx.screen.glo)
+        GL.glBlitFramebuffer(0, 0, w, h, x, y, x + w, y + h, GL.GL_COLOR_BUFFER_BIT, GL.GL_NEAREST)
+        self.ctx.screen.use()
+        self._targets.append(((x, y, w, h), target))
+
+    def depth_image(self, width: int, height: int) -> np.ndarray:
+        """The last draw's depth over the window's framebuffer (``height`` x ``width``, GL rows:
+        bottom first); 1.0 (nothing) outside the viewports."""
+        depth = np.ones((height, width), np.float32)
+        for (x, y, w, h), target in self._targets:
+            x0, y0, x1, y1 = max(0, x), max(0, y), min(width, x + w), min(height, y + h)
+            if x1 <= x0 or y1 <= y0:
+                continue
+            raw = target.read(components=1, attachment=-1, dtype="f4")
+            own = np.frombuffer(raw, np.float32).reshape(h, w)
+            depth[y0:y1, x0:x1] = own[y0 - y : y1 - y, x0 - x : x1 - x]
+        return depth
+
+    def depth_at(self, x: int, y: int) -> float:
+        """The last draw's depth at window framebuffer pixel (``x``, ``y``; GL: y from the bottom)."""
+        for (rx, ry, w, h), target in reversed(self._targets):
+            if rx <= x < rx + w and ry <= y < ry + h:
+                raw = target.read(viewport=(x - rx, y - ry, 1, 1), components=1, attachment=-1, dtype="f4")
+                return float(np.frombuffer(raw, np.float32)[0])
+        return 1.0
 
     def view_camera(self, width: int, height: int):
         """The camera for a viewport of this size: a compare cell narrower than the frame widens
@@ -742,6 +812,8 @@ class SceneView:
         }
 
     def release(self) -> None:
+        self._release_targets(lambda k: True)
+        self._targets = []
         if self._seam_overlay is not None:
             self._seam_overlay.release()
         self.renderer.release()
