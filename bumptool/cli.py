@@ -490,6 +490,8 @@ def _apply_confine(confine: bool) -> None:
     from bumptool.render.scene import confine_scene_paths
 
     confine_scene_paths(confine)
+
+
 def _use_plugins(paths: list[Path] | None) -> None:
     if paths:
         from bumptool.render.plugins import add_plugin_paths
@@ -985,6 +987,8 @@ def _interrupted_line() -> str:
     if not done:
         return "interrupted; nothing written"
     return f"interrupted; nothing more written (finished before: {', '.join(map(str, done))})"
+
+
 cache_app = typer.Typer(
     help="The derived-normals cache (normal maps baked from height maps): its size, or clear it.",
     no_args_is_help=True,
@@ -1021,6 +1025,8 @@ def cache_clear(
         typer.echo(json.dumps(data))
         return
     typer.echo(f"removed {data['removed']} entries ({data['bytes']} bytes) from {data['path']}")
+
+
 def _plugins_check(names: list[str], as_json: bool) -> None:
     from bumptool.render import headless
     from bumptool.render.check import check_techniques

@@ -280,6 +280,8 @@ def check_png_job(source: str | Path, out: str | Path, force: bool, command: str
     if not folder.is_dir():
         raise OutputError(f"the output folder {folder} does not exist", target)
     return source, target
+
+
 def confined_path(
     base_dir: str | Path, relative: str, source: str | Path | None = None, owner: str = "model",
     shown: str | None = None, absolute_ok: bool = False,

@@ -59,6 +59,8 @@ try:
     from isal.isal_zlib import crc32 as _crc32
 except ImportError:  # pragma: no cover - isal is a dependency
     _adler32, _crc32 = zlib.adler32, zlib.crc32
+
+
 _COLOR_TYPES = {1: 0, 2: 4, 3: 2, 4: 6}  # channels -> PNG colour type (gray, gray+alpha, RGB, RGBA)
 
 

@@ -46,6 +46,8 @@ def srgb_to_linear(values: np.ndarray) -> np.ndarray:
     colour = values[..., :3]
     linear = np.where(colour <= 0.04045, colour / 12.92, ((colour + 0.055) / 1.055) ** 2.4)
     return np.concatenate([linear, values[..., 3:]], axis=-1).astype(np.float32)
+
+
 _STAGE_HEADING = re.compile(r"^(vertex|fragment|tess_control|tess_evaluation|geometry)_shader$", re.M)
 
 
