@@ -169,7 +169,10 @@ def run_job(job: dict[str, Any], python: Path, device: int | None = None, timeou
     if result.returncode != 0:
         lines = [line for line in result.stderr.strip().splitlines() if line.strip()]
         raise RuntimeError(f"pyrender peer failed: {lines[-1] if lines else f'exit code {result.returncode}'}")
-    return json.loads(result.stdout)
+    try:
+        return json.loads(result.stdout)
+    except ValueError:
+        raise RuntimeError(f"pyrender peer: its answer is not JSON ({result.stdout[:80]!r})") from None
 
 
 def peer_row(name: str, size: tuple[int, int], frame_ms: Sequence[float], gl_renderer: str = "",
@@ -206,6 +209,9 @@ def peer_row(name: str, size: tuple[int, int], frame_ms: Sequence[float], gl_ren
     }
 
 
+PEER_TIMEOUT = 600.0  # seconds for one run of the peer (start-up, two variants, all frames): a hang ends
+
+
 class PeerRun:
     """The peer's frames over one or more runs of the same job (bench's interleaved rounds)."""
 
@@ -221,7 +227,7 @@ class PeerRun:
         if self.error is not None:
             return
         try:
-            answer = run_job(self.job, self.python, self.device)
+            answer = run_job(self.job, self.python, self.device, timeout=PEER_TIMEOUT)
         except RuntimeError as error:
             self.error = str(error)
             return
