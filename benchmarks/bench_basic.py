@@ -33,7 +33,7 @@ def main() -> None:
     from bumptool.render import glsl
     from bumptool.render.commands import make_renderer
     from bumptool.render.headless import create_context
-    from bumptool.render.plugins import default_registry
+    from bumptool.render.registry import default_registry
     from bumptool.render.scene import MAX_LIGHTS, default_scene
     from bumptool.resources import shaders_dir
 

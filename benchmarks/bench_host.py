@@ -56,7 +56,7 @@ def main() -> None:
 
     from bumptool.render.commands import make_renderer
     from bumptool.render.headless import create_context
-    from bumptool.render.plugins import default_registry
+    from bumptool.render.registry import default_registry
     from bumptool.render.scene import default_scene
 
     ctx = create_context()

@@ -38,15 +38,15 @@ def main() -> None:
     args = parser.parse_args()
     if args.fixtures:
         sys.path.insert(0, str(FIXTURES))
-    from bumptool.render import plugins
+    from bumptool.render import registry as plugin_registry
 
-    registry = plugins.load_plugins()  # first load imports the modules
+    registry = plugin_registry.load_plugins()  # first load imports the modules
     print(f"plugins: {len(registry.plugins)}, techniques: {len(registry.techniques)}")
-    warm = median_ms(plugins.load_plugins, args.runs)
+    warm = median_ms(plugin_registry.load_plugins, args.runs)
     print(f"load_plugins() with modules imported: median {warm:.2f} ms ({warm / max(len(registry.plugins), 1):.3f} ms per plugin)")
 
-    record = plugins.PluginRecord(name="probe", module="probe")
-    loader = plugins._Loader(plugins.TechniqueRegistry(), False, 10.0, plugins._PluginStdout(sys.stdout, sys.stderr))
+    record = plugin_registry.PluginRecord(name="probe", module="probe")
+    loader = plugin_registry._Loader(plugin_registry.TechniqueRegistry(), False, 10.0, plugin_registry._PluginStdout(sys.stdout, sys.stderr))
     bounded = median_ms(lambda: loader.bounded(record, "import", lambda: None), args.runs * 50)
     loader.close()
     direct = median_ms(lambda: (lambda: None)(), args.runs * 50)

@@ -20,7 +20,7 @@ from pathlib import Path
 
 
 def techniques() -> list[str]:
-    from bumptool.render.plugins import default_registry
+    from bumptool.render.registry import default_registry
 
     return list(default_registry().names())
 

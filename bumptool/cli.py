@@ -492,7 +492,7 @@ def _apply_confine(confine: bool) -> None:
     confine_scene_paths(confine)
 def _use_plugins(paths: Optional[list[Path]]) -> None:
     if paths:
-        from bumptool.render.plugins import add_plugin_paths
+        from bumptool.render.registry import add_plugin_paths
 
         add_plugin_paths(paths)
 
@@ -721,7 +721,7 @@ def render_command(
     plugin: PluginOption = None,
 ) -> None:
     from bumptool.render import commands
-    from bumptool.render.plugins import default_registry
+    from bumptool.render.registry import default_registry
 
     _apply_confine(confine)
     _use_plugins(plugin)
@@ -820,7 +820,7 @@ def bench_command(
     plugin: PluginOption = None,
 ) -> None:
     from bumptool.render import commands
-    from bumptool.render.plugins import default_registry
+    from bumptool.render.registry import default_registry
 
     _apply_confine(confine)
     _use_plugins(plugin)
@@ -1017,7 +1017,7 @@ def _plugins_check(names: list[str], as_json: bool) -> None:
     from bumptool.render import headless
     from bumptool.render.check import check_techniques
     from bumptool.render.commands import make_renderer
-    from bumptool.render.plugins import default_registry
+    from bumptool.render.registry import default_registry
 
     registry = default_registry()
     ctx = headless.create_context()

@@ -151,7 +151,7 @@ def new_technique(name: str, directory: str | Path, template: str = "basic", for
     """Write the distribution for technique ``name`` into ``directory`` (created; refused when
     it exists and is not empty, unless ``force``). Returns role -> path (``package``,
     ``module``, ``pyproject``, ``test``, ``conftest``, ``readme``, ``shaders``). Nothing is left behind on error."""
-    from bumptool.render.plugins import default_registry
+    from bumptool.render.registry import default_registry
 
     probe = Technique(name=name, label="x", description="", shader_dir=Path("."), vertex="v", fragment="f")
     try:

@@ -58,7 +58,7 @@ def render_technique(
     """
     from bumptool.render.check import technique_frame
     from bumptool.render.commands import make_renderer
-    from bumptool.render.plugins import default_registry
+    from bumptool.render.registry import default_registry
     from bumptool.render.renderer import TechniqueUnavailable
 
     registry = registry if registry is not None else default_registry()
@@ -83,19 +83,19 @@ def use_plugin(plugin: ModuleType | object | str | Path, name: str | None = None
     ``entry_points=False``) plus ``plugin``: a module or object with hook implementations, or
     the path of a plugin module file or package folder. Yields the registry (its records show
     how the plugin loaded)."""
-    from bumptool.render import plugins
+    from bumptool.render import registry as plugin_registry
 
     if isinstance(plugin, (str, Path)):
-        registry = plugins.load_plugins(paths=[plugin], entry_points=None if entry_points else [])
+        registry = plugin_registry.load_plugins(paths=[plugin], entry_points=None if entry_points else [])
     else:
         label: str = name or getattr(plugin, "__name__", None) or type(plugin).__name__
-        registry = plugins.load_plugins(paths=[], extra=[(label, plugin)], entry_points=None if entry_points else [])
-    saved = plugins._DEFAULT
-    plugins._DEFAULT = registry
+        registry = plugin_registry.load_plugins(paths=[], extra=[(label, plugin)], entry_points=None if entry_points else [])
+    saved = plugin_registry._DEFAULT
+    plugin_registry._DEFAULT = registry
     try:
         yield registry
     finally:
-        plugins._DEFAULT = saved
+        plugin_registry._DEFAULT = saved
 
 
 pytest: ModuleType | None

@@ -27,7 +27,7 @@ BUILTINS = ["basic", "blinn_bump", "normal", "parallax", "displacement"]
 def installed_techniques() -> list[str]:
     """What bench times by default, in its order: the built-ins first, then every third-party
     technique installed here (make setup installs examples/bumptool-relief)."""
-    from bumptool.render.plugins import load_plugins
+    from bumptool.render.registry import load_plugins
 
     names = load_plugins(entry_points=None).names()
     assert names[: len(BUILTINS)] == BUILTINS, names
@@ -197,7 +197,7 @@ def test_pyrender_peer_sees_the_same_scene(tmp_path, peer):
     basic render) and applies the normal maps (its normal variant differs inside them)."""
     from bumptool.render import commands
     from bumptool.render.assets import AssetCache
-    from bumptool.render.plugins import default_registry
+    from bumptool.render.registry import default_registry
 
     size = (320, 180)
     registry = default_registry()

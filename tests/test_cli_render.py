@@ -25,7 +25,7 @@ def installed_techniques() -> list[str]:
     """What `--technique all` draws here, in its order: the built-ins first, then every
     third-party technique installed in this environment (make setup installs the example
     plugin examples/bumptool-relief; a bare `pip install -e .` has none)."""
-    from bumptool.render.plugins import load_plugins
+    from bumptool.render.registry import load_plugins
 
     registry = load_plugins(entry_points=None)
     names = registry.names()

@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 
 from bumptool.render import glsl
-from bumptool.render.plugins import load_plugins
+from bumptool.render.registry import load_plugins
 from bumptool.resources import shaders_dir
 
 

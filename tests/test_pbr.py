@@ -183,7 +183,7 @@ def test_material_maps_are_sampled_and_multiply_their_factors(renderer):
 def test_shading_is_chosen_per_scene_and_object(tmp_path):
     from bumptool.errors import InputError
     from bumptool.render.commands import RenderRequest, build_scene
-    from bumptool.render.plugins import default_registry
+    from bumptool.render.registry import default_registry
     from bumptool.render.scene import load_scene
 
     path = tmp_path / "scene.toml"

@@ -81,12 +81,12 @@ def test_every_library_function_is_documented_with_its_signature_and_nothing_els
 
 
 def test_every_switch_is_documented_and_exists():
-    plugins_source = (ROOT / "bumptool" / "render" / "plugins.py").read_text()
-    read = set(re.findall(r'"(BUMPTOOL_\w*PLUGIN\w*)"', plugins_source))
+    registry_source = (ROOT / "bumptool" / "render" / "registry.py").read_text()
+    read = set(re.findall(r'"(BUMPTOOL_\w*PLUGIN\w*)"', registry_source))
     assert read >= {"BUMPTOOL_PLUGINS", "BUMPTOOL_BLOCK_PLUGINS", "BUMPTOOL_STRICT_PLUGINS", "BUMPTOOL_PLUGIN_PATH", "BUMPTOOL_PLUGIN_TIMEOUT"}
     assert read <= set(re.findall(r"BUMPTOOL_\w+", DOC)), read
     for name in set(re.findall(r"BUMPTOOL_\w*PLUGIN\w*", DOC)):
-        assert f'"{name}"' in plugins_source, name
+        assert f'"{name}"' in registry_source, name
 
 
 @pytest.mark.parametrize(

@@ -85,7 +85,7 @@ def test_a_hanging_import_is_abandoned_after_the_timeout_and_named():
 
 LATE = """
 import sys, time
-from bumptool.render.plugins import load_plugins
+from bumptool.render.registry import load_plugins
 registry = load_plugins(timeout=0.5)
 for _ in range(600):  # until the abandoned hook has called register() (it sleeps 1.5 s first)
     if sys.modules["bumptool_hostile_late"].OUTCOME is not None:

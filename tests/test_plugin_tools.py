@@ -139,7 +139,7 @@ def test_render_technique_twice_on_one_context_leaves_no_gl_error():
 
 
 def test_use_plugin_registers_a_plugin_for_one_block_only():
-    from bumptool.render.plugins import default_registry
+    from bumptool.render.registry import default_registry
     from bumptool.testing import render_technique, use_plugin
     from bumptool import Technique
 
@@ -220,7 +220,7 @@ def test_testing_fixtures_register_a_plugin_for_one_test(tmp_path):
         "    assert registry.plugin_for('toon').module == TOON\n"
         "    assert render_technique('toon', size=(32, 24), ctx=bumptool_context).shape == (24, 32, 3)\n"
         "def test_toon_is_gone_again():\n"
-        "    from bumptool.render.plugins import default_registry\n"
+        "    from bumptool.render.registry import default_registry\n"
         "    assert 'toon' not in default_registry()\n"
     )
     env = {k: v for k, v in os.environ.items() if not k.startswith("BUMPTOOL_PLUGIN")}

@@ -19,7 +19,7 @@ BUILTINS = ["basic", "blinn_bump", "normal", "parallax", "displacement"]
 
 LIST_PLUGINS = """
 import json
-from bumptool.render.plugins import load_plugins
+from bumptool.render.registry import load_plugins
 print(json.dumps(load_plugins().to_list()))
 """
 
@@ -128,7 +128,7 @@ BAD_SHADER_RENDER = """
 import json
 from bumptool.preprocess.primitives import uv_sphere
 from bumptool.render import headless
-from bumptool.render.plugins import load_plugins
+from bumptool.render.registry import load_plugins
 from bumptool.render.renderer import Renderer
 from bumptool.render.scene import Scene, SceneObject, default_lights
 registry = load_plugins()
@@ -209,7 +209,7 @@ def test_technique_validation(changes, message):
 
 
 def test_builtin_declarations_validate_and_serialise():
-    from bumptool.render.plugins import load_plugins
+    from bumptool.render.registry import load_plugins
 
     registry = load_plugins()
     for technique in registry:

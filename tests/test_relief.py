@@ -284,7 +284,7 @@ def test_bad_relief_option_is_one_line_and_exit_2(value, problem):
 
 
 def test_override_parameters_are_unset_by_default_and_reach_the_shader_as_minus_one():
-    from bumptool.render.plugins import default_registry
+    from bumptool.render.registry import default_registry
     from bumptool.render.technique import Param, TechniqueError
 
     registry = default_registry()
@@ -359,7 +359,7 @@ def test_report_preset_sets_exactly_its_parameters_in_json(tmp_path):
     assert {name: overrides[name] for name in builtins} == builtins
     # an installed third-party technique (make setup installs the example relief mapping) takes
     # the preset's values of the relief overrides it declares, by name, and nothing else
-    from bumptool.render.plugins import load_plugins
+    from bumptool.render.registry import load_plugins
 
     registry = load_plugins()
     for name in set(overrides) - set(builtins):

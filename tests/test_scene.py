@@ -13,7 +13,7 @@ from bumptool.errors import InputError
 from bumptool.preprocess import primitives
 from bumptool.render import assets
 from bumptool.render.camera import Camera, OrbitCamera, angles_from_forward, forward_from_angles, look_at
-from bumptool.render.plugins import load_plugins
+from bumptool.render.registry import load_plugins
 from bumptool.render.scene import (
     LIGHTING_PARAMS,
     MAX_LIGHTS,

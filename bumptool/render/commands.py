@@ -449,7 +449,7 @@ def render(
     """
     from bumptool.render import headless
     from bumptool.render.assets import AssetCache
-    from bumptool.render.plugins import default_registry
+    from bumptool.render.registry import default_registry
     from bumptool.render.renderer import TechniqueUnavailable
 
     registry = registry if registry is not None else default_registry()
@@ -602,7 +602,7 @@ def bench(
 
     from bumptool.render import headless, peer_pyrender
     from bumptool.render.assets import AssetCache
-    from bumptool.render.plugins import default_registry
+    from bumptool.render.registry import default_registry
 
     registry = registry if registry is not None else default_registry()
     if isinstance(rounds, bool) or not isinstance(rounds, int) or not 1 <= rounds <= 1000:
@@ -725,7 +725,7 @@ def plugin_report(compile_shaders: bool = True, registry=None, ctx=None) -> tupl
     error, errors), and notices. With ``compile_shaders`` every technique is also compiled on a
     headless context, so shader errors show as failures (with file:line); when no context can
     be made, a notice says the shaders were not checked."""
-    from bumptool.render.plugins import default_registry
+    from bumptool.render.registry import default_registry
 
     registry = registry if registry is not None else default_registry()
     notices: list[str] = []

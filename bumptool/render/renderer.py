@@ -23,7 +23,7 @@ from bumptool.render import glsl
 from bumptool.render.contract import DEFINES, TEXTURE_UNITS, include_search_paths
 from bumptool.render.assets import AssetCache, TextureSource, load_colour, load_height, load_normal, scene_bounds
 from bumptool.render.camera import Camera, OrbitCamera, as_camera, gl_bytes, perspective
-from bumptool.render.plugins import TechniqueRegistry, default_registry
+from bumptool.render.registry import TechniqueRegistry, default_registry
 from bumptool.render.scene import MAX_LIGHTS, LIGHTING_PARAMS, SHADING_MODELS, Scene, SceneObject
 from bumptool.render.technique import DEBUG_VIEWS, Technique
 from bumptool.resources import shaders_dir

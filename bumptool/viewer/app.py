@@ -119,7 +119,7 @@ class Viewer:
     def __init__(self, options: ViewerOptions):
         from imgui_bundle import imgui
 
-        from bumptool.render.plugins import default_registry
+        from bumptool.render.registry import default_registry
         from bumptool.viewer.scene_view import load_scene
         from bumptool.viewer.window import open_window
 
