@@ -487,7 +487,7 @@ PluginOption = Annotated[
 
 def _apply_confine(confine: bool) -> None:
     """Set, for this command, whether scene files are confined to their folder (--confine)."""
-    from bumptool.render.scene import confine_scene_paths
+    from bumptool.render.scene_reader import confine_scene_paths
 
     confine_scene_paths(confine)
 def _use_plugins(paths: Optional[list[Path]]) -> None:

@@ -62,7 +62,7 @@ def test_gltf_base_color_factor_multiplies_the_base_colour(renderer, tmp_path):
     """A GLB (the project's writer) with baseColorFactor and no texture renders that colour;
     with a texture, texture x factor (linear)."""
     from bumptool.preprocess.meshio import Material, Texture, write_glb
-    from bumptool.render.scene import scene_from_mesh
+    from bumptool.render.scene_reader import scene_from_mesh
 
     brown = (0.6, 0.3, 0.1, 1.0)
     write_glb(tmp_path / "brown.glb", [facing_plane_mesh(Material(base_color_factor=brown))])
@@ -83,7 +83,7 @@ def test_gltf_base_color_factor_multiplies_the_base_colour(renderer, tmp_path):
 
 def test_mtl_kd_renders_as_the_base_colour(renderer, tmp_path):
     """An OBJ whose MTL gives Kd 0.6 0.3 0.1 and no map_Kd renders brown, not white."""
-    from bumptool.render.scene import scene_from_mesh
+    from bumptool.render.scene_reader import scene_from_mesh
 
     (tmp_path / "card.mtl").write_text("newmtl brown\nKd 0.6 0.3 0.1\n")
     (tmp_path / "card.obj").write_text(
@@ -142,7 +142,7 @@ def test_khr_texture_transform_moves_the_texture(renderer, transform):
     """Every clear pixel of a quadrant texture shows the colour the extension's definition
     puts there (offset, rotation, scale; the 4 x 4 tiling case first)."""
     from bumptool.preprocess.meshio import Material, Texture
-    from bumptool.render.scene import scene_from_meshes
+    from bumptool.render.scene_reader import scene_from_meshes
 
     texture = Texture(image=quadrant_image())
     texture.transform = dict(transform)  # what the glTF reader carries (preprocess: Texture.transform)
@@ -161,7 +161,7 @@ def test_khr_texture_transform_from_a_glb_file(renderer, tmp_path):
     from gltf_check import join_glb, split_glb
 
     from bumptool.preprocess.meshio import Material, Texture, glb_bytes
-    from bumptool.render.scene import scene_from_mesh
+    from bumptool.render.scene_reader import scene_from_mesh
 
     mesh = facing_plane_mesh(Material(base_color_texture=Texture(image=quadrant_image())), subdivisions=4)
     doc, binary = split_glb(glb_bytes([mesh]))
@@ -194,7 +194,7 @@ def test_texture_transform_turns_given_tangents_like_regenerated_ones():
 def test_texture_transform_notices():
     """A second UV set (texCoord 1) and differing transforms are announced, not silently dropped."""
     from bumptool.preprocess.meshio import Material, Texture
-    from bumptool.render.scene import scene_from_meshes
+    from bumptool.render.scene_reader import scene_from_meshes
 
     base = Texture(image=quadrant_image())
     base.transform = {"scale": [4.0, 4.0], "texCoord": 1}
@@ -262,7 +262,7 @@ def test_directx_normal_map_is_flipped_to_opengl(renderer):
 def test_normal_convention_from_toml_and_the_texture_option(tmp_path):
     from bumptool.errors import InputError
     from bumptool.render.commands import parse_texture_options
-    from bumptool.render.scene import load_scene
+    from bumptool.render.scene_reader import load_scene
 
     Image.fromarray(tilted_normal_map(200)).save(tmp_path / "n.png")
     path = tmp_path / "scene.toml"
@@ -404,7 +404,7 @@ def test_texture_option_directx_on_render_and_bench(tmp_path):
 def test_gltf_normal_scale_is_the_strength_override(renderer):
     """normalTexture.scale multiplies the map's slope: 0 shows the unperturbed surface, 1 the map."""
     from bumptool.preprocess.meshio import Material, Texture
-    from bumptool.render.scene import scene_from_meshes
+    from bumptool.render.scene_reader import scene_from_meshes
 
     above = Light(position=(0.0, 70.0, 70.0), intensity=1.0, attenuation=(1.0, 0.0, 0.0))
     values = {}
@@ -421,7 +421,7 @@ def test_gltf_normal_scale_is_the_strength_override(renderer):
 def test_material_factors_reach_the_object():
     """Every factor of a glTF material lands on the scene object (emissive strength folded in)."""
     from bumptool.preprocess.meshio import Material
-    from bumptool.render.scene import scene_from_meshes
+    from bumptool.render.scene_reader import scene_from_meshes
 
     material = Material(base_color_factor=(0.2, 0.4, 0.6, 0.8), metallic_factor=0.7, roughness_factor=0.3,
                         emissive_factor=(0.1, 0.2, 0.0))

@@ -184,7 +184,7 @@ def test_shading_is_chosen_per_scene_and_object(tmp_path):
     from bumptool.errors import InputError
     from bumptool.render.commands import RenderRequest, build_scene
     from bumptool.render.registry import default_registry
-    from bumptool.render.scene import load_scene
+    from bumptool.render.scene_reader import load_scene
 
     path = tmp_path / "scene.toml"
     path.write_text('shading = "pbr"\n[[objects]]\nmesh = "plane"\n[[objects]]\nmesh = "sphere"\n'

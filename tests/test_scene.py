@@ -20,10 +20,8 @@ from bumptool.render.scene import (
     Lighting,
     Transform,
     default_scene,
-    load_scene,
-    load_scene_or_mesh,
-    scene_from_mesh,
 )
+from bumptool.render.scene_reader import load_scene, load_scene_or_mesh, scene_from_mesh
 
 
 @pytest.fixture(scope="module")
@@ -381,7 +379,7 @@ def test_scene_paths_outside_the_folder_are_refused(scene_tree, diffuse, problem
 
 
 def test_mesh_paths_are_confined_too_and_no_confine_lifts_it(scene_tree):
-    from bumptool.render.scene import scene_paths_confined
+    from bumptool.render.scene_reader import scene_paths_confined
 
     (scene_tree.parent / "model.obj").write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n")
     path = write(scene_tree / "mesh.toml", '[[objects]]\nmesh = "../model.obj"\n')

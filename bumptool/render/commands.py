@@ -258,7 +258,7 @@ class RenderRequest:
 
 def load_source(source: Path | None, registry) -> Scene:
     """The default scene (None), a TOML scene or a mesh file; InputError naming the file."""
-    from bumptool.render.scene import load_scene_or_mesh
+    from bumptool.render.scene_reader import load_scene_or_mesh
 
     if source is not None:
         from bumptool.fileio import check_input_file

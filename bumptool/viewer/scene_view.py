@@ -30,7 +30,7 @@ FRAME_LIGHTS_WITHIN = 2.5  # lights this many object radii from the centre are f
 def load_scene(options, registry):
     """The scene ``options`` ask for (file, mesh or default, ``--technique`` applied), checked
     against the registry; InputError for anything wrong. Needs no GL, so it runs before the window opens."""
-    from bumptool.render.scene import load_scene_or_mesh
+    from bumptool.render.scene_reader import load_scene_or_mesh
 
     from bumptool.render.commands import apply_relief_options
 
