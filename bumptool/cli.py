@@ -450,7 +450,7 @@ def bake_mesh(
     if batch.is_batch(meshes, out):
         from bumptool.preprocess import meshio  # noqa: F401 - imported once, before the workers fork
 
-        plan = batch.plan_batch(meshes, out, batch.MESH_SUFFIXES, batch.mesh_output_name)
+        plan = batch.plan_batch(meshes, out, batch.BATCH_MESH_SUFFIXES, batch.mesh_output_name)
         _run_batch(plan, batch.bake_mesh_job, dict(unwrap=unwrap.value, tangents=tangents.value, force=force),
                    jobs, as_json, "meshes")
         return

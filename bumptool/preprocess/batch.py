@@ -32,13 +32,15 @@ from pathlib import Path
 
 from bumptool.errors import BumptoolError, InputError, OutputError
 from bumptool.fileio import record_finished
+from bumptool.preprocess.meshio import MESH_SUFFIXES
 
 #: Input suffixes a folder contributes, per command.
 IMAGE_SUFFIXES = (".png", ".tif", ".tiff", ".exr", ".jpg", ".jpeg", ".bmp", ".tga", ".webp")
-MESH_SUFFIXES = (".obj", ".ply", ".stl", ".off", ".glb", ".gltf", ".fbx")  # FBX: listed as refused, with how to convert
+#: the mesh files bake mesh reads, and FBX: listed, then refused with how to convert it
+BATCH_MESH_SUFFIXES = (*MESH_SUFFIXES, ".fbx")
 _GLOB_CHARS = frozenset("*?[")
 #: An -o with one of these suffixes that does not exist is taken for a mistyped file, not a folder.
-_FILE_SUFFIXES = frozenset((*IMAGE_SUFFIXES, *MESH_SUFFIXES))
+_FILE_SUFFIXES = frozenset((*IMAGE_SUFFIXES, *BATCH_MESH_SUFFIXES))
 
 #: progress(done, total, message) after each finished job.
 ProgressCallback = Callable[[int, int, str], None]

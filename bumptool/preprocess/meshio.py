@@ -34,7 +34,8 @@ from bumptool.preprocess.mesh import (
     transform_mesh, unit_or_default,
 )
 
-MESH_SUFFIXES = {".obj", ".ply", ".stl", ".off", ".glb", ".gltf"}
+#: the mesh files bumptool reads (an FBX is refused with how to convert it: FBX_MESSAGE)
+MESH_SUFFIXES = (".obj", ".ply", ".stl", ".off", ".glb", ".gltf")
 #: coordinates beyond this are refused: float32 triple products (volumes, determinants) of
 #: coordinates overflow past about 7e12, and xatlas works in float32.
 MAX_COORDINATE = 1e12

@@ -26,7 +26,10 @@ TEXTURE_ROLES = ("diffuse", "height", "normal", "metallic_roughness", "occlusion
 SHADING_MODELS = ("blinn_phong", "pbr")
 # How a given normal map stores green: "opengl" (glTF, bumptool: +v up) or "directx" (-v).
 NORMAL_CONVENTIONS = ("opengl", "directx")
-MESH_SUFFIXES = (".obj", ".ply", ".stl", ".off", ".glb", ".gltf")
+# The technique of an object that names none (and of a mesh file's object whose material has no
+# normal map); a mesh file's object whose material has a normal map gets MAPPED_TECHNIQUE.
+DEFAULT_TECHNIQUE = "basic"
+MAPPED_TECHNIQUE = "normal"
 # The relief every technique shows by default (lib/relief.glsl): depth D in world units and the
 # midlevel m (1: the mesh is the top of the relief, carved in).
 DEFAULT_RELIEF_DEPTH = 0.04
@@ -132,7 +135,7 @@ class SceneObject:
     texture_set: str | None = None
     textures: dict[str, Any] = field(default_factory=dict)
     repetitions: tuple[float, float] = (1.0, 1.0)
-    technique: str = "basic"
+    technique: str = DEFAULT_TECHNIQUE
     params: dict[str, Any] = field(default_factory=dict)
     debug_view: str = "none"
     normal_strength: float | None = None  # bake strength of derived normal maps; None = their steepest slope at 45 degrees

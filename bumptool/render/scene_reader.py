@@ -18,14 +18,16 @@ from typing import Any
 import numpy as np
 
 from bumptool.errors import InputError
+from bumptool.preprocess.meshio import MESH_SUFFIXES
 from bumptool.render.camera import Camera, OrbitCamera
 from bumptool.render.scene import (
     BUILTIN_MESHES,
     DEFAULT_RELIEF_DEPTH,
     DEFAULT_RELIEF_MIDLEVEL,
+    DEFAULT_TECHNIQUE,
     LIGHTING_PARAMS,
+    MAPPED_TECHNIQUE,
     MAX_LIGHTS,
-    MESH_SUFFIXES,
     NORMAL_CONVENTIONS,
     PRESETS,
     SHADING_MODELS,
@@ -262,7 +264,7 @@ def _read_object(reader: _Reader, index: int, registry, relief=(DEFAULT_RELIEF_D
     # the normal map's convention: in the textures table (beside the map) or on the object
     convention = _read_choice(textures_reader, "normal_convention", None, NORMAL_CONVENTIONS)
     convention = _read_choice(reader, "normal_convention", convention or "opengl", NORMAL_CONVENTIONS)
-    technique = reader.string("technique", "basic")
+    technique = reader.string("technique", DEFAULT_TECHNIQUE)
     params_reader = reader.table("params")
     params = dict(params_reader.data)
     if registry is not None:
@@ -389,7 +391,7 @@ def load_scene(path: str | Path, registry=None) -> Scene:
     return scene
 
 
-def scene_from_mesh(path: str | Path, technique: str = "normal") -> Scene:
+def scene_from_mesh(path: str | Path, technique: str = MAPPED_TECHNIQUE) -> Scene:
     """A scene showing a mesh file alone: every mesh it holds, with its own glTF material
     (base colour, normal, metallic-roughness, occlusion and emissive textures and their factors;
     a height map where the material has one; a ``KHR_texture_transform`` applied to the UVs), the
@@ -407,7 +409,7 @@ def scene_from_mesh(path: str | Path, technique: str = "normal") -> Scene:
     return scene_from_meshes(meshes, path, technique, notices)
 
 
-def scene_from_meshes(meshes: list, source: Path | None = None, technique: str = "normal",
+def scene_from_meshes(meshes: list, source: Path | None = None, technique: str = MAPPED_TECHNIQUE,
                       notices: list[str] | None = None) -> Scene:
     """:func:`scene_from_mesh` for meshes already loaded (``MeshData`` with their ``material``);
     ``notices``: the loader's, kept first in ``scene.notices``."""
@@ -423,12 +425,12 @@ def scene_from_meshes(meshes: list, source: Path | None = None, technique: str =
     return Scene(objects=objects, lights=default_lights(), camera=None, source=source, notices=notices)
 
 
-def object_from_material(name: str, mesh: Any, material, technique: str = "normal") -> SceneObject:
+def object_from_material(name: str, mesh: Any, material, technique: str = MAPPED_TECHNIQUE) -> SceneObject:
     """A :class:`SceneObject` for ``mesh`` with the maps and factors of its material (a
     :class:`bumptool.preprocess.meshio.Material`, a trimesh material or None)."""
     textures = material_textures(material)
     obj = SceneObject(name=name, mesh=mesh, textures=textures,
-                      technique=technique if "normal" in textures else "basic")
+                      technique=technique if "normal" in textures else DEFAULT_TECHNIQUE)
     if material is None:
         return obj
     factor = getattr(material, "base_color_factor", None)

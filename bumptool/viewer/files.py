@@ -12,7 +12,7 @@ import shutil
 import sys
 from pathlib import Path
 
-from bumptool.render.scene import MESH_SUFFIXES
+from bumptool.preprocess.meshio import MESH_SUFFIXES
 
 IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".tif", ".tiff", ".bmp", ".tga", ".webp")
 SCENE_SUFFIXES = (".toml",)
