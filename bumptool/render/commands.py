@@ -74,8 +74,9 @@ def parse_camera(text: str) -> tuple[float, float, float]:
 def parse_light(text: str) -> Light:
     """``"X,Y,Z[,R,G,B[,INTENSITY]]"`` → a :class:`Light` (colour and intensity >= 0)."""
     values = _numbers(text, "--light", (3, 6, 7), "X,Y,Z or X,Y,Z,R,G,B or X,Y,Z,R,G,B,INTENSITY")
-    colour = tuple(values[3:6]) if len(values) >= 6 else (1.0, 1.0, 1.0)
-    intensity = values[6] if len(values) == 7 else 1.0
+    default = Light()
+    colour = tuple(values[3:6]) if len(values) >= 6 else default.colour
+    intensity = values[6] if len(values) == 7 else default.intensity
     if min(colour) < 0.0 or intensity < 0.0:
         raise InputError(f"--light: colour and intensity must be >= 0, got {text!r}")
     return Light(position=tuple(values[:3]), colour=colour, intensity=intensity)

@@ -29,6 +29,7 @@ NORMAL_CONVENTIONS = ("opengl", "directx")
 # The technique of an object that names none (and of a mesh file's object whose material has no
 # normal map); a mesh file's object whose material has a normal map gets MAPPED_TECHNIQUE.
 DEFAULT_TECHNIQUE = "basic"
+DEFAULT_BACKGROUND = (0.08, 0.09, 0.11)  # linear RGB
 MAPPED_TECHNIQUE = "normal"
 # The relief every technique shows by default (lib/relief.glsl): depth D in world units and the
 # midlevel m (1: the mesh is the top of the relief, carved in).
@@ -71,20 +72,21 @@ LIGHTING_PARAMS: tuple[Param, ...] = (
     Param("tone_map", "bool", True, label="Tone map", group="Blinn-Phong",
           help="Roll bright values off towards white (identity below 0.6 linear); off: clip."),
 )
+_LIGHTING_DEFAULTS: dict[str, Any] = {param.name: param.default for param in LIGHTING_PARAMS}
 
 
 @dataclass
 class Lighting:
-    """Global Blinn-Phong constants (see :data:`LIGHTING_PARAMS` for ranges and labels)."""
+    """Global Blinn-Phong constants; their defaults, ranges and labels are declared once, in :data:`LIGHTING_PARAMS`."""
 
-    ambient: float = 0.12
-    ambient_color: tuple[float, float, float] = (1.0, 1.0, 1.0)
-    diffuse: float = 1.0
-    specular: float = 0.35
-    specular_color: tuple[float, float, float] = (1.0, 1.0, 1.0)
-    shininess: float = 32.0
-    exposure: float = 1.0
-    tone_map: bool = True
+    ambient: float = _LIGHTING_DEFAULTS["ambient"]
+    ambient_color: tuple[float, float, float] = _LIGHTING_DEFAULTS["ambient_color"]
+    diffuse: float = _LIGHTING_DEFAULTS["diffuse"]
+    specular: float = _LIGHTING_DEFAULTS["specular"]
+    specular_color: tuple[float, float, float] = _LIGHTING_DEFAULTS["specular_color"]
+    shininess: float = _LIGHTING_DEFAULTS["shininess"]
+    exposure: float = _LIGHTING_DEFAULTS["exposure"]
+    tone_map: bool = _LIGHTING_DEFAULTS["tone_map"]
 
     def to_dict(self) -> dict:
         return {p.name: (list(getattr(self, p.name)) if p.type == "colour" else getattr(self, p.name)) for p in LIGHTING_PARAMS}
@@ -163,7 +165,7 @@ class Scene:
     lights: list[Light] = field(default_factory=list)
     camera: OrbitCamera | Camera | None = None
     lighting: Lighting = field(default_factory=Lighting)
-    background: tuple[float, float, float] = (0.08, 0.09, 0.11)
+    background: tuple[float, float, float] = DEFAULT_BACKGROUND
     source: Path | None = None
     shading: str = "blinn_phong"  # the objects' default lighting model (SHADING_MODELS)
     notices: list[str] = field(default_factory=list)  # what loading it had to say (missing maps, ...)

@@ -22,6 +22,7 @@ from bumptool.preprocess.meshio import MESH_SUFFIXES
 from bumptool.render.camera import Camera, OrbitCamera
 from bumptool.render.scene import (
     BUILTIN_MESHES,
+    DEFAULT_BACKGROUND,
     DEFAULT_RELIEF_DEPTH,
     DEFAULT_RELIEF_MIDLEVEL,
     DEFAULT_TECHNIQUE,
@@ -203,11 +204,12 @@ def _read_camera(reader: _Reader) -> OrbitCamera | Camera | None:
 def _read_light(reader: _Reader) -> Light:
     reader.check_keys(("position", "colour", "color", "intensity", "attenuation"))
     colour_key = "color" if "color" in reader.data else "colour"
+    default = Light()
     return Light(
-        position=reader.vector("position", (2.0, 3.0, 3.0)),
-        colour=reader.vector(colour_key, (1.0, 1.0, 1.0), lo=0.0),
-        intensity=reader.number("intensity", 1.0, minimum=0.0),
-        attenuation=reader.vector("attenuation", (1.0, 0.045, 0.0075), lo=0.0),
+        position=reader.vector("position", default.position),
+        colour=reader.vector(colour_key, default.colour, lo=0.0),
+        intensity=reader.number("intensity", default.intensity, minimum=0.0),
+        attenuation=reader.vector("attenuation", default.attenuation, lo=0.0),
     )
 
 
@@ -382,7 +384,7 @@ def load_scene(path: str | Path, registry=None) -> Scene:
         lights=lights if "lights" in root.data else default_lights(),
         camera=_read_camera(root.table("camera")),
         lighting=lighting,
-        background=root.vector("background", (0.08, 0.09, 0.11), lo=0.0, hi=1.0),
+        background=root.vector("background", DEFAULT_BACKGROUND, lo=0.0, hi=1.0),
         source=path,
         shading=_read_choice(root, "shading", "blinn_phong", SHADING_MODELS),
     )

@@ -516,7 +516,7 @@ class SceneView:
             self._draw_frame(width, height, layout, wipe, view)
             return
         position = headlight_position(self.camera, self.radius)
-        self.scene.lights.append(Light(position=tuple(float(c) for c in position), colour=(1.0, 1.0, 1.0), intensity=1.0))
+        self.scene.lights.append(Light(position=tuple(float(c) for c in position)))
         try:
             self._draw_frame(width, height, layout, wipe, view)
         finally:
