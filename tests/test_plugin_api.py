@@ -105,9 +105,9 @@ def test_renderer_uses_the_contract_and_sets_every_host_uniform():
 
     assert renderer.TEXTURE_UNITS is contract.TEXTURE_UNITS
     assert contract.TEXTURE_UNITS == {"diffuse": 0, "height": 1, "normal": 2, "metallic_roughness": 3, "occlusion": 4, "emissive": 5}
-    from bumptool.render.scene import LIGHTING_PARAMS
+    from bumptool.render.scene import LIGHTING_UNIFORMS
 
-    lighting = {p.uniform for p in LIGHTING_PARAMS}  # set from the scene's lighting parameters
+    lighting = set(LIGHTING_UNIFORMS.values())  # set from the scene's lighting parameters
     assert {"u_ambient", "u_diffuse", "u_specular", "u_shininess", "u_exposure", "u_tone_map"} <= lighting
     source = (ROOT / "bumptool" / "render" / "renderer.py").read_text()
     for variable in contract.UNIFORMS:

@@ -119,7 +119,11 @@ def test_load_good_scene(scene_folder, registry):
     assert scene.background == (0.1, 0.1, 0.1)
     assert isinstance(scene.camera, OrbitCamera) and scene.camera.distance == 7.0
     assert scene.lighting.ambient == 0.2 and scene.lighting.shininess == 64.0
-    assert scene.lighting.specular_color == (1.0, 0.9, 0.8) and scene.lighting.diffuse == Lighting().diffuse
+    assert scene.lighting.specular_colour == (1.0, 0.9, 0.8) and scene.lighting.diffuse == Lighting().diffuse
+    assert scene.notices == [  # GOOD spells colour the other way: read, with a notice
+        "s.toml: lighting.specular_color read as 'specular_colour' (bumptool spells it 'colour')",
+        "s.toml: lights[0].color read as 'colour' (bumptool spells it 'colour')",
+    ]
     (light,) = scene.lights
     assert light.colour == (1.0, 0.5, 0.25) and light.intensity == 2.0 and light.attenuation == (1.0, 0.0, 0.0)
     floor, mesh = scene.objects
@@ -428,3 +432,9 @@ def test_odd_mesh_paths_are_one_error(tmp_path, mesh, problem):
     with pytest.raises(InputError, match=r"objects\[0\].mesh: ") as caught:
         load_scene(path)
     assert problem in str(caught.value)
+
+
+def test_a_key_spelled_both_ways_is_refused(tmp_path):
+    text = '[[objects]]\nmesh = "sphere"\n[[lights]]\ncolour = [1, 1, 1]\ncolor = [1, 0, 0]\n'
+    with pytest.raises(InputError, match=r"lights\[0\]\.color: given twice, as 'colour' and 'color'"):
+        load_scene(write(tmp_path / "s.toml", text))

@@ -59,7 +59,7 @@ try:
     from isal.isal_zlib import crc32 as _crc32
 except ImportError:  # pragma: no cover - isal is a dependency
     _adler32, _crc32 = zlib.adler32, zlib.crc32
-_COLOR_TYPES = {1: 0, 2: 4, 3: 2, 4: 6}  # channels -> PNG colour type (gray, gray+alpha, RGB, RGBA)
+_COLOUR_TYPES = {1: 0, 2: 4, 3: 2, 4: 6}  # channels -> PNG colour type (gray, gray+alpha, RGB, RGBA)
 
 
 # --------------------------------------------------------------------------------------------
@@ -826,7 +826,7 @@ def _chunk(kind: bytes, data: bytes) -> bytes:
 def _check_array(array: np.ndarray) -> tuple[int, int, int, int]:
     if array.ndim == 2:
         array = array[:, :, None]
-    if array.ndim != 3 or array.shape[2] not in _COLOR_TYPES:
+    if array.ndim != 3 or array.shape[2] not in _COLOUR_TYPES:
         raise ValueError(f"write_png takes (H, W), (H, W, 3) or (H, W, 4) arrays, not {array.shape}")
     if array.dtype not in (np.uint8, np.uint16):
         raise ValueError(f"write_png takes uint8 or uint16 arrays, not {array.dtype}")
@@ -960,7 +960,7 @@ def iter_png_chunks(
                               index == len(starts) - 1, deflate)
 
     yield _PNG_SIGNATURE
-    yield _chunk(b"IHDR", struct.pack(">IIBBBBB", width, height, bits, _COLOR_TYPES[channels], 0, 0, 0))
+    yield _chunk(b"IHDR", struct.pack(">IIBBBBB", width, height, bits, _COLOUR_TYPES[channels], 0, 0, 0))
     for key, value in (text or {}).items():
         yield _chunk(b"tEXt", key.encode("latin-1")[:79] + b"\x00" + value.encode("latin-1", "replace"))
     # zlib stream header: deflate with a 32 KiB window, "fastest" level hint (0x7801 % 31 == 0)

@@ -145,7 +145,7 @@ def export_job(scene, renderer, camera, size: tuple[int, int], frames: int, fold
         "objects": objects,
         "lights": lights,
         "camera": _camera(view, projection),
-        "ambient": [float(lighting.ambient * c) for c in lighting.ambient_color],
+        "ambient": [float(lighting.ambient * c) for c in lighting.ambient_colour],
         "roughness": float((2.0 / (lighting.shininess + 2.0)) ** 0.25),
         "background": [*map(float, scene.background), 1.0],
     }

@@ -24,7 +24,7 @@ from bumptool.render.contract import DEFINES, TEXTURE_UNITS, include_search_path
 from bumptool.render.assets import AssetCache, TextureSource, load_colour, load_height, load_normal, scene_bounds
 from bumptool.render.camera import Camera, OrbitCamera, as_camera, gl_bytes, perspective
 from bumptool.render.registry import TechniqueRegistry, default_registry
-from bumptool.render.scene import MAX_LIGHTS, LIGHTING_PARAMS, SHADING_MODELS, Scene, SceneObject
+from bumptool.render.scene import LIGHTING_PARAMS, LIGHTING_UNIFORMS, MAX_LIGHTS, SHADING_MODELS, Scene, SceneObject
 from bumptool.render.technique import DEBUG_VIEWS, Technique
 from bumptool.resources import shaders_dir
 
@@ -656,7 +656,7 @@ class Renderer:
             }
             values.update(_light_arrays(lights))
             for param in LIGHTING_PARAMS:
-                values[param.uniform] = param.uniform_value(getattr(scene.lighting, param.name))
+                values[LIGHTING_UNIFORMS[param.name]] = param.uniform_value(getattr(scene.lighting, param.name))
             # view and projection are the camera cache's arrays (keyed by id above): keep them alive
             values["_keep"] = (view, projection)
             if len(self._frame_cache) > 16:

@@ -62,10 +62,10 @@ class Light:
 # build the panel from them (uniform u_<name>).
 LIGHTING_PARAMS: tuple[Param, ...] = (
     Param("ambient", "float", 0.12, min=0.0, max=1.0, step=0.01, label="Ambient", group="Blinn-Phong"),
-    Param("ambient_color", "colour", (1.0, 1.0, 1.0), label="Ambient colour", group="Blinn-Phong"),
+    Param("ambient_colour", "colour", (1.0, 1.0, 1.0), label="Ambient colour", group="Blinn-Phong"),
     Param("diffuse", "float", 1.0, min=0.0, max=2.0, step=0.01, label="Diffuse", group="Blinn-Phong"),
     Param("specular", "float", 0.35, min=0.0, max=2.0, step=0.01, label="Specular", group="Blinn-Phong"),
-    Param("specular_color", "colour", (1.0, 1.0, 1.0), label="Specular colour", group="Blinn-Phong"),
+    Param("specular_colour", "colour", (1.0, 1.0, 1.0), label="Specular colour", group="Blinn-Phong"),
     Param("shininess", "float", 32.0, min=1.0, max=512.0, step=1.0, label="Shininess", group="Blinn-Phong"),
     Param("exposure", "float", 1.0, min=0.0, max=8.0, step=0.01, label="Exposure", group="Blinn-Phong",
           help="Multiplies the linear lit colour before the tone map and the sRGB encoding."),
@@ -73,6 +73,13 @@ LIGHTING_PARAMS: tuple[Param, ...] = (
           help="Roll bright values off towards white (identity below 0.6 linear); off: clip."),
 )
 _LIGHTING_DEFAULTS: dict[str, Any] = {param.name: param.default for param in LIGHTING_PARAMS}
+# Each constant's uniform: u_<name>, but the two colours keep the GLSL host contract's spelling
+# (bumptool.render.contract: u_ambient_color, u_specular_color), which plugins may read.
+LIGHTING_UNIFORMS: dict[str, str] = {
+    **{param.name: param.uniform for param in LIGHTING_PARAMS},
+    "ambient_colour": "u_ambient_color",
+    "specular_colour": "u_specular_color",
+}
 
 
 @dataclass
@@ -80,10 +87,10 @@ class Lighting:
     """Global Blinn-Phong constants; their defaults, ranges and labels are declared once, in :data:`LIGHTING_PARAMS`."""
 
     ambient: float = _LIGHTING_DEFAULTS["ambient"]
-    ambient_color: tuple[float, float, float] = _LIGHTING_DEFAULTS["ambient_color"]
+    ambient_colour: tuple[float, float, float] = _LIGHTING_DEFAULTS["ambient_colour"]
     diffuse: float = _LIGHTING_DEFAULTS["diffuse"]
     specular: float = _LIGHTING_DEFAULTS["specular"]
-    specular_color: tuple[float, float, float] = _LIGHTING_DEFAULTS["specular_color"]
+    specular_colour: tuple[float, float, float] = _LIGHTING_DEFAULTS["specular_colour"]
     shininess: float = _LIGHTING_DEFAULTS["shininess"]
     exposure: float = _LIGHTING_DEFAULTS["exposure"]
     tone_map: bool = _LIGHTING_DEFAULTS["tone_map"]

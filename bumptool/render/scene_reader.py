@@ -201,13 +201,28 @@ def _read_camera(reader: _Reader) -> OrbitCamera | Camera | None:
     raise reader.fail("mode", f"must be \"orbit\" or \"free\", got {mode!r}")
 
 
-def _read_light(reader: _Reader) -> Light:
-    reader.check_keys(("position", "colour", "color", "intensity", "attenuation"))
-    colour_key = "color" if "color" in reader.data else "colour"
+def _colour_keys(reader: _Reader, known: tuple[str, ...], notices: list[str]) -> None:
+    """Read a key spelled "color" as bumptool's "colour" (``color`` as ``colour``,
+    ``specular_color`` as ``specular_colour``), with a notice; glTF's names (``base_color_factor``)
+    are not bumptool's and stay as they are."""
+    for name in list(reader.data):
+        house = name.replace("color", "colour")
+        if house == name or house not in known:
+            continue
+        if house in reader.data:
+            raise reader.fail(name, f"given twice, as {house!r} and {name!r}")
+        reader.data = {(house if key == name else key): value for key, value in reader.data.items()}
+        notices.append(f"{reader.path.name}: {reader.key(name)} read as {house!r} (bumptool spells it 'colour')")
+
+
+def _read_light(reader: _Reader, notices: list[str]) -> Light:
+    known = ("position", "colour", "intensity", "attenuation")
+    _colour_keys(reader, known, notices)
+    reader.check_keys(known)
     default = Light()
     return Light(
         position=reader.vector("position", default.position),
-        colour=reader.vector(colour_key, default.colour, lo=0.0),
+        colour=reader.vector("colour", default.colour, lo=0.0),
         intensity=reader.number("intensity", default.intensity, minimum=0.0),
         attenuation=reader.vector("attenuation", default.attenuation, lo=0.0),
     )
@@ -360,7 +375,9 @@ def load_scene(path: str | Path, registry=None) -> Scene:
     preset = root.string("preset", None)
     if preset is not None and preset not in PRESETS:
         raise root.fail("preset", f"unknown preset {preset!r} (known: {', '.join(PRESETS)})")
+    notices: list[str] = []
     lighting_reader = root.table("lighting")
+    _colour_keys(lighting_reader, tuple(p.name for p in LIGHTING_PARAMS), notices)
     lighting_reader.check_keys(tuple(p.name for p in LIGHTING_PARAMS))
     lighting = Lighting()
     for param in LIGHTING_PARAMS:
@@ -369,7 +386,7 @@ def load_scene(path: str | Path, registry=None) -> Scene:
                 setattr(lighting, param.name, param.coerce(lighting_reader.data[param.name]))
             except TechniqueError as error:
                 raise lighting_reader.fail(param.name, str(error).replace(f"parameter {param.name!r}: ", "")) from None
-    lights = [_read_light(r) for r in root.tables("lights")]
+    lights = [_read_light(r, notices) for r in root.tables("lights")]
     if len(lights) > MAX_LIGHTS:
         raise root.fail("lights", f"at most {MAX_LIGHTS} lights, got {len(lights)}")
     objects = [_read_object(r, i, registry, relief) for i, r in enumerate(root.tables("objects"))]
@@ -387,6 +404,7 @@ def load_scene(path: str | Path, registry=None) -> Scene:
         background=root.vector("background", DEFAULT_BACKGROUND, lo=0.0, hi=1.0),
         source=path,
         shading=_read_choice(root, "shading", "blinn_phong", SHADING_MODELS),
+        notices=notices,
     )
     if preset is not None:
         apply_preset(scene, preset)

@@ -573,11 +573,11 @@ class Gui:
                 light = lights[i]
                 imgui.separator_text(f"light {i + 1}")
                 imgui.push_item_width(self._width(190))
-                changed, color = imgui.color_edit3("colour", list(light.colour))
+                changed, colour = imgui.color_edit3("colour", list(light.colour))
                 self._track(LIGHTS, "colour")
                 imgui.set_item_tooltip("the light's colour")
                 if changed:
-                    scene.set_light(i, colour=tuple(min(1.0, max(0.0, c)) for c in color))
+                    scene.set_light(i, colour=tuple(min(1.0, max(0.0, c)) for c in colour))
                 changed, value = imgui.slider_float("intensity", float(light.intensity), 0.0, 10.0, "%.2f")
                 self._track(LIGHTS, "intensity")
                 imgui.set_item_tooltip("the light's brightness (scales its colour)")

@@ -25,10 +25,10 @@ HEAT_STOPS = ((0.0, (0.0, 0.0, 1.0)), (0.25, (0.0, 1.0, 1.0)), (0.5, (0.0, 1.0, 
 
 LIGHTING_HELP = {
     "ambient": "light every surface gets from everywhere (k_a): lifts the shadowed side",
-    "ambient_color": "the colour of the ambient light",
+    "ambient_colour": "the colour of the ambient light",
     "diffuse": "Lambert term weight (k_d): brightness from the angle between the normal and the light",
     "specular": "highlight weight (k_s) of the Blinn-Phong half-vector term",
-    "specular_color": "the colour of the highlights",
+    "specular_colour": "the colour of the highlights",
     "shininess": "highlight exponent: higher is a smaller, sharper highlight (a glossier surface)",
     "exposure": "multiplies the linear lit colour before the tone map: brighter or darker, like a camera",
     "tone_map": "roll bright values off smoothly towards white (identity up to 0.6) instead of clipping at 1",

@@ -65,9 +65,9 @@ def uv_seam_edges(positions: np.ndarray, faces: np.ndarray, uvs: np.ndarray, dec
 class SeamOverlay:
     """Draws each mesh's seam edges (computed once per mesh key) as lines with depth test."""
 
-    def __init__(self, ctx, color=(1.0, 0.15, 0.1)):
+    def __init__(self, ctx, colour=(1.0, 0.15, 0.1)):
         self.ctx = ctx
-        self.color = color
+        self.colour = colour
         self.program = ctx.program(vertex_shader=_VERTEX, fragment_shader=_FRAGMENT)
         self._meshes: dict = {}
 
@@ -95,7 +95,7 @@ class SeamOverlay:
         self.ctx.enable_only(moderngl.DEPTH_TEST)
         mvp = projection.astype(np.float64) @ view.astype(np.float64) @ np.asarray(model, np.float64)
         self.program["u_mvp"].write(gl_bytes(mvp))
-        self.program["u_color"].value = tuple(self.color)
+        self.program["u_color"].value = tuple(self.colour)
         vao.render(moderngl.LINES, vertices=count)
         return count // 2
 
