@@ -602,6 +602,7 @@ def view(
 ) -> None:
     import math
 
+    from bumptool import cli_options
     from bumptool.render import commands
     from bumptool.viewer import ViewerOptions, run_viewer
     from bumptool.viewer.layout import default_layout_file
@@ -611,13 +612,13 @@ def view(
     _apply_confine(confine)
     _use_plugins(plugin)
 
-    width, height = commands.parse_size(size)
+    width, height = cli_options.parse_size(size)
     names = [n.strip() for n in compare_techniques.split(",") if n.strip()] if compare_techniques else None
     if names is not None and not 2 <= len(names) <= 6:
         raise typer.BadParameter("give 2 to 6 techniques", param_hint="--compare-techniques")
     if fixed_dt is None and input_script is not None:
         fixed_dt = 1.0 / 60.0
-    textures, normal_convention = commands.parse_texture_options(texture or [])
+    textures, normal_convention = cli_options.parse_texture_options(texture or [])
     wipe_pair = None
     if wipe is not None:
         from bumptool.viewer.compare import parse_wipe
@@ -643,7 +644,7 @@ def view(
             fixed_dt=fixed_dt,
             show_help=show_help,
             force=force,
-            relief=commands.parse_relief(relief),
+            relief=cli_options.parse_relief(relief),
             preset=commands.parse_preset(preset),
             shading=commands.parse_shading(shading),
             textures=textures,
@@ -720,27 +721,28 @@ def render_command(
     shading: ShadingOption = None,
     plugin: PluginOption = None,
 ) -> None:
+    from bumptool import cli_options
     from bumptool.render import commands
     from bumptool.render.registry import default_registry
 
     _apply_confine(confine)
     _use_plugins(plugin)
-    textures, normal_convention = commands.parse_texture_options(texture or [])
+    textures, normal_convention = cli_options.parse_texture_options(texture or [])
 
     request = commands.RenderRequest(
         source=scene,
         technique=technique,
-        size=commands.parse_size(size),
-        camera=commands.parse_camera(camera) if camera is not None else None,
-        lights=commands.parse_lights(light or []),
-        params=commands.parse_assignments(param or [], "--param"),
+        size=cli_options.parse_size(size),
+        camera=cli_options.parse_camera(camera) if camera is not None else None,
+        lights=cli_options.parse_lights(light or []),
+        params=cli_options.parse_assignments(param or [], "--param"),
         textures=textures,
         normal_convention=normal_convention,
         frames=frames,
         samples=samples,
         columns=columns,
         anisotropy=anisotropy,
-        relief=commands.parse_relief(relief),
+        relief=cli_options.parse_relief(relief),
         preset=commands.parse_preset(preset),
         shading=commands.parse_shading(shading),
     )
@@ -819,15 +821,16 @@ def bench_command(
     texture: TextureOption = None,
     plugin: PluginOption = None,
 ) -> None:
+    from bumptool import cli_options
     from bumptool.render import commands
     from bumptool.render.registry import default_registry
 
     _apply_confine(confine)
     _use_plugins(plugin)
-    textures, normal_convention = commands.parse_texture_options(texture or [])
-    parsed = commands.parse_size(size)
-    relief_value, preset = commands.parse_relief(relief), commands.parse_preset(preset)
-    names = commands.parse_techniques(techniques, default_registry())
+    textures, normal_convention = cli_options.parse_texture_options(texture or [])
+    parsed = cli_options.parse_size(size)
+    relief_value, preset = cli_options.parse_relief(relief), commands.parse_preset(preset)
+    names = cli_options.parse_techniques(techniques, default_registry())
     if plot is not None:
         commands.check_out_path(plot, commands.scene_inputs(commands.load_source(scene, default_registry()), scene), force)
     progress_bar = contextlib.nullcontext(None) if as_json else _stderr_progress()

@@ -260,8 +260,8 @@ def test_directx_normal_map_is_flipped_to_opengl(renderer):
 
 
 def test_normal_convention_from_toml_and_the_texture_option(tmp_path):
+    from bumptool.cli_options import parse_texture_options
     from bumptool.errors import InputError
-    from bumptool.render.commands import parse_texture_options
     from bumptool.render.scene_reader import load_scene
 
     Image.fromarray(tilted_normal_map(200)).save(tmp_path / "n.png")

@@ -1,4 +1,7 @@
-"""The library behind ``bumptool render``, ``bench`` and ``plugins``: parse options, build the scene, render headless.
+"""The library behind ``bumptool render``, ``bench`` and ``plugins``: check options, build the scene, render headless.
+
+The option strings are parsed in the CLI layer (:mod:`bumptool.cli_options`); this module takes
+their values.
 
 Nothing here prints: functions return images, summaries (JSON-ready dicts) and notices, and
 raise :class:`~bumptool.errors.InputError` / :class:`~bumptool.errors.OutputError` for what the
@@ -12,7 +15,7 @@ from __future__ import annotations
 import math
 import os
 import statistics
-from collections.abc import Callable, Iterable, Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -21,7 +24,7 @@ import numpy as np
 
 from bumptool.errors import InputError, OutputError
 from bumptool.render.headless import is_software
-from bumptool.render.scene import MAX_LIGHTS, TEXTURE_ROLES, Light, Scene, set_shading
+from bumptool.render.scene import Light, Scene, set_shading
 
 ALL = "all"  # --technique all: every registered technique side by side
 DEFAULT_SIZE = (1280, 720)
@@ -35,73 +38,7 @@ Progress = Callable[[int, int, str], None]
 
 
 # ---------------------------------------------------------------------------------- options
-def _numbers(text: str, option: str, counts: Sequence[int], form: str) -> list[float]:
-    parts = [part.strip() for part in str(text).split(",")]
-    try:
-        values = [float(part) for part in parts]
-    except ValueError:
-        values = []
-    if len(values) not in counts or not all(math.isfinite(v) for v in values):
-        raise InputError(f"{option}: expected {form}, got {text!r}")
-    return values
-
-
 MAX_SIDE = 16384  # --size of render, bench and view (and the viewer's scripted resizes), per side
-
-
-def parse_size(text: str, option: str = "--size") -> tuple[int, int]:
-    """``"WxH"`` → (w, h), each in 1..:data:`MAX_SIDE`."""
-    parts = str(text).strip().lower().split("x")
-    try:
-        width, height = (int(part) for part in parts)
-    except ValueError:
-        raise InputError(f"{option}: expected WIDTHxHEIGHT such as 1280x720, got {text!r}") from None
-    if not (1 <= width <= MAX_SIDE and 1 <= height <= MAX_SIDE):
-        raise InputError(f"{option}: width and height must lie in 1..{MAX_SIDE}, got {text!r}")
-    return width, height
-
-
-def parse_camera(text: str) -> tuple[float, float, float]:
-    """``"AZ,EL,DIST"`` → (azimuth°, elevation° in [-90, 90], distance > 0)."""
-    azimuth, elevation, distance = _numbers(text, "--camera", (3,), "AZIMUTH,ELEVATION,DISTANCE such as 30,20,6")
-    if not -90.0 <= elevation <= 90.0:
-        raise InputError(f"--camera: elevation must lie in [-90, 90] degrees, got {elevation:g}")
-    if distance <= 0.0:
-        raise InputError(f"--camera: distance must be > 0, got {distance:g}")
-    return azimuth, elevation, distance
-
-
-def parse_light(text: str) -> Light:
-    """``"X,Y,Z[,R,G,B[,INTENSITY]]"`` → a :class:`Light` (colour and intensity >= 0)."""
-    values = _numbers(text, "--light", (3, 6, 7), "X,Y,Z or X,Y,Z,R,G,B or X,Y,Z,R,G,B,INTENSITY")
-    default = Light()
-    colour = tuple(values[3:6]) if len(values) >= 6 else default.colour
-    intensity = values[6] if len(values) == 7 else default.intensity
-    if min(colour) < 0.0 or intensity < 0.0:
-        raise InputError(f"--light: colour and intensity must be >= 0, got {text!r}")
-    return Light(position=tuple(values[:3]), colour=colour, intensity=intensity)
-
-
-def parse_lights(items: Iterable[str]) -> list[Light] | None:
-    """Every ``--light`` (None when none was given: keep the scene's lights)."""
-    lights = [parse_light(item) for item in items]
-    if len(lights) > MAX_LIGHTS:
-        raise InputError(f"--light: at most {MAX_LIGHTS} lights, got {len(lights)}")
-    return lights or None
-
-
-def parse_relief(text: str | None) -> tuple[float, float | None] | None:
-    """``"DEPTH[,MIDLEVEL]"`` → (depth >= 0 in world units, midlevel in [0, 1] or None); None → None."""
-    if text is None:
-        return None
-    from bumptool.render.scene import DEFAULT_RELIEF_MIDLEVEL, check_relief
-
-    values = _numbers(text, "--relief", (1, 2), "DEPTH or DEPTH,MIDLEVEL such as 0.05 or 0.05,0.5")
-    try:
-        check_relief(values[0], values[1] if len(values) == 2 else DEFAULT_RELIEF_MIDLEVEL)
-    except ValueError as error:
-        raise InputError(f"--relief: {error}") from None
-    return values[0], (values[1] if len(values) == 2 else None)
 
 
 def parse_preset(name: str | None) -> str | None:
@@ -121,47 +58,6 @@ def apply_relief_options(scene: Scene, relief: tuple[float, float | None] | None
         apply_preset(scene, preset)
     if relief is not None:
         set_relief(scene, *relief)
-
-
-def parse_assignments(items: Iterable[str], option: str) -> dict[str, str]:
-    """``KEY=VALUE`` strings → {key: value} (the last one wins)."""
-    result: dict[str, str] = {}
-    for item in items:
-        key, sep, value = str(item).partition("=")
-        key = key.strip()
-        if not sep or not key:
-            raise InputError(f"{option}: expected KEY=VALUE, got {item!r}")
-        result[key] = value.strip()
-    return result
-
-
-def parse_textures(items: Iterable[str]) -> dict[str, Path]:
-    """``ROLE=PATH`` (a role of :data:`TEXTURE_ROLES`) → {role: existing file}; see
-    :func:`parse_texture_options` for a normal map's ``:directx`` suffix."""
-    return parse_texture_options(items)[0]
-
-
-def parse_texture_options(items: Iterable[str]) -> tuple[dict[str, Path], str | None]:
-    """``ROLE=PATH`` strings → ({role: existing file}, the normal map's convention or None). A
-    normal map's path may end in ``:directx`` or ``:opengl``, how it stores green (a path that
-    itself ends so and exists is taken as the path)."""
-    from bumptool.fileio import check_input_file
-    from bumptool.render.scene import NORMAL_CONVENTIONS
-
-    textures: dict[str, Path] = {}
-    convention: str | None = None
-    for role, value in parse_assignments(items, "--texture").items():
-        if role not in TEXTURE_ROLES:
-            raise InputError(f"--texture: unknown role {role!r} (known: {', '.join(TEXTURE_ROLES)})")
-        head, sep, tail = value.rpartition(":")
-        if sep and tail.lower() in NORMAL_CONVENTIONS and not Path(value).expanduser().is_file():
-            if role != "normal":
-                raise InputError(f"--texture {role}=...:{tail}: a convention is given for normal maps only")
-            value, convention = head, tail.lower()
-        if not value:
-            raise InputError(f"--texture {role}=: no path given")
-        textures[role] = check_input_file(Path(value).expanduser())
-    return textures, convention
 
 
 def apply_texture_options(scene: Scene, textures: Mapping[str, Path], normal_convention: str | None = None) -> None:
@@ -546,19 +442,6 @@ def _label(registry, name: str) -> str:
 FLOOR = "floor"  # bench's row for clear + one full-screen constant quad + read-back
 
 
-def parse_techniques(text: str | None, registry) -> list[str] | None:
-    """``--techniques a,b,...`` → registered names in the given order (None: every one)."""
-    if text is None:
-        return None
-    names = [part.strip() for part in str(text).split(",") if part.strip()]
-    if not names:
-        raise InputError(f"--techniques: expected NAME,NAME,... (known: {', '.join(registry.names())}), got {text!r}")
-    for name in names:
-        if name not in registry.names():
-            raise InputError(f"--techniques: unknown technique {name!r} (known: {', '.join(registry.names())})")
-    return list(dict.fromkeys(names))
-
-
 def bench(
     source: Path | None = None,
     size: tuple[int, int] = DEFAULT_SIZE,
@@ -765,17 +648,8 @@ __all__ = [
     "load_source",
     "make_renderer",
     "orbit_camera",
-    "parse_assignments",
-    "parse_techniques",
-    "parse_camera",
-    "parse_light",
-    "parse_lights",
     "parse_preset",
-    "parse_relief",
     "parse_shading",
-    "parse_size",
-    "parse_texture_options",
-    "parse_textures",
     "plugin_report",
     "render",
     "techniques_drawn",
