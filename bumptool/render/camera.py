@@ -14,6 +14,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 UP = np.array([0.0, 1.0, 0.0])
+FRAMING_FOV = 35.0  # degrees: the field of view of the camera that frames a scene (frame_bounds)
 
 
 def gl_bytes(matrix: np.ndarray) -> bytes:
@@ -189,12 +190,38 @@ def as_camera(camera: Camera | OrbitCamera) -> Camera:
     return camera.camera() if isinstance(camera, OrbitCamera) else camera
 
 
+def frame_bounds(
+    lo: np.ndarray,
+    hi: np.ndarray,
+    aspect: float,
+    azimuth: float = 0.0,
+    elevation: float = 15.0,
+    fov: float = FRAMING_FOV,
+    margin: float = 1.08,
+) -> OrbitCamera:
+    """An orbit camera around the bounds' centre, just far enough that all eight corners of
+    the box are in view (with ``margin``)."""
+    lo, hi = np.asarray(lo, float), np.asarray(hi, float)
+    center = (lo + hi) / 2.0
+    probe = OrbitCamera(target=tuple(center), azimuth=azimuth, elevation=elevation, distance=1.0, fov=fov).camera()
+    backward, right, up = -probe.forward, probe.right, probe.up
+    tan_v = math.tan(math.radians(fov) / 2.0) / margin
+    tan_h = tan_v * max(aspect, 1e-3)
+    corners = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])]) - center
+    depth = corners @ backward
+    need = depth + np.maximum(np.abs(corners @ right) / tan_h, np.abs(corners @ up) / tan_v)
+    distance = max(float(need.max()), float(np.linalg.norm(hi - lo)) * 0.05, 1e-3)
+    return OrbitCamera(target=tuple(float(c) for c in center), azimuth=azimuth, elevation=elevation, distance=distance, fov=fov)
+
+
 __all__ = [
+    "FRAMING_FOV",
     "Camera",
     "OrbitCamera",
     "angles_from_forward",
     "as_camera",
     "forward_from_angles",
+    "frame_bounds",
     "gl_bytes",
     "look_at",
     "perspective",

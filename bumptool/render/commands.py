@@ -28,7 +28,6 @@ from bumptool.render.scene import Light, Scene, set_shading
 
 ALL = "all"  # --technique all: every registered technique side by side
 DEFAULT_SIZE = (1280, 720)
-FRAMING_FOV = 35.0  # the field of view of the default framing camera (renderer.frame_bounds)
 GPU_MS_NOTE = (
     "GPU ms n/a (software renderer: {renderer}): GL timer queries are not representative there, "
     "it rasterises largely outside the timed span, so compare frame ms (until the pixels are read back)"
@@ -233,7 +232,7 @@ def orbit_camera(scene: Scene, assets, spec: tuple[float, float, float]):
     """An :class:`OrbitCamera` at (azimuth, elevation, distance) around the scene's centre,
     with the scene camera's field of view (else the default framing's)."""
     from bumptool.render.assets import scene_bounds
-    from bumptool.render.camera import OrbitCamera
+    from bumptool.render.camera import FRAMING_FOV, OrbitCamera
 
     lo, hi = scene_bounds(scene, assets)
     center = (lo + hi) / 2.0
@@ -247,7 +246,7 @@ def orbit_camera(scene: Scene, assets, spec: tuple[float, float, float]):
 def effective_camera(scene: Scene, assets, spec: tuple[float, float, float] | None, size: tuple[int, int]):
     """The camera a render uses: ``--camera``, the scene's own, or the one framing the scene."""
     from bumptool.render.assets import scene_bounds
-    from bumptool.render.renderer import frame_bounds
+    from bumptool.render.camera import frame_bounds
 
     if spec is not None:
         return orbit_camera(scene, assets, spec)

@@ -22,7 +22,7 @@ from bumptool.errors import InputError
 from bumptool.render import glsl
 from bumptool.render.contract import DEFINES, TEXTURE_UNITS, include_search_paths
 from bumptool.render.assets import AssetCache, TextureSource, load_colour, load_height, load_normal, scene_bounds
-from bumptool.render.camera import Camera, OrbitCamera, as_camera, gl_bytes, perspective
+from bumptool.render.camera import Camera, OrbitCamera, as_camera, frame_bounds, gl_bytes, perspective
 from bumptool.render.registry import TechniqueRegistry, default_registry
 from bumptool.render.scene import LIGHTING_PARAMS, LIGHTING_UNIFORMS, MAX_LIGHTS, SHADING_MODELS, Scene, SceneObject
 from bumptool.render.technique import DEBUG_VIEWS, Technique
@@ -835,32 +835,6 @@ class Renderer:
         self._gizmo = None
 
 
-def frame_bounds(
-    lo: np.ndarray,
-    hi: np.ndarray,
-    aspect: float,
-    azimuth: float = 0.0,
-    elevation: float = 15.0,
-    fov: float = 35.0,
-    margin: float = 1.08,
-) -> OrbitCamera:
-    """An orbit camera around the bounds' centre, just far enough that all eight corners of
-    the box are in view (with ``margin``)."""
-    import math
-
-    lo, hi = np.asarray(lo, float), np.asarray(hi, float)
-    center = (lo + hi) / 2.0
-    probe = OrbitCamera(target=tuple(center), azimuth=azimuth, elevation=elevation, distance=1.0, fov=fov).camera()
-    backward, right, up = -probe.forward, probe.right, probe.up
-    tan_v = math.tan(math.radians(fov) / 2.0) / margin
-    tan_h = tan_v * max(aspect, 1e-3)
-    corners = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])]) - center
-    depth = corners @ backward
-    need = depth + np.maximum(np.abs(corners @ right) / tan_h, np.abs(corners @ up) / tan_v)
-    distance = max(float(need.max()), float(np.linalg.norm(hi - lo)) * 0.05, 1e-3)
-    return OrbitCamera(target=tuple(float(c) for c in center), azimuth=azimuth, elevation=elevation, distance=distance, fov=fov)
-
-
 def material_uniforms(obj: SceneObject, shading: str) -> dict[str, Any]:
     """The object's material as the shared library reads it (lib/material.glsl, lib/pbr.glsl)."""
     if shading not in SHADING_MODELS:
@@ -969,5 +943,4 @@ __all__ = [
     "ObjectStats",
     "Renderer",
     "TechniqueUnavailable",
-    "frame_bounds",
 ]

@@ -104,8 +104,7 @@ class SceneView:
     def _home_camera(self, aspect: float, lo, hi, mesh_alone: bool = False):
         """(mode, camera): the scene file's camera in its own mode; else one framing the scene,
         a turntable orbit for a mesh opened alone and the fly camera for a scene."""
-        from bumptool.render.camera import OrbitCamera
-        from bumptool.render.renderer import frame_bounds
+        from bumptool.render.camera import OrbitCamera, frame_bounds
 
         if self.scene.camera is not None:
             mode = ORBIT if isinstance(self.scene.camera, OrbitCamera) else FLY
@@ -187,7 +186,7 @@ class SceneView:
         """Frame the scene for the 3D view's aspect (once the panels leave it a different shape
         than the window); a camera the user has not moved yet goes along. Scene-file cameras stay."""
         from bumptool.render.assets import scene_bounds
-        from bumptool.render.renderer import frame_bounds
+        from bumptool.render.camera import frame_bounds
 
         if self.scene.camera is not None or aspect <= 0 or abs(aspect - self._home_aspect) < 0.01 * self._home_aspect:
             return
@@ -200,7 +199,7 @@ class SceneView:
     def frame(self, index: int | None, aspect: float) -> None:
         """F: fit object ``index`` (None: the whole scene) in view from the current direction."""
         from bumptool.render.assets import scene_bounds
-        from bumptool.render.renderer import frame_bounds
+        from bumptool.render.camera import frame_bounds
 
         if index is None:
             lo, hi = scene_bounds(self.scene, self.renderer.assets)
