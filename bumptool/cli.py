@@ -450,7 +450,7 @@ def bake_mesh(
     if batch.is_batch(meshes, out):
         from bumptool.preprocess import meshio  # noqa: F401 - imported once, before the workers fork
 
-        plan = batch.plan_batch(meshes, out, batch.MESH_SUFFIXES, batch.mesh_output_name)
+        plan = batch.plan_batch(meshes, out, batch.BATCH_MESH_SUFFIXES, batch.mesh_output_name)
         _run_batch(plan, batch.bake_mesh_job, dict(unwrap=unwrap.value, tangents=tangents.value, force=force),
                    jobs, as_json, "meshes")
         return
@@ -487,14 +487,14 @@ PluginOption = Annotated[
 
 def _apply_confine(confine: bool) -> None:
     """Set, for this command, whether scene files are confined to their folder (--confine)."""
-    from bumptool.render.scene import confine_scene_paths
+    from bumptool.render.scene_reader import confine_scene_paths
 
     confine_scene_paths(confine)
 
 
 def _use_plugins(paths: list[Path] | None) -> None:
     if paths:
-        from bumptool.render.plugins import add_plugin_paths
+        from bumptool.render.registry import add_plugin_paths
 
         add_plugin_paths(paths)
 
@@ -611,6 +611,7 @@ def view(
 ) -> None:
     import math
 
+    from bumptool import cli_options
     from bumptool.render import commands
     from bumptool.viewer import ViewerOptions, run_viewer
     from bumptool.viewer.layout import default_layout_file
@@ -620,13 +621,13 @@ def view(
     _apply_confine(confine)
     _use_plugins(plugin)
 
-    width, height = commands.parse_size(size)
+    width, height = cli_options.parse_size(size)
     names = [n.strip() for n in compare_techniques.split(",") if n.strip()] if compare_techniques else None
     if names is not None and not 2 <= len(names) <= 6:
         raise typer.BadParameter("give 2 to 6 techniques", param_hint="--compare-techniques")
     if fixed_dt is None and input_script is not None:
         fixed_dt = 1.0 / 60.0
-    textures, normal_convention = commands.parse_texture_options(texture or [])
+    textures, normal_convention = cli_options.parse_texture_options(texture or [])
     wipe_pair = None
     if wipe is not None:
         from bumptool.viewer.compare import parse_wipe
@@ -652,7 +653,7 @@ def view(
             fixed_dt=fixed_dt,
             show_help=show_help,
             force=force,
-            relief=commands.parse_relief(relief),
+            relief=cli_options.parse_relief(relief),
             preset=commands.parse_preset(preset),
             shading=commands.parse_shading(shading),
             textures=textures,
@@ -730,27 +731,28 @@ def render_command(
     shading: ShadingOption = None,
     plugin: PluginOption = None,
 ) -> None:
+    from bumptool import cli_options
     from bumptool.render import commands
-    from bumptool.render.plugins import default_registry
+    from bumptool.render.registry import default_registry
 
     _apply_confine(confine)
     _use_plugins(plugin)
-    textures, normal_convention = commands.parse_texture_options(texture or [])
+    textures, normal_convention = cli_options.parse_texture_options(texture or [])
 
     request = commands.RenderRequest(
         source=scene,
         technique=technique,
-        size=commands.parse_size(size),
-        camera=commands.parse_camera(camera) if camera is not None else None,
-        lights=commands.parse_lights(light or []),
-        params=commands.parse_assignments(param or [], "--param"),
+        size=cli_options.parse_size(size),
+        camera=cli_options.parse_camera(camera) if camera is not None else None,
+        lights=cli_options.parse_lights(light or []),
+        params=cli_options.parse_assignments(param or [], "--param"),
         textures=textures,
         normal_convention=normal_convention,
         frames=frames,
         samples=samples,
         columns=columns,
         anisotropy=anisotropy,
-        relief=commands.parse_relief(relief),
+        relief=cli_options.parse_relief(relief),
         preset=commands.parse_preset(preset),
         shading=commands.parse_shading(shading),
     )
@@ -829,15 +831,16 @@ def bench_command(
     texture: TextureOption = None,
     plugin: PluginOption = None,
 ) -> None:
+    from bumptool import cli_options
     from bumptool.render import commands
-    from bumptool.render.plugins import default_registry
+    from bumptool.render.registry import default_registry
 
     _apply_confine(confine)
     _use_plugins(plugin)
-    textures, normal_convention = commands.parse_texture_options(texture or [])
-    parsed = commands.parse_size(size)
-    relief_value, preset = commands.parse_relief(relief), commands.parse_preset(preset)
-    names = commands.parse_techniques(techniques, default_registry())
+    textures, normal_convention = cli_options.parse_texture_options(texture or [])
+    parsed = cli_options.parse_size(size)
+    relief_value, preset = cli_options.parse_relief(relief), commands.parse_preset(preset)
+    names = cli_options.parse_techniques(techniques, default_registry())
     if plot is not None:
         commands.check_out_path(plot, commands.scene_inputs(commands.load_source(scene, default_registry()), scene), force)
     progress_bar = contextlib.nullcontext(None) if as_json else _stderr_progress()
@@ -1031,7 +1034,7 @@ def _plugins_check(names: list[str], as_json: bool) -> None:
     from bumptool.render import headless
     from bumptool.render.check import check_techniques
     from bumptool.render.commands import make_renderer
-    from bumptool.render.plugins import default_registry
+    from bumptool.render.registry import default_registry
 
     registry = default_registry()
     ctx = headless.create_context()

@@ -19,17 +19,15 @@ from bumptool.render.camera import (
     forward_from_angles,
     look_at,
 )
-from bumptool.render.plugins import load_plugins
+from bumptool.render.registry import load_plugins
 from bumptool.render.scene import (
     LIGHTING_PARAMS,
     MAX_LIGHTS,
     Lighting,
     Transform,
     default_scene,
-    load_scene,
-    load_scene_or_mesh,
-    scene_from_mesh,
 )
+from bumptool.render.scene_reader import load_scene, load_scene_or_mesh, scene_from_mesh
 
 
 @pytest.fixture(scope="module")
@@ -127,7 +125,11 @@ def test_load_good_scene(scene_folder, registry):
     assert scene.background == (0.1, 0.1, 0.1)
     assert isinstance(scene.camera, OrbitCamera) and scene.camera.distance == 7.0
     assert scene.lighting.ambient == 0.2 and scene.lighting.shininess == 64.0
-    assert scene.lighting.specular_color == (1.0, 0.9, 0.8) and scene.lighting.diffuse == Lighting().diffuse
+    assert scene.lighting.specular_colour == (1.0, 0.9, 0.8) and scene.lighting.diffuse == Lighting().diffuse
+    assert scene.notices == [  # GOOD spells colour the other way: read, with a notice
+        "s.toml: lighting.specular_color read as 'specular_colour' (bumptool spells it 'colour')",
+        "s.toml: lights[0].color read as 'colour' (bumptool spells it 'colour')",
+    ]
     (light,) = scene.lights
     assert light.colour == (1.0, 0.5, 0.25) and light.intensity == 2.0 and light.attenuation == (1.0, 0.0, 0.0)
     floor, mesh = scene.objects
@@ -387,7 +389,7 @@ def test_scene_paths_outside_the_folder_are_refused(scene_tree, diffuse, problem
 
 
 def test_mesh_paths_are_confined_too_and_no_confine_lifts_it(scene_tree):
-    from bumptool.render.scene import scene_paths_confined
+    from bumptool.render.scene_reader import scene_paths_confined
 
     (scene_tree.parent / "model.obj").write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n")
     path = write(scene_tree / "mesh.toml", '[[objects]]\nmesh = "../model.obj"\n')
@@ -436,3 +438,9 @@ def test_odd_mesh_paths_are_one_error(tmp_path, mesh, problem):
     with pytest.raises(InputError, match=r"objects\[0\].mesh: ") as caught:
         load_scene(path)
     assert problem in str(caught.value)
+
+
+def test_a_key_spelled_both_ways_is_refused(tmp_path):
+    text = '[[objects]]\nmesh = "sphere"\n[[lights]]\ncolour = [1, 1, 1]\ncolor = [1, 0, 0]\n'
+    with pytest.raises(InputError, match=r"lights\[0\]\.color: given twice, as 'colour' and 'color'"):
+        load_scene(write(tmp_path / "s.toml", text))

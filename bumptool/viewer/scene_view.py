@@ -37,7 +37,7 @@ def load_scene(options, registry):
     """The scene ``options`` ask for (file, mesh or default, ``--technique`` applied), checked
     against the registry; InputError for anything wrong. Needs no GL, so it runs before the window opens."""
     from bumptool.render.commands import apply_relief_options
-    from bumptool.render.scene import load_scene_or_mesh
+    from bumptool.render.scene_reader import load_scene_or_mesh
 
     scene = load_scene_or_mesh(options.scene, registry)
     apply_relief_options(scene, getattr(options, "relief", None), getattr(options, "preset", None))
@@ -67,7 +67,7 @@ class SceneView:
     def __init__(self, ctx, options, gl_version: tuple[int, int], scene=None):
         from bumptool.render.assets import scene_bounds
         from bumptool.render.commands import is_software, make_renderer
-        from bumptool.render.plugins import default_registry
+        from bumptool.render.registry import default_registry
 
         self.ctx = ctx
         self.gl_version = gl_version
@@ -113,8 +113,7 @@ class SceneView:
     def _home_camera(self, aspect: float, lo, hi, mesh_alone: bool = False):
         """(mode, camera): the scene file's camera in its own mode; else one framing the scene,
         a turntable orbit for a mesh opened alone and the fly camera for a scene."""
-        from bumptool.render.camera import OrbitCamera
-        from bumptool.render.renderer import frame_bounds
+        from bumptool.render.camera import OrbitCamera, frame_bounds
 
         if self.scene.camera is not None:
             mode = ORBIT if isinstance(self.scene.camera, OrbitCamera) else FLY
@@ -195,7 +194,7 @@ class SceneView:
     def fit_home(self, aspect: float) -> None:
         """Frame the scene for the 3D view's aspect (once the panels leave it a different shape
         than the window); a camera the user has not moved yet goes along. Scene-file cameras stay."""
-        from bumptool.render.renderer import frame_bounds
+        from bumptool.render.camera import frame_bounds
 
         if self.scene.camera is not None or aspect <= 0 or abs(aspect - self._home_aspect) < 0.01 * self._home_aspect:
             return
@@ -208,7 +207,7 @@ class SceneView:
     def frame(self, index: int | None, aspect: float) -> None:
         """F: fit object ``index`` (None: the whole scene) in view from the current direction."""
         from bumptool.render.assets import scene_bounds
-        from bumptool.render.renderer import frame_bounds
+        from bumptool.render.camera import frame_bounds
 
         if index is None:
             lo, hi = scene_bounds(self.scene, self.renderer.assets)
@@ -524,7 +523,7 @@ class SceneView:
             self._draw_frame(width, height, layout, wipe, view)
             return
         position = headlight_position(self.camera, self.radius)
-        self.scene.lights.append(Light(position=tuple(float(c) for c in position), colour=(1.0, 1.0, 1.0), intensity=1.0))
+        self.scene.lights.append(Light(position=tuple(float(c) for c in position)))
         try:
             self._draw_frame(width, height, layout, wipe, view)
         finally:
