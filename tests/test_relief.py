@@ -30,8 +30,8 @@ from bumptool.render.scene import (
     Scene,
     SceneObject,
     Transform,
-    load_scene,
 )
+from bumptool.render.scene_reader import load_scene
 
 DEPTH = 0.08  # the relief every comparison uses (world units; the plane is 2 x 2)
 GRID = plane(size=2.0, subdivisions=32)  # 32 x 32 quads, facing +Y (u = +X, v = -Z)
