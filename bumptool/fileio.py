@@ -43,22 +43,25 @@ def record_finished(path: str | Path) -> None:
     _finished.append(Path(path))
 
 
-def sweep_stale_parts(folder: Path, name: str, older_than: float = STALE_PART_SECONDS) -> list[Path]:
-    """Remove ``.NAME.XXXXXXXX.part`` files of our own naming in ``folder`` left by a killed write.
+def sweep_stale_parts(folder: Path, name: str | None, older_than: float = STALE_PART_SECONDS) -> list[Path]:
+    """Remove ``.NAME.XXXXXXXX.part`` files of our own naming in ``folder`` left by a killed write
+    (``name`` None: of any NAME, as in a cache folder whose every file is ours).
 
     Only regular files (not symlinks) owned by this user and not modified for ``older_than``
     seconds are removed; returns what was removed. Errors are ignored: sweeping is best effort.
     """
-    prefix, removed = f".{name}.", []
+    removed: list[Path] = []
     now = time.time()
     try:
         entries = list(os.scandir(folder))
     except OSError:
         return removed
     for entry in entries:
-        if not (entry.name.startswith(prefix) and entry.name.endswith(".part")):
+        if not (entry.name.startswith(".") and entry.name.endswith(".part")):
             continue
-        middle = entry.name[len(prefix) : -len(".part")]
+        stem, _, middle = entry.name[1 : -len(".part")].rpartition(".")
+        if not stem or (name is not None and stem != name):
+            continue
         if len(middle) != _PART_RANDOM or not set(middle) <= _PART_CHARS:
             continue
         try:

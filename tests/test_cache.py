@@ -123,16 +123,18 @@ def test_a_failed_write_leaves_no_entry_and_no_temporary_file(cache_root, monkey
 
 def test_stale_temporary_files_are_swept_and_fresh_ones_kept(cache_root):
     folder = cache.derived_folder()
-    stale = folder / ".normal-abc.png.x1y2.part"
-    fresh = folder / ".normal-def.png.z3w4.part"
+    # atomic_output's naming: .NAME.XXXXXXXX.part (8 random characters)
+    stale = folder / ".normal-abc.png.x1y2z3w4.part"
+    fresh = folder / ".normal-def.png.z3w4x1y2.part"
     other = folder / "notes.txt"  # not of our naming: never touched
-    for path in (stale, fresh, other):
+    odd = folder / ".normal-ghi.png.x1y2.part"  # nor this: not 8 random characters
+    for path in (stale, fresh, other, odd):
         path.write_bytes(b"partial")
     old = time.time() - cache.STALE_PART_SECONDS - 60
-    os.utime(stale, (old, old))
-    os.utime(other, (old, old))
+    for path in (stale, other, odd):
+        os.utime(path, (old, old))
     derive(height_source(4))
-    assert not stale.exists() and fresh.exists() and other.exists()
+    assert not stale.exists() and fresh.exists() and other.exists() and odd.exists()
 
 
 def test_size_cap_evicts_the_least_recently_used(cache_root, monkeypatch):

@@ -22,11 +22,11 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from bumptool.errors import InputError
+from bumptool.fileio import STALE_PART_SECONDS, sweep_stale_parts
 
 DERIVED_FOLDER = "derived-normals"
 ENTRY_GLOB = "normal-*.png"
 PART_GLOB = ".normal-*.part"  # atomic_output's temporary files for entries
-STALE_PART_SECONDS = 600.0  # a temporary file this old belongs to a writer that died
 DEFAULT_CAP_MB = 512
 CAP_ENV = "BUMPTOOL_CACHE_MAX_MB"
 
@@ -101,19 +101,6 @@ def verify_entry(path: Path, width: int, height: int) -> str | None:
     return None
 
 
-def sweep_parts(folder: Path, now: float | None = None) -> int:
-    """Remove temporary entry files older than :data:`STALE_PART_SECONDS` (from writers that
-    were killed); returns how many were removed."""
-    now = time.time() if now is None else now
-    removed = 0
-    for path in folder.glob(PART_GLOB):
-        with contextlib.suppress(OSError):
-            if now - path.stat().st_mtime > STALE_PART_SECONDS:
-                path.unlink()
-                removed += 1
-    return removed
-
-
 def evict(folder: Path, cap: int, keep: Path | None = None) -> list[Path]:
     """Remove least recently used entries until the entries hold at most ``cap`` bytes; ``keep``
     (the entry in use) is never removed. Returns the removed paths."""
@@ -155,7 +142,7 @@ def cached_entry(
             path.unlink()
     elif path.exists():
         raise InputError("is in the way of a cache entry (not a regular file); run `bumptool cache clear`", path)
-    sweep_parts(folder)
+    sweep_stale_parts(folder, None)  # temporary entries of writers that were killed
     write(path)
     evicted = evict(folder, cap, keep=path)
     if notice is not None and evicted:
