@@ -208,12 +208,15 @@ def test_4_unknown_technique_says_which_plugin_failed_what_and_where():
         cli("render", "--technique", "fixture_badparams", "--json", path=FIXTURES),
         "plugin 'fixture_badparams'", "(validate)", "bumptool_fixture_badparams.py:12", "type 'vector'",
     )
+    # (the fixture folder, not the hostile one: its hanging plugins would cost a plugin timeout each)
     assert_one_line_error(
-        cli("render", "--technique", "parallax", "--json", BUMPTOOL_BLOCK_PLUGINS="parallax"),
+        cli("render", "--technique", "parallax", "--json", path=FIXTURES, BUMPTOOL_BLOCK_PLUGINS="parallax"),
         "plugin 'parallax' (bumptool", "is disabled by BUMPTOOL_BLOCK_PLUGINS",
     )
-    assert_one_line_error(cli("render", "--technique", "nosuch", "--json"), "unknown technique 'nosuch' (known: basic")
-    assert_one_line_error(cli("view", "--technique", "parallax", "--exit-after", "1", BUMPTOOL_BLOCK_PLUGINS="parallax"),
+    assert_one_line_error(cli("render", "--technique", "nosuch", "--json", path=FIXTURES),
+                          "unknown technique 'nosuch' (known: basic")
+    assert_one_line_error(cli("view", "--technique", "parallax", "--exit-after", "1", path=FIXTURES,
+                              BUMPTOOL_BLOCK_PLUGINS="parallax"),
                           "is disabled by BUMPTOOL_BLOCK_PLUGINS")
 
 
