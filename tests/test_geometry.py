@@ -111,3 +111,43 @@ def test_render_and_bake_compute_the_same_normals(tmp_path):
     loaded = load_meshes(obj)[0]
     np.testing.assert_allclose(loaded.normals[loaded.faces], rendered.normals[rendered.faces],
                                atol=1e-6)
+
+
+def test_close_pairs_are_exactly_the_kd_trees_pairs():
+    """Against scipy's cKDTree.query_pairs (Chebyshev): clustered points (the near-duplicates a
+    weld looks for), exact duplicates, mirror-symmetric points sharing a column, points just
+    inside and just outside the radius."""
+    from scipy.spatial import cKDTree
+
+    rng = np.random.default_rng(3)
+    centres = rng.uniform(-5, 5, (300, 4))
+    points = np.repeat(centres, 4, axis=0) + rng.uniform(-0.6, 0.6, (1200, 4))
+    points = np.vstack([points, points[:50], points[:40] * [1, -1, 1, 1]])  # duplicates, mirrors
+    edge = np.array([[0.0, 0, 0, 0], [1.0, 0, 0, 0], [20.0, 0, 0, 0], [21.000001, 0, 0, 0]])
+    points = np.vstack([points, edge + 100])
+    ours = geometry.close_pairs(points, 1.0)
+    theirs = cKDTree(points).query_pairs(r=1.0, p=np.inf, output_type="ndarray")
+    theirs = np.sort(theirs, axis=1)
+    theirs = theirs[np.lexsort(theirs.T[::-1])]
+    assert len(ours) > 1000
+    assert np.array_equal(ours, theirs)
+    n = len(points)
+    assert [n - 4, n - 3] in ours.tolist() and [n - 2, n - 1] not in ours.tolist()
+    assert geometry.close_pairs(points[:1], 1.0).shape == (0, 2)
+
+
+def test_connected_labels_partition_as_scipy_does():
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    rng = np.random.default_rng(5)
+    n = 2000
+    pairs = rng.integers(0, n, (1500, 2))
+    pairs = np.vstack([pairs, np.stack([np.arange(100, 199), np.arange(101, 200)], axis=1)])  # a long chain
+    ours = geometry.connected_labels(n, pairs)
+    graph = coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(n, n))
+    count, theirs = connected_components(graph, directed=False)
+    assert count > 500
+    assert np.array_equal(ours, theirs)  # the same partition, numbered the same way
+    assert len(set(ours[100:200].tolist())) == 1
+    assert np.array_equal(geometry.connected_labels(4, np.zeros((0, 2))), np.arange(4))

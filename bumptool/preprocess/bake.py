@@ -30,7 +30,7 @@ import numpy as np
 
 from bumptool.errors import InputError, OutputError
 from bumptool.fileio import check_input_file, check_output_path
-from bumptool.preprocess.geometry import face_areas
+from bumptool.preprocess.geometry import connected_labels, face_areas, weld
 from bumptool.preprocess.mesh import MeshData
 
 #: progress(done, total, message); ``done``/``total`` in faces of the current mesh's unwrap.
@@ -74,20 +74,13 @@ def uv_problem(mesh: MeshData) -> str | None:
 
 def count_uv_charts(mesh: MeshData) -> int:
     """The number of UV islands: faces connected through corners with equal position and UV."""
-    from scipy.sparse import coo_matrix
-    from scipy.sparse.csgraph import connected_components
-
     if mesh.uvs is None or mesh.face_count == 0:
         return 0
-    from bumptool.preprocess.geometry import weld
-
     ids = weld(np.concatenate([mesh.positions, mesh.uvs], axis=1))
     m = mesh.face_count
     corner_vertex = ids[mesh.faces.reshape(-1).astype(np.int64)]
-    n = m + int(ids.max()) + 1
     rows = np.repeat(np.arange(m), 3)
-    graph = coo_matrix((np.ones(3 * m, dtype=np.int8), (rows, m + corner_vertex)), shape=(n, n))
-    _, labels = connected_components(graph, directed=False)
+    labels = connected_labels(m + int(ids.max()) + 1, np.stack([rows, m + corner_vertex], axis=1))
     return int(len(np.unique(labels[:m])))
 
 

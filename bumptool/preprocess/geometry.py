@@ -13,6 +13,9 @@ on what a vertex normal is. All functions are vectorised numpy over (N, 3) float
 - :func:`vertex_normals` with a named ``weighting`` (:data:`NORMAL_WEIGHTING` by default: the
   loaders, ``bake`` and ``render`` all use it).
 - :func:`edge_keys`: the (M, 3) undirected edge keys of faces over welded vertices.
+- :func:`close_pairs` (rows within a radius of each other) and :func:`connected_labels`
+  (components of a graph of pairs): the tolerance weld of the teapot's patch borders, UV charts
+  and the unwrapper's face islands, in numpy (no scipy import on the render and view paths).
 
 (The tangent solver keeps its own hashed 8-float weld: see ``tangents._weld``.)
 """
@@ -159,3 +162,59 @@ def edge_keys(welded_faces: np.ndarray) -> np.ndarray:
     a, b = f, np.roll(f, -1, axis=1)
     n = int(f.max()) + 1 if f.size else 1
     return np.minimum(a, b) * n + np.maximum(a, b)
+
+
+def close_pairs(features: np.ndarray, radius: float) -> np.ndarray:
+    """(P, 2) int64 pairs ``i < j`` of rows of ``features`` (N, C) within ``radius`` of each other
+    in every column (Chebyshev distance ``<= radius``), sorted.
+
+    The same pairs as ``scipy.spatial.cKDTree(features).query_pairs(radius, p=inf)``, without
+    scipy (whose import costs more than the search on a mesh's border vertices): a sweep over the
+    rows sorted along a fixed oblique direction, comparing each row with the next ones until
+    their projections part by more than the radius allows.
+    """
+    f = np.asarray(features, dtype=np.float64)
+    n = len(f)
+    f = f.reshape(n, -1)
+    if n < 2:
+        return np.zeros((0, 2), dtype=np.int64)
+    # An oblique direction spreads rows that share a column value (mirror-symmetric points).
+    direction = 1.0 + (np.arange(f.shape[1]) * 0.6180339887) % 1.0
+    key = f @ direction
+    order = np.argsort(key, kind="stable")
+    ordered, keys = f[order], key[order]
+    reach = radius * float(direction.sum())  # |w . (a - b)| <= radius * |w|_1 for close rows
+    found = []
+    for shift in range(1, n):
+        near = np.flatnonzero(keys[shift:] - keys[:-shift] <= reach)
+        if len(near) == 0:
+            break  # keys are sorted: farther shifts only part more
+        close = near[np.abs(ordered[near + shift] - ordered[near]).max(axis=1) <= radius]
+        found.append(np.stack([order[close], order[close + shift]], axis=1))
+    pairs = np.concatenate(found) if found else np.zeros((0, 2), dtype=np.int64)
+    pairs = np.sort(pairs, axis=1).astype(np.int64)
+    return pairs[np.lexsort(pairs.T[::-1])]
+
+
+def connected_labels(n: int, pairs: np.ndarray) -> np.ndarray:
+    """(n,) int64 component labels 0..K-1 of ``n`` nodes joined by the undirected ``pairs`` (P, 2),
+    numbered in order of each component's smallest node (as scipy's ``connected_components``
+    numbers them), by union-find: roots hooked onto the smaller root, then pointer jumping."""
+    labels = np.arange(n, dtype=np.int64)
+    pairs = np.asarray(pairs, dtype=np.int64).reshape(-1, 2)
+    a, b = pairs[:, 0], pairs[:, 1]
+    while len(a):
+        la, lb = labels[a], labels[b]
+        differ = la != lb
+        if not differ.any():
+            break
+        la, lb = la[differ], lb[differ]
+        low = np.minimum(la, lb)
+        np.minimum.at(labels, la, low)  # hook each root onto the smaller root
+        np.minimum.at(labels, lb, low)
+        while True:  # compress: every node points at its root
+            root = labels[labels]
+            if np.array_equal(root, labels):
+                break
+            labels = root
+    return np.unique(labels, return_inverse=True)[1].reshape(-1).astype(np.int64)

@@ -36,6 +36,7 @@ from pathlib import Path
 import numpy as np
 
 from bumptool.errors import InputError
+from bumptool.preprocess.geometry import close_pairs, connected_labels, first_of_each
 from bumptool.preprocess.mesh import MeshData
 
 TEAPOT_FILE = "teapot_newell_32patches_306cp.txt"
@@ -221,23 +222,13 @@ def _weld(
     Returns (keep, remap): the indices of the kept vertices (first of each group, in order) and
     the (N,) map from old to new index.
     """
-    from scipy.sparse import coo_matrix
-    from scipy.sparse.csgraph import connected_components
-    from scipy.spatial import cKDTree
-
     features = np.hstack(
         [positions[candidates] / 1e-5, uvs[candidates] / 1e-5, normals[candidates] / 1e-3]
     )
-    pairs = candidates[cKDTree(features).query_pairs(r=1.0, p=np.inf, output_type="ndarray")]
-    n = len(positions)
-    graph = coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(n, n))
-    _, labels = connected_components(graph, directed=False)
-    # Number groups in order of first appearance, keeping the first vertex of each.
-    _, first = np.unique(labels, return_index=True)
-    order = np.argsort(first)
-    new_label = np.empty_like(order)
-    new_label[order] = np.arange(len(order))
-    return first[order], new_label[labels]
+    pairs = candidates[close_pairs(features, 1.0)]
+    labels = connected_labels(len(positions), pairs)
+    # Groups are numbered in order of their first vertex, which each keeps.
+    return first_of_each(labels), labels
 
 
 def teapot(resolution: int = 16) -> MeshData:

@@ -54,7 +54,7 @@ from pathlib import Path
 import numpy as np
 
 from bumptool.errors import InputError
-from bumptool.preprocess.geometry import edge_keys, face_areas, face_cross, weld
+from bumptool.preprocess.geometry import connected_labels, edge_keys, face_areas, face_cross, weld
 
 #: progress(done_faces, total_faces, message)
 ProgressCallback = Callable[[int, int, str], None]
@@ -72,7 +72,7 @@ class UnwrapError(InputError):
 
 
 # --------------------------------------------------------------------------------------------
-# Topology helpers (pure numpy / scipy)
+# Topology helpers (pure numpy)
 
 
 def _weld(positions: np.ndarray, faces: np.ndarray) -> np.ndarray:
@@ -98,18 +98,6 @@ def face_adjacency(welded: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     boundary = np.zeros(len(welded), dtype=bool)
     boundary[face_of[order[single]]] = True
     return pairs, boundary
-
-
-def _components(n: int, pairs: np.ndarray) -> np.ndarray:
-    """(n,) int64 connected-component labels of a graph given by edge pairs."""
-    from scipy.sparse import coo_matrix
-    from scipy.sparse.csgraph import connected_components
-
-    graph = coo_matrix(
-        (np.ones(len(pairs), dtype=np.int8), (pairs[:, 0], pairs[:, 1])), shape=(n, n)
-    )
-    _, labels = connected_components(graph, directed=False)
-    return labels.astype(np.int64)
 
 
 def _smoothed_normals(
@@ -185,7 +173,7 @@ def cut_into_pieces(
         return np.zeros(0, dtype=np.int64), 0
     welded = _weld(positions, faces)
     pairs, boundary = face_adjacency(welded)
-    component = _components(m, pairs)
+    component = connected_labels(m, pairs)
     open_component = np.zeros(component.max() + 1, dtype=bool)
     open_component[component[boundary]] = True
     closed_count = int((~open_component).sum())
@@ -194,7 +182,7 @@ def cut_into_pieces(
     if level == 0:
         classes = np.where(open_component[component], -1, classes)
     keep = classes[pairs[:, 0]] == classes[pairs[:, 1]]
-    labels = _components(m, pairs[keep])
+    labels = connected_labels(m, pairs[keep])
     if level >= 2:
         centroids = positions[faces].astype(np.float64).mean(axis=1)
         labels = _kd_split(centroids, labels, FINEST_PIECE_FACES)
@@ -543,19 +531,9 @@ def _signed_uv_area(uv: np.ndarray, faces: np.ndarray) -> np.ndarray:
 
 def chart_labels(faces: np.ndarray, vertex_count: int) -> tuple[np.ndarray, np.ndarray]:
     """Charts as connected components of faces through shared vertices: (face, vertex) labels."""
-    from scipy.sparse import coo_matrix
-    from scipy.sparse.csgraph import connected_components
-
     m = len(faces)
-    n = m + vertex_count
     rows = np.repeat(np.arange(m), 3)
-    graph = coo_matrix(
-        (np.ones(3 * m, dtype=np.int8), (rows, m + faces.reshape(-1).astype(np.int64))),
-        shape=(n, n),
-    )
-    _, labels = connected_components(graph, directed=False)
-    _, labels = np.unique(labels, return_inverse=True)
-    labels = labels.reshape(-1)
+    labels = connected_labels(m + vertex_count, np.stack([rows, m + faces.reshape(-1).astype(np.int64)], axis=1))
     return labels[:m], labels[m:]
 
 
