@@ -229,8 +229,12 @@ def test_the_frame_time_plot_has_a_line_per_compared_technique(tmp_path, xvfb_en
     assert all(n >= SETTLED for n in state["timing_lines"].values())
     x, y, w, h, _ = state["widgets"]["Compare/frame plot"]
     assert w > 150 and h > 100
-    r, g, b = image[int(y) : int(y + h), int(x) : int(x + w)].reshape(-1, 3).astype(int).T
-    # implot's 2nd and 3rd default colours (orange, green): the two techniques' lines, far more
-    # pixels than their legend swatches (~60 each)
-    orange, green = ((r > b + 80) & (r > g + 20)).sum(), ((g > r + 40) & (g > b + 40)).sum()
-    assert orange > 150 and green > 150, (orange, green)
+    r, g, b = np.moveaxis(image[int(y) : int(y + h), int(x) : int(x + w)].astype(int), -1, 0)
+    # implot's 2nd and 3rd default colours (orange, green): each technique's line runs across
+    # the plot (its samples fill the auto-fitted x axis), while its legend swatch is ~10 columns
+    # wide. Counting columns, not pixels, does not depend on how flat the timings were; a third
+    # of the width leaves room for the green line hiding the orange where the two times agree
+    # (190 and 218 of 315 columns in one run here).
+    orange, green = (r > b + 80) & (r > g + 20), (g > r + 40) & (g > b + 40)
+    spans = int(orange.any(axis=0).sum()), int(green.any(axis=0).sum())
+    assert min(spans) > w / 3, (spans, w)
