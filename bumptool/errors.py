@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 
@@ -22,3 +23,34 @@ class InputError(BumptoolError):
 
 class OutputError(BumptoolError):
     """The output path is unusable (exists without --force, equals the input, ...)."""
+
+
+def check_choice(name: str, value: object, choices: tuple) -> None:
+    """Raise ValueError unless ``value`` is one of ``choices`` (a caller's programming error: the
+    CLI offers only the choices)."""
+    if value not in choices:
+        raise ValueError(f"{name} must be one of {', '.join(map(str, choices))}, not {value!r}")
+
+
+def check_number(
+    name: str,
+    value: float,
+    *,
+    above: float | None = None,
+    at_least: float | None = None,
+    nonzero: bool = False,
+    what: str = "number",
+    error: type[Exception] = ValueError,
+) -> None:
+    """Raise ``error`` unless ``value`` is finite and within its bound: "NAME must be a finite
+    [non-zero] WHAT [> ABOVE | >= AT_LEAST], not VALUE". ``error`` is :class:`InputError` where
+    the number is the user's (``name`` is then the option that set it)."""
+    if (
+        math.isfinite(value)
+        and (above is None or value > above)
+        and (at_least is None or value >= at_least)
+        and not (nonzero and value == 0)
+    ):
+        return
+    bound = f" > {above:g}" if above is not None else f" >= {at_least:g}" if at_least is not None else ""
+    raise error(f"{name} must be a finite {'non-zero ' if nonzero else ''}{what}{bound}, not {value:g}")

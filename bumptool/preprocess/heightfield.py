@@ -35,7 +35,7 @@ from pathlib import Path
 
 import numpy as np
 
-from bumptool.errors import InputError
+from bumptool.errors import InputError, check_choice, check_number
 from bumptool.fileio import check_input_file, check_png_job
 from bumptool.preprocess.normalmap import CONVENTIONS, FILTERS
 
@@ -123,8 +123,7 @@ def decode_normals(encoded: np.ndarray, convention: str = "opengl",
     two-channel (BC5 / RG) map: z is rebuilt as sqrt(1 - x^2 - y^2) (a notice is appended to
     ``notices``). Zero-length texels become (0, 0, 1).
     """
-    if convention not in CONVENTIONS:
-        raise ValueError(f"convention must be one of {', '.join(CONVENTIONS)}, not {convention!r}")
+    check_choice("convention", convention, CONVENTIONS)
     normals = np.asarray(encoded, dtype=np.float32) * np.float32(2.0) - np.float32(1.0)
     if normals.ndim != 3 or normals.shape[2] != 3:
         raise ValueError(f"encoded normals must have shape (H, W, 3), not {normals.shape}")
@@ -149,8 +148,7 @@ def normal_slopes(normals: np.ndarray, strength: float = 1.0) -> tuple[np.ndarra
     """Slopes (dh/dx, dh/dy) of unit normals (H, W, 3) baked with ``strength``: each (H, W)
     float32, ``-n.xy / (strength * max(n.z, MIN_NZ))``. Also returns how many texels had
     n.z < MIN_NZ (normals at or below the surface plane, clamped)."""
-    if not math.isfinite(strength) or strength == 0:
-        raise ValueError(f"strength must be a finite non-zero number, not {strength}")
+    check_number("strength", strength, nonzero=True)
     nz = normals[..., 2]
     clamped = int(np.count_nonzero(nz < MIN_NZ))
     scale = np.float32(-1.0 / strength) / np.maximum(nz, np.float32(MIN_NZ))
@@ -252,8 +250,7 @@ def integrate_slopes(
     q = np.asarray(dhdy, dtype=np.float32)
     if p.ndim != 2 or p.shape != q.shape or p.size == 0:
         raise ValueError(f"slopes must be two non-empty (H, W) arrays of one shape, not {p.shape}, {q.shape}")
-    if filter not in INTEGRATION_FILTERS:
-        raise ValueError(f"unknown filter {filter!r}; choose one of {', '.join(INTEGRATION_FILTERS)}")
+    check_choice("filter", filter, INTEGRATION_FILTERS)
     integrate = _integrate_periodic if wrap else _integrate_mirrored
     height = integrate(p, q, filter, workers or -1)
     height -= height.mean(dtype=np.float64)
@@ -281,8 +278,7 @@ def write_unit_png(target: Path, values: np.ndarray, bits: int, comment: str,
     nearest code, atomically."""
     from bumptool.preprocess import imageio
 
-    if bits not in (8, 16):
-        raise ValueError(f"bits must be 8 or 16, not {bits}")
+    check_choice("bits", bits, (8, 16))
     top = np.float32(2**bits - 1)
     codes = np.clip(values, 0.0, 1.0) * top
     codes += np.float32(0.5)
@@ -313,14 +309,10 @@ def bake_height_file(
     ``clamped_texels``, ``output``, ``bytes``, ``seconds``, ``notices``.
     """
     start = time.perf_counter()
-    if convention not in CONVENTIONS:
-        raise ValueError(f"convention must be one of {', '.join(CONVENTIONS)}, not {convention!r}")
-    if filter not in INTEGRATION_FILTERS:
-        raise ValueError(f"unknown filter {filter!r}; choose one of {', '.join(INTEGRATION_FILTERS)}")
-    if bits not in (8, 16):
-        raise ValueError(f"bits must be 8 or 16, not {bits}")
-    if not math.isfinite(strength) or strength <= 0:
-        raise InputError(f"--strength must be a finite number > 0, not {strength}")
+    check_choice("convention", convention, CONVENTIONS)
+    check_choice("filter", filter, INTEGRATION_FILTERS)
+    check_choice("bits", bits, (8, 16))
+    check_number("--strength", strength, above=0, error=InputError)
     source, target = check_png_job(normal, out, force, "bake height", (".png", ".exr"))
     encoded, _, notices = read_normal_map(source)
     normals = decode_normals(encoded, convention, notices)

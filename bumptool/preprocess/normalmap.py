@@ -32,7 +32,7 @@ from pathlib import Path
 
 import numpy as np
 
-from bumptool.errors import InputError
+from bumptool.errors import InputError, check_choice, check_number
 from bumptool.fileio import check_png_job
 
 #: Derivative filters: (a, b) = cross-smoothing weights (a, b, a); the derivative taps are (-1, 0, 1).
@@ -216,10 +216,8 @@ def _normal_rows(
 
 
 def _encode_scale(bits: int, convention: str) -> tuple[float, np.ndarray]:
-    if bits not in (8, 16):
-        raise ValueError(f"bits must be 8 or 16, not {bits}")
-    if convention not in CONVENTIONS:
-        raise ValueError(f"convention must be one of {', '.join(CONVENTIONS)}, not {convention!r}")
+    check_choice("bits", bits, (8, 16))
+    check_choice("convention", convention, CONVENTIONS)
     half = 127.5 if bits == 8 else 32767.5
     scale = np.array([half, -half if convention == "directx" else half, half], dtype=np.float32)
     return half, scale
@@ -309,8 +307,7 @@ def gaussian_blur(height: np.ndarray, sigma: float, wrap: bool = True) -> np.nda
     bounded by the image size for any finite sigma (a sigma of 1e9 flattens the map)."""
     from scipy import ndimage
 
-    if not math.isfinite(sigma) or sigma < 0:
-        raise ValueError(f"blur sigma must be a finite number >= 0, not {sigma}")
+    check_number("blur sigma", sigma, at_least=0)
     out = np.asarray(height, dtype=np.float32)
     # Past 1e15 image lengths every kernel is flat over the image to double precision (weights
     # differ by (n / sigma)^2 < 1e-30), so larger sigmas (up to 1.8e308) give the same result.
@@ -358,8 +355,7 @@ def height_to_normal(
     (wrap-aware when tiling; 0 = off).
     """
     a, b = _check_filter(filter)
-    if not math.isfinite(strength):
-        raise ValueError(f"strength must be finite, not {strength}")
+    check_number("strength", strength)
     height = _prepare_height(height, invert, blur, wrap)
     out = np.empty(height.shape + (3,), dtype=np.float32)
 
@@ -421,8 +417,7 @@ def write_normal_png(
 
     a, b = _check_filter(filter)
     _encode_scale(bits, convention)
-    if not math.isfinite(strength):
-        raise ValueError(f"strength must be finite, not {strength}")
+    check_number("strength", strength)
     field = _check_height(height)
 
     def produce(r0: int, r1: int) -> np.ndarray:
@@ -493,14 +488,10 @@ def bake_normal_file(
 
     start = time.perf_counter()
     _check_filter(filter)
-    if convention not in CONVENTIONS:
-        raise ValueError(f"convention must be one of {', '.join(CONVENTIONS)}, not {convention!r}")
-    if bits not in (8, 16):
-        raise ValueError(f"bits must be 8 or 16, not {bits}")
-    if not math.isfinite(strength):
-        raise InputError(f"--strength must be a finite number, not {strength}")
-    if not math.isfinite(blur) or blur < 0:
-        raise InputError(f"--blur must be a finite number >= 0, not {blur}")
+    check_choice("convention", convention, CONVENTIONS)
+    check_choice("bits", bits, (8, 16))
+    check_number("--strength", strength, error=InputError)
+    check_number("--blur", blur, at_least=0, error=InputError)
     source, target = check_png_job(height, out, force, "bake normal", (".png", ".exr"))
 
     field, notices = imageio.read_height(source, channel)

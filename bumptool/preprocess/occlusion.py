@@ -33,7 +33,7 @@ from pathlib import Path
 
 import numpy as np
 
-from bumptool.errors import InputError
+from bumptool.errors import InputError, check_choice, check_number
 from bumptool.fileio import check_png_job
 from bumptool.preprocess.normalmap import (
     _check_height,
@@ -49,14 +49,12 @@ MAX_STEPS = 16
 
 
 def _check_radius(radius: float) -> float:
-    if not math.isfinite(radius) or radius <= 0:
-        raise ValueError(f"radius must be a finite number of texels > 0, not {radius}")
+    check_number("radius", radius, above=0, what="number of texels")
     return float(radius)
 
 
 def _check_depth(depth: float) -> float:
-    if not math.isfinite(depth) or depth < 0:
-        raise ValueError(f"depth must be a finite number >= 0, not {depth}")
+    check_number("depth", depth, at_least=0)
     return float(depth)
 
 
@@ -262,14 +260,10 @@ def bake_relief_file(
     from bumptool.preprocess.heightfield import write_unit_png
 
     start = time.perf_counter()
-    if kind not in KINDS:
-        raise ValueError(f"kind must be one of {', '.join(KINDS)}, not {kind!r}")
-    if bits not in (8, 16):
-        raise ValueError(f"bits must be 8 or 16, not {bits}")
-    if not math.isfinite(radius) or radius <= 0:
-        raise InputError(f"--radius must be a finite number of texels > 0, not {radius:g}")
-    if not math.isfinite(depth) or depth < 0:
-        raise InputError(f"--depth must be a finite number >= 0, not {depth:g}")
+    check_choice("kind", kind, KINDS)
+    check_choice("bits", bits, (8, 16))
+    check_number("--radius", radius, above=0, what="number of texels", error=InputError)
+    check_number("--depth", depth, at_least=0, error=InputError)
     if directions < 4 or directions % 2:
         raise InputError(f"--directions must be an even number >= 4, not {directions}")
     source, target = check_png_job(height, out, force, "bake ao")
