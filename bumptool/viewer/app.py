@@ -1,8 +1,9 @@
-"""The interactive viewer: window, main loop, move_mode / GUI_mode event routing, screenshots, state dumps.
+"""The interactive viewer: main loop, move_mode / GUI_mode event routing, screenshots, state dumps.
 
-Every input — a real glfw callback or a scripted event from ``--input-script`` — goes through the
-``on_*`` handlers of :class:`Viewer`, which route it either to the camera and lights (move_mode,
-the default) or to Dear ImGui (GUI_mode, while SPACE is held). The two never both get an event.
+Every input — a real glfw callback (routed by :class:`bumptool.viewer.window.GlfwWindow`) or a
+scripted event from ``--input-script`` — goes through the ``on_*`` handlers of :class:`Viewer`,
+which route it either to the camera and lights (move_mode, the default) or to Dear ImGui
+(GUI_mode, while SPACE is held). The two never both get an event.
 """
 
 from __future__ import annotations
@@ -24,9 +25,6 @@ GUI_MODE = "GUI_mode"
 TITLE = "bumptool"
 DOUBLE_CLICK_S = 0.35
 TIMING_SAMPLES = 240  # frames in the frame-time plot
-MOD_SHIFT = 0x1
-SHIFT_KEYS = {340, 344}
-MODIFIER_BITS = {340: 0x1, 344: 0x1, 341: 0x2, 345: 0x2, 342: 0x4, 346: 0x4, 343: 0x8, 347: 0x8}  # glfw keys -> GLFW_MOD_*
 
 KEY_HELP = (
     ("SPACE (hold)", "GUI_mode: the mouse drives the panels"),
@@ -126,7 +124,6 @@ class Viewer:
         from bumptool.viewer.window import open_window
 
         self.options = options
-        self.handle = None
         self.script = (
             ev.load_script(options.input_script, stop_frame=options.exit_after) if options.input_script else None
         )
@@ -139,13 +136,11 @@ class Viewer:
             self._setup(imgui)
         except BaseException:
             self.window.close()
-            self.handle = None
             raise
 
     def _setup(self, imgui) -> None:
         options = self.options
         self.ctx = self.window.ctx
-        self.handle = self.window.handle
         self.imgui = imgui
         self._imgui_ctx = imgui.create_context()
         from imgui_bundle import implot
@@ -168,15 +163,11 @@ class Viewer:
         style.grab_min_size = 6.0
         grab = style.color_(imgui.Col_.slider_grab)
         style.set_color_(imgui.Col_.slider_grab, imgui.ImVec4(grab.x, grab.y, grab.z, 0.55))
-        import glfw
-
-        self.dpi_scale = max(1.0, *glfw.get_window_content_scale(self.window.handle))
+        self.dpi_scale = self.window.content_scale()
         if self.dpi_scale > 1.0:  # a high-DPI monitor: bigger text and widgets
             style.scale_all_sizes(self.dpi_scale)
             io.font_global_scale = self.dpi_scale
-        from imgui_bundle.python_backends.glfw_backend import GlfwRenderer
-
-        self.backend = GlfwRenderer(self.handle, attach_callbacks=False)
+        self.backend = self.window.imgui_renderer()
         self.window_size = self.window.window_size()
         self.fb_size = self.window.framebuffer_size()
         self.mode = MOVE_MODE
@@ -226,7 +217,7 @@ class Viewer:
         from bumptool.viewer.hot_reload import HotReload
 
         self.hot_reload = HotReload(self, options.watch)
-        self._install_callbacks()
+        self.window.attach(self, user_input=self.script is None)
         self._set_cursor_mode()
 
     # ---------------------------------------------------------------- scene / gui
@@ -240,31 +231,7 @@ class Viewer:
 
         return Gui(self)
 
-    # ---------------------------------------------------------------- callbacks
-    def _install_callbacks(self) -> None:
-        import glfw
-
-        scripted = self.script is not None
-
-        # With an input script, the script is the only input (real pointer/keyboard events, such
-        # as the warp glfw makes when it hides the cursor, would make a replay non-deterministic).
-        def real(handler):
-            return (lambda *args: None) if scripted else handler
-
-        glfw.set_key_callback(self.handle, real(lambda w, key, sc, action, mods: self.on_key(key, action, mods)))
-        glfw.set_char_callback(self.handle, real(lambda w, code: self.on_char(code)))
-        glfw.set_cursor_pos_callback(self.handle, real(lambda w, x, y: self.on_cursor_pos(x, y)))
-        glfw.set_mouse_button_callback(
-            self.handle, real(lambda w, button, action, mods: self.on_mouse_button(button, action, mods))
-        )
-        glfw.set_scroll_callback(self.handle, real(lambda w, dx, dy: self.on_scroll(dx, dy)))
-        glfw.set_window_size_callback(self.handle, lambda w, width, height: self.on_window_size(width, height))
-        glfw.set_framebuffer_size_callback(
-            self.handle, lambda w, width, height: self.on_framebuffer_size(width, height)
-        )
-        glfw.set_window_close_callback(self.handle, lambda w: self.request_close())
-        glfw.set_drop_callback(self.handle, real(lambda w, paths: self.on_drop(paths)))
-
+    # ---------------------------------------------------------------- input
     def apply_event(self, event: ev.InputEvent) -> None:
         """Feed one scripted event through the same handlers the glfw callbacks call."""
         if event.type in ("key_down", "key_up"):
@@ -305,13 +272,13 @@ class Viewer:
     # ---------------------------------------------------------------- handlers
     def _modifiers(self, key: int, action: int, mods: int) -> int:
         """``mods`` with the modifier keys held now (scripted key events carry no mods of their own)."""
-        if key in MODIFIER_BITS:
+        if key in ev.MODIFIER_BITS:
             if action == ev.RELEASE:
                 self.modifiers_down.discard(key)
             else:
                 self.modifiers_down.add(key)
         for held in self.modifiers_down:
-            mods |= MODIFIER_BITS[held]
+            mods |= ev.MODIFIER_BITS[held]
         return mods
 
     def _viewer_key(self, key: int, action: int, mods: int) -> bool:
@@ -319,7 +286,7 @@ class Viewer:
         if action != ev.PRESS or self.typing():
             return False
         if ev.KEY_CODES["1"] <= key <= ev.KEY_CODES["9"]:
-            self.gui.flicker_to(key - ev.KEY_CODES["0"], bool(mods & MOD_SHIFT))
+            self.gui.flicker_to(key - ev.KEY_CODES["0"], bool(mods & ev.MOD_SHIFT))
             return True
         if key == ev.KEY_CODES["T"]:
             self.gui.flicker_toggle()
@@ -332,7 +299,7 @@ class Viewer:
             return True
         if key == ev.KEY_CODES["F"]:
             fw, fh = self.fb_size
-            self.scene.frame(None if mods & MOD_SHIFT else self.gui.selected_object, self.view_aspect())
+            self.scene.frame(None if mods & ev.MOD_SHIFT else self.gui.selected_object, self.view_aspect())
             return True
         return False
 
@@ -380,7 +347,7 @@ class Viewer:
             self.gui_keys_down.add(key)
         elif action == ev.RELEASE:
             self.gui_keys_down.discard(key)
-        self.backend.keyboard_callback(self.handle, key, 0, action, mods)
+        self.backend.keyboard_callback(self.window.handle, key, 0, action, mods)
 
     def _light_drag(self, action: int) -> bool:
         """GUI_mode: a press on a light's gizmo (not on a panel) grabs the light; True when the
@@ -478,7 +445,7 @@ class Viewer:
     def on_char(self, codepoint: int) -> None:
         # the character of the SPACE that holds GUI_mode is not typed; in a text field it is
         if self.mode == GUI_MODE and (codepoint != 32 or self.typing()):
-            self.backend.char_callback(self.handle, codepoint)
+            self.backend.char_callback(self.window.handle, codepoint)
 
     def on_cursor_pos(self, x: float, y: float) -> None:
         """Mouse look in move_mode (delta from the previous position); the GUI's pointer in GUI_mode."""
@@ -509,7 +476,7 @@ class Viewer:
     def _orbit_drag(self, dx: float, dy: float) -> None:
         """Orbit camera, move_mode: left-drag turns, Shift+left-drag or middle-drag pans."""
         left, middle = 0 in self.buttons_down, 2 in self.buttons_down
-        if middle or (left and self.modifiers_down & SHIFT_KEYS):
+        if middle or (left and self.modifiers_down & ev.SHIFT_KEYS):
             self.scene.pan(dx, dy, self.window_size[1])
         elif left:
             self.scene.rotate(dx, dy)
@@ -608,22 +575,18 @@ class Viewer:
     def resize(self, width: int, height: int) -> None:
         """A scripted resize: 0 in either dimension minimises (the framebuffer becomes 0 x 0);
         each side is clamped to ``--size``'s limit and the GL viewport's maximum."""
-        import glfw
-
         limit = min([ev.MAX_WINDOW_SIDE, *(int(v) for v in self.ctx.info.get("GL_MAX_VIEWPORT_DIMS", ()))])
         width, height = ev.clamp_window_size(width, height, limit)
         if width == 0 or height == 0:
-            glfw.iconify_window(self.handle)
+            self.window.minimise()
             # A window manager may not honour iconify (Xvfb has none); report what a minimised
             # window reports, through the same handlers glfw calls.
             self.on_window_size(0, 0)
             self.on_framebuffer_size(0, 0)
             return
-        if glfw.get_window_attrib(self.handle, glfw.ICONIFIED):
-            glfw.restore_window(self.handle)
-        glfw.set_window_size(self.handle, int(width), int(height))
-        self.on_window_size(*glfw.get_window_size(self.handle))
-        self.on_framebuffer_size(*glfw.get_framebuffer_size(self.handle))
+        self.window.set_size(width, height)
+        self.on_window_size(*self.window.window_size())
+        self.on_framebuffer_size(*self.window.framebuffer_size())
 
     def set_mode(self, mode: str) -> None:
         """Switch between move_mode and GUI_mode; the side that loses the input gets a clean release."""
@@ -639,7 +602,7 @@ class Viewer:
             if self.gui.wipe is not None:
                 self.gui.wipe.dragging = False
             for key in list(self.gui_keys_down):
-                self.backend.keyboard_callback(self.handle, key, 0, ev.RELEASE, 0)
+                self.backend.keyboard_callback(self.window.handle, key, 0, ev.RELEASE, 0)
             self.gui_keys_down.clear()
             self.dragged_light = None
             for button in range(5):
@@ -652,12 +615,8 @@ class Viewer:
         self._set_cursor_mode()
 
     def _set_cursor_mode(self) -> None:
-        import glfw
-
-        hidden = self.mode == MOVE_MODE and self.scene.camera_mode == "fly"  # the orbit camera is dragged
-        glfw.set_input_mode(self.handle, glfw.CURSOR, glfw.CURSOR_DISABLED if hidden else glfw.CURSOR_NORMAL)
-        if hidden and glfw.raw_mouse_motion_supported():
-            glfw.set_input_mode(self.handle, glfw.RAW_MOUSE_MOTION, True)
+        # mouse look hides the cursor; the orbit camera is dragged with it
+        self.window.capture_cursor(self.mode == MOVE_MODE and self.scene.camera_mode == "fly")
 
     def request_close(self) -> None:
         self.should_close = True
@@ -701,15 +660,14 @@ class Viewer:
 
     def frame(self) -> None:
         """One frame: events, controls, GUI, scene, GUI drawing, screenshots, error check, swap."""
-        import glfw
         from imgui_bundle import imgui
 
-        glfw.poll_events()
+        self.window.poll_events()
         if self.script is not None:
             for event in self.script.pop(self.frame_index):
                 self.apply_event(event)
         self.hot_reload.poll()  # shader files changed: recompile before this frame draws
-        if glfw.window_should_close(self.handle):
+        if self.window.should_close():
             self.should_close = True
         dt = self._dt()
         self.clock += dt
@@ -759,7 +717,7 @@ class Viewer:
                 self.gpu_history.append(gpu_ms)
             del self.cpu_history[:-300], self.gpu_history[:-300]
             self._record_timings()
-        glfw.swap_buffers(self.handle)
+        self.window.swap_buffers()
         if self.frame_index % 100 == 0:
             rss = _rss_bytes()
             if rss is not None:
@@ -798,8 +756,6 @@ class Viewer:
                 self.gl_errors.append({"frame": self.frame_index, "error": error})
 
     def _update_title(self) -> None:
-        import glfw
-
         self._fps_window_frames += 1
         now = time.perf_counter()
         elapsed = now - self._fps_window_start
@@ -810,14 +766,12 @@ class Viewer:
             self._fps_window_frames = 0
             self._fps_window_start = now
             self.title = f"{TITLE} — {self.fps:.0f} FPS"
-            glfw.set_window_title(self.handle, self.title)
+            self.window.set_title(self.title)
 
     def _cap_fps(self, minimised: bool) -> None:
         cap = self.options.fps_cap
         if minimised and self.script is None and self.options.exit_after is None:
-            import glfw
-
-            glfw.wait_events_timeout(0.05)  # nothing to draw: sleep until something happens
+            self.window.wait_events(0.05)  # nothing to draw: sleep until something happens
             return
         if cap <= 0:
             return
@@ -946,7 +900,7 @@ class Viewer:
             self.close()
 
     def close(self) -> None:
-        if self.handle is None:
+        if self.window.handle is None:
             return
         try:
             hot_reload = getattr(self, "hot_reload", None)
@@ -960,7 +914,6 @@ class Viewer:
             self.imgui.destroy_context(self._imgui_ctx)
         finally:
             self.window.close()
-            self.handle = None
 
 
 def run_viewer(options: ViewerOptions) -> dict[str, Any]:

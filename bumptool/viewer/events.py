@@ -72,6 +72,15 @@ KEY_NAMES: dict[int, str] = {code: name for name, code in KEY_CODES.items()}
 # glfw action codes
 RELEASE, PRESS, REPEAT = 0, 1, 2
 
+# glfw modifier bits (GLFW_MOD_*) and the modifier keys that set them
+MOD_SHIFT, MOD_CONTROL, MOD_ALT, MOD_SUPER = 0x1, 0x2, 0x4, 0x8
+MODIFIER_BITS: dict[int, int] = {
+    KEY_CODES[f"{side}_{name}"]: bit
+    for name, bit in (("SHIFT", MOD_SHIFT), ("CONTROL", MOD_CONTROL), ("ALT", MOD_ALT), ("SUPER", MOD_SUPER))
+    for side in ("LEFT", "RIGHT")
+}
+SHIFT_KEYS = frozenset(key for key, bit in MODIFIER_BITS.items() if bit == MOD_SHIFT)
+
 
 def key_code(name: str) -> int:
     """The GLFW key code of a key name without the prefix (``"W"``, ``"PAGE_UP"``); KeyError if unknown."""
