@@ -17,6 +17,7 @@ import typer
 
 from bumptool import __version__
 from bumptool.errors import BumptoolError
+from bumptool.viewer.keys import key_help_text
 
 app = typer.Typer(
     name="bumptool",
@@ -499,11 +500,11 @@ def _use_plugins(paths: list[Path] | None) -> None:
         add_plugin_paths(paths)
 
 
-VIEW_HELP = """Open the interactive viewer on SCENE_OR_MESH (default: the plane, sphere and teapot scene).
+VIEW_HELP = f"""Open the interactive viewer on SCENE_OR_MESH (default: the plane, sphere and teapot scene).
 
-move_mode (default): the mouse looks around, W/A/S/D/Q/E move, the scroll wheel zooms, the arrow keys and PAGE_UP/PAGE_DOWN move the selected light, R resets the camera.
+move_mode (default): the mouse and keys drive the camera and lights. Hold SPACE for GUI_mode: the cursor is free and drives the panels. The keys (F1 shows them in the window):
 
-Hold SPACE for GUI_mode: the cursor is free and drives the panels. F1 key help, F12 screenshot PNG, ESCAPE quits.
+{key_help_text()}
 
 Needs a display; without one, use `bumptool render`.
 """
@@ -613,7 +614,7 @@ def view(
 
     from bumptool import cli_options
     from bumptool.render import commands
-    from bumptool.viewer import ViewerOptions, run_viewer
+    from bumptool.viewer.app import ViewerOptions, run_viewer
     from bumptool.viewer.layout import default_layout_file
 
     if fixed_dt is not None and not (math.isfinite(fixed_dt) and fixed_dt >= 0):

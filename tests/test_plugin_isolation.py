@@ -242,7 +242,7 @@ def test_4_technique_all_shows_a_labelled_error_panel_for_every_failed_technique
 VIEWER_STATUS = """
 import sys
 from bumptool.render import headless
-from bumptool.viewer import ViewerOptions
+from bumptool.viewer.app import ViewerOptions
 from bumptool.viewer.scene_view import SceneView
 ctx = headless.create_context()
 view = SceneView(ctx, ViewerOptions(), (4, 1))

@@ -3,7 +3,8 @@
 Every input — a real glfw callback (routed by :class:`bumptool.viewer.window.GlfwWindow`) or a
 scripted event from ``--input-script`` — goes through the ``on_*`` handlers of :class:`Viewer`,
 which route it either to the camera and lights (move_mode, the default) or to Dear ImGui
-(GUI_mode, while SPACE is held). The two never both get an event.
+(GUI_mode, while SPACE is held). The two never both get an event. Which key does what is
+:mod:`bumptool.viewer.keys`.
 """
 
 from __future__ import annotations
@@ -18,6 +19,7 @@ from pathlib import Path
 from typing import Any
 
 from bumptool.viewer import events as ev
+from bumptool.viewer import keys
 from bumptool.viewer.controls import light_step
 
 MOVE_MODE = "move_mode"
@@ -25,31 +27,6 @@ GUI_MODE = "GUI_mode"
 TITLE = "bumptool"
 DOUBLE_CLICK_S = 0.35
 TIMING_SAMPLES = 240  # frames in the frame-time plot
-
-KEY_HELP = (
-    ("SPACE (hold)", "GUI_mode: the mouse drives the panels"),
-    ("mouse", "look around (move_mode)"),
-    ("W / S", "move forward / back"),
-    ("A / D", "move left / right"),
-    ("Q / E", "move down / up"),
-    ("scroll", "zoom (field of view)"),
-    ("arrows", "move the selected light (camera-relative)"),
-    ("PAGE_UP / PAGE_DOWN", "move the selected light up / down"),
-    ("drag a light's gizmo", "move that light (GUI_mode)"),
-    ("R", "reset the camera"),
-    ("C", "orbit camera / fly camera"),
-    ("orbit: drag", "turn round the target (Shift+drag or middle-drag: pan; scroll: dolly)"),
-    ("orbit: double-click", "orbit round the point under the cursor"),
-    ("F / Shift+F", "frame the selected object / the whole scene"),
-    ("1 ... 9", "the n-th technique for the selected object (Shift: all objects)"),
-    ("T", "toggle between the last two techniques (after 1 ... 9)"),
-    ("drag the divider", "move the A/B wipe (GUI_mode)"),
-    ("H", "hide / show all GUI (panels, overlay, labels)"),
-    ("F1", "show / hide this help"),
-    ("F5", "recompile the shaders of the techniques in use (edits are picked up by themselves unless --no-watch)"),
-    ("F12", "save a screenshot PNG"),
-    ("ESCAPE", "quit"),
-)
 
 
 @dataclass
@@ -282,22 +259,23 @@ class Viewer:
         return mods
 
     def _viewer_key(self, key: int, action: int, mods: int) -> bool:
-        """1-9 (Shift: all objects), T and H, in move_mode and in GUI_mode outside text fields."""
+        """1-9 (Shift: all objects), T, H, C and F (Shift: all), in move_mode and in GUI_mode outside text fields."""
         if action != ev.PRESS or self.typing():
             return False
-        if ev.KEY_CODES["1"] <= key <= ev.KEY_CODES["9"]:
-            self.gui.flicker_to(key - ev.KEY_CODES["0"], bool(mods & ev.MOD_SHIFT))
+        techniques = [ev.KEY_CODES[name] for name in keys.TECHNIQUE_KEYS]
+        if key in techniques:
+            self.gui.flicker_to(techniques.index(key) + 1, bool(mods & ev.MOD_SHIFT))
             return True
-        if key == ev.KEY_CODES["T"]:
+        if key == ev.KEY_CODES[keys.FLICKER_TOGGLE]:
             self.gui.flicker_toggle()
             return True
-        if key == ev.KEY_CODES["H"]:
+        if key == ev.KEY_CODES[keys.HIDE_GUI]:
             self.gui.hidden = not self.gui.hidden
             return True
-        if key == ev.KEY_CODES["C"]:
+        if key == ev.KEY_CODES[keys.CAMERA_MODE]:
             self.set_camera_mode("fly" if self.scene.camera_mode == "orbit" else "orbit")
             return True
-        if key == ev.KEY_CODES["F"]:
+        if key == ev.KEY_CODES[keys.FRAME]:
             fw, fh = self.fb_size
             self.scene.frame(None if mods & ev.MOD_SHIFT else self.gui.selected_object, self.view_aspect())
             return True
@@ -306,7 +284,7 @@ class Viewer:
     def on_key(self, key: int, action: int, mods: int = 0) -> None:
         """A key event: SPACE switches mode; Esc/F1/F12 act in both modes; others go to one side only."""
         mods = self._modifiers(key, action, mods)
-        if key == ev.KEY_CODES["SPACE"]:
+        if key == ev.KEY_CODES[keys.GUI_HOLD]:
             self.space_held = action != ev.RELEASE
             if self.typing():  # a space in the text field; GUI_mode stays until the field is left
                 self._gui_key(key, action, mods)
@@ -315,19 +293,19 @@ class Viewer:
             elif action == ev.RELEASE:
                 self.set_mode(MOVE_MODE)
             return
-        if action == ev.PRESS and key == ev.KEY_CODES["ESCAPE"]:
+        if action == ev.PRESS and key == ev.KEY_CODES[keys.QUIT]:
             if self.typing():  # ESCAPE leaves the text field (ImGui drops the edit); it does not quit
                 self._gui_key(key, action, mods)
             else:
                 self.request_close()
             return
-        if action == ev.PRESS and key == ev.KEY_CODES["F1"]:
+        if action == ev.PRESS and key == ev.KEY_CODES[keys.HELP]:
             self.show_help = not self.show_help
             return
-        if action == ev.PRESS and key == ev.KEY_CODES["F5"]:
+        if action == ev.PRESS and key == ev.KEY_CODES[keys.RELOAD]:
             self.hot_reload.reload()
             return
-        if action == ev.PRESS and key == ev.KEY_CODES["F12"]:
+        if action == ev.PRESS and key == ev.KEY_CODES[keys.SCREENSHOT]:
             self.screenshot_requests.append(None)
             return
         if self._viewer_key(key, action, mods):
@@ -339,7 +317,7 @@ class Viewer:
             return
         if action == ev.PRESS:
             self.held.add(key)
-            if key == ev.KEY_CODES["R"]:
+            if key == ev.KEY_CODES[keys.RESET_CAMERA]:
                 self.scene.reset_camera()
 
     def _gui_key(self, key: int, action: int, mods: int) -> None:
@@ -628,13 +606,13 @@ class Viewer:
         k = ev.KEY_CODES
         held = self.held
 
-        def axis(positive: str, negative: str) -> float:
-            return float(k[positive] in held) - float(k[negative] in held)
+        def axes(pairs: tuple[tuple[str, str], ...]) -> list[float]:
+            return [float(k[positive] in held) - float(k[negative] in held) for positive, negative in pairs]
 
-        forward, strafe, up = axis("W", "S"), axis("D", "A"), axis("E", "Q")
+        forward, strafe, up = axes(keys.FLY_AXES)
         if forward or strafe or up:
             self.scene.fly(forward, strafe, up, dt)
-        lr, fb, ud = axis("RIGHT", "LEFT"), axis("UP", "DOWN"), axis("PAGE_UP", "PAGE_DOWN")
+        lr, fb, ud = axes(keys.LIGHT_AXES)
         if lr or fb or ud:
             self.scene.move_selected_light(light_step(self.scene.camera, lr, fb, ud, self.scene.light_speed * dt))
 

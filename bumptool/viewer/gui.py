@@ -14,6 +14,7 @@ from typing import Any
 
 from bumptool.viewer import files
 from bumptool.viewer.compare import Flicker, Wipe, label_candidates, place_label
+from bumptool.viewer.keys import KEY_HELP
 from bumptool.viewer.layout import DockLayout
 from bumptool.viewer.legends import HEAT_STOPS, LIGHTING_HELP, legend
 from bumptool.viewer.widgets import ms_text, param_block
@@ -821,8 +822,6 @@ class Gui:
         imgui.set_next_window_bg_alpha(0.85)
         flags = imgui.WindowFlags_.no_collapse | imgui.WindowFlags_.no_saved_settings | imgui.WindowFlags_.no_nav
         imgui.begin(HELP, None, flags | imgui.WindowFlags_.always_auto_resize)
-        from bumptool.viewer.app import KEY_HELP
-
         if imgui.begin_table("keys", 2):
             for keys, action in KEY_HELP:
                 imgui.table_next_row()
