@@ -14,6 +14,7 @@ import math
 import os
 import statistics
 import time
+from collections import deque
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -149,7 +150,7 @@ class Viewer:
         self.fb_size = self.window.framebuffer_size()
         self.mode = MOVE_MODE
         self.frame_index = 0
-        self.mode_history: list[tuple[int, str]] = [(0, MOVE_MODE)]
+        self.mode_history: deque[tuple[int, str]] = deque([(0, MOVE_MODE)], maxlen=50)
         self.should_close = False
         self.show_help = options.show_help
         self.held: set[int] = set()
@@ -162,25 +163,24 @@ class Viewer:
         self.buttons_down: set[int] = set()  # mouse buttons held in move_mode
         self._last_click: tuple[float, float, float] | None = None  # (clock, x, y) of the last left press
         self.pick_requests: list[tuple[float, float]] = []  # double-clicks waiting for the depth buffer
-        self.picks: list[dict] = []  # what each double-click found (for --dump-state)
+        self.picks: deque[dict] = deque(maxlen=20)  # what the last double-clicks found (for --dump-state)
         self.object_mask = None  # the last frame's surface pixels, read for --dump-state
         self.clock = 0.0  # seconds of (simulated, with --fixed-dt) time since the start
         self.screenshot_requests: list[Path | None] = []
         self.screenshots_written: list[str] = []
         self.gl_errors: list[dict] = []
-        self.script_misses: list[dict] = []
+        self.script_misses: deque[dict] = deque(maxlen=50)
         self.rss_samples: list[tuple[int, int]] = []
         self.fps = 0.0
-        self.fps_history: list[float] = []
-        self.camera_trace: list[tuple[int, list[float]]] = []
-        self.light_trace: list[tuple[int, int, list[float]]] = []  # (frame, selected light, its position)
-        self.cpu_history: list[float] = []
-        self.timing_history: dict[str, list[float]] = {}  # plot line -> its last TIMING_SAMPLES ms
-        self.gpu_history: list[float] = []
+        self.fps_history: deque[float] = deque(maxlen=200)
+        self.camera_trace: deque[tuple[int, list[float]]] = deque(maxlen=100)
+        self.light_trace: deque[tuple[int, int, list[float]]] = deque(maxlen=100)  # (frame, selected light, its position)
+        self.cpu_history: deque[float] = deque(maxlen=300)
+        self.timing_history: dict[str, deque[float]] = {}  # plot line -> its last TIMING_SAMPLES ms
+        self.gpu_history: deque[float] = deque(maxlen=300)
         self.minimised_frames = 0
         self.title = TITLE
         self.cpu_ms = 0.0
-        self.frame_times: list[float] = []
         self._fps_window_start = time.perf_counter()
         self._fps_window_frames = 0
         self._next_deadline: float | None = None
@@ -217,7 +217,6 @@ class Viewer:
             rect = self.widget_rects.get(event.widget)
             if rect is None:
                 self.script_misses.append({"frame": self.frame_index, "widget": event.widget})
-                del self.script_misses[:-50]
                 return
             # a widget scrolled out of its panel's visible part is scrolled into it first (the
             # panel scrolls this frame, the pointer goes where the widget will be)
@@ -238,11 +237,9 @@ class Viewer:
         elif event.type == "wait_reload":
             if not self.hot_reload.wait_for_change(event.x):
                 self.script_misses.append({"frame": self.frame_index, "wait_reload": "no shader change"})
-                del self.script_misses[:-50]
         elif event.type == "wipe":
             if self.gui.wipe is None:
                 self.script_misses.append({"frame": self.frame_index, "wipe": "the A/B wipe is off"})
-                del self.script_misses[:-50]
             else:
                 self.gui.wipe.set_position(event.x)
 
@@ -413,7 +410,6 @@ class Viewer:
             if hit is not None:
                 self.scene.pivot_at(hit)
             self.picks.append({"frame": self.frame_index, "at": [x, y], "point": None if hit is None else [round(float(c), 6) for c in hit]})
-            del self.picks[:-20]
         self.pick_requests.clear()
 
     def typing(self) -> bool:
@@ -589,7 +585,6 @@ class Viewer:
             self.look_ref = self.cursor
         self.mode = mode
         self.mode_history.append((self.frame_index, mode))
-        del self.mode_history[:-50]
         self._set_cursor_mode()
 
     def _set_cursor_mode(self) -> None:
@@ -693,7 +688,6 @@ class Viewer:
             gpu_ms = self.scene.frame_stats()["gpu_ms"]
             if gpu_ms is not None:  # None: a timer query saturated (a draw over 4.29 s)
                 self.gpu_history.append(gpu_ms)
-            del self.cpu_history[:-300], self.gpu_history[:-300]
             self._record_timings()
         self.window.swap_buffers()
         if self.frame_index % 100 == 0:
@@ -701,11 +695,9 @@ class Viewer:
             if rss is not None:
                 self.rss_samples.append((self.frame_index, rss))
         self.camera_trace.append((self.frame_index, list(self.scene.camera.position)))
-        del self.camera_trace[:-100]
         lights, selected = self.scene.lights(), self.scene.selected_light
         if 0 <= selected < len(lights):
             self.light_trace.append((self.frame_index, selected, list(lights[selected].position)))
-            del self.light_trace[:-100]
         self.frame_index += 1
         self._update_title()
         if last:
@@ -721,11 +713,9 @@ class Viewer:
             name = "GPU" if len(stats) == 1 else f"GPU {entry['technique']}"
             samples[name] = float("nan") if entry["gpu_ms"] is None else float(entry["gpu_ms"])
         if list(samples) != list(self.timing_history):
-            self.timing_history = {name: [] for name in samples}
+            self.timing_history = {name: deque(maxlen=TIMING_SAMPLES) for name in samples}
         for name, value in samples.items():
-            series = self.timing_history[name]
-            series.append(value)
-            del series[:-TIMING_SAMPLES]
+            self.timing_history[name].append(value)
 
     def _check_gl_error(self) -> None:
         error = self.ctx.error
@@ -740,7 +730,6 @@ class Viewer:
         if elapsed >= 0.5:
             self.fps = self._fps_window_frames / elapsed
             self.fps_history.append(round(self.fps, 2))
-            del self.fps_history[:-200]
             self._fps_window_frames = 0
             self._fps_window_start = now
             self.title = f"{TITLE} — {self.fps:.0f} FPS"

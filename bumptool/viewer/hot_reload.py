@@ -15,6 +15,7 @@ import os
 import sys
 import threading
 import time
+from collections import deque
 from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
@@ -90,7 +91,7 @@ class HotReload:
         self.watcher: ShaderWatcher | None = None
         self.reloads = 0  # successful recompiles
         self.failures = 0  # recompiles that failed (the last good program kept drawing)
-        self.errors: list[dict[str, str]] = []  # the last few failures: technique, log
+        self.errors: deque[dict[str, str]] = deque(maxlen=8)  # the last few failures: technique, log
         self.pending: set[Path] = set()
         if watch:
             self._start()
@@ -162,7 +163,7 @@ class HotReload:
 
     def _fail(self, name: str, log: str) -> None:
         self.failures += 1
-        self.errors = [*self.errors, {"technique": name, "log": log}][-8:]
+        self.errors.append({"technique": name, "log": log})
         text = f"hot reload of {name!r} failed; the last good program keeps drawing:\n{log}" if name else log
         print(text, file=sys.stderr, flush=True)
         self.viewer.gui.notify(text, ERROR_NOTICE_SECONDS)
