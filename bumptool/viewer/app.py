@@ -1,8 +1,10 @@
-"""The interactive viewer: window, main loop, move_mode / GUI_mode event routing, screenshots, state dumps.
+"""The interactive viewer: main loop, move_mode / GUI_mode event routing, screenshots, state dumps.
 
-Every input — a real glfw callback or a scripted event from ``--input-script`` — goes through the
-``on_*`` handlers of :class:`Viewer`, which route it either to the camera and lights (move_mode,
-the default) or to Dear ImGui (GUI_mode, while SPACE is held). The two never both get an event.
+Every input — a real glfw callback (routed by :class:`bumptool.viewer.window.GlfwWindow`) or a
+scripted event from ``--input-script`` — goes through the ``on_*`` handlers of :class:`Viewer`,
+which route it either to the camera and lights (move_mode, the default) or to Dear ImGui
+(GUI_mode, while SPACE is held). The two never both get an event. Which key does what is
+:mod:`bumptool.viewer.keys`.
 """
 
 from __future__ import annotations
@@ -12,11 +14,13 @@ import math
 import os
 import statistics
 import time
+from collections import deque
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from bumptool.viewer import events as ev
+from bumptool.viewer import keys
 from bumptool.viewer.controls import light_step
 
 MOVE_MODE = "move_mode"
@@ -24,34 +28,6 @@ GUI_MODE = "GUI_mode"
 TITLE = "bumptool"
 DOUBLE_CLICK_S = 0.35
 TIMING_SAMPLES = 240  # frames in the frame-time plot
-MOD_SHIFT = 0x1
-SHIFT_KEYS = {340, 344}
-MODIFIER_BITS = {340: 0x1, 344: 0x1, 341: 0x2, 345: 0x2, 342: 0x4, 346: 0x4, 343: 0x8, 347: 0x8}  # glfw keys -> GLFW_MOD_*
-
-KEY_HELP = (
-    ("SPACE (hold)", "GUI_mode: the mouse drives the panels"),
-    ("mouse", "look around (move_mode)"),
-    ("W / S", "move forward / back"),
-    ("A / D", "move left / right"),
-    ("Q / E", "move down / up"),
-    ("scroll", "zoom (field of view)"),
-    ("arrows", "move the selected light (camera-relative)"),
-    ("PAGE_UP / PAGE_DOWN", "move the selected light up / down"),
-    ("drag a light's gizmo", "move that light (GUI_mode)"),
-    ("R", "reset the camera"),
-    ("C", "orbit camera / fly camera"),
-    ("orbit: drag", "turn round the target (Shift+drag or middle-drag: pan; scroll: dolly)"),
-    ("orbit: double-click", "orbit round the point under the cursor"),
-    ("F / Shift+F", "frame the selected object / the whole scene"),
-    ("1 ... 9", "the n-th technique for the selected object (Shift: all objects)"),
-    ("T", "toggle between the last two techniques (after 1 ... 9)"),
-    ("drag the divider", "move the A/B wipe (GUI_mode)"),
-    ("H", "hide / show all GUI (panels, overlay, labels)"),
-    ("F1", "show / hide this help"),
-    ("F5", "recompile the shaders of the techniques in use (edits are picked up by themselves unless --no-watch)"),
-    ("F12", "save a screenshot PNG"),
-    ("ESCAPE", "quit"),
-)
 
 
 @dataclass
@@ -126,7 +102,6 @@ class Viewer:
         from bumptool.viewer.window import open_window
 
         self.options = options
-        self.handle = None
         self.script = (
             ev.load_script(options.input_script, stop_frame=options.exit_after) if options.input_script else None
         )
@@ -139,13 +114,11 @@ class Viewer:
             self._setup(imgui)
         except BaseException:
             self.window.close()
-            self.handle = None
             raise
 
     def _setup(self, imgui) -> None:
         options = self.options
         self.ctx = self.window.ctx
-        self.handle = self.window.handle
         self.imgui = imgui
         self._imgui_ctx = imgui.create_context()
         from imgui_bundle import implot
@@ -168,20 +141,16 @@ class Viewer:
         style.grab_min_size = 6.0
         grab = style.color_(imgui.Col_.slider_grab)
         style.set_color_(imgui.Col_.slider_grab, imgui.ImVec4(grab.x, grab.y, grab.z, 0.55))
-        import glfw
-
-        self.dpi_scale = max(1.0, *glfw.get_window_content_scale(self.window.handle))
+        self.dpi_scale = self.window.content_scale()
         if self.dpi_scale > 1.0:  # a high-DPI monitor: bigger text and widgets
             style.scale_all_sizes(self.dpi_scale)
             io.font_global_scale = self.dpi_scale
-        from imgui_bundle.python_backends.glfw_backend import GlfwRenderer
-
-        self.backend = GlfwRenderer(self.handle, attach_callbacks=False)
+        self.backend = self.window.imgui_renderer()
         self.window_size = self.window.window_size()
         self.fb_size = self.window.framebuffer_size()
         self.mode = MOVE_MODE
         self.frame_index = 0
-        self.mode_history: list[tuple[int, str]] = [(0, MOVE_MODE)]
+        self.mode_history: deque[tuple[int, str]] = deque([(0, MOVE_MODE)], maxlen=50)
         self.should_close = False
         self.show_help = options.show_help
         self.held: set[int] = set()
@@ -194,25 +163,24 @@ class Viewer:
         self.buttons_down: set[int] = set()  # mouse buttons held in move_mode
         self._last_click: tuple[float, float, float] | None = None  # (clock, x, y) of the last left press
         self.pick_requests: list[tuple[float, float]] = []  # double-clicks waiting for the depth buffer
-        self.picks: list[dict] = []  # what each double-click found (for --dump-state)
+        self.picks: deque[dict] = deque(maxlen=20)  # what the last double-clicks found (for --dump-state)
         self.object_mask = None  # the last frame's surface pixels, read for --dump-state
         self.clock = 0.0  # seconds of (simulated, with --fixed-dt) time since the start
         self.screenshot_requests: list[Path | None] = []
         self.screenshots_written: list[str] = []
         self.gl_errors: list[dict] = []
-        self.script_misses: list[dict] = []
+        self.script_misses: deque[dict] = deque(maxlen=50)
         self.rss_samples: list[tuple[int, int]] = []
         self.fps = 0.0
-        self.fps_history: list[float] = []
-        self.camera_trace: list[tuple[int, list[float]]] = []
-        self.light_trace: list[tuple[int, int, list[float]]] = []  # (frame, selected light, its position)
-        self.cpu_history: list[float] = []
-        self.timing_history: dict[str, list[float]] = {}  # plot line -> its last TIMING_SAMPLES ms
-        self.gpu_history: list[float] = []
+        self.fps_history: deque[float] = deque(maxlen=200)
+        self.camera_trace: deque[tuple[int, list[float]]] = deque(maxlen=100)
+        self.light_trace: deque[tuple[int, int, list[float]]] = deque(maxlen=100)  # (frame, selected light, its position)
+        self.cpu_history: deque[float] = deque(maxlen=300)
+        self.timing_history: dict[str, deque[float]] = {}  # plot line -> its last TIMING_SAMPLES ms
+        self.gpu_history: deque[float] = deque(maxlen=300)
         self.minimised_frames = 0
         self.title = TITLE
         self.cpu_ms = 0.0
-        self.frame_times: list[float] = []
         self._fps_window_start = time.perf_counter()
         self._fps_window_frames = 0
         self._next_deadline: float | None = None
@@ -226,7 +194,7 @@ class Viewer:
         from bumptool.viewer.hot_reload import HotReload
 
         self.hot_reload = HotReload(self, options.watch)
-        self._install_callbacks()
+        self.window.attach(self, user_input=self.script is None)
         self._set_cursor_mode()
 
     # ---------------------------------------------------------------- scene / gui
@@ -240,31 +208,7 @@ class Viewer:
 
         return Gui(self)
 
-    # ---------------------------------------------------------------- callbacks
-    def _install_callbacks(self) -> None:
-        import glfw
-
-        scripted = self.script is not None
-
-        # With an input script, the script is the only input (real pointer/keyboard events, such
-        # as the warp glfw makes when it hides the cursor, would make a replay non-deterministic).
-        def real(handler):
-            return (lambda *args: None) if scripted else handler
-
-        glfw.set_key_callback(self.handle, real(lambda w, key, sc, action, mods: self.on_key(key, action, mods)))
-        glfw.set_char_callback(self.handle, real(lambda w, code: self.on_char(code)))
-        glfw.set_cursor_pos_callback(self.handle, real(lambda w, x, y: self.on_cursor_pos(x, y)))
-        glfw.set_mouse_button_callback(
-            self.handle, real(lambda w, button, action, mods: self.on_mouse_button(button, action, mods))
-        )
-        glfw.set_scroll_callback(self.handle, real(lambda w, dx, dy: self.on_scroll(dx, dy)))
-        glfw.set_window_size_callback(self.handle, lambda w, width, height: self.on_window_size(width, height))
-        glfw.set_framebuffer_size_callback(
-            self.handle, lambda w, width, height: self.on_framebuffer_size(width, height)
-        )
-        glfw.set_window_close_callback(self.handle, lambda w: self.request_close())
-        glfw.set_drop_callback(self.handle, real(lambda w, paths: self.on_drop(paths)))
-
+    # ---------------------------------------------------------------- input
     def apply_event(self, event: ev.InputEvent) -> None:
         """Feed one scripted event through the same handlers the glfw callbacks call."""
         if event.type in ("key_down", "key_up"):
@@ -273,7 +217,6 @@ class Viewer:
             rect = self.widget_rects.get(event.widget)
             if rect is None:
                 self.script_misses.append({"frame": self.frame_index, "widget": event.widget})
-                del self.script_misses[:-50]
                 return
             # a widget scrolled out of its panel's visible part is scrolled into it first (the
             # panel scrolls this frame, the pointer goes where the widget will be)
@@ -294,52 +237,51 @@ class Viewer:
         elif event.type == "wait_reload":
             if not self.hot_reload.wait_for_change(event.x):
                 self.script_misses.append({"frame": self.frame_index, "wait_reload": "no shader change"})
-                del self.script_misses[:-50]
         elif event.type == "wipe":
             if self.gui.wipe is None:
                 self.script_misses.append({"frame": self.frame_index, "wipe": "the A/B wipe is off"})
-                del self.script_misses[:-50]
             else:
                 self.gui.wipe.set_position(event.x)
 
     # ---------------------------------------------------------------- handlers
     def _modifiers(self, key: int, action: int, mods: int) -> int:
         """``mods`` with the modifier keys held now (scripted key events carry no mods of their own)."""
-        if key in MODIFIER_BITS:
+        if key in ev.MODIFIER_BITS:
             if action == ev.RELEASE:
                 self.modifiers_down.discard(key)
             else:
                 self.modifiers_down.add(key)
         for held in self.modifiers_down:
-            mods |= MODIFIER_BITS[held]
+            mods |= ev.MODIFIER_BITS[held]
         return mods
 
     def _viewer_key(self, key: int, action: int, mods: int) -> bool:
-        """1-9 (Shift: all objects), T and H, in move_mode and in GUI_mode outside text fields."""
+        """1-9 (Shift: all objects), T, H, C and F (Shift: all), in move_mode and in GUI_mode outside text fields."""
         if action != ev.PRESS or self.typing():
             return False
-        if ev.KEY_CODES["1"] <= key <= ev.KEY_CODES["9"]:
-            self.gui.flicker_to(key - ev.KEY_CODES["0"], bool(mods & MOD_SHIFT))
+        techniques = [ev.KEY_CODES[name] for name in keys.TECHNIQUE_KEYS]
+        if key in techniques:
+            self.gui.flicker_to(techniques.index(key) + 1, bool(mods & ev.MOD_SHIFT))
             return True
-        if key == ev.KEY_CODES["T"]:
+        if key == ev.KEY_CODES[keys.FLICKER_TOGGLE]:
             self.gui.flicker_toggle()
             return True
-        if key == ev.KEY_CODES["H"]:
+        if key == ev.KEY_CODES[keys.HIDE_GUI]:
             self.gui.hidden = not self.gui.hidden
             return True
-        if key == ev.KEY_CODES["C"]:
+        if key == ev.KEY_CODES[keys.CAMERA_MODE]:
             self.set_camera_mode("fly" if self.scene.camera_mode == "orbit" else "orbit")
             return True
-        if key == ev.KEY_CODES["F"]:
+        if key == ev.KEY_CODES[keys.FRAME]:
             fw, fh = self.fb_size
-            self.scene.frame(None if mods & MOD_SHIFT else self.gui.selected_object, self.view_aspect())
+            self.scene.frame(None if mods & ev.MOD_SHIFT else self.gui.selected_object, self.view_aspect())
             return True
         return False
 
     def on_key(self, key: int, action: int, mods: int = 0) -> None:
         """A key event: SPACE switches mode; Esc/F1/F12 act in both modes; others go to one side only."""
         mods = self._modifiers(key, action, mods)
-        if key == ev.KEY_CODES["SPACE"]:
+        if key == ev.KEY_CODES[keys.GUI_HOLD]:
             self.space_held = action != ev.RELEASE
             if self.typing():  # a space in the text field; GUI_mode stays until the field is left
                 self._gui_key(key, action, mods)
@@ -348,19 +290,19 @@ class Viewer:
             elif action == ev.RELEASE:
                 self.set_mode(MOVE_MODE)
             return
-        if action == ev.PRESS and key == ev.KEY_CODES["ESCAPE"]:
+        if action == ev.PRESS and key == ev.KEY_CODES[keys.QUIT]:
             if self.typing():  # ESCAPE leaves the text field (ImGui drops the edit); it does not quit
                 self._gui_key(key, action, mods)
             else:
                 self.request_close()
             return
-        if action == ev.PRESS and key == ev.KEY_CODES["F1"]:
+        if action == ev.PRESS and key == ev.KEY_CODES[keys.HELP]:
             self.show_help = not self.show_help
             return
-        if action == ev.PRESS and key == ev.KEY_CODES["F5"]:
+        if action == ev.PRESS and key == ev.KEY_CODES[keys.RELOAD]:
             self.hot_reload.reload()
             return
-        if action == ev.PRESS and key == ev.KEY_CODES["F12"]:
+        if action == ev.PRESS and key == ev.KEY_CODES[keys.SCREENSHOT]:
             self.screenshot_requests.append(None)
             return
         if self._viewer_key(key, action, mods):
@@ -372,7 +314,7 @@ class Viewer:
             return
         if action == ev.PRESS:
             self.held.add(key)
-            if key == ev.KEY_CODES["R"]:
+            if key == ev.KEY_CODES[keys.RESET_CAMERA]:
                 self.scene.reset_camera()
 
     def _gui_key(self, key: int, action: int, mods: int) -> None:
@@ -380,7 +322,7 @@ class Viewer:
             self.gui_keys_down.add(key)
         elif action == ev.RELEASE:
             self.gui_keys_down.discard(key)
-        self.backend.keyboard_callback(self.handle, key, 0, action, mods)
+        self.backend.keyboard_callback(self.window.handle, key, 0, action, mods)
 
     def _light_drag(self, action: int) -> bool:
         """GUI_mode: a press on a light's gizmo (not on a panel) grabs the light; True when the
@@ -468,7 +410,6 @@ class Viewer:
             if hit is not None:
                 self.scene.pivot_at(hit)
             self.picks.append({"frame": self.frame_index, "at": [x, y], "point": None if hit is None else [round(float(c), 6) for c in hit]})
-            del self.picks[:-20]
         self.pick_requests.clear()
 
     def typing(self) -> bool:
@@ -478,7 +419,7 @@ class Viewer:
     def on_char(self, codepoint: int) -> None:
         # the character of the SPACE that holds GUI_mode is not typed; in a text field it is
         if self.mode == GUI_MODE and (codepoint != 32 or self.typing()):
-            self.backend.char_callback(self.handle, codepoint)
+            self.backend.char_callback(self.window.handle, codepoint)
 
     def on_cursor_pos(self, x: float, y: float) -> None:
         """Mouse look in move_mode (delta from the previous position); the GUI's pointer in GUI_mode."""
@@ -509,7 +450,7 @@ class Viewer:
     def _orbit_drag(self, dx: float, dy: float) -> None:
         """Orbit camera, move_mode: left-drag turns, Shift+left-drag or middle-drag pans."""
         left, middle = 0 in self.buttons_down, 2 in self.buttons_down
-        if middle or (left and self.modifiers_down & SHIFT_KEYS):
+        if middle or (left and self.modifiers_down & ev.SHIFT_KEYS):
             self.scene.pan(dx, dy, self.window_size[1])
         elif left:
             self.scene.rotate(dx, dy)
@@ -608,22 +549,18 @@ class Viewer:
     def resize(self, width: int, height: int) -> None:
         """A scripted resize: 0 in either dimension minimises (the framebuffer becomes 0 x 0);
         each side is clamped to ``--size``'s limit and the GL viewport's maximum."""
-        import glfw
-
         limit = min([ev.MAX_WINDOW_SIDE, *(int(v) for v in self.ctx.info.get("GL_MAX_VIEWPORT_DIMS", ()))])
         width, height = ev.clamp_window_size(width, height, limit)
         if width == 0 or height == 0:
-            glfw.iconify_window(self.handle)
+            self.window.minimise()
             # A window manager may not honour iconify (Xvfb has none); report what a minimised
             # window reports, through the same handlers glfw calls.
             self.on_window_size(0, 0)
             self.on_framebuffer_size(0, 0)
             return
-        if glfw.get_window_attrib(self.handle, glfw.ICONIFIED):
-            glfw.restore_window(self.handle)
-        glfw.set_window_size(self.handle, int(width), int(height))
-        self.on_window_size(*glfw.get_window_size(self.handle))
-        self.on_framebuffer_size(*glfw.get_framebuffer_size(self.handle))
+        self.window.set_size(width, height)
+        self.on_window_size(*self.window.window_size())
+        self.on_framebuffer_size(*self.window.framebuffer_size())
 
     def set_mode(self, mode: str) -> None:
         """Switch between move_mode and GUI_mode; the side that loses the input gets a clean release."""
@@ -639,7 +576,7 @@ class Viewer:
             if self.gui.wipe is not None:
                 self.gui.wipe.dragging = False
             for key in list(self.gui_keys_down):
-                self.backend.keyboard_callback(self.handle, key, 0, ev.RELEASE, 0)
+                self.backend.keyboard_callback(self.window.handle, key, 0, ev.RELEASE, 0)
             self.gui_keys_down.clear()
             self.dragged_light = None
             for button in range(5):
@@ -648,16 +585,11 @@ class Viewer:
             self.look_ref = self.cursor
         self.mode = mode
         self.mode_history.append((self.frame_index, mode))
-        del self.mode_history[:-50]
         self._set_cursor_mode()
 
     def _set_cursor_mode(self) -> None:
-        import glfw
-
-        hidden = self.mode == MOVE_MODE and self.scene.camera_mode == "fly"  # the orbit camera is dragged
-        glfw.set_input_mode(self.handle, glfw.CURSOR, glfw.CURSOR_DISABLED if hidden else glfw.CURSOR_NORMAL)
-        if hidden and glfw.raw_mouse_motion_supported():
-            glfw.set_input_mode(self.handle, glfw.RAW_MOUSE_MOTION, True)
+        # mouse look hides the cursor; the orbit camera is dragged with it
+        self.window.capture_cursor(self.mode == MOVE_MODE and self.scene.camera_mode == "fly")
 
     def request_close(self) -> None:
         self.should_close = True
@@ -669,13 +601,13 @@ class Viewer:
         k = ev.KEY_CODES
         held = self.held
 
-        def axis(positive: str, negative: str) -> float:
-            return float(k[positive] in held) - float(k[negative] in held)
+        def axes(pairs: tuple[tuple[str, str], ...]) -> list[float]:
+            return [float(k[positive] in held) - float(k[negative] in held) for positive, negative in pairs]
 
-        forward, strafe, up = axis("W", "S"), axis("D", "A"), axis("E", "Q")
+        forward, strafe, up = axes(keys.FLY_AXES)
         if forward or strafe or up:
             self.scene.fly(forward, strafe, up, dt)
-        lr, fb, ud = axis("RIGHT", "LEFT"), axis("UP", "DOWN"), axis("PAGE_UP", "PAGE_DOWN")
+        lr, fb, ud = axes(keys.LIGHT_AXES)
         if lr or fb or ud:
             self.scene.move_selected_light(light_step(self.scene.camera, lr, fb, ud, self.scene.light_speed * dt))
 
@@ -701,15 +633,14 @@ class Viewer:
 
     def frame(self) -> None:
         """One frame: events, controls, GUI, scene, GUI drawing, screenshots, error check, swap."""
-        import glfw
         from imgui_bundle import imgui
 
-        glfw.poll_events()
+        self.window.poll_events()
         if self.script is not None:
             for event in self.script.pop(self.frame_index):
                 self.apply_event(event)
         self.hot_reload.poll()  # shader files changed: recompile before this frame draws
-        if glfw.window_should_close(self.handle):
+        if self.window.should_close():
             self.should_close = True
         dt = self._dt()
         self.clock += dt
@@ -757,19 +688,16 @@ class Viewer:
             gpu_ms = self.scene.frame_stats()["gpu_ms"]
             if gpu_ms is not None:  # None: a timer query saturated (a draw over 4.29 s)
                 self.gpu_history.append(gpu_ms)
-            del self.cpu_history[:-300], self.gpu_history[:-300]
             self._record_timings()
-        glfw.swap_buffers(self.handle)
+        self.window.swap_buffers()
         if self.frame_index % 100 == 0:
             rss = _rss_bytes()
             if rss is not None:
                 self.rss_samples.append((self.frame_index, rss))
         self.camera_trace.append((self.frame_index, list(self.scene.camera.position)))
-        del self.camera_trace[:-100]
         lights, selected = self.scene.lights(), self.scene.selected_light
         if 0 <= selected < len(lights):
             self.light_trace.append((self.frame_index, selected, list(lights[selected].position)))
-            del self.light_trace[:-100]
         self.frame_index += 1
         self._update_title()
         if last:
@@ -785,11 +713,9 @@ class Viewer:
             name = "GPU" if len(stats) == 1 else f"GPU {entry['technique']}"
             samples[name] = float("nan") if entry["gpu_ms"] is None else float(entry["gpu_ms"])
         if list(samples) != list(self.timing_history):
-            self.timing_history = {name: [] for name in samples}
+            self.timing_history = {name: deque(maxlen=TIMING_SAMPLES) for name in samples}
         for name, value in samples.items():
-            series = self.timing_history[name]
-            series.append(value)
-            del series[:-TIMING_SAMPLES]
+            self.timing_history[name].append(value)
 
     def _check_gl_error(self) -> None:
         error = self.ctx.error
@@ -798,26 +724,21 @@ class Viewer:
                 self.gl_errors.append({"frame": self.frame_index, "error": error})
 
     def _update_title(self) -> None:
-        import glfw
-
         self._fps_window_frames += 1
         now = time.perf_counter()
         elapsed = now - self._fps_window_start
         if elapsed >= 0.5:
             self.fps = self._fps_window_frames / elapsed
             self.fps_history.append(round(self.fps, 2))
-            del self.fps_history[:-200]
             self._fps_window_frames = 0
             self._fps_window_start = now
             self.title = f"{TITLE} — {self.fps:.0f} FPS"
-            glfw.set_window_title(self.handle, self.title)
+            self.window.set_title(self.title)
 
     def _cap_fps(self, minimised: bool) -> None:
         cap = self.options.fps_cap
         if minimised and self.script is None and self.options.exit_after is None:
-            import glfw
-
-            glfw.wait_events_timeout(0.05)  # nothing to draw: sleep until something happens
+            self.window.wait_events(0.05)  # nothing to draw: sleep until something happens
             return
         if cap <= 0:
             return
@@ -946,7 +867,7 @@ class Viewer:
             self.close()
 
     def close(self) -> None:
-        if self.handle is None:
+        if self.window.handle is None:
             return
         try:
             hot_reload = getattr(self, "hot_reload", None)
@@ -960,7 +881,6 @@ class Viewer:
             self.imgui.destroy_context(self._imgui_ctx)
         finally:
             self.window.close()
-            self.handle = None
 
 
 def run_viewer(options: ViewerOptions) -> dict[str, Any]:
