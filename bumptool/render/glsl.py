@@ -205,3 +205,24 @@ def first_location(mapped_log: str) -> str | None:
     """The first ``file:line`` of a mapped log (for one-line error summaries), or None."""
     match = re.search(r"([^\s:]+\.(?:glsl|vert|frag|tesc|tese|geom|comp)):(\d+)", mapped_log)
     return f"{match.group(1)}:{match.group(2)}" if match else None
+
+
+_STAGE_HEADING = re.compile(r"^(vertex|fragment|tess_control|tess_evaluation|geometry)_shader$", re.M)
+
+
+def map_compile_error(message: str, sources: Mapping[str, ShaderSource], roots: Sequence[str | Path] = ()) -> str:
+    """moderngl's "GLSL Compiler failed ... <stage>_shader ==== log" with file:line locations
+    (:func:`map_log` per stage, each log headed ``[stage]``); ``sources`` maps each stage name
+    (``vertex``, ``fragment``, ...) to its preprocessed source."""
+    parts = _STAGE_HEADING.split(message)
+    if len(parts) < 3:
+        # A linker error: no stage heading; map with the fragment stage's files, best effort.
+        source = sources.get("fragment") or next(iter(sources.values()))
+        return map_log(message.strip(), source, roots)
+    out = []
+    for stage, body in zip(parts[1::2], parts[2::2]):
+        body = body.strip().lstrip("=").strip()
+        stage_source = sources.get(stage)
+        mapped = map_log(body, stage_source, roots) if stage_source else body
+        out.append(f"[{stage}] {mapped}")
+    return "\n".join(out)

@@ -10,7 +10,6 @@ and their fallbacks, includes, ``#version``) is :mod:`bumptool.render.contract`.
 
 from __future__ import annotations
 
-import re
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -60,9 +59,6 @@ def srgb_to_linear(values: np.ndarray) -> np.ndarray:
     colour = values[..., :3]
     linear = np.where(colour <= 0.04045, colour / 12.92, ((colour + 0.055) / 1.055) ** 2.4)
     return np.concatenate([linear, values[..., 3:]], axis=-1).astype(np.float32)
-
-
-_STAGE_HEADING = re.compile(r"^(vertex|fragment|tess_control|tess_evaluation|geometry)_shader$", re.M)
 
 
 class TechniqueUnavailable(InputError):
@@ -310,7 +306,7 @@ class Renderer:
         except moderngl.Error as error:
             raise TechniqueUnavailable(
                 f"technique {technique.name!r}: shaders failed to compile:\n"
-                + _map_compile_error(str(error), sources)
+                + glsl.map_compile_error(str(error), sources, [shaders_dir()])
             ) from None
 
     # ------------------------------------------------------------------------------ resources
@@ -963,23 +959,6 @@ class _ProgramUniforms:
                 else:
                     uniform.value = value
             last[name] = value
-
-
-def _map_compile_error(message: str, sources: dict[str, glsl.ShaderSource]) -> str:
-    """moderngl's "GLSL Compiler failed ... <stage>_shader ==== log" with file:line locations."""
-    roots = [shaders_dir()]
-    parts = _STAGE_HEADING.split(message)
-    if len(parts) < 3:
-        # A linker error: no stage heading; map with the fragment stage's files, best effort.
-        source = sources.get("fragment") or next(iter(sources.values()))
-        return glsl.map_log(message.strip(), source, roots)
-    out = []
-    for stage, body in zip(parts[1::2], parts[2::2]):
-        body = body.strip().lstrip("=").strip()
-        source = sources.get(stage)
-        mapped = glsl.map_log(body, source, roots) if source else body
-        out.append(f"[{stage}] {mapped}")
-    return "\n".join(out)
 
 
 __all__ = [
