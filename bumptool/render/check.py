@@ -12,13 +12,17 @@ import re
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 
 from bumptool.errors import InputError
 
 CHECK_SIZE = (160, 90)
+
+# Where a check failed, as TechniqueCheck.phase and the JSON show it: "load" is any of the
+# registry's LoadPhase, "compile" any CompilePhase, "render" drawing the frame; "ok": none.
+CheckPhase = Literal["ok", "load", "compile", "render"]
 
 
 @dataclass
@@ -28,7 +32,7 @@ class TechniqueCheck:
     name: str
     plugin: str
     ok: bool
-    phase: str = "ok"  # "ok" | "load" | "compile" | "render"
+    phase: CheckPhase = "ok"
     error: str | None = None
     warnings: list[str] = field(default_factory=list)
     primitives: int = 0

@@ -52,7 +52,7 @@ from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 from importlib import metadata
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 import pluggy
 
@@ -76,6 +76,15 @@ _HOST_FILES = (
 )
 
 
+# Where a plugin failed, as PluginFailure.phase and the JSON show it: while it loaded (its import,
+# pluggy's registration, calling its hook, validating what it registered, any of those running
+# past the timeout) or when a technique it registered was compiled (its shaders, or the OpenGL
+# version it needs).
+LoadPhase = Literal["import", "register", "validate", "timeout"]
+CompilePhase = Literal["compile", "gl_version"]
+FailurePhase = Literal[LoadPhase, CompilePhase]
+
+
 class PluginError(BumptoolError):
     """Strict mode: a plugin failed; names the plugin, the phase and the location (exit 2)."""
 
@@ -84,7 +93,7 @@ class PluginError(BumptoolError):
 class PluginFailure:
     """One recorded plugin problem."""
 
-    phase: str  # "import" | "register" | "validate" | "timeout" | "compile" | "gl_version"
+    phase: FailurePhase
     message: str
     location: str | None = None  # "file:line" where known
     technique: str | None = None
@@ -230,7 +239,7 @@ class TechniqueRegistry:
                 return record
         return None
 
-    def mark_failed(self, technique: str, message: str, location: str | None, phase: str = "compile") -> None:
+    def mark_failed(self, technique: str, message: str, location: str | None, phase: CompilePhase = "compile") -> None:
         """Record a technique failure found later (e.g. a shader compile error) on its plugin.
         In strict mode this raises :class:`PluginError`."""
         record = self.plugin_for(technique)
@@ -416,7 +425,7 @@ class _Loader:
         if self.strict:
             raise strict_error(record, failure) from error
 
-    def bounded(self, record: PluginRecord, phase: str, function: Callable[[], Any]) -> tuple[bool, Any]:
+    def bounded(self, record: PluginRecord, phase: LoadPhase, function: Callable[[], Any]) -> tuple[bool, Any]:
         """Run ``function`` (plugin code) on the worker thread for at most the timeout.
 
         (True, result) when it returned; (False, None) when it raised (any BaseException) or

@@ -37,7 +37,7 @@ from bumptool.render.camera import (
     perspective,
 )
 from bumptool.render.contract import DEFINES, TEXTURE_UNITS, include_search_paths
-from bumptool.render.registry import TechniqueRegistry, default_registry
+from bumptool.render.registry import CompilePhase, TechniqueRegistry, default_registry
 from bumptool.render.scene import (
     LIGHTING_PARAMS,
     LIGHTING_UNIFORMS,
@@ -62,7 +62,12 @@ def srgb_to_linear(values: np.ndarray) -> np.ndarray:
 
 
 class TechniqueUnavailable(InputError):
-    """The technique cannot be used on this context (compile failure, GL version too low)."""
+    """The technique cannot be used on this context; ``phase`` says why: "compile" (its shaders
+    do not compile or link) or "gl_version" (it needs a newer OpenGL than the context's)."""
+
+    def __init__(self, message: str, path: str | Path | None = None, *, phase: CompilePhase = "compile"):
+        super().__init__(message, path)
+        self.phase: CompilePhase = phase
 
 
 @dataclass
@@ -141,7 +146,7 @@ class Renderer:
         self.gl_renderer = str(ctx.info.get("GL_RENDERER", "unknown"))
         self._programs: dict[str, Any] = {}
         self._variants: dict[tuple[str, int], Any] = {}  # (technique, light count) -> program
-        self._failures: dict[str, str] = {}
+        self._failures: dict[str, tuple[str, CompilePhase]] = {}  # technique -> (problem, phase)
         self._meshes: dict[Any, _GpuMesh] = {}
         self._textures: dict[str, Any] = {}
         self._defaults: dict[str, Any] = {}
@@ -210,15 +215,15 @@ class Renderer:
         if name in self._programs:
             return self._programs[name]
         if name in self._failures:
-            raise TechniqueUnavailable(self._failures[name])
+            problem, phase = self._failures[name]
+            raise TechniqueUnavailable(problem, phase=phase)
         technique = self.registry.get(name)
         try:
             program = self._compile(technique)
         except TechniqueUnavailable as error:
-            self._failures[name] = error.problem
-            phase = "gl_version" if "needs OpenGL" in error.problem else "compile"
+            self._failures[name] = (error.problem, error.phase)
             location = glsl.first_location(error.problem)
-            self.registry.mark_failed(name, error.problem, location, phase=phase)
+            self.registry.mark_failed(name, error.problem, location, phase=error.phase)
             raise
         self._programs[name] = program
         return program
@@ -291,7 +296,8 @@ class Renderer:
         if technique.min_gl > self.gl_version:
             raise TechniqueUnavailable(
                 f"technique {technique.name!r} needs OpenGL {technique.min_gl // 100}.{technique.min_gl % 100 // 10}"
-                f" (this context is {self.gl_version // 100}.{self.gl_version % 100 // 10})"
+                f" (this context is {self.gl_version // 100}.{self.gl_version % 100 // 10})",
+                phase="gl_version",
             )
         search = include_search_paths(technique.shader_dir)
         sources: dict[str, glsl.ShaderSource] = {}
