@@ -31,9 +31,9 @@ def main() -> None:
     import moderngl
 
     from bumptool.render import glsl
-    from bumptool.render.commands import make_renderer
     from bumptool.render.headless import create_context
     from bumptool.render.registry import default_registry
+    from bumptool.render.renderer import make_renderer
     from bumptool.render.scene import MAX_LIGHTS, default_scene
     from bumptool.resources import shaders_dir
 

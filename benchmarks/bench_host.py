@@ -54,9 +54,9 @@ def main() -> None:
     args = parser.parse_args()
     size = tuple(int(v) for v in args.size.lower().split("x"))
 
-    from bumptool.render.commands import make_renderer
     from bumptool.render.headless import create_context
     from bumptool.render.registry import default_registry
+    from bumptool.render.renderer import make_renderer
     from bumptool.render.scene import default_scene
 
     ctx = create_context()

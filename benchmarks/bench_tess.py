@@ -34,9 +34,9 @@ def main() -> None:
 
     from skimage.metrics import structural_similarity
 
-    from bumptool.render.commands import make_renderer
     from bumptool.render.headless import create_context
     from bumptool.render.registry import default_registry
+    from bumptool.render.renderer import make_renderer
     from bumptool.render.scene import default_scene
 
     ctx = create_context()

@@ -860,6 +860,8 @@ def bench_command(
     from rich import box
     from rich.table import Table
 
+    from bumptool.render.renderer import is_software
+
     def ms(value) -> str:
         return "-" if value is None else f"{value:.2f}"
 
@@ -867,7 +869,7 @@ def bench_command(
         return "-" if value is None else f"{value:.2f}x"
 
     renderer = results[0]["gl_renderer"] if results else "?"
-    software = commands.is_software(renderer)
+    software = is_software(renderer)
     table = Table(
         title=f"{parsed[0]}x{parsed[1]}, {frames} frame{'s' if frames != 1 else ''}"
         f"{f' x {rounds} interleaved rounds' if rounds > 1 else ''}, {renderer}"
@@ -1033,8 +1035,8 @@ def cache_clear(
 def _plugins_check(names: list[str], as_json: bool) -> None:
     from bumptool.render import headless
     from bumptool.render.check import check_techniques
-    from bumptool.render.commands import make_renderer
     from bumptool.render.registry import default_registry
+    from bumptool.render.renderer import make_renderer
 
     registry = default_registry()
     ctx = headless.create_context()

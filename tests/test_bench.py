@@ -20,6 +20,7 @@ from PIL import Image
 from bumptool.render import headless, peer_pyrender
 from bumptool.render.benchplot import PALETTE
 from bumptool.render.headless import EglDevice, FrameTimer, choose_device
+from bumptool.render.renderer import is_software
 
 BUILTINS = ["basic", "blinn_bump", "normal", "parallax", "displacement"]
 
@@ -200,12 +201,13 @@ def test_pyrender_peer_sees_the_same_scene(tmp_path, peer):
     from bumptool.render import commands
     from bumptool.render.assets import AssetCache
     from bumptool.render.registry import default_registry
+    from bumptool.render.renderer import make_renderer
 
     size = (320, 180)
     registry = default_registry()
     scene, _ = commands.build_scene(commands.RenderRequest(technique="basic", size=size), registry)
     ctx = headless.create_context()
-    renderer = commands.make_renderer(ctx, registry, AssetCache())
+    renderer = make_renderer(ctx, registry, AssetCache())
     try:
         camera = commands.effective_camera(scene, renderer.assets, None, size)
         ours = headless.render_frames(renderer, scene, size, technique="basic", camera=camera).image
@@ -290,7 +292,7 @@ def test_egl_devices_here_and_the_json_names_the_device(tmp_path, env):
     chosen = choose_device(devices)
     summary = json.loads(passed(cli("render", "--technique", "basic", "--size", "32x18", "--json", cwd=tmp_path, env=env)).stdout)
     assert summary["egl_device"]["index"] == chosen.index
-    assert summary["egl_device"]["software"] == chosen.software == headless.is_software(summary["gl_renderer"])
+    assert summary["egl_device"]["software"] == chosen.software == is_software(summary["gl_renderer"])
     one_line_error(cli("bench", "--device", str(len(devices)), cwd=tmp_path, env=env), "--device", f"no EGL device {len(devices)}")
     bad = dict(env, BUMPTOOL_EGL_DEVICE="99")
     one_line_error(cli("render", "--technique", "basic", "--json", cwd=tmp_path, env=bad), "BUMPTOOL_EGL_DEVICE", "99")

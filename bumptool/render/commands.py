@@ -22,7 +22,7 @@ from typing import Any
 import numpy as np
 
 from bumptool.errors import InputError, OutputError
-from bumptool.render.headless import is_software
+from bumptool.render.renderer import is_software, make_renderer
 from bumptool.render.scene import Light, Scene, set_shading
 
 ALL = "all"  # --technique all: every registered technique side by side
@@ -256,16 +256,6 @@ def effective_camera(scene: Scene, assets, spec: tuple[float, float, float] | No
 
 
 # ---------------------------------------------------------------------------------- render
-def make_renderer(ctx, registry, assets=None, anisotropy: float | None = None):
-    """A :class:`Renderer` with anisotropic filtering as asked (None: off on software renderers)."""
-    from bumptool.render.renderer import Renderer
-
-    renderer = Renderer(ctx, registry, assets, anisotropy=anisotropy)
-    if anisotropy is None and is_software(renderer.gl_renderer):
-        renderer.anisotropy = 0.0  # 16x costs llvmpipe several times the frame time
-    return renderer
-
-
 @dataclass
 class RenderOutcome:
     """A finished render: the image to save and one :class:`RenderResult` summary per technique."""
@@ -642,9 +632,7 @@ __all__ = [
     "check_out_path",
     "scene_inputs",
     "effective_camera",
-    "is_software",
     "load_source",
-    "make_renderer",
     "orbit_camera",
     "parse_preset",
     "parse_shading",

@@ -12,9 +12,9 @@ import numpy as np
 
 from bumptool.errors import BumptoolError, InputError
 from bumptool.render.camera import Camera, OrbitCamera
+from bumptool.render.renderer import is_software
 from bumptool.render.scene import Scene
 
-SOFTWARE_RENDERERS = ("llvmpipe", "softpipe", "swrast")
 GPU_MS_NA = "n/a (software renderer)"
 DEVICE_ENV = "BUMPTOOL_EGL_DEVICE"
 TIMER_LAG = 2  # timer queries are read this many frames after the frame that issued them
@@ -22,15 +22,6 @@ TIMER_LAG = 2  # timer queries are read this many frames after the frame that is
 
 class RenderUnavailable(BumptoolError):
     """No usable OpenGL context (no EGL, no Mesa, GL too old): exit code 2."""
-
-
-def is_software(gl_renderer: str) -> bool:
-    """Whether GL_RENDERER names a software rasteriser (llvmpipe, softpipe, swrast).
-
-    The one home of this check: GPU timer queries are not representative there (bench and
-    ``render --json`` report GPU ms as n/a) and the renderer and viewer pick cheaper settings.
-    """
-    return any(name in str(gl_renderer).lower() for name in SOFTWARE_RENDERERS)
 
 
 # ------------------------------------------------------------------------------ EGL devices

@@ -49,6 +49,7 @@ from bumptool.render.scene import (
 from bumptool.render.technique import Technique
 from bumptool.resources import shaders_dir
 
+SOFTWARE_RENDERERS = ("llvmpipe", "softpipe", "swrast")  # GL_RENDERER names of software rasterisers
 SRGB_ROLES = ("diffuse", "emissive")  # colour maps, sRGB-encoded; every other map is linear data
 GL_SRGB8, GL_SRGB8_ALPHA8 = 0x8C41, 0x8C43  # diffuse maps: sRGB-encoded, sampled as linear
 
@@ -171,7 +172,7 @@ class Renderer:
         # fastest, 16 k already 2-4x slower), so there a draw holds at most
         # max_tess_vertices_per_draw vertices by the technique's max_patch_vertices bound, or
         # max_patches_per_draw patches when it declares none (benchmarks/bench_tess.py).
-        software = any(name in self.gl_renderer.lower() for name in ("llvmpipe", "softpipe", "swrast"))
+        software = is_software(self.gl_renderer)
         self.max_patches_per_draw: int | None = 8 if software else None
         self.max_tess_vertices_per_draw: int | None = 4096 if software else None
 
@@ -881,6 +882,26 @@ class Renderer:
         self._gizmo = None
 
 
+def is_software(gl_renderer: str) -> bool:
+    """Whether GL_RENDERER names a software rasteriser (llvmpipe, softpipe, swrast).
+
+    The one home of this check: GPU timer queries are not representative there (bench and
+    ``render --json`` report GPU ms as n/a) and the renderer and viewer pick cheaper settings.
+    """
+    return any(name in str(gl_renderer).lower() for name in SOFTWARE_RENDERERS)
+
+
+def make_renderer(
+    ctx, registry: TechniqueRegistry | None, assets: AssetCache | None = None, anisotropy: float | None = None
+) -> Renderer:
+    """A :class:`Renderer` with anisotropic filtering as asked (None: off on software renderers):
+    the set-up every front end uses (``bumptool render``, ``bench``, ``plugins``, the viewer)."""
+    renderer = Renderer(ctx, registry, assets, anisotropy=anisotropy)
+    if anisotropy is None and is_software(renderer.gl_renderer):
+        renderer.anisotropy = 0.0  # 16x costs llvmpipe several times the frame time
+    return renderer
+
+
 def material_uniforms(obj: SceneObject, shading: str) -> dict[str, Any]:
     """The object's material as the shared library reads it (lib/material.glsl, lib/pbr.glsl)."""
     if shading not in SHADING_MODELS:
@@ -972,4 +993,6 @@ __all__ = [
     "ObjectStats",
     "Renderer",
     "TechniqueUnavailable",
+    "is_software",
+    "make_renderer",
 ]

@@ -66,8 +66,8 @@ class SceneView:
 
     def __init__(self, ctx, options, gl_version: tuple[int, int], scene=None):
         from bumptool.render.assets import scene_bounds
-        from bumptool.render.commands import is_software, make_renderer
         from bumptool.render.registry import default_registry
+        from bumptool.render.renderer import is_software, make_renderer
 
         self.ctx = ctx
         self.gl_version = gl_version
