@@ -76,15 +76,15 @@ def main() -> None:
     programs[f"  loop to {MAX_LIGHTS} lights"] = ctx.program(  # what one program for every light count costs
         vertex_shader=source("basic.vert", MAX_LIGHTS), fragment_shader=source("basic.frag", MAX_LIGHTS))
     key = ("basic", count)
-    original = renderer._draw_program("basic", count)
+    original = renderer.programs.draw_program("basic", count)
 
     def drawer(label: str):
         def run() -> None:
-            renderer._variants[key] = programs[label]  # this script's variants of basic's program
+            renderer.programs._variants[key] = programs[label]  # this script's variants of basic's program
             try:
                 renderer.render_image(scene, size, technique="basic", timing=False)
             finally:
-                renderer._variants[key] = original
+                renderer.programs._variants[key] = original
         return run
 
     runs = {"floor": floor, **{label: drawer(label) for label in programs}}

@@ -57,8 +57,9 @@ def render_technique(
     run (its shader log included), or when an object could not be drawn.
     """
     from bumptool.render.check import technique_frame
+    from bumptool.render.programs import TechniqueUnavailable
     from bumptool.render.registry import default_registry
-    from bumptool.render.renderer import TechniqueUnavailable, make_renderer
+    from bumptool.render.renderer import make_renderer
 
     registry = registry if registry is not None else default_registry()
     registry.get(name)  # an InputError saying why the technique is missing

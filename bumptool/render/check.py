@@ -83,7 +83,7 @@ def check_techniques(
 ) -> list[TechniqueCheck]:
     """Check ``names`` (technique or plugin names; default every technique and every plugin
     that failed to register one). InputError for a name that is neither."""
-    from bumptool.render.renderer import TechniqueUnavailable
+    from bumptool.render.programs import TechniqueUnavailable
 
     registry = renderer.registry
     unavailable = dict(registry.unavailable())

@@ -334,8 +334,8 @@ def render(
     """
     from bumptool.render import headless
     from bumptool.render.assets import AssetCache
+    from bumptool.render.programs import TechniqueUnavailable
     from bumptool.render.registry import default_registry
-    from bumptool.render.renderer import TechniqueUnavailable
 
     registry = registry if registry is not None else default_registry()
     scene, names = prepared if prepared is not None else build_scene(request, registry)

@@ -1,4 +1,8 @@
-"""The renderer every front end shares: compiles techniques, caches GPU resources, draws scenes.
+"""The renderer every front end shares: draws scenes with their techniques' programs.
+
+Its programs (:mod:`bumptool.render.programs`) and GPU buffers and textures
+(:mod:`bumptool.render.gpu`) are made on first use and cached; here are the frame: the
+camera, the uniforms, the texture bindings, the draw calls and their GPU timings.
 
 One :class:`Renderer` per moderngl context (an EGL standalone context for ``bumptool render``,
 or the viewer's window context from ``moderngl.create_context()``). Each :meth:`Renderer.draw`
@@ -20,14 +24,7 @@ import numpy as np
 
 from bumptool.errors import InputError
 from bumptool.render import glsl
-from bumptool.render.assets import (
-    AssetCache,
-    TextureSource,
-    load_colour,
-    load_height,
-    load_normal,
-    scene_bounds,
-)
+from bumptool.render.assets import AssetCache, TextureSource, scene_bounds
 from bumptool.render.camera import (
     Camera,
     OrbitCamera,
@@ -36,8 +33,10 @@ from bumptool.render.camera import (
     gl_bytes,
     perspective,
 )
-from bumptool.render.contract import DEFINES, TEXTURE_UNITS, include_search_paths
-from bumptool.render.registry import CompilePhase, TechniqueRegistry, default_registry
+from bumptool.render.contract import TEXTURE_UNITS
+from bumptool.render.gpu import GpuMesh, GpuResources
+from bumptool.render.programs import Programs, TechniqueUnavailable
+from bumptool.render.registry import TechniqueRegistry, default_registry
 from bumptool.render.scene import (
     LIGHTING_PARAMS,
     LIGHTING_UNIFORMS,
@@ -50,25 +49,6 @@ from bumptool.render.technique import Technique
 from bumptool.resources import shaders_dir
 
 SOFTWARE_RENDERERS = ("llvmpipe", "softpipe", "swrast")  # GL_RENDERER names of software rasterisers
-SRGB_ROLES = ("diffuse", "emissive")  # colour maps, sRGB-encoded; every other map is linear data
-GL_SRGB8, GL_SRGB8_ALPHA8 = 0x8C41, 0x8C43  # diffuse maps: sRGB-encoded, sampled as linear
-
-
-def srgb_to_linear(values: np.ndarray) -> np.ndarray:
-    """sRGB-encoded values in [0, 1] → linear (IEC 61966-2-1), float32; alpha (a 4th channel) untouched."""
-    values = np.asarray(values, np.float32)
-    colour = values[..., :3]
-    linear = np.where(colour <= 0.04045, colour / 12.92, ((colour + 0.055) / 1.055) ** 2.4)
-    return np.concatenate([linear, values[..., 3:]], axis=-1).astype(np.float32)
-
-
-class TechniqueUnavailable(InputError):
-    """The technique cannot be used on this context; ``phase`` says why: "compile" (its shaders
-    do not compile or link) or "gl_version" (it needs a newer OpenGL than the context's)."""
-
-    def __init__(self, message: str, path: str | Path | None = None, *, phase: CompilePhase = "compile"):
-        super().__init__(message, path)
-        self.phase: CompilePhase = phase
 
 
 @dataclass
@@ -107,28 +87,6 @@ class DrawStats:
         }
 
 
-@dataclass
-class _GpuMesh:
-    buffers: dict[str, Any]
-    index: Any
-    face_count: int
-    mesh: Any = None
-    vaos: dict[Any, Any] = field(default_factory=dict)
-    welded: dict[str, Any] | None = None
-    key: Any = None
-    weld: Any = None  # the mesh's WeldedAttributes (assets.welded_attributes), computed once
-    closed: bool = False  # a closed surface wound outwards (WeldedAttributes.closed)
-
-    def release(self) -> None:
-        for buffer in (self.welded or {}).values():
-            buffer.release()
-        for vao in self.vaos.values():
-            vao.release()
-        for buffer in self.buffers.values():
-            buffer.release()
-        self.index.release()
-
-
 class Renderer:
     """Draws :class:`~bumptool.render.scene.Scene` objects with their techniques on one context."""
 
@@ -143,14 +101,10 @@ class Renderer:
         self.ctx = ctx
         self.registry = registry if registry is not None else default_registry()
         self.assets = assets if assets is not None else AssetCache()
-        self.gl_version = int(ctx.version_code)
         self.gl_renderer = str(ctx.info.get("GL_RENDERER", "unknown"))
-        self._programs: dict[str, Any] = {}
-        self._variants: dict[tuple[str, int], Any] = {}  # (technique, light count) -> program
-        self._failures: dict[str, tuple[str, CompilePhase]] = {}  # technique -> (problem, phase)
-        self._meshes: dict[Any, _GpuMesh] = {}
-        self._textures: dict[str, Any] = {}
-        self._defaults: dict[str, Any] = {}
+        self.programs = Programs(ctx, self.registry, forget=self._forget_program)
+        self.gl_version = self.programs.gl_version
+        self.resources = GpuResources(ctx, self.assets, anisotropy)
         self._fbos: dict[tuple, Any] = {}
         self._queries: list[Any] = []
         self._gizmo: tuple[Any, Any, Any] | None = None
@@ -163,9 +117,6 @@ class Renderer:
         self._sources_cache: dict[Any, tuple[float, dict[str, TextureSource], tuple]] = {}
         self._box_cache: dict[Any, tuple[tuple[float, ...], tuple[float, ...], float]] = {}
         self._params_cache: dict[Any, tuple] = {}
-        available = float(getattr(ctx, "max_anisotropy", 0.0) or 0.0)
-        # Anisotropic filtering level for new textures (0 or 1 = off); default the context's maximum, capped at 16.
-        self._anisotropy = min(available, 16.0) if anisotropy is None else min(float(anisotropy), available)
         # Tessellated draws are split into chunks (None = one draw). Mesa's llvmpipe drops and
         # garbles triangles when one draw tessellates more than ~64 k vertices (64 patches at
         # level 51 break, 32 do not) and slows down well before (4 k vertices a draw measured
@@ -179,11 +130,11 @@ class Renderer:
     @property
     def anisotropy(self) -> float:
         """Anisotropic filtering for textures created from now on (0/1 = off)."""
-        return self._anisotropy
+        return self.resources.anisotropy
 
     @anisotropy.setter
     def anisotropy(self, value: float) -> None:
-        self._anisotropy = max(0.0, min(float(value), float(getattr(self.ctx, "max_anisotropy", 0.0) or 0.0)))
+        self.resources.anisotropy = value
 
     # ----------------------------------------------------------------------------- techniques
     def technique_names(self) -> list[str]:
@@ -211,213 +162,26 @@ class Renderer:
         return [name for name, (ok, _) in self.check_techniques().items() if ok]
 
     def program(self, name: str):
-        """The compiled program of a technique; raises TechniqueUnavailable (recorded on the
-        plugin) when it needs a newer GL or its shaders do not compile."""
-        if name in self._programs:
-            return self._programs[name]
-        if name in self._failures:
-            problem, phase = self._failures[name]
-            raise TechniqueUnavailable(problem, phase=phase)
-        technique = self.registry.get(name)
-        try:
-            program = self._compile(technique)
-        except TechniqueUnavailable as error:
-            self._failures[name] = (error.problem, error.phase)
-            location = glsl.first_location(error.problem)
-            self.registry.mark_failed(name, error.problem, location, phase=error.phase)
-            raise
-        self._programs[name] = program
-        return program
+        """The compiled program of a technique (:meth:`Programs.program`)."""
+        return self.programs.program(name)
 
     def technique_files(self, name: str) -> set[Path]:
-        """Every file the technique's programs are built from: its stage files and each file
-        they include, through the whole chain (what a hot reload watches)."""
-        technique = self.registry.get(name)
-        search = include_search_paths(technique.shader_dir)
-        files: set[Path] = set()
-        for path in technique.stages.values():
-            files.add(Path(path).resolve())
-            try:
-                files.update(glsl.preprocess_file(path, search, DEFINES).files)
-            except glsl.GLSLError:
-                continue  # a missing include: the stage file itself is still watched
-        return files
+        """The files a technique's programs are built from (:meth:`Programs.technique_files`)."""
+        return self.programs.technique_files(name)
 
     def compiled_techniques(self) -> list[str]:
         """The techniques compiled so far, or tried and failed (the ones in use)."""
-        return [*self._programs, *(name for name in self._failures if name not in self._programs)]
+        return self.programs.compiled()
 
     def reload(self, name: str) -> str | None:
-        """Recompile a technique from its files now. On success the new program replaces the old
-        one (and its light-count variants) and None is returned; on failure the last good
-        program stays in use and the whole file:line log is returned."""
-        try:
-            program = self._compile(self.registry.get(name))
-        except TechniqueUnavailable as error:
-            return error.problem
-        stale = [self._programs.pop(name, None)]
-        for key in [key for key in self._variants if key[0] == name]:
-            stale.append(self._variants.pop(key))
-        self._failures.pop(name, None)
-        self._programs[name] = program
-        for old in {p.glo: p for p in stale if p is not None}.values():
-            self._forget_program(old)
-        return None
+        """Recompile a technique now (:meth:`Programs.reload`): None on success, else the
+        whole file:line log, the last good program staying in use."""
+        return self.programs.reload(name)
 
-    def _forget_program(self, program) -> None:
-        """Release a program and what is cached by its GL name (a new program may reuse it)."""
-        self._uniforms.pop(program.glo, None)
-        for gpu in self._meshes.values():
-            for key in [key for key in gpu.vaos if key[0] == program.glo]:
-                gpu.vaos.pop(key).release()
-        program.release()
-
-    def _draw_program(self, name: str, light_count: int):
-        """The program that draws ``light_count`` lights: compiled with MAX_LIGHTS defined as
-        that count (at least 1), so the shared light loop has a constant bound. llvmpipe runs
-        every iteration of a loop up to its bound, masked, whatever ``u_light_count`` says: the
-        default scene's 2 lights in a loop to 8 cost basic ~40 % of its frame. Falls back to
-        :meth:`program` (MAX_LIGHTS lights) when the variant does not compile."""
-        program = self.program(name)
-        count = max(1, min(int(light_count), MAX_LIGHTS))
-        if count == MAX_LIGHTS:
-            return program
-        variant = self._variants.get((name, count))
-        if variant is None:
-            try:
-                variant = self._compile(self.registry.get(name), count)
-            except TechniqueUnavailable:
-                variant = program
-            self._variants[(name, count)] = variant
-        return variant
-
-    def _compile(self, technique: Technique, max_lights: int = MAX_LIGHTS):
-        import moderngl
-
-        if technique.min_gl > self.gl_version:
-            raise TechniqueUnavailable(
-                f"technique {technique.name!r} needs OpenGL {technique.min_gl // 100}.{technique.min_gl % 100 // 10}"
-                f" (this context is {self.gl_version // 100}.{self.gl_version % 100 // 10})",
-                phase="gl_version",
-            )
-        search = include_search_paths(technique.shader_dir)
-        sources: dict[str, glsl.ShaderSource] = {}
-        try:
-            for stage, path in technique.stages.items():
-                defines = {**DEFINES, **technique.debug_view_defines(), "MAX_LIGHTS": max_lights}
-                sources[stage] = glsl.preprocess_file(path, search, defines)
-        except glsl.GLSLError as error:
-            raise TechniqueUnavailable(f"technique {technique.name!r}: {error}") from None
-        try:
-            return self.ctx.program(**{f"{stage}_shader": source.text for stage, source in sources.items()})
-        except moderngl.Error as error:
-            raise TechniqueUnavailable(
-                f"technique {technique.name!r}: shaders failed to compile:\n"
-                + glsl.map_compile_error(str(error), sources, [shaders_dir()])
-            ) from None
-
-    # ------------------------------------------------------------------------------ resources
-    def _mesh(self, obj: SceneObject) -> tuple[_GpuMesh, Any]:
-        key = self.assets.mesh_key(obj)
-        gpu = self._meshes.get(key)
-        mesh = self.assets.mesh(obj)
-        if gpu is None:
-            ctx = self.ctx
-            buffers = {
-                "a_position": ctx.buffer(mesh.positions.astype("f4").tobytes()),
-                "a_normal": ctx.buffer(mesh.normals.astype("f4").tobytes()),
-                "a_uv": ctx.buffer(mesh.uvs.astype("f4").tobytes()),
-                "a_tangent": ctx.buffer(mesh.tangents.astype("f4").tobytes()),
-            }
-            index = ctx.buffer(mesh.faces.astype("u4").tobytes())
-            from bumptool.render.assets import welded_attributes
-
-            weld = welded_attributes(mesh)
-            gpu = _GpuMesh(buffers, index, mesh.face_count, mesh, key=key, weld=weld, closed=weld.closed)
-            self._meshes[key] = gpu
-        return gpu, mesh
-
-    def _welded(self, gpu: _GpuMesh) -> None:
-        """Unindexed corner buffers with the welded attributes (for techniques needing "welded"):
-        every face's three corners carry ``a_weld_uv``, ``a_weld_normal`` and ``a_edge_uv``
-        (vec4: the owner UVs of the edge opposite that corner), so per-face data needs neither
-        gl_PrimitiveID nor a lookup texture."""
-        if gpu.welded is not None:
-            return
-        mesh = gpu.mesh
-        welded = gpu.weld
-        corners = mesh.faces.reshape(-1)
-        arrays = {
-            "a_position": mesh.positions[corners],
-            "a_normal": mesh.normals[corners],
-            "a_uv": mesh.uvs[corners],
-            "a_tangent": mesh.tangents[corners],
-            "a_weld_uv": welded.uv[corners],
-            "a_weld_normal": welded.normal[corners],
-            "a_edge_uv": welded.edge_uvs.reshape(-1, 4),
-        }
-        gpu.welded = {name: self.ctx.buffer(np.ascontiguousarray(a, dtype="f4").tobytes()) for name, a in arrays.items()}
-
-    def _vao(self, gpu: _GpuMesh, program, welded: bool = False):
-        key = (program.glo, welded)
-        vao = gpu.vaos.get(key)
-        if vao is None:
-            formats = {"a_position": "3f", "a_normal": "3f", "a_uv": "2f", "a_tangent": "4f",
-                       "a_weld_uv": "2f", "a_weld_normal": "3f", "a_edge_uv": "4f"}
-            buffers = gpu.welded if welded else gpu.buffers
-            content = [(buffers[name], fmt, name) for name, fmt in formats.items()
-                       if name in program and name in buffers]
-            if welded:
-                vao = self.ctx.vertex_array(program, content)
-            else:
-                vao = self.ctx.vertex_array(program, content, gpu.index, index_element_size=4)
-            gpu.vaos[key] = vao
-        return vao
-
-    def _texture(self, source: TextureSource, role: str):
-        key = f"{role}|{source.key}"
-        texture = self._textures.get(key)
-        if texture is not None:
-            return texture
-        import moderngl
-
-        internal: dict[str, int] = {}
-        if role == "height":
-            data = np.flipud(load_height(source)).astype("f4")
-            components, dtype = 1, "f4"
-        else:
-            data = np.flipud(load_normal(source) if role == "normal" else load_colour(source))
-            components = data.shape[2]
-            dtype = "f1" if data.dtype == np.uint8 else "f4"
-            if role in SRGB_ROLES and dtype == "f1":  # sRGB colour: decoded to linear when sampled
-                internal = {"internal_format": GL_SRGB8_ALPHA8 if components == 4 else GL_SRGB8}
-            elif role in SRGB_ROLES:
-                data = srgb_to_linear(data)
-            if dtype == "f4":
-                data = data.astype("f4")
-        h, w = data.shape[:2]
-        texture = self.ctx.texture((w, h), components, np.ascontiguousarray(data).tobytes(), dtype=dtype,
-                                   alignment=1, **internal)
-        texture.repeat_x = texture.repeat_y = True
-        texture.build_mipmaps()
-        texture.filter = (moderngl.LINEAR_MIPMAP_LINEAR, moderngl.LINEAR)
-        if self._anisotropy > 1.0:
-            texture.anisotropy = self._anisotropy
-        self._textures[key] = texture
-        return texture
-
-    def _default_texture(self, role: str):
-        texture = self._defaults.get(role)
-        if texture is None:
-            if role == "height":
-                texture = self.ctx.texture((1, 1), 1, np.zeros(1, "f4").tobytes(), dtype="f4")
-            elif role == "normal":
-                texture = self.ctx.texture((1, 1), 3, bytes([128, 128, 255]))
-            else:  # diffuse, metallic-roughness, occlusion, emissive: white, so the factors alone apply
-                texture = self.ctx.texture((1, 1), 3, bytes([255, 255, 255]))
-            texture.repeat_x = texture.repeat_y = True
-            self._defaults[role] = texture
-        return texture
+    def _forget_program(self, glo: int) -> None:
+        """Drop what is cached by a program's GL name before it is released (a new program may reuse it)."""
+        self._uniforms.pop(glo, None)
+        self.resources.forget_program(glo)
 
     def prepare(self, scene: Scene, technique: str | None = None) -> list[str]:
         """Load every mesh, texture and program the scene needs now (so timing excludes it).
@@ -426,14 +190,14 @@ class Renderer:
             if not obj.visible:
                 continue
             name = technique or obj.technique
-            self._mesh(obj)
+            self.resources.mesh(obj)
             try:
                 declared = self.registry.get(name)
-                self._draw_program(name, len(scene.lights))
+                self.programs.draw_program(name, len(scene.lights))
             except InputError:
                 continue
             for role, source in self.assets.texture_sources(obj, declared.needs).items():
-                self._texture(source, role)
+                self.resources.texture(source, role)
         return list(self.assets.notices)
 
     # ---------------------------------------------------------------------------------- draw
@@ -521,56 +285,20 @@ class Renderer:
             stats.append(entry)
             try:
                 declared = self.registry.get(name)
-                program = self._draw_program(name, len(lights))
+                program = self.programs.draw_program(name, len(lights))
             except InputError as error:
                 entry.error = str(error)
                 continue
-            gpu, mesh = self._mesh(obj)
-            params, info, overrides, param_values, error = self._object_params(declared, obj, gpu.face_count)
-            if error is not None:
-                entry.error = error
-            entry.info = dict(info)
-            entry.relief = {
-                "depth": float(obj.relief_depth),
-                "midlevel": float(obj.relief_midlevel),
-                "overrides": dict(overrides),
-            }
-            model, model_bytes, normal_bytes = self._model(obj.transform)
-            view_name = debug_view or obj.debug_view
-            values: dict[str, Any] = {}
-            values["u_model"] = model_bytes
-            values["u_normal_matrix"] = normal_bytes
-            values["u_repetitions"] = tuple(float(r) for r in obj.repetitions)
-            values["u_debug_view"] = declared.debug_view_ids().get(view_name, 0)
-            values["u_face_count"] = int(gpu.face_count)
-            values["u_relief_depth"] = float(obj.relief_depth)
-            values["u_relief_midlevel"] = float(obj.relief_midlevel)
-            values.update(param_values)
-            entry.shading = scene.shading_of(obj)
-            values.update(material_uniforms(obj, entry.shading))
+            gpu, _ = self.resources.mesh(obj)
+            params, values, model = self._object_uniforms(scene, obj, declared, gpu, debug_view or obj.debug_view, entry)
             try:  # a bad texture (e.g. picked in the viewer) skips this object, not the frame
-                sources = self._texture_sources(obj, declared.needs)
-                members = self._program_uniforms(program).members
-                textures = {
-                    role: (self._texture(sources[role], role) if role in sources else self._default_texture(role))
-                    for role in TEXTURE_UNITS
-                    if f"u_{role}_map" in members
-                }
+                sources = self._bind_textures(obj, declared, program, bound, values)
             except InputError as error:
                 entry.error = str(error)
                 continue
-            for role, texture in textures.items():
-                unit = TEXTURE_UNITS[role]
-                if bound.get(unit) is not texture:  # bindings made in this draw stay until changed
-                    texture.use(unit)
-                    bound[unit] = texture
-                values[f"u_{role}_map"] = unit
             values["u_normal_map_slope"] = self.assets.normal_map_slope(sources.get("normal"))
             if "height" in declared.needs and "height" not in sources:
                 self._flat_relief(obj, name, declared, values, entry)
-            welded = "welded" in declared.needs
-            if welded:
-                self._welded(gpu)
             # Back faces of a closed mesh seen from outside are hidden behind its front: GL culls
             # them (the same image, a third less fragment work for the default scene's sphere)
             # and the technique is told (u_back_faces_hidden). Not with the back-face marker.
@@ -582,20 +310,10 @@ class Renderer:
             uniforms = self._program_uniforms(program)
             uniforms.set_shared(shared)
             uniforms.set(values)
-            vao = self._vao(gpu, program, welded)
-            if declared.primitive == "patches":
-                ctx.patch_vertices = declared.patch_vertices
-                mode = moderngl.PATCHES
-            else:
-                mode = moderngl.TRIANGLES
-            chunk = self._patches_per_draw(declared, params, gpu)
-            if timing:
-                query = self._query(len(pending))
-                with query:
-                    self._render(vao, mode, declared, gpu, chunk)
+            query = self._query(len(pending)) if timing else None
+            self._issue(program, declared, gpu, params, query)
+            if query is not None:
                 pending.append((entry, query))
-            else:
-                self._render(vao, mode, declared, gpu, chunk)
         if culling != bool(cull_back_faces):  # leave the state as the flags above set it
             (ctx.enable if cull_back_faces else ctx.disable)(moderngl.CULL_FACE)
         if gizmos and lights:
@@ -603,6 +321,93 @@ class Renderer:
             radius = max(float(np.linalg.norm(hi - lo)) / 2.0, 1e-3)
             self._draw_gizmos(lights, view, projection, radius * 0.025)
         cpu_ms = (time.perf_counter() - start) * 1000.0
+        saturated = self._read_queries(pending)
+        return DrawStats(
+            cpu_ms=cpu_ms,
+            gpu_ms=None if saturated else sum(e.gpu_ms or 0.0 for e in stats),
+            primitives=sum(e.primitives for e in stats),
+            objects=stats,
+            viewport=(x, y, w, h),
+        )
+
+    def _object_uniforms(
+        self, scene: Scene, obj: SceneObject, declared: Technique, gpu: GpuMesh, view_name: str,
+        entry: ObjectStats,
+    ) -> tuple[dict[str, Any], dict[str, Any], np.ndarray]:
+        """(technique parameters, uniform values, model matrix) of one object's draw: its
+        transform, debug view, relief, the technique's parameters and its material. The
+        parameters' info and error, the relief and the shading go on ``entry``."""
+        params, info, overrides, param_values, error = self._object_params(declared, obj, gpu.face_count)
+        if error is not None:
+            entry.error = error
+        entry.info = dict(info)
+        entry.relief = {
+            "depth": float(obj.relief_depth),
+            "midlevel": float(obj.relief_midlevel),
+            "overrides": dict(overrides),
+        }
+        model, model_bytes, normal_bytes = self._model(obj.transform)
+        values: dict[str, Any] = {}
+        values["u_model"] = model_bytes
+        values["u_normal_matrix"] = normal_bytes
+        values["u_repetitions"] = tuple(float(r) for r in obj.repetitions)
+        values["u_debug_view"] = declared.debug_view_ids().get(view_name, 0)
+        values["u_face_count"] = int(gpu.face_count)
+        values["u_relief_depth"] = float(obj.relief_depth)
+        values["u_relief_midlevel"] = float(obj.relief_midlevel)
+        values.update(param_values)
+        entry.shading = scene.shading_of(obj)
+        values.update(material_uniforms(obj, entry.shading))
+        return params, values, model
+
+    def _bind_textures(
+        self, obj: SceneObject, declared: Technique, program, bound: dict[int, Any], values: dict[str, Any]
+    ) -> dict[str, TextureSource]:
+        """Bind each map the program samples (the object's, else its default texture) to its
+        unit, unless ``bound`` (unit -> texture bound during this draw) has it there already, and
+        set the sampler uniforms in ``values``. Returns the object's texture sources; raises
+        InputError, binding nothing, for a map that cannot be loaded."""
+        sources = self._texture_sources(obj, declared.needs)
+        members = self._program_uniforms(program).members
+        textures = {
+            role: (self.resources.texture(sources[role], role) if role in sources else self.resources.default_texture(role))
+            for role in TEXTURE_UNITS
+            if f"u_{role}_map" in members
+        }
+        for role, texture in textures.items():
+            unit = TEXTURE_UNITS[role]
+            if bound.get(unit) is not texture:  # bindings made in this draw stay until changed
+                texture.use(unit)
+                bound[unit] = texture
+            values[f"u_{role}_map"] = unit
+        return sources
+
+    def _issue(self, program, declared: Technique, gpu: GpuMesh, params: dict[str, Any], query=None) -> None:
+        """Issue one object's draw with ``program`` (its uniforms set): the mesh's vertex array
+        (the welded corner buffers when the technique needs "welded"), as triangles or patches
+        (in chunks, :meth:`_patches_per_draw`), inside ``query`` (GPU time, primitives) unless None."""
+        import moderngl
+
+        welded = "welded" in declared.needs
+        if welded:
+            self.resources.welded(gpu)
+        vao = self.resources.vao(gpu, program, welded)
+        if declared.primitive == "patches":
+            self.ctx.patch_vertices = declared.patch_vertices
+            mode = moderngl.PATCHES
+        else:
+            mode = moderngl.TRIANGLES
+        chunk = self._patches_per_draw(declared, params, gpu)
+        if query is None:
+            self._render(vao, mode, declared, gpu, chunk)
+            return
+        with query:
+            self._render(vao, mode, declared, gpu, chunk)
+
+    @staticmethod
+    def _read_queries(pending: list[tuple[ObjectStats, Any]]) -> bool:
+        """Each timed object's GPU ms and primitives from its query (waiting for the GPU);
+        True when a timer query saturated (its GPU ms is None then)."""
         saturated = False
         for entry, query in pending:
             elapsed = int(query.elapsed)
@@ -612,13 +417,7 @@ class Renderer:
             else:
                 entry.gpu_ms = elapsed / 1e6
             entry.primitives = int(query.primitives)
-        return DrawStats(
-            cpu_ms=cpu_ms,
-            gpu_ms=None if saturated else sum(e.gpu_ms or 0.0 for e in stats),
-            primitives=sum(e.primitives for e in stats),
-            objects=stats,
-            viewport=(x, y, w, h),
-        )
+        return saturated
 
     def _flat_relief(self, obj: SceneObject, name: str, declared: Technique, values: dict, entry: ObjectStats) -> None:
         """No height map for a technique that needs one: a flat relief (depth 0, overrides
@@ -725,7 +524,7 @@ class Renderer:
         self._sources_cache[key] = (now, sources, textures)
         return sources
 
-    def _eye_near(self, obj: SceneObject, gpu: _GpuMesh, model: np.ndarray, eye: np.ndarray) -> bool:
+    def _eye_near(self, obj: SceneObject, gpu: GpuMesh, model: np.ndarray, eye: np.ndarray) -> bool:
         """True when the eye lies in the object's world bounding box grown by 1 % of its diagonal
         and the relief depth: there it may be inside a closed mesh, whose back faces it then sees."""
         key = (gpu.key, _transform_key(obj.transform))
@@ -743,7 +542,7 @@ class Renderer:
         margin += float(obj.relief_depth)
         return all(lo - margin <= float(e) <= hi + margin for lo, e, hi in zip(low, eye, high, strict=True))
 
-    def _patches_per_draw(self, declared: Technique, params: dict[str, Any], gpu: _GpuMesh) -> int | None:
+    def _patches_per_draw(self, declared: Technique, params: dict[str, Any], gpu: GpuMesh) -> int | None:
         """How many patches one draw may hold (None: no limit); see :attr:`max_patches_per_draw`."""
         if declared.primitive != "patches" or self.max_patches_per_draw is None:
             return None
@@ -755,7 +554,7 @@ class Renderer:
             return max(1, self.max_tess_vertices_per_draw // max(per_patch, 1))
         return self.max_patches_per_draw
 
-    def _render(self, vao, mode, declared: Technique, gpu: _GpuMesh, chunk: int | None = None) -> None:
+    def _render(self, vao, mode, declared: Technique, gpu: GpuMesh, chunk: int | None = None) -> None:
         """One object's draw; patches go in chunks of ``chunk`` patches (None: one draw)."""
         if declared.primitive != "patches" or not chunk or gpu.face_count <= chunk:
             vao.render(mode)
@@ -835,17 +634,8 @@ class Renderer:
 
     def release(self) -> None:
         """Free every GL object this renderer made."""
-        canonical = {program.glo for program in self._programs.values()}
-        for program in self._variants.values():
-            if program.glo not in canonical:
-                program.release()
-        self._variants.clear()
-        for program in self._programs.values():
-            program.release()
-        for mesh in self._meshes.values():
-            mesh.release()
-        for texture in list(self._textures.values()) + list(self._defaults.values()):
-            texture.release()
+        self.programs.release()
+        self.resources.release()
         if any(self.ctx.fbo is fbo for fbo in self._fbos.values()):
             # moderngl rebinds its last-used framebuffer (ctx.fbo) whenever it makes a new one:
             # bind framebuffer 0 instead of one released here, else the context's next
@@ -867,7 +657,6 @@ class Renderer:
             program.release()
             for buffer in buffers:
                 buffer.release()
-        self._programs.clear()
         self._uniforms.clear()
         self._camera_cache.clear()
         self._model_cache.clear()
@@ -875,9 +664,6 @@ class Renderer:
         self._sources_cache.clear()
         self._box_cache.clear()
         self._params_cache.clear()
-        self._meshes.clear()
-        self._textures.clear()
-        self._defaults.clear()
         self._queries.clear()
         self._gizmo = None
 
@@ -992,7 +778,6 @@ __all__ = [
     "DrawStats",
     "ObjectStats",
     "Renderer",
-    "TechniqueUnavailable",
     "is_software",
     "make_renderer",
 ]
