@@ -25,30 +25,34 @@ RESET_CAMERA = "R"
 FLY_AXES = (("W", "S"), ("D", "A"), ("E", "Q"))  # forward, right, up
 LIGHT_AXES = (("RIGHT", "LEFT"), ("UP", "DOWN"), ("PAGE_UP", "PAGE_DOWN"))  # camera-relative right, forward; world up
 
-# (keys, what they do): the F1 help panel's rows and the key list of `bumptool view --help`.
+# (keys, what they do): the F1 help panel's rows and the key list of `bumptool view --help`,
+# spelled from the bindings above so that a changed binding changes its help.
+(_FORWARD, _BACK), (_RIGHT, _LEFT), (_UP, _DOWN) = FLY_AXES
+(_L_RIGHT, _L_LEFT), (_L_FORWARD, _L_BACK), (_L_UP, _L_DOWN) = LIGHT_AXES
 KEY_HELP = (
-    ("SPACE (hold)", "GUI_mode: the mouse drives the panels"),
+    (f"{GUI_HOLD} (hold)", "GUI_mode: the mouse drives the panels"),
     ("mouse", "look around (move_mode)"),
-    ("W / S", "move forward / back"),
-    ("A / D", "move left / right"),
-    ("Q / E", "move down / up"),
+    (f"{_FORWARD} / {_BACK}", "move forward / back"),
+    (f"{_LEFT} / {_RIGHT}", "move left / right"),
+    (f"{_DOWN} / {_UP}", "move down / up"),
     ("scroll", "zoom (field of view)"),
-    ("arrows", "move the selected light (camera-relative)"),
-    ("PAGE_UP / PAGE_DOWN", "move the selected light up / down"),
+    ("arrows" if {_L_RIGHT, _L_LEFT, _L_FORWARD, _L_BACK} == {"RIGHT", "LEFT", "UP", "DOWN"}
+     else f"{_L_LEFT} / {_L_RIGHT} / {_L_FORWARD} / {_L_BACK}", "move the selected light (camera-relative)"),
+    (f"{_L_UP} / {_L_DOWN}", "move the selected light up / down"),
     ("drag a light's gizmo", "move that light (GUI_mode)"),
-    ("R", "reset the camera"),
-    ("C", "orbit camera / fly camera"),
+    (RESET_CAMERA, "reset the camera"),
+    (CAMERA_MODE, "orbit camera / fly camera"),
     ("orbit: drag", "turn round the target (Shift+drag or middle-drag: pan; scroll: dolly)"),
     ("orbit: double-click", "orbit round the point under the cursor"),
-    ("F / Shift+F", "frame the selected object / the whole scene"),
-    ("1 ... 9", "the n-th technique for the selected object (Shift: all objects)"),
-    ("T", "toggle between the last two techniques (after 1 ... 9)"),
+    (f"{FRAME} / Shift+{FRAME}", "frame the selected object / the whole scene"),
+    (f"{TECHNIQUE_KEYS[0]} ... {TECHNIQUE_KEYS[-1]}", "the n-th technique for the selected object (Shift: all objects)"),
+    (FLICKER_TOGGLE, f"toggle between the last two techniques (after {TECHNIQUE_KEYS[0]} ... {TECHNIQUE_KEYS[-1]})"),
     ("drag the divider", "move the A/B wipe (GUI_mode)"),
-    ("H", "hide / show all GUI (panels, overlay, labels)"),
-    ("F1", "show / hide this help"),
-    ("F5", "recompile the shaders of the techniques in use (edits are picked up by themselves unless --no-watch)"),
-    ("F12", "save a screenshot PNG"),
-    ("ESCAPE", "quit"),
+    (HIDE_GUI, "hide / show all GUI (panels, overlay, labels)"),
+    (HELP, "show / hide this help"),
+    (RELOAD, "recompile the shaders of the techniques in use (edits are picked up by themselves unless --no-watch)"),
+    (SCREENSHOT, "save a screenshot PNG"),
+    (QUIT, "quit"),
 )
 
 
