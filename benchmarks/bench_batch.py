@@ -70,7 +70,7 @@ def main() -> None:
     parser.add_argument("--strength", type=float, default=8.0)
     args = parser.parse_args()
 
-    from bumptool.preprocess import imageio
+    from bumptool.preprocess import imageio, pngwrite
 
     bumptool = bumptool_command()
     with tempfile.TemporaryDirectory(prefix="bench_batch_") as tmp:
@@ -79,7 +79,7 @@ def main() -> None:
         maps.mkdir()
         for seed in range(args.count):
             h = fractal_height(args.size, seed)
-            imageio.write_png(maps / f"rock{seed:02d}_height.png", (h * 65535 + 0.5).astype(np.uint16))
+            pngwrite.write_png(maps / f"rock{seed:02d}_height.png", (h * 65535 + 0.5).astype(np.uint16))
         print(f"{args.count} x {args.size}^2 16-bit height PNGs, {os.cpu_count()} cores, "
               f"strength {args.strength}")
 

@@ -40,12 +40,12 @@ def main() -> None:
 
     from PIL import Image
 
-    from bumptool.preprocess import heightfield, imageio, normalmap, occlusion
+    from bumptool.preprocess import heightfield, normalmap, occlusion, pngwrite
 
     folder = Path(tempfile.mkdtemp(prefix="bench_heightfield_"))
     try:
         h = fractal_height(args.size)
-        height_png = imageio.write_png(folder / "height.png", np.round(h * 65535).astype(np.uint16))
+        height_png = pngwrite.write_png(folder / "height.png", np.round(h * 65535).astype(np.uint16))
         normal_png = folder / "normal.png"
         normalmap.bake_normal_file(height_png, normal_png, strength=args.strength, bits=16)
         print(f"input: {args.size}x{args.size} fractal height (seed 0), its 16-bit normal map at "

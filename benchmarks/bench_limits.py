@@ -40,7 +40,7 @@ def main() -> None:
 
     from scipy import ndimage
 
-    from bumptool.preprocess import imageio, normalmap, unwrap
+    from bumptool.preprocess import imageio, normalmap, pngwrite, unwrap
 
     rng = np.random.default_rng(0)
     n = args.size
@@ -48,7 +48,7 @@ def main() -> None:
     height = (0.5 + 0.25 * np.sin(x * 40) * np.cos(y * 30) + 0.05 * rng.random((n, n))).astype(np.float32)
     with tempfile.TemporaryDirectory() as folder:
         path = Path(folder) / "h.png"
-        imageio.write_png(path, (height * 65535).astype(np.uint16))
+        pngwrite.write_png(path, (height * 65535).astype(np.uint16))
         walk = best(lambda: imageio.check_png_structure(path), args.repeat)
         stream = best(lambda: imageio.check_png_structure(path, stream=True), args.repeat)
         read = best(lambda: imageio.read_height(path), args.repeat)

@@ -92,7 +92,7 @@ def main() -> None:
 
     from PIL import Image
 
-    from bumptool.preprocess import imageio, normalmap
+    from bumptool.preprocess import imageio, normalmap, pngwrite
 
     folder = Path(tempfile.mkdtemp(prefix="bench_normalmap_"))
     try:
@@ -116,16 +116,16 @@ def main() -> None:
         rgb = normalmap.encode_normal(normals)
         encode_s = time.perf_counter() - start
         start = time.perf_counter()
-        imageio.write_png(folder / "lib.png", rgb)
+        pngwrite.write_png(folder / "lib.png", rgb)
         write_s = time.perf_counter() - start
         start = time.perf_counter()
-        imageio.write_png(folder / "lib_zlib.png", rgb, compressor="zlib")
+        pngwrite.write_png(folder / "lib_zlib.png", rgb, compressor="zlib")
         write_zlib_s = time.perf_counter() - start
         tilt = np.degrees(np.arccos(normals[..., 2]))
         print(f"normals: mean tilt {tilt.mean():.1f} deg, 95th percentile {np.percentile(tilt, 95):.1f} deg")
         print(f"library steps: read_height {read_s:.3f} s, height_to_normal {normals_s:.3f} s, "
               f"encode_normal {encode_s:.3f} s, write_png {write_s:.3f} s with "
-              f"{imageio.deflate_backend()} ({(folder / 'lib.png').stat().st_size / 2**20:.1f} MiB, "
+              f"{pngwrite.deflate_backend()} ({(folder / 'lib.png').stat().st_size / 2**20:.1f} MiB, "
               f"{rgb.nbytes / 2**20:.0f} MiB raw), {write_zlib_s:.3f} s with the zlib fallback "
               f"({(folder / 'lib_zlib.png').stat().st_size / 2**20:.1f} MiB)")
         del normals

@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from bumptool.preprocess import batch, imageio, normalmap
+from bumptool.preprocess import batch, normalmap, pngwrite
 
 
 def bumptool(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess:
@@ -27,7 +27,7 @@ def bumptool(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess
 def height_png(path: Path, seed: int, size: int = 40) -> np.ndarray:
     """A random 16-bit height PNG at ``path``; returns the heights as bake normal reads them."""
     codes = np.random.default_rng(seed).integers(0, 65536, (size, size + seed), dtype=np.uint16)
-    imageio.write_png(path, codes)
+    pngwrite.write_png(path, codes)
     return codes.astype(np.float32) / np.float32(65535)
 
 
@@ -181,7 +181,7 @@ def test_sigterm_stops_the_workers_and_leaves_no_partial_file(tmp_path):
     maps.mkdir()
     rng = np.random.default_rng(0)
     for index in range(24):  # white noise: slow to encode, so most are unfinished at the signal
-        imageio.write_png(maps / f"n{index:02d}.png", rng.integers(0, 65536, (1024, 1024), dtype=np.uint16))
+        pngwrite.write_png(maps / f"n{index:02d}.png", rng.integers(0, 65536, (1024, 1024), dtype=np.uint16))
     out = tmp_path / "out"
     process = subprocess.Popen([sys.executable, "-m", "bumptool", "bake", "normal", str(maps), "-o", str(out),
                                 "--jobs", "2"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)

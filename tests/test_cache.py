@@ -16,7 +16,7 @@ import pytest
 from PIL import Image
 
 from bumptool.errors import InputError
-from bumptool.preprocess import imageio, normalmap
+from bumptool.preprocess import normalmap, pngwrite
 from bumptool.render import assets, cache
 
 
@@ -66,7 +66,7 @@ def _flip_a_pixel_byte(data: bytes) -> bytes:
 
 
 def _other_size(_: bytes) -> bytes:
-    return imageio.encode_png(np.zeros((8, 8, 3), np.uint8))
+    return pngwrite.encode_png(np.zeros((8, 8, 3), np.uint8))
 
 
 def _short_stream(data: bytes) -> bytes:
@@ -113,7 +113,7 @@ def test_a_failed_write_leaves_no_entry_and_no_temporary_file(cache_root, monkey
 
     original = normalmap._encoded_rows
     monkeypatch.setattr(normalmap, "_BAND_TEXELS", 64 * 8)  # several bands for a 64x64 map
-    monkeypatch.setattr(imageio, "BAND_BYTES", 64 * 3 * 8)
+    monkeypatch.setattr(pngwrite, "BAND_BYTES", 64 * 3 * 8)
     monkeypatch.setattr(normalmap, "_encoded_rows", failing)
     with pytest.raises(MemoryError):
         derive(height_source(3))
@@ -224,7 +224,7 @@ def test_cache_path_that_is_a_file_is_one_line_exit_2(tmp_path):
     blocker.write_text("a file")
     for args in (["cache", "info"], ["cache", "clear"],
                  ["render", "--technique", "normal", "--size", "32x32", "--texture", "height=h.png", "--out", "o.png"]):
-        imageio.write_png(tmp_path / "h.png", np.zeros((16, 16), np.uint8))
+        pngwrite.write_png(tmp_path / "h.png", np.zeros((16, 16), np.uint8))
         result = run(args, blocker, tmp_path)
         lines = result.stderr.strip().splitlines()
         assert result.returncode == 2, result.stderr
@@ -236,7 +236,7 @@ def test_cache_path_that_is_a_file_is_one_line_exit_2(tmp_path):
 def test_render_heals_a_truncated_entry(tmp_path, cache_root):
     """The issue's case: a truncated entry made every later render of that height map fail."""
     y, x = np.mgrid[0:64, 0:64] / 64.0
-    imageio.write_png(tmp_path / "bumps.png", ((0.5 + 0.5 * np.sin(x * 8 * np.pi)) * 255).astype(np.uint8))
+    pngwrite.write_png(tmp_path / "bumps.png", ((0.5 + 0.5 * np.sin(x * 8 * np.pi)) * 255).astype(np.uint8))
     args = ["render", "--technique", "normal", "--size", "48x48", "--texture", "height=bumps.png"]
     first = run([*args, "--out", "a.png"], cache_root, tmp_path)
     assert first.returncode == 0, first.stderr

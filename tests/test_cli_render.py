@@ -172,7 +172,7 @@ def test_unknown_or_bad_param_exits_2_naming_the_key(tmp_path, env):
 
 
 def test_height_texture_derives_a_normal_map(tmp_path, env, renders):
-    from bumptool.preprocess.imageio import write_png
+    from bumptool.preprocess.pngwrite import write_png
 
     y, x = np.mgrid[0:128, 0:128] / 128.0
     write_png(tmp_path / "bumps.png", ((0.5 + 0.5 * np.sin(x * 8 * np.pi) * np.sin(y * 8 * np.pi)) * 255).astype(np.uint8))
@@ -386,7 +386,7 @@ def test_render_of_a_mesh_prints_the_loaders_notices(tmp_path):
 
 def test_render_and_bench_refuse_to_write_onto_a_file_the_scene_reads(tmp_path):
     """--force replaces an existing output, never one of the scene's own inputs (its maps)."""
-    from bumptool.preprocess.imageio import write_png
+    from bumptool.preprocess.pngwrite import write_png
 
     write_png(tmp_path / "d.png", np.full((8, 8, 3), 90, np.uint8))
     (tmp_path / "s.toml").write_text('[[objects]]\nmesh = "plane"\ntextures = { diffuse = "d.png" }\n')

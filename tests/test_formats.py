@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 from bumptool.errors import InputError
-from bumptool.preprocess import imageio, normalmap
+from bumptool.preprocess import imageio, normalmap, pngwrite
 
 
 def bumptool(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess:
@@ -257,7 +257,7 @@ def test_grayscale_png_fast_path_matches_pillow(tmp_path, dtype):
     top = np.iinfo(dtype).max
     codes = np.random.default_rng(3).integers(0, top + 1, (29, 31), dtype=dtype)
     (tmp_path / "sub.png").write_bytes(sub_filtered_png(codes))
-    imageio.write_png(tmp_path / "up.png", codes)
+    pngwrite.write_png(tmp_path / "up.png", codes)
     Image.fromarray(codes).save(tmp_path / "pillow.png")  # adaptive filters (Paeth...): Pillow reads it
     for name in ("sub.png", "up.png", "pillow.png"):
         assert np.array_equal(np.asarray(Image.open(tmp_path / name)).astype(dtype), codes), name

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from bumptool.preprocess import heightfield, imageio, normalmap, occlusion
+from bumptool.preprocess import heightfield, imageio, normalmap, occlusion, pngwrite
 
 SIZE = 128
 
@@ -42,7 +42,7 @@ def non_tiling(size: int = SIZE) -> np.ndarray:
 
 
 def save_height(path: Path, h: np.ndarray) -> Path:
-    imageio.write_png(path, np.rint(np.clip(h, 0, 1) * 65535).astype(np.uint16))
+    pngwrite.write_png(path, np.rint(np.clip(h, 0, 1) * 65535).astype(np.uint16))
     return path
 
 

@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from bumptool.preprocess.imageio import write_png
+from bumptool.preprocess.pngwrite import write_png
 
 sys.path.insert(0, str(Path(__file__).parent))
 from test_image_errors import bomb_full_png  # noqa: E402 - one generator of real PNG bombs

@@ -20,7 +20,7 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from bumptool.preprocess import imageio
+from bumptool.preprocess import imageio, pngwrite
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 
@@ -31,7 +31,7 @@ def chunk(kind: bytes, data: bytes) -> bytes:
 
 def good_png_bytes() -> bytes:
     rng = np.random.default_rng(0)
-    return imageio.encode_png((rng.random((64, 48)) * 65535).astype(np.uint16))
+    return pngwrite.encode_png((rng.random((64, 48)) * 65535).astype(np.uint16))
 
 
 def bomb_header_png(width: int = 60000, height: int = 60000) -> bytes:
@@ -54,7 +54,7 @@ def bomb_full_png(width: int = 60000, height: int = 60000) -> bytes:
     count = height // rows_per_band
     adler, band_adler = 1, zlib.adler32(band)
     for _ in range(count):
-        adler = imageio.adler32_combine(adler, band_adler, len(band))
+        adler = pngwrite.adler32_combine(adler, band_adler, len(band))
     stream = b"\x78\x01" + piece * count + b"\x03\x00" + struct.pack(">I", adler)  # \x03\x00: final empty block
     ihdr = struct.pack(">IIBBBBB", width, height, 8, 0, 0, 0, 0)
     return PNG_SIGNATURE + chunk(b"IHDR", ihdr) + chunk(b"IDAT", stream) + chunk(b"IEND", b"")
@@ -358,7 +358,7 @@ def test_interlaced_png_stream_size_is_counted_per_pass(tmp_path):
 def test_png_whose_last_row_is_black_is_still_checked_and_read(tmp_path):
     pixels = np.full((20, 30), 90, np.uint8)
     pixels[-1] = 0
-    (tmp_path / "black-last.png").write_bytes(imageio.encode_png(pixels))
+    (tmp_path / "black-last.png").write_bytes(pngwrite.encode_png(pixels))
     height, _ = imageio.read_height(tmp_path / "black-last.png")  # the full check passes
     np.testing.assert_array_equal(height[-2:, 0], np.array([90, 0], np.float32) / np.float32(255))
     (tmp_path / "short.png").write_bytes(short_stream_png(30, 20, 19))  # the 20th row missing
@@ -401,7 +401,7 @@ def test_budget_applies_to_every_format_and_follows_the_environment(tmp_path, mo
 
 def test_huge_blur_is_bounded_by_the_image(tmp_path):
     rng = np.random.default_rng(5)
-    (tmp_path / "h.png").write_bytes(imageio.encode_png((rng.random((48, 64)) * 65535).astype(np.uint16)))
+    (tmp_path / "h.png").write_bytes(pngwrite.encode_png((rng.random((48, 64)) * 65535).astype(np.uint16)))
     code, stdout, stderr = run_cli(["bake", "normal", "h.png", "-o", "n.png", "--blur", "1e9"], tmp_path,
                                    address_space=2 << 30)
     assert code == 0 and stderr == "", stderr

@@ -14,7 +14,7 @@ import pytest
 from PIL import Image
 
 from bumptool.errors import InputError, OutputError
-from bumptool.preprocess import imageio, normalmap
+from bumptool.preprocess import imageio, normalmap, pngwrite
 from bumptool.preprocess.normalmap import (
     decode_normal,
     encode_normal,
@@ -414,7 +414,7 @@ def test_grayscale_inputs_are_read_exactly(tmp_path):
     np.testing.assert_allclose(h8, g8 / 255.0, atol=1e-7)
     g16 = (rng.random((9, 11)) * 65535).astype(np.uint16)
     g16[0, 0], g16[0, 1] = 0, 65535
-    (tmp_path / "g16.png").write_bytes(imageio.encode_png(g16))  # our own 16-bit gray writer
+    (tmp_path / "g16.png").write_bytes(pngwrite.encode_png(g16))  # our own 16-bit gray writer
     h16, notes16 = imageio.read_height(tmp_path / "g16.png")
     assert notes16 == [] and h16[0, 0] == 0.0 and h16[0, 1] == 1.0
     np.testing.assert_allclose(h16, g16 / 65535.0, atol=1e-7)
@@ -467,7 +467,7 @@ def test_png_round_trip(shape, dtype, compressor):
     array = rng.integers(0, np.iinfo(dtype).max + 1, size=shape, dtype=dtype)
     array[: shape[0] // 2] //= 16  # some smooth, compressible rows too
     # many bands: exercises the stitching of separately deflated pieces
-    data = imageio.encode_png(array, band_bytes=100, compressor=compressor)
+    data = pngwrite.encode_png(array, band_bytes=100, compressor=compressor)
     decoded, info = read_png_pypng(data)
     assert info["bitdepth"] == 8 * np.dtype(dtype).itemsize
     np.testing.assert_array_equal(decoded.reshape(shape), array)
@@ -494,11 +494,11 @@ def _idat(data: bytes) -> bytes:
 def test_png_writer_threads_and_settings_give_the_same_pixels():
     rng = np.random.default_rng(8)
     array = rng.integers(0, 256, size=(200, 150, 3), dtype=np.uint8)
-    one = imageio.encode_png(array, threads=1, band_bytes=4096)
-    two = imageio.encode_png(array, threads=2, band_bytes=4096)
+    one = pngwrite.encode_png(array, threads=1, band_bytes=4096)
+    two = pngwrite.encode_png(array, threads=2, band_bytes=4096)
     assert one == two  # deterministic regardless of thread count
-    best = imageio.encode_png(array, compressor="zlib", level=9, strategy=zlib.Z_DEFAULT_STRATEGY)
-    fast = imageio.encode_png(array, compressor="zlib", threads=2, band_bytes=4096)
+    best = pngwrite.encode_png(array, compressor="zlib", level=9, strategy=zlib.Z_DEFAULT_STRATEGY)
+    fast = pngwrite.encode_png(array, compressor="zlib", threads=2, band_bytes=4096)
     for data in (one, best, fast):
         with Image.open(io.BytesIO(data)) as image:
             np.testing.assert_array_equal(np.asarray(image), array)
@@ -510,10 +510,10 @@ def test_deflate_backend_choice():
         expected = "isal"
     except ImportError:
         expected = "zlib"
-    assert imageio.deflate_backend() == expected
-    assert imageio.deflate_backend("zlib") == "zlib"
+    assert pngwrite.deflate_backend() == expected
+    assert pngwrite.deflate_backend("zlib") == "zlib"
     with pytest.raises(ValueError):
-        imageio.deflate_backend("brotli")
+        pngwrite.deflate_backend("brotli")
 
 
 def test_adler32_combine_matches_zlib():
@@ -521,20 +521,20 @@ def test_adler32_combine_matches_zlib():
     for n1, n2 in [(0, 0), (1, 0), (0, 7), (100, 65521), (70000, 3), (5, 200000)]:
         a = rng.bytes(n1)
         b = rng.bytes(n2)
-        combined = imageio.adler32_combine(zlib.adler32(a), zlib.adler32(b), len(b))
+        combined = pngwrite.adler32_combine(zlib.adler32(a), zlib.adler32(b), len(b))
         assert combined == zlib.adler32(a + b)
 
 
 def test_write_png_is_atomic_and_refuses_bad_arrays(tmp_path):
     target = tmp_path / "a.png"
-    imageio.write_png(target, np.zeros((4, 4, 3), np.uint8))
+    pngwrite.write_png(target, np.zeros((4, 4, 3), np.uint8))
     assert [p.name for p in tmp_path.iterdir()] == ["a.png"]
     with pytest.raises(OutputError, match="folder does not exist"):
-        imageio.write_png(tmp_path / "nope" / "a.png", np.zeros((4, 4), np.uint8))
+        pngwrite.write_png(tmp_path / "nope" / "a.png", np.zeros((4, 4), np.uint8))
     with pytest.raises(ValueError):
-        imageio.write_png(tmp_path / "b.png", np.zeros((4, 4, 5), np.uint8))
+        pngwrite.write_png(tmp_path / "b.png", np.zeros((4, 4, 5), np.uint8))
     with pytest.raises(ValueError):
-        imageio.write_png(tmp_path / "b.png", np.zeros((4, 4), np.float32))
+        pngwrite.write_png(tmp_path / "b.png", np.zeros((4, 4), np.float32))
 
     def broken_rows(r0, r1):
         if r0 > 0:
@@ -542,7 +542,7 @@ def test_write_png_is_atomic_and_refuses_bad_arrays(tmp_path):
         return np.zeros((r1 - r0, 64, 3), np.uint8)
 
     with pytest.raises(RuntimeError):
-        imageio.write_png_rows(tmp_path / "c.png", (64, 64, 3), np.uint8, broken_rows, band_bytes=1024)
+        pngwrite.write_png_rows(tmp_path / "c.png", (64, 64, 3), np.uint8, broken_rows, band_bytes=1024)
     assert [p.name for p in tmp_path.iterdir()] == ["a.png"]
 
 
@@ -606,7 +606,7 @@ def test_cli_strength_1e30_and_minus_1e308_write_unit_normals(tmp_path):
     import subprocess
     import sys
 
-    imageio.write_png(tmp_path / "h.png", (_ramp_with_a_plateau() * 65535).astype(np.uint16))
+    pngwrite.write_png(tmp_path / "h.png", (_ramp_with_a_plateau() * 65535).astype(np.uint16))
     for strength, red in (("1e30", 0), ("-1e308", 255)):
         out = tmp_path / f"n{strength}.png"
         result = subprocess.run([sys.executable, "-m", "bumptool", "bake", "normal", "h.png", "-o", out.name,

@@ -249,7 +249,7 @@ def test_normal_map_baked_by_bake_normal_matches_blinn_bump(renderer, tmp_path):
     import subprocess
     import sys
 
-    from bumptool.preprocess.imageio import write_png
+    from bumptool.preprocess.pngwrite import write_png
 
     strength = 6.0
     height = tmp_path / "height.png"

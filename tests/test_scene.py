@@ -348,7 +348,7 @@ def scene_tree(tmp_path):
     out of the folder and one within it, and a FIFO."""
     import os
 
-    from bumptool.preprocess.imageio import write_png
+    from bumptool.preprocess.pngwrite import write_png
 
     folder = tmp_path / "scene"
     (folder / "sub").mkdir(parents=True)

@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 
 from bumptool.preprocess import normalmap
-from bumptool.preprocess.imageio import write_png
+from bumptool.preprocess.pngwrite import write_png
 from bumptool.preprocess.primitives import plane
 from bumptool.render.camera import OrbitCamera
 from bumptool.render.headless import create_context

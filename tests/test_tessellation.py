@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from bumptool.preprocess.imageio import write_png
+from bumptool.preprocess.pngwrite import write_png
 from bumptool.render.camera import OrbitCamera
 from bumptool.render.headless import create_context
 from bumptool.render.renderer import Renderer

@@ -279,14 +279,14 @@ def write_unit_png(target: Path, values: np.ndarray, bits: int, comment: str,
                    threads: int | None = None) -> None:
     """Write (H, W) values in [0, 1] (clipped) as an 8- or 16-bit grayscale PNG, rounded to the
     nearest code, atomically."""
-    from bumptool.preprocess import imageio
+    from bumptool.preprocess import pngwrite
 
     if bits not in (8, 16):
         raise ValueError(f"bits must be 8 or 16, not {bits}")
     top = np.float32(2**bits - 1)
     codes = np.clip(values, 0.0, 1.0) * top
     codes += np.float32(0.5)
-    imageio.write_png(target, codes.astype(np.uint8 if bits == 8 else np.uint16), threads=threads,
+    pngwrite.write_png(target, codes.astype(np.uint8 if bits == 8 else np.uint16), threads=threads,
                       text={"Software": "bumptool", "Comment": comment})
 
 

@@ -1,27 +1,14 @@
-"""Read height maps safely (Pillow, with clear errors) and write 8/16-bit PNGs fast (own encoder).
+"""Read height maps and textures safely (Pillow, tifffile, OpenEXR, with clear errors) and write OpenEXR.
 
 Reading goes through Pillow: any format it opens is accepted, with a decompression-bomb guard that
 refuses oversized headers before any pixel memory is allocated, and with one-line
-:class:`~bumptool.errors.InputError` messages for every way a file can be bad.
+:class:`~bumptool.errors.InputError` messages for every way a file can be bad. TIFFs go through
+tifffile where it can, OpenEXR files through the OpenEXR binding, bumptool's own PNGs through a
+fast numpy path (:func:`read_png_simple`).
 
-Writing uses a small PNG encoder in this module, because Pillow cannot write 16-bit RGB/RGBA PNGs
-and its default settings (zlib level 6, adaptive filtering) are slow: several seconds for one
-4096x4096 RGB image on a 2-core machine, against well under half a second here. The encoder:
-
-* every row uses PNG filter type 2 ("Up": each byte minus the byte above it), computed with one
-  vectorised subtraction;
-* the filtered rows are cut into bands (about 1 MiB each) deflated in parallel threads (both
-  back ends release the GIL), with ISA-L level 1 through python-isal when it is installed
-  (about 5x faster than zlib here, files ~10 % larger) or else the standard library's zlib at
-  level 1 with strategy ``Z_RLE`` (run-length matches only: as fast as Huffman-only coding,
-  yet flat areas still shrink to almost nothing);
-* each band but the last ends with a sync flush (byte-aligned, no final-block bit), so the
-  bands concatenate into one valid zlib stream; their Adler-32 checksums are combined
-  arithmetically (:func:`adler32_combine`) and each band is its own IDAT chunk (CRC computed
-  in the worker).
-
-Files are written through :func:`bumptool.fileio.atomic_output`, so a failed or interrupted write
-never leaves a partial file at the target path.
+PNGs are written by the encoder in :mod:`bumptool.preprocess.pngwrite`; OpenEXR files by
+:func:`write_exr` here, through :func:`bumptool.fileio.atomic_output`, so a failed or interrupted
+write never leaves a partial file at the target path.
 """
 
 from __future__ import annotations
@@ -34,8 +21,7 @@ import struct
 import sys
 import warnings
 import zlib
-from collections.abc import Callable, Iterable, Iterator
-from concurrent.futures import ThreadPoolExecutor
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -43,23 +29,11 @@ import numpy as np
 
 from bumptool.errors import InputError, OutputError
 from bumptool.fileio import atomic_output, check_input_file
+from bumptool.preprocess.pngwrite import PNG_SIGNATURE, crc32
 
 #: Rec. 709 luma weights used to turn RGB(A) height maps into one channel (applied to the stored,
 #: gamma-encoded values, as image editors do for "desaturate (luminance)").
 LUMA_WEIGHTS = (0.2126, 0.7152, 0.0722)
-
-#: Raw bytes per compressed band (before filtering); bands are the unit of parallel work.
-BAND_BYTES = 1 << 20
-
-_PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
-
-# CRC-32 and Adler-32: ISA-L's (SIMD: ~12x and ~5x zlib's here, the same values) when installed.
-try:
-    from isal.isal_zlib import adler32 as _adler32
-    from isal.isal_zlib import crc32 as _crc32
-except ImportError:  # pragma: no cover - isal is a dependency
-    _adler32, _crc32 = zlib.adler32, zlib.crc32
-_COLOUR_TYPES = {1: 0, 2: 4, 3: 2, 4: 6}  # channels -> PNG colour type (gray, gray+alpha, RGB, RGBA)
 
 
 # --------------------------------------------------------------------------------------------
@@ -119,7 +93,7 @@ def _png_header_size(path: Path) -> tuple[int, int] | None:
             head = handle.read(24)
     except OSError:
         return None
-    if len(head) == 24 and head[:8] == _PNG_SIGNATURE and head[12:16] == b"IHDR":
+    if len(head) == 24 and head[:8] == PNG_SIGNATURE and head[12:16] == b"IHDR":
         return struct.unpack(">II", head[16:24])
     return None
 
@@ -144,7 +118,7 @@ def _looks_like_text(head: bytes) -> bool:
 
 
 _MAGIC = {  # leading bytes -> format name, to explain files Pillow cannot identify
-    _PNG_SIGNATURE: "PNG",
+    PNG_SIGNATURE: "PNG",
     b"II*\x00": "TIFF",
     b"MM\x00*": "TIFF",
     b"\xff\xd8\xff": "JPEG",
@@ -237,7 +211,7 @@ def check_png_structure(path: str | Path, stream: bool = False) -> None:
     size = path.stat().st_size
     counter: _StreamCounter | None = None
     with open(path, "rb") as handle:
-        if handle.read(8) != _PNG_SIGNATURE:
+        if handle.read(8) != PNG_SIGNATURE:
             return
         position = 8
         while True:
@@ -253,11 +227,11 @@ def check_png_structure(path: str | Path, stream: bool = False) -> None:
                 raise InputError(
                     f"is truncated or corrupt: its {name} chunk at byte {position} needs "
                     f"{end} bytes, the file has {size}", path)
-            crc = _crc32(kind)
+            crc = crc32(kind)
             remaining = length
             while remaining:
                 piece = handle.read(min(remaining, 1 << 20))
-                crc = _crc32(piece, crc)
+                crc = crc32(piece, crc)
                 remaining -= len(piece)
                 if kind == b"IHDR" and counter is None and len(piece) >= 13:
                     width, height, depth, colour, _, _, interlace = struct.unpack(">IIBBBBB", piece[:13])
@@ -410,7 +384,7 @@ def _png_ihdr(path: Path) -> tuple[int, int, int, int] | None:
     """(width, height, bit depth, colour type) from a PNG's IHDR, or None if not a PNG."""
     with open(path, "rb") as handle:
         head = handle.read(26)
-    if len(head) == 26 and head[:8] == _PNG_SIGNATURE and head[12:16] == b"IHDR":
+    if len(head) == 26 and head[:8] == PNG_SIGNATURE and head[12:16] == b"IHDR":
         width, height, depth, colour = struct.unpack(">IIBB", head[16:26])
         return width, height, depth, colour
     return None
@@ -567,7 +541,6 @@ def write_exr(path: str | Path, pixels: np.ndarray, comment: str = "") -> Path:
     try:
         with atomic_output(path) as tmp:
             OpenEXR.File(header, channels).write(str(tmp))
-            os.chmod(tmp, 0o666 & ~_umask())
     except OSError as error:
         raise OutputError(f"cannot be written ({error.strerror or error})", path) from None
     except RuntimeError as error:
@@ -724,9 +697,9 @@ def read_height(path: str | Path, channel: str = "luminance") -> tuple[np.ndarra
 
 def read_png16_colour(path: str | Path) -> np.ndarray | None:
     """The samples (H, W, 3|4) uint16 of a 16-bit RGB/RGBA, non-interlaced PNG whose rows use
-    the None, Sub or Up filters (what :func:`write_png` writes), which Pillow reads at 8 bits;
-    None for any other PNG (the caller then reads it with Pillow). Checks the chunk CRCs and
-    the pixel limit first (InputError), as :func:`open_image` does."""
+    the None, Sub or Up filters (what :func:`~bumptool.preprocess.pngwrite.write_png` writes),
+    which Pillow reads at 8 bits; None for any other PNG (the caller then reads it with Pillow).
+    Checks the chunk CRCs and the pixel limit first (InputError), as :func:`open_image` does."""
     return read_png_simple(path, colours=(2, 6), depths=(16,))
 
 
@@ -735,9 +708,9 @@ def read_png_simple(
 ) -> np.ndarray | None:
     """The samples, (H, W) or (H, W, C) uint8/uint16, of a non-interlaced PNG of one of the
     colour types ``colours`` and bit depths ``depths`` whose rows all use the None, Sub or Up
-    filters (what :func:`write_png` writes), inflated with ISA-L when installed (~3x zlib) and
-    unfiltered with numpy: the same samples as Pillow, in a third of its time for bumptool's own
-    height maps. None for any other PNG (the caller then reads it with Pillow, which reports
+    filters (what :func:`~bumptool.preprocess.pngwrite.write_png` writes), inflated with ISA-L
+    when installed (~3x zlib) and unfiltered with numpy: the same samples as Pillow, in a third
+    of its time for bumptool's own height maps. None for any other PNG (the caller then reads it with Pillow, which reports
     any damage). Checks the chunk CRCs and the pixel limit first (InputError), as
     :func:`open_image` does; a stream shorter than the header declares gives None too."""
     ihdr = _png_ihdr(Path(path))
@@ -790,240 +763,3 @@ def read_png_simple(
         return out.reshape(shape)
     return out.view(">u2").reshape(shape).astype(np.uint16)
 
-
-# --------------------------------------------------------------------------------------------
-# writing
-
-
-def _umask() -> int:
-    try:
-        with open("/proc/self/status") as status:
-            for line in status:
-                if line.startswith("Umask:"):
-                    return int(line.split()[1], 8)
-    except (OSError, ValueError):
-        pass
-    mask = os.umask(0o022)
-    os.umask(mask)
-    return mask
-
-
-def adler32_combine(adler1: int, adler2: int, len2: int) -> int:
-    """Adler-32 of ``A + B`` from adler32(A), adler32(B) and len(B) (zlib's adler32_combine)."""
-    base = 65521
-    rem = len2 % base
-    sum1 = adler1 & 0xFFFF
-    sum2 = (rem * sum1) % base
-    sum1 = (sum1 + (adler2 & 0xFFFF) + base - 1) % base
-    sum2 = (sum2 + ((adler1 >> 16) & 0xFFFF) + ((adler2 >> 16) & 0xFFFF) + base - rem) % base
-    return sum1 | (sum2 << 16)
-
-
-def _chunk(kind: bytes, data: bytes) -> bytes:
-    return struct.pack(">I", len(data)) + kind + data + struct.pack(">I", _crc32(data, _crc32(kind)))
-
-
-def _check_array(array: np.ndarray) -> tuple[int, int, int, int]:
-    if array.ndim == 2:
-        array = array[:, :, None]
-    if array.ndim != 3 or array.shape[2] not in _COLOUR_TYPES:
-        raise ValueError(f"write_png takes (H, W), (H, W, 3) or (H, W, 4) arrays, not {array.shape}")
-    if array.dtype not in (np.uint8, np.uint16):
-        raise ValueError(f"write_png takes uint8 or uint16 arrays, not {array.dtype}")
-    height, width, channels = array.shape
-    if height < 1 or width < 1 or height > 2**31 - 1 or width > 2**31 - 1:
-        raise ValueError(f"PNG sizes must be 1..2^31-1, not {width}x{height}")
-    return height, width, channels, 8 * array.dtype.itemsize
-
-
-def _raw_rows(rows: np.ndarray) -> np.ndarray:
-    """(n, W, C) uint8/uint16 -> (n, W*C*bytes) uint8 in PNG byte order (big-endian samples)."""
-    n = rows.shape[0]
-    if rows.dtype == np.uint16:
-        rows = rows.astype(">u2", copy=False)
-    return np.ascontiguousarray(rows).view(np.uint8).reshape(n, -1)
-
-
-def deflate_backend(compressor: str = "auto") -> str:
-    """The deflate implementation :func:`write_png` uses: ``"isal"`` (python-isal's ISA-L,
-    levels 0-3, ~5x faster than zlib at level 1 here) when ``compressor`` is ``"auto"`` and
-    isal is installed, else ``"zlib"`` (the standard library)."""
-    if compressor not in ("auto", "isal", "zlib"):
-        raise ValueError(f"compressor must be auto, isal or zlib, not {compressor!r}")
-    if compressor == "zlib":
-        return "zlib"
-    try:
-        from isal import isal_zlib  # noqa: F401
-    except ImportError:
-        if compressor == "isal":
-            raise
-        return "zlib"
-    return "isal"
-
-
-def _deflater(backend: str, level: int | None, strategy: int | None):
-    """A function(bytes, last) -> raw deflate bytes ending in a sync flush (or the final block)."""
-    if backend == "isal":
-        from isal import isal_zlib
-
-        chosen = 1 if level is None else level
-
-        def deflate(data, last: bool) -> bytes:
-            compressor = isal_zlib.compressobj(chosen, isal_zlib.DEFLATED, -15)
-            return compressor.compress(data) + compressor.flush(
-                isal_zlib.Z_FINISH if last else isal_zlib.Z_SYNC_FLUSH)
-    else:
-        chosen = 1 if level is None else level
-        plan = zlib.Z_RLE if strategy is None else strategy
-
-        def deflate(data, last: bool) -> bytes:
-            compressor = zlib.compressobj(chosen, zlib.DEFLATED, -15, 9, plan)
-            return compressor.compress(data) + compressor.flush(
-                zlib.Z_FINISH if last else zlib.Z_SYNC_FLUSH)
-    return deflate
-
-
-def _compress_band(
-    rows: np.ndarray, previous: np.ndarray | None, last: bool, deflate
-) -> tuple[bytes, int, int]:
-    """Up-filter ``rows`` (given the raw row above them, or None) and deflate them.
-
-    Returns (the IDAT chunk holding the raw deflate bytes, adler32 of the filtered bytes, their
-    length); the chunk's CRC is computed here, in the worker thread.
-    """
-    raw = _raw_rows(rows)
-    n, stride = raw.shape
-    filtered = np.empty((n, stride + 1), dtype=np.uint8)
-    filtered[:, 0] = 2  # filter type Up
-    if previous is None:
-        filtered[0, 1:] = raw[0]  # Up with the (virtual) zero row above the image
-    else:
-        np.subtract(raw[0], _raw_rows(previous[None])[0], out=filtered[0, 1:])
-    np.subtract(raw[1:], raw[:-1], out=filtered[1:, 1:])
-    data = filtered.data
-    return _chunk(b"IDAT", deflate(data, last)), _adler32(data), filtered.nbytes
-
-
-def _band_rows(height: int, row_bytes: int, band_bytes: int | None) -> int:
-    return max(1, min(height, (band_bytes or BAND_BYTES) // max(1, row_bytes)))
-
-
-def _threads(threads: int | None) -> int:
-    return max(1, threads if threads else (os.cpu_count() or 1))
-
-
-def iter_png_chunks(
-    shape: tuple[int, int, int],
-    dtype: np.dtype | type,
-    rows: Callable[[int, int], np.ndarray],
-    *,
-    compressor: str = "auto",
-    level: int | None = None,
-    strategy: int | None = None,
-    threads: int | None = None,
-    text: dict[str, str] | None = None,
-    band_bytes: int | None = None,
-) -> Iterable[bytes]:
-    """Yield the bytes of a PNG whose rows come from ``rows(r0, r1)`` (an (r1-r0, W, C) array).
-
-    ``shape`` is (H, W, C) with C in 1..4 and ``dtype`` uint8 or uint16. Bands of rows are
-    requested, filtered and compressed in up to ``threads`` worker threads (default: every
-    core); ``rows`` must therefore be safe to call from several threads at once. Each band is
-    asked for one extra row above it (the "Up" filter's reference row), except the first.
-    ``compressor``: see :func:`deflate_backend`; ``level``: its level (default 1: isal 0-3,
-    zlib 0-9); ``strategy``: zlib's strategy (default ``Z_RLE``); ``band_bytes``: raw bytes
-    per band (default :data:`BAND_BYTES`).
-
-    Layout: IHDR, tEXt*, an IDAT with the 2-byte zlib header, one IDAT per band, an IDAT with
-    the Adler-32 of the whole stream, IEND.
-    """
-    height, width, channels = shape
-    dtype = np.dtype(dtype)
-    _check_array(np.empty((1, 1, channels), dtype))
-    deflate = _deflater(deflate_backend(compressor), level, strategy)
-    bits = 8 * dtype.itemsize
-    row_bytes = width * channels * dtype.itemsize
-    step = _band_rows(height, row_bytes, band_bytes)
-    starts = list(range(0, height, step))
-
-    def work(index: int) -> tuple[bytes, int, int]:
-        r0 = starts[index]
-        r1 = min(height, r0 + step)
-        block = rows(max(0, r0 - 1), r1)
-        expected = (r1 - max(0, r0 - 1), width, channels)
-        if block.ndim == 2:
-            block = block[:, :, None]
-        if block.shape != expected or block.dtype != dtype:
-            raise ValueError(f"rows() gave {block.shape} {block.dtype}, expected {expected} {dtype}")
-        previous = block[0] if r0 > 0 else None
-        return _compress_band(block[1:] if r0 > 0 else block, previous,
-                              index == len(starts) - 1, deflate)
-
-    yield _PNG_SIGNATURE
-    yield _chunk(b"IHDR", struct.pack(">IIBBBBB", width, height, bits, _COLOUR_TYPES[channels], 0, 0, 0))
-    for key, value in (text or {}).items():
-        yield _chunk(b"tEXt", key.encode("latin-1")[:79] + b"\x00" + value.encode("latin-1", "replace"))
-    # zlib stream header: deflate with a 32 KiB window, "fastest" level hint (0x7801 % 31 == 0)
-    yield _chunk(b"IDAT", b"\x78\x01")
-    adler = 1
-    workers = min(_threads(threads), len(starts))
-    if workers == 1:
-        results = map(work, range(len(starts)))
-        executor = None
-    else:
-        executor = ThreadPoolExecutor(max_workers=workers, thread_name_prefix="png")
-        results = executor.map(work, range(len(starts)))
-    try:
-        for idat, band_adler, length in results:
-            adler = adler32_combine(adler, band_adler, length)
-            yield idat
-    finally:
-        if executor is not None:
-            executor.shutdown(wait=True, cancel_futures=True)
-    yield _chunk(b"IDAT", struct.pack(">I", adler))
-    yield _chunk(b"IEND", b"")
-
-
-def encode_png(array: np.ndarray, **options) -> bytes:
-    """The PNG file bytes for ``array`` (see :func:`write_png` for shapes and ``options``)."""
-    array = np.asarray(array)
-    height, width, channels, _ = _check_array(array)
-    view = array.reshape(height, width, channels)
-    return b"".join(iter_png_chunks(view.shape, view.dtype, lambda r0, r1: view[r0:r1], **options))
-
-
-def write_png(path: str | Path, array: np.ndarray, **options) -> Path:
-    """Write ``array`` as a PNG file at ``path``, atomically (temporary file, then rename).
-
-    ``array``: (H, W) grayscale, (H, W, 3) RGB or (H, W, 4) RGBA, dtype uint8 or uint16 (16-bit
-    samples are stored big-endian as PNG requires). ``options`` (see :func:`iter_png_chunks`):
-    ``compressor`` (auto/isal/zlib), ``level``, ``strategy``, ``threads`` (default: every core),
-    ``text`` (tEXt key/value pairs), ``band_bytes``. Returns ``path``; raises OutputError if it
-    cannot be written.
-    """
-    array = np.asarray(array)
-    height, width, channels, _ = _check_array(array)
-    view = array.reshape(height, width, channels)
-    return write_png_rows(path, view.shape, view.dtype, lambda r0, r1: view[r0:r1], **options)
-
-
-def write_png_rows(
-    path: str | Path,
-    shape: tuple[int, int, int],
-    dtype: np.dtype | type,
-    rows: Callable[[int, int], np.ndarray],
-    **options,
-) -> Path:
-    """Like :func:`write_png`, but rows are produced on demand by ``rows(r0, r1)`` in worker
-    threads (see :func:`iter_png_chunks`), so a large image never exists whole in memory."""
-    path = Path(path)
-    try:
-        with atomic_output(path) as tmp:
-            with open(tmp, "wb") as handle:
-                for piece in iter_png_chunks(shape, dtype, rows, **options):
-                    handle.write(piece)
-            # mkstemp creates 0600 files; give the output the permissions a plain open() would.
-            os.chmod(tmp, 0o666 & ~_umask())
-    except OSError as error:
-        raise OutputError(f"cannot be written ({error.strerror or error})", path) from None
-    return path

@@ -417,7 +417,7 @@ def write_normal_png(
     """Write the normal map of an (H, W) float32 height field to the PNG ``out``, atomically,
     band by band over threads: the values of ``encode_normal(height_to_normal(...))`` without
     ever holding the (H, W, 3) normals (peak memory: the height field plus a few bands)."""
-    from bumptool.preprocess import imageio
+    from bumptool.preprocess import pngwrite
 
     a, b = _check_filter(filter)
     _encode_scale(bits, convention)
@@ -428,7 +428,7 @@ def write_normal_png(
     def produce(r0: int, r1: int) -> np.ndarray:
         return _encoded_rows(field, r0, r1, strength, a, b, wrap, bits, convention)
 
-    return imageio.write_png_rows(
+    return pngwrite.write_png_rows(
         out,
         (*field.shape, 3),
         np.uint8 if bits == 8 else np.uint16,

@@ -451,7 +451,7 @@ def _is_current(folder: Path, name: str, size: int) -> bool:
 def write_set(name: str, size: int, folder: Path) -> TextureSet:
     """Generate set ``name`` at ``size`` and write its three PNGs and stamp into ``folder``."""
     from bumptool.fileio import atomic_output
-    from bumptool.preprocess import imageio
+    from bumptool.preprocess import pngwrite
 
     size = _check_size(size)
     folder = Path(folder)
@@ -464,9 +464,9 @@ def write_set(name: str, size: int, folder: Path) -> TextureSet:
     normal = normal_map(height16, strength(name, size))
     text = {"Software": "bumptool", "Comment": f"bumptool procedural texture set {name}"}
     result = _make_set(name, size, folder)
-    imageio.write_png(result.diffuse, diffuse, text=text)
-    imageio.write_png(result.height, height16, text=text)
-    imageio.write_png(result.normal, normal, text=text)
+    pngwrite.write_png(result.diffuse, diffuse, text=text)
+    pngwrite.write_png(result.height, height16, text=text)
+    pngwrite.write_png(result.normal, normal, text=text)
     with atomic_output(folder / _STAMP) as tmp:
         tmp.write_text(json.dumps(_stamp(name, size), sort_keys=True) + "\n", encoding="utf-8")
         os.chmod(tmp, 0o644)  # mkstemp makes it 0600; the PNGs beside it are world-readable

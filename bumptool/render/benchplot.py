@@ -128,6 +128,6 @@ def _centred(draw, x: float, y: float, text: str, font, fill) -> None:
 
 def write_bench_plot(results: Sequence[dict[str, Any]], path: Path, baseline: str = "basic") -> Path:
     """Write :func:`bench_chart` as a PNG (atomically)."""
-    from bumptool.preprocess.imageio import write_png
+    from bumptool.preprocess.pngwrite import write_png
 
     return write_png(Path(path), bench_chart(results, baseline))

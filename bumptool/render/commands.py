@@ -104,7 +104,7 @@ def check_out_path(out: Path, inputs: Sequence[Path | None], force: bool) -> Pat
 
 def write_image(out: Path, image: np.ndarray) -> Path:
     """Write an (h, w, 3) uint8 image as PNG atomically (no partial file on failure)."""
-    from bumptool.preprocess.imageio import write_png
+    from bumptool.preprocess.pngwrite import write_png
 
     return write_png(Path(out), np.ascontiguousarray(image))
 

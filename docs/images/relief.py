@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
-from bumptool.preprocess.imageio import write_png
+from bumptool.preprocess.pngwrite import write_png
 from bumptool.render.commands import RenderRequest, render
 
 VIEWS = ((0.0, 30.0, 7.0), (0.0, 89.0, 7.0))  # azimuth, elevation, distance (--camera)

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
-from bumptool.preprocess.imageio import write_png
+from bumptool.preprocess.pngwrite import write_png
 from bumptool.render import headless
 from bumptool.render.camera import OrbitCamera
 from bumptool.render.commands import RenderRequest, render
