@@ -102,17 +102,38 @@ def _part_name(folder: Path, path: Path) -> Path:
     return folder / f".{path.name}.{''.join(_random.choice(chars) for _ in range(_PART_RANDOM))}.part"
 
 
+def current_umask() -> int:
+    """This process's umask, read from ``/proc/self/status`` where there is one: ``os.umask``
+    reads it only by setting it, which races with other threads creating files meanwhile."""
+    try:
+        with open("/proc/self/status") as status:
+            for line in status:
+                if line.startswith("Umask:"):
+                    return int(line.split()[1], 8)
+    except (OSError, ValueError):
+        pass
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
+
+
+def plain_mode(folder: bool = False) -> int:
+    """The permissions a plain ``open()`` gives a new file (``0o666`` less the umask), or with
+    ``folder`` the ones a plain ``mkdir()`` gives a new folder (``0o777`` less the umask)."""
+    return (0o777 if folder else 0o666) & ~current_umask()
+
+
 def _create_part(folder: Path, path: Path, held: list[Path]) -> Path:
-    """Create a new empty ``.part`` file with the permissions a plain open() would give.
+    """Create a new empty ``.part`` file with the permissions a plain open() would give
+    (:func:`plain_mode`), which the output keeps when it is moved into place.
 
     Each name is put in ``held`` before the file is made, so an interrupt at any point leaves
     the caller holding the name to remove (tempfile.mkstemp returns it only after creating it)."""
-    umask = os.umask(0)
-    os.umask(umask)
+    mode = plain_mode()
     for _ in range(100):
         held.append(_part_name(folder, path))
         try:
-            fd = os.open(held[-1], os.O_WRONLY | os.O_CREAT | os.O_EXCL | getattr(os, "O_CLOEXEC", 0), 0o666 & ~umask)
+            fd = os.open(held[-1], os.O_WRONLY | os.O_CREAT | os.O_EXCL | getattr(os, "O_CLOEXEC", 0), mode)
         except FileExistsError:
             held.pop()  # someone else's: never ours to remove
             continue

@@ -13,13 +13,13 @@ entry point, package-data for the shaders), ``src/bumptool_NAME/__init__.py``, t
 from __future__ import annotations
 
 import dataclasses
-import os
 import shutil
 import tempfile
 from pathlib import Path
 
 from bumptool import PLUGIN_API
 from bumptool.errors import InputError, OutputError
+from bumptool.fileio import plain_mode
 from bumptool.render.technique import RESERVED_NAMES, Param, Technique, TechniqueError
 
 TEMPLATES = ("basic", "normal", "parallax")
@@ -174,9 +174,7 @@ def new_technique(name: str, directory: str | Path, template: str = "basic", for
     if not parent.is_dir():
         raise OutputError(f"{directory}: the folder {parent} does not exist")
     staging = Path(tempfile.mkdtemp(prefix=f".{directory.name}.", dir=parent))
-    umask = os.umask(0)
-    os.umask(umask)
-    staging.chmod(0o777 & ~umask)  # mkdtemp makes it 0700: the result gets a plain mkdir's mode
+    staging.chmod(plain_mode(folder=True))  # mkdtemp makes it 0700: the result gets a plain mkdir's mode
     try:
         shaders = staging / "src" / package / "shaders"
         shaders.mkdir(parents=True)

@@ -469,7 +469,6 @@ def write_set(name: str, size: int, folder: Path) -> TextureSet:
     pngwrite.write_png(result.normal, normal, text=text)
     with atomic_output(folder / _STAMP) as tmp:
         tmp.write_text(json.dumps(_stamp(name, size), sort_keys=True) + "\n", encoding="utf-8")
-        os.chmod(tmp, 0o644)  # mkstemp makes it 0600; the PNGs beside it are world-readable
     return result
 
 
