@@ -32,11 +32,11 @@ from pathlib import Path
 
 from bumptool.errors import BumptoolError, InputError, OutputError
 from bumptool.fileio import record_finished
+from bumptool.preprocess.imageio import IMAGE_SUFFIXES
 from bumptool.preprocess.meshio import MESH_SUFFIXES
 
-#: Input suffixes a folder contributes, per command.
-IMAGE_SUFFIXES = (".png", ".tif", ".tiff", ".exr", ".jpg", ".jpeg", ".bmp", ".tga", ".webp")
-#: the mesh files bake mesh reads, and FBX: listed, then refused with how to convert it
+#: Input suffixes a folder contributes, per command: IMAGE_SUFFIXES for bake normal, and for
+#: bake mesh the mesh files it reads, and FBX: listed, then refused with how to convert it
 BATCH_MESH_SUFFIXES = (*MESH_SUFFIXES, ".fbx")
 _GLOB_CHARS = frozenset("*?[")
 #: An -o with one of these suffixes that does not exist is taken for a mistyped file, not a folder.

@@ -31,6 +31,10 @@ from bumptool.errors import InputError, OutputError
 from bumptool.fileio import atomic_output, check_input_file
 from bumptool.preprocess.pngwrite import PNG_SIGNATURE, crc32
 
+#: The suffixes of the image files bumptool reads (:func:`read_height`; every one but ``.exr``
+#: through :func:`open_image` too): what a folder of height maps contributes to a batch.
+IMAGE_SUFFIXES = (".png", ".tif", ".tiff", ".exr", ".jpg", ".jpeg", ".bmp", ".tga", ".webp")
+
 #: Rec. 709 luma weights used to turn RGB(A) height maps into one channel (applied to the stored,
 #: gamma-encoded values, as image editors do for "desaturate (luminance)").
 LUMA_WEIGHTS = (0.2126, 0.7152, 0.0722)

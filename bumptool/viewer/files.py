@@ -12,9 +12,14 @@ import shutil
 import sys
 from pathlib import Path
 
+from bumptool.preprocess.imageio import IMAGE_SUFFIXES
 from bumptool.preprocess.meshio import MESH_SUFFIXES
 
-IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".tif", ".tiff", ".bmp", ".tga", ".webp")
+#: The images the viewer opens as a map (its role from the name): every image bumptool reads but
+#: OpenEXR, since the renderer reads diffuse and normal maps with Pillow
+#: (:func:`bumptool.render.assets.load_colour`), which has no OpenEXR reader; only height maps
+#: go through :func:`~bumptool.preprocess.imageio.read_height`, which has.
+TEXTURE_SUFFIXES = tuple(suffix for suffix in IMAGE_SUFFIXES if suffix != ".exr")
 SCENE_SUFFIXES = (".toml",)
 DIALOG_PROGRAMS = ("zenity", "matedialog", "qarma", "kdialog")  # what portable-file-dialogs runs on Linux
 _ROLE_WORDS = {
@@ -30,7 +35,7 @@ def kind_of(path: str | Path) -> str:
         return "scene"
     if suffix in MESH_SUFFIXES:
         return "mesh"
-    if suffix in IMAGE_SUFFIXES:
+    if suffix in TEXTURE_SUFFIXES:
         return "image"
     return "unknown"
 
@@ -65,7 +70,7 @@ class FileDialog:
 
     FILTERS = [
         "Scenes, meshes and images",
-        " ".join(f"*{s}" for s in (*SCENE_SUFFIXES, *MESH_SUFFIXES, *IMAGE_SUFFIXES)),
+        " ".join(f"*{s}" for s in (*SCENE_SUFFIXES, *MESH_SUFFIXES, *TEXTURE_SUFFIXES)),
         "All files", "*",
     ]
 
