@@ -471,7 +471,7 @@ def soak_events(frames: int, seed: int = 7):
 
 @pytest.mark.slow
 def test_soak_random_input_leaks_nothing(tmp_path, xvfb_env):
-    frames = 2500
+    frames = 1200
     events = soak_events(frames)
     state, image = run_view(
         tmp_path, xvfb_env, events, frames=frames, args=["--size", "640x400"], name="soak", timeout=600
@@ -482,7 +482,9 @@ def test_soak_random_input_leaks_nothing(tmp_path, xvfb_env):
     clicks = sum(1 for e in events if e.get("widget"))
     assert len(state["script_misses"]) < clicks / 4, state["script_misses"]
     samples = dict((f, rss) for f, rss in state["rss_samples"])
-    warm = samples[800]
+    warm = samples[400]
     final = samples[max(samples)]
     assert max(samples) >= frames - 100
-    assert final < warm * 1.05, (warm, final, state["rss_samples"])
+    # RSS holds within about 1 MB of 325 MB from frame 100 on here; 2 % over the 700 frames
+    # after warm-up catches a leak of ~9 KB a frame, as 5 % over 1700 frames did.
+    assert final < warm * 1.02, (warm, final, state["rss_samples"])
