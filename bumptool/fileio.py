@@ -43,14 +43,17 @@ def record_finished(path: str | Path) -> None:
     _finished.append(Path(path))
 
 
-def sweep_stale_parts(folder: Path, name: str | None, older_than: float = STALE_PART_SECONDS) -> list[Path]:
+def sweep_stale_parts(
+    folder: Path, name: str | None, older_than: float = STALE_PART_SECONDS
+) -> list[tuple[Path, int]]:
     """Remove ``.NAME.XXXXXXXX.part`` files of our own naming in ``folder`` left by a killed write
     (``name`` None: of any NAME, as in a cache folder whose every file is ours).
 
     Only regular files (not symlinks) owned by this user and not modified for ``older_than``
-    seconds are removed; returns what was removed. Errors are ignored: sweeping is best effort.
+    seconds are removed; returns what was removed, with its size in bytes. Errors are ignored:
+    sweeping is best effort.
     """
-    removed: list[Path] = []
+    removed: list[tuple[Path, int]] = []
     now = time.time()
     try:
         entries = list(os.scandir(folder))
@@ -73,7 +76,7 @@ def sweep_stale_parts(folder: Path, name: str | None, older_than: float = STALE_
             os.unlink(entry.path)
         except OSError:
             continue
-        removed.append(Path(entry.path))
+        removed.append((Path(entry.path), info.st_size))
     return removed
 
 

@@ -16,6 +16,7 @@ import pytest
 from PIL import Image
 
 from bumptool.errors import InputError
+from bumptool.fileio import STALE_PART_SECONDS
 from bumptool.preprocess import normalmap, pngwrite
 from bumptool.render import assets, cache
 
@@ -130,7 +131,7 @@ def test_stale_temporary_files_are_swept_and_fresh_ones_kept(cache_root):
     odd = folder / ".normal-ghi.png.x1y2.part"  # nor this: not 8 random characters
     for path in (stale, fresh, other, odd):
         path.write_bytes(b"partial")
-    old = time.time() - cache.STALE_PART_SECONDS - 60
+    old = time.time() - STALE_PART_SECONDS - 60
     for path in (stale, other, odd):
         os.utime(path, (old, old))
     derive(height_source(4))
@@ -199,11 +200,11 @@ def run(args: list[str], cache_path: Path, cwd: Path, **extra_env: str) -> subpr
 def test_cache_info_and_clear_commands(tmp_path, cache_root):
     derive(height_source(20))
     path, _ = derive(height_source(21))
-    stale = cache_root / "derived-normals" / ".normal-x.png.y.part"
+    stale = cache_root / "derived-normals" / ".normal-x.png.a1b2c3d4.part"  # atomic_output naming
     stale.write_bytes(b"12345")
-    old = time.time() - cache.STALE_PART_SECONDS - 10
+    old = time.time() - STALE_PART_SECONDS - 10
     os.utime(stale, (old, old))
-    fresh = cache_root / "derived-normals" / ".normal-z.png.w.part"  # a render writing it now
+    fresh = cache_root / "derived-normals" / ".normal-z.png.e5f6g7h8.part"  # a render writing it now
     fresh.write_bytes(b"123")
     sizes = sum(p.stat().st_size for p in (cache_root / "derived-normals").glob("normal-*.png"))
     info = run(["cache", "info", "--json"], cache_root, tmp_path, **{cache.CAP_ENV: "64"})

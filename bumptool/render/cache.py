@@ -16,17 +16,15 @@ from __future__ import annotations
 import contextlib
 import os
 import struct
-import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
 from bumptool.errors import InputError
-from bumptool.fileio import STALE_PART_SECONDS, sweep_stale_parts
+from bumptool.fileio import sweep_stale_parts
 
 DERIVED_FOLDER = "derived-normals"
 ENTRY_GLOB = "normal-*.png"
-PART_GLOB = ".normal-*.part"  # atomic_output's temporary files for entries
 DEFAULT_CAP_MB = 512
 CAP_ENV = "BUMPTOOL_CACHE_MAX_MB"
 
@@ -165,13 +163,13 @@ def clear() -> dict:
     folder = derived_folder(create=False)
     removed, freed = 0, 0
     if folder.is_dir():
-        now = time.time()
-        for path in [*folder.glob(ENTRY_GLOB), *folder.glob(PART_GLOB)]:
+        for path in folder.glob(ENTRY_GLOB):
             with contextlib.suppress(FileNotFoundError):
-                stat = path.stat()
-                if path.name.endswith(".part") and now - stat.st_mtime <= STALE_PART_SECONDS:
-                    continue
+                size = path.stat().st_size
                 path.unlink()
                 removed += 1
-                freed += stat.st_size
+                freed += size
+        swept = sweep_stale_parts(folder, None)
+        removed += len(swept)
+        freed += sum(size for _, size in swept)
     return {"path": str(folder), "removed": removed, "bytes": freed}
