@@ -54,7 +54,11 @@ view: setup
 	$(BUMPTOOL) view
 
 # The tests include bench --vs-pyrender, so they need the pyrender peer venv too (about 20 s once).
+# The tests start bumptool in hundreds of subprocesses: its bytecode is compiled once here (an
+# editable install compiles none, and PYTHONDONTWRITEBYTECODE would make every process compile
+# it again); compileall only rewrites what changed.
 test: setup peers
+	@$(PY) -m compileall -q bumptool plugins assets shaders examples/bumptool-relief/src >/dev/null
 	$(PY) -m pytest $(PYTEST_ARGS)
 
 # ruff (configured in pyproject.toml) over the tree, and mypy over the public plugin API.
