@@ -31,11 +31,11 @@ def main() -> None:
     import moderngl
 
     from bumptool.render import glsl
+    from bumptool.render.contract import DEFINES, include_search_paths
     from bumptool.render.headless import create_context
     from bumptool.render.registry import default_registry
     from bumptool.render.renderer import make_renderer
     from bumptool.render.scene import MAX_LIGHTS, default_scene
-    from bumptool.resources import shaders_dir
 
     ctx = create_context()
     renderer = make_renderer(ctx, default_registry())
@@ -56,13 +56,14 @@ def main() -> None:
         quad.render(moderngl.TRIANGLE_STRIP)
         renderer.read(fbo)
 
-    folder = shaders_dir() / "techniques" / "basic"
+    technique = renderer.technique("basic")
+    stages, search = technique.stages, include_search_paths(technique.shader_dir)
     count = max(1, len(scene.lights))  # the renderer compiles a program per light count
 
-    def source(name: str, lights: int) -> str:
-        return glsl.preprocess_file(folder / name, [folder, shaders_dir()], {"MAX_LIGHTS": lights}).text
+    def source(stage: str, lights: int) -> str:  # as the renderer builds it (the host's vertex stage)
+        return glsl.preprocess_file(stages[stage], search, {**DEFINES, "MAX_LIGHTS": lights}).text
 
-    vertex, fragment = source("basic.vert", count), source("basic.frag", count)
+    vertex, fragment = source("vertex", count), source("fragment", count)
     keep = " + vec3(u_light_position[0].x + u_light_count) * 1e-20"  # keeps the light uniforms active
     variants = {
         "basic": fragment,
@@ -74,7 +75,7 @@ def main() -> None:
     }
     programs = {label: ctx.program(vertex_shader=vertex, fragment_shader=text) for label, text in variants.items()}
     programs[f"  loop to {MAX_LIGHTS} lights"] = ctx.program(  # what one program for every light count costs
-        vertex_shader=source("basic.vert", MAX_LIGHTS), fragment_shader=source("basic.frag", MAX_LIGHTS))
+        vertex_shader=source("vertex", MAX_LIGHTS), fragment_shader=source("fragment", MAX_LIGHTS))
     key = ("basic", count)
     original = renderer.programs.draw_program("basic", count)
 
