@@ -143,7 +143,7 @@ def test_uv_seams_of_the_uv_sphere_are_its_meridian_and_poles():
 
 @pytest.mark.parametrize("count, cols, rows", [(2, 2, 1), (3, 3, 1), (4, 2, 2), (5, 3, 2), (6, 3, 2)])
 def test_compare_grid_tiles_the_window(count, cols, rows):
-    from bumptool.viewer.gui import compare_grid
+    from bumptool.viewer.overlays import compare_grid
 
     cells = compare_grid(count, 1279, 719)
     assert len(cells) == count

@@ -238,10 +238,10 @@ class Viewer:
             if not self.hot_reload.wait_for_change(event.x):
                 self.script_misses.append({"frame": self.frame_index, "wait_reload": "no shader change"})
         elif event.type == "wipe":
-            if self.gui.wipe is None:
+            if self.gui.comparison.wipe is None:
                 self.script_misses.append({"frame": self.frame_index, "wipe": "the A/B wipe is off"})
             else:
-                self.gui.wipe.set_position(event.x)
+                self.gui.comparison.wipe.set_position(event.x)
 
     # ---------------------------------------------------------------- handlers
     def _modifiers(self, key: int, action: int, mods: int) -> int:
@@ -261,10 +261,12 @@ class Viewer:
             return False
         techniques = [ev.KEY_CODES[name] for name in keys.TECHNIQUE_KEYS]
         if key in techniques:
-            self.gui.flicker_to(techniques.index(key) + 1, bool(mods & ev.MOD_SHIFT))
+            self.gui.comparison.flicker_to(
+                self.scene, techniques.index(key) + 1, self.gui.selected_object, bool(mods & ev.MOD_SHIFT)
+            )
             return True
         if key == ev.KEY_CODES[keys.FLICKER_TOGGLE]:
-            self.gui.flicker_toggle()
+            self.gui.comparison.flicker_toggle(self.scene)
             return True
         if key == ev.KEY_CODES[keys.HIDE_GUI]:
             self.gui.hidden = not self.gui.hidden
@@ -355,7 +357,7 @@ class Viewer:
             self.report(f"notice: {notice}")
 
     def view_aspect(self) -> float:
-        _, _, w, h = self.gui.view_rect()
+        _, _, w, h = self.gui.overlays.view_rect()
         return w / h if w > 0 and h > 0 else 16 / 9
 
     def set_camera_mode(self, mode: str) -> None:
@@ -430,10 +432,10 @@ class Viewer:
             sx, sy = (fw / ww, fh / wh) if ww and wh else (1.0, 1.0)
             self.scene.drag_light(self.dragged_light, (x - previous[0]) * sx, (y - previous[1]) * sy)
             return
-        wipe = self.gui.wipe
+        wipe = self.gui.comparison.wipe
         if self.mode == GUI_MODE and wipe is not None and wipe.dragging:
             if self.window_size[0]:
-                vx, _, vw, _ = self.gui.view_rect()
+                vx, _, vw, _ = self.gui.overlays.view_rect()
                 wipe.set_position((float(x) - vx) / vw if vw else 0.5)
             return
         if self.mode == GUI_MODE:
@@ -458,13 +460,13 @@ class Viewer:
     def on_mouse_button(self, button: int, action: int, mods: int = 0) -> None:
         if self.mode == GUI_MODE and button == 0 and self._light_drag(action):
             return
-        wipe = self.gui.wipe
+        wipe = self.gui.comparison.wipe
         if self.mode == GUI_MODE and wipe is not None and button == 0:
             if action == ev.RELEASE and wipe.dragging:
                 wipe.dragging = False
                 return
             over_gui = self.imgui.get_io().want_capture_mouse
-            vx, _, vw, _ = self.gui.view_rect()
+            vx, _, vw, _ = self.gui.overlays.view_rect()
             if action == ev.PRESS and self.cursor and not over_gui and wipe.near_divider(self.cursor[0] - vx, vw):
                 wipe.dragging = True  # the press grabs the divider; the panels never see it
                 return
@@ -573,8 +575,8 @@ class Viewer:
             if self.cursor is not None:
                 io.add_mouse_pos_event(*self.cursor)
         else:
-            if self.gui.wipe is not None:
-                self.gui.wipe.dragging = False
+            if self.gui.comparison.wipe is not None:
+                self.gui.comparison.wipe.dragging = False
             for key in list(self.gui_keys_down):
                 self.backend.keyboard_callback(self.window.handle, key, 0, ev.RELEASE, 0)
             self.gui_keys_down.clear()
@@ -662,9 +664,9 @@ class Viewer:
         imgui.render()
         fw, fh = self.fb_size
         if fw > 0 and fh > 0:
-            view = self.gui.view_rect_fb(fw, fh)
+            view = self.gui.overlays.view_rect_fb(fw, fh)
             self.scene.fit_home(view[2] / view[3])
-            self.scene.draw(fw, fh, self.gui.compare_layout(fw, fh), wipe=self.gui.wipe, view=view)
+            self.scene.draw(fw, fh, self.gui.overlays.compare_layout(fw, fh), wipe=self.gui.comparison.wipe, view=view)
             if self.pick_requests:
                 self._pick()
             if last and self.options.dump_state is not None:
@@ -804,7 +806,7 @@ class Viewer:
         import sys
 
         print(text, file=sys.stderr, flush=True)
-        self.gui.notify(text)
+        self.gui.overlays.notify(text)
 
     def state(self) -> dict[str, Any]:
         """A JSON-ready snapshot: mode, panels and widget rectangles, camera, lights, objects, timings."""

@@ -1,18 +1,26 @@
-"""Comparing techniques on the same pixels: the A/B wipe, flicker switching, compare-cell cameras, label placement.
+"""Comparing techniques on the same pixels: compare mode, the A/B wipe, flicker switching, compare-cell cameras, label placement.
 
 Pure Python and numpy (no window, no GL): the viewer feeds the window size, the scene's objects
 and the panel rectangles; :class:`bumptool.viewer.scene_view.SceneView` draws what these decide.
+:class:`Comparison` holds what is being compared and makes its changes (the Compare panel and
+the 1-9 / T keys call it); the GUI only draws it.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 from bumptool.render.camera import Camera
 
+if TYPE_CHECKING:  # pragma: no cover
+    from bumptool.viewer.scene_view import SceneView
+
 MAX_CELL_FOV = 150.0  # a compare cell never widens its field of view past this (degrees)
 DIVIDER_GRAB_PX = 8.0  # how close (window pixels) a press must be to the wipe divider to drag it
+MIN_VIEWPORTS, MAX_VIEWPORTS = 2, 6  # compare mode's viewports
 
 
 def cell_camera(camera: Camera, frame_aspect: float, cell_aspect: float) -> Camera:
@@ -81,6 +89,88 @@ class Flicker:
         """The assignment that undoes the last one (empty before any switch); the two swap places."""
         self.before, self.after = self.after, self.before
         return dict(self.after)
+
+
+class Comparison:
+    """What is compared and how: compare mode's viewports and their techniques, the A/B wipe,
+    and flicker switching (keys 1-9 and T).
+
+    ``scene`` is passed to each call (the viewer replaces it when a file is dropped).
+    ``messages`` is the GUI's per-object message board, ``edit(index, action, *args)`` runs a
+    scene edit for object ``index`` with its user errors shown there, and ``on_switch(on)`` is
+    told when compare mode goes on or off (before it does: the GUI folds its panels away).
+    """
+
+    def __init__(self, techniques: list[str], wipe_choice: list[str], messages: dict[str, str],
+                 edit: Callable[..., None], on_switch: Callable[[bool], None]):
+        self.on = False  # compare mode
+        self.techniques: list[str] = list(techniques)[:MAX_VIEWPORTS]
+        self.count = MIN_VIEWPORTS
+        self.wipe: Wipe | None = None
+        self.wipe_choice: list[str] = list(wipe_choice)
+        self.flicker = Flicker()
+        self.messages = messages
+        self._edit = edit
+        self._on_switch = on_switch
+
+    def set_compare(self, scene: SceneView, on: bool) -> None:
+        """Compare mode on/off; the first time, the viewports get every technique that can run (up to 6)."""
+        if on and len(self.techniques) < MIN_VIEWPORTS:
+            names = scene.runnable_techniques() or scene.technique_names()
+            chosen = self.techniques + [n for n in names if n not in self.techniques]
+            while len(chosen) < MIN_VIEWPORTS:
+                chosen.append(names[0])
+            self.techniques = chosen[:MAX_VIEWPORTS]
+            self.count = len(self.techniques)
+        elif on:
+            self.count = max(MIN_VIEWPORTS, min(MAX_VIEWPORTS, len(self.techniques)))
+        if on != self.on:
+            self._on_switch(on)
+        self.on = on
+        if on:
+            self.wipe = None
+
+    def set_wipe(self, scene: SceneView, on: bool) -> None:
+        """The A/B wipe on/off (compare mode goes off); its two techniques are the last chosen,
+        else the first two that can run."""
+        if not on:
+            self.wipe = None
+            return
+        names = scene.runnable_techniques() or scene.technique_names()
+        choice = [n for n in self.wipe_choice if n in scene.technique_names()]
+        choice += [n for n in names if n not in choice]
+        while len(choice) < 2:
+            choice.append(names[0])
+        self.wipe_choice = choice[:2]
+        if self.on:
+            self.set_compare(scene, False)
+        position = self.wipe.position if self.wipe is not None else 0.5
+        self.wipe = Wipe(self.wipe_choice[0], self.wipe_choice[1], position)
+
+    def flicker_to(self, scene: SceneView, n: int, selected: int, all_objects: bool) -> None:
+        """Key n (1-9): the n-th technique for object ``selected`` (all objects with Shift)."""
+        names = scene.technique_names()
+        objects = scene.object_names()
+        if not 1 <= n <= len(names) or not objects:
+            return
+        name = names[n - 1]
+        ok, reason = scene.technique_status(name)
+        if not ok:
+            self.messages["flicker"] = f"{scene.technique_label(name)} cannot run: {reason.splitlines()[0]}"
+            return
+        self.messages.pop("flicker", None)
+        targets = list(range(len(objects))) if all_objects else [min(selected, len(objects) - 1)]
+        current = [scene.object_settings(i)["technique"] for i in range(len(objects))]
+        self._apply_techniques(scene, self.flicker.assign(current, targets, name))
+
+    def flicker_toggle(self, scene: SceneView) -> None:
+        """Back to the techniques before the last 1-9 switch (and forth again on the next press)."""
+        self._apply_techniques(scene, self.flicker.toggle())
+
+    def _apply_techniques(self, scene: SceneView, assignment: dict[int, str]) -> None:
+        for index, name in assignment.items():
+            if index < len(scene.object_names()):
+                self._edit(index, scene.set_technique, index, name)
 
 
 def _overlaps(a, b) -> bool:

@@ -1,9 +1,11 @@
-"""The viewer's Dear ImGui panels: Blinn-Phong parameters, Object appearance, Lights, Compare, the stats overlay and key help.
+"""The viewer's Dear ImGui panels: Blinn-Phong parameters, Object appearance, Lights, Compare; and each frame's drawing order.
 
 Everything technique-specific comes from declarations: technique parameters and lighting
 constants are drawn by :mod:`bumptool.viewer.widgets` from their ``Param`` records, technique
 availability from the registry's status, overlay facts from the renderer's stats and the
 technique's ``describe``. The panels talk to the scene only through :class:`SceneView`'s methods.
+What is drawn over the 3D view (stats, key help, notices, labels, wipe divider, light markers) is
+:mod:`bumptool.viewer.overlays`'; what is being compared is :class:`~bumptool.viewer.compare.Comparison`'s.
 """
 
 from __future__ import annotations
@@ -13,66 +15,41 @@ from pathlib import Path
 from typing import Any
 
 from bumptool.viewer import files
-from bumptool.viewer.compare import Flicker, Wipe, label_candidates, place_label
-from bumptool.viewer.keys import KEY_HELP
+from bumptool.viewer.compare import MAX_VIEWPORTS, MIN_VIEWPORTS, Comparison
 from bumptool.viewer.layout import DockLayout
 from bumptool.viewer.legends import HEAT_STOPS, LIGHTING_HELP, legend
-from bumptool.viewer.widgets import ms_text, param_block
+from bumptool.viewer.overlays import Overlays
+from bumptool.viewer.widgets import param_block
 
 BLINN_PHONG = "Blinn-Phong parameters"
 APPEARANCE = "Object appearance"
 LIGHTS = "Lights"
 COMPARE = "Compare"
-STATS = "Stats"
-HELP = "Key help"
-NOTICES = "Notices"
-COMPACT_VIEW = (480, 320)  # a 3D view smaller than this gets the two-line stats overlay
-NOTICE_SECONDS = 4.0
 PANELS = (BLINN_PHONG, APPEARANCE, LIGHTS)
 DOCKED = (BLINN_PHONG, APPEARANCE, LIGHTS, COMPARE)  # panels that live in the dock space's columns
 
-MIN_VIEWPORTS, MAX_VIEWPORTS = 2, 6
 PANEL_WIDTH = 330
 APPEARANCE_WIDTH = 380  # room for the longer labels of technique parameters
 
 
-def compare_grid(count: int, width: int, height: int) -> list[tuple[int, int, int, int]]:
-    """``count`` viewports (x, y, w, h) in GL pixels (origin bottom-left), row-major from the top-left.
-
-    2 and 3 side by side; 4 as 2 x 2; 5 and 6 as 3 x 2. Sizes differ by at most one pixel.
-    """
-    count = max(1, count)
-    cols = count if count <= 3 else (2 if count == 4 else 3)
-    rows = (count + cols - 1) // cols
-    xs = [round(i * width / cols) for i in range(cols + 1)]
-    ys = [round(j * height / rows) for j in range(rows + 1)]
-    cells = []
-    for index in range(count):
-        row, col = divmod(index, cols)
-        top, bottom = ys[row], ys[row + 1]
-        cells.append((xs[col], height - bottom, xs[col + 1] - xs[col], bottom - top))
-    return cells
-
-
 class Gui:
-    """Builds the panels each frame and keeps the GUI-only state (compare setup, open panels)."""
+    """Builds the panels each frame and keeps the GUI-only state (open panels, selected object,
+    text fields); owns the :class:`Comparison` its Compare panel edits and the :class:`Overlays`."""
 
     def __init__(self, viewer):
         self.viewer = viewer
         self.scene = viewer.scene
         options = viewer.options
-        self.compare = False
-        self.compare_techniques: list[str] = list(options.compare or [])[:MAX_VIEWPORTS]
-        self.compare_count = MIN_VIEWPORTS
         self.selected_object = 0
         self.texture_paths: dict[int, str] = {}
         self.file_roles: dict[int, int] = {}
         self.messages: dict[str, str] = {}
         self._layout_frames = 0
         self._collapse: dict[str, bool] = {}
-        self.wipe: Wipe | None = None
-        self.wipe_choice: list[str] = list(getattr(options, "wipe", None) or [])
-        self.flicker = Flicker()
+        self.comparison = Comparison(
+            list(options.compare or []), list(getattr(options, "wipe", None) or []),
+            self.messages, self._guarded, self._fold_panels,
+        )
         self.hidden = bool(getattr(options, "hide_gui", False))  # H / --hide-gui: no panels, overlay or labels
         self.text_field_active = False  # a text field of this frame has the keyboard
         self.dialog = None  # a files.FileDialog while one is open
@@ -80,78 +57,16 @@ class Gui:
         self.dialog_program = files.dialog_program()
         self.layout = DockLayout(((BLINN_PHONG, 0.5), (LIGHTS, 0.5)), ((APPEARANCE, 0.68), (COMPARE, 0.32)))
         self.scale = 1.0  # the monitor's content scale (DPI); the viewer sets it
-        self.notices: list[tuple[str, float]] = []  # (text, viewer clock when it goes away)
-        self.labels: list[dict[str, Any]] = []  # the viewport / wipe labels of the last frame
+        self.overlays = Overlays(viewer, self.layout, self.comparison, self._end)
         # per docked panel, as of the last frame: (top, bottom) of its visible content in window
         # pixels, its scroll and its largest scroll; and the scrolls asked for this frame
         self.panel_views: dict[str, tuple[float, float, float, float]] = {}
         self.scroll_requests: dict[str, float] = {}
         self.relayout()
         if options.compare is not None:
-            self.set_compare(True)
+            self.comparison.set_compare(self.scene, True)
         if getattr(options, "wipe", None):
-            self.set_wipe(True)
-
-    def set_compare(self, on: bool) -> None:
-        """Compare mode on/off; the first time, the viewports get every technique that can run (up to 6)."""
-        if on and len(self.compare_techniques) < MIN_VIEWPORTS:
-            names = self.scene.runnable_techniques() or self.scene.technique_names()
-            chosen = self.compare_techniques + [n for n in names if n not in self.compare_techniques]
-            while len(chosen) < MIN_VIEWPORTS:
-                chosen.append(names[0])
-            self.compare_techniques = chosen[:MAX_VIEWPORTS]
-            self.compare_count = len(self.compare_techniques)
-        elif on:
-            self.compare_count = max(MIN_VIEWPORTS, min(MAX_VIEWPORTS, len(self.compare_techniques)))
-        if on != self.compare:
-            # the viewports need the room: fold the three panels away (and back out after)
-            self._collapse = {name: on for name in PANELS}
-            self.relayout()
-        self.compare = on
-        if on:
-            self.wipe = None
-
-    def set_wipe(self, on: bool) -> None:
-        """The A/B wipe on/off (compare mode goes off); its two techniques are the last chosen,
-        else the first two that can run."""
-        if not on:
-            self.wipe = None
-            return
-        names = self.scene.runnable_techniques() or self.scene.technique_names()
-        choice = [n for n in self.wipe_choice if n in self.scene.technique_names()]
-        choice += [n for n in names if n not in choice]
-        while len(choice) < 2:
-            choice.append(names[0])
-        self.wipe_choice = choice[:2]
-        if self.compare:
-            self.set_compare(False)
-        position = self.wipe.position if self.wipe is not None else 0.5
-        self.wipe = Wipe(self.wipe_choice[0], self.wipe_choice[1], position)
-
-    def flicker_to(self, n: int, all_objects: bool) -> None:
-        """Key n (1-9): the n-th technique for the selected object (all objects with Shift)."""
-        names = self.scene.technique_names()
-        objects = self.scene.object_names()
-        if not 1 <= n <= len(names) or not objects:
-            return
-        name = names[n - 1]
-        ok, reason = self.scene.technique_status(name)
-        if not ok:
-            self.messages["flicker"] = f"{self.scene.technique_label(name)} cannot run: {reason.splitlines()[0]}"
-            return
-        self.messages.pop("flicker", None)
-        targets = list(range(len(objects))) if all_objects else [min(self.selected_object, len(objects) - 1)]
-        current = [self.scene.object_settings(i)["technique"] for i in range(len(objects))]
-        self._apply_techniques(self.flicker.assign(current, targets, name))
-
-    def flicker_toggle(self) -> None:
-        """Back to the techniques before the last 1-9 switch (and forth again on the next press)."""
-        self._apply_techniques(self.flicker.toggle())
-
-    def _apply_techniques(self, assignment: dict[int, str]) -> None:
-        for index, name in assignment.items():
-            if index < len(self.scene.object_names()):
-                self._guarded(index, self.scene.set_technique, index, name)
+            self.comparison.set_wipe(self.scene, True)
 
     # ------------------------------------------------------------------ helpers
     def _begin(self, name: str, pos, width: float, flags: int = 0, pivot=(0.0, 0.0)) -> bool:
@@ -217,31 +132,10 @@ class Gui:
         """Put the panels back in their default places (at start and after a window resize)."""
         self._layout_frames = 3  # auto-sized windows settle their size over the first frames
 
-    def notify(self, text: str, seconds: float = NOTICE_SECONDS) -> None:
-        """Show ``text`` at the bottom of the window for ``seconds`` (newest last, at most four)."""
-        self.notices = [*self.notices, (text, self.viewer.clock + seconds)][-4:]
-
-    def _notices(self, width: float, height: float) -> None:
-        from imgui_bundle import imgui
-
-        self.notices = [(text, until) for text, until in self.notices if until > self.viewer.clock]
-        if not self.notices:
-            return
-        flags = (
-            imgui.WindowFlags_.no_decoration | imgui.WindowFlags_.no_saved_settings
-            | imgui.WindowFlags_.no_focus_on_appearing | imgui.WindowFlags_.no_nav | imgui.WindowFlags_.no_inputs
-        )
-        imgui.set_next_window_bg_alpha(0.8)
-        imgui.set_next_window_pos(imgui.ImVec2(width / 2, height - 8), imgui.Cond_.always, imgui.ImVec2(0.5, 1.0))
-        room = max(100.0, width - 16)
-        widest = max(imgui.calc_text_size(text).x for text, _ in self.notices) + 2 * imgui.get_style().window_padding.x
-        imgui.set_next_window_size_constraints(imgui.ImVec2(min(widest, room), 0), imgui.ImVec2(room, 10_000))
-        imgui.begin(NOTICES, None, flags | imgui.WindowFlags_.always_auto_resize)
-        imgui.push_text_wrap_pos(room - imgui.get_style().window_padding.x)
-        for text, _ in self.notices:
-            imgui.text_wrapped(text)
-        imgui.pop_text_wrap_pos()
-        self._end(NOTICES)
+    def _fold_panels(self, compare: bool) -> None:
+        """Compare mode going on: the viewports need the room, fold the three panels away (and back out after)."""
+        self._collapse = {name: compare for name in PANELS}
+        self.relayout()
 
     def draw(self) -> None:
         self.text_field_active = False
@@ -251,7 +145,7 @@ class Gui:
                 self.dialog = None
                 self.viewer.on_drop(chosen)
         if self.hidden:
-            self.labels = []
+            self.overlays.labels = []
             self.layout.view_rect = None
             return
         width, height = self.viewer.window_size
@@ -264,18 +158,12 @@ class Gui:
             return rect[1] + rect[3] + 8 if rect else default
 
         # left column: Blinn-Phong above Lights; right: Object appearance, and Compare in the
-        # bottom-right corner; the stats overlay at the top between the columns.
+        # bottom-right corner; then what is drawn over the 3D view between the columns.
         self._blinn_phong_panel((8, 8))
         self._lights_panel((8, below(BLINN_PHONG, 220)))
         self._appearance_panel((right, 8))
         self._compare_panel((max(8, width - 8), max(8, height - 8)))
-        vx, vy, vw, _ = self.view_rect()
-        self._stats_overlay((vx + vw / 2, vy + 8), max(100.0, vw - 16))
-        if self.viewer.show_help:
-            self._help_window(width, height)
-        self._viewport_labels()
-        self._light_markers()
-        self._notices(width, height)
+        self.overlays.draw(width, height)
         self._layout_frames = max(0, self._layout_frames - 1)
 
     def _blinn_phong_panel(self, pos) -> None:
@@ -653,27 +541,28 @@ class Gui:
         from imgui_bundle import imgui
 
         if self._begin(COMPARE, pos, PANEL_WIDTH, pivot=(1.0, 1.0)):
-            changed, on = imgui.checkbox("compare mode", self.compare)
+            comparison = self.comparison
+            changed, on = imgui.checkbox("compare mode", comparison.on)
             self._track(COMPARE, "compare mode")
             imgui.set_item_tooltip('2-6 viewports side by side, one technique each, same camera and lights')
             if changed:
-                self.set_compare(on)
-            if self.compare:
+                comparison.set_compare(self.scene, on)
+            if comparison.on:
                 imgui.push_item_width(self._width(220))
-                changed, count = imgui.slider_int("viewports", self.compare_count, MIN_VIEWPORTS, MAX_VIEWPORTS)
+                changed, count = imgui.slider_int("viewports", comparison.count, MIN_VIEWPORTS, MAX_VIEWPORTS)
                 self._track(COMPARE, "viewports")
                 imgui.set_item_tooltip('how many viewports')
                 if changed:
-                    self.compare_count = count
+                    comparison.count = count
                 names = self.scene.runnable_techniques() or self.scene.technique_names()
-                while len(self.compare_techniques) < self.compare_count:
-                    self.compare_techniques.append(names[len(self.compare_techniques) % len(names)])
-                for slot in range(self.compare_count):
+                while len(comparison.techniques) < comparison.count:
+                    comparison.techniques.append(names[len(comparison.techniques) % len(names)])
+                for slot in range(comparison.count):
                     chosen = self._technique_combo(
-                        f"view {slot + 1}", self.compare_techniques[slot], f"view {slot + 1}", COMPARE
+                        f"view {slot + 1}", comparison.techniques[slot], f"view {slot + 1}", COMPARE
                     )
                     if chosen is not None:
-                        self.compare_techniques[slot] = chosen
+                        comparison.techniques[slot] = chosen
                 imgui.pop_item_width()
             self._wipe_widgets()
             self._camera_widgets()
@@ -750,277 +639,48 @@ class Gui:
         """A/B wipe: on/off, the technique on each side, the divider's position."""
         from imgui_bundle import imgui
 
-        changed, on = imgui.checkbox("A/B wipe", self.wipe is not None)
+        comparison = self.comparison
+        changed, on = imgui.checkbox("A/B wipe", comparison.wipe is not None)
         imgui.set_item_tooltip("left of the divider one technique, right of it another (drag the divider in GUI mode)")
         self._track(COMPARE, "A/B wipe")
         if changed:
-            self.set_wipe(on)
-        if self.wipe is None:
+            comparison.set_wipe(self.scene, on)
+        wipe = comparison.wipe
+        if wipe is None:
             return
         imgui.push_item_width(self._width(220))
         for side, label in ((0, "left (A)"), (1, "right (B)")):
-            current = self.wipe.left if side == 0 else self.wipe.right
+            current = wipe.left if side == 0 else wipe.right
             chosen = self._technique_combo(label, current, label, COMPARE)
             if chosen is not None:
-                self.wipe_choice[side] = chosen
+                comparison.wipe_choice[side] = chosen
                 if side == 0:
-                    self.wipe.left = chosen
+                    wipe.left = chosen
                 else:
-                    self.wipe.right = chosen
-        changed, position = imgui.slider_float("divider", self.wipe.position, 0.0, 1.0, "%.3f")
+                    wipe.right = chosen
+        changed, position = imgui.slider_float("divider", wipe.position, 0.0, 1.0, "%.3f")
         self._track(COMPARE, "divider")
         if changed:
-            self.wipe.set_position(position)
+            wipe.set_position(position)
         imgui.pop_item_width()
 
-    def _stats_overlay(self, pos, width: float) -> None:
-        from imgui_bundle import imgui
-
-        flags = (
-            imgui.WindowFlags_.no_decoration
-            | imgui.WindowFlags_.no_saved_settings
-            | imgui.WindowFlags_.no_focus_on_appearing
-            | imgui.WindowFlags_.no_nav
-        )
-        imgui.set_next_window_bg_alpha(0.55)
-        # anchored to the top of the 3D view (it follows the view when panels or the window resize)
-        imgui.set_next_window_pos(imgui.ImVec2(*pos), imgui.Cond_.always, imgui.ImVec2(0.5, 0.0))
-        imgui.set_next_window_size_constraints(imgui.ImVec2(0, 0), imgui.ImVec2(width, 10_000))
-        imgui.begin(STATS, None, flags | imgui.WindowFlags_.always_auto_resize | imgui.WindowFlags_.no_move)
-        viewer = self.viewer
-        frame = self.scene.frame_stats()
-        _, _, view_w, view_h = self.view_rect()
-        compact = view_w < COMPACT_VIEW[0] or view_h < COMPACT_VIEW[1]  # a small view: two lines, not seven
-        imgui.push_text_wrap_pos(imgui.get_cursor_pos_x() + width - 16)
-        imgui.text_wrapped(f"{viewer.fps:.1f} FPS  CPU {viewer.cpu_ms:.1f} ms  GPU {ms_text(frame['gpu_ms'])}")
-        if self.scene.software_gl:
-            imgui.text_colored(imgui.ImVec4(1.0, 0.7, 0.3, 1.0), "software renderer: GPU ms not representative")
-        if not compact:
-            imgui.text_disabled(f"renderer: {self.scene.renderer.gl_renderer}")
-            imgui.text(f"primitives drawn: {frame['primitives']:,}")
-            for line in frame["facts"] if not self.compare else []:  # compare mode: in each cell's label
-                imgui.text_wrapped(line)
-        imgui.text_disabled(self.mode_hint(short=compact))
-        imgui.pop_text_wrap_pos()
-        self._end(STATS)
-
-    def mode_hint(self, short: bool = False) -> str:
-        """The overlay's last line: how to get into, and out of, the mode the viewer is in."""
-        viewer = self.viewer
-        if viewer.typing():
-            return "typing: ENTER/ESCAPE leaves the field" if short else "typing in a text field: ENTER or ESCAPE leaves it"
-        if viewer.mode == "GUI_mode":
-            return "GUI_mode: let go of SPACE" if short else "GUI_mode: the mouse drives the panels; let go of SPACE for move_mode"
-        return "SPACE: GUI  F1: help" if short else f"{viewer.mode}: hold SPACE for the GUI, F1 help, H hides the GUI"
-
-    def _help_window(self, width: int, height: int) -> None:
-        from imgui_bundle import imgui
-
-        imgui.set_next_window_pos(
-            imgui.ImVec2(width / 2, height / 2), imgui.Cond_.always, imgui.ImVec2(0.5, 0.5)
-        )
-        imgui.set_next_window_bg_alpha(0.85)
-        flags = imgui.WindowFlags_.no_collapse | imgui.WindowFlags_.no_saved_settings | imgui.WindowFlags_.no_nav
-        imgui.begin(HELP, None, flags | imgui.WindowFlags_.always_auto_resize)
-        if imgui.begin_table("keys", 2):
-            for keys, action in KEY_HELP:
-                imgui.table_next_row()
-                imgui.table_next_column()
-                imgui.text(keys)
-                imgui.table_next_column()
-                imgui.text(action)
-            imgui.end_table()
-        self._end(HELP)
-
-    def _viewport_labels(self) -> None:
-        """An outline round each compare viewport and, at its bottom centre, its technique and GPU ms."""
-        from imgui_bundle import imgui
-
-        self.labels = []
-        if self.wipe is not None and not self.compare:
-            self._wipe_overlay()
-        if not self.compare:
-            return
-        draw = imgui.get_foreground_draw_list()
-        fb_w, fb_h = self.viewer.fb_size
-        sx = self.viewer.window_size[0] / fb_w if fb_w else 1.0
-        sy = self.viewer.window_size[1] / fb_h if fb_h else 1.0
-        stats = self.scene.viewport_stats()
-        facts = self.scene.frame_stats()["facts"]
-        white = imgui.get_color_u32(imgui.ImVec4(1, 1, 1, 1))
-        for slot, ((x, y, w, h), name) in enumerate(self.compare_layout(fb_w, fb_h) or []):
-            top_left = imgui.ImVec2(x * sx, (fb_h - y - h) * sy)
-            bottom_right = imgui.ImVec2((x + w) * sx, (fb_h - y) * sy)
-            draw.add_rect(top_left, bottom_right, imgui.get_color_u32(imgui.ImVec4(0, 0, 0, 1)), 0.0, 2.0)
-            entry = stats[slot] if slot < len(stats) else None
-            label = self.scene.technique_label(name)
-            ok, reason = self.scene.technique_status(name)
-            if not ok:
-                texts = [f"{label}: cannot run ({reason.splitlines()[0][:60]})", f"{label}: cannot run", name]
-            elif entry is None:
-                texts = [label, name]
-            else:
-                timing = f"{label}  {ms_text(entry['gpu_ms'], 2)} GPU"
-                detail = facts[slot].split(": ", 1)[-1] if slot < len(facts) else ""
-                texts = [f"{timing}  {detail}", timing, label, f"{name} {ms_text(entry['gpu_ms'], 1)}", name]
-            cell = (top_left.x, top_left.y, bottom_right.x - top_left.x, bottom_right.y - top_left.y)
-            self._label(texts, [cell], white)
-
-    def _label(self, texts, cells, colour, candidates=None) -> None:
-        """A text label with a dark box: the first of ``texts`` (longest first) that fits at a place in
-        ``cells`` overlapping no panel and no other label; where none fits, the shortest goes under
-        the panels (background draw list), clipped to its cell."""
-        from imgui_bundle import imgui
-
-        obstacles = [r[:4] for r in self.viewer.panel_rects.values()] + [lab["rect"] for lab in self.labels]
-        spot = None
-        for text in [texts] if isinstance(texts, str) else texts:
-            size = imgui.calc_text_size(text)
-            box = (size.x + 8, size.y + 4)
-            for cell in cells:
-                tries = candidates(cell, box) if candidates is not None else label_candidates(cell, box)
-                spot = place_label(tries, box, obstacles, cell)
-                if spot is not None:
-                    break
-            if spot is not None:
-                break
-        hidden = spot is None
-        cell = cells[0]
-        if hidden:
-            spot = (cell[0] + max(0.0, (cell[2] - box[0]) / 2), cell[1] + cell[3] - box[1] - 6)
-        draw = imgui.get_background_draw_list() if hidden else imgui.get_foreground_draw_list()
-        x, y = spot
-        if hidden:
-            draw.push_clip_rect(imgui.ImVec2(cell[0], cell[1]), imgui.ImVec2(cell[0] + cell[2], cell[1] + cell[3]), True)
-        draw.add_rect_filled(
-            imgui.ImVec2(x, y), imgui.ImVec2(x + box[0], y + box[1]), imgui.get_color_u32(imgui.ImVec4(0, 0, 0, 0.7))
-        )
-        draw.add_text(imgui.ImVec2(x + 4, y + 2), colour, text)
-        if hidden:
-            draw.pop_clip_rect()
-            box = (min(box[0], cell[0] + cell[2] - x), box[1])
-        self.labels.append({"text": text, "rect": [float(x), float(y), float(box[0]), float(box[1])], "hidden": hidden})
-
-    def _wipe_overlay(self) -> None:
-        """The wipe's divider (under the panels), its grip, and a label for each side beside it."""
-        from imgui_bundle import imgui
-
-        wipe = self.wipe
-        vx, vy, win_w, win_h = self.view_rect()
-        if win_w < 1 or win_h < 1:
-            return
-        x = vx + wipe.position * win_w
-        draw = imgui.get_background_draw_list()
-        dark = imgui.get_color_u32(imgui.ImVec4(0, 0, 0, 0.8))
-        light = imgui.get_color_u32(imgui.ImVec4(1.0, 0.85, 0.2, 1.0 if wipe.dragging else 0.85))
-        draw.add_line(imgui.ImVec2(x, vy), imgui.ImVec2(x, vy + win_h), dark, 3.0)
-        draw.add_line(imgui.ImVec2(x, vy), imgui.ImVec2(x, vy + win_h), light, 1.0)
-        mid = vy + win_h / 2
-        draw.add_rect_filled(imgui.ImVec2(x - 4, mid - 14), imgui.ImVec2(x + 4, mid + 14), light, 2.0)
-        white = imgui.get_color_u32(imgui.ImVec4(1, 1, 1, 1))
-        stats = self.scene.viewport_stats()
-        for side, name in enumerate((wipe.left, wipe.right)):
-            entry = stats[side] if side < len(stats) else None
-            short = ("A  " if side == 0 else "B  ") + self.scene.technique_label(name)
-            texts = [short, f"{'AB'[side]} {name}", "AB"[side]]
-            if entry is not None:
-                texts.insert(0, f"{short}  {ms_text(entry['gpu_ms'], 2)} GPU")
-            cell = (vx, vy, x - vx, float(win_h)) if side == 0 else (x, vy, vx + win_w - x, float(win_h))
-
-            def beside(cell, box, side=side):
-                # along the divider from the bottom up, on this side of it
-                cx, cy, cw, ch = cell
-                left = cx + cw - box[0] - 8 if side == 0 else cx + 8
-                return [(left, cy + ch - box[1] - 8 - k * (box[1] + 6)) for k in range(int(ch // (box[1] + 6)))]
-
-            self._label(texts, [cell], white, candidates=beside)
-
-    def _light_markers(self) -> None:
-        """A ring and number beside each light's gizmo; the selected light's ring is bright."""
-        from imgui_bundle import imgui
-
-        scene = self.scene
-        if not scene.show_gizmos:
-            return
-        fb_w, fb_h = self.viewer.fb_size
-        win_w, win_h = self.viewer.window_size
-        if not (fb_w and fb_h and win_w and win_h):
-            return
-        sx, sy = win_w / fb_w, win_h / fb_h
-        cells = [cell for cell, _ in self.compare_layout(fb_w, fb_h) or [(self.view_rect_fb(fb_w, fb_h), None)]]
-        draw = imgui.get_background_draw_list()
-        for x, y, w, h in cells:
-            for i, light in enumerate(scene.lights()):
-                hit = scene.project(light.position, w, h)
-                if hit is None or not -1.0 <= hit[2] <= 1.0:
-                    continue
-                px, py = (x + hit[0]) * sx, (fb_h - y - h + hit[1]) * sy
-                if not (x * sx <= px <= (x + w) * sx and (fb_h - y - h) * sy <= py <= (fb_h - y) * sy):
-                    continue
-                selected = i == scene.selected_light
-                edge = scene.project(scene.gizmo_edge(light.position), w, h)
-                radius = (abs(edge[1] - hit[1]) * sy if edge is not None else 0.0) + (6.0 if selected else 4.0)
-                colour = imgui.ImVec4(1.0, 0.85, 0.2, 1.0) if selected else imgui.ImVec4(0.8, 0.8, 0.8, 0.6)
-                draw.add_circle(imgui.ImVec2(px, py), radius, imgui.get_color_u32(colour), 0, 2.0)
-                draw.add_text(imgui.ImVec2(px + radius * 0.8, py - radius - 12), imgui.get_color_u32(colour), str(i + 1))
-
-    # ------------------------------------------------------------------ queries
-    def compare_layout(self, width: int, height: int):
-        """The compare viewports with their techniques, or None when compare mode is off."""
-        if not self.compare:
-            return None
-        vx, vy, vw, vh = self.view_rect_fb(width, height)
-        band = max(0, self.overlay_band(height) - (height - vy - vh))  # rows of the view under the overlay
-        cells = compare_grid(self.compare_count, vw, max(1, vh - band))
-        return [((x + vx, y + vy, w, h), self.compare_techniques[i]) for i, (x, y, w, h) in enumerate(cells)]
-
-    def view_rect(self) -> tuple[float, float, float, float]:
-        """The 3D view in window pixels (x, y from the top-left, w, h): the dock space's free
-        centre, or the whole window when the GUI is hidden."""
-        ww, wh = self.viewer.window_size
-        rect = self.layout.view_rect
-        if rect is None or rect[2] < 1 or rect[3] < 1:
-            return 0.0, 0.0, float(ww), float(wh)
-        return rect
-
-    def view_rect_fb(self, fb_w: int, fb_h: int) -> tuple[int, int, int, int]:
-        """:meth:`view_rect` in framebuffer pixels with GL's origin (bottom-left), as the renderer draws."""
-        ww, wh = self.viewer.window_size
-        if not ww or not wh:
-            return 0, 0, fb_w, fb_h
-        x, y, w, h = self.view_rect()
-        sx, sy = fb_w / ww, fb_h / wh
-        x0, x1 = max(0, round(x * sx)), min(fb_w, round((x + w) * sx))
-        top, bottom = max(0, round(y * sy)), min(fb_h, round((y + h) * sy))
-        if x1 - x0 < 1 or bottom - top < 1:
-            return 0, 0, fb_w, fb_h
-        return x0, fb_h - bottom, x1 - x0, bottom - top
-
-    def overlay_band(self, fb_height: int) -> int:
-        """Framebuffer rows at the top that the stats overlay takes (compare cells start below it)."""
-        rect = self.viewer.last_panel_rects.get(STATS)
-        win_h = self.viewer.window_size[1]
-        if rect is None or not win_h or not fb_height:
-            return 0
-        bottom = (rect[1] + rect[3] + 4) * fb_height / win_h
-        return int(min(fb_height * 0.5, max(0.0, bottom)))
-
     def state(self) -> dict[str, Any]:
+        comparison = self.comparison
         return {
-            "wipe": self.wipe.state(self.viewer.fb_size[0]) if self.wipe is not None else None,
-            "labels": [dict(label) for label in self.labels],
+            "wipe": comparison.wipe.state(self.viewer.fb_size[0]) if comparison.wipe is not None else None,
+            "labels": [dict(label) for label in self.overlays.labels],
             "gui_hidden": self.hidden,
             "renderer": self.scene.renderer.gl_renderer,
             "software_renderer": self.scene.software_gl,
-            "notices": [text for text, _ in self.notices],
-            "hint": self.mode_hint(),
+            "notices": [text for text, _ in self.overlays.notices],
+            "hint": self.overlays.mode_hint(),
             "typing": self.viewer.typing(),
             "file_dialog": self.dialog_program,
             "flicker": {
-                "before": {str(i): n for i, n in self.flicker.before.items()},
-                "after": {str(i): n for i, n in self.flicker.after.items()},
+                "before": {str(i): n for i, n in comparison.flicker.before.items()},
+                "after": {str(i): n for i, n in comparison.flicker.after.items()},
             },
-            "compare": self.compare,
-            "compare_techniques": list(self.compare_techniques[: self.compare_count]) if self.compare else [],
+            "compare": comparison.on,
+            "compare_techniques": list(comparison.techniques[: comparison.count]) if comparison.on else [],
             "selected_object": self.selected_object,
         }

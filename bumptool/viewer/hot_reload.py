@@ -166,7 +166,7 @@ class HotReload:
         self.errors.append({"technique": name, "log": log})
         text = f"hot reload of {name!r} failed; the last good program keeps drawing:\n{log}" if name else log
         print(text, file=sys.stderr, flush=True)
-        self.viewer.gui.notify(text, ERROR_NOTICE_SECONDS)
+        self.viewer.gui.overlays.notify(text, ERROR_NOTICE_SECONDS)
 
     def state(self) -> dict[str, Any]:
         return {
