@@ -32,9 +32,10 @@ def xvfb_env(xvfb_display):
 
 @pytest.fixture(scope="module")
 def egl_renderer(tmp_path_factory):
-    """A :class:`bumptool.render.renderer.Renderer` on its own EGL context for one test module,
-    with derived normal maps cached in a temporary folder; after each test that uses it (through
-    ``gl_checked``) no GL error may be left."""
+    """The one EGL context of the GL tests: a :class:`bumptool.render.renderer.Renderer` on its
+    own context for one test module, with derived normal maps cached in a temporary folder
+    (BUMPTOOL_CACHE, restored afterwards). Every test that uses it, directly or through another
+    fixture, must leave no GL error behind (``_no_gl_error_left``)."""
     from bumptool.render import headless
     from bumptool.render.renderer import Renderer
 
@@ -51,8 +52,10 @@ def egl_renderer(tmp_path_factory):
         os.environ["BUMPTOOL_CACHE"] = old
 
 
-@pytest.fixture
-def gl_checked(egl_renderer):
-    """``egl_renderer``, checked to leave no GL error behind when the test ends."""
-    yield egl_renderer
-    assert egl_renderer.ctx.error == "GL_NO_ERROR"
+@pytest.fixture(autouse=True)
+def _no_gl_error_left(request):
+    """After each test whose fixtures include ``egl_renderer``: no GL error is left on its context
+    (the check runs after the test's own fixtures are torn down)."""
+    yield
+    if "egl_renderer" in request.fixturenames:
+        assert request.getfixturevalue("egl_renderer").ctx.error == "GL_NO_ERROR"

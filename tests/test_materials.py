@@ -26,8 +26,8 @@ HEAD_ON = Light(position=(0.0, 0.0, 100.0), intensity=1.0, attenuation=(1.0, 0.0
 
 
 @pytest.fixture
-def renderer(gl_checked):
-    return gl_checked
+def renderer(egl_renderer):
+    return egl_renderer
 
 
 def lit(objects, lights=(HEAD_ON,)) -> Scene:

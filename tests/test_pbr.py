@@ -21,8 +21,8 @@ WHITE = np.full((4, 4, 3), 255, np.uint8)
 
 
 @pytest.fixture
-def renderer(gl_checked):
-    return gl_checked
+def renderer(egl_renderer):
+    return egl_renderer
 
 
 # ------------------------------------------------------------------------------ references

@@ -4,8 +4,8 @@ displaced geometry) on a grid plane with an analytic height field, independently
 map's resolution and of repetitions; technique parameters override it; scene files and the CLI
 set it; the "report" preset keeps the report's literal values.
 
-Images are compared with SSIM (scikit-image, grey, data range 255) and written to the test's
-temporary folder (printed with -s) so they can be looked at.
+Images are compared with SSIM (scikit-image, on luminance, data range 255) and written to the
+test's temporary folder (printed with -s) so they can be looked at.
 """
 
 from __future__ import annotations
@@ -17,11 +17,11 @@ import sys
 
 import numpy as np
 import pytest
+from gl_images import coverage, luminance
 
 from bumptool.preprocess.pngwrite import write_png
 from bumptool.preprocess.primitives import plane
 from bumptool.render.camera import OrbitCamera
-from bumptool.render.headless import create_context
 from bumptool.render.renderer import Renderer
 from bumptool.render.scene import (
     PRESETS,
@@ -68,22 +68,17 @@ def view(off_normal: float) -> OrbitCamera:
     return OrbitCamera(target=(0.0, 0.0, 0.0), azimuth=0.0, elevation=off_normal, distance=3.2, fov=10.0)
 
 
-def grey(image: np.ndarray) -> np.ndarray:
-    return image.astype(np.float64) @ np.array([0.2126, 0.7152, 0.0722])
-
-
 def ssim(a: np.ndarray, b: np.ndarray) -> float:
     from skimage.metrics import structural_similarity
 
-    return float(structural_similarity(grey(a), grey(b), data_range=255.0))
+    return float(structural_similarity(luminance(a), luminance(b), data_range=255.0))
 
 
 class Bench:
-    """A standalone EGL context with one renderer, writing every image it renders."""
+    """The module's renderer (tests/conftest.py: ``egl_renderer``), writing every image it renders."""
 
-    def __init__(self, folder) -> None:
-        self.ctx = create_context()
-        self.renderer = Renderer(self.ctx)
+    def __init__(self, renderer: Renderer, folder) -> None:
+        self.renderer = renderer
         self.folder = folder
 
     def render(self, scene: Scene, technique: str, camera, name: str, size=SIZE) -> np.ndarray:
@@ -95,19 +90,15 @@ class Bench:
 
 
 @pytest.fixture(scope="module")
-def bench(tmp_path_factory):
+def bench(egl_renderer, tmp_path_factory):
     folder = tmp_path_factory.mktemp("relief")
     print(f"\nrelief renders: {folder}")
-    bench = Bench(folder)
-    yield bench
-    assert bench.ctx.error == "GL_NO_ERROR"
-    bench.renderer.release()
-    bench.ctx.release()
+    return Bench(egl_renderer, folder)
 
 
 @pytest.fixture(autouse=True)
 def _private_cache(tmp_path, monkeypatch):
-    monkeypatch.setenv("BUMPTOOL_CACHE", str(tmp_path / "cache"))  # derived normal maps go here
+    monkeypatch.setenv("BUMPTOOL_CACHE", str(tmp_path / "cache"))  # derived normal maps (and the CLI's) go here
 
 
 @pytest.fixture(scope="module")
@@ -178,9 +169,7 @@ def test_image_does_not_depend_on_the_height_maps_resolution_or_repetitions(benc
 
 
 def _rows_covered(image: np.ndarray, scene: Scene) -> np.ndarray:
-    background = np.round(np.asarray(scene.background) * 255.0)
-    mask = np.abs(image.astype(np.float64) - background).max(axis=2) > 6.0
-    return np.flatnonzero(mask.any(axis=1))
+    return np.flatnonzero(coverage(image, scene.background).any(axis=1))
 
 
 def _row_of(bench: Bench, scene: Scene, camera, point, size) -> float:

@@ -1,12 +1,13 @@
-"""The five built-in techniques on a real EGL context (Mesa llvmpipe here), through the renderer.
+"""The built-in techniques (those bumptool's own plugins register) on a real EGL context (Mesa
+llvmpipe here), through the renderer.
 
 What is measured, per test: every technique covers every default object without holes; the
 bright side follows the light; bump, normal and parallax react to relief and reduce to basic on
 a flat height map; parallax moves the texture with the view angle by the amount its geometry
 predicts while normal mapping moves nothing; a baked normal map reproduces Blinn bump mapping;
 displacement changes the silhouette, keeps its triangle budget near and far and stays
-watertight. Every test ends by checking that no GL error is left. The images go to a pytest tmp
-folder (printed with ``-s``) so they can be looked at.
+watertight. No test may leave a GL error behind (tests/conftest.py checks). The images go to a
+pytest tmp folder (printed with ``-s``) so they can be looked at.
 """
 
 from __future__ import annotations
@@ -16,12 +17,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from gl_images import builtin_techniques, coverage, luminance
 
 from bumptool.preprocess import normalmap
 from bumptool.preprocess.pngwrite import write_png
 from bumptool.preprocess.primitives import plane
 from bumptool.render.camera import OrbitCamera
-from bumptool.render.headless import create_context
 from bumptool.render.renderer import Renderer
 from bumptool.render.scene import (
     Light,
@@ -33,7 +34,7 @@ from bumptool.render.scene import (
     default_scene,
 )
 
-TECHNIQUES = ("basic", "blinn_bump", "normal", "parallax", "displacement")
+TECHNIQUES = builtin_techniques()
 BUMPED = ("blinn_bump", "normal", "parallax")
 SIZE = (256, 160)
 # colour = the diffuse map, exactly (sRGB decoded, lit by 1, encoded again; no tone map)
@@ -45,11 +46,11 @@ REPORT_BLINN = {"scale": BLINN_SCALE}  # blinn_bump as the report defines it, fo
 
 
 class GL:
-    """A standalone EGL context, one renderer on it, and a folder for the images."""
+    """The module's renderer (tests/conftest.py: ``egl_renderer``) and a folder for the images."""
 
-    def __init__(self, folder: Path) -> None:
-        self.ctx = create_context()
-        self.renderer = Renderer(self.ctx)
+    def __init__(self, renderer: Renderer, folder: Path) -> None:
+        self.renderer = renderer
+        self.ctx = renderer.ctx
         self.folder = folder
 
     def render(self, scene: Scene, technique: str | None = None, *, name: str, size=SIZE, camera=None, **options):
@@ -59,30 +60,15 @@ class GL:
             assert entry.error is None, entry.error
         return image, stats
 
-    def assert_no_gl_error(self) -> None:
-        assert self.ctx.error == "GL_NO_ERROR"
-
 
 @pytest.fixture(scope="module")
-def gl(tmp_path_factory):
-    bench = GL(tmp_path_factory.mktemp("renders"))
+def gl(egl_renderer, tmp_path_factory):
+    bench = GL(egl_renderer, tmp_path_factory.mktemp("renders"))
     print(f"\nrenders: {bench.folder}")
-    assert bench.ctx.error == "GL_NO_ERROR"
-    yield bench
-    bench.renderer.release()
-    bench.ctx.release()
+    return bench
 
 
 # ------------------------------------------------------------------------------- helpers
-
-
-def background(scene: Scene) -> np.ndarray:
-    return np.round(np.asarray(scene.background) * 255.0)
-
-
-def coverage(image: np.ndarray, scene: Scene, threshold: float = 6.0) -> np.ndarray:
-    """(H, W) bool: pixels that differ from the scene's background colour."""
-    return np.abs(image.astype(np.float64) - background(scene)).max(axis=2) > threshold
 
 
 def holes(mask: np.ndarray) -> int:
@@ -90,10 +76,6 @@ def holes(mask: np.ndarray) -> int:
     from scipy import ndimage
 
     return int((ndimage.binary_fill_holes(mask) & ~mask).sum())
-
-
-def luminance(image: np.ndarray) -> np.ndarray:
-    return image.astype(np.float64) @ np.array([0.2126, 0.7152, 0.0722])
 
 
 def mean_difference(a: np.ndarray, b: np.ndarray, mask: np.ndarray) -> tuple[float, float]:
@@ -157,13 +139,14 @@ def test_every_technique_renders_every_default_object(gl, technique):
         flat_white = Scene(objects=[obj.copy(textures={"diffuse": np.full((4, 4, 3), 255, np.uint8)})],
                            lights=[], lighting=UNLIT)
         image, stats = gl.render(lit_scene, technique, name=f"default-{obj.name}-{technique}")
+        assert [entry.technique for entry in stats.objects] == [technique]
         silhouette, reference = (
-            coverage(gl.render(flat_white, name, name=f"silhouette-{obj.name}-{name}")[0], flat_white, 100.0)
+            coverage(gl.render(flat_white, name, name=f"silhouette-{obj.name}-{name}")[0], flat_white.background, 100.0)
             for name in (technique, "basic")
         )
         if technique == "displacement":  # raised out (midlevel 0), the outline must contain basic's
             raised_white = Scene(objects=[o.copy(relief_midlevel=0.0) for o in flat_white.objects], lights=[], lighting=UNLIT)
-            raised = coverage(gl.render(raised_white, technique, name=f"silhouette-{obj.name}-raised")[0], raised_white, 100.0)
+            raised = coverage(gl.render(raised_white, technique, name=f"silhouette-{obj.name}-raised")[0], raised_white.background, 100.0)
             lost = int((reference & ~raised).sum())
             assert lost < 0.005 * reference.sum(), f"{obj.name}: {lost} of basic's pixels lost by the raised relief"
             assert holes(raised) <= holes(reference) + 0.002 * raised.sum()
@@ -190,7 +173,6 @@ def test_every_technique_renders_every_default_object(gl, technique):
             assert holes(silhouette) <= holes(reference) + 0.002 * inside
         assert black <= 0.002 * inside
         assert lit > 25.0
-    gl.assert_no_gl_error()
 
 
 # ----------------------------------------------------------------------------- lighting
@@ -203,7 +185,7 @@ def test_lighting_follows_the_light(gl, technique):
     obj = _alone(default_scene().object("sphere"))
     white = Scene(objects=[obj.copy(textures={"diffuse": np.full((4, 4, 3), 255, np.uint8)})],
                   lights=[], lighting=UNLIT)
-    mask = coverage(gl.render(white, technique, name=f"light-mask-{technique}")[0], white, threshold=100.0)
+    mask = coverage(gl.render(white, technique, name=f"light-mask-{technique}")[0], white.background, threshold=100.0)
     columns = np.nonzero(mask.any(axis=0))[0]
     width = columns.max() - columns.min() + 1
     xs = np.arange(mask.shape[1])[None, :]
@@ -216,7 +198,6 @@ def test_lighting_follows_the_light(gl, technique):
     left, right = centroids
     print(f"{technique}: bright centroid x {left:.1f} -> {right:.1f} px (sphere {width} px wide)")
     assert right - left > 0.15 * width
-    gl.assert_no_gl_error()
 
 
 def gaussian_bump(size: int = 128) -> np.ndarray:
@@ -259,7 +240,6 @@ def test_a_bump_is_lit_on_the_side_facing_the_light(gl, technique, tmp_path):
                   f"(basic {base_toward:+.0f}), across {sideways:+.0f}")
             assert toward - base_toward > 40.0
             assert abs(sideways - base_sideways) < 6.0
-    gl.assert_no_gl_error()
 
 
 # ---------------------------------------------------------------------- relief against flat
@@ -292,16 +272,19 @@ def test_relief_changes_the_image_and_flat_height_matches_basic(gl, maps, techni
         scene = Scene(objects=[obj.copy(textures=textures, params=dict(REPORT_BLINN))], lights=lights, camera=FRONT)
         for name in ("basic", technique):
             images[relief, name], _ = gl.render(scene, name, name=f"relief-{mesh}-{relief}-{name}")
-    mask = coverage(images[flat, "basic"], scene)
+    mask = coverage(images[flat, "basic"], scene.background)
     changed = mean_difference(images["relief", technique], images["relief", "basic"], mask)
     same = mean_difference(images[flat, technique], images[flat, "basic"], mask)
+    levels = np.abs(images[flat, technique].astype(int) - images[flat, "basic"].astype(int))[mask]  # per channel
     print(f"{technique} on the {mesh}: relief vs basic mean {changed[0]:.2f}, flat ({flat}) vs basic "
           f"mean {same[0]:.2f} p99 {same[1]:.1f} (0-255 levels)")
     clipped = float((images["relief", technique].max(axis=2)[mask] >= 250).mean())
     assert clipped < 0.05  # a clipped image would hide differences
     assert changed[0] > 8.0
     assert same[0] < 1.5 and same[1] <= 4.0
-    gl.assert_no_gl_error()
+    assert levels.mean() < 1.0
+    if mesh == "plane":  # no silhouette: every channel of every pixel within 3 levels
+        assert levels.max() <= 3
 
 
 # ---------------------------------------------------------------------------- parallax
@@ -321,7 +304,7 @@ def uv_ramp(size: int = 256) -> np.ndarray:
 def test_parallax_shifts_the_texture_with_view_angle_normal_mapping_does_not(gl, tmp_path):
     """The facing plane, unlit, with a UV-ramp diffuse, and a step height map: the left half
     (u < 0.5) at the surface (h = 1), the right half one height_scale (0.1) deep (h = 0).
-    Viewed from azimuth 25 and 55 degrees (camera to the right, +X).
+    Viewed face-on and from azimuth 25 and 55 degrees (camera to the right, +X).
 
     From the ramp, each pixel's UV is read back; basic gives the surface UV, so the difference
     is the UV shift a technique applies. For the deep half POM must show the texture where the
@@ -335,7 +318,7 @@ def test_parallax_shifts_the_texture_with_view_angle_normal_mapping_does_not(gl,
     textures = {"diffuse": uv_ramp(), "height": step, "normal": np.ascontiguousarray(flat_normal)}
     inside = None
     shifts = {}
-    for azimuth in (25.0, 55.0):
+    for azimuth in (0.0, 25.0, 55.0):  # face-on, every technique draws the texture (nearly) in place
         camera = OrbitCamera(target=(0.0, 0.0, 0.0), azimuth=azimuth, elevation=0.0, distance=4.0, fov=35.0)
         scene = Scene(objects=[SceneObject("p", "plane", transform=FACING, textures=textures,
                                            params={"height_scale": height_scale})],
@@ -369,7 +352,6 @@ def test_parallax_shifts_the_texture_with_view_angle_normal_mapping_does_not(gl,
         for region in (deep, surface):
             assert np.percentile(np.abs(measured["normal"][region]), 99) < 0.003
     assert shifts[55.0] < 2.0 * shifts[25.0] < 0.0  # grows with obliquity (tan 55 / tan 25 = 3.1)
-    gl.assert_no_gl_error()
 
 
 # --------------------------------------------------------------------- normal map vs Blinn
@@ -398,7 +380,7 @@ def test_baked_normal_map_looks_like_blinn_bump(gl, maps, mesh):
             textures["normal"] = normal
         scene = Scene(objects=[obj.copy(textures=textures, params=dict(REPORT_BLINN))], lights=lights, camera=FRONT)
         images[label], _ = gl.render(scene, technique, name=f"blinn-vs-normal-{mesh}-{label}")
-    mask = coverage(images["basic"], scene)
+    mask = coverage(images["basic"], scene.background)
     relief = mean_difference(images["blinn"], images["basic"], mask)
     match = mean_difference(images["normal"], images["blinn"], mask)
     control = mean_difference(images["half"], images["blinn"], mask)
@@ -410,7 +392,6 @@ def test_baked_normal_map_looks_like_blinn_bump(gl, maps, mesh):
     assert relief[0] > 15.0
     assert match[0] < 1.0 and match[1] <= 4.0
     assert control[0] > 5.0 * match[0] + 2.0
-    gl.assert_no_gl_error()
 
 
 # ------------------------------------------------------------------------------ displacement
@@ -453,7 +434,6 @@ def test_displacement_changes_the_silhouette(gl, maps):
     assert distance[grown].max() <= widest + 1.5
     assert width.min() >= thinnest - 1.0 and width.max() <= widest + 1.0
     assert width.max() - width.min() > 1.0  # the bumps show in the outline
-    gl.assert_no_gl_error()
 
 
 @pytest.mark.parametrize("mesh", ("plane", "sphere", "teapot"))
@@ -462,7 +442,9 @@ def test_displacement_primitive_count_stays_in_budget_near_and_far(gl, mesh):
     (GL query) with the camera 1.5 units from the object's centre (all or most edges nearer than
     lod_near = 2: the maximum level) and 60 units away (beyond lod_far = 20: the minimum level);
     both within [5 000, 500 000], near > far. Far, every level is the minimum, so the count is
-    faces x T(level_min) exactly (plugins.displacement)."""
+    faces x T(level_min) exactly (plugins.displacement); with every edge forced near (lod_near
+    999), faces x T(level_max) exactly, and the stats report the level range. The count does not
+    depend on the image size (the distance LOD): the images are tiny."""
     from bumptool.plugins.displacement import level_range, tess_triangles
 
     obj = _alone(default_scene().object(mesh))
@@ -473,16 +455,22 @@ def test_displacement_primitive_count_stays_in_budget_near_and_far(gl, mesh):
     for label, distance in (("near", 1.5), ("far", 60.0)):
         scene = Scene(objects=[obj], lights=default_lights(),
                       camera=OrbitCamera(target=(0.0, 0.0, 0.0), azimuth=20.0, elevation=20.0, distance=distance))
-        _, stats = gl.render(scene, "displacement", name=f"budget-{mesh}-{label}", size=(192, 128))
+        _, stats = gl.render(scene, "displacement", name=f"budget-{mesh}-{label}", size=(64, 48))
         counts[label] = stats.primitives
-    print(f"{mesh}: {faces} faces, levels {lo}-{hi}; primitives near {counts['near']}, far {counts['far']} "
+    forced = obj.copy(params={**obj.params, "lod_near": 999.0, "lod_far": 1000.0})
+    _, stats = gl.render(Scene(objects=[forced], lights=default_lights(), camera=OrbitCamera(distance=6.0)),
+                         "displacement", name=f"budget-{mesh}-forced-near", size=(64, 48))
+    counts["forced near"] = stats.primitives
+    assert stats.objects[0].info["tess levels"] == f"{lo}-{hi}"
+    print(f"{mesh}: {faces} faces, levels {lo}-{hi}; primitives near {counts['near']}, far {counts['far']}, "
+          f"forced near {counts['forced near']} "
           f"(faces x T(lo) = {faces * tess_triangles(lo)}, x T(hi) = {faces * tess_triangles(hi)})")
     for count in counts.values():
         assert 5_000 <= count <= 500_000
     assert counts["far"] == faces * tess_triangles(lo)
     assert counts["near"] > counts["far"]
     assert counts["near"] <= faces * tess_triangles(hi)
-    gl.assert_no_gl_error()
+    assert counts["forced near"] == faces * tess_triangles(hi)
 
 
 MARKER = (1.0, 0.0, 1.0)
@@ -507,11 +495,10 @@ def test_default_objects_face_outwards(gl):
             camera = OrbitCamera(target=(0.0, 0.3, 0.0), azimuth=azimuth, elevation=15.0, distance=4.5, fov=35.0)
             scene = Scene(objects=[obj], lights=default_lights(), camera=camera)
             image, _ = gl.render(scene, "basic", name=f"outwards-{obj.name}-{azimuth:.0f}", backface_marker=MARKER)
-            covered = int(coverage(image, scene).sum())
+            covered = int(coverage(image, scene.background).sum())
             print(f"{obj.name} from azimuth {azimuth:.0f}: {marker_pixels(image)} back-face pixels of {covered}")
             assert covered > 1000
             assert marker_pixels(image) <= 0.01 * covered, f"{obj.name} from azimuth {azimuth}: inside out?"
-    gl.assert_no_gl_error()
 
 
 def _linear_depth(depth: np.ndarray, projection: np.ndarray) -> np.ndarray:
@@ -557,7 +544,7 @@ def test_displaced_sphere_is_watertight(gl):
             _, projection, _ = gl.renderer.camera_matrices(scene, None, size[0] / size[1])
             z = _linear_depth(np.flipud(np.frombuffer(depth.read(), np.float32).reshape(size[1], size[0])),
                               projection.astype(np.float64))
-            covered = coverage(image, scene)
+            covered = coverage(image, scene.background)
             inside = ndimage.binary_erosion(covered, iterations=3)
             marked = marker_mask(image)
             surface = np.where(marked | ~covered, np.nan, z)
@@ -585,6 +572,5 @@ def test_displaced_sphere_is_watertight(gl):
                   lights=default_lights(), camera=OrbitCamera(azimuth=0.0, elevation=-40.0, distance=4.0))
     image, _ = gl.render(below, "displacement", name="cracks-control-plane-below", size=size,
                          backface_marker=MARKER)
-    covered = coverage(image, below).sum()
+    covered = coverage(image, below.background).sum()
     assert covered > 2000 and marker_pixels(image) > 0.95 * covered
-    gl.assert_no_gl_error()

@@ -16,7 +16,6 @@ import pytest
 
 from bumptool.preprocess.pngwrite import write_png
 from bumptool.render.camera import OrbitCamera
-from bumptool.render.headless import create_context
 from bumptool.render.renderer import Renderer
 from bumptool.render.scene import Scene, Transform, default_lights, default_scene
 
@@ -24,9 +23,12 @@ DENSE = {"lod_mode": "distance", "cull_patches": False}  # the report's LOD, eve
 
 
 class GL:
-    def __init__(self, folder: Path) -> None:
-        self.ctx = create_context()
-        self.renderer = Renderer(self.ctx, anisotropy=0.0)
+    """The module's renderer (tests/conftest.py: ``egl_renderer``), anisotropic filtering off,
+    and a folder for the images."""
+
+    def __init__(self, renderer: Renderer, folder: Path) -> None:
+        renderer.anisotropy = 0.0  # for the textures it creates from now on: this module's all
+        self.renderer = renderer
         self.folder = folder
 
     def render(self, scene: Scene, size, name: str, params: dict | None = None):
@@ -41,13 +43,10 @@ class GL:
 
 
 @pytest.fixture(scope="module")
-def gl(tmp_path_factory):
-    bench = GL(tmp_path_factory.mktemp("tessellation"))
+def gl(egl_renderer, tmp_path_factory):
+    bench = GL(egl_renderer, tmp_path_factory.mktemp("tessellation"))
     print(f"\nimages in {bench.folder}")
-    yield bench
-    assert bench.ctx.error == "GL_NO_ERROR"
-    bench.renderer.release()
-    bench.ctx.release()
+    return bench
 
 
 def alone(name: str, distance: float = 3.0, azimuth: float = 20.0, elevation: float = 25.0) -> Scene:
