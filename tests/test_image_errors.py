@@ -2,12 +2,11 @@
 
 Every case must exit with code 2, print exactly one line on stderr that names the file and the
 problem, show no traceback, leave nothing at the output path (and no temporary file beside it),
-and leave the input's bytes untouched.
+and leave the input's bytes untouched (tests/cli_contract.py checks all of it).
 """
 
 from __future__ import annotations
 
-import hashlib
 import os
 import resource
 import struct
@@ -18,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from cli_contract import assert_refused, snapshot
 from PIL import Image
 
 from bumptool.preprocess import imageio, pngwrite
@@ -67,8 +67,8 @@ def float_tiff(path: Path, bad_value: float) -> None:
     Image.fromarray(h).save(path)
 
 
-def run_cli(args: list[str], cwd: Path, address_space: int | None = None):
-    """Run the CLI (optionally under an address-space limit); returns (code, stdout, stderr)."""
+def run_cli(args: list[str], cwd: Path, address_space: int | None = None) -> subprocess.CompletedProcess:
+    """Run the CLI (optionally under an address-space limit)."""
 
     def limit() -> None:
         if address_space:
@@ -85,36 +85,19 @@ def run_cli(args: list[str], cwd: Path, address_space: int | None = None):
         preexec_fn=limit,
     )
     stdout, stderr = process.communicate(timeout=120)
-    return process.returncode, stdout.decode(), stderr.decode()
-
-
-def listing(folder: Path) -> dict[str, str]:
-    out = {}
-    for path in sorted(folder.rglob("*")):
-        out[str(path.relative_to(folder))] = (
-            hashlib.sha256(path.read_bytes()).hexdigest() if path.is_file() else "dir"
-        )
-    return out
+    return subprocess.CompletedProcess(process.args, process.returncode, stdout.decode(), stderr.decode())
 
 
 def check_refused(tmp_path: Path, name: str, problem: str, *, out: str = "normal.png",
                   extra: tuple[str, ...] = (), output_preexists: bool = False,
                   address_space: int | None = None) -> str:
-    before = listing(tmp_path)
-    code, stdout, stderr = run_cli(["bake", "normal", name, "-o", out, *extra], tmp_path,
-                                      address_space)
-    lines = stderr.strip().splitlines()
-    assert code == 2, (code, stdout, stderr)
-    assert len(lines) == 1, stderr
-    assert "Traceback" not in stderr + stdout
-    assert lines[0].startswith("error: ")
-    assert name in lines[0] or out in lines[0], lines[0]
-    assert problem in lines[0], lines[0]
-    # nothing new in the folder (no output, no temporary file), every existing file unchanged
-    assert listing(tmp_path) == before
-    if not output_preexists:
-        assert not os.path.exists(tmp_path / out)
-    return lines[0]
+    """``bake normal NAME -o OUT`` in tmp_path is refused (tests/cli_contract.py), naming the
+    input or the output and ``problem``."""
+    before = snapshot(tmp_path)
+    result = run_cli(["bake", "normal", name, "-o", out, *extra], tmp_path, address_space)
+    line = assert_refused(result, problem, unchanged=before, absent=() if output_preexists else (tmp_path / out,))
+    assert name in line or out in line, line
+    return line
 
 
 # ------------------------------------------------------------------------------------ cases
@@ -263,8 +246,8 @@ def test_output_exists_without_force(tmp_path):
     check_refused(tmp_path, "h.png", "already exists (use --force", output_preexists=True)
     assert (tmp_path / "normal.png").read_bytes() == b"an older bake"
     # ... and --force replaces it with a real PNG
-    code, _, stderr = run_cli(["bake", "normal", "h.png", "-o", "normal.png", "--force"], tmp_path)
-    assert code == 0, stderr
+    result = run_cli(["bake", "normal", "h.png", "-o", "normal.png", "--force"], tmp_path)
+    assert result.returncode == 0, result.stderr
     with Image.open(tmp_path / "normal.png") as image:
         assert image.size == (48, 64) and image.mode == "RGB"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["h.png", "normal.png"]
@@ -298,9 +281,9 @@ def test_input_name_too_long(tmp_path):
 
 def test_good_input_still_works_and_reports(tmp_path):
     (tmp_path / "h.png").write_bytes(good_png_bytes())
-    code, stdout, stderr = run_cli(["bake", "normal", "h.png", "-o", "n16.png", "--bits", "16"], tmp_path)
-    assert code == 0 and stderr == ""
-    assert "48x64" in stdout and "16-bit" in stdout
+    result = run_cli(["bake", "normal", "h.png", "-o", "n16.png", "--bits", "16"], tmp_path)
+    assert result.returncode == 0 and result.stderr == ""
+    assert "48x64" in result.stdout and "16-bit" in result.stdout
 
 
 # ------------------------------------------------------------- one pixel budget, short streams
@@ -402,9 +385,8 @@ def test_budget_applies_to_every_format_and_follows_the_environment(tmp_path, mo
 def test_huge_blur_is_bounded_by_the_image(tmp_path):
     rng = np.random.default_rng(5)
     (tmp_path / "h.png").write_bytes(pngwrite.encode_png((rng.random((48, 64)) * 65535).astype(np.uint16)))
-    code, stdout, stderr = run_cli(["bake", "normal", "h.png", "-o", "n.png", "--blur", "1e9"], tmp_path,
-                                   address_space=2 << 30)
-    assert code == 0 and stderr == "", stderr
+    result = run_cli(["bake", "normal", "h.png", "-o", "n.png", "--blur", "1e9"], tmp_path, address_space=2 << 30)
+    assert result.returncode == 0 and result.stderr == "", result.stderr
     with Image.open(tmp_path / "n.png") as image:
         normal = np.asarray(image)
     # sigma 1e9 on a tiling map: every texel becomes the mean, so the map is flat

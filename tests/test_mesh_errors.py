@@ -2,12 +2,11 @@
 
 Every case must exit with code 2, print exactly one line on stderr that names the file and the
 problem, show no traceback, leave nothing at the output path (and no temporary file beside it),
-and leave the input's bytes untouched.
+and leave the input's bytes untouched (tests/cli_contract.py checks all of it).
 """
 
 from __future__ import annotations
 
-import hashlib
 import json
 import os
 import struct
@@ -17,6 +16,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from cli_contract import assert_refused, snapshot
 from gltf_check import join_glb, split_glb
 
 from bumptool.preprocess import meshio
@@ -142,29 +142,11 @@ CASES = [
 ]
 
 
-def digest(path: Path) -> str | None:
-    return hashlib.sha256(path.read_bytes()).hexdigest() if path.is_file() else None
-
-
 def run_bake(src: Path, out: Path, *extra: str) -> subprocess.CompletedProcess:
     return subprocess.run(
         [sys.executable, "-m", "bumptool", "bake", "mesh", str(src), "-o", str(out), *extra],
         capture_output=True, text=True, timeout=120, env=dict(os.environ),
     )
-
-
-def check_refused(result, src: Path, out_dir: Path, out: Path, problem: str, before: str | None):
-    assert result.returncode == 2, (result.returncode, result.stderr)
-    assert "Traceback" not in result.stderr
-    lines = result.stderr.strip().splitlines()
-    assert len(lines) == 1, result.stderr
-    assert lines[0].startswith("error: ")
-    assert str(src) in lines[0] or src.name in lines[0], lines[0]
-    assert problem in lines[0], lines[0]
-    assert result.stdout == ""
-    assert not out.exists()
-    assert list(out_dir.iterdir()) == [], "no temporary file may be left beside the output"
-    assert digest(src) == before
 
 
 @pytest.mark.parametrize("name, content, problem", [c[1:] for c in CASES], ids=[c[0] for c in CASES])
@@ -177,20 +159,16 @@ def test_bad_mesh_input(tmp_path, name, content, problem):
         src.mkdir()
     elif content is not None:
         src.write_bytes(content() if callable(content) else content)
-    before = digest(src)
     out = out_dir / "result.glb"
-    check_refused(run_bake(src, out), src, out_dir, out, problem, before)
+    before = snapshot(tmp_path)  # the input as it was, the output folder empty
+    assert_refused(run_bake(src, out), src.name, problem, stdout="", unchanged=before, absent=(out,))
 
 
 def test_output_equal_to_input_is_refused(tmp_path):
     src = tmp_path / "ball.glb"
     src.write_bytes(good_glb())
-    before = digest(src)
-    result = run_bake(src, src, "--force")
-    assert result.returncode == 2 and "Traceback" not in result.stderr
-    lines = result.stderr.strip().splitlines()
-    assert len(lines) == 1 and str(src) in lines[0] and "the output path is the input file" in lines[0]
-    assert digest(src) == before and [p.name for p in tmp_path.iterdir()] == ["ball.glb"]
+    before = snapshot(tmp_path)
+    assert_refused(run_bake(src, src, "--force"), str(src), "the output path is the input file", unchanged=before)
 
 
 @pytest.mark.parametrize(
@@ -205,11 +183,8 @@ def test_unusable_output_path_is_refused(tmp_path, out_name, problem):
     out_dir = tmp_path / "out"
     out_dir.mkdir()
     out = out_dir / out_name
-    result = run_bake(src, out)
-    assert result.returncode == 2 and "Traceback" not in result.stderr
-    lines = result.stderr.strip().splitlines()
-    assert len(lines) == 1 and problem in lines[0]
-    assert list(out_dir.iterdir()) == []
+    before = snapshot(tmp_path)
+    assert_refused(run_bake(src, out), problem, unchanged=before, absent=(out,))
 
 
 def test_debug_shows_the_traceback(tmp_path):
