@@ -11,6 +11,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from cli_contract import assert_refused, snapshot
 from gltf_check import assert_valid
 from PIL import Image
 
@@ -156,12 +157,9 @@ def test_never_keeps_uvs_and_refuses_a_mesh_without_them(tmp_path):
     assert report["unwrapped"] is False
     src = sphere_glb(tmp_path / "ball_in.glb")
     out = tmp_path / "ball.glb"
+    before = snapshot(tmp_path)
     result = bumptool("bake", "mesh", str(src), "-o", str(out), "--unwrap", "never")
-    assert result.returncode == 2
-    lines = result.stderr.strip().splitlines()
-    assert len(lines) == 1 and "Traceback" not in result.stderr
-    assert str(src) in lines[0] and "has no UVs" in lines[0] and "--unwrap never" in lines[0]
-    assert not out.exists()
+    assert_refused(result, str(src), "has no UVs", "--unwrap never", unchanged=before, absent=(out,))
     assert sorted(p.name for p in tmp_path.iterdir()) == ["ball_in.glb", "grid.glb", "grid_in.glb"]
 
 
@@ -263,16 +261,12 @@ def test_the_82k_icosphere_unwraps_through_the_cli(tmp_path):
 
 def test_a_worker_crash_is_a_clear_error_with_no_output(tmp_path):
     src = sphere_glb(tmp_path / "ball_in.glb")
-    before = src.read_bytes()
     out = tmp_path / "ball.glb"
+    before = snapshot(tmp_path)  # the input alone
     result = bumptool("bake", "mesh", str(src), "-o", str(out),
                       env={"BUMPTOOL_XATLAS_TEST_CRASH": "abort"})
-    assert result.returncode == 2
-    lines = result.stderr.strip().splitlines()
-    assert len(lines) == 1 and "Traceback" not in result.stderr, result.stderr
-    assert str(src) in lines[0] and "xatlas crashed (SIGABRT)" in lines[0]
-    assert not out.exists() and [p.name for p in tmp_path.iterdir()] == ["ball_in.glb"]
-    assert src.read_bytes() == before
+    assert_refused(result, str(src), "xatlas crashed (SIGABRT)", unchanged=before, absent=(out,))
+    assert [p.name for p in tmp_path.iterdir()] == ["ball_in.glb"]
 
 
 def test_human_report_and_force(tmp_path):

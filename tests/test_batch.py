@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from cli_contract import assert_refused
 from PIL import Image
 
 from bumptool.preprocess import batch, normalmap, pngwrite
@@ -66,10 +67,7 @@ def test_errors_and_summary_without_json(tmp_path):
     out = tmp_path / "out"
     result = bumptool("bake", "normal", str(tmp_path / "good.png"), str(tmp_path / "bad.png"),
                       "-o", str(out))
-    assert result.returncode == 2
-    lines = result.stderr.splitlines()
-    assert len(lines) == 1 and lines[0].startswith(f"error: {tmp_path / 'bad.png'}: ")
-    assert "Traceback" not in result.stderr
+    assert assert_refused(result).startswith(f"error: {tmp_path / 'bad.png'}: ")  # the good one is baked
     assert result.stdout.strip().startswith(f"baked 1 of 2 normal maps into {out} in ")
     assert result.stdout.strip().endswith("; 1 failed")
     assert listing(out) == ["good_normal.png"]

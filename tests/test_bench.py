@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from cli_contract import assert_refused
 from PIL import Image
 
 from bumptool.render import headless, peer_pyrender
@@ -56,13 +57,6 @@ def cli(*args: str, cwd: Path, env: dict | None = None, **options) -> subprocess
 def passed(result: subprocess.CompletedProcess) -> subprocess.CompletedProcess:
     assert result.returncode == 0, result.stderr
     return result
-
-
-def one_line_error(result: subprocess.CompletedProcess, *words: str) -> None:
-    """Exit 2, one stderr line naming every word, no traceback."""
-    lines = result.stderr.strip().splitlines()
-    assert result.returncode == 2 and len(lines) == 1, result.stderr
-    assert "Traceback" not in result.stderr and all(word in lines[0] for word in words), lines[0]
 
 
 @pytest.fixture(scope="module")
@@ -136,12 +130,12 @@ def test_bench_techniques_table_and_errors(tmp_path, env):
     assert lines == ["normal", "basic", "floor"] and "1.00x" in table and "parallax" not in table
     if "llvmpipe" in table:
         assert "n/a" in table and "not representative" in table
-    one_line_error(cli("bench", "--techniques", "basic,toon", cwd=tmp_path, env=env), "--techniques", "toon", "basic")
+    assert_refused(cli("bench", "--techniques", "basic,toon", cwd=tmp_path, env=env), "--techniques", "toon", "basic")
     (tmp_path / "taken.png").write_bytes(b"x")
-    one_line_error(cli("bench", "--plot", "taken.png", cwd=tmp_path, env=env), "taken.png")
-    one_line_error(cli("bench", "--rounds", "0", cwd=tmp_path, env=env), "--rounds")
+    assert_refused(cli("bench", "--plot", "taken.png", cwd=tmp_path, env=env), "taken.png")
+    assert_refused(cli("bench", "--rounds", "0", cwd=tmp_path, env=env), "--rounds")
     missing = dict(env, BUMPTOOL_PYRENDER_PYTHON=str(tmp_path / "no-python"))
-    one_line_error(cli("bench", "--vs-pyrender", cwd=tmp_path, env=missing), "--vs-pyrender", "make peers")
+    assert_refused(cli("bench", "--vs-pyrender", cwd=tmp_path, env=missing), "--vs-pyrender", "make peers")
 
 
 def _stderr_on_a_terminal(args: list[str], cwd: Path, env: dict) -> tuple[int, str, str]:
@@ -293,6 +287,6 @@ def test_egl_devices_here_and_the_json_names_the_device(tmp_path, env):
     summary = json.loads(passed(cli("render", "--technique", "basic", "--size", "32x18", "--json", cwd=tmp_path, env=env)).stdout)
     assert summary["egl_device"]["index"] == chosen.index
     assert summary["egl_device"]["software"] == chosen.software == is_software(summary["gl_renderer"])
-    one_line_error(cli("bench", "--device", str(len(devices)), cwd=tmp_path, env=env), "--device", f"no EGL device {len(devices)}")
+    assert_refused(cli("bench", "--device", str(len(devices)), cwd=tmp_path, env=env), "--device", f"no EGL device {len(devices)}")
     bad = dict(env, BUMPTOOL_EGL_DEVICE="99")
-    one_line_error(cli("render", "--technique", "basic", "--json", cwd=tmp_path, env=bad), "BUMPTOOL_EGL_DEVICE", "99")
+    assert_refused(cli("render", "--technique", "basic", "--json", cwd=tmp_path, env=bad), "BUMPTOOL_EGL_DEVICE", "99")

@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from cli_contract import assert_refused, snapshot
 from PIL import Image
 
 W, H = 256, 160
@@ -260,14 +261,9 @@ def test_toml_scene_renders_with_its_camera_lights_and_params(tmp_path, env):
 def test_bad_inputs_exit_2_with_one_line_and_no_output(tmp_path, env, args, words):
     (tmp_path / "bad.toml").write_text("[[objects]\nmesh = 'sphere'\n")
     size = [] if "--size" in args else ["--size", SIZE]
+    before = snapshot(tmp_path)  # no output and no temporary may be left
     result = bumptool("render", *args, *size, "--out", "out.png", cwd=tmp_path, env=env)
-    assert result.returncode == 2, result.stderr
-    lines = result.stderr.strip().splitlines()
-    assert len(lines) == 1 and lines[0].startswith("error: "), result.stderr
-    assert all(word in lines[0] for word in words), lines[0]
-    assert "Traceback" not in result.stderr
-    assert not (tmp_path / "out.png").exists()
-    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".out.png")]  # no temporary left
+    assert_refused(result, *words, unchanged=before, absent=(tmp_path / "out.png",))
 
 
 def test_output_path_checks(tmp_path, env):

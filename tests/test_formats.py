@@ -13,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from cli_contract import assert_refused, snapshot
 
 from bumptool.errors import InputError
 from bumptool.preprocess import imageio, normalmap, pngwrite
@@ -103,13 +104,10 @@ def corrupt_exrs(tmp_path: Path) -> dict[str, Path]:
 
 def test_corrupt_exr_is_refused_with_one_line(tmp_path):
     for name, path in corrupt_exrs(tmp_path).items():
-        before = path.read_bytes()
+        before = snapshot(tmp_path)
         result = bumptool("bake", "normal", str(path), "-o", str(tmp_path / f"{name}.png"))
-        assert result.returncode == 2, (name, result.stderr)
-        lines = result.stderr.splitlines()
-        assert len(lines) == 1 and lines[0].startswith(f"error: {path}: is "), (name, result.stderr)
-        assert "corrupt" in lines[0] and "Traceback" not in result.stderr and result.stdout == ""
-        assert path.read_bytes() == before
+        line = assert_refused(result, "corrupt", stdout="", unchanged=before)
+        assert line.startswith(f"error: {path}: is "), (name, line)
     assert sorted(p.name for p in tmp_path.iterdir()) == sorted(["good.exr", *corrupt_exrs(tmp_path)])
 
 

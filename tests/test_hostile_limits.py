@@ -5,7 +5,6 @@ problem, exit code 2, no traceback, no output file, inputs untouched, and bounde
 
 from __future__ import annotations
 
-import hashlib
 import os
 import subprocess
 import sys
@@ -13,6 +12,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from cli_contract import assert_refused, snapshot
 
 from bumptool.preprocess.pngwrite import write_png
 
@@ -34,21 +34,6 @@ def bumptool(args: list[str], cwd: Path, env: dict) -> subprocess.CompletedProce
                           capture_output=True, text=True, timeout=180, stdin=subprocess.DEVNULL)
 
 
-def snapshot(folder: Path) -> dict[str, str]:
-    return {str(p.relative_to(folder)): hashlib.sha256(p.read_bytes()).hexdigest()
-            for p in sorted(folder.rglob("*")) if p.is_file() and not p.is_symlink()}
-
-
-def refused(result: subprocess.CompletedProcess, *needles: str) -> str:
-    lines = result.stderr.strip().splitlines()
-    assert result.returncode == 2, (result.returncode, result.stdout, result.stderr)
-    assert len(lines) == 1 and lines[0].startswith("error: "), result.stderr
-    assert "Traceback" not in result.stderr + result.stdout
-    for needle in needles:
-        assert needle in lines[0], lines[0]
-    return lines[0]
-
-
 @pytest.fixture
 def hostile_scene(tmp_path) -> Path:
     """tmp_path/secret.png outside, and scene/evil.toml whose object renders it as its diffuse."""
@@ -67,10 +52,8 @@ def hostile_scene(tmp_path) -> Path:
 def test_scene_reaching_outside_its_folder_is_refused_by_default(tmp_path, env, hostile_scene, command):
     before = snapshot(tmp_path)
     result = bumptool(command, tmp_path, env)
-    refused(result, "scene/evil.toml", "objects[0].textures.diffuse", "lies outside the scene's folder",
-            "--no-confine")
-    assert result.stdout == ""
-    assert snapshot(tmp_path) == before and not (tmp_path / "out.png").exists()
+    assert_refused(result, "scene/evil.toml", "objects[0].textures.diffuse", "lies outside the scene's folder",
+                   "--no-confine", stdout="", unchanged=before, absent=(tmp_path / "out.png",))
 
 
 def test_no_confine_renders_a_trusted_scene_with_outside_files(tmp_path, env, hostile_scene):
@@ -91,14 +74,12 @@ def test_no_confine_renders_a_trusted_scene_with_outside_files(tmp_path, env, ho
 def test_singular_scale_and_deep_toml_are_one_line(tmp_path, env, toml, needle):
     (tmp_path / "s.toml").write_text(toml)
     for command in (["render", "s.toml", "--size", "32x32", "--out", "o.png"], ["bench", "s.toml", "--frames", "1"]):
-        refused(bumptool(command, tmp_path, env), "s.toml", needle)
-        assert not (tmp_path / "o.png").exists()
+        assert_refused(bumptool(command, tmp_path, env), "s.toml", needle, absent=(tmp_path / "o.png",))
 
 
 def test_unknown_bench_baseline_is_refused_before_rendering(tmp_path, env):
     result = bumptool(["bench", "--baseline", "nosuch", "--size", "32x32", "--frames", "1"], tmp_path, env)
-    refused(result, "--baseline 'nosuch' is not a registered technique", "basic")
-    assert result.stdout == ""
+    assert_refused(result, "--baseline 'nosuch' is not a registered technique", "basic", stdout="")
 
 
 # The child reports its own high-water mark (VmHWM, per address space, fresh at exec).
@@ -124,7 +105,7 @@ def test_render_texture_over_the_budget_is_refused_from_its_header(tmp_path, env
     result = subprocess.run([sys.executable, "-c", _PEAK, "render", "--technique", "normal", "--size", "32x32",
                              "--texture", "height=huge.png", "--out", "o.png"],
                             cwd=tmp_path, env=env, capture_output=True, text=True, timeout=180)
-    refused(result, "huge.png", "13000x13000 = 169000000 pixels, over the limit of 67108864 pixels")
+    assert_refused(result, "huge.png", "13000x13000 = 169000000 pixels, over the limit of 67108864 pixels")
     peak_mib = int(result.stdout.split("VmHWM ")[1]) / 1024
     print(f"\npeak RSS refusing a 13000x13000 texture: {peak_mib:.0f} MiB")
     assert peak_mib < 300  # the pixels alone would be 161 MiB as bytes, 645 MiB as float32
@@ -143,5 +124,5 @@ def test_every_texture_route_applies_the_budget(tmp_path, env, route):
     else:
         command = ["render", "--technique", "normal", "--size", "32x32", "--texture", f"{role}=big.png",
                    "--out", "o.png"]
-    refused(bumptool(command, tmp_path, env), "big.png", "9000x9000 = 81000000 pixels, over the limit")
-    assert not (tmp_path / "o.png").exists()
+    assert_refused(bumptool(command, tmp_path, env), "big.png", "9000x9000 = 81000000 pixels, over the limit",
+                   absent=(tmp_path / "o.png",))

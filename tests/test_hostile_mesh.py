@@ -10,10 +10,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from cli_contract import assert_refused, snapshot
 from gltf_check import split_glb
 from PIL import Image
 from test_image_errors import bomb_header_png
-from test_mesh_errors import check_refused, digest, good_glb, run_bake
+from test_mesh_errors import good_glb, run_bake
 
 from bumptool.errors import InputError
 from bumptool.fileio import confined_path
@@ -109,9 +110,9 @@ def test_hostile_model_paths_and_geometry(tmp_path, name, text, setup, problem):
         setup(folder)
     src = folder / name
     src.write_text(text.replace("/PLACEHOLDER", str(tmp_path)))
-    before = digest(src)
+    before = snapshot(tmp_path)  # the input and what lies around it as they were, the output folder empty
     result = run_bake(src, out_dir / "result.glb")
-    check_refused(result, src, out_dir, out_dir / "result.glb", problem, before)
+    assert_refused(result, src.name, problem, stdout="", unchanged=before, absent=(out_dir / "result.glb",))
     assert SECRET.decode()[:12] not in result.stderr
 
 
@@ -122,11 +123,7 @@ def test_an_mtl_map_outside_the_folder_is_refused_naming_the_mtl(tmp_path):
     src = folder / "m.obj"
     src.write_text("mtllib m.mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nvt 1 0\nvt 0 1\nusemtl x\nf 1/1 2/2 3/3\n")
     out = tmp_path / "out.glb"
-    result = run_bake(src, out)
-    assert result.returncode == 2 and "Traceback" not in result.stderr
-    (line,) = result.stderr.strip().splitlines()
-    assert str(folder / "m.mtl") in line and "'../secret.png', which lies outside" in line
-    assert not out.exists()
+    assert_refused(run_bake(src, out), str(folder / "m.mtl"), "'../secret.png', which lies outside", absent=(out,))
 
 
 def glb_with(change) -> bytes:
@@ -174,9 +171,9 @@ def test_hostile_glb_structure(tmp_path, change, problem):
     (tmp_path / "out").mkdir()
     src = tmp_path / "in" / "m.glb"
     src.write_bytes(data)
-    before = digest(src)
     out = tmp_path / "out" / "r.glb"
-    check_refused(run_bake(src, out), src, tmp_path / "out", out, problem, before)
+    before = snapshot(tmp_path)
+    assert_refused(run_bake(src, out), src.name, problem, stdout="", unchanged=before, absent=(out,))
 
 
 def test_confined_path_accepts_the_folder_tree_and_names_what_it_refuses(tmp_path):

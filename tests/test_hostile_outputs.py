@@ -7,11 +7,9 @@ and symlink loops as inputs, and the viewer's own outputs and options.
 
 from __future__ import annotations
 
-import hashlib
 import json
 import os
 import signal
-import stat
 import subprocess
 import sys
 import time
@@ -19,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from cli_contract import assert_refused, snapshot
 from peak_memory import run_cli_with_peak
 from PIL import Image
 
@@ -32,17 +31,6 @@ def no_display_env() -> dict:
     return {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
 
 
-def snapshot(folder: Path) -> dict[str, str]:
-    """Name -> content digest (regular files) or file type (anything else, never opened)."""
-    out = {}
-    for path in sorted(folder.rglob("*")):
-        mode = path.lstat().st_mode
-        out[str(path.relative_to(folder))] = (
-            hashlib.sha256(path.read_bytes()).hexdigest() if stat.S_ISREG(mode) else stat.S_IFMT(mode)
-        )
-    return out
-
-
 def refused(args: list[str], cwd: Path, problem: str, env: dict | None = None) -> str:
     """Run the CLI, expect exit 2 with one ``error:`` line holding ``problem`` and the folder unchanged."""
     before = snapshot(cwd)
@@ -50,13 +38,7 @@ def refused(args: list[str], cwd: Path, problem: str, env: dict | None = None) -
         CLI + args, cwd=cwd, capture_output=True, text=True, timeout=60, stdin=subprocess.DEVNULL,
         env=env or no_display_env(),
     )
-    lines = result.stderr.strip().splitlines()
-    assert result.returncode == 2, (result.returncode, result.stderr)
-    assert len(lines) == 1 and lines[0].startswith("error: "), result.stderr
-    assert problem in lines[0], lines[0]
-    assert "Traceback" not in result.stderr + result.stdout
-    assert snapshot(cwd) == before
-    return lines[0]
+    return assert_refused(result, problem, unchanged=before)
 
 
 def height_png(path: Path, size: int, bits: int = 8, seed: int = 0) -> Path:

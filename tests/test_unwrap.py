@@ -9,6 +9,7 @@ import textwrap
 
 import numpy as np
 import pytest
+from cli_contract import assert_refused
 
 from bumptool.preprocess import unwrap
 
@@ -293,10 +294,7 @@ def test_bad_timeout_through_the_cli_is_one_line(tmp_path):
         result = subprocess.run([sys.executable, "-m", "bumptool", "bake", "mesh", "t.obj", "-o", "t.glb",
                                  "--unwrap", "always"], cwd=tmp_path, capture_output=True, text=True,
                                 env=env, timeout=120)
-        lines = result.stderr.strip().splitlines()
-        assert result.returncode == 2 and len(lines) == 1, result.stderr
-        assert "BUMPTOOL_UNWRAP_TIMEOUT" in lines[0] and "Traceback" not in result.stderr
-        assert not (tmp_path / "t.glb").exists()
+        assert_refused(result, "BUMPTOOL_UNWRAP_TIMEOUT", absent=(tmp_path / "t.glb",))
 
 
 def test_total_budget_stops_the_retries(monkeypatch, tmp_path):
