@@ -44,6 +44,91 @@ the WASM build of it, npm ``mikktspace``):
   rejected before this anyway).
 """
 
+# --------------------------------------------------------------------------------------------
+# Glossary: the abbreviations in this module's names (shapes: M faces, N vertices, L frame
+# labels, G groups, K a selection of rows; "float32" etc. are the dtypes).
+#
+# Sizes and numbering
+#   m, M          number of input faces; nv, N: number of vertices.
+#   mg            number of healthy (non-degenerate) faces: the solver's face axis.
+#   nc            3 * mg, the number of healthy corners. Corner ``c = k * mg + f`` is corner k of
+#                 healthy face f (k-major), so per-corner arrays are (3, mg) and face-level
+#                 (mg,) arrays broadcast over them; edge ``k * mg + f`` leaves that corner.
+#   ne            3 * mg edges; ncomp, G: number of groups.
+#   k, c          corner within a face (0..2); c is also an xyz component index (0..2) in the
+#                 ``for c in range(3)`` loops, and a corner id elsewhere (say which locally).
+# Inputs and per-vertex / per-corner attributes
+#   P, Nrm, UV    (N, 3), (N, 3), (N, 2) float32 positions, unit normals, texture coordinates
+#                 (``_Solver.P``, ``_Solver.N``, ``_Solver.UV``).
+#   F, FT         (M, 3) intp faces (vertex indices) and their (3, M) transpose.
+#   VT            (8, N) float32 vertex table: rows 0-2 position, 3-5 normal, 6-7 uv.
+#   wid           (N,) intp welded vertex of each vertex (smallest bit-equal index), or None
+#                 when no two vertices are bit-equal (the welded vertex is the index).
+#   A             (8, 3, mg) float32: ``A[a, k, f]`` is attribute a (VT's rows) of corner k of
+#                 healthy face f ((8, 3, M) until the degenerate faces are dropped); ``A[3:6]``
+#                 is ``nrm``, the (3 components, 3 corners, mg) corner normals.
+#   Wt, Wt_all    (3, mg) / (3, M) intp welded vertex of each corner (healthy / all faces).
+#   wflat         (3 * mg,) ``Wt`` flattened: the welded vertex of each corner id.
+#   fan           (corners per welded vertex (N,) intp, ``wflat``): a welded vertex's corners.
+#   perm          (M,) intp permutation sorting faces by first vertex, or None (input order).
+#   rank          (mg,) intp input index of each healthy face (for the reference's tie breaks
+#                 by face order), or None when it is the position itself.
+#   good          (mg,) intp input rows of the healthy faces; degenerate: (M,) bool, two equal
+#                 positions; all_good: no face is degenerate.
+# Face-level quantities (``_face_derivatives``; names after mikktspace.c where they mirror it)
+#   vOs, vOt      the reference's names for the per-face derivatives of position along u and v,
+#                 normalised and multiplied by the orientation sign (zero where it leaves them
+#                 so); here ``vos``, ``vot``: (3, mg) float32, component-major. ``os_``, ``ot_``
+#                 are the unnormalised ones (three (mg,) float32), ``len_os``, ``len_ot`` their
+#                 lengths (the reference's fLenOs, fLenOt).
+#   t21x, t21y,   (mg,) float32 UV edge vectors uv1 - uv0 and uv2 - uv0 (the reference's names);
+#   t31x, t31y    d1, d2: three (mg,) float32 arrays each, the position edges p1 - p0, p2 - p0.
+#   area          (mg,) float32 signed UV area (times 2: the reference's fSignedAreaSTx2);
+#                 abs_area its magnitude, sgn the float32 sign (+1 / -1) derived from orient.
+#   orient        (mg,) bool, orientation-preserving (area > 0) -- the reference's
+#                 ORIENT_PRESERVING; group-with-any faces inherit theirs (_resolve_group_with_any).
+#   gwa           (mg,) bool, group-with-any faces: zero UV area or zero derivative length (the
+#                 reference's GROUP_WITH_ANY); any_gwa: whether there is one.
+#   flat_uv       (mg,) bool, UV area zero up to float32 rounding (the report's
+#                 degenerate_uv_triangles); tol, gmax, l1, cand: its bound, the largest UV
+#                 coordinate, L1 edge lengths and candidate faces.
+#   angle         (3, mg) float32 corner angle between the two edges projected on the normal
+#                 plane (e_prev, e_this / prev, this: the corner's incoming and outgoing edge).
+# Pairing and groups
+#   ea, eb        (K,) intp edge ids of paired edges (``pairs`` = (ea, eb)); a pair joins two
+#                 faces across a shared edge. s2: (K,) bool edge direction (low -> high vertex);
+#                 k2: undirected edge keys; lone / crowded: edges on non-manifold vertex pairs.
+#   out           (3 * mg,) intp links (``_links``): the corner at the same welded vertex across
+#                 corner c's outgoing edge, -1 where none.
+#   c_or, c_act   (3 * mg,) bool orient / active per corner id (``np.tile`` of the face array);
+#                 cface: (3 * mg,) intp face of each corner id.
+#   active        (mg,) bool faces some group reaches (None: all); amb: gwa faces reachable by
+#                 both orientations; has_pos / has_neg: components holding a healthy face of
+#                 that orientation; cand_face, cand_corner, ck, co, cf: the candidates deciding
+#                 an ambiguous face (face, adjacent corner, creation key, its orientation).
+#   lab, labf     (3, mg) intp group (later frame label) of each corner, and its flat view;
+#                 roots: (G,) intp the corner each group is named after; lab3: (3, mg) view.
+#   S             group tangents: three (G,) float64 arrays, the weighted sum of vOs, then
+#                 projected and normalised in place; gn: three (G,) float64, the group normals
+#                 (its root corner's normal); dn: S . gn.
+#   plen2, steep  (3, mg) float32 1 - (n . vOs)^2 and the corner ids where it is below _STEEP
+#                 (vOs nearly along n: projected per corner); sf: their faces; n_s: normals.
+#   s_hat, t_hat  (K, 3) float32 vOs / vOt projected on a corner's normal plane and normalised.
+#   m, b          (in _split_subgroups) the group tangents and sign * (n x m) as three (G,)
+#                 float32 arrays; dot_s, dot_t: (3, mg) each member's vOs . m and vOt . b.
+# Frame tables (the result)
+#   table_t       (L, 3) float32 unit tangents per label; table_s: (L,) float32 signs (+-1).
+#   extra         sub-group corners with their own frame: (corners (K,), tangents (K, 3),
+#                 signs (K,)), or None; ext_t, ext_s: its tangents and signs.
+#   default       the label of the reference's default frame ``(1, 0, 0, -1)``.
+#   lab_all, full (3, M) intp label per corner of every face (input order), and its (M, 3) view.
+#   odd           corner ids ``3 * face + k`` whose label differs from their vertex's label.
+# Vertex split (split_vertices)
+#   la, lb        (K,) intp labels compared; ta, tb: their rows of ``table`` ((L + 1, 4) float32
+#                 tangent xyz and w, last row the unused-vertex frame); tol: weld tolerance.
+#   primary       (N,) intp the label each output vertex takes; odd_label, odd_vert: (K,) the
+#                 label and vertex of each odd corner.
+
 from __future__ import annotations
 
 from dataclasses import dataclass
