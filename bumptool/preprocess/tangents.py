@@ -320,6 +320,34 @@ def corner_frames(
 
 
 # --------------------------------------------------------------------------------------------
+# records passed between the solver's steps (mg healthy faces; see the glossary)
+
+
+@dataclass(frozen=True, slots=True)
+class _FaceTerms:
+    """Face-level MikkTSpace quantities of the healthy faces (:func:`_face_derivatives`).
+
+    - ``area``: (mg,) float32 signed UV area times 2 (the reference's fSignedAreaSTx2).
+    - ``orient``: (mg,) bool, ``area > 0`` (orientation-preserving), before group-with-any
+      faces inherit an orientation (:func:`_resolve_group_with_any`).
+    - ``gwa``: (mg,) bool, group-with-any: zero UV area or zero derivative length.
+    - ``vos``, ``vot``: (3, mg) float32, the reference's vOs / vOt (derivative of position along
+      u / v, normalised, times the orientation sign; zero where the reference leaves them zero).
+    - ``flat_uv``: (mg,) bool, UV area zero up to float32 rounding (for the report).
+    - ``d1``, ``d2``: three (mg,) float32 arrays each (x, y, z), the edges p1 - p0 and p2 - p0.
+    """
+
+    area: np.ndarray
+    orient: np.ndarray
+    gwa: np.ndarray
+    vos: np.ndarray
+    vot: np.ndarray
+    flat_uv: np.ndarray
+    d1: tuple[np.ndarray, np.ndarray, np.ndarray]
+    d2: tuple[np.ndarray, np.ndarray, np.ndarray]
+
+
+# --------------------------------------------------------------------------------------------
 # the algorithm
 
 
@@ -371,7 +399,7 @@ class _Solver:
         rank = None if perm is None else (perm if all_good else perm[good])
 
         face = _face_derivatives(A)
-        gwa, orient = face["gwa"], face["orient"]
+        gwa, orient = face.gwa, face.orient
         any_gwa = bool(gwa.any())
         pairs = _pair_edges(Wt, nv, rank)  # shared edges, paired as the reference pairs them
         wflat = Wt.reshape(-1)
@@ -388,7 +416,7 @@ class _Solver:
         # projection of sum(angle / |vOs - (n.vOs) n| * vOs), as the group's corners share n:
         # accumulate the latter and project once per group.
         nrm = A[3:6]  # (3 components, 3 corners, mg)
-        vos = face["vos"]  # (3 components, mg)
+        vos = face.vos  # (3 components, mg)
         angle = _corner_angles(A, face)  # (3, mg)
         d = nrm[0] * vos[0]
         d += nrm[1] * vos[1]
@@ -433,7 +461,7 @@ class _Solver:
                 S[c][~member] = _DEFAULT_TANGENT[c]
 
         # sub-groups, for the few groups where two members may point exactly opposite
-        extra = _split_subgroups(lab, S, table_s, gn, vos, face["vot"], nrm, angle, gwa, orient)
+        extra = _split_subgroups(lab, S, table_s, gn, vos, face.vot, nrm, angle, gwa, orient)
         if extra is not None:
             corners, ext_t, ext_s = extra
             labf[corners] = ncomp + np.arange(len(corners))
@@ -478,12 +506,12 @@ class _Solver:
             lab_all = lab_in
         full = lab_all.T  # (M, 3) view
 
-        flat_uv = face["flat_uv"]
+        flat_uv = face.flat_uv
         stats = dict(
             faces=int(m),
             degenerate_triangles=int(m - mg),
             degenerate_uv_triangles=int(np.count_nonzero(flat_uv)),
-            mirrored_triangles=int(np.count_nonzero(~flat_uv & ~face["orient"])),
+            mirrored_triangles=int(np.count_nonzero(~flat_uv & ~face.orient)),
             group_with_any_triangles=int(np.count_nonzero(gwa)),
             subgroup_corners=0 if extra is None else int(len(extra[0])),
         )
@@ -637,7 +665,7 @@ def _weld(VT: np.ndarray) -> np.ndarray | None:
     return wid
 
 
-def _face_derivatives(A: np.ndarray) -> dict:
+def _face_derivatives(A: np.ndarray) -> _FaceTerms:
     """Face-level MikkTSpace quantities in float32, with the reference's operation order."""
     x0, x1, x2 = A[0]
     y0, y1, y2 = A[1]
@@ -690,7 +718,7 @@ def _face_derivatives(A: np.ndarray) -> dict:
         a21x, a21y, a31x, a31y = t21x[cand], t21y[cand], t31x[cand], t31y[cand]
         size = np.sqrt(a21x * a21x + a21y * a21y) + np.sqrt(a31x * a31x + a31y * a31y)
         flat_uv[cand] = ~(abs_area[cand] > tol * big * size)
-    return dict(area=area, orient=orient, gwa=gwa, vos=vos, vot=vot, flat_uv=flat_uv, d1=d1, d2=d2)
+    return _FaceTerms(area, orient, gwa, vos, vot, flat_uv, d1, d2)
 
 
 def _project_normalize(v: np.ndarray, n: np.ndarray) -> np.ndarray:
@@ -705,13 +733,13 @@ def _project_normalize(v: np.ndarray, n: np.ndarray) -> np.ndarray:
     return p
 
 
-def _corner_angles(A: np.ndarray, face: dict) -> np.ndarray:
+def _corner_angles(A: np.ndarray, face: _FaceTerms) -> np.ndarray:
     """(3, mg) float32 angle at each corner between its two edges projected on the normal plane.
 
     Closed form: with v1 = -e_prev, v2 = e_this (e_k runs from corner k to k+1) and a = n.v1,
     b = n.v2, cos = (v1.v2 - a b) / sqrt((|v1|^2 - a^2)(|v2|^2 - b^2)) for unit n.
     """
-    d1, d2 = face["d1"], face["d2"]  # p1 - p0 and p2 - p0
+    d1, d2 = face.d1, face.d2  # p1 - p0 and p2 - p0
     e = [list(d1), [A[c, 2] - A[c, 1] for c in range(3)], [-x for x in d2]]
     ee = [e[k][0] * e[k][0] + e[k][1] * e[k][1] + e[k][2] * e[k][2] for k in range(3)]
     out = np.empty((3, A.shape[2]), np.float32)
