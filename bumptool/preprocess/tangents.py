@@ -55,8 +55,8 @@ the WASM build of it, npm ``mikktspace``):
 #                 healthy face f (k-major), so per-corner arrays are (3, mg) and face-level
 #                 (mg,) arrays broadcast over them; edge ``k * mg + f`` leaves that corner.
 #   ne            3 * mg edges; ncomp, G: number of groups.
-#   k, c          corner within a face (0..2); c is also an xyz component index (0..2) in the
-#                 ``for c in range(3)`` loops, and a corner id elsewhere (say which locally).
+#   k             corner within a face (0..2); c: an xyz component index (0..2) in the
+#                 ``for c in range(3)`` loops, a corner id (0..3 * mg) in the docstrings.
 # Inputs and per-vertex / per-corner attributes
 #   P, Nrm, UV    (N, 3), (N, 3), (N, 2) float32 positions, unit normals, texture coordinates
 #                 (``_Solver.P``, ``_Solver.N``, ``_Solver.UV``).
@@ -69,13 +69,15 @@ the WASM build of it, npm ``mikktspace``):
 #                 is ``nrm``, the (3 components, 3 corners, mg) corner normals.
 #   Wt, Wt_all    (3, mg) / (3, M) intp welded vertex of each corner (healthy / all faces).
 #   wflat         (3 * mg,) ``Wt`` flattened: the welded vertex of each corner id.
-#   fan           (corners per welded vertex (N,) intp, ``wflat``): a welded vertex's corners.
+#   fan           a ``_Fan``: corners per welded vertex (N,) intp and ``wflat``.
+#   topo          a ``_Topology``: pairs, fan, mg and rank, what grouping needs.
 #   perm          (M,) intp permutation sorting faces by first vertex, or None (input order).
 #   rank          (mg,) intp input index of each healthy face (for the reference's tie breaks
 #                 by face order), or None when it is the position itself.
 #   good          (mg,) intp input rows of the healthy faces; degenerate: (M,) bool, two equal
 #                 positions; all_good: no face is degenerate.
-# Face-level quantities (``_face_derivatives``; names after mikktspace.c where they mirror it)
+# Face-level quantities (``face``, a ``_FaceTerms`` from ``_face_derivatives``; names after
+# mikktspace.c where they mirror it)
 #   vOs, vOt      the reference's names for the per-face derivatives of position along u and v,
 #                 normalised and multiplied by the orientation sign (zero where it leaves them
 #                 so); here ``vos``, ``vot``: (3, mg) float32, component-major. ``os_``, ``ot_``
@@ -95,7 +97,7 @@ the WASM build of it, npm ``mikktspace``):
 #   angle         (3, mg) float32 corner angle between the two edges projected on the normal
 #                 plane (e_prev, e_this / prev, this: the corner's incoming and outgoing edge).
 # Pairing and groups
-#   ea, eb        (K,) intp edge ids of paired edges (``pairs`` = (ea, eb)); a pair joins two
+#   ea, eb        (K,) intp edge ids of paired edges (``pairs``, a ``_Pairs``); a pair joins two
 #                 faces across a shared edge. s2: (K,) bool edge direction (low -> high vertex);
 #                 k2: undirected edge keys; lone / crowded: edges on non-manifold vertex pairs.
 #   out           (3 * mg,) intp links (``_links``): the corner at the same welded vertex across
@@ -110,7 +112,8 @@ the WASM build of it, npm ``mikktspace``):
 #                 roots: (G,) intp the corner each group is named after; lab3: (3, mg) view.
 #   S             group tangents: three (G,) float64 arrays, the weighted sum of vOs, then
 #                 projected and normalised in place; gn: three (G,) float64, the group normals
-#                 (its root corner's normal); dn: S . gn.
+#                 (its root corner's normal); dn: S . gn. ``groups``: a ``_Groups`` record of
+#                 lab, S, gn, table_s and the resolved orient.
 #   plen2, steep  (3, mg) float32 1 - (n . vOs)^2 and the corner ids where it is below _STEEP
 #                 (vOs nearly along n: projected per corner); sf: their faces; n_s: normals.
 #   s_hat, t_hat  (K, 3) float32 vOs / vOt projected on a corner's normal plane and normalised.
@@ -118,8 +121,8 @@ the WASM build of it, npm ``mikktspace``):
 #                 float32 arrays; dot_s, dot_t: (3, mg) each member's vOs . m and vOt . b.
 # Frame tables (the result)
 #   table_t       (L, 3) float32 unit tangents per label; table_s: (L,) float32 signs (+-1).
-#   extra         sub-group corners with their own frame: (corners (K,), tangents (K, 3),
-#                 signs (K,)), or None; ext_t, ext_s: its tangents and signs.
+#   extra         a ``_SubGroups``: sub-group corners with their own frame (corners (K,),
+#                 tangents (K, 3), signs (K,)), or None; ext_t, ext_s: its tangents and signs.
 #   default       the label of the reference's default frame ``(1, 0, 0, -1)``.
 #   lab_all, full (3, M) intp label per corner of every face (input order), and its (M, 3) view.
 #   odd           corner ids ``3 * face + k`` whose label differs from their vertex's label.
@@ -132,6 +135,7 @@ the WASM build of it, npm ``mikktspace``):
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -347,6 +351,66 @@ class _FaceTerms:
     d2: tuple[np.ndarray, np.ndarray, np.ndarray]
 
 
+class _Pairs(NamedTuple):
+    """Paired edges (:func:`_pair_edges`): ``ea``, ``eb`` (K,) intp edge ids; pair i joins the
+    faces of edges ``ea[i]`` and ``eb[i]`` across their shared edge."""
+
+    ea: np.ndarray
+    eb: np.ndarray
+
+
+class _Fan(NamedTuple):
+    """The corners around each welded vertex: ``size`` (N,) intp corners per welded vertex,
+    ``vertex`` (3 * mg,) intp the welded vertex of each corner id."""
+
+    size: np.ndarray
+    vertex: np.ndarray
+
+
+@dataclass(frozen=True, slots=True)
+class _Topology:
+    """How the healthy faces' corners connect: what grouping needs besides orientations.
+
+    - ``pairs``: the paired edges; ``fan``: the corners per welded vertex.
+    - ``mg``: number of healthy faces (corner ids run over ``3 * mg``).
+    - ``rank``: (mg,) intp input index of each healthy face, for the reference's choices that
+      depend on face order; None when a face's position is its input index.
+    """
+
+    pairs: _Pairs
+    fan: _Fan
+    mg: int
+    rank: np.ndarray | None
+
+
+@dataclass(frozen=True, slots=True)
+class _Groups:
+    """The groups of one evaluation, as :func:`_split_subgroups` needs them (G groups).
+
+    - ``labels``: (3, mg) intp group of each corner.
+    - ``tangents``: the group tangents, three (G,) float64 arrays (x, y, z), unit or zero
+      (the default frame's tangent for groups with no healthy member).
+    - ``normals``: the group normals (its root corner's), three (G,) float64 arrays.
+    - ``signs``: (G,) float32, +1 for orientation-preserving groups, -1 otherwise.
+    - ``orient``: (mg,) bool face orientation after group-with-any faces inherited theirs.
+    """
+
+    labels: np.ndarray
+    tangents: list[np.ndarray]
+    normals: list[np.ndarray]
+    signs: np.ndarray
+    orient: np.ndarray
+
+
+class _SubGroups(NamedTuple):
+    """Corners that leave their group for a sub-group frame (:func:`_split_subgroups`):
+    ``corners`` (K,) intp corner ids, ``tangents`` (K, 3) float32, ``signs`` (K,) float32."""
+
+    corners: np.ndarray
+    tangents: np.ndarray
+    signs: np.ndarray
+
+
 # --------------------------------------------------------------------------------------------
 # the algorithm
 
@@ -403,13 +467,14 @@ class _Solver:
         any_gwa = bool(gwa.any())
         pairs = _pair_edges(Wt, nv, rank)  # shared edges, paired as the reference pairs them
         wflat = Wt.reshape(-1)
-        fan = (np.bincount(wflat, minlength=nv), wflat)  # corners per welded vertex
+        fan = _Fan(np.bincount(wflat, minlength=nv), wflat)  # corners per welded vertex
+        topo = _Topology(pairs, fan, mg, rank)
 
         if any_gwa:
-            orient, active = _resolve_group_with_any(pairs, gwa, orient, fan, mg, rank)
+            orient, active = _resolve_group_with_any(topo, gwa, orient)
         else:
             active = None
-        lab, roots = _groups(pairs, orient, active, fan, mg)
+        lab, roots = _groups(topo, orient, active)
         ncomp = len(roots)
 
         # Group tangent. Summing angle * normalize(vOs - (n.vOs) n) over a group equals the
@@ -430,7 +495,9 @@ class _Solver:
         if any_gwa:
             weight[:, gwa] = 0.0
         labf = lab.reshape(-1)
-        S = [np.bincount(labf, (weight * vos[c]).reshape(-1), minlength=ncomp) for c in range(3)]
+        S: list[np.ndarray] = [  # float64 (bincount with weights)
+            np.bincount(labf, (weight * vos[c]).reshape(-1), minlength=ncomp) for c in range(3)
+        ]
         if len(steep):
             sf = steep % mg
             keep = ~gwa[sf]
@@ -461,7 +528,8 @@ class _Solver:
                 S[c][~member] = _DEFAULT_TANGENT[c]
 
         # sub-groups, for the few groups where two members may point exactly opposite
-        extra = _split_subgroups(lab, S, table_s, gn, vos, face.vot, nrm, angle, gwa, orient)
+        groups = _Groups(lab, S, gn, table_s, orient)
+        extra = _split_subgroups(groups, face, nrm, angle)
         if extra is not None:
             corners, ext_t, ext_s = extra
             labf[corners] = ncomp + np.arange(len(corners))
@@ -487,7 +555,7 @@ class _Solver:
             lab_all[:, degenerate] = np.where(src >= 0, labf[np.maximum(src, 0)], default)
         # the frame of one corner of each vertex, and the corners whose frame differs (the
         # vertex splits): with one group per vertex, straight from the groups
-        if wid is None and extra is None and ncomp == np.count_nonzero(fan[0]):
+        if wid is None and extra is None and ncomp == np.count_nonzero(fan.size):
             vertex_labels = np.full(nv, -1, np.intp)
             if not all_good:
                 vertex_labels[F[degenerate].reshape(-1)] = default
@@ -513,25 +581,29 @@ class _Solver:
             degenerate_uv_triangles=int(np.count_nonzero(flat_uv)),
             mirrored_triangles=int(np.count_nonzero(~flat_uv & ~face.orient)),
             group_with_any_triangles=int(np.count_nonzero(gwa)),
-            subgroup_corners=0 if extra is None else int(len(extra[0])),
+            subgroup_corners=0 if extra is None else int(len(extra.corners)),
         )
         return CornerFrames(full, table_t, table_s, stats, vertex_labels, odd)
 
 
-def _split_subgroups(lab, m, table_s, gn, vos, vot, nrm, angle, gwa, orient):
+def _split_subgroups(
+    groups: _Groups, face: _FaceTerms, nrm: np.ndarray, angle: np.ndarray
+) -> _SubGroups | None:
     """Exact sub-groups for groups where two members' projected vOs or vOt may be opposite.
 
-    ``m``: the group tangents as three (G,) arrays, ``gn`` the group normals likewise.
+    ``nrm``: (3, 3, mg) the corner normals, ``angle``: (3, mg) the corner angles.
     With the 180-degree threshold a member leaves another's sub-group only when their projected
     derivatives point exactly opposite. If every healthy member's vOs lies strictly on the side
     of the group tangent m, and every vOt strictly on the side of sign * (n x m), no two can be
     opposite: only groups with a member failing either test are evaluated pairwise. Returns
-    (corners, tangents, signs) for the corners that get their own frame, or None.
+    the corners that get their own frame, or None.
     """
+    lab, gn, orient = groups.labels, groups.normals, groups.orient
+    vos, vot, gwa = face.vos, face.vot, face.gwa
     mg = lab.shape[1]
-    m = [x.astype(np.float32) for x in m]
+    m = [x.astype(np.float32) for x in groups.tangents]
     b = [gn[1] * m[2] - gn[2] * m[1], gn[2] * m[0] - gn[0] * m[2], gn[0] * m[1] - gn[1] * m[0]]
-    b = [(x * table_s).astype(np.float32) for x in b]
+    b = [(x * groups.signs).astype(np.float32) for x in b]
     dot_s = np.take(m[0], lab)
     dot_s *= vos[0]
     dot_t = np.take(b[0], lab)
@@ -591,7 +663,7 @@ def _split_subgroups(lab, m, table_s, gn, vos, vot, nrm, angle, gwa, orient):
     nz = length > 0
     acc[nz] /= length[nz, None]
     sign = np.where(orient[fc], np.float32(1.0), np.float32(-1.0))
-    return corners, acc.astype(np.float32), sign
+    return _SubGroups(corners, acc.astype(np.float32), sign)
 
 
 # --------------------------------------------------------------------------------------------
@@ -769,9 +841,7 @@ def _corner_angles(A: np.ndarray, face: _FaceTerms) -> np.ndarray:
     return out
 
 
-def _pair_edges(
-    Wt: np.ndarray, nv: int, rank: np.ndarray | None = None
-) -> tuple[np.ndarray, np.ndarray]:
+def _pair_edges(Wt: np.ndarray, nv: int, rank: np.ndarray | None = None) -> _Pairs:
     """Pair triangle edges like the reference: returns the edge ids (ea, eb) of each pair.
 
     ``Wt`` is (3, mg): the welded vertex of corner k of face f. Edge ``k * mg + f`` runs from
@@ -808,7 +878,7 @@ def _pair_edges(
     same = key[1:] == key[:-1]  # position i and i+1 share an undirected edge
     empty = np.zeros(0, np.intp)
     if not same.any():
-        return empty, empty
+        return _Pairs(empty, empty)
     crowded = same[:-1] & same[1:]  # three or more edges on one pair of vertices
     if crowded.any():
         lone = np.zeros_like(same)
@@ -841,7 +911,7 @@ def _pair_edges(
         j = np.repeat(starts, n_pair) + _ranges(n_pair)
         ea = np.concatenate([ea, e[j]])
         eb = np.concatenate([eb, e[j + np.repeat(n_down, n_pair)]])
-    return ea, eb
+    return _Pairs(ea, eb)
 
 
 def _up_of(e: np.ndarray, Wt: np.ndarray) -> np.ndarray:
@@ -877,18 +947,18 @@ def _ranges(counts: np.ndarray) -> np.ndarray:
     return np.cumsum(out)
 
 
-def _chains(out: np.ndarray, fan: tuple[np.ndarray, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+def _chains(out: np.ndarray, fan: _Fan) -> tuple[np.ndarray, np.ndarray]:
     """Components of the corner link graph: (labels in [0, G), roots (G,) corner ids).
 
     Every corner has at most one outgoing and one incoming link and links never leave a welded
     vertex, so components are paths and cycles no longer than the number of corners at that
-    vertex (``fan`` = (corners per welded vertex, welded vertex per corner)). Pointer doubling
+    vertex (``fan``: corners per welded vertex, welded vertex per corner). Pointer doubling
     with a min over the visited window: a path end carries the key id, other corners n + id
     (so the one end of a path is below everything else on it); after ceil(log2(fan)) rounds
     each corner holds its path's end key or its cycle's smallest key, unique to the component.
     """
     n = len(out)
-    counts, wflat = fan
+    counts, wflat = fan.size, fan.vertex
     kmax = int(counts.max()) if n else 0
     end = np.flatnonzero(out < 0)
     jump = out.copy()
@@ -917,31 +987,42 @@ def _chains(out: np.ndarray, fan: tuple[np.ndarray, np.ndarray]) -> tuple[np.nda
     return rank[low], roots
 
 
-def _groups(pairs, orient, active, fan, mg):
+def _groups(
+    topo: _Topology, orient: np.ndarray, active: np.ndarray | None
+) -> tuple[np.ndarray, np.ndarray]:
     """Groups: corners at one vertex joined by links between triangles of equal orientation.
 
-    Returns (labels (3, mg) intp in [0, G), roots (G,) the corner each group is named after).
+    ``orient``: (mg,) bool face orientation; ``active``: (mg,) bool faces that take part (None:
+    all). Returns (labels (3, mg) intp in [0, G), roots (G,) the corner each group is named
+    after).
     """
-    ea, eb = pairs
+    ea, eb = topo.pairs
+    mg = topo.mg
     c_or = np.tile(orient, 3)
     keep = c_or[ea] == c_or[eb]
     if active is not None:
         c_act = np.tile(active, 3)
         keep &= c_act[ea] & c_act[eb]
-    label, roots = _chains(_links(ea, eb, mg, keep), fan)
+    label, roots = _chains(_links(ea, eb, mg, keep), topo.fan)
     return label.reshape(3, mg), roots
 
 
-def _resolve_group_with_any(pairs, gwa, orient, fan, mg, rank=None):
+def _resolve_group_with_any(
+    topo: _Topology, gwa: np.ndarray, orient: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
     """Orientation each group-with-any triangle inherits, and which of them any group reaches.
+
+    ``gwa``, ``orient``: (mg,) bool. Returns the new (mg,) bool orientations and ``active``,
+    (mg,) bool: the faces some group reaches (all but the gwa faces no group reaches).
 
     In the reference the first group (in creation order: by the group's first healthy corner)
     that reaches such a triangle gives it its orientation. A triangle only groups of one
     orientation can reach takes it directly; for the rest (reachable by both kinds) the
     first-created adjacent group decides, iterated to a fixed point.
     """
+    mg, fan, rank = topo.mg, topo.fan, topo.rank
     orient = orient.copy()
-    out = _links(*pairs, mg)
+    out = _links(*topo.pairs, mg)
     nc = len(out)
     cface = np.tile(np.arange(mg), 3)
     healthy = ~gwa[cface]
@@ -975,7 +1056,7 @@ def _resolve_group_with_any(pairs, gwa, orient, fan, mg, rank=None):
     order = (cf if rank is None else rank[cf]) * 3 + np.arange(nc) // mg
     never = np.iinfo(np.int64).max
     for _ in range(_MAX_RESOLVE_PASSES):
-        lab, roots = _groups(pairs, orient, active, fan, mg)
+        lab, roots = _groups(topo, orient, active)
         labf = lab.reshape(-1)
         key = np.full(len(roots), never, np.int64)
         np.minimum.at(key, labf[healthy], order[healthy])
