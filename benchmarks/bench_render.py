@@ -73,7 +73,7 @@ def main() -> None:
 
     from pathlib import Path
 
-    from bumptool import cli_options
+    from bumptool.cli import options as cli_options
     from bumptool.render import commands, peer_pyrender
 
     size = cli_options.parse_size(args.size)

@@ -260,7 +260,7 @@ def test_directx_normal_map_is_flipped_to_opengl(renderer):
 
 
 def test_normal_convention_from_toml_and_the_texture_option(tmp_path):
-    from bumptool.cli_options import parse_texture_options
+    from bumptool.cli.options import parse_texture_options
     from bumptool.errors import InputError
     from bumptool.render.scene_reader import load_scene
 

@@ -1,6 +1,6 @@
 """The library behind ``bumptool render``, ``bench`` and ``plugins``: check options, build the scene, render headless.
 
-The option strings are parsed in the CLI layer (:mod:`bumptool.cli_options`); this module takes
+The option strings are parsed in the CLI layer (:mod:`bumptool.cli.options`); this module takes
 their values.
 
 Nothing here prints: functions return images, summaries (JSON-ready dicts) and notices, and

@@ -612,7 +612,7 @@ def view(
 ) -> None:
     import math
 
-    from bumptool import cli_options
+    from bumptool.cli import options as cli_options
     from bumptool.render import commands
     from bumptool.viewer.app import ViewerOptions, run_viewer
     from bumptool.viewer.layout import default_layout_file
@@ -732,7 +732,7 @@ def render_command(
     shading: ShadingOption = None,
     plugin: PluginOption = None,
 ) -> None:
-    from bumptool import cli_options
+    from bumptool.cli import options as cli_options
     from bumptool.render import commands
     from bumptool.render.registry import default_registry
 
@@ -832,7 +832,7 @@ def bench_command(
     texture: TextureOption = None,
     plugin: PluginOption = None,
 ) -> None:
-    from bumptool import cli_options
+    from bumptool.cli import options as cli_options
     from bumptool.render import commands
     from bumptool.render.registry import default_registry
 
