@@ -1,20 +1,171 @@
-"""The CLI's option strings parsed: ``--size WxH``, ``--camera``, ``--light``, ``--relief``,
-``--param``, ``--texture`` and ``--techniques``; every error names its flag (an InputError, which
-the CLI turns into one line and exit code 2). The library (:mod:`bumptool.render.commands`) and
-the viewer take the parsed values; neither imports this module.
+"""The CLI's options: the choice enums, the
+``Annotated`` option declarations more than one command shares, and the option strings parsed
+(``--size WxH``, ``--camera``, ``--light``, ``--relief``, ``--param``, ``--texture``,
+``--techniques``, ``--preset``, ``--shading``). Every parse error names its flag (an InputError,
+which the CLI turns into one line and exit code 2). The library (:mod:`bumptool.render.commands`)
+and the viewer take the parsed values; neither imports this module.
 """
 
 from __future__ import annotations
 
+import enum
 import math
 from collections.abc import Iterable, Sequence
 from pathlib import Path
+from typing import Annotated
+
+import typer
 
 from bumptool.errors import InputError
 from bumptool.render.commands import MAX_SIDE
 from bumptool.render.scene import MAX_LIGHTS, TEXTURE_ROLES, Light
 
 
+class FilterName(str, enum.Enum):
+    central = "central"
+    sobel = "sobel"
+    scharr = "scharr"
+    prewitt = "prewitt"
+
+
+#: bake height's --filter: the ideal derivative, then bake normal's filters.
+IntegrationFilter = enum.Enum(  # type: ignore[misc]
+    "IntegrationFilter", {name: name for name in ("spectral", *FilterName.__members__)}, type=str
+)
+
+
+class Convention(str, enum.Enum):
+    opengl = "opengl"
+    directx = "directx"
+
+
+class Bits(str, enum.Enum):
+    b8 = "8"
+    b16 = "16"
+
+
+class HeightChannel(str, enum.Enum):
+    luminance = "luminance"
+    r = "r"
+    g = "g"
+    b = "b"
+    a = "a"
+
+
+class ReliefKind(str, enum.Enum):
+    ao = "ao"
+    cavity = "cavity"
+    curvature = "curvature"
+
+
+class UnwrapMode(str, enum.Enum):
+    auto = "auto"
+    always = "always"
+    never = "never"
+
+
+class TangentMode(str, enum.Enum):
+    keep = "keep"
+    regenerate = "regenerate"
+
+
+class OutFormat(str, enum.Enum):
+    png = "png"
+    exr = "exr"
+
+
+class TemplateName(str, enum.Enum):
+    basic = "basic"
+    normal = "normal"
+    parallax = "parallax"
+
+
+# ------------------------------------------------------------------- shared option declarations
+ForceOption = Annotated[bool, typer.Option("--force", help="Overwrite an existing output.")]
+ReportJsonOption = Annotated[bool, typer.Option("--json", help="Print the report as one JSON object.")]
+# The bake commands' height and normal map readings.
+ConventionOption = Annotated[Convention, typer.Option(help="opengl: green = +Y up; directx: green flipped.")]
+InvertOption = Annotated[bool, typer.Option("--invert", help="The input is a depth map (white = deep).")]
+ChannelOption = Annotated[
+    HeightChannel,
+    typer.Option(help="Take the height from one channel (heights are often packed in alpha), or the luminance."),
+]
+JobsOption = Annotated[
+    int | None,
+    typer.Option("--jobs", "-j", min=1, help="Batches: worker processes (default: the CPU count).", show_default=False),
+]
+ConfineOption = Annotated[
+    bool,
+    typer.Option(
+        "--confine/--no-confine",
+        help="Scene files may only use mesh and texture files inside their own folder tree (the default, "
+        "so an untrusted scene cannot render arbitrary files); --no-confine lifts that for a scene you trust.",
+    ),
+]
+# --plugin PATH on render, bench, view and plugins: a plugin module file or package folder
+# loaded without packaging (as BUMPTOOL_PLUGIN_PATH does).
+PluginOption = Annotated[
+    list[Path] | None,
+    typer.Option(
+        "--plugin",
+        help="A technique plugin to load without installing it: a module file or package folder; repeatable (also BUMPTOOL_PLUGIN_PATH).",
+        show_default=False,
+    ),
+]
+# Options shared by `view`, `render` and `bench`: the relief every object gets, and presets.
+ReliefOption = Annotated[
+    str | None,
+    typer.Option(
+        help="DEPTH[,MIDLEVEL]: every object's relief, the surface P + (h - MIDLEVEL) x DEPTH x N "
+        "(DEPTH in world units; MIDLEVEL 1 = carved in, 0 = raised out; default: the scene's).",
+        show_default=False,
+    ),
+]
+PresetOption = Annotated[
+    str | None,
+    typer.Option(help="Named technique parameters: 'report' = the source report's literal values.", show_default=False),
+]
+TextureOption = Annotated[
+    list[str] | None,
+    typer.Option(
+        help="ROLE=PATH (diffuse, height, normal, metallic_roughness, occlusion, emissive) overriding every "
+        "object's map; a height map without a normal map gets a normal map derived from it (cached); "
+        "normal=PATH:directx for a DirectX-convention (green down) normal map.",
+        show_default=False,
+    ),
+]
+ShadingOption = Annotated[
+    str | None,
+    typer.Option(help="Every object's lighting model: blinn_phong (the report's) or pbr (glTF metallic-roughness: "
+                 "GGX, Smith, Schlick); default: the scene's.", show_default=False),
+]
+# Options shared by `render` and `bench`.
+SamplesOption = Annotated[int, typer.Option(help="MSAA samples (0 = off).")]
+AnisotropyOption = Annotated[
+    float | None,
+    typer.Option(
+        help="Anisotropic filtering 0-16, 0 = off (default: the driver's maximum; off on software renderers, as in the viewer).",
+        show_default=False,
+    ),
+]
+
+
+def apply_confine(confine: bool) -> None:
+    """Set, for this command, whether scene files are confined to their folder (--confine)."""
+    from bumptool.render.scene_reader import confine_scene_paths
+
+    confine_scene_paths(confine)
+
+
+def use_plugins(paths: list[Path] | None) -> None:
+    """Load the --plugin paths (before the registry is first built)."""
+    if paths:
+        from bumptool.render.registry import add_plugin_paths
+
+        add_plugin_paths(paths)
+
+
+# ----------------------------------------------------------------------------- option strings
 def _numbers(text: str, option: str, counts: Sequence[int], form: str) -> list[float]:
     parts = [part.strip() for part in str(text).split(",")]
     try:
@@ -133,3 +284,28 @@ def parse_techniques(text: str | None, registry) -> list[str] | None:
         if name not in registry.names():
             raise InputError(f"--techniques: unknown technique {name!r} (known: {', '.join(registry.names())})")
     return list(dict.fromkeys(names))
+
+
+def _choice(name: str | None, known: Sequence[str], option: str, what: str) -> str | None:
+    from bumptool.render.scene import check_choice
+
+    if name is None:
+        return None
+    try:
+        return check_choice(name, tuple(known), what)
+    except ValueError as error:
+        raise InputError(f"{option}: {error}") from None
+
+
+def parse_preset(name: str | None) -> str | None:
+    """``--preset NAME``: a name of :data:`bumptool.render.scene.PRESETS` (None → None)."""
+    from bumptool.render.scene import PRESETS
+
+    return _choice(name, tuple(PRESETS), "--preset", "preset")
+
+
+def parse_shading(name: str | None) -> str | None:
+    """``--shading NAME``: a lighting model of :data:`bumptool.render.scene.SHADING_MODELS` (None → None)."""
+    from bumptool.render.scene import SHADING_MODELS
+
+    return _choice(name, SHADING_MODELS, "--shading", "lighting model")

@@ -39,15 +39,6 @@ Progress = Callable[[int, int, str], None]
 MAX_SIDE = 16384  # --size of render, bench and view (and the viewer's scripted resizes), per side
 
 
-def parse_preset(name: str | None) -> str | None:
-    """A preset name from :data:`bumptool.render.scene.PRESETS` (None → None)."""
-    from bumptool.render.scene import PRESETS
-
-    if name is not None and name not in PRESETS:
-        raise InputError(f"--preset: unknown preset {name!r} (known: {', '.join(PRESETS)})")
-    return name
-
-
 def apply_relief_options(scene: Scene, relief: tuple[float, float | None] | None, preset: str | None) -> None:
     """``--preset`` (under the scene's own params) then ``--relief`` on every object."""
     from bumptool.render.scene import apply_preset, set_relief
@@ -66,15 +57,6 @@ def apply_texture_options(scene: Scene, textures: Mapping[str, Path], normal_con
             obj.textures[role] = path
         if normal_convention is not None and "normal" in textures:
             obj.normal_convention = normal_convention
-
-
-def parse_shading(name: str | None) -> str | None:
-    """A lighting model from :data:`bumptool.render.scene.SHADING_MODELS` (None → None)."""
-    from bumptool.render.scene import SHADING_MODELS
-
-    if name is not None and name not in SHADING_MODELS:
-        raise InputError(f"--shading: unknown lighting model {name!r} (known: {', '.join(SHADING_MODELS)})")
-    return name
 
 
 def scene_inputs(scene: Scene, *extra: Path | None) -> list[Path]:
@@ -219,10 +201,13 @@ def build_scene(request: RenderRequest, registry) -> tuple[Scene, list[str]]:
             obj.technique = request.technique
     apply_texture_options(scene, request.textures, request.normal_convention)
     if request.shading is not None:
-        set_shading(scene, request.shading)
+        try:
+            set_shading(scene, request.shading)
+        except ValueError as error:  # a name outside SHADING_MODELS: the caller's input
+            raise InputError(str(error)) from None
     if request.lights is not None:
         scene.lights = [light.copy() for light in request.lights]
-    apply_relief_options(scene, request.relief, parse_preset(request.preset))
+    apply_relief_options(scene, request.relief, request.preset)
     apply_params(scene, request.params, names, registry)
     return scene, names
 
@@ -484,7 +469,7 @@ def bench(
         raise InputError(f"--baseline {baseline!r} is not a registered technique or a bench row (known: {', '.join(sorted(rows))})")
     request = RenderRequest(
         source=source, technique=ALL, size=size, frames=frames, samples=samples, anisotropy=anisotropy,
-        relief=relief, preset=preset, shading=parse_shading(shading), textures=dict(textures or {}),
+        relief=relief, preset=preset, shading=shading, textures=dict(textures or {}),
         normal_convention=normal_convention,
     )
     scene, names = build_scene(request, registry)  # every input checked before GL starts
@@ -634,8 +619,6 @@ __all__ = [
     "effective_camera",
     "load_source",
     "orbit_camera",
-    "parse_preset",
-    "parse_shading",
     "plugin_report",
     "render",
     "techniques_drawn",
