@@ -73,7 +73,7 @@ def bake_normal(
     ] = False,
     convention: ConventionOption = Convention.opengl,
     invert: InvertOption = False,
-    bits: Annotated[Bits, typer.Option(help="Bits per channel of the output PNG.")] = Bits.b8,
+    bits: Annotated[Bits, typer.Option(help="Bits per channel of the output PNG.")] = Bits["8"],
     blur: Annotated[
         float,
         typer.Option(
@@ -156,8 +156,8 @@ def bake_height(
     ] = False,
     filter: Annotated[
         IntegrationFilter, typer.Option(help="The derivative the map was baked with (spectral: ideal).")
-    ] = IntegrationFilter.spectral,  # type: ignore[attr-defined]
-    bits: Annotated[Bits, typer.Option(help="Bits per sample of the output PNG.")] = Bits.b16,
+    ] = IntegrationFilter.spectral,
+    bits: Annotated[Bits, typer.Option(help="Bits per sample of the output PNG.")] = Bits["16"],
     force: ForceOption = False,
     as_json: ReportJsonOption = False,
 ) -> None:
@@ -194,7 +194,7 @@ def bake_ao(
     ] = False,
     directions: Annotated[int, typer.Option(help="ao: horizon directions (even, >= 4).")] = 16,
     invert: InvertOption = False,
-    bits: Annotated[Bits, typer.Option(help="Bits per sample of the output PNG.")] = Bits.b8,
+    bits: Annotated[Bits, typer.Option(help="Bits per sample of the output PNG.")] = Bits["8"],
     force: ForceOption = False,
     as_json: ReportJsonOption = False,
     channel: ChannelOption = HeightChannel.luminance,

@@ -1,4 +1,4 @@
-"""The CLI's options: the choice enums, the
+"""The CLI's options: the choice enums (generated from the library's tuples of names), the
 ``Annotated`` option declarations more than one command shares, and the option strings parsed
 (``--size WxH``, ``--camera``, ``--light``, ``--relief``, ``--param``, ``--texture``,
 ``--techniques``, ``--preset``, ``--shading``). Every parse error names its flag (an InputError,
@@ -16,68 +16,30 @@ from typing import Annotated
 
 import typer
 
+from bumptool import scaffold
 from bumptool.errors import InputError
+from bumptool.preprocess import bake, batch, heightfield, imageio, normalmap, occlusion
 from bumptool.render.commands import MAX_SIDE
 from bumptool.render.scene import MAX_LIGHTS, TEXTURE_ROLES, Light
 
 
-class FilterName(str, enum.Enum):
-    central = "central"
-    sobel = "sobel"
-    scharr = "scharr"
-    prewitt = "prewitt"
+def str_enum(name: str, values: Iterable[object]) -> type[enum.Enum]:
+    """A ``str`` Enum named ``name`` whose members are ``values`` (as strings; each member's name
+    is its value): Typer's choices for an option, generated from the library's names."""
+    return enum.Enum(name, {str(value): str(value) for value in values}, type=str)  # type: ignore[return-value]
 
 
-#: bake height's --filter: the ideal derivative, then bake normal's filters.
-IntegrationFilter = enum.Enum(  # type: ignore[misc]
-    "IntegrationFilter", {name: name for name in ("spectral", *FilterName.__members__)}, type=str
-)
-
-
-class Convention(str, enum.Enum):
-    opengl = "opengl"
-    directx = "directx"
-
-
-class Bits(str, enum.Enum):
-    b8 = "8"
-    b16 = "16"
-
-
-class HeightChannel(str, enum.Enum):
-    luminance = "luminance"
-    r = "r"
-    g = "g"
-    b = "b"
-    a = "a"
-
-
-class ReliefKind(str, enum.Enum):
-    ao = "ao"
-    cavity = "cavity"
-    curvature = "curvature"
-
-
-class UnwrapMode(str, enum.Enum):
-    auto = "auto"
-    always = "always"
-    never = "never"
-
-
-class TangentMode(str, enum.Enum):
-    keep = "keep"
-    regenerate = "regenerate"
-
-
-class OutFormat(str, enum.Enum):
-    png = "png"
-    exr = "exr"
-
-
-class TemplateName(str, enum.Enum):
-    basic = "basic"
-    normal = "normal"
-    parallax = "parallax"
+# The choices of the bake commands and of new-technique, each the library's own names.
+FilterName = str_enum("FilterName", normalmap.FILTERS)
+IntegrationFilter = str_enum("IntegrationFilter", heightfield.INTEGRATION_FILTERS)  # bake height's --filter
+Convention = str_enum("Convention", normalmap.CONVENTIONS)
+Bits = str_enum("Bits", normalmap.BITS)
+HeightChannel = str_enum("HeightChannel", imageio.HEIGHT_CHANNELS)
+ReliefKind = str_enum("ReliefKind", occlusion.KINDS)
+UnwrapMode = str_enum("UnwrapMode", bake.UNWRAP_MODES)
+TangentMode = str_enum("TangentMode", bake.TANGENT_MODES)
+OutFormat = str_enum("OutFormat", batch.NORMAL_FORMATS)
+TemplateName = str_enum("TemplateName", scaffold.TEMPLATES)
 
 
 # ------------------------------------------------------------------- shared option declarations

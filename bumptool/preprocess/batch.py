@@ -334,6 +334,9 @@ def summary(results: Sequence[dict], what: str, outdir: Path, seconds: float) ->
 # -------------------------------------------------------------------------------------- jobs
 
 
+NORMAL_FORMATS = ("png", "exr")  # bake normal's batch outputs: <stem>_normal.png or .exr
+
+
 def normal_output_name(fmt: str) -> Callable[[Path], str]:
     """``bake normal``'s naming rule: ``<stem>_normal.png`` (or ``.exr`` for ``fmt`` "exr")."""
     suffix = ".exr" if fmt == "exr" else ".png"

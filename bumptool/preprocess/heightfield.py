@@ -37,7 +37,7 @@ import numpy as np
 
 from bumptool.errors import InputError, check_choice, check_number
 from bumptool.fileio import check_input_file, check_png_job
-from bumptool.preprocess.normalmap import CONVENTIONS, FILTERS
+from bumptool.preprocess.normalmap import BITS, CONVENTIONS, FILTERS
 
 #: Derivative operators :func:`integrate_slopes` can invert: the ideal one, then bake normal's.
 INTEGRATION_FILTERS = ("spectral", *FILTERS)
@@ -278,7 +278,7 @@ def write_unit_png(target: Path, values: np.ndarray, bits: int, comment: str,
     nearest code, atomically."""
     from bumptool.preprocess import pngwrite
 
-    check_choice("bits", bits, (8, 16))
+    check_choice("bits", bits, BITS)
     top = np.float32(2**bits - 1)
     codes = np.clip(values, 0.0, 1.0) * top
     codes += np.float32(0.5)
@@ -311,7 +311,7 @@ def bake_height_file(
     start = time.perf_counter()
     check_choice("convention", convention, CONVENTIONS)
     check_choice("filter", filter, INTEGRATION_FILTERS)
-    check_choice("bits", bits, (8, 16))
+    check_choice("bits", bits, BITS)
     check_number("--strength", strength, above=0, error=InputError)
     source, target = check_png_job(normal, out, force, "bake height", (".png", ".exr"))
     encoded, _, notices = read_normal_map(source)

@@ -43,6 +43,7 @@ FILTERS: dict[str, tuple[float, float]] = {
     "prewitt": (1.0, 1.0),
 }
 CONVENTIONS = ("opengl", "directx")
+BITS = (8, 16)  # bits per channel of the PNGs the bakers write
 
 _BAND_TEXELS = 1 << 16  # texels per band of work: small enough to stay in cache
 
@@ -216,7 +217,7 @@ def _normal_rows(
 
 
 def _encode_scale(bits: int, convention: str) -> tuple[float, np.ndarray]:
-    check_choice("bits", bits, (8, 16))
+    check_choice("bits", bits, BITS)
     check_choice("convention", convention, CONVENTIONS)
     half = 127.5 if bits == 8 else 32767.5
     scale = np.array([half, -half if convention == "directx" else half, half], dtype=np.float32)
@@ -489,7 +490,7 @@ def bake_normal_file(
     start = time.perf_counter()
     _check_filter(filter)
     check_choice("convention", convention, CONVENTIONS)
-    check_choice("bits", bits, (8, 16))
+    check_choice("bits", bits, BITS)
     check_number("--strength", strength, error=InputError)
     check_number("--blur", blur, at_least=0, error=InputError)
     source, target = check_png_job(height, out, force, "bake normal", (".png", ".exr"))

@@ -36,6 +36,7 @@ import numpy as np
 from bumptool.errors import InputError, check_choice, check_number
 from bumptool.fileio import check_png_job
 from bumptool.preprocess.normalmap import (
+    BITS,
     _check_height,
     _parallel_bands,
     _prepare_height,
@@ -261,7 +262,7 @@ def bake_relief_file(
 
     start = time.perf_counter()
     check_choice("kind", kind, KINDS)
-    check_choice("bits", bits, (8, 16))
+    check_choice("bits", bits, BITS)
     check_number("--radius", radius, above=0, what="number of texels", error=InputError)
     check_number("--depth", depth, at_least=0, error=InputError)
     if directions < 4 or directions % 2:
