@@ -34,6 +34,7 @@ from bumptool.cli.options import (
 )
 from bumptool.cli.output import notice, stderr_progress, table_console
 from bumptool.errors import BumptoolError
+from bumptool.render.scene import DEFAULT_TECHNIQUE
 
 render_app = typer.Typer()
 
@@ -150,7 +151,7 @@ def bench_command(
     ] = None,
     size: Annotated[str, typer.Option(help="Frame size WIDTHxHEIGHT.")] = "1280x720",
     frames: Annotated[int, typer.Option(help="Timed frames per technique (after one warm-up frame).")] = 10,
-    baseline: Annotated[str, typer.Option(help="Technique the ratios are relative to.")] = "basic",
+    baseline: Annotated[str, typer.Option(help="Technique the ratios are relative to.")] = DEFAULT_TECHNIQUE,
     techniques: Annotated[
         str | None, typer.Option(help="Comma-separated techniques to bench (default: every registered one).", show_default=False)
     ] = None,

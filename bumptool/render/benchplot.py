@@ -8,6 +8,8 @@ from typing import Any
 
 import numpy as np
 
+from bumptool.render.scene import DEFAULT_TECHNIQUE
+
 WIDTH, HEIGHT = 1200, 900
 BAR_COLOURS = {"floor": (150, 150, 150), "pyrender": (214, 96, 77), "pyrender_normal": (244, 165, 130)}
 PALETTE = [(66, 133, 244), (15, 157, 88), (244, 180, 0), (171, 71, 188), (0, 172, 193), (255, 112, 67),
@@ -29,7 +31,7 @@ def _nice_top(value: float) -> float:
     return float(10.0 * power)
 
 
-def bench_chart(results: Sequence[dict[str, Any]], baseline: str = "basic", title: str | None = None) -> np.ndarray:
+def bench_chart(results: Sequence[dict[str, Any]], baseline: str = DEFAULT_TECHNIQUE, title: str | None = None) -> np.ndarray:
     """(HEIGHT, WIDTH, 3) uint8: top, one bar per row of frame ms (median, with a tick at the
     95th percentile; ``<ratio>x`` to the baseline and the ms written on the bar); bottom, every
     timed frame's ms per row, as lines in the same colours. Failed rows are listed, not drawn."""
@@ -126,7 +128,7 @@ def _centred(draw, x: float, y: float, text: str, font, fill) -> None:
     draw.text((x - draw.textlength(text, font=font) / 2, y), text, fill=fill, font=font)
 
 
-def write_bench_plot(results: Sequence[dict[str, Any]], path: Path, baseline: str = "basic") -> Path:
+def write_bench_plot(results: Sequence[dict[str, Any]], path: Path, baseline: str = DEFAULT_TECHNIQUE) -> Path:
     """Write :func:`bench_chart` as a PNG (atomically)."""
     from bumptool.preprocess.pngwrite import write_png
 

@@ -23,7 +23,7 @@ import numpy as np
 
 from bumptool.errors import InputError, OutputError
 from bumptool.render.renderer import is_software, make_renderer
-from bumptool.render.scene import Light, Scene, set_shading
+from bumptool.render.scene import DEFAULT_TECHNIQUE, Light, Scene, set_shading
 
 ALL = "all"  # --technique all: every registered technique side by side
 DEFAULT_SIZE = (1280, 720)
@@ -420,7 +420,7 @@ def bench(
     size: tuple[int, int] = DEFAULT_SIZE,
     frames: int = 10,
     *,
-    baseline: str = "basic",
+    baseline: str = DEFAULT_TECHNIQUE,
     techniques: Sequence[str] | None = None,
     rounds: int = 1,
     samples: int = 0,
