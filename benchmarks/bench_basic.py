@@ -26,7 +26,9 @@ def main() -> None:
     parser.add_argument("--frames", type=int, default=3)
     parser.add_argument("--rounds", type=int, default=4)
     args = parser.parse_args()
-    size = tuple(int(v) for v in args.size.lower().split("x"))
+    from bumptool.cli.options import parse_size
+
+    size = parse_size(args.size)
 
     import moderngl
 

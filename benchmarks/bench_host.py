@@ -52,7 +52,9 @@ def main() -> None:
     parser.add_argument("--technique", default=None, help="every object drawn with this technique (default: their own)")
     parser.add_argument("--top", type=int, default=12)
     args = parser.parse_args()
-    size = tuple(int(v) for v in args.size.lower().split("x"))
+    from bumptool.cli.options import parse_size
+
+    size = parse_size(args.size)
 
     from bumptool.render.headless import create_context
     from bumptool.render.registry import default_registry

@@ -73,14 +73,14 @@ def main() -> None:
 
     from pathlib import Path
 
-    from bumptool.cli import options as cli_options
+    from bumptool.cli.options import parse_size
     from bumptool.render import commands, peer_pyrender
 
-    size = cli_options.parse_size(args.size)
+    size = parse_size(args.size)
     peer = not args.no_pyrender and peer_pyrender.find_python() is not None
     scene = Path(args.scene) if args.scene else None
     rows = commands.bench(scene, size, args.frames, rounds=args.rounds, vs_pyrender=peer)
-    small_size = cli_options.parse_size(args.small)
+    small_size = parse_size(args.small)
     small = commands.bench(scene, small_size, args.frames, rounds=1)
     by_name = {r["technique"]: r for r in rows}
     small_rows = {r["technique"]: r for r in small}

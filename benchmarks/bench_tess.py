@@ -30,7 +30,9 @@ def main() -> None:
     parser.add_argument("--target", type=float, default=None, help="target_edge_px (default: the plugin's)")
     parser.add_argument("--also", default="6,12,64", help="more target_edge_px rows, comma-separated ('' for none)")
     args = parser.parse_args()
-    size = tuple(int(v) for v in args.size.lower().split("x"))
+    from bumptool.cli.options import parse_size
+
+    size = parse_size(args.size)
 
     from skimage.metrics import structural_similarity
 
