@@ -19,7 +19,6 @@ import typer
 from bumptool import scaffold
 from bumptool.errors import InputError
 from bumptool.preprocess import bake, batch, heightfield, imageio, normalmap, occlusion
-from bumptool.render.commands import MAX_SIDE
 from bumptool.render.scene import MAX_LIGHTS, TEXTURE_ROLES, Light
 
 
@@ -140,7 +139,9 @@ def _numbers(text: str, option: str, counts: Sequence[int], form: str) -> list[f
 
 
 def parse_size(text: str, option: str = "--size") -> tuple[int, int]:
-    """``"WxH"`` → (w, h), each in 1..:data:`MAX_SIDE`."""
+    """``"WxH"`` → (w, h), each in 1..:data:`bumptool.render.commands.MAX_SIDE`."""
+    from bumptool.render.commands import MAX_SIDE
+
     parts = str(text).strip().lower().split("x")
     try:
         width, height = (int(part) for part in parts)
