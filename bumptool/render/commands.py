@@ -1,6 +1,6 @@
 """The library behind ``bumptool render``, ``bench`` and ``plugins``: check options, build the scene, render headless.
 
-The option strings are parsed in the CLI layer (:mod:`bumptool.cli_options`); this module takes
+The option strings are parsed in the CLI layer (:mod:`bumptool.cli.options`); this module takes
 their values.
 
 Nothing here prints: functions return images, summaries (JSON-ready dicts) and notices, and
@@ -23,7 +23,7 @@ import numpy as np
 
 from bumptool.errors import InputError, OutputError
 from bumptool.render.renderer import is_software, make_renderer
-from bumptool.render.scene import Light, Scene, set_shading
+from bumptool.render.scene import DEFAULT_TECHNIQUE, Light, Scene, set_shading
 
 ALL = "all"  # --technique all: every registered technique side by side
 DEFAULT_SIZE = (1280, 720)
@@ -37,15 +37,6 @@ Progress = Callable[[int, int, str], None]
 
 # ---------------------------------------------------------------------------------- options
 MAX_SIDE = 16384  # --size of render, bench and view (and the viewer's scripted resizes), per side
-
-
-def parse_preset(name: str | None) -> str | None:
-    """A preset name from :data:`bumptool.render.scene.PRESETS` (None → None)."""
-    from bumptool.render.scene import PRESETS
-
-    if name is not None and name not in PRESETS:
-        raise InputError(f"--preset: unknown preset {name!r} (known: {', '.join(PRESETS)})")
-    return name
 
 
 def apply_relief_options(scene: Scene, relief: tuple[float, float | None] | None, preset: str | None) -> None:
@@ -66,15 +57,6 @@ def apply_texture_options(scene: Scene, textures: Mapping[str, Path], normal_con
             obj.textures[role] = path
         if normal_convention is not None and "normal" in textures:
             obj.normal_convention = normal_convention
-
-
-def parse_shading(name: str | None) -> str | None:
-    """A lighting model from :data:`bumptool.render.scene.SHADING_MODELS` (None → None)."""
-    from bumptool.render.scene import SHADING_MODELS
-
-    if name is not None and name not in SHADING_MODELS:
-        raise InputError(f"--shading: unknown lighting model {name!r} (known: {', '.join(SHADING_MODELS)})")
-    return name
 
 
 def scene_inputs(scene: Scene, *extra: Path | None) -> list[Path]:
@@ -219,10 +201,13 @@ def build_scene(request: RenderRequest, registry) -> tuple[Scene, list[str]]:
             obj.technique = request.technique
     apply_texture_options(scene, request.textures, request.normal_convention)
     if request.shading is not None:
-        set_shading(scene, request.shading)
+        try:
+            set_shading(scene, request.shading)
+        except ValueError as error:  # a name outside SHADING_MODELS: the caller's input
+            raise InputError(str(error)) from None
     if request.lights is not None:
         scene.lights = [light.copy() for light in request.lights]
-    apply_relief_options(scene, request.relief, parse_preset(request.preset))
+    apply_relief_options(scene, request.relief, request.preset)
     apply_params(scene, request.params, names, registry)
     return scene, names
 
@@ -435,7 +420,7 @@ def bench(
     size: tuple[int, int] = DEFAULT_SIZE,
     frames: int = 10,
     *,
-    baseline: str = "basic",
+    baseline: str = DEFAULT_TECHNIQUE,
     techniques: Sequence[str] | None = None,
     rounds: int = 1,
     samples: int = 0,
@@ -484,7 +469,7 @@ def bench(
         raise InputError(f"--baseline {baseline!r} is not a registered technique or a bench row (known: {', '.join(sorted(rows))})")
     request = RenderRequest(
         source=source, technique=ALL, size=size, frames=frames, samples=samples, anisotropy=anisotropy,
-        relief=relief, preset=preset, shading=parse_shading(shading), textures=dict(textures or {}),
+        relief=relief, preset=preset, shading=shading, textures=dict(textures or {}),
         normal_convention=normal_convention,
     )
     scene, names = build_scene(request, registry)  # every input checked before GL starts
@@ -634,8 +619,6 @@ __all__ = [
     "effective_camera",
     "load_source",
     "orbit_camera",
-    "parse_preset",
-    "parse_shading",
     "plugin_report",
     "render",
     "techniques_drawn",
