@@ -25,11 +25,12 @@ class OutputError(BumptoolError):
     """The output path is unusable (exists without --force, equals the input, ...)."""
 
 
-def check_choice(name: str, value: object, choices: tuple) -> None:
-    """Raise ValueError unless ``value`` is one of ``choices`` (a caller's programming error: the
-    CLI offers only the choices)."""
+def check_choice(name: str, value: object, choices: tuple) -> object:
+    """``value`` if it is one of ``choices``, else ValueError: "unknown NAME VALUE (known: ...)".
+    (The CLI and the scene reader turn it into an InputError naming the option or key.)"""
     if value not in choices:
-        raise ValueError(f"{name} must be one of {', '.join(map(str, choices))}, not {value!r}")
+        raise ValueError(f"unknown {name} {value!r} (known: {', '.join(map(str, choices))})")
+    return value
 
 
 def check_number(

@@ -12,14 +12,16 @@ import enum
 import math
 from collections.abc import Iterable, Sequence
 from pathlib import Path
-from typing import Annotated
+from typing import TYPE_CHECKING, Annotated
 
 import typer
 
+if TYPE_CHECKING:
+    from bumptool.render.scene import Light
+
 from bumptool import scaffold
 from bumptool.errors import InputError
-from bumptool.preprocess import bake, batch, heightfield, imageio, normalmap, occlusion
-from bumptool.render.scene import MAX_LIGHTS, TEXTURE_ROLES, Light
+from bumptool.preprocess import choices
 
 
 def str_enum(name: str, values: Iterable[object]) -> type[enum.Enum]:
@@ -29,15 +31,15 @@ def str_enum(name: str, values: Iterable[object]) -> type[enum.Enum]:
 
 
 # The choices of the bake commands and of new-technique, each the library's own names.
-FilterName = str_enum("FilterName", normalmap.FILTERS)
-IntegrationFilter = str_enum("IntegrationFilter", heightfield.INTEGRATION_FILTERS)  # bake height's --filter
-Convention = str_enum("Convention", normalmap.CONVENTIONS)
-Bits = str_enum("Bits", normalmap.BITS)
-HeightChannel = str_enum("HeightChannel", imageio.HEIGHT_CHANNELS)
-ReliefKind = str_enum("ReliefKind", occlusion.KINDS)
-UnwrapMode = str_enum("UnwrapMode", bake.UNWRAP_MODES)
-TangentMode = str_enum("TangentMode", bake.TANGENT_MODES)
-OutFormat = str_enum("OutFormat", batch.NORMAL_FORMATS)
+FilterName = str_enum("FilterName", choices.FILTERS)
+IntegrationFilter = str_enum("IntegrationFilter", choices.INTEGRATION_FILTERS)  # bake height's --filter
+Convention = str_enum("Convention", choices.CONVENTIONS)
+Bits = str_enum("Bits", choices.BITS)
+HeightChannel = str_enum("HeightChannel", choices.HEIGHT_CHANNELS)
+ReliefKind = str_enum("ReliefKind", choices.RELIEF_KINDS)
+UnwrapMode = str_enum("UnwrapMode", choices.UNWRAP_MODES)
+TangentMode = str_enum("TangentMode", choices.TANGENT_MODES)
+OutFormat = str_enum("OutFormat", choices.NORMAL_FORMATS)
 TemplateName = str_enum("TemplateName", scaffold.TEMPLATES)
 
 
@@ -164,6 +166,8 @@ def parse_camera(text: str) -> tuple[float, float, float]:
 
 def parse_light(text: str) -> Light:
     """``"X,Y,Z[,R,G,B[,INTENSITY]]"`` → a :class:`Light` (colour and intensity >= 0)."""
+    from bumptool.render.scene import Light
+
     values = _numbers(text, "--light", (3, 6, 7), "X,Y,Z or X,Y,Z,R,G,B or X,Y,Z,R,G,B,INTENSITY")
     default = Light()
     colour = tuple(values[3:6]) if len(values) >= 6 else default.colour
@@ -175,6 +179,8 @@ def parse_light(text: str) -> Light:
 
 def parse_lights(items: Iterable[str]) -> list[Light] | None:
     """Every ``--light`` (None when none was given: keep the scene's lights)."""
+    from bumptool.render.scene import MAX_LIGHTS
+
     lights = [parse_light(item) for item in items]
     if len(lights) > MAX_LIGHTS:
         raise InputError(f"--light: at most {MAX_LIGHTS} lights, got {len(lights)}")
@@ -218,7 +224,7 @@ def parse_texture_options(items: Iterable[str]) -> tuple[dict[str, Path], str | 
     normal map's path may end in ``:directx`` or ``:opengl``, how it stores green (a path that
     itself ends so and exists is taken as the path)."""
     from bumptool.fileio import check_input_file
-    from bumptool.render.scene import NORMAL_CONVENTIONS
+    from bumptool.render.scene import NORMAL_CONVENTIONS, TEXTURE_ROLES
 
     textures: dict[str, Path] = {}
     convention: str | None = None
@@ -250,12 +256,13 @@ def parse_techniques(text: str | None, registry) -> list[str] | None:
 
 
 def _choice(name: str | None, known: Sequence[str], option: str, what: str) -> str | None:
-    from bumptool.render.scene import check_choice
+    from bumptool.errors import check_choice
 
     if name is None:
         return None
     try:
-        return check_choice(name, tuple(known), what)
+        check_choice(what, name, tuple(known))
+        return name
     except ValueError as error:
         raise InputError(f"{option}: {error}") from None
 

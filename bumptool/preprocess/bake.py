@@ -28,16 +28,15 @@ from pathlib import Path
 
 import numpy as np
 
-from bumptool.errors import InputError, OutputError
+from bumptool.errors import InputError, OutputError, check_choice
 from bumptool.fileio import check_input_file, check_output_path
+from bumptool.preprocess.choices import TANGENT_MODES, UNWRAP_MODES
 from bumptool.preprocess.geometry import connected_labels, face_areas, weld
 from bumptool.preprocess.mesh import MeshData
 
 #: progress(done, total, message); ``done``/``total`` in faces of the current mesh's unwrap.
 ProgressCallback = Callable[[int, int, str], None]
 
-UNWRAP_MODES = ("auto", "always", "never")
-TANGENT_MODES = ("keep", "regenerate")
 #: UVs are unusable when at least this fraction of the surface lies on zero-area UV triangles.
 DEGENERATE_AREA_LIMIT = 0.10
 #: a UV triangle is "zero-area" below this fraction of the UV bounding box's area.
@@ -107,10 +106,8 @@ def bake_mesh(
     from bumptool.preprocess import tangents as tangent_module
     from bumptool.preprocess import unwrap as unwrap_module
 
-    if unwrap not in UNWRAP_MODES:
-        raise ValueError(f"unwrap must be one of {UNWRAP_MODES}, got {unwrap!r}")
-    if tangents not in TANGENT_MODES:
-        raise ValueError(f"tangents must be one of {TANGENT_MODES}, got {tangents!r}")
+    check_choice("unwrap", unwrap, UNWRAP_MODES)
+    check_choice("tangents", tangents, TANGENT_MODES)
     notes: list[str] = []
     entry: dict = {
         "name": mesh.name,
@@ -239,8 +236,7 @@ def bake_mesh_file(
     check_output_path(dst, [src], force)
     if not (dst.parent if str(dst.parent) else Path(".")).is_dir():
         raise OutputError("the output folder does not exist", dst.parent)
-    if unwrap not in UNWRAP_MODES:
-        raise ValueError(f"unwrap must be one of {UNWRAP_MODES}, got {unwrap!r}")
+    check_choice("unwrap", unwrap, UNWRAP_MODES)
 
     if callback is not None:
         callback(0, 1, f"reading {src.name}")

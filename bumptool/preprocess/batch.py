@@ -334,7 +334,6 @@ def summary(results: Sequence[dict], what: str, outdir: Path, seconds: float) ->
 # -------------------------------------------------------------------------------------- jobs
 
 
-NORMAL_FORMATS = ("png", "exr")  # bake normal's batch outputs: <stem>_normal.png or .exr
 
 
 def normal_output_name(fmt: str) -> Callable[[Path], str]:

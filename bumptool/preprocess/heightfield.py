@@ -37,10 +37,7 @@ import numpy as np
 
 from bumptool.errors import InputError, check_choice, check_number
 from bumptool.fileio import check_input_file, check_png_job
-from bumptool.preprocess.normalmap import BITS, CONVENTIONS, FILTERS
-
-#: Derivative operators :func:`integrate_slopes` can invert: the ideal one, then bake normal's.
-INTEGRATION_FILTERS = ("spectral", *FILTERS)
+from bumptool.preprocess.choices import BITS, CONVENTIONS, FILTERS, INTEGRATION_FILTERS
 
 #: Normals are clamped to at least this z before slopes are taken (slope <= ~20 / strength).
 MIN_NZ = 0.05

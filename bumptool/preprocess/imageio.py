@@ -27,8 +27,9 @@ from typing import Any
 
 import numpy as np
 
-from bumptool.errors import InputError, OutputError
+from bumptool.errors import InputError, OutputError, check_choice
 from bumptool.fileio import atomic_output, check_input_file
+from bumptool.preprocess.choices import HEIGHT_CHANNELS
 from bumptool.preprocess.pngwrite import PNG_SIGNATURE, crc32
 
 #: The suffixes of the image files bumptool reads (:func:`read_height`; every one but ``.exr``
@@ -552,8 +553,6 @@ def write_exr(path: str | Path, pixels: np.ndarray, comment: str = "") -> Path:
     return path
 
 
-#: ``read_height``'s ``channel`` choices: one channel of the image, or the Rec. 709 luminance.
-HEIGHT_CHANNELS = ("luminance", "r", "g", "b", "a")
 
 
 def _one_channel(data: np.ndarray, channel: str, path: Path, source: str) -> np.ndarray:
@@ -660,8 +659,7 @@ def read_height(path: str | Path, channel: str = "luminance") -> tuple[np.ndarra
     ``notices`` are short human sentences (no file name), e.g. ``"converted RGB to luminance ..."``.
     Bad files raise :class:`~bumptool.errors.InputError`.
     """
-    if channel not in HEIGHT_CHANNELS:
-        raise ValueError(f"channel must be one of {', '.join(HEIGHT_CHANNELS)}, not {channel!r}")
+    check_choice("channel", channel, HEIGHT_CHANNELS)
     path = Path(path)
     notices: list[str] = []
     data = None

@@ -34,16 +34,7 @@ import numpy as np
 
 from bumptool.errors import InputError, check_choice, check_number
 from bumptool.fileio import check_png_job
-
-#: Derivative filters: (a, b) = cross-smoothing weights (a, b, a); the derivative taps are (-1, 0, 1).
-FILTERS: dict[str, tuple[float, float]] = {
-    "central": (0.0, 1.0),
-    "sobel": (1.0, 2.0),
-    "scharr": (3.0, 10.0),
-    "prewitt": (1.0, 1.0),
-}
-CONVENTIONS = ("opengl", "directx")
-BITS = (8, 16)  # bits per channel of the PNGs the bakers write
+from bumptool.preprocess.choices import BITS, CONVENTIONS, FILTERS
 
 _BAND_TEXELS = 1 << 16  # texels per band of work: small enough to stay in cache
 

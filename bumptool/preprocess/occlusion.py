@@ -35,6 +35,7 @@ import numpy as np
 
 from bumptool.errors import InputError, check_choice, check_number
 from bumptool.fileio import check_png_job
+from bumptool.preprocess.choices import RELIEF_KINDS
 from bumptool.preprocess.normalmap import (
     BITS,
     _check_height,
@@ -42,8 +43,6 @@ from bumptool.preprocess.normalmap import (
     _prepare_height,
     height_gradient,
 )
-
-KINDS = ("ao", "cavity", "curvature")
 
 #: The most samples per direction by default (the first ones are 1 texel apart up to this radius).
 MAX_STEPS = 16
@@ -225,7 +224,7 @@ def relief_map(height: np.ndarray, kind: str, radius: float, depth: float = 1.0,
     elif kind == "curvature":
         signed = curvature(height, radius, depth, wrap) * np.float32(radius / 2.0)
     else:
-        raise ValueError(f"kind must be one of {', '.join(KINDS)}, not {kind!r}")
+        raise ValueError(f"kind must be one of {', '.join(RELIEF_KINDS)}, not {kind!r}")
     np.tanh(signed, out=signed)
     signed *= np.float32(0.5)
     signed += np.float32(0.5)
@@ -261,7 +260,7 @@ def bake_relief_file(
     from bumptool.preprocess.heightfield import write_unit_png
 
     start = time.perf_counter()
-    check_choice("kind", kind, KINDS)
+    check_choice("kind", kind, RELIEF_KINDS)
     check_choice("bits", bits, BITS)
     check_number("--radius", radius, above=0, what="number of texels", error=InputError)
     check_number("--depth", depth, at_least=0, error=InputError)

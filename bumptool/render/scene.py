@@ -14,7 +14,8 @@ from typing import Any
 
 import numpy as np
 
-from bumptool.errors import InputError
+from bumptool.errors import InputError, check_choice
+from bumptool.preprocess.choices import CONVENTIONS
 from bumptool.render.camera import Camera, OrbitCamera
 from bumptool.render.technique import Param
 
@@ -25,7 +26,7 @@ TEXTURE_ROLES = ("diffuse", "height", "normal", "metallic_roughness", "occlusion
 # default) and glTF metallic-roughness PBR (lib/pbr.glsl). The index is the uniform u_shading.
 SHADING_MODELS = ("blinn_phong", "pbr")
 # How a given normal map stores green: "opengl" (glTF, bumptool: +v up) or "directx" (-v).
-NORMAL_CONVENTIONS = ("opengl", "directx")
+NORMAL_CONVENTIONS = CONVENTIONS  # how a normal map stores green
 # The technique of an object that names none (and of a mesh file's object whose material has no
 # normal map); a mesh file's object whose material has a normal map gets MAPPED_TECHNIQUE.
 DEFAULT_TECHNIQUE = "basic"
@@ -198,16 +199,10 @@ class Scene:
         return obj.shading or self.shading
 
 
-def check_choice(value: str, known: tuple[str, ...], what: str) -> str:
-    """``value`` if it is one of ``known``, else ValueError naming them."""
-    if value not in known:
-        raise ValueError(f"unknown {what} {value!r} (known: {', '.join(known)})")
-    return value
-
-
 def set_shading(scene: Scene, shading: str) -> None:
     """Draw every object with the lighting model ``shading`` (``--shading``)."""
-    scene.shading = check_choice(shading, SHADING_MODELS, "shading")
+    check_choice("shading", shading, SHADING_MODELS)
+    scene.shading = shading
     for obj in scene.objects:
         obj.shading = None
 

@@ -440,11 +440,12 @@ class SceneView:
 
     def set_material_choice(self, index: int, key: str, value: str) -> None:
         """The object's ``shading`` (SHADING_MODELS) or ``normal_convention`` (NORMAL_CONVENTIONS)."""
-        from bumptool.render.scene import NORMAL_CONVENTIONS, SHADING_MODELS, check_choice
+        from bumptool.errors import check_choice
+        from bumptool.render.scene import NORMAL_CONVENTIONS, SHADING_MODELS
 
         known = {"shading": SHADING_MODELS, "normal_convention": NORMAL_CONVENTIONS}[key]
         try:
-            setattr(self.scene.objects[index], key, check_choice(value, known, key.replace("_", " ")))
+            setattr(self.scene.objects[index], key, check_choice(key.replace("_", " "), value, known))
         except ValueError as error:
             raise InputError(str(error)) from None
 
