@@ -5,6 +5,9 @@ PY := $(VENV)/bin/python
 PIP := $(VENV)/bin/pip
 BUMPTOOL := $(VENV)/bin/bumptool
 PYTEST_ARGS ?=
+# make test runs the suite in this many pytest-xdist workers: one more than the cores, since many
+# tests wait on a subprocess (PYTEST_JOBS=0 runs it in one process).
+PYTEST_JOBS ?= $(shell echo $$(( $$(nproc) + 1 )))
 
 .PHONY: setup system-packages view test lint bench clean textures peers
 
@@ -59,7 +62,7 @@ view: setup
 # it again); compileall only rewrites what changed.
 test: setup peers
 	@$(PY) -m compileall -q bumptool plugins assets shaders examples/bumptool-relief/src >/dev/null
-	$(PY) -m pytest $(PYTEST_ARGS)
+	$(PY) -m pytest -n $(PYTEST_JOBS) --dist worksteal $(PYTEST_ARGS)
 
 # ruff (configured in pyproject.toml) over the tree, and mypy over the public plugin API.
 lint: $(VENV)/.installed
