@@ -28,3 +28,15 @@ def builtin_techniques() -> list[str]:
     registry = default_registry()
     return [name for name in registry.names()
             if (record := registry.plugin_for(name)) is not None and record.distribution == HOST_DISTRIBUTION]
+
+
+def render_saved(renderer, scene, folder, name: str, size, camera=None, **options):
+    """``renderer.render_image(scene, size, camera, **options)``, written to ``folder/name.png``
+    to look at, every object drawn without error; returns (image, stats)."""
+    from bumptool.preprocess.pngwrite import write_png
+
+    image, stats = renderer.render_image(scene, size, camera, **options)
+    write_png(folder / f"{name}.png", image)
+    for entry in stats.objects:
+        assert entry.error is None, entry.error
+    return image, stats

@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from gl_images import builtin_techniques, coverage, luminance
+from gl_images import builtin_techniques, coverage, luminance, render_saved
 
 from bumptool.preprocess import normalmap
 from bumptool.preprocess.pngwrite import write_png
@@ -54,11 +54,7 @@ class GL:
         self.folder = folder
 
     def render(self, scene: Scene, technique: str | None = None, *, name: str, size=SIZE, camera=None, **options):
-        image, stats = self.renderer.render_image(scene, size, camera, technique=technique, **options)
-        write_png(self.folder / f"{name}.png", image)
-        for entry in stats.objects:
-            assert entry.error is None, entry.error
-        return image, stats
+        return render_saved(self.renderer, scene, self.folder, name, size, camera, technique=technique, **options)
 
 
 @pytest.fixture(scope="module")

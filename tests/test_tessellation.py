@@ -13,8 +13,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from gl_images import render_saved
 
-from bumptool.preprocess.pngwrite import write_png
 from bumptool.render.camera import OrbitCamera
 from bumptool.render.renderer import Renderer
 from bumptool.render.scene import Scene, Transform, default_lights, default_scene
@@ -35,11 +35,7 @@ class GL:
         for obj in scene.objects:
             obj.params.clear()
             obj.params.update(params or {})
-        image, stats = self.renderer.render_image(scene, size, technique="displacement")
-        write_png(self.folder / f"{name}.png", image)
-        for entry in stats.objects:
-            assert entry.error is None, entry.error
-        return image, stats
+        return render_saved(self.renderer, scene, self.folder, name, size, technique="displacement")
 
 
 @pytest.fixture(scope="module")
