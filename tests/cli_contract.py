@@ -1,14 +1,30 @@
 """The CLI's contract for a user error (../shared/STYLE.md, CLI), checked in one place: exit
 code 2, exactly one line on stderr, ``error: ...`` naming the file and the problem, no traceback;
-nothing written (no output, no temporary file beside it) and every input left as it was."""
+nothing written (no output, no temporary file beside it) and every input left as it was.
+
+It also runs the CLI for the tests: ``run_bumptool(args, cwd=...)`` forks each run from a fork
+server that has imported bumptool already (tests/bumptool_forkserver.py), a real separate
+process without the interpreter's start. ``BUMPTOOL_TEST_EXEC=1`` in the environment of the
+tests (``BUMPTOOL_TEST_EXEC=1 make test``) runs every one on a fresh interpreter instead, the old
+way, to compare the two."""
 
 from __future__ import annotations
 
+import atexit
 import hashlib
+import json
+import locale
 import os
+import shutil
+import signal
+import socket
 import stat
+import struct
 import subprocess
-from collections.abc import Iterable
+import sys
+import tempfile
+import time
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -51,3 +67,166 @@ def assert_refused(result: subprocess.CompletedProcess, *words: str, unchanged: 
     if unchanged is not None:
         assert snapshot(unchanged.folder) == unchanged, "a refused command changed its folder"
     return lines[0]
+
+
+# ---------------------------------------------------------------------------------- running it
+
+_SERVER_SCRIPT = Path(__file__).with_name("bumptool_forkserver.py")
+EXEC_SWITCH = "BUMPTOOL_TEST_EXEC"
+# Variables that act when an interpreter starts or a library is imported (the fork server's
+# children inherit what they did when the server started): a request that changes one runs on a
+# fresh interpreter. The server adds the names its imports read (its "env_read").
+_START_PREFIXES = ("PYTHON", "LD_", "PYOPENGL_", "OPENBLAS", "GOTO", "OMP_", "MKL_", "NPY_", "NUMPY_", "LC_",
+                   "MALLOC_", "GLIBC_")
+_START_NAMES = frozenset({"LANG"})
+
+
+def _cli_command(args: Iterable[str | os.PathLike]) -> list[str]:
+    return [sys.executable, "-m", "bumptool", *map(os.fspath, args)]
+
+
+def _acts_at_start(name: str) -> bool:
+    return name.startswith(_START_PREFIXES) or name in _START_NAMES
+
+
+def _value(env: Mapping[str, str], name: str) -> str | None:
+    value = env.get(name)
+    return None if value == "" and name.startswith("PYTHON") else value  # "" counts as unset there
+
+
+class _ForkServer:
+    """One tests/bumptool_forkserver.py process for this test process, started on first use."""
+
+    def __init__(self) -> None:
+        self.folder = tempfile.mkdtemp(prefix="bumptool-fork-")
+        self.path = os.path.join(self.folder, "socket")
+        self.env = dict(os.environ)
+        self.process = subprocess.Popen([sys.executable, str(_SERVER_SCRIPT), self.path], stdin=subprocess.PIPE,
+                                        stdout=subprocess.PIPE, env=self.env)
+        hello = json.loads(self.process.stdout.readline() or b"null")  # type: ignore[union-attr]
+        if not isinstance(hello, dict):
+            self.close()
+            raise RuntimeError("the fork server did not start")
+        self.env_read = frozenset(hello["env_read"])
+
+    def serves(self, env: Mapping[str, str]) -> bool:
+        """Whether a run with ``env`` behaves as it would on a fresh interpreter."""
+        if self.process.poll() is not None or "*" in self.env_read:
+            return False
+        names = {name for name in {*env, *self.env} if _acts_at_start(name)} | self.env_read
+        return all(_value(env, name) == _value(self.env, name) for name in names)
+
+    def close(self) -> None:
+        if self.process.poll() is None:
+            self.process.stdin.close()  # type: ignore[union-attr]  # end of file: the server stops
+            try:
+                self.process.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                self.process.kill()
+                self.process.wait()
+        self.process.stdout.close()  # type: ignore[union-attr]
+        shutil.rmtree(self.folder, ignore_errors=True)
+
+
+_server: _ForkServer | None = None
+_server_failed = False
+
+
+def _fork_server() -> _ForkServer | None:
+    global _server, _server_failed
+    if _server is None and not _server_failed:
+        try:
+            _server = _ForkServer()
+        except (OSError, RuntimeError, ValueError):
+            _server_failed = True
+        else:
+            atexit.register(_server.close)
+    return _server
+
+
+def _decode(data: bytes) -> str:
+    """Bytes as subprocess's text mode gives them: the locale's encoding, universal newlines."""
+    return data.decode(locale.getpreferredencoding(False)).replace("\r\n", "\n").replace("\r", "\n")
+
+
+def _read_line(conn: socket.socket, deadline: float | None) -> dict | None:
+    data = b""
+    while not data.endswith(b"\n"):
+        conn.settimeout(None if deadline is None else max(deadline - time.monotonic(), 0.001))
+        chunk = conn.recv(4096)
+        if not chunk:
+            return None
+        data += chunk
+    return json.loads(data)
+
+
+def _run_forked(server: _ForkServer, args: list[str], cwd: str, env: dict[str, str], timeout: float | None,
+                input: str | None) -> subprocess.CompletedProcess | None:
+    """The run on the fork server; None when the server took no request (run it the plain way)."""
+    command = _cli_command(args)
+    umask = os.umask(0o22)
+    os.umask(umask)
+    request = json.dumps({"argv": command[3:], "cwd": cwd, "env": env, "umask": umask}).encode()
+    with (tempfile.TemporaryFile() if input is not None else open(os.devnull, "rb")) as stdin, \
+            tempfile.TemporaryFile() as stdout, tempfile.TemporaryFile() as stderr, \
+            socket.socket(socket.AF_UNIX, socket.SOCK_STREAM) as conn:
+        if input is not None:
+            stdin.write(input.encode(locale.getpreferredencoding(False)))
+            stdin.seek(0)
+        deadline = None if timeout is None else time.monotonic() + timeout
+        try:
+            conn.connect(server.path)
+            socket.send_fds(conn, [struct.pack(">I", len(request)) + request],
+                            [stdin.fileno(), stdout.fileno(), stderr.fileno()])
+            started = _read_line(conn, None)
+        except OSError:
+            return None
+        if started is None:
+            return None
+        try:
+            ended = _read_line(conn, deadline)
+        except TimeoutError:
+            try:
+                os.killpg(started["pid"], signal.SIGKILL)  # its session: the command and what it started
+            except ProcessLookupError:
+                pass
+            _read_line(conn, None)
+            stdout.seek(0)
+            stderr.seek(0)
+            raise subprocess.TimeoutExpired(command, timeout, output=stdout.read(), stderr=stderr.read()) from None
+        if ended is None:
+            raise RuntimeError(f"the fork server ended during {command}")
+        stdout.seek(0)
+        stderr.seek(0)
+        return subprocess.CompletedProcess(command, ended["returncode"], _decode(stdout.read()), _decode(stderr.read()))
+
+
+def run_bumptool(args: Iterable[str | os.PathLike], *, cwd: str | os.PathLike | None = None,
+                 env: Mapping[str, str] | None = None, timeout: float | None = 300,
+                 input: str | None = None, fork: bool | None = None) -> subprocess.CompletedProcess:
+    """``python -m bumptool ARGS`` in ``cwd`` with ``env`` (default: this process's), output
+    captured as text, stdin ``input`` or empty; like ``subprocess.run(..., capture_output=True,
+    text=True, timeout=timeout)``, raising subprocess.TimeoutExpired after killing the command.
+
+    The run is forked from this test process's fork server (tests/bumptool_forkserver.py), which
+    has imported bumptool already: a separate process with its own exit code, file descriptors,
+    signal handlers, working directory and environment, minus the interpreter's start. It runs
+    on a fresh interpreter instead when ``env`` changes a variable that acts at start or import
+    (PYTHONPATH and the other PYTHON* ones, LD_*, PYOPENGL_*, OpenBLAS/OpenMP/MKL, the locale,
+    those the server's imports read), and always with BUMPTOOL_TEST_EXEC=1 in the tests'
+    environment (``BUMPTOOL_TEST_EXEC=1 make test``: the whole suite the old way, to compare).
+    ``fork=True`` insists on the fork server (RuntimeError when it cannot take the run),
+    ``fork=False`` runs a fresh interpreter: for tests that compare the two."""
+    env = dict(os.environ if env is None else env)
+    cwd = os.fspath(os.getcwd() if cwd is None else cwd)
+    args = [os.fspath(arg) for arg in args]
+    if fork or (fork is None and os.environ.get(EXEC_SWITCH) != "1"):
+        server = _fork_server()
+        if server is not None and server.serves(env):
+            result = _run_forked(server, args, os.path.abspath(cwd), env, timeout, input)
+            if result is not None:
+                return result
+        if fork:
+            raise RuntimeError(f"the fork server cannot run bumptool {args} with this environment")
+    return subprocess.run(_cli_command(args), cwd=cwd, env=env, input=input, capture_output=True, text=True,
+                          timeout=timeout, stdin=None if input is not None else subprocess.DEVNULL)

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from cli_contract import assert_refused, snapshot
+from cli_contract import assert_refused, run_bumptool, snapshot
 from gltf_check import assert_valid
 from PIL import Image
 
@@ -25,10 +25,7 @@ REPORT_KEYS = {
 
 
 def bumptool(*args: str, env: dict | None = None) -> subprocess.CompletedProcess:
-    return subprocess.run(
-        [sys.executable, "-m", "bumptool", *args], capture_output=True, text=True, timeout=300,
-        env={**os.environ, **(env or {})},
-    )
+    return run_bumptool(args, timeout=300, env={**os.environ, **(env or {})})
 
 
 def bake(src: Path, out: Path, *extra: str, env: dict | None = None) -> dict:

@@ -14,15 +14,14 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from cli_contract import assert_refused
+from cli_contract import assert_refused, run_bumptool
 from PIL import Image
 
 from bumptool.preprocess import batch, normalmap, pngwrite
 
 
 def bumptool(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "bumptool", *args], capture_output=True, text=True,
-                          cwd=cwd, timeout=120)
+    return run_bumptool(args, cwd=cwd, timeout=120)
 
 
 def height_png(path: Path, seed: int, size: int = 40) -> np.ndarray:

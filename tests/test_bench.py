@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from cli_contract import assert_refused
+from cli_contract import assert_refused, run_bumptool
 from PIL import Image
 
 from bumptool.render import headless, peer_pyrender
@@ -48,10 +48,9 @@ def peer():
     return python
 
 
-def cli(*args: str, cwd: Path, env: dict | None = None, **options) -> subprocess.CompletedProcess:
-    """``bumptool ARGS`` in a subprocess (text output captured unless ``options`` say otherwise)."""
-    options.setdefault("capture_output", True)
-    return subprocess.run([sys.executable, "-m", "bumptool", *args], cwd=cwd, env=env, text=True, timeout=300, **options)
+def cli(*args: str, cwd: Path, env: dict | None = None) -> subprocess.CompletedProcess:
+    """``bumptool ARGS`` in a subprocess, text output captured."""
+    return run_bumptool(args, cwd=cwd, env=env, timeout=300)
 
 
 def passed(result: subprocess.CompletedProcess) -> subprocess.CompletedProcess:

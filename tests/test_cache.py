@@ -7,12 +7,12 @@ from __future__ import annotations
 import json
 import os
 import subprocess
-import sys
 import time
 from pathlib import Path
 
 import numpy as np
 import pytest
+from cli_contract import run_bumptool
 from PIL import Image
 
 from bumptool.errors import InputError
@@ -193,8 +193,7 @@ def run(args: list[str], cache_path: Path, cwd: Path, **extra_env: str) -> subpr
     env = dict(os.environ, BUMPTOOL_CACHE=str(cache_path), **extra_env)
     env.pop(cache.CAP_ENV, None)
     env.update(extra_env)
-    return subprocess.run([sys.executable, "-m", "bumptool", *args], cwd=cwd, env=env,
-                          capture_output=True, text=True, timeout=180)
+    return run_bumptool(args, cwd=cwd, env=env, timeout=180)
 
 
 def test_cache_info_and_clear_commands(tmp_path, cache_root):

@@ -9,12 +9,11 @@ from __future__ import annotations
 import json
 import os
 import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
-from cli_contract import assert_refused, snapshot
+from cli_contract import assert_refused, run_bumptool, snapshot
 from PIL import Image
 
 W, H = 256, 160
@@ -42,10 +41,7 @@ LABEL_ROWS = 24  # the label band at the top of each panel, left out of panel co
 
 
 def bumptool(*args: str, cwd: Path, env: dict | None = None, timeout: float = 120) -> subprocess.CompletedProcess:
-    return subprocess.run(
-        [sys.executable, "-m", "bumptool", *args],
-        cwd=cwd, env=env, capture_output=True, text=True, timeout=timeout,
-    )
+    return run_bumptool(args, cwd=cwd, env=env, timeout=timeout)
 
 
 def ok(result: subprocess.CompletedProcess) -> subprocess.CompletedProcess:

@@ -8,20 +8,18 @@ meshopt GLBs and FBX files are refused with a line saying how to convert them.
 from __future__ import annotations
 
 import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
-from cli_contract import assert_refused, snapshot
+from cli_contract import assert_refused, run_bumptool, snapshot
 
 from bumptool.errors import InputError
 from bumptool.preprocess import imageio, normalmap, pngwrite
 
 
 def bumptool(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "bumptool", *args], capture_output=True, text=True,
-                          cwd=cwd, timeout=120)
+    return run_bumptool(args, cwd=cwd, timeout=120)
 
 
 def random_heights(shape=(33, 47), seed=0) -> np.ndarray:

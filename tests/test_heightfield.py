@@ -5,12 +5,11 @@ from __future__ import annotations
 
 import json
 import math
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
+from cli_contract import run_bumptool
 from PIL import Image
 
 from bumptool.preprocess import heightfield, imageio, normalmap, occlusion, pngwrite
@@ -66,8 +65,7 @@ def errors(result: np.ndarray, truth: np.ndarray) -> tuple[float, float]:
 
 
 def run_cli(args: list[str], cwd: Path) -> tuple[int, str, str]:
-    process = subprocess.run([sys.executable, "-m", "bumptool", *args], cwd=cwd, capture_output=True,
-                             text=True, timeout=120, stdin=subprocess.DEVNULL)
+    process = run_bumptool(args, cwd=cwd, timeout=120)
     return process.returncode, process.stdout, process.stderr
 
 

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from cli_contract import assert_refused, snapshot
+from cli_contract import assert_refused, run_bumptool, snapshot
 
 from bumptool.preprocess.pngwrite import write_png
 
@@ -30,8 +30,7 @@ def env(tmp_path_factory) -> dict:
 
 
 def bumptool(args: list[str], cwd: Path, env: dict) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "bumptool", *args], cwd=cwd, env=env,
-                          capture_output=True, text=True, timeout=180, stdin=subprocess.DEVNULL)
+    return run_bumptool(args, cwd=cwd, env=env, timeout=180)
 
 
 @pytest.fixture

@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from cli_contract import assert_refused, snapshot
+from cli_contract import assert_refused, run_bumptool, snapshot
 from peak_memory import run_cli_with_peak
 from PIL import Image
 
@@ -34,10 +34,7 @@ def no_display_env() -> dict:
 def refused(args: list[str], cwd: Path, problem: str, env: dict | None = None) -> str:
     """Run the CLI, expect exit 2 with one ``error:`` line holding ``problem`` and the folder unchanged."""
     before = snapshot(cwd)
-    result = subprocess.run(
-        CLI + args, cwd=cwd, capture_output=True, text=True, timeout=60, stdin=subprocess.DEVNULL,
-        env=env or no_display_env(),
-    )
+    result = run_bumptool(args, cwd=cwd, timeout=60, env=env or no_display_env())
     return assert_refused(result, problem, unchanged=before)
 
 
@@ -244,8 +241,7 @@ def test_stale_part_files_of_our_naming_are_swept(tmp_path):
         path.write_bytes(b"partial")
         if path is not fresh:
             os.utime(path, (old, old))
-    result = subprocess.run(CLI + ["bake", "normal", "h.png", "-o", "n.png"], cwd=tmp_path,
-                            capture_output=True, text=True, timeout=60)
+    result = run_bumptool(["bake", "normal", "h.png", "-o", "n.png"], cwd=tmp_path, timeout=60)
     assert result.returncode == 0, result.stderr
     assert not stale.exists()
     assert fresh.exists() and foreign.exists() and other.exists()
@@ -393,11 +389,9 @@ def test_library_warnings_are_one_notice_line_without_source(tmp_path):
     (info / "METADATA").write_text("Metadata-Version: 2.1\nName: warning-plugin\nVersion: 1.0\n")
     (info / "entry_points.txt").write_text("[bumptool]\nwarning_plugin = warning_plugin\n")
     env = dict(os.environ, PYTHONPATH=str(tmp_path))
-    result = subprocess.run(CLI + ["plugins", "--json", "--no-compile"], cwd=tmp_path, env=env,
-                            capture_output=True, text=True, timeout=60)
+    result = run_bumptool(["plugins", "--json", "--no-compile"], cwd=tmp_path, env=env, timeout=60)
     assert result.returncode == 0, result.stderr
     assert "warning-plugin" in {p["distribution"] for p in json.loads(result.stdout)}
     assert result.stderr.splitlines() == ["notice: an odd value, handled (UserWarning)"]
-    debug = subprocess.run(CLI + ["--debug", "plugins", "--json", "--no-compile"], cwd=tmp_path, env=env,
-                           capture_output=True, text=True, timeout=60)
+    debug = run_bumptool(["--debug", "plugins", "--json", "--no-compile"], cwd=tmp_path, env=env, timeout=60)
     assert "warning_plugin.py:4: UserWarning: an odd value, handled" in debug.stderr  # --debug: Python's own form

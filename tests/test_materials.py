@@ -10,6 +10,7 @@ import math
 
 import numpy as np
 import pytest
+from cli_contract import run_bumptool
 from colour_check import srgb_decode, srgb_encode
 from PIL import Image
 
@@ -377,26 +378,22 @@ def test_texture_option_directx_on_render_and_bench(tmp_path):
     """`render --texture normal=PATH:directx` draws a DirectX map exactly as its OpenGL twin;
     `bench` takes the same option."""
     import json
-    import subprocess
-    import sys
 
     opengl = tilted_normal_map(200)
     directx = opengl.copy()
     directx[..., 1] = 255 - directx[..., 1]
     Image.fromarray(opengl).save(tmp_path / "gl.png")
     Image.fromarray(directx).save(tmp_path / "dx.png")
-    base = [sys.executable, "-m", "bumptool"]
     common = ["--technique", "normal", "--size", "96x64", "--camera", "0,40,4"]
     images = []
     for name, spec in (("a.png", "gl.png"), ("b.png", "dx.png:directx"), ("c.png", "dx.png")):
-        run = subprocess.run([*base, "render", *common, "--texture", f"normal={tmp_path / spec}",
-                              "--out", str(tmp_path / name)], capture_output=True, text=True)
+        run = run_bumptool(["render", *common, "--texture", f"normal={tmp_path / spec}", "--out", str(tmp_path / name)])
         assert run.returncode == 0, run.stderr
         images.append(np.asarray(Image.open(tmp_path / name)).astype(int))
     assert np.abs(images[0] - images[1]).max() <= 1
     assert np.abs(images[0] - images[2]).max() > 20
-    run = subprocess.run([*base, "bench", "--size", "64x48", "--frames", "1", "--json", "--shading", "pbr",
-                          "--texture", f"normal={tmp_path / 'dx.png'}:directx"], capture_output=True, text=True)
+    run = run_bumptool(["bench", "--size", "64x48", "--frames", "1", "--json", "--shading", "pbr",
+                        "--texture", f"normal={tmp_path / 'dx.png'}:directx"])
     assert run.returncode == 0, run.stderr
     assert {entry["technique"] for entry in json.loads(run.stdout)} >= {"basic", "normal", "parallax"}
 

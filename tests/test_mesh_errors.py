@@ -11,12 +11,11 @@ import json
 import os
 import struct
 import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
-from cli_contract import assert_refused, snapshot
+from cli_contract import assert_refused, run_bumptool, snapshot
 from gltf_check import join_glb, split_glb
 
 from bumptool.preprocess import meshio
@@ -143,10 +142,7 @@ CASES = [
 
 
 def run_bake(src: Path, out: Path, *extra: str) -> subprocess.CompletedProcess:
-    return subprocess.run(
-        [sys.executable, "-m", "bumptool", "bake", "mesh", str(src), "-o", str(out), *extra],
-        capture_output=True, text=True, timeout=120, env=dict(os.environ),
-    )
+    return run_bumptool(["bake", "mesh", str(src), "-o", str(out), *extra], timeout=120, env=dict(os.environ))
 
 
 @pytest.mark.parametrize("name, content, problem", [c[1:] for c in CASES], ids=[c[0] for c in CASES])
@@ -190,9 +186,6 @@ def test_unusable_output_path_is_refused(tmp_path, out_name, problem):
 def test_debug_shows_the_traceback(tmp_path):
     src = tmp_path / "noise.glb"
     src.write_bytes(RANDOM)
-    result = subprocess.run(
-        [sys.executable, "-m", "bumptool", "--debug", "bake", "mesh", str(src), "-o",
-         str(tmp_path / "out.glb")], capture_output=True, text=True, timeout=120,
-    )
+    result = run_bumptool(["--debug", "bake", "mesh", str(src), "-o", str(tmp_path / "out.glb")], timeout=120)
     assert result.returncode != 0
     assert "Traceback" in result.stderr and "InputError" in result.stderr

@@ -11,6 +11,7 @@ from pathlib import Path
 import numpy as np
 import png  # pypng: an independent (pure Python) PNG decoder, used to check 16-bit output
 import pytest
+from cli_contract import run_bumptool
 from PIL import Image
 
 from bumptool.errors import InputError, OutputError
@@ -603,15 +604,12 @@ def test_strength_just_below_the_steep_path_agrees_with_it():
 
 
 def test_cli_strength_1e30_and_minus_1e308_write_unit_normals(tmp_path):
-    import subprocess
-    import sys
 
     pngwrite.write_png(tmp_path / "h.png", (_ramp_with_a_plateau() * 65535).astype(np.uint16))
     for strength, red in (("1e30", 0), ("-1e308", 255)):
         out = tmp_path / f"n{strength}.png"
-        result = subprocess.run([sys.executable, "-m", "bumptool", "bake", "normal", "h.png", "-o", out.name,
-                                 "--clamp", f"--strength={strength}"], cwd=tmp_path, capture_output=True,
-                                text=True, env=dict(os.environ, PYTHONWARNINGS="default"), timeout=120)
+        result = run_bumptool(["bake", "normal", "h.png", "-o", out.name, "--clamp", f"--strength={strength}"],
+                              cwd=tmp_path, env=dict(os.environ, PYTHONWARNINGS="default"), timeout=120)
         assert result.returncode == 0 and result.stderr == "", result.stderr
         rgb = np.asarray(Image.open(out))
         assert (rgb[:, 1:19] == (red, 128, 128)).all()

@@ -6,12 +6,11 @@ from __future__ import annotations
 import io
 import json
 import os
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
+from cli_contract import run_bumptool
 from gltf_check import assert_valid, split_glb
 from PIL import Image
 
@@ -110,10 +109,7 @@ def expected_table(triangles) -> np.ndarray:
 def test_every_corner_keeps_the_files_uv_and_normal_through_bake_mesh(tmp_path):
     src, expected = blender_obj(tmp_path)
     out = tmp_path / "scene.glb"
-    result = subprocess.run(
-        [sys.executable, "-m", "bumptool", "bake", "mesh", str(src), "-o", str(out), "--json"],
-        capture_output=True, text=True, timeout=300, env=dict(os.environ),
-    )
+    result = run_bumptool(["bake", "mesh", str(src), "-o", str(out), "--json"], timeout=300, env=dict(os.environ))
     assert result.returncode == 0, result.stderr
     report = json.loads(result.stdout)
     assert_valid(out)
@@ -261,8 +257,7 @@ def test_jpeg_textures_stay_jpeg_bytes_through_bake_mesh(tmp_path):
     (tmp_path / "wood.jpg").write_bytes(buf.getvalue())
     src = quad_obj(tmp_path, "newmtl m\nmap_Kd -s 4 2 1 -o 0.5 0.25 wood.jpg\n")
     out = tmp_path / "q.glb"
-    result = subprocess.run([sys.executable, "-m", "bumptool", "bake", "mesh", str(src), "-o", str(out)],
-                            capture_output=True, text=True, timeout=300)
+    result = run_bumptool(["bake", "mesh", str(src), "-o", str(out)], timeout=300)
     assert result.returncode == 0, result.stderr
     assert_valid(out)
     doc, binary = split_glb(out.read_bytes())
@@ -355,8 +350,7 @@ def test_windows_files_byte_order_marks_crlf_tabs_comments_and_continuations(tmp
 
 def test_values_past_float32_are_refused_or_replaced_without_numpy_warnings(tmp_path):
     huge = write(tmp_path, "huge.obj", "v 1e39 0 0\nv 0 1 0\nv 0 0 1\nf 1 2 3\n")
-    result = subprocess.run([sys.executable, "-m", "bumptool", "bake", "mesh", str(huge), "-o",
-                             str(tmp_path / "h.glb")], capture_output=True, text=True, timeout=120)
+    result = run_bumptool(["bake", "mesh", str(huge), "-o", str(tmp_path / "h.glb")], timeout=120)
     assert result.returncode == 2 and len(result.stderr.strip().splitlines()) == 1, result.stderr
     assert "NaN or infinite coordinates" in result.stderr and "RuntimeWarning" not in result.stderr
     src = write(tmp_path, "n.obj", "v 1 0 0\nv 0 1 0\nv 0 0 1\nvn 1e300 1e300 0\nf 1//1 2//1 3//1\n")

@@ -9,6 +9,7 @@ import math
 
 import numpy as np
 import pytest
+from cli_contract import run_bumptool
 from colour_check import srgb_decode, srgb_encode
 
 from bumptool.render.camera import OrbitCamera
@@ -207,19 +208,15 @@ def test_shading_is_chosen_per_scene_and_object(tmp_path):
 
 def test_render_shading_option(tmp_path):
     """--shading pbr on `render`; a wrong name is one line and exit code 2."""
-    import subprocess
-    import sys
-
     out = tmp_path / "pbr.png"
-    run = subprocess.run([sys.executable, "-m", "bumptool", "render", "--technique", "basic", "--shading", "pbr",
-                          "--size", "96x64", "--out", str(out), "--json"], capture_output=True, text=True)
+    run = run_bumptool(["render", "--technique", "basic", "--shading", "pbr", "--size", "96x64", "--out", str(out),
+                        "--json"])
     assert run.returncode == 0, run.stderr
     assert out.stat().st_size > 0
     import json
 
     assert {o["shading"] for o in json.loads(run.stdout)["objects"]} == {"pbr"}
-    run = subprocess.run([sys.executable, "-m", "bumptool", "render", "--shading", "phong", "--json"],
-                         capture_output=True, text=True)
+    run = run_bumptool(["render", "--shading", "phong", "--json"])
     assert run.returncode == 2
     assert run.stderr.strip().splitlines()[-1].endswith("--shading: unknown lighting model 'phong' (known: blinn_phong, pbr)")
 

@@ -11,6 +11,7 @@ import sys
 from pathlib import Path
 
 import pytest
+from cli_contract import run_bumptool
 from PIL import Image
 
 DATA = Path(__file__).parent / "data" / "plugins"
@@ -25,9 +26,7 @@ def cli(*args: str, path: Path = HOSTILE, timeout: float = 120, **env_changes: s
         env.pop(name, None)
     env["PYTHONPATH"] = str(path)
     env.update(env_changes)
-    return subprocess.run(
-        [sys.executable, "-m", "bumptool", *args], env=env, capture_output=True, text=True, timeout=timeout
-    )
+    return run_bumptool(args, env=env, timeout=timeout)
 
 
 def plugins_json(**env_changes: str) -> dict[str, dict]:

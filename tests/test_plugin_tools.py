@@ -12,6 +12,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from cli_contract import run_bumptool
 
 from bumptool import hookimpl
 from bumptool.resources import shaders_dir
@@ -27,7 +28,7 @@ def cli(*args: str, cwd: Path | None = None, pythonpath: Path | None = None, tim
         env.pop(name, None)
     env["PYTHONPATH"] = str(pythonpath) if pythonpath else ""
     env.update(env_changes)
-    return subprocess.run([sys.executable, "-m", "bumptool", *args], cwd=cwd, env=env, capture_output=True, text=True, timeout=timeout)
+    return run_bumptool(args, cwd=cwd, env=env, timeout=timeout)
 
 
 def error_line(result) -> str:

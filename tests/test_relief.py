@@ -17,6 +17,7 @@ import sys
 
 import numpy as np
 import pytest
+from cli_contract import run_bumptool
 from gl_images import coverage, luminance
 
 from bumptool.preprocess.pngwrite import write_png
@@ -239,9 +240,7 @@ def test_an_explicit_parameter_overrides_the_relief(bench, grid):
 
 
 def _cli(*args: str) -> subprocess.CompletedProcess:
-    return subprocess.run(
-        [sys.executable, "-m", "bumptool", *args], capture_output=True, text=True, timeout=300
-    )
+    return run_bumptool(args, timeout=300)
 
 
 def test_relief_and_overrides_show_in_render_json(tmp_path):

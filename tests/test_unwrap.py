@@ -9,7 +9,7 @@ import textwrap
 
 import numpy as np
 import pytest
-from cli_contract import assert_refused
+from cli_contract import assert_refused, run_bumptool
 
 from bumptool.preprocess import unwrap
 
@@ -266,9 +266,8 @@ def test_many_zero_area_faces_through_the_cli(tmp_path):
     count = 60_000
     lines = ["v 0 0 0", "v 1 0 0", "v 0 1 0", "v 2 2 2"] + ["f 4 4 4"] * count + ["f 1 2 3"]
     (tmp_path / "flat.obj").write_text("\n".join(lines) + "\n")
-    result = subprocess.run([sys.executable, "-m", "bumptool", "bake", "mesh", "flat.obj", "-o", "flat.glb",
-                             "--unwrap", "always", "--json"], cwd=tmp_path, capture_output=True, text=True,
-                            timeout=300)
+    result = run_bumptool(["bake", "mesh", "flat.obj", "-o", "flat.glb", "--unwrap", "always", "--json"],
+                          cwd=tmp_path, timeout=300)
     assert result.returncode == 0, result.stderr
     import json
 
@@ -291,9 +290,8 @@ def test_bad_timeout_through_the_cli_is_one_line(tmp_path):
     (tmp_path / "t.obj").write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n")
     for value in ("nan", "-1"):
         env = dict(__import__("os").environ, BUMPTOOL_UNWRAP_TIMEOUT=value)
-        result = subprocess.run([sys.executable, "-m", "bumptool", "bake", "mesh", "t.obj", "-o", "t.glb",
-                                 "--unwrap", "always"], cwd=tmp_path, capture_output=True, text=True,
-                                env=env, timeout=120)
+        result = run_bumptool(["bake", "mesh", "t.obj", "-o", "t.glb", "--unwrap", "always"], cwd=tmp_path,
+                              env=env, timeout=120)
         assert_refused(result, "BUMPTOOL_UNWRAP_TIMEOUT", absent=(tmp_path / "t.glb",))
 
 

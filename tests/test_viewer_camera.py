@@ -9,6 +9,7 @@ import math
 
 import numpy as np
 import pytest
+from cli_contract import run_bumptool
 from test_viewer import click, key, move, run_view, scroll
 from test_viewer_compare import QUAD_OBJ
 
@@ -80,8 +81,6 @@ def test_a_mesh_alone_orbits_double_click_pivots_f_frames_c_switches(tmp_path, x
 
 
 def test_a_saved_scene_renders_as_the_viewer_showed_it_and_reopens_in_the_same_pose(tmp_path, xvfb_env):
-    import subprocess
-    import sys
 
     from PIL import Image
     from test_viewer import gui_click
@@ -103,10 +102,7 @@ def test_a_saved_scene_renders_as_the_viewer_showed_it_and_reopens_in_the_same_p
     # bumptool render of the saved file, at the 3D view's size, gives the viewer's pixels there
     x, y, w, h = shown["view_rect"]
     out = tmp_path / "rendered.png"
-    result = subprocess.run(
-        [sys.executable, "-m", "bumptool", "render", str(saved), "--size", f"{w}x{h}", "--out", str(out)],
-        capture_output=True, text=True, timeout=300, cwd=tmp_path,
-    )
+    result = run_bumptool(["render", str(saved), "--size", f"{w}x{h}", "--out", str(out)], timeout=300, cwd=tmp_path)
     assert result.returncode == 0, result.stderr
     rendered = np.asarray(Image.open(out).convert("RGB")).astype(np.int16)
     view = image[720 - (y + h) : 720 - y, x : x + w].astype(np.int16)

@@ -1,0 +1,77 @@
+"""The tests' CLI runner (cli_contract.run_bumptool): a run forked from the fork server is the
+run a fresh ``python -m bumptool`` gives, byte for byte, with its own environment and working
+directory, and a run past its timeout is killed."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import time
+from pathlib import Path
+
+import cli_contract
+import numpy as np
+import pytest
+from cli_contract import run_bumptool
+
+from bumptool.preprocess import pngwrite
+
+HOSTILE_SLEEP = Path(__file__).parent / "data" / "plugins" / "hostile" / "bumptool_hostile_sleep.py"
+
+
+@pytest.mark.parametrize("args, code", [
+    (["--help"], 0),
+    (["bake", "normal", "--help"], 0),
+    (["bake", "normal", "--no-such-option"], 2),  # a usage error
+    (["bake", "normal", "missing.png", "-o", "n.png"], 2),  # a user error
+    (["--version"], 0),
+    (["plugins", "--json"], 0),
+    (["render", "--technique", "normal", "--size", "48x32", "--out", "r.png"], 0),  # (--json holds timings)
+], ids=["help", "bake-normal-help", "usage-error", "missing-input", "version", "plugins-json", "render"])
+def test_a_forked_run_is_the_run_a_fresh_interpreter_gives(tmp_path, args, code):
+    fresh = run_bumptool(args, cwd=tmp_path, fork=False)
+    image = (tmp_path / "r.png").read_bytes() if (tmp_path / "r.png").exists() else None
+    (tmp_path / "r.png").unlink(missing_ok=True)
+    forked = run_bumptool(args, cwd=tmp_path, fork=True)
+    assert fresh.returncode == code, fresh.stderr
+    assert (forked.returncode, forked.stdout, forked.stderr) == (fresh.returncode, fresh.stdout, fresh.stderr)
+    if image is not None:
+        assert (tmp_path / "r.png").read_bytes() == image
+    if args == ["--help"]:
+        assert "Usage: python -m bumptool [OPTIONS] COMMAND [ARGS]..." in forked.stdout  # click's prog name
+
+
+def test_the_environment_and_the_working_directory_reach_the_command(tmp_path):
+    cache = tmp_path / "elsewhere" / "cache"
+    env = dict(os.environ, BUMPTOOL_CACHE=str(cache))
+    info = run_bumptool(["cache", "info", "--json"], cwd=tmp_path, env=env, fork=True)
+    assert info.returncode == 0, info.stderr
+    assert json.loads(info.stdout)["path"] == str(cache / "derived-normals")
+    pngwrite.write_png(tmp_path / "h.png", np.arange(64, dtype=np.uint8).reshape(8, 8) * 4)
+    baked = run_bumptool(["bake", "normal", "h.png", "-o", "n.png"], cwd=tmp_path, fork=True)
+    assert baked.returncode == 0, baked.stderr
+    assert (tmp_path / "n.png").stat().st_size > 0
+
+
+def test_start_time_variables_need_a_fresh_interpreter():
+    server = cli_contract._fork_server()
+    assert server is not None and server.serves(dict(os.environ))
+    assert not server.serves(dict(os.environ, PYTHONPATH="/elsewhere"))
+    assert not server.serves(dict(os.environ, OPENBLAS_NUM_THREADS="1"))
+    assert not server.serves(dict(os.environ, TERMINAL_WIDTH="50"))  # read by typer at import: "env_read"
+    assert server.serves(dict(os.environ, BUMPTOOL_CACHE="/elsewhere"))
+
+
+def test_a_run_past_its_timeout_is_killed(tmp_path):
+    env = dict(os.environ, BUMPTOOL_PLUGIN_PATH=str(HOSTILE_SLEEP), BUMPTOOL_PLUGIN_TIMEOUT="600")
+    start = time.monotonic()
+    with pytest.raises(subprocess.TimeoutExpired) as raised:
+        run_bumptool(["plugins", "--json", "--no-compile"], cwd=tmp_path, env=env, timeout=2, fork=True)
+    assert time.monotonic() - start < 30
+    assert b"hostile_sleep: importing forever" in raised.value.stderr
+    server = cli_contract._fork_server()
+    assert server is not None
+    children = Path(f"/proc/{server.process.pid}/task/{server.process.pid}/children").read_text().split()
+    assert children == []  # killed and reaped
+    assert run_bumptool(["--version"], cwd=tmp_path, fork=True).returncode == 0  # and the server serves on
