@@ -79,6 +79,7 @@ EXEC_SWITCH = "BUMPTOOL_TEST_EXEC"
 _START_PREFIXES = ("PYTHON", "LD_", "PYOPENGL_", "OPENBLAS", "GOTO", "OMP_", "MKL_", "NPY_", "NUMPY_", "LC_",
                    "MALLOC_", "GLIBC_")
 _START_NAMES = frozenset({"LANG"})
+_BASE_ENV = dict(os.environ)  # as the tests were collected, before any test changed it
 
 
 def _cli_command(args: Iterable[str | os.PathLike]) -> list[str]:
@@ -100,7 +101,7 @@ class _ForkServer:
     def __init__(self) -> None:
         self.folder = tempfile.mkdtemp(prefix="bumptool-fork-")
         self.path = os.path.join(self.folder, "socket")
-        self.env = dict(os.environ)
+        self.env = _BASE_ENV
         self.process = subprocess.Popen([sys.executable, str(_SERVER_SCRIPT), self.path], stdin=subprocess.PIPE,
                                         stdout=subprocess.PIPE, env=self.env)
         hello = json.loads(self.process.stdout.readline() or b"null")  # type: ignore[union-attr]
@@ -149,15 +150,17 @@ def _decode(data: bytes) -> str:
     return data.decode(locale.getpreferredencoding(False)).replace("\r\n", "\n").replace("\r", "\n")
 
 
-def _read_line(conn: socket.socket, deadline: float | None) -> dict | None:
-    data = b""
-    while not data.endswith(b"\n"):
+def _read_line(conn: socket.socket, pending: bytearray, deadline: float | None) -> dict | None:
+    """The server's next JSON line (None at end of file); ``pending`` holds what came after it."""
+    while b"\n" not in pending:
         conn.settimeout(None if deadline is None else max(deadline - time.monotonic(), 0.001))
         chunk = conn.recv(4096)
         if not chunk:
             return None
-        data += chunk
-    return json.loads(data)
+        pending += chunk
+    line, _, rest = bytes(pending).partition(b"\n")
+    pending[:] = rest
+    return json.loads(line)
 
 
 def _run_forked(server: _ForkServer, args: list[str], cwd: str, env: dict[str, str], timeout: float | None,
@@ -178,19 +181,20 @@ def _run_forked(server: _ForkServer, args: list[str], cwd: str, env: dict[str, s
             conn.connect(server.path)
             socket.send_fds(conn, [struct.pack(">I", len(request)) + request],
                             [stdin.fileno(), stdout.fileno(), stderr.fileno()])
-            started = _read_line(conn, None)
+            pending = bytearray()
+            started = _read_line(conn, pending, None)
         except OSError:
             return None
         if started is None:
             return None
         try:
-            ended = _read_line(conn, deadline)
+            ended = _read_line(conn, pending, deadline)
         except TimeoutError:
             try:
                 os.killpg(started["pid"], signal.SIGKILL)  # its session: the command and what it started
             except ProcessLookupError:
                 pass
-            _read_line(conn, None)
+            _read_line(conn, pending, None)
             stdout.seek(0)
             stderr.seek(0)
             raise subprocess.TimeoutExpired(command, timeout, output=stdout.read(), stderr=stderr.read()) from None
