@@ -56,7 +56,8 @@ view: setup
 # The tests include bench --vs-pyrender, so they need the pyrender peer venv too (about 20 s once).
 # The tests start bumptool in hundreds of subprocesses: its bytecode is compiled once here (an
 # editable install compiles none, and PYTHONDONTWRITEBYTECODE would make every process compile
-# it again); compileall only rewrites what changed.
+# it again); compileall only rewrites what changed. Most of those are forked from a fork server that
+# has imported bumptool already (tests/cli_contract.py); BUMPTOOL_TEST_EXEC=1 starts each afresh.
 test: setup peers
 	@$(PY) -m compileall -q bumptool plugins assets shaders examples/bumptool-relief/src >/dev/null
 	$(PY) -m pytest $(PYTEST_ARGS)

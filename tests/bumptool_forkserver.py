@@ -6,7 +6,8 @@ test pays for the fork and not for interpreter start and imports (tests/cli_cont
 Run as ``python tests/bumptool_forkserver.py SOCKET``. It imports, listens on the Unix socket
 SOCKET, writes one JSON line to stdout ({"pid", "env_read"}: the environment variables the
 imports read, which a request must not change) and then serves one connection at a time until
-its stdin reaches end of file (the client closed it or died); it never runs a command itself, so
+its stdin reaches end of file (the client closed it or died: then it kills the running child and
+removes SOCKET and its folder, if empty); it never runs a command itself, so
 every child starts from the same state, the state ``python -m bumptool`` has before its
 ``__main__`` runs. A request is a 4-byte big-endian length, that many bytes of JSON {argv, cwd,
 env, umask}, and three file descriptors (the child's stdin, stdout and stderr) sent with the first
@@ -245,6 +246,7 @@ def main() -> None:
         listener.close()
         try:
             os.unlink(path)
+            os.rmdir(os.path.dirname(path))  # the client's folder for it, when nothing else is there
         except OSError:
             pass
 
