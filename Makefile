@@ -57,13 +57,15 @@ view: setup
 	$(BUMPTOOL) view
 
 # The tests include bench --vs-pyrender, so they need the pyrender peer venv too (about 20 s once).
-# The tests start bumptool in hundreds of subprocesses: its bytecode is compiled once here (an
-# editable install compiles none, and PYTHONDONTWRITEBYTECODE would make every process compile
-# it again); compileall only rewrites what changed. Most of those are forked from a fork server that
-# has imported bumptool already (tests/cli_contract.py); BUMPTOOL_TEST_EXEC=1 starts each afresh.
+# The tests start bumptool in hundreds of subprocesses, most of them forked from a fork server that
+# has imported bumptool already (tests/cli_contract.py; BUMPTOOL_TEST_EXEC=1 starts each afresh).
+# Bytecode: bumptool's is compiled once here (an editable install compiles none), and the run may
+# write bytecode caches (__pycache__, git-ignored) even where PYTHONDONTWRITEBYTECODE is set: without
+# them each xdist worker rewrites every test module's asserts again (5 s a process instead of 2 s)
+# and each fresh interpreter compiles bumptool again; compileall only rewrites what changed.
 test: setup peers
 	@$(PY) -m compileall -q bumptool plugins assets shaders examples/bumptool-relief/src >/dev/null
-	$(PY) -m pytest -n $(PYTEST_JOBS) --dist worksteal $(PYTEST_ARGS)
+	PYTHONDONTWRITEBYTECODE= $(PY) -m pytest -n $(PYTEST_JOBS) --dist worksteal $(PYTEST_ARGS)
 
 # ruff (configured in pyproject.toml) over the tree, and mypy over the public plugin API.
 lint: $(VENV)/.installed
