@@ -49,10 +49,21 @@ PRELOAD = (
     "concurrent.futures.process", "multiprocessing", "zipfile", "csv", "statistics",
 )
 NEVER = ("moderngl", "glcontext", "OpenGL", "glfw", "imgui", "imgui_bundle", "xatlas")
+# The "view" flavour (``python tests/bumptool_forkserver.py SOCKET view``) serves `view` runs: it
+# also imports the window, GUI and GL bindings, none of which opens a display, a window or a GL
+# context (or starts a thread) on import. PyOpenGL and glfw pick their platform from DISPLAY /
+# WAYLAND_DISPLAY as they are imported, so the client starts it with the viewer runs' environment.
+VIEW_PRELOAD = (
+    "glfw", "imgui_bundle", "OpenGL.GL", "imgui_bundle.python_backends.glfw_backend",
+    "imgui_bundle.python_backends.opengl_backend_programmable", "moderngl",
+    "bumptool.render.renderer", "bumptool.viewer.app", "bumptool.viewer.gui", "bumptool.viewer.window",
+    "bumptool.viewer.scene_view", "bumptool.viewer.overlays", "bumptool.viewer.hot_reload",
+)
+VIEW_NEVER = ("glcontext", "xatlas")
 
 
-def preload() -> list[str]:
-    """Import PRELOAD, recording every environment variable read meanwhile (names, sorted)."""
+def preload(modules: tuple[str, ...] = PRELOAD, never: tuple[str, ...] = NEVER) -> list[str]:
+    """Import ``modules``, recording every environment variable read meanwhile (names, sorted)."""
     read: set[str] = set()
     environ = type(os.environ)
     getitem, iterate = environ.__getitem__, environ.__iter__
@@ -67,14 +78,14 @@ def preload() -> list[str]:
 
     environ.__getitem__, environ.__iter__ = recording_getitem, recording_iter
     try:
-        for name in PRELOAD:
+        for name in modules:
             try:
                 __import__(name)
             except ImportError:
                 pass
     finally:
         environ.__getitem__, environ.__iter__ = getitem, iterate
-    loaded = sorted(m for m in sys.modules if m.split(".")[0] in NEVER)
+    loaded = sorted(m for m in sys.modules if m.split(".")[0] in never)
     if loaded:
         raise SystemExit(f"bumptool_forkserver: the preload imported {loaded}")
     return sorted(read)
@@ -234,7 +245,8 @@ def serve(listener: socket.socket) -> None:
 
 def main() -> None:
     path = sys.argv[1]
-    env_read = preload()
+    view = sys.argv[2:] == ["view"]
+    env_read = preload(PRELOAD + VIEW_PRELOAD, VIEW_NEVER) if view else preload()
     listener = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
     listener.bind(path)
     listener.listen(4)

@@ -98,12 +98,12 @@ def _value(env: Mapping[str, str], name: str) -> str | None:
 class _ForkServer:
     """One tests/bumptool_forkserver.py process for this test process, started on first use."""
 
-    def __init__(self) -> None:
+    def __init__(self, flavour: str = "cli", env: Mapping[str, str] | None = None) -> None:
         self.folder = tempfile.mkdtemp(prefix="bumptool-fork-")
         self.path = os.path.join(self.folder, "socket")
-        self.env = _BASE_ENV
-        self.process = subprocess.Popen([sys.executable, str(_SERVER_SCRIPT), self.path], stdin=subprocess.PIPE,
-                                        stdout=subprocess.PIPE, env=self.env)
+        self.env = _BASE_ENV if env is None else dict(env)
+        self.process = subprocess.Popen([sys.executable, str(_SERVER_SCRIPT), self.path, flavour],
+                                        stdin=subprocess.PIPE, stdout=subprocess.PIPE, env=self.env)
         hello = json.loads(self.process.stdout.readline() or b"null")  # type: ignore[union-attr]
         if not isinstance(hello, dict):
             self.close()
@@ -129,20 +129,21 @@ class _ForkServer:
         shutil.rmtree(self.folder, ignore_errors=True)
 
 
-_server: _ForkServer | None = None
-_server_failed = False
+_servers: dict[str, _ForkServer] = {}
+_failed: set[str] = set()
 
 
-def _fork_server() -> _ForkServer | None:
-    global _server, _server_failed
-    if _server is None and not _server_failed:
+def _fork_server(flavour: str, env: Mapping[str, str]) -> _ForkServer | None:
+    """This process's server of ``flavour``: "cli", started with the tests' environment, or
+    "view", started with the first viewer run's (the display it names is read at import)."""
+    if flavour not in _servers and flavour not in _failed:
         try:
-            _server = _ForkServer()
+            _servers[flavour] = server = _ForkServer(flavour, env if flavour == "view" else None)
         except (OSError, RuntimeError, ValueError):
-            _server_failed = True
+            _failed.add(flavour)
         else:
-            atexit.register(_server.close)
-    return _server
+            atexit.register(server.close)
+    return _servers.get(flavour)
 
 
 def _decode(data: bytes) -> str:
@@ -207,7 +208,7 @@ def _run_forked(server: _ForkServer, args: list[str], cwd: str, env: dict[str, s
 
 def run_bumptool(args: Iterable[str | os.PathLike], *, cwd: str | os.PathLike | None = None,
                  env: Mapping[str, str] | None = None, timeout: float | None = 300,
-                 input: str | None = None, fork: bool | None = None) -> subprocess.CompletedProcess:
+                 input: str | None = None, fork: bool | None = None, flavour: str = "cli") -> subprocess.CompletedProcess:
     """``python -m bumptool ARGS`` in ``cwd`` with ``env`` (default: this process's), output
     captured as text, stdin ``input`` or empty; like ``subprocess.run(..., capture_output=True,
     text=True, timeout=timeout)``, raising subprocess.TimeoutExpired after killing the command.
@@ -220,12 +221,13 @@ def run_bumptool(args: Iterable[str | os.PathLike], *, cwd: str | os.PathLike | 
     those the server's imports read), and always with BUMPTOOL_TEST_EXEC=1 in the tests'
     environment (``BUMPTOOL_TEST_EXEC=1 make test``: the whole suite the old way, to compare).
     ``fork=True`` insists on the fork server (RuntimeError when it cannot take the run),
-    ``fork=False`` runs a fresh interpreter: for tests that compare the two."""
+    ``fork=False`` runs a fresh interpreter: for tests that compare the two. ``flavour="view"``:
+    a `view` run, on a server that has imported the viewer too (one per display)."""
     env = dict(os.environ if env is None else env)
     cwd = os.fspath(os.getcwd() if cwd is None else cwd)
     args = [os.fspath(arg) for arg in args]
     if fork or (fork is None and os.environ.get(EXEC_SWITCH) != "1"):
-        server = _fork_server()
+        server = _fork_server(flavour, env)
         if server is not None and server.serves(env):
             result = _run_forked(server, args, os.path.abspath(cwd), env, timeout, input)
             if result is not None:

@@ -14,6 +14,7 @@ import cli_contract
 import numpy as np
 import pytest
 from cli_contract import run_bumptool
+from PIL import Image
 
 from bumptool.preprocess import pngwrite
 
@@ -55,7 +56,7 @@ def test_the_environment_and_the_working_directory_reach_the_command(tmp_path):
 
 
 def test_start_time_variables_need_a_fresh_interpreter():
-    server = cli_contract._fork_server()
+    server = cli_contract._fork_server("cli", os.environ)
     assert server is not None and server.serves(dict(os.environ))
     assert not server.serves(dict(os.environ, PYTHONPATH="/elsewhere"))
     assert not server.serves(dict(os.environ, OPENBLAS_NUM_THREADS="1"))
@@ -70,8 +71,30 @@ def test_a_run_past_its_timeout_is_killed(tmp_path):
         run_bumptool(["plugins", "--json", "--no-compile"], cwd=tmp_path, env=env, timeout=2, fork=True)
     assert time.monotonic() - start < 30
     assert b"hostile_sleep: importing forever" in raised.value.stderr
-    server = cli_contract._fork_server()
+    server = cli_contract._fork_server("cli", os.environ)
     assert server is not None
     children = Path(f"/proc/{server.process.pid}/task/{server.process.pid}/children").read_text().split()
     assert children == []  # killed and reaped
     assert run_bumptool(["--version"], cwd=tmp_path, fork=True).returncode == 0  # and the server serves on
+
+
+def test_a_forked_viewer_run_is_a_fresh_one(tmp_path, xvfb_env):
+    """The "view" flavour (GL bindings, glfw and imgui imported before the fork): the same image,
+    state and output as a fresh interpreter's."""
+    runs = {}
+    for fork in (True, False):
+        folder = tmp_path / ("forked" if fork else "fresh")  # the same names in each: the same output
+        folder.mkdir()
+        (folder / "none.jsonl").write_text("")
+        args = ["view", "--size", "320x200", "--fps-cap", "0", "--hide-gui", "--exit-after", "3",
+                "--input-script", "none.jsonl", "--screenshot", "shot.png", "--dump-state", "state.json"]
+        result = run_bumptool(args, cwd=folder, env=xvfb_env, fork=fork, flavour="view")
+        assert result.returncode == 0, result.stderr
+        state = json.loads((folder / "state.json").read_text())
+        runs[fork] = (result.stdout, result.stderr, np.asarray(Image.open(folder / "shot.png")), state)
+    (out_a, err_a, image_a, state_a), (out_b, err_b, image_b, state_b) = runs[True], runs[False]
+    assert (out_a, err_a) == (out_b, err_b)
+    assert np.array_equal(image_a, image_b)
+    for key in ("frames", "gl_renderer", "gl_version", "window_size", "framebuffer_size", "camera", "lights", "gl_errors"):
+        assert state_a[key] == state_b[key], key
+    assert cli_contract._servers["view"].env["DISPLAY"] == xvfb_env["DISPLAY"]

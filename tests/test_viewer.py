@@ -10,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from cli_contract import run_bumptool
 from PIL import Image
 
 pytestmark = pytest.mark.window
@@ -32,7 +33,8 @@ def run_view(
         "--screenshot", str(shot), "--dump-state", str(state),
         "--screenshot-dir", str(tmp_path), *args,
     ]
-    result = subprocess.run(command, env=env, capture_output=True, text=True, timeout=timeout, cwd=tmp_path)
+    # forked from a server that has imported the viewer (tests/cli_contract.py; its `view` flavour)
+    result = run_bumptool(command[3:], cwd=tmp_path, env=env, timeout=timeout, flavour="view")
     assert result.returncode == 0, result.stderr[-3000:]
     if stderr is not None:
         stderr.append(result.stderr)
