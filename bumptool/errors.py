@@ -26,8 +26,9 @@ class OutputError(BumptoolError):
 
 
 def check_choice(name: str, value: object, choices: tuple) -> object:
-    """``value`` if it is one of ``choices``, else ValueError: "unknown NAME VALUE (known: ...)".
-    (The CLI and the scene reader turn it into an InputError naming the option or key.)"""
+    """``value`` if it is one of ``choices``, else ValueError: "unknown NAME VALUE (known: ...)"
+    (the CLI turns it into an InputError naming its option; the scene reader has its own message,
+    naming the key)."""
     if value not in choices:
         raise ValueError(f"unknown {name} {value!r} (known: {', '.join(map(str, choices))})")
     return value
@@ -54,4 +55,4 @@ def check_number(
     ):
         return
     bound = f" > {above:g}" if above is not None else f" >= {at_least:g}" if at_least is not None else ""
-    raise error(f"{name} must be a finite {'non-zero ' if nonzero else ''}{what}{bound}, not {value:g}")
+    raise error(f"{name} must be a finite {'non-zero ' if nonzero else ''}{what}{bound}, not {value}")

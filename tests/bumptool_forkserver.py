@@ -230,13 +230,16 @@ def serve(listener: socket.socket) -> None:
             watch = os.pidfd_open(pid)
             try:
                 while True:
-                    ready, _, _ = select.select([watch, control], [], [])
+                    ready, _, _ = select.select([watch, control, conn], [], [])
                     if watch in ready:
                         break
-                    if not os.read(control, 4096):  # the client is gone: so is its child
+                    if control in ready and not os.read(control, 4096):  # the client is gone: so is its child
                         _kill(pid)
                         os.waitpid(pid, 0)
                         return
+                    if conn in ready and not conn.recv(1):  # the request was abandoned: end its child
+                        _kill(pid)
+                        break
             finally:
                 os.close(watch)
             _, status = os.waitpid(pid, 0)
@@ -245,6 +248,10 @@ def serve(listener: socket.socket) -> None:
 
 def main() -> None:
     path = sys.argv[1]
+    try:  # each child is watched through a pidfd (Linux >= 5.3, and not every seccomp profile allows it)
+        os.close(os.pidfd_open(os.getpid()))
+    except (AttributeError, OSError):
+        raise SystemExit("bumptool_forkserver: no pidfd_open here; the client runs each command afresh") from None
     view = sys.argv[2:] == ["view"]
     env_read = preload(PRELOAD + VIEW_PRELOAD, VIEW_NEVER) if view else preload()
     listener = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)

@@ -102,6 +102,7 @@ class _ForkServer:
         self.folder = tempfile.mkdtemp(prefix="bumptool-fork-")
         self.path = os.path.join(self.folder, "socket")
         self.env = _BASE_ENV if env is None else dict(env)
+        self.owner = os.getpid()
         self.process = subprocess.Popen([sys.executable, str(_SERVER_SCRIPT), self.path, flavour],
                                         stdin=subprocess.PIPE, stdout=subprocess.PIPE, env=self.env)
         hello = json.loads(self.process.stdout.readline() or b"null")  # type: ignore[union-attr]
@@ -118,6 +119,8 @@ class _ForkServer:
         return all(_value(env, name) == _value(self.env, name) for name in names)
 
     def close(self) -> None:
+        if os.getpid() != self.owner:  # a forked copy of the test process: the server is not its own
+            return
         if self.process.poll() is None:
             self.process.stdin.close()  # type: ignore[union-attr]  # end of file: the server stops
             try:
@@ -183,7 +186,9 @@ def _run_forked(server: _ForkServer, args: list[str], cwd: str, env: dict[str, s
             socket.send_fds(conn, [struct.pack(">I", len(request)) + request],
                             [stdin.fileno(), stdout.fileno(), stderr.fileno()])
             pending = bytearray()
-            started = _read_line(conn, pending, None)
+            started = _read_line(conn, pending, deadline)
+        except TimeoutError:  # the server never started it: a stuck server fails the test, not hangs it
+            raise subprocess.TimeoutExpired(command, timeout) from None
         except OSError:
             return None
         if started is None:

@@ -68,7 +68,7 @@ def test_a_run_past_its_timeout_is_killed(tmp_path):
     env = dict(os.environ, BUMPTOOL_PLUGIN_PATH=str(HOSTILE_SLEEP), BUMPTOOL_PLUGIN_TIMEOUT="600")
     start = time.monotonic()
     with pytest.raises(subprocess.TimeoutExpired) as raised:
-        run_bumptool(["plugins", "--json", "--no-compile"], cwd=tmp_path, env=env, timeout=2, fork=True)
+        run_bumptool(["plugins", "--json", "--no-compile"], cwd=tmp_path, env=env, timeout=10, fork=True)
     assert time.monotonic() - start < 30
     assert b"hostile_sleep: importing forever" in raised.value.stderr
     server = cli_contract._fork_server("cli", os.environ)

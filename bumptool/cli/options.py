@@ -213,12 +213,6 @@ def parse_assignments(items: Iterable[str], option: str) -> dict[str, str]:
     return result
 
 
-def parse_textures(items: Iterable[str]) -> dict[str, Path]:
-    """``ROLE=PATH`` (a role of :data:`TEXTURE_ROLES`) → {role: existing file}; see
-    :func:`parse_texture_options` for a normal map's ``:directx`` suffix."""
-    return parse_texture_options(items)[0]
-
-
 def parse_texture_options(items: Iterable[str]) -> tuple[dict[str, Path], str | None]:
     """``ROLE=PATH`` strings → ({role: existing file}, the normal map's convention or None). A
     normal map's path may end in ``:directx`` or ``:opengl``, how it stores green (a path that

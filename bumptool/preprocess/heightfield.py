@@ -163,10 +163,7 @@ def _derivative_spectra(wx: np.ndarray, wr: np.ndarray, filter: str) -> tuple[np
     if filter == "spectral":
         # The ideal derivative; at the Nyquist frequency (-1)^x has no defined slope: 0.
         return wx * (np.abs(wx) < np.float32(np.pi)), -wr * (np.abs(wr) < np.float32(np.pi))
-    try:
-        a, b = FILTERS[filter]
-    except KeyError:
-        raise ValueError(f"unknown filter {filter!r}; choose one of {', '.join(INTEGRATION_FILTERS)}") from None
+    a, b = FILTERS[filter]  # (integrate_slopes checked the name)
     # bake normal: x taps (h[x+1] - h[x-1]) / 2 -> i sin(w); y up: (h[r-1] - h[r+1]) / 2 ->
     # -i sin(w_r); the cross smoothing (a, b, a) / (2a + b) -> (b + 2a cos w) / (b + 2a).
     if a == 0.0:

@@ -35,9 +35,8 @@ import numpy as np
 
 from bumptool.errors import InputError, check_choice, check_number
 from bumptool.fileio import check_png_job
-from bumptool.preprocess.choices import RELIEF_KINDS
+from bumptool.preprocess.choices import BITS, RELIEF_KINDS
 from bumptool.preprocess.normalmap import (
-    BITS,
     _check_height,
     _parallel_bands,
     _prepare_height,

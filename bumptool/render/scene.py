@@ -26,7 +26,7 @@ TEXTURE_ROLES = ("diffuse", "height", "normal", "metallic_roughness", "occlusion
 # default) and glTF metallic-roughness PBR (lib/pbr.glsl). The index is the uniform u_shading.
 SHADING_MODELS = ("blinn_phong", "pbr")
 # How a given normal map stores green: "opengl" (glTF, bumptool: +v up) or "directx" (-v).
-NORMAL_CONVENTIONS = CONVENTIONS  # how a normal map stores green
+NORMAL_CONVENTIONS = CONVENTIONS
 # The technique of an object that names none (and of a mesh file's object whose material has no
 # normal map); a mesh file's object whose material has a normal map gets MAPPED_TECHNIQUE.
 DEFAULT_TECHNIQUE = "basic"
