@@ -31,7 +31,7 @@ import numpy as np
 from bumptool.errors import InputError, OutputError, check_choice
 from bumptool.fileio import check_input_file, check_output_path
 from bumptool.preprocess.choices import TANGENT_MODES, UNWRAP_MODES
-from bumptool.preprocess.geometry import connected_labels, face_areas, weld
+from bumptool.preprocess.geometry import face_areas, weld
 from bumptool.preprocess.mesh import MeshData
 
 #: progress(done, total, message); ``done``/``total`` in faces of the current mesh's unwrap.
@@ -75,12 +75,11 @@ def count_uv_charts(mesh: MeshData) -> int:
     """The number of UV islands: faces connected through corners with equal position and UV."""
     if mesh.uvs is None or mesh.face_count == 0:
         return 0
+    from bumptool.preprocess.unwrap import chart_labels
+
     ids = weld(np.concatenate([mesh.positions, mesh.uvs], axis=1))
-    m = mesh.face_count
-    corner_vertex = ids[mesh.faces.reshape(-1).astype(np.int64)]
-    rows = np.repeat(np.arange(m), 3)
-    labels = connected_labels(m + int(ids.max()) + 1, np.stack([rows, m + corner_vertex], axis=1))
-    return int(len(np.unique(labels[:m])))
+    face_charts, _ = chart_labels(ids[mesh.faces.astype(np.int64)], int(ids.max()) + 1)
+    return int(len(np.unique(face_charts)))
 
 
 def _has_textures(material) -> bool:

@@ -47,10 +47,8 @@ def _check_height(height: np.ndarray) -> np.ndarray:
 
 
 def _check_filter(filter: str) -> tuple[float, float]:
-    try:
-        return FILTERS[filter]
-    except KeyError:
-        raise ValueError(f"unknown filter {filter!r}; choose one of {', '.join(FILTERS)}") from None
+    check_choice("filter", filter, tuple(FILTERS))
+    return FILTERS[filter]
 
 
 def _rows_with_halo(height: np.ndarray, r0: int, r1: int, wrap: bool) -> np.ndarray:
@@ -381,11 +379,10 @@ def decode_normal(rgb: np.ndarray, convention: str = "opengl", normalize: bool =
     if rgb.dtype not in (np.uint8, np.uint16):
         raise ValueError(f"rgb must be uint8 or uint16, not {rgb.dtype}")
     top = float(np.iinfo(rgb.dtype).max)
+    check_choice("convention", convention, CONVENTIONS)
     normals = rgb[..., :3].astype(np.float32) * np.float32(2.0 / top) - np.float32(1.0)
     if convention == "directx":
         normals[..., 1] *= -1.0
-    elif convention != "opengl":
-        raise ValueError(f"convention must be one of {', '.join(CONVENTIONS)}, not {convention!r}")
     if normalize:
         normals /= np.linalg.norm(normals, axis=-1, keepdims=True)
     return normals

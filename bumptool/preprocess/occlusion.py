@@ -215,15 +215,14 @@ def relief_map(height: np.ndarray, kind: str, radius: float, depth: float = 1.0,
     """The ``kind`` ("ao", "cavity" or "curvature") map of ``height`` as (H, W) float32 in
     [0, 1]: AO as is; cavity and curvature mapped with tanh around 0.5 (= flat). ``progress``:
     see :func:`ambient_occlusion` (the other kinds take well under a second)."""
+    check_choice("kind", kind, RELIEF_KINDS)
     if kind == "ao":
         return ambient_occlusion(height, radius, depth, wrap, directions, threads=threads,
                                  progress=progress)
     if kind == "cavity":
         signed = cavity(height, radius, depth, wrap) * np.float32(1.0 / radius)
-    elif kind == "curvature":
+    else:  # curvature
         signed = curvature(height, radius, depth, wrap) * np.float32(radius / 2.0)
-    else:
-        raise ValueError(f"kind must be one of {', '.join(RELIEF_KINDS)}, not {kind!r}")
     np.tanh(signed, out=signed)
     signed *= np.float32(0.5)
     signed += np.float32(0.5)

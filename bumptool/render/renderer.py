@@ -22,7 +22,7 @@ from typing import Any
 
 import numpy as np
 
-from bumptool.errors import InputError
+from bumptool.errors import InputError, check_choice
 from bumptool.render import glsl
 from bumptool.render.assets import AssetCache, TextureSource, scene_bounds
 from bumptool.render.camera import (
@@ -690,8 +690,10 @@ def make_renderer(
 
 def material_uniforms(obj: SceneObject, shading: str) -> dict[str, Any]:
     """The object's material as the shared library reads it (lib/material.glsl, lib/pbr.glsl)."""
-    if shading not in SHADING_MODELS:
-        raise InputError(f"object {obj.name!r}: unknown shading {shading!r} (known: {', '.join(SHADING_MODELS)})")
+    try:
+        check_choice("shading", shading, SHADING_MODELS)
+    except ValueError as error:
+        raise InputError(f"object {obj.name!r}: {error}") from None
     return {
         "u_shading": SHADING_MODELS.index(shading),
         "u_base_color_factor": tuple(float(v) for v in obj.base_color_factor),
