@@ -218,7 +218,8 @@ def parse_texture_options(items: Iterable[str]) -> tuple[dict[str, Path], str | 
     normal map's path may end in ``:directx`` or ``:opengl``, how it stores green (a path that
     itself ends so and exists is taken as the path)."""
     from bumptool.fileio import check_input_file
-    from bumptool.render.scene import NORMAL_CONVENTIONS, TEXTURE_ROLES
+    from bumptool.preprocess.choices import CONVENTIONS
+    from bumptool.render.scene import TEXTURE_ROLES
 
     textures: dict[str, Path] = {}
     convention: str | None = None
@@ -226,7 +227,7 @@ def parse_texture_options(items: Iterable[str]) -> tuple[dict[str, Path], str | 
         if role not in TEXTURE_ROLES:
             raise InputError(f"--texture: unknown role {role!r} (known: {', '.join(TEXTURE_ROLES)})")
         head, sep, tail = value.rpartition(":")
-        if sep and tail.lower() in NORMAL_CONVENTIONS and not Path(value).expanduser().is_file():
+        if sep and tail.lower() in CONVENTIONS and not Path(value).expanduser().is_file():
             if role != "normal":
                 raise InputError(f"--texture {role}=...:{tail}: a convention is given for normal maps only")
             value, convention = head, tail.lower()

@@ -22,7 +22,7 @@ from bumptool.cli.options import (
     parse_texture_options,
     use_plugins,
 )
-from bumptool.errors import BumptoolError
+from bumptool.errors import BumptoolError, check_number
 from bumptool.viewer.keys import key_help_text
 
 view_app = typer.Typer()
@@ -108,13 +108,12 @@ def view(
     texture: TextureOption = None,
     plugin: PluginOption = None,
 ) -> None:
-    import math
 
     from bumptool.viewer.app import ViewerOptions, run_viewer
     from bumptool.viewer.layout import default_layout_file
 
-    if fixed_dt is not None and not (math.isfinite(fixed_dt) and fixed_dt >= 0):
-        raise BumptoolError(f"--fixed-dt must be a finite number of seconds >= 0, not {fixed_dt}")
+    if fixed_dt is not None:
+        check_number("--fixed-dt", fixed_dt, at_least=0, what="number of seconds", error=BumptoolError)
     apply_confine(confine)
     use_plugins(plugin)
 

@@ -15,7 +15,6 @@ from typing import Any
 import numpy as np
 
 from bumptool.errors import InputError, check_choice
-from bumptool.preprocess.choices import CONVENTIONS
 from bumptool.render.camera import Camera, OrbitCamera
 from bumptool.render.technique import Param
 
@@ -25,8 +24,6 @@ TEXTURE_ROLES = ("diffuse", "height", "normal", "metallic_roughness", "occlusion
 # Lighting models of the shared library (lib/lights.glsl): the report's Blinn-Phong (the
 # default) and glTF metallic-roughness PBR (lib/pbr.glsl). The index is the uniform u_shading.
 SHADING_MODELS = ("blinn_phong", "pbr")
-# How a given normal map stores green: "opengl" (glTF, bumptool: +v up) or "directx" (-v).
-NORMAL_CONVENTIONS = CONVENTIONS
 # The technique of an object that names none (and of a mesh file's object whose material has no
 # normal map); a mesh file's object whose material has a normal map gets MAPPED_TECHNIQUE.
 DEFAULT_TECHNIQUE = "basic"

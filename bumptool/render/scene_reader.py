@@ -18,6 +18,7 @@ from typing import Any
 import numpy as np
 
 from bumptool.errors import InputError
+from bumptool.preprocess.choices import CONVENTIONS
 from bumptool.preprocess.meshio import MESH_SUFFIXES
 from bumptool.render.camera import Camera, OrbitCamera
 from bumptool.render.scene import (
@@ -29,7 +30,6 @@ from bumptool.render.scene import (
     LIGHTING_PARAMS,
     MAPPED_TECHNIQUE,
     MAX_LIGHTS,
-    NORMAL_CONVENTIONS,
     PRESETS,
     SHADING_MODELS,
     TEXTURE_ROLES,
@@ -279,8 +279,8 @@ def _read_object(reader: _Reader, index: int, registry, relief=(DEFAULT_RELIEF_D
         if role in textures_reader.data
     }
     # the normal map's convention: in the textures table (beside the map) or on the object
-    convention = _read_choice(textures_reader, "normal_convention", None, NORMAL_CONVENTIONS)
-    convention = _read_choice(reader, "normal_convention", convention or "opengl", NORMAL_CONVENTIONS)
+    convention = _read_choice(textures_reader, "normal_convention", None, CONVENTIONS)
+    convention = _read_choice(reader, "normal_convention", convention or "opengl", CONVENTIONS)
     technique = reader.string("technique", DEFAULT_TECHNIQUE)
     params_reader = reader.table("params")
     params = dict(params_reader.data)

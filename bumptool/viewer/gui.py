@@ -297,10 +297,11 @@ class Gui:
         metallic and roughness factors."""
         from imgui_bundle import imgui
 
-        from bumptool.render.scene import NORMAL_CONVENTIONS, SHADING_MODELS
+        from bumptool.preprocess.choices import CONVENTIONS
+        from bumptool.render.scene import SHADING_MODELS
 
         for key, label, choices in (("shading", "shading", SHADING_MODELS),
-                                    ("normal_convention", "normal convention", NORMAL_CONVENTIONS)):
+                                    ("normal_convention", "normal convention", CONVENTIONS)):
             current = choices.index(obj[key]) if obj[key] in choices else 0
             changed, current = imgui.combo(label, current, list(choices))
             self._track(APPEARANCE, label)

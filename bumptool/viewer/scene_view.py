@@ -439,11 +439,12 @@ class SceneView:
             obj.params.pop(param.name, None)
 
     def set_material_choice(self, index: int, key: str, value: str) -> None:
-        """The object's ``shading`` (SHADING_MODELS) or ``normal_convention`` (NORMAL_CONVENTIONS)."""
+        """The object's ``shading`` (SHADING_MODELS) or ``normal_convention`` (preprocess.choices.CONVENTIONS)."""
         from bumptool.errors import check_choice
-        from bumptool.render.scene import NORMAL_CONVENTIONS, SHADING_MODELS
+        from bumptool.preprocess.choices import CONVENTIONS
+        from bumptool.render.scene import SHADING_MODELS
 
-        known = {"shading": SHADING_MODELS, "normal_convention": NORMAL_CONVENTIONS}[key]
+        known = {"shading": SHADING_MODELS, "normal_convention": CONVENTIONS}[key]
         try:
             setattr(self.scene.objects[index], key, check_choice(key.replace("_", " "), value, known))
         except ValueError as error:
