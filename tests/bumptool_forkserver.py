@@ -10,7 +10,7 @@ its stdin reaches end of file (the client closed it or died: then it kills the r
 removes SOCKET and its folder, if empty); it never runs a command itself, so
 every child starts from the same state, the state ``python -m bumptool`` has before its
 ``__main__`` runs. A request is a 4-byte big-endian length, that many bytes of JSON {argv, cwd,
-env, umask}, and three file descriptors (the child's stdin, stdout and stderr) sent with the first
+env, umask, rlimits: [[RLIMIT_*, limit], ...]}, and three file descriptors (the child's stdin, stdout and stderr) sent with the first
 bytes. The server answers ``{"pid": N}`` at once, then ``{"returncode": N}`` when the child has
 ended (a signal N as -N, as subprocess reports it). Nothing that opens a GL context or a window
 is imported here (moderngl, glcontext, PyOpenGL, glfw, imgui), nor xatlas: a child imports them
@@ -23,6 +23,7 @@ import atexit
 import io
 import json
 import os
+import resource
 import runpy
 import select
 import signal
@@ -134,6 +135,8 @@ def run_child(request: dict, fds: list[int], closing: list[socket.socket]) -> No
             _stdio(fd, f"<{name}>", model) for fd, name, model in zip((0, 1, 2), ("stdin", "stdout", "stderr"), models)
         )
         sys.__stdin__, sys.__stdout__, sys.__stderr__ = sys.stdin, sys.stdout, sys.stderr
+        for which, limit in request["rlimits"]:
+            resource.setrlimit(which, (limit, limit))
         os.umask(request["umask"])
         os.chdir(request["cwd"])
         os.environ.clear()

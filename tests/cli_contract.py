@@ -15,6 +15,7 @@ import hashlib
 import json
 import locale
 import os
+import resource
 import shutil
 import signal
 import socket
@@ -132,21 +133,44 @@ class _ForkServer:
         shutil.rmtree(self.folder, ignore_errors=True)
 
 
-_servers: dict[str, _ForkServer] = {}
+_servers: dict[str, list[_ForkServer]] = {}  # flavour -> this process's servers, oldest first
 _failed: set[str] = set()
+_asked: dict[tuple, int] = {}  # (flavour, start environment) -> runs that found no server for it
+_MAX_SERVERS = 3  # per flavour; a new one beyond that replaces the oldest
 
 
-def _fork_server(flavour: str, env: Mapping[str, str]) -> _ForkServer | None:
-    """This process's server of ``flavour``: "cli", started with the tests' environment, or
-    "view", started with the first viewer run's (the display it names is read at import)."""
-    if flavour not in _servers and flavour not in _failed:
-        try:
-            _servers[flavour] = server = _ForkServer(flavour, env if flavour == "view" else None)
-        except (OSError, RuntimeError, ValueError):
-            _failed.add(flavour)
-        else:
-            atexit.register(server.close)
-    return _servers.get(flavour)
+def _start_environment(env: Mapping[str, str]) -> tuple:
+    return tuple(sorted((name, _value(env, name)) for name in env if _acts_at_start(name) and _value(env, name) is not None))
+
+
+def _fork_server(flavour: str, env: Mapping[str, str], insist: bool = False) -> _ForkServer | None:
+    """This process's server of ``flavour`` that can run a command with ``env``, or None.
+
+    The first "cli" server starts with the tests' environment; the first "view" one with the
+    first viewer run's (the display it names is read at import). A run whose start environment
+    (PYTHONPATH, PYTHONWARNINGS, ...) no server has goes afresh the first time; the second run
+    with that environment starts a server of its own, started with it, which serves the rest
+    (``insist``: the first already)."""
+    servers = _servers.setdefault(flavour, [])
+    for server in servers:
+        if server.serves(env):
+            return server
+    if flavour in _failed:
+        return None
+    key = (flavour, _start_environment(env))
+    _asked[key] = _asked.get(key, 0) + 1
+    if servers and _asked[key] < 2 and not insist:
+        return None
+    try:
+        server = _ForkServer(flavour, env if servers or flavour == "view" else None)
+    except (OSError, RuntimeError, ValueError):
+        _failed.add(flavour)
+        return None
+    atexit.register(server.close)
+    servers.append(server)
+    if len(servers) > _MAX_SERVERS:
+        servers.pop(0).close()
+    return server if server.serves(env) else None
 
 
 def _decode(data: bytes) -> str:
@@ -168,12 +192,13 @@ def _read_line(conn: socket.socket, pending: bytearray, deadline: float | None) 
 
 
 def _run_forked(server: _ForkServer, args: list[str], cwd: str, env: dict[str, str], timeout: float | None,
-                input: str | None) -> subprocess.CompletedProcess | None:
+                input: str | None, rlimits: Mapping[int, int]) -> subprocess.CompletedProcess | None:
     """The run on the fork server; None when the server took no request (run it the plain way)."""
     command = _cli_command(args)
     umask = os.umask(0o22)
     os.umask(umask)
-    request = json.dumps({"argv": command[3:], "cwd": cwd, "env": env, "umask": umask}).encode()
+    request = json.dumps({"argv": command[3:], "cwd": cwd, "env": env, "umask": umask,
+                          "rlimits": [[which, limit] for which, limit in rlimits.items()]}).encode()
     with (tempfile.TemporaryFile() if input is not None else open(os.devnull, "rb")) as stdin, \
             tempfile.TemporaryFile() as stdout, tempfile.TemporaryFile() as stderr, \
             socket.socket(socket.AF_UNIX, socket.SOCK_STREAM) as conn:
@@ -213,7 +238,8 @@ def _run_forked(server: _ForkServer, args: list[str], cwd: str, env: dict[str, s
 
 def run_bumptool(args: Iterable[str | os.PathLike], *, cwd: str | os.PathLike | None = None,
                  env: Mapping[str, str] | None = None, timeout: float | None = 300,
-                 input: str | None = None, fork: bool | None = None, flavour: str = "cli") -> subprocess.CompletedProcess:
+                 input: str | None = None, fork: bool | None = None, flavour: str = "cli",
+                 rlimits: Mapping[int, int] | None = None) -> subprocess.CompletedProcess:
     """``python -m bumptool ARGS`` in ``cwd`` with ``env`` (default: this process's), output
     captured as text, stdin ``input`` or empty; like ``subprocess.run(..., capture_output=True,
     text=True, timeout=timeout)``, raising subprocess.TimeoutExpired after killing the command.
@@ -227,17 +253,24 @@ def run_bumptool(args: Iterable[str | os.PathLike], *, cwd: str | os.PathLike | 
     environment (``BUMPTOOL_TEST_EXEC=1 make test``: the whole suite the old way, to compare).
     ``fork=True`` insists on the fork server (RuntimeError when it cannot take the run),
     ``fork=False`` runs a fresh interpreter: for tests that compare the two. ``flavour="view"``:
-    a `view` run, on a server that has imported the viewer too (one per display)."""
+    a `view` run, on a server that has imported the viewer too (one per display). ``rlimits``:
+    {resource.RLIMIT_*: limit}, set (soft and hard) in the command's process before it starts."""
     env = dict(os.environ if env is None else env)
     cwd = os.fspath(os.getcwd() if cwd is None else cwd)
     args = [os.fspath(arg) for arg in args]
     if fork or (fork is None and os.environ.get(EXEC_SWITCH) != "1"):
-        server = _fork_server(flavour, env)
+        server = _fork_server(flavour, env, insist=bool(fork))
         if server is not None and server.serves(env):
-            result = _run_forked(server, args, os.path.abspath(cwd), env, timeout, input)
+            result = _run_forked(server, args, os.path.abspath(cwd), env, timeout, input, rlimits or {})
             if result is not None:
                 return result
         if fork:
             raise RuntimeError(f"the fork server cannot run bumptool {args} with this environment")
+
+    def limit() -> None:
+        for which, value in (rlimits or {}).items():
+            resource.setrlimit(which, (value, value))
+
     return subprocess.run(_cli_command(args), cwd=cwd, env=env, input=input, capture_output=True, text=True,
-                          timeout=timeout, stdin=None if input is not None else subprocess.DEVNULL)
+                          timeout=timeout, stdin=None if input is not None else subprocess.DEVNULL,
+                          preexec_fn=limit if rlimits else None)

@@ -64,6 +64,37 @@ def test_start_time_variables_need_a_fresh_interpreter():
     assert server.serves(dict(os.environ, BUMPTOOL_CACHE="/elsewhere"))
 
 
+def test_a_start_environment_seen_twice_gets_a_server_started_with_it(tmp_path):
+    """PYTHONWARNINGS acts at start: a run with it goes afresh once, then on a server of its own
+    whose runs show warnings as a fresh interpreter's do (its sys.warnoptions, its filters)."""
+    script = "import sys, warnings; print(sys.warnoptions); warnings.warn('w')"
+    (tmp_path / "plugin_warns.py").write_text(script + "\n")
+    env = dict(os.environ, PYTHONWARNINGS="error::UserWarning:plugin_warns", BUMPTOOL_PLUGIN_PATH="plugin_warns.py",
+               BUMPTOOL_PLUGINS="plugin_warns")
+    args = ["plugins", "--json", "--no-compile"]
+    fresh = run_bumptool(args, cwd=tmp_path, env=env, fork=False)
+    assert fresh.stderr == "['error::UserWarning:plugin_warns']\n"  # the plugin's print goes to stderr
+    (plugin,) = [record for record in json.loads(fresh.stdout) if record["name"] == "plugin_warns"]
+    assert plugin["errors"][0]["message"] == "UserWarning: w"  # the filter made the warning an error
+    before = {server.process.pid for server in cli_contract._servers.get("cli", [])}
+    runs = [run_bumptool(args, cwd=tmp_path, env=env) for _ in range(2)]
+    assert all((run.returncode, run.stdout, run.stderr) == (fresh.returncode, fresh.stdout, fresh.stderr) for run in runs)
+    started = [server for server in cli_contract._servers["cli"] if server.process.pid not in before]
+    assert [server.env["PYTHONWARNINGS"] for server in started] == [env["PYTHONWARNINGS"]]
+
+
+def test_a_resource_limit_reaches_the_forked_command(tmp_path):
+    import resource
+
+    script = "import resource; print(resource.getrlimit(resource.RLIMIT_NOFILE))"
+    (tmp_path / "plugin_limits.py").write_text(script + "\n")
+    env = dict(os.environ, BUMPTOOL_PLUGIN_PATH="plugin_limits.py", BUMPTOOL_PLUGINS="plugin_limits")
+    for fork in (True, False):
+        run = run_bumptool(["plugins", "--json", "--no-compile"], cwd=tmp_path, env=env, fork=fork,
+                           rlimits={resource.RLIMIT_NOFILE: 200})
+        assert run.returncode == 0 and "(200, 200)" in run.stderr, (fork, run.stderr)
+
+
 def test_a_run_past_its_timeout_is_killed(tmp_path):
     env = dict(os.environ, BUMPTOOL_PLUGIN_PATH=str(HOSTILE_SLEEP), BUMPTOOL_PLUGIN_TIMEOUT="600")
     start = time.monotonic()
@@ -97,4 +128,4 @@ def test_a_forked_viewer_run_is_a_fresh_one(tmp_path, xvfb_env):
     assert np.array_equal(image_a, image_b)
     for key in ("frames", "gl_renderer", "gl_version", "window_size", "framebuffer_size", "camera", "lights", "gl_errors"):
         assert state_a[key] == state_b[key], key
-    assert cli_contract._servers["view"].env["DISPLAY"] == xvfb_env["DISPLAY"]
+    assert any(server.env["DISPLAY"] == xvfb_env["DISPLAY"] for server in cli_contract._servers["view"])

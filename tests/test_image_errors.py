@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from cli_contract import assert_refused, snapshot
+from cli_contract import assert_refused, run_bumptool, snapshot
 from PIL import Image
 
 from bumptool.preprocess import imageio, pngwrite
@@ -68,24 +68,10 @@ def float_tiff(path: Path, bad_value: float) -> None:
 
 
 def run_cli(args: list[str], cwd: Path, address_space: int | None = None) -> subprocess.CompletedProcess:
-    """Run the CLI (optionally under an address-space limit)."""
-
-    def limit() -> None:
-        if address_space:
-            resource.setrlimit(resource.RLIMIT_AS, (address_space, address_space))
-
+    """Run the CLI (optionally under an address-space limit), warnings shown."""
     env = dict(os.environ, PYTHONWARNINGS="default", COLUMNS="200")
-    process = subprocess.Popen(
-        [sys.executable, "-m", "bumptool", *args],
-        cwd=cwd,
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        stdin=subprocess.DEVNULL,
-        env=env,
-        preexec_fn=limit,
-    )
-    stdout, stderr = process.communicate(timeout=120)
-    return subprocess.CompletedProcess(process.args, process.returncode, stdout.decode(), stderr.decode())
+    return run_bumptool(args, cwd=cwd, env=env, timeout=120,
+                        rlimits={resource.RLIMIT_AS: address_space} if address_space else None)
 
 
 def check_refused(tmp_path: Path, name: str, problem: str, *, out: str = "normal.png",
