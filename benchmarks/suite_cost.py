@@ -6,8 +6,8 @@ and how many bumptool processes each test started, over one run of the whole sui
 Runs pytest (in xdist workers, as ``make test`` does) with this file as a plugin, then prints
 the wall time, the process's user+sys, the files by CPU and the launches: CLI runs started fresh
 (``python -m bumptool``), viewer runs started fresh, and runs of either forked from the tests' fork
-server (tests/cli_contract.py: a forked run's CPU is the server's child's, so it shows only in the
-total, not under its test). Figures only; nothing is asserted.
+server (tests/cli_contract.py; the server reports each forked run's CPU, counted under its test).
+Figures only; nothing is asserted.
 """
 
 from __future__ import annotations
@@ -30,6 +30,7 @@ _OUT = "BUMPTOOL_SUITE_COST_DIR"
 
 _rows: dict[str, dict] = {}
 _launches = collections.Counter()
+_forked_cpu = [0.0]  # cli_contract.forked_cpu once the plugin found it
 
 
 def _kind(argv: list[str]) -> str | None:
@@ -58,6 +59,8 @@ def pytest_configure(config) -> None:
             import cli_contract  # the tests' fork-server client (tests/ is on sys.path by now)
         except ImportError:
             return
+        global _forked_cpu
+        _forked_cpu = cli_contract.forked_cpu
         forked = cli_contract._run_forked
 
         def counting(server, args, *rest, **options):
@@ -69,12 +72,13 @@ def pytest_configure(config) -> None:
 
 @pytest.hookimpl(hookwrapper=True)
 def pytest_runtest_protocol(item, nextitem):
-    before, start, counted = os.times(), time.perf_counter(), dict(_launches)
+    before, start, counted, forked = os.times(), time.perf_counter(), dict(_launches), _forked_cpu[0]
     yield
     if os.environ.get(_OUT):
         after = os.times()
         cpu = sum(getattr(after, f) - getattr(before, f) for f in ("user", "system", "children_user", "children_system"))
-        _rows[item.nodeid] = {"cpu": cpu, "wall": time.perf_counter() - start,
+        _rows[item.nodeid] = {"cpu": cpu + _forked_cpu[0] - forked, "forked": _forked_cpu[0] - forked,
+                              "wall": time.perf_counter() - start,
                               "launches": {k: v - counted.get(k, 0) for k, v in _launches.items() if v != counted.get(k, 0)}}
 
 
@@ -108,9 +112,11 @@ def main() -> None:
         per_file[name] += row["cpu"]
         tests[name] += 1
         launches.update(row["launches"])
+    forked = sum(row.get("forked", 0.0) for row in rows.values())
     print(f"\n{len(rows)} tests, exit {result.returncode}: wall {wall:.0f} s, user+sys {total:.0f} s "
-          f"(of which {sum(per_file.values()):.0f} s under the tests; the rest is collection, the workers "
-          f"and forked runs); load average " + " ".join(f"{v:.2f}" for v in os.getloadavg()))
+          f"(of which {sum(per_file.values()):.0f} s under the tests, {forked:.0f} s of it in forked runs; the rest "
+          f"is collection, the workers and the fork servers' imports); load average "
+          + " ".join(f"{v:.2f}" for v in os.getloadavg()))
     print("launches: " + ", ".join(f"{k} {v}" for k, v in sorted(launches.items())))
     print(f"{'CPU s':>7} {'tests':>5}  file")
     for name, cpu in per_file.most_common(25):

@@ -11,8 +11,8 @@ removes SOCKET and its folder, if empty); it never runs a command itself, so
 every child starts from the same state, the state ``python -m bumptool`` has before its
 ``__main__`` runs. A request is a 4-byte big-endian length, that many bytes of JSON {argv, cwd,
 env, umask, rlimits: [[RLIMIT_*, limit], ...]}, and three file descriptors (the child's stdin, stdout and stderr) sent with the first
-bytes. The server answers ``{"pid": N}`` at once, then ``{"returncode": N}`` when the child has
-ended (a signal N as -N, as subprocess reports it). Nothing that opens a GL context or a window
+bytes. The server answers ``{"pid": N}`` at once, then ``{"returncode": N, "cpu": S}`` when the child has
+ended (a signal N as -N, as subprocess reports it; S: its user+system seconds). Nothing that opens a GL context or a window
 is imported here (moderngl, glcontext, PyOpenGL, glfw, imgui), nor xatlas: a child imports them
 when its command needs them, after the fork.
 """
@@ -245,8 +245,8 @@ def serve(listener: socket.socket) -> None:
                         break
             finally:
                 os.close(watch)
-            _, status = os.waitpid(pid, 0)
-            _send(conn, {"returncode": os.waitstatus_to_exitcode(status)})
+            _, status, usage = os.wait4(pid, 0)
+            _send(conn, {"returncode": os.waitstatus_to_exitcode(status), "cpu": usage.ru_utime + usage.ru_stime})
 
 
 def main() -> None:

@@ -136,7 +136,8 @@ class _ForkServer:
 _servers: dict[str, list[_ForkServer]] = {}  # flavour -> this process's servers, oldest first
 _failed: set[str] = set()
 _asked: dict[tuple, int] = {}  # (flavour, start environment) -> runs that found no server for it
-_MAX_SERVERS = 3  # per flavour; a new one beyond that replaces the oldest
+_MAX_SERVERS = 6  # per flavour; a new one beyond that replaces the oldest
+forked_cpu = [0.0]  # user+system seconds of the forked runs so far (benchmarks/suite_cost.py reads it)
 
 
 def _start_environment(env: Mapping[str, str]) -> tuple:
@@ -233,6 +234,7 @@ def _run_forked(server: _ForkServer, args: list[str], cwd: str, env: dict[str, s
             raise RuntimeError(f"the fork server ended during {command}")
         stdout.seek(0)
         stderr.seek(0)
+        forked_cpu[0] += ended["cpu"]
         return subprocess.CompletedProcess(command, ended["returncode"], _decode(stdout.read()), _decode(stderr.read()))
 
 

@@ -157,6 +157,34 @@ def test_a_signal_swallowed_by_a_library_still_commits_nothing(tmp_path):
     assert sorted(p.name for p in tmp_path.iterdir()) == []  # no output, no .part
 
 
+ANOTHER_THREAD = """
+import signal, sys, threading, time
+from bumptool import interrupts
+interrupts.install()
+def other():  # the kernel's choice, made here: the SIGINT lands on this thread
+    time.sleep(0.2)
+    signal.pthread_kill(threading.get_ident(), signal.SIGINT)
+    time.sleep(60)
+threading.Thread(target=other, daemon=True).start()
+start = time.monotonic()
+try:
+    any(threading.Event().wait(piece) for piece in interrupts.slices(float(sys.argv[1])))
+    print("not interrupted")
+except interrupts.Interrupted as interrupted:
+    print(f"{interrupted.exit_code} after {time.monotonic() - start:.2f} s")
+"""
+
+
+def test_a_signal_on_another_thread_ends_a_sliced_wait_within_a_slice():
+    result = subprocess.run([sys.executable, "-c", ANOTHER_THREAD, "20"], capture_output=True, text=True, timeout=60)
+    code, after, seconds, _ = result.stdout.split()
+    assert (code, after) == ("130", "after"), result.stdout + result.stderr
+    assert 0.2 <= float(seconds) < 10  # 0.2 s, plus a slice (0.1 s), plus this machine's load; not 20 s
+    quick = subprocess.run([sys.executable, "-c", ANOTHER_THREAD.replace("time.sleep(0.2)", "time.sleep(5)"), "0.3"],
+                           capture_output=True, text=True, timeout=60)
+    assert quick.stdout == "not interrupted\n", quick.stderr  # and a wait still ends when its time is up
+
+
 @pytest.fixture(scope="module")
 def big_height(tmp_path_factory) -> Path:
     return height_png(tmp_path_factory.mktemp("big") / "h.png", 4096, bits=16)

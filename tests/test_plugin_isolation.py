@@ -8,6 +8,7 @@ import os
 import signal
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -151,6 +152,34 @@ def test_a_real_ctrl_c_during_loading_still_stops_bumptool():
     # interrupted (Python's KeyboardInterrupt exit), not reported as a plugin failure
     assert process.returncode in (130, -signal.SIGINT), (process.returncode, stderr)
     assert stdout == "" and "timeout" not in stderr
+
+
+def test_a_ctrl_c_the_kernel_hands_to_another_thread_still_stops_bumptool_at_once():
+    """A process's SIGINT may land on any thread not blocking it (here: sent to each thread but
+    the main one, as tgkill does); CPython then only marks it pending, and a main thread asleep in
+    a plain ``Event.wait(600)`` would sleep on for the plugin's whole timeout."""
+    import ctypes
+
+    env = dict(os.environ, PYTHONPATH=str(HOSTILE), BUMPTOOL_PLUGINS="hostile_sleep", BUMPTOOL_PLUGIN_TIMEOUT="600")
+    process = subprocess.Popen(
+        [sys.executable, "-m", "bumptool", "plugins", "--json", "--no-compile"],
+        env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+    )
+    try:
+        assert process.stderr.readline() == "hostile_sleep: importing forever\n"
+        tgkill = ctypes.CDLL(None, use_errno=True).tgkill
+        others = [int(tid) for tid in os.listdir(f"/proc/{process.pid}/task") if int(tid) != process.pid]
+        assert others, "no thread but the main one"
+        start = time.monotonic()
+        for tid in others:
+            tgkill(process.pid, tid, signal.SIGINT)
+        stdout, stderr = process.communicate(timeout=60)
+        took = time.monotonic() - start
+    finally:
+        process.kill()
+    assert process.returncode == 130, (process.returncode, stderr)
+    assert stderr == "interrupted; nothing written\n" and stdout == ""
+    assert took < 30, took  # not the 600-s timeout (a slice is 0.1 s; the rest is this machine's load)
 
 
 def test_plugin_api_mismatch_is_a_warning_not_a_failure():

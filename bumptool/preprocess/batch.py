@@ -30,6 +30,7 @@ from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wai
 from dataclasses import dataclass
 from pathlib import Path
 
+from bumptool import interrupts
 from bumptool.errors import BumptoolError, InputError, OutputError
 from bumptool.fileio import record_finished
 from bumptool.preprocess.imageio import IMAGE_SUFFIXES
@@ -249,7 +250,11 @@ def run_batch(
         if progress is not None:
             progress(0, total, "starting")  # the workers exist now: a bar's thread may start
         while pending:
-            finished, _ = wait(pending, return_when=FIRST_COMPLETED)
+            finished: set[Future] = set()
+            for piece in interrupts.slices(None):  # a Ctrl-C ends the wait at once
+                finished, _ = wait(pending, timeout=piece, return_when=FIRST_COMPLETED)
+                if finished:
+                    break
             for future in finished:
                 index = pending.pop(future)
                 try:

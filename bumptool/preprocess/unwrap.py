@@ -53,6 +53,7 @@ from pathlib import Path
 
 import numpy as np
 
+from bumptool import interrupts
 from bumptool.errors import InputError
 from bumptool.preprocess.geometry import connected_labels, edge_keys, face_areas, face_cross, weld
 
@@ -294,9 +295,13 @@ def _run_worker(
                 wait = timeout
                 if deadline is not None:
                     wait = min(wait, max(0.0, deadline - time.monotonic()))
-                try:
-                    raw = lines.get(timeout=wait)
-                except queue.Empty:
+                for piece in interrupts.slices(wait):  # a Ctrl-C ends the wait at once
+                    try:
+                        raw = lines.get(timeout=piece)
+                        break
+                    except queue.Empty:
+                        continue
+                else:
                     timed_out = True
                     over_budget = wait < timeout
                     proc.kill()

@@ -47,7 +47,6 @@ import os
 import queue
 import sys
 import threading
-import time
 import traceback
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
@@ -57,7 +56,7 @@ from typing import Any, Literal
 
 import pluggy
 
-from bumptool import PLUGIN_API
+from bumptool import PLUGIN_API, interrupts
 from bumptool.errors import BumptoolError, InputError
 from bumptool.render import hookspecs
 from bumptool.render.technique import Technique, TechniqueError
@@ -402,20 +401,6 @@ class _Worker:
             self.router.threads.discard(self.thread)
 
 
-def _wait(done: threading.Event, timeout: float) -> bool:
-    """``done.wait(timeout)`` in short slices. A real Ctrl-C runs its Python handler in the main
-    thread, but only wakes a blocked wait when the kernel delivered the signal to this thread;
-    one handed to a plugin's thread (or to a native library's) is seen within a slice."""
-    deadline = time.monotonic() + timeout
-    while not done.wait(min(_WAIT_SLICE, max(0.0, deadline - time.monotonic()))):
-        if time.monotonic() >= deadline:
-            return False
-    return True
-
-
-_WAIT_SLICE = 0.2  # seconds
-
-
 class _Stop(BaseException):
     """Raised out of ``register`` in strict mode to end the plugin's hook at once."""
 
@@ -449,7 +434,7 @@ class _Loader:
         if self.worker is None:
             self.worker = _Worker(self.router)
         done, box = self.worker.submit(function)
-        if not _wait(done, self.timeout):
+        if not any(done.wait(piece) for piece in interrupts.slices(self.timeout)):  # a Ctrl-C ends it at once
             thread, self.worker = self.worker.thread, None
             with self.lock:  # register() checks this under the lock: nothing more gets in
                 record.abandoned = True
