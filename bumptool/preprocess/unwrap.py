@@ -287,10 +287,10 @@ def _run_worker(
             lines.put(None)
 
         reader = threading.Thread(target=read, daemon=True)
-        reader.start()
         next_batch = 0
         timed_out = over_budget = False
         try:
+            reader.start()  # (inside: a signal arriving while it starts still kills the worker)
             while True:
                 wait = timeout
                 if deadline is not None:
@@ -321,7 +321,8 @@ def _run_worker(
             raise
         finally:
             returncode = proc.wait()
-            reader.join(timeout=5)
+            if reader.ident is not None:
+                reader.join(timeout=5)
             proc.stdout.close()
             with contextlib.suppress(OSError):
                 proc.stdin.close()
