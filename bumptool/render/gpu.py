@@ -12,6 +12,7 @@ from typing import Any
 import numpy as np
 
 from bumptool.preprocess.mesh import MeshData
+from bumptool.render import mipmaps
 from bumptool.render.assets import (
     AssetCache,
     TextureSource,
@@ -65,9 +66,12 @@ class GpuMesh:
 class GpuResources:
     """The buffers, vertex arrays and textures a renderer made on ``ctx``, cached by their source."""
 
-    def __init__(self, ctx, assets: AssetCache, anisotropy: float | None = None):
+    def __init__(self, ctx, assets: AssetCache, anisotropy: float | None = None, cpu_mipmaps: bool = False):
         self.ctx = ctx
         self.assets = assets
+        # mip chains built on the CPU (bumptool.render.mipmaps): the renderer asks for them on
+        # software GL, where glGenerateMipmap costs more; without the GL entry points, GL's own
+        self._mip_gl = mipmaps.gl_functions(ctx) if cpu_mipmaps else None
         self._meshes: dict[Any, GpuMesh] = {}
         self._textures: dict[str, Any] = {}
         self._defaults: dict[str, Any] = {}
@@ -175,10 +179,14 @@ class GpuResources:
             if dtype == "f4":
                 data = data.astype("f4")
         h, w = data.shape[:2]
-        texture = self.ctx.texture((w, h), components, np.ascontiguousarray(data).tobytes(), dtype=dtype,
-                                   alignment=1, **internal)
+        data = np.ascontiguousarray(data)
+        texture = self.ctx.texture((w, h), components, data.tobytes(), dtype=dtype, alignment=1, **internal)
         texture.repeat_x = texture.repeat_y = True
-        texture.build_mipmaps()
+        if self._mip_gl is not None:
+            levels = mipmaps.mip_chain(data, srgb=bool(internal))
+            mipmaps.upload(self._mip_gl, self.ctx, texture, levels, internal.get("internal_format"))
+        else:
+            texture.build_mipmaps()
         texture.filter = (moderngl.LINEAR_MIPMAP_LINEAR, moderngl.LINEAR)
         if self._anisotropy > 1.0:
             texture.anisotropy = self._anisotropy

@@ -104,7 +104,7 @@ class Renderer:
         self.gl_renderer = str(ctx.info.get("GL_RENDERER", "unknown"))
         self.programs = Programs(ctx, self.registry, forget=self._forget_program)
         self.gl_version = self.programs.gl_version
-        self.resources = GpuResources(ctx, self.assets, anisotropy)
+        self.resources = GpuResources(ctx, self.assets, anisotropy, cpu_mipmaps=is_software(self.gl_renderer))
         self._fbos: dict[tuple, Any] = {}
         self._queries: list[Any] = []
         self._gizmo: tuple[Any, Any, Any] | None = None

@@ -1,0 +1,144 @@
+"""Mip chains built on the CPU, for software GL: the same levels ``glGenerateMipmap`` makes,
+without its cost there.
+
+On Mesa's llvmpipe, ``glGenerateMipmap`` draws each level with a blit shader that is compiled
+(JIT) afresh for every texture format in every process: 60-140 ms for each of the first RGB8,
+sRGB8 and R32F textures, about 0.3 s of a viewer's start with the default scene, more than the
+texture uploads themselves (benchmarks/bench_mipmaps.py). On a GPU it is the fast path and stays
+in use (the renderer picks: :class:`~bumptool.render.gpu.GpuResources`).
+
+The filter is the one Mesa's blit applies: each texel of level n+1 is a bilinear sample of level
+n at the texel's centre, clamped at the edges. On an even side that is the mean of two texels
+(a 2x2 box); on an odd one it blends the two nearest. sRGB maps are filtered in linear light and
+encoded again, as GL does for sRGB formats. 8-bit levels round to the nearest value (GL may
+differ by one step where a mean falls on a half), float ones stay float32.
+"""
+
+from __future__ import annotations
+
+import ctypes
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+GL_TEXTURE_2D, GL_TEXTURE0 = 0x0DE1, 0x84C0
+GL_UNSIGNED_BYTE, GL_FLOAT = 0x1401, 0x1406
+GL_UNPACK_ALIGNMENT = 0x0CF5
+PIXEL_FORMATS = {1: 0x1903, 2: 0x8227, 3: 0x1907, 4: 0x1908}  # GL_RED, GL_RG, GL_RGB, GL_RGBA
+# sized internal formats as moderngl gives level 0: (components, dtype) -> format
+INTERNAL_FORMATS = {
+    (1, "f1"): 0x8229, (2, "f1"): 0x822B, (3, "f1"): 0x8051, (4, "f1"): 0x8058,  # R8 ... RGBA8
+    (1, "f4"): 0x822E, (2, "f4"): 0x8230, (3, "f4"): 0x8815, (4, "f4"): 0x8814,  # R32F ... RGBA32F
+}
+
+
+def _halve(values: np.ndarray, axis: int) -> np.ndarray:
+    """``values`` (float32) at half the size along ``axis`` (at least 1), as a bilinear sample at
+    each new texel's centre with the edges clamped."""
+    n = values.shape[axis]
+    m = max(1, n // 2)
+    if n == 2 * m:
+        even = [slice(None)] * values.ndim
+        odd = list(even)
+        even[axis], odd[axis] = slice(0, n, 2), slice(1, n, 2)
+        result = values[tuple(even)] + values[tuple(odd)]
+        result *= np.float32(0.5)
+        return result
+    centre = (np.arange(m) + 0.5) * (n / m) - 0.5
+    low = np.floor(centre)
+    weight = (centre - low).astype(np.float32).reshape([-1 if a == axis else 1 for a in range(values.ndim)])
+    lo = np.clip(low.astype(np.int64), 0, n - 1)
+    hi = np.clip(lo + 1, 0, n - 1)
+    return np.take(values, lo, axis=axis) * (1 - weight) + np.take(values, hi, axis=axis) * weight
+
+
+def _srgb_decode_table() -> np.ndarray:
+    c = np.arange(256, dtype=np.float64) / 255.0
+    return np.where(c <= 0.04045, c / 12.92, ((c + 0.055) / 1.055) ** 2.4).astype(np.float32)
+
+
+def _srgb_encode(linear: np.ndarray) -> np.ndarray:
+    linear = np.clip(linear, 0.0, 1.0)
+    return np.where(linear <= 0.0031308, linear * 12.92, 1.055 * np.power(linear, 1 / 2.4) - 0.055)
+
+
+def mip_chain(level0: np.ndarray, srgb: bool = False) -> list[np.ndarray]:
+    """Levels 1, 2, ... down to 1x1 of the (H, W[, C]) image ``level0`` (rows as uploaded),
+    each of ``level0``'s dtype: uint8 (``srgb``: the colour channels, not a 4th alpha one, are
+    sRGB-encoded) or float32."""
+    image = level0 if level0.ndim == 3 else level0[..., None]
+    eight_bit = image.dtype == np.uint8
+    if eight_bit and srgb:
+        values = _srgb_decode_table()[image]
+        values[..., 3:] = image[..., 3:] / np.float32(255)
+    elif eight_bit:
+        values = image.astype(np.float32) / np.float32(255)
+    else:
+        values = image.astype(np.float32)
+    levels = []
+    while values.shape[0] > 1 or values.shape[1] > 1:
+        for axis in (0, 1):
+            if values.shape[axis] > 1:
+                values = _halve(values, axis)
+        if eight_bit:
+            encoded = values.copy()
+            if srgb:
+                encoded[..., :3] = _srgb_encode(values[..., :3])
+            level = np.rint(np.clip(encoded, 0.0, 1.0) * 255).astype(np.uint8)
+        else:
+            level = values.astype(np.float32)
+        levels.append(level if level0.ndim == 3 else level[..., 0])
+    return levels
+
+
+class _GL:
+    """The few GL entry points moderngl does not offer (a level > 0 of a 2D texture), through
+    the context's own loader."""
+
+    def __init__(self, load: Callable[[str], int]) -> None:
+        enum, int_, size = ctypes.c_uint, ctypes.c_int, ctypes.c_int
+        addresses = {name: load(name) for name in ("glTexImage2D", "glBindTexture", "glActiveTexture", "glPixelStorei")}
+        if not all(addresses.values()):
+            raise OSError("a GL function is missing")
+        self.tex_image_2d = ctypes.CFUNCTYPE(None, enum, int_, int_, size, size, int_, enum, enum, ctypes.c_void_p)(
+            addresses["glTexImage2D"])
+        self.bind_texture = ctypes.CFUNCTYPE(None, enum, ctypes.c_uint)(addresses["glBindTexture"])
+        self.active_texture = ctypes.CFUNCTYPE(None, enum)(addresses["glActiveTexture"])
+        self.pixel_store = ctypes.CFUNCTYPE(None, enum, int_)(addresses["glPixelStorei"])
+
+
+def gl_functions(ctx: Any) -> _GL | None:
+    """The entry points for :func:`upload`, or None where this moderngl does not expose its
+    loader (then ``texture.build_mipmaps()`` it is)."""
+    loader = getattr(getattr(ctx, "mglo", None), "_context", None)  # glcontext's or moderngl's DefaultLoader
+    load = getattr(loader, "load_opengl_function", None) or getattr(loader, "load", None)
+    if load is None:
+        return None
+    try:
+        return _GL(load)
+    except (OSError, TypeError, ValueError, AttributeError):
+        return None
+
+
+def bind(gl: _GL, ctx: Any, texture: Any) -> None:
+    """Bind ``texture`` on moderngl's own unit for texture work (moderngl binds before each use)."""
+    gl.active_texture(GL_TEXTURE0 + ctx.default_texture_unit)
+    gl.bind_texture(GL_TEXTURE_2D, texture.glo)
+
+
+def upload(gl: _GL, ctx: Any, texture: Any, levels: list[np.ndarray], internal_format: int | None = None) -> None:
+    """Define ``texture``'s levels 1... from :func:`mip_chain`'s output (level 0 is there);
+    ``internal_format``: level 0's where moderngl was given one (sRGB), else moderngl's own."""
+    components = texture.components
+    eight_bit = levels[0].dtype == np.uint8 if levels else True
+    internal = internal_format or INTERNAL_FORMATS[(components, "f1" if eight_bit else "f4")]
+    bind(gl, ctx, texture)
+    gl.pixel_store(GL_UNPACK_ALIGNMENT, 1)
+    for number, level in enumerate(levels, 1):
+        data = np.ascontiguousarray(level)
+        gl.tex_image_2d(GL_TEXTURE_2D, number, internal, data.shape[1], data.shape[0], 0,
+                        PIXEL_FORMATS[components], GL_UNSIGNED_BYTE if eight_bit else GL_FLOAT, data.ctypes.data)
+
+
+__all__ = ["bind", "gl_functions", "mip_chain", "upload"]
