@@ -121,6 +121,9 @@ def main() -> None:
     print(f"{'CPU s':>7} {'tests':>5}  file")
     for name, cpu in per_file.most_common(25):
         print(f"{cpu:7.1f} {tests[name]:5d}  {name}")
+    print(f"{'CPU s':>7} {'wall s':>6}  test (the 20 dearest)")
+    for nodeid, row in sorted(rows.items(), key=lambda item: -item[1]["cpu"])[:20]:
+        print(f"{row['cpu']:7.1f} {row['wall']:6.1f}  {nodeid}")
 
 
 if __name__ == "__main__":

@@ -341,8 +341,6 @@ def test_viewer_shading_option_and_appearance_combos(tmp_path, xvfb_env):
     """`view --shading pbr --texture normal=PATH:directx` draws every object with PBR and that
     DirectX map; the Object appearance panel has the shading and normal-map convention combos."""
     import json
-    import subprocess
-    import sys
 
     Image.fromarray(tilted_normal_map(200)).save(tmp_path / "n.png")
     scene = tmp_path / "scene.toml"
@@ -356,12 +354,12 @@ def test_viewer_shading_option_and_appearance_combos(tmp_path, xvfb_env):
               {"frame": 5, "type": "mouse_button", "button": "left", "action": "release"},
               {"frame": 6, "type": "key_up", "key": "SPACE"}]
     script.write_text("".join(json.dumps(e) + "\n" for e in events))
-    run = subprocess.run(
-        [sys.executable, "-m", "bumptool", "view", str(scene), "--size", "900x600", "--fps-cap", "0",
+    run = run_bumptool(
+        ["view", str(scene), "--size", "900x600", "--fps-cap", "0",
          "--exit-after", "9", "--input-script", str(script),
          "--dump-state", str(state), "--screenshot", str(shot), "--shading", "pbr",
          "--texture", f"normal={tmp_path / 'n.png'}:directx"],
-        env=xvfb_env, capture_output=True, text=True, timeout=300, cwd=tmp_path,
+        env=xvfb_env, timeout=300, cwd=tmp_path, flavour="view",
     )
     assert run.returncode == 0, run.stderr[-3000:]
     data = json.loads(state.read_text())

@@ -259,10 +259,10 @@ def test_view_loads_a_plugin_given_with_plugin(tmp_path, xvfb_env):
     state = tmp_path / "state.json"
     env = {k: v for k, v in xvfb_env.items() if not k.startswith("BUMPTOOL_PLUGIN")}
     env["PYTHONPATH"] = ""
-    result = subprocess.run(
-        [sys.executable, "-m", "bumptool", "view", "--plugin", str(TOON), "--technique", "toon", "--size", "320x200",
-         "--exit-after", "2", "--dump-state", str(state)],
-        env=env, capture_output=True, text=True, timeout=180,
+    result = run_bumptool(
+        ["view", "--plugin", str(TOON), "--technique", "toon", "--size", "320x200", "--exit-after", "2",
+         "--dump-state", str(state)],
+        env=env, timeout=180, cwd=tmp_path, flavour="view",
     )
     assert result.returncode == 0, result.stderr
     objects = json.loads(state.read_text())["objects"]

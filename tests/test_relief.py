@@ -13,7 +13,6 @@ from __future__ import annotations
 import json
 import math
 import subprocess
-import sys
 
 import numpy as np
 import pytest
@@ -469,10 +468,10 @@ def _view(tmp_path, env, scene_text: str, events, frames: int, *args: str) -> di
     script.write_text("".join(json.dumps(e) + "\n" for e in events))
     state = tmp_path / "state.json"
     state.unlink(missing_ok=True)  # a second view in the same test: the viewer never overwrites
-    run = subprocess.run(
-        [sys.executable, "-m", "bumptool", "view", str(scene), "--size", "900x600", "--fps-cap", "0",
+    run = run_bumptool(
+        ["view", str(scene), "--size", "900x600", "--fps-cap", "0",
          "--exit-after", str(frames), "--input-script", str(script), "--dump-state", str(state), *args],
-        env=env, capture_output=True, text=True, timeout=300, cwd=tmp_path,
+        env=env, timeout=300, cwd=tmp_path, flavour="view",
     )
     assert run.returncode == 0, run.stderr[-3000:]
     return json.loads(state.read_text())

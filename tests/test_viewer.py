@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import json
 import os
-import subprocess
 import sys
 from pathlib import Path
 
@@ -116,10 +115,7 @@ def gui_run(run_dir, xvfb_env):
 
 def test_no_display_is_one_clear_error(tmp_path):
     env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
-    result = subprocess.run(
-        [sys.executable, "-m", "bumptool", "view", "--exit-after", "1"],
-        env=env, capture_output=True, text=True, timeout=60,
-    )
+    result = run_bumptool(["view", "--exit-after", "1"], env=env, timeout=60, cwd=tmp_path)
     assert result.returncode == 2
     lines = result.stderr.strip().splitlines()
     assert len(lines) == 1 and "no display" in lines[0] and "bumptool render" in lines[0]
@@ -140,9 +136,8 @@ def test_no_display_is_one_clear_error(tmp_path):
 def test_bad_viewer_inputs_fail_before_any_window(tmp_path, args, problem):
     (tmp_path / "bad.jsonl").write_text('{"frame": 0, "type": "key_down", "key": "W"}\n{"frame": 1, "type": "key_down", "key": "HYPER"}\n')
     env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
-    command = [sys.executable, "-m", "bumptool", "view", "--exit-after", "1"]
-    command += [a.replace("{tmp}", str(tmp_path)) for a in args]
-    result = subprocess.run(command, env=env, capture_output=True, text=True, timeout=60)
+    command = ["view", "--exit-after", "1", *(a.replace("{tmp}", str(tmp_path)) for a in args)]
+    result = run_bumptool(command, env=env, timeout=60, cwd=tmp_path)
     assert result.returncode == 2
     assert problem in result.stderr and "no display" not in result.stderr, result.stderr
     assert len(result.stderr.strip().splitlines()) == 1

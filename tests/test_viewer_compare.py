@@ -10,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from cli_contract import run_bumptool
 from test_viewer import click, key, move, run_view
 
 pytestmark = pytest.mark.window
@@ -44,14 +45,8 @@ def test_wipe_halves_are_the_two_techniques_full_renders(tmp_path, xvfb_env):
 
 
 def test_wipe_needs_two_known_techniques(tmp_path):
-    import subprocess
-    import sys
-
     for value, problem in (("basic", "--wipe: expected two technique names A,B"), ("basic,nope", "--wipe: unknown technique 'nope'")):
-        result = subprocess.run(
-            [sys.executable, "-m", "bumptool", "view", "--wipe", value, "--exit-after", "1"],
-            capture_output=True, text=True, timeout=60, cwd=tmp_path,
-        )
+        result = run_bumptool(["view", "--wipe", value, "--exit-after", "1"], timeout=60, cwd=tmp_path)
         assert result.returncode == 2 and problem in result.stderr, result.stderr
         assert len(result.stderr.strip().splitlines()) == 1 and "Traceback" not in result.stderr
 
