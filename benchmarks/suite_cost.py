@@ -68,6 +68,13 @@ def pytest_configure(config) -> None:
             return forked(server, args, *rest, **options)
 
         cli_contract._run_forked = counting
+        server_init = cli_contract._ForkServer.__init__
+
+        def counting_servers(self, flavour="cli", *rest, **options):
+            _launches[f"{flavour} servers"] += 1
+            return server_init(self, flavour, *rest, **options)
+
+        cli_contract._ForkServer.__init__ = counting_servers
 
 
 @pytest.hookimpl(hookwrapper=True)
