@@ -227,9 +227,9 @@ def test_the_frame_time_plot_has_a_line_per_compared_technique(tmp_path, xvfb_en
     r, g, b = np.moveaxis(image[int(y) : int(y + h), int(x) : int(x + w)].astype(int), -1, 0)
     # implot's 2nd and 3rd default colours (orange, green): each technique's line runs across
     # the plot (its samples fill the auto-fitted x axis), while its legend swatch is ~10 columns
-    # wide. Counting columns, not pixels, does not depend on how flat the timings were; a third
-    # of the width leaves room for the green line hiding the orange where the two times agree
-    # (190 and 218 of 315 columns in one run here).
+    # wide. Counting columns, not pixels, does not depend on how flat the timings were; a fifth
+    # of the width (six swatches) leaves room for the green line hiding the orange where the two
+    # times agree (190 and 218 of 315 columns in one run here, 103 and 169 in one under load).
     orange, green = (r > b + 80) & (r > g + 20), (g > r + 40) & (g > b + 40)
     spans = int(orange.any(axis=0).sum()), int(green.any(axis=0).sum())
-    assert min(spans) > w / 3, (spans, w)
+    assert min(spans) > w / 5, (spans, w)
