@@ -31,6 +31,7 @@ _OUT = "BUMPTOOL_SUITE_COST_DIR"
 _rows: dict[str, dict] = {}
 _launches = collections.Counter()
 _forked_cpu = [0.0]  # cli_contract.forked_cpu once the plugin found it
+_commands: dict[str, list[float]] = collections.defaultdict(lambda: [0, 0.0])  # forked: name -> [runs, CPU s]
 
 
 def _kind(argv: list[str]) -> str | None:
@@ -65,7 +66,14 @@ def pytest_configure(config) -> None:
 
         def counting(server, args, *rest, **options):
             _launches["forked view" if args[:1] == ["view"] else "forked cli"] += 1
-            return forked(server, args, *rest, **options)
+            before = cli_contract.forked_cpu[0]
+            try:
+                return forked(server, args, *rest, **options)
+            finally:
+                words = [a for a in args if not a.startswith("-")][:2]
+                name = " ".join(w for w in words if w.isidentifier() or w in ("bake",))[:20] or "(options)"
+                _commands[name][0] += 1
+                _commands[name][1] += cli_contract.forked_cpu[0] - before
 
         cli_contract._run_forked = counting
         server_init = cli_contract._ForkServer.__init__
@@ -94,6 +102,7 @@ def pytest_sessionfinish(session) -> None:
     if folder and _rows:
         name = os.environ.get("PYTEST_XDIST_WORKER", "main")
         Path(folder, f"{name}.json").write_text(json.dumps(_rows))
+        Path(folder, f"{name}.commands").write_text(json.dumps(_commands))
 
 
 # ------------------------------------------------------------------ the script
@@ -110,8 +119,13 @@ def main() -> None:
                                  "--dist", "worksteal", *args], cwd=root, env=env)
         wall, end = time.perf_counter() - start, os.times()
         rows: dict[str, dict] = {}
+        commands: dict[str, list[float]] = collections.defaultdict(lambda: [0, 0.0])
         for path in Path(folder).glob("*.json"):
             rows.update(json.loads(path.read_text()))
+        for path in Path(folder).glob("*.commands"):
+            for name, (runs, cpu) in json.loads(path.read_text()).items():
+                commands[name][0] += runs
+                commands[name][1] += cpu
     total = (end.children_user - begin.children_user) + (end.children_system - begin.children_system)
     per_file, tests, launches = collections.Counter(), collections.Counter(), collections.Counter()
     for nodeid, row in rows.items():
@@ -128,6 +142,9 @@ def main() -> None:
     print(f"{'CPU s':>7} {'tests':>5}  file")
     for name, cpu in per_file.most_common(25):
         print(f"{cpu:7.1f} {tests[name]:5d}  {name}")
+    print(f"{'CPU s':>7} {'runs':>5}  forked command (CPU per run)")
+    for name, (runs, cpu) in sorted(commands.items(), key=lambda item: -item[1][1])[:12]:
+        print(f"{cpu:7.1f} {runs:5d}  {name} ({cpu / max(runs, 1):.2f} s)")
     print(f"{'CPU s':>7} {'wall s':>6}  test (the 20 dearest)")
     for nodeid, row in sorted(rows.items(), key=lambda item: -item[1]["cpu"])[:20]:
         print(f"{row['cpu']:7.1f} {row['wall']:6.1f}  {nodeid}")
