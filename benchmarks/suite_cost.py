@@ -128,9 +128,11 @@ def main() -> None:
                 commands[name][1] += cpu
     total = (end.children_user - begin.children_user) + (end.children_system - begin.children_system)
     per_file, tests, launches = collections.Counter(), collections.Counter(), collections.Counter()
+    per_file_forked: collections.Counter = collections.Counter()
     for nodeid, row in rows.items():
         name = nodeid.split("::")[0]
         per_file[name] += row["cpu"]
+        per_file_forked[name] += row.get("forked", 0.0)
         tests[name] += 1
         launches.update(row["launches"])
     forked = sum(row.get("forked", 0.0) for row in rows.values())
@@ -139,9 +141,9 @@ def main() -> None:
           f"is collection, the workers and the fork servers' imports); load average "
           + " ".join(f"{v:.2f}" for v in os.getloadavg()))
     print("launches: " + ", ".join(f"{k} {v}" for k, v in sorted(launches.items())))
-    print(f"{'CPU s':>7} {'tests':>5}  file")
+    print(f"{'CPU s':>7} {'forked':>6} {'tests':>5}  file")
     for name, cpu in per_file.most_common(25):
-        print(f"{cpu:7.1f} {tests[name]:5d}  {name}")
+        print(f"{cpu:7.1f} {per_file_forked[name]:6.1f} {tests[name]:5d}  {name}")
     print(f"{'CPU s':>7} {'runs':>5}  forked command (CPU per run)")
     for name, (runs, cpu) in sorted(commands.items(), key=lambda item: -item[1][1])[:12]:
         print(f"{cpu:7.1f} {runs:5d}  {name} ({cpu / max(runs, 1):.2f} s)")

@@ -69,6 +69,7 @@ CASES = [  # (name, shape, dtype, internal format)
     ("rgb8-odd", (45, 27, 3), "f1", None),
     ("srgb8", (64, 32, 3), "f1", GL_SRGB8),
     ("srgb8-alpha", (33, 64, 4), "f1", GL_SRGB8_ALPHA8),
+    ("srgb8-alpha-even", (32, 64, 4), "f1", GL_SRGB8_ALPHA8),
     ("r32f", (64, 64), "f4", None),
     ("r32f-odd", (37, 50), "f4", None),
     ("rgb32f", (16, 48, 3), "f4", None),

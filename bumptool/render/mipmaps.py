@@ -69,7 +69,17 @@ def mip_chain(level0: np.ndarray, srgb: bool = False) -> list[np.ndarray]:
     sRGB-encoded) or float32."""
     image = level0 if level0.ndim == 3 else level0[..., None]
     eight_bit = image.dtype == np.uint8
-    if eight_bit and srgb:
+    h, w = image.shape[:2]
+    first_box = eight_bit and h % 2 == 0 and w % 2 == 0  # level 1 straight from the 2x2 blocks
+    if first_box and srgb:  # (sums of rows, then of columns: numpy's fast, contiguous paths)
+        linear = np.take(_srgb_decode_table(), image)
+        linear[..., 3:] = image[..., 3:] / np.float32(255)  # alpha is linear
+        rows = linear[0::2] + linear[1::2]
+        values = (rows[:, 0::2] + rows[:, 1::2]) * np.float32(0.25)
+    elif first_box:
+        rows = image[0::2].astype(np.uint16) + image[1::2]
+        values = (rows[:, 0::2] + rows[:, 1::2]).astype(np.float32) * np.float32(1 / 1020)
+    elif eight_bit and srgb:
         values = _srgb_decode_table()[image]
         values[..., 3:] = image[..., 3:] / np.float32(255)
     elif eight_bit:
@@ -77,10 +87,12 @@ def mip_chain(level0: np.ndarray, srgb: bool = False) -> list[np.ndarray]:
     else:
         values = image.astype(np.float32)
     levels = []
-    while values.shape[0] > 1 or values.shape[1] > 1:
-        for axis in (0, 1):
-            if values.shape[axis] > 1:
-                values = _halve(values, axis)
+    while values.shape[0] > 1 or values.shape[1] > 1 or first_box:
+        if not first_box:
+            for axis in (0, 1):
+                if values.shape[axis] > 1:
+                    values = _halve(values, axis)
+        first_box = False
         if eight_bit:
             encoded = values.copy()
             if srgb:
