@@ -6,6 +6,7 @@ import signal
 import subprocess
 import sys
 import textwrap
+import time
 
 import numpy as np
 import pytest
@@ -331,7 +332,8 @@ def _workers(folder) -> list[int]:
 
 
 _HANGING_UNWRAP = textwrap.dedent("""
-    import signal, sys
+    import faulthandler, signal, sys
+    faulthandler.register(signal.SIGUSR1, all_threads=True)  # the test asks for stacks if it hangs
     import numpy as np
     from bumptool.preprocess import unwrap
     if sys.argv[1] == "raise":  # what the CLI does: SIGTERM raises, so finally blocks run
@@ -368,7 +370,14 @@ def test_worker_dies_with_its_parent_and_leaves_no_folder(tmp_path, how, signal_
         workers = _wait_for(lambda: _workers(tmp_path))
         assert len(workers) == 1, "the worker did not start"
         parent.send_signal(signal_number)
-        parent.communicate(timeout=60)
+        try:
+            parent.communicate(timeout=60)
+        except subprocess.TimeoutExpired:
+            parent.send_signal(signal.SIGUSR1)  # every thread's stack, to say where it hangs
+            time.sleep(1)
+            parent.kill()
+            _, stderr = parent.communicate()
+            pytest.fail(f"the parent did not stop within 60 s of {signal_number!r}:\n{stderr.decode(errors='replace')}")
         assert _wait_for(lambda: not _workers(tmp_path)), "the worker outlived its parent"
     finally:
         if parent.poll() is None:
