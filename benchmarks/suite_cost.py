@@ -71,7 +71,7 @@ def pytest_configure(config) -> None:
                 return forked(server, args, *rest, **options)
             finally:
                 words = [a for a in args if not a.startswith("-")][:2]
-                name = " ".join(w for w in words if w.isidentifier() or w in ("bake",))[:20] or "(options)"
+                name = " ".join(w for w in words if w.isidentifier())[:20] or "(options)"
                 _commands[name][0] += 1
                 _commands[name][1] += cli_contract.forked_cpu[0] - before
 

@@ -91,8 +91,10 @@ def check() -> None:
     its loop to look, so a main thread blocked on a lock or a queue would miss a Ctrl-C for as long
     as it waits. ``signal.pthread_sigmask`` runs pending handlers on its way out, so this raises
     :class:`Interrupted` (or KeyboardInterrupt, without :func:`install`) here."""
-    if threading.current_thread() is threading.main_thread():
+    if hasattr(signal, "pthread_sigmask") and threading.current_thread() is threading.main_thread():
         signal.pthread_sigmask(signal.SIG_BLOCK, ())  # blocks nothing; runs what is pending
+    # (Windows has no pthread_sigmask, and needs none: CPython there always tells the main
+    # thread's loop about a signal, whichever thread received it.)
 
 
 def slices(timeout: float | None) -> Iterator[float]:

@@ -32,6 +32,7 @@ import struct
 import sys
 import threading
 import traceback
+import warnings
 
 # What `bake normal`, `bake mesh`, `render`, `plugins`, `cache` and `--help` import before they
 # touch GL (python -X importtime -m bumptool ...): all pure Python or numpy, no threads started.
@@ -64,7 +65,9 @@ VIEW_NEVER = ("glcontext", "xatlas")
 
 
 def preload(modules: tuple[str, ...] = PRELOAD, never: tuple[str, ...] = NEVER) -> list[str]:
-    """Import ``modules``, recording every environment variable read meanwhile (names, sorted)."""
+    """Import ``modules``, recording every environment variable read meanwhile (names, sorted;
+    "*" when the whole environment was read or a warning was shown: then the server serves no
+    run, since a fresh interpreter would have read it, or shown the warning, itself)."""
     read: set[str] = set()
     environ = type(os.environ)
     getitem, iterate = environ.__getitem__, environ.__iter__
@@ -78,6 +81,13 @@ def preload(modules: tuple[str, ...] = PRELOAD, never: tuple[str, ...] = NEVER) 
         return iterate(self)
 
     environ.__getitem__, environ.__iter__ = recording_getitem, recording_iter
+    show = warnings.showwarning
+
+    def recording_show(*args, **kwargs):  # a warning shown here would not be shown in a child
+        read.add("*")
+        return show(*args, **kwargs)
+
+    warnings.showwarning = recording_show
     try:
         for name in modules:
             try:
@@ -86,6 +96,8 @@ def preload(modules: tuple[str, ...] = PRELOAD, never: tuple[str, ...] = NEVER) 
                 pass
     finally:
         environ.__getitem__, environ.__iter__ = getitem, iterate
+        if warnings.showwarning is recording_show:
+            warnings.showwarning = show
     loaded = sorted(m for m in sys.modules if m.split(".")[0] in never)
     if loaded:
         raise SystemExit(f"bumptool_forkserver: the preload imported {loaded}")
@@ -135,8 +147,8 @@ def run_child(request: dict, fds: list[int], closing: list[socket.socket]) -> No
             _stdio(fd, f"<{name}>", model) for fd, name, model in zip((0, 1, 2), ("stdin", "stdout", "stderr"), models)
         )
         sys.__stdin__, sys.__stdout__, sys.__stderr__ = sys.stdin, sys.stdout, sys.stderr
-        for which, limit in request["rlimits"]:
-            resource.setrlimit(which, (limit, limit))
+        for which, limit in request["rlimits"]:  # (RLIMIT_AS counts the preloaded modules too:
+            resource.setrlimit(which, (limit, limit))  # a few hundred MB more than a fresh start)
         os.umask(request["umask"])
         os.chdir(request["cwd"])
         os.environ.clear()

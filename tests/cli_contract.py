@@ -116,6 +116,8 @@ class _ForkServer:
         """Whether a run with ``env`` behaves as it would on a fresh interpreter."""
         if self.process.poll() is not None or "*" in self.env_read:
             return False
+        if any(part and not os.path.isabs(part) for part in env.get("PYTHONPATH", "").split(os.pathsep)):
+            return False  # resolved against the server's working directory, not the run's
         names = {name for name in {*env, *self.env} if _acts_at_start(name)} | self.env_read
         return all(_value(env, name) == _value(self.env, name) for name in names)
 
@@ -134,7 +136,7 @@ class _ForkServer:
 
 
 _servers: dict[str, list[_ForkServer]] = {}  # flavour -> this process's servers, oldest first
-_failed: set[str] = set()
+_failed: set[tuple] = set()  # (flavour, start environment) whose server would not start
 _asked: dict[tuple, int] = {}  # (flavour, start environment) -> runs that found no server for it
 _MAX_SERVERS = 6  # per flavour; a new one beyond that replaces the oldest
 forked_cpu = [0.0]  # user+system seconds of the forked runs so far (benchmarks/suite_cost.py reads it)
@@ -156,16 +158,16 @@ def _fork_server(flavour: str, env: Mapping[str, str], insist: bool = False) -> 
     for server in servers:
         if server.serves(env):
             return server
-    if flavour in _failed:
-        return None
     key = (flavour, _start_environment(env))
+    if key in _failed:
+        return None
     _asked[key] = _asked.get(key, 0) + 1
     if servers and _asked[key] < 2 and not insist:
         return None
     try:
         server = _ForkServer(flavour, env if servers or flavour == "view" else None)
     except (OSError, RuntimeError, ValueError):
-        _failed.add(flavour)
+        _failed.add(key)
         return None
     atexit.register(server.close)
     servers.append(server)

@@ -67,9 +67,14 @@ def read_level(ctx, texture, level: int, like: np.ndarray) -> np.ndarray:
 CASES = [  # (name, shape, dtype, internal format)
     ("rgb8", (64, 64, 3), "f1", None),
     ("rgb8-odd", (45, 27, 3), "f1", None),
+    ("rgba8", (32, 16, 4), "f1", None),
+    ("rg8", (16, 64, 2), "f1", None),
+    ("r8-row", (1, 64), "f1", None),
+    ("rgb8-strips", (600, 8, 3), "f1", None),  # level 1 made in more than one strip
     ("srgb8", (64, 32, 3), "f1", GL_SRGB8),
     ("srgb8-alpha", (33, 64, 4), "f1", GL_SRGB8_ALPHA8),
     ("srgb8-alpha-even", (32, 64, 4), "f1", GL_SRGB8_ALPHA8),
+    ("srgb8-strips", (520, 6, 3), "f1", GL_SRGB8),
     ("r32f", (64, 64), "f4", None),
     ("r32f-odd", (37, 50), "f4", None),
     ("rgb32f", (16, 48, 3), "f4", None),
@@ -137,7 +142,11 @@ def test_the_renderer_uses_cpu_chains_on_software_gl_and_renders_alike(egl_rende
 
     scene = default_scene()
     far = OrbitCamera(target=(0.0, 0.0, 0.0), azimuth=30.0, elevation=12.0, distance=14.0, fov=35.0)
+    from bumptool.render.renderer import is_software
+
     resources = egl_renderer.resources
+    if not is_software(egl_renderer.gl_renderer):
+        pytest.skip(f"{egl_renderer.gl_renderer}: a GPU keeps glGenerateMipmap")
     assert resources._mip_gl is not None  # software GL: CPU chains in use
     cpu, _ = render_saved(egl_renderer, scene, tmp_path, "cpu", (160, 96), far, technique="normal")
     saved = resources._mip_gl

@@ -24,9 +24,10 @@ from __future__ import annotations
 import glob
 import multiprocessing
 import os
+import queue
 import time
 from collections.abc import Callable, Sequence
-from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from concurrent.futures import Future, ProcessPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -247,14 +248,21 @@ def run_batch(
         pending: dict[Future, int] = {
             pool.submit(_run_one, work, job, options): index for index, job in enumerate(plan.jobs)
         }
+        finished_futures: queue.SimpleQueue[Future] = queue.SimpleQueue()
+        for future in pending:  # each one says when it is done: the wait below costs nothing per job
+            future.add_done_callback(finished_futures.put)
         if progress is not None:
             progress(0, total, "starting")  # the workers exist now: a bar's thread may start
         while pending:
-            finished: set[Future] = set()
+            finished: list[Future] = []
             for piece in interrupts.slices(None):  # a Ctrl-C ends the wait at once
-                finished, _ = wait(pending, timeout=piece, return_when=FIRST_COMPLETED)
-                if finished:
-                    break
+                try:
+                    finished.append(finished_futures.get(timeout=piece))
+                except queue.Empty:
+                    continue
+                while not finished_futures.empty():
+                    finished.append(finished_futures.get())
+                break
             for future in finished:
                 index = pending.pop(future)
                 try:

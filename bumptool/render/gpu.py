@@ -182,7 +182,7 @@ class GpuResources:
         data = np.ascontiguousarray(data)
         texture = self.ctx.texture((w, h), components, data.tobytes(), dtype=dtype, alignment=1, **internal)
         texture.repeat_x = texture.repeat_y = True
-        if self._mip_gl is not None:
+        if self._mip_gl is not None and mipmaps.suits(data.shape):
             levels = mipmaps.mip_chain(data, srgb=bool(internal))
             mipmaps.upload(self._mip_gl, self.ctx, texture, levels, internal.get("internal_format"))
         else:

@@ -63,6 +63,40 @@ def _srgb_encode(linear: np.ndarray) -> np.ndarray:
     return np.where(linear <= 0.0031308, linear * 12.92, 1.055 * np.power(linear, 1 / 2.4) - 0.055)
 
 
+_STRIP = 128  # rows of level 1 made at a time from an 8-bit map: bounds the temporaries
+
+
+def _first_level(image: np.ndarray, srgb: bool) -> tuple[np.ndarray, np.ndarray | None]:
+    """Level 1 of an 8-bit (H, W, C) image with even sides, from its 2x2 blocks, a strip at a
+    time: (the means as float32 in [0, 1], linear light for sRGB; the 8-bit level itself when
+    it is plain data, rounded once in integers, halves up)."""
+    h, w, channels = image.shape
+    values = np.empty((h // 2, w // 2, channels), np.float32)
+    exact = None if srgb else np.empty((h // 2, w // 2, channels), np.uint8)
+    table = _srgb_decode_table()
+    for top in range(0, h // 2, _STRIP):
+        block = image[2 * top : 2 * (top + _STRIP)]
+        if srgb:  # (sums of rows, then of columns: numpy's fast, contiguous paths)
+            linear = np.take(table, block)
+            linear[..., 3:] = block[..., 3:] / np.float32(255)  # alpha is linear
+            rows = linear[0::2] + linear[1::2]
+            values[top : top + _STRIP] = (rows[:, 0::2] + rows[:, 1::2]) * np.float32(0.25)
+        else:
+            rows = block[0::2].astype(np.uint16) + block[1::2]
+            sums = rows[:, 0::2] + rows[:, 1::2]
+            values[top : top + _STRIP] = sums * np.float32(1 / 1020)
+            exact[top : top + _STRIP] = (sums + 2) >> 2  # type: ignore[index]
+    return values, exact
+
+
+def suits(shape: tuple[int, ...]) -> bool:
+    """Whether :func:`mip_chain` is the cheaper way for an image of ``shape``: up to 2048 x 2048
+    texels. Beyond that llvmpipe's blit wins back its compile (a 4096 x 4096 sRGB map takes
+    ~0.7 s and ~330 MiB of temporaries here), so GL's own ``glGenerateMipmap`` is kept."""
+    h, w = shape[:2]
+    return h * w <= 2048 * 2048
+
+
 def mip_chain(level0: np.ndarray, srgb: bool = False) -> list[np.ndarray]:
     """Levels 1, 2, ... down to 1x1 of the (H, W[, C]) image ``level0`` (rows as uploaded),
     each of ``level0``'s dtype: uint8 (``srgb``: the colour channels, not a 4th alpha one, are
@@ -70,22 +104,17 @@ def mip_chain(level0: np.ndarray, srgb: bool = False) -> list[np.ndarray]:
     image = level0 if level0.ndim == 3 else level0[..., None]
     eight_bit = image.dtype == np.uint8
     h, w = image.shape[:2]
+    exact = None
     first_box = eight_bit and h % 2 == 0 and w % 2 == 0  # level 1 straight from the 2x2 blocks
-    if first_box and srgb:  # (sums of rows, then of columns: numpy's fast, contiguous paths)
-        linear = np.take(_srgb_decode_table(), image)
-        linear[..., 3:] = image[..., 3:] / np.float32(255)  # alpha is linear
-        rows = linear[0::2] + linear[1::2]
-        values = (rows[:, 0::2] + rows[:, 1::2]) * np.float32(0.25)
-    elif first_box:
-        rows = image[0::2].astype(np.uint16) + image[1::2]
-        values = (rows[:, 0::2] + rows[:, 1::2]).astype(np.float32) * np.float32(1 / 1020)
+    if first_box:
+        values, exact = _first_level(image, srgb)
     elif eight_bit and srgb:
         values = _srgb_decode_table()[image]
         values[..., 3:] = image[..., 3:] / np.float32(255)
     elif eight_bit:
         values = image.astype(np.float32) / np.float32(255)
     else:
-        values = image.astype(np.float32)
+        values = np.asarray(image, np.float32)  # (no copy: halving makes new arrays)
     levels = []
     while values.shape[0] > 1 or values.shape[1] > 1 or first_box:
         if not first_box:
@@ -93,7 +122,9 @@ def mip_chain(level0: np.ndarray, srgb: bool = False) -> list[np.ndarray]:
                 if values.shape[axis] > 1:
                     values = _halve(values, axis)
         first_box = False
-        if eight_bit:
+        if exact is not None:
+            level, exact = exact, None
+        elif eight_bit:
             encoded = values.copy()
             if srgb:
                 encoded[..., :3] = _srgb_encode(values[..., :3])
@@ -153,4 +184,4 @@ def upload(gl: _GL, ctx: Any, texture: Any, levels: list[np.ndarray], internal_f
                         PIXEL_FORMATS[components], GL_UNSIGNED_BYTE if eight_bit else GL_FLOAT, data.ctypes.data)
 
 
-__all__ = ["bind", "gl_functions", "mip_chain", "upload"]
+__all__ = ["bind", "gl_functions", "mip_chain", "suits", "upload"]
