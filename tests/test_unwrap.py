@@ -202,7 +202,7 @@ def test_worker_crash_is_retried_with_a_finer_cut(monkeypatch, hook, signal_name
     info = {}
     result = unwrap.unwrap(positions, faces, info=info)
     check_unwrap_result(positions, faces, result)
-    assert info["attempts"] == 2
+    assert info["attempts"] == 2, info
     assert info["failures"] == [f"xatlas crashed ({signal_name})"]
 
 
