@@ -30,14 +30,6 @@ ATTRIBUTE_FORMATS = {"a_position": "3f", "a_normal": "3f", "a_uv": "2f", "a_tang
                      "a_weld_uv": "2f", "a_weld_normal": "3f", "a_edge_uv": "4f"}
 
 
-def srgb_to_linear(values: np.ndarray) -> np.ndarray:
-    """sRGB-encoded values in [0, 1] → linear (IEC 61966-2-1), float32; alpha (a 4th channel) untouched."""
-    values = np.asarray(values, np.float32)
-    colour = values[..., :3]
-    linear = np.where(colour <= 0.04045, colour / 12.92, ((colour + 0.055) / 1.055) ** 2.4)
-    return np.concatenate([linear, values[..., 3:]], axis=-1).astype(np.float32)
-
-
 @dataclass
 class GpuMesh:
     """One mesh on the GPU: its indexed attribute buffers, the vertex arrays made for programs,
@@ -175,7 +167,7 @@ class GpuResources:
             if role in SRGB_ROLES and dtype == "f1":  # sRGB colour: decoded to linear when sampled
                 internal = {"internal_format": GL_SRGB8_ALPHA8 if components == 4 else GL_SRGB8}
             elif role in SRGB_ROLES:
-                data = srgb_to_linear(data)
+                data = mipmaps.srgb_to_linear(data)
             if dtype == "f4":
                 data = data.astype("f4")
         h, w = data.shape[:2]
@@ -218,4 +210,4 @@ class GpuResources:
         self._defaults.clear()
 
 
-__all__ = ["GpuMesh", "GpuResources", "srgb_to_linear"]
+__all__ = ["GpuMesh", "GpuResources"]

@@ -1,5 +1,5 @@
-"""Mip chains built on the CPU, for software GL: the same levels ``glGenerateMipmap`` makes,
-without its cost there.
+"""Mip chains built on the CPU, for software GL: the levels ``glGenerateMipmap`` defines,
+without its cost there; and the sRGB transfer functions they (and the texture uploads) use.
 
 On Mesa's llvmpipe, ``glGenerateMipmap`` draws each level with a blit shader that is compiled
 (JIT) afresh for every texture format in every process: 60-140 ms for each of the first RGB8,
@@ -10,8 +10,9 @@ in use (the renderer picks: :class:`~bumptool.render.gpu.GpuResources`).
 The filter is the one Mesa's blit applies: each texel of level n+1 is a bilinear sample of level
 n at the texel's centre, clamped at the edges. On an even side that is the mean of two texels
 (a 2x2 box); on an odd one it blends the two nearest. sRGB maps are filtered in linear light and
-encoded again, as GL does for sRGB formats. 8-bit levels round to the nearest value (GL may
-differ by one step where a mean falls on a half), float ones stay float32.
+encoded again, as GL does for sRGB formats. 8-bit levels are rounded once, from the exact
+means (halves up); llvmpipe's own chain rounds each level from the last one, drifting up by
+about half a step a level (tests/test_mipmaps.py). Float levels stay float32.
 """
 
 from __future__ import annotations
@@ -53,14 +54,24 @@ def _halve(values: np.ndarray, axis: int) -> np.ndarray:
     return np.take(values, lo, axis=axis) * (1 - weight) + np.take(values, hi, axis=axis) * weight
 
 
-def _srgb_decode_table() -> np.ndarray:
-    c = np.arange(256, dtype=np.float64) / 255.0
-    return np.where(c <= 0.04045, c / 12.92, ((c + 0.055) / 1.055) ** 2.4).astype(np.float32)
+def srgb_to_linear(values: np.ndarray) -> np.ndarray:
+    """sRGB-encoded values in [0, 1] → linear (IEC 61966-2-1), float32; alpha (a 4th channel) untouched."""
+    values = np.asarray(values, np.float32)
+    colour = values[..., :3]
+    linear = np.where(colour <= 0.04045, colour / 12.92, ((colour + 0.055) / 1.055) ** 2.4)
+    return np.concatenate([linear, values[..., 3:]], axis=-1).astype(np.float32)
 
 
-def _srgb_encode(linear: np.ndarray) -> np.ndarray:
+def linear_to_srgb(linear: np.ndarray) -> np.ndarray:
+    """Linear values → sRGB-encoded ones in [0, 1] (the inverse of :func:`srgb_to_linear`, every
+    channel given), clamped to [0, 1] first."""
     linear = np.clip(linear, 0.0, 1.0)
     return np.where(linear <= 0.0031308, linear * 12.92, 1.055 * np.power(linear, 1 / 2.4) - 0.055)
+
+
+def _srgb_decode_table() -> np.ndarray:
+    """The linear value of each 8-bit sRGB code."""
+    return srgb_to_linear((np.arange(256, dtype=np.float64) / 255.0)[:, None])[:, 0]
 
 
 _STRIP = 128  # rows of level 1 made at a time from an 8-bit map: bounds the temporaries
@@ -127,7 +138,7 @@ def mip_chain(level0: np.ndarray, srgb: bool = False) -> list[np.ndarray]:
         elif eight_bit:
             encoded = values.copy()
             if srgb:
-                encoded[..., :3] = _srgb_encode(values[..., :3])
+                encoded[..., :3] = linear_to_srgb(values[..., :3])
             level = np.rint(np.clip(encoded, 0.0, 1.0) * 255).astype(np.uint8)
         else:
             level = values.astype(np.float32)
@@ -184,4 +195,4 @@ def upload(gl: _GL, ctx: Any, texture: Any, levels: list[np.ndarray], internal_f
                         PIXEL_FORMATS[components], GL_UNSIGNED_BYTE if eight_bit else GL_FLOAT, data.ctypes.data)
 
 
-__all__ = ["bind", "gl_functions", "mip_chain", "suits", "upload"]
+__all__ = ["bind", "gl_functions", "linear_to_srgb", "mip_chain", "srgb_to_linear", "suits", "upload"]
