@@ -13,7 +13,6 @@ import sys
 CHILD = r"""
 import sys, time
 import moderngl
-from bumptool.render import gpu
 from bumptool.render.renderer import make_renderer
 from bumptool.render.scene import default_scene
 

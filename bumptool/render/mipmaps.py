@@ -108,6 +108,16 @@ def suits(shape: tuple[int, ...]) -> bool:
     return h * w <= 2048 * 2048
 
 
+def _encode(values: np.ndarray, eight_bit: bool, srgb: bool) -> np.ndarray:
+    """One level from its float means: 8-bit (sRGB-encoded colour when ``srgb``) or float32."""
+    if not eight_bit:
+        return values.astype(np.float32)
+    encoded = values.copy()
+    if srgb:
+        encoded[..., :3] = linear_to_srgb(values[..., :3])
+    return np.rint(np.clip(encoded, 0.0, 1.0) * 255).astype(np.uint8)
+
+
 def mip_chain(level0: np.ndarray, srgb: bool = False) -> list[np.ndarray]:
     """Levels 1, 2, ... down to 1x1 of the (H, W[, C]) image ``level0`` (rows as uploaded),
     each of ``level0``'s dtype: uint8 (``srgb``: the colour channels, not a 4th alpha one, are
@@ -115,10 +125,10 @@ def mip_chain(level0: np.ndarray, srgb: bool = False) -> list[np.ndarray]:
     image = level0 if level0.ndim == 3 else level0[..., None]
     eight_bit = image.dtype == np.uint8
     h, w = image.shape[:2]
-    exact = None
-    first_box = eight_bit and h % 2 == 0 and w % 2 == 0  # level 1 straight from the 2x2 blocks
-    if first_box:
+    levels = []
+    if eight_bit and h % 2 == 0 and w % 2 == 0:  # level 1 straight from the 2x2 blocks
         values, exact = _first_level(image, srgb)
+        levels.append(exact if exact is not None else _encode(values, eight_bit, srgb))
     elif eight_bit and srgb:
         values = _srgb_decode_table()[image]
         values[..., 3:] = image[..., 3:] / np.float32(255)
@@ -126,24 +136,12 @@ def mip_chain(level0: np.ndarray, srgb: bool = False) -> list[np.ndarray]:
         values = image.astype(np.float32) / np.float32(255)
     else:
         values = np.asarray(image, np.float32)  # (no copy: halving makes new arrays)
-    levels = []
-    while values.shape[0] > 1 or values.shape[1] > 1 or first_box:
-        if not first_box:
-            for axis in (0, 1):
-                if values.shape[axis] > 1:
-                    values = _halve(values, axis)
-        first_box = False
-        if exact is not None:
-            level, exact = exact, None
-        elif eight_bit:
-            encoded = values.copy()
-            if srgb:
-                encoded[..., :3] = linear_to_srgb(values[..., :3])
-            level = np.rint(np.clip(encoded, 0.0, 1.0) * 255).astype(np.uint8)
-        else:
-            level = values.astype(np.float32)
-        levels.append(level if level0.ndim == 3 else level[..., 0])
-    return levels
+    while values.shape[0] > 1 or values.shape[1] > 1:
+        for axis in (0, 1):
+            if values.shape[axis] > 1:
+                values = _halve(values, axis)
+        levels.append(_encode(values, eight_bit, srgb))
+    return levels if level0.ndim == 3 else [level[..., 0] for level in levels]
 
 
 class _GL:
